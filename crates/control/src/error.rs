@@ -1,0 +1,82 @@
+//! The one error type of `flexarm-control`.
+
+/// Everything that can go wrong in `flexarm-control`.
+///
+/// Numerical failure is a value: an infeasible design, a singular interpolation or a
+/// parameter outside its range is reported here, never as a panic.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A parameter is outside the range it is allowed to take.
+    #[error("invalid parameter `{name}` = {value}: must be {allowed}")]
+    InvalidParameter {
+        /// Name of the parameter (with its unit suffix, e.g. `delay_s`).
+        name: String,
+        /// The value that was given.
+        value: f64,
+        /// The allowed range, in words (e.g. `> 0`, `in (0, 1)`).
+        allowed: String,
+    },
+    /// A linear system that had to be solved is singular (or numerically so).
+    #[error("singular problem: {what}")]
+    Singular {
+        /// What was being solved.
+        what: String,
+    },
+    /// The requested design or analysis cannot be carried out for these inputs.
+    #[error("infeasible: {reason}")]
+    Infeasible {
+        /// Why.
+        reason: String,
+    },
+    /// A transfer function is improper where a proper one is needed.
+    #[error(
+        "transfer function is improper (numerator degree {num_degree} > denominator degree {den_degree}): {what}"
+    )]
+    Improper {
+        /// What needed a proper transfer function.
+        what: String,
+        /// Degree of the numerator.
+        num_degree: usize,
+        /// Degree of the denominator.
+        den_degree: usize,
+    },
+    /// A numerical procedure did not reach its tolerance.
+    #[error("numerical failure: {what}")]
+    Numerical {
+        /// What failed.
+        what: String,
+    },
+}
+
+/// `Result` with [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+impl Error {
+    /// Shorthand for [`Error::InvalidParameter`].
+    pub fn invalid(name: impl Into<String>, value: f64, allowed: impl Into<String>) -> Self {
+        Self::InvalidParameter {
+            name: name.into(),
+            value,
+            allowed: allowed.into(),
+        }
+    }
+}
+
+/// Checks that `value` is finite and strictly positive.
+pub(crate) fn check_positive(name: &str, value: f64) -> Result<()> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::invalid(name, value, "finite and > 0"))
+    }
+}
+
+/// Checks that `value` is finite and non-negative.
+pub(crate) fn check_non_negative(name: &str, value: f64) -> Result<()> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(Error::invalid(name, value, "finite and >= 0"))
+    }
+}

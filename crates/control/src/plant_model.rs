@@ -1,0 +1,243 @@
+//! The plant model of the paper's eq. (1): `P0(s) = K/s · R0(s) · e^{-Td s}`.
+//!
+//! ```text
+//! R0(s) = ω0² / (s² + 2ζ0ω0 s + ω0²) · Π_k [(s/ω̃k)² + 2ζ̃k s/ω̃k + 1] / [(s/ωk)² + 2ζk s/ωk + 1]
+//! ```
+//! The first pole pair `(ω0, ζ0)` is the motor/drive; each [`FlexMode`] is an
+//! anti-resonance/resonance pair of the flexible arm. This is the common currency of the
+//! workspace: the plant crate returns its nominal model in this form, identification returns
+//! its estimate in this form, and the design takes it as `K̂, T̂d, R̂0`.
+
+use num_complex::Complex64;
+
+use crate::error::{Error, Result, check_non_negative, check_positive};
+use crate::poly::Poly;
+use crate::tf::Tf;
+
+/// A second-order pole pair `s² + 2ζωs + ω²` (normalised to unit DC gain in `R0`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PolePair {
+    /// Natural frequency ω (rad/s).
+    pub freq_rad_s: f64,
+    /// Damping ratio ζ (dimensionless).
+    pub damping: f64,
+}
+
+/// One flexible mode: an anti-resonance (zero pair) below a resonance (pole pair).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FlexMode {
+    /// Anti-resonance frequency ω̃ (rad/s).
+    pub antiresonance_rad_s: f64,
+    /// Anti-resonance damping ζ̃.
+    pub antiresonance_damping: f64,
+    /// Resonance frequency ω (rad/s).
+    pub resonance_rad_s: f64,
+    /// Resonance damping ζ.
+    pub resonance_damping: f64,
+}
+
+/// `K/s · R0(s) · e^{-Td s}`: gain, total delay, motor pair and flexible modes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlantModel {
+    /// Integrator gain K (rad/s² per N·m, i.e. 1/inertia times any scaling).
+    pub gain: f64,
+    /// Total input–output delay Td (s).
+    pub delay_s: f64,
+    /// The first pole pair (ω0, ζ0): the motor/drive dynamics.
+    pub motor: PolePair,
+    /// Flexible modes, in increasing frequency.
+    pub modes: Vec<FlexMode>,
+}
+
+impl PlantModel {
+    /// The paper's plant, eqs. (17)–(18): K = 20, Td = 0.2 s, ω0 = 95, ζ0 = 0.15,
+    /// ω̃1 = 115, ζ̃1 = 0.22, ω1 = 125, ζ1 = 0.06.
+    #[must_use]
+    pub fn paper() -> Self {
+        Self {
+            gain: 20.0,
+            delay_s: 0.2,
+            motor: PolePair {
+                freq_rad_s: 95.0,
+                damping: 0.15,
+            },
+            modes: vec![FlexMode {
+                antiresonance_rad_s: 115.0,
+                antiresonance_damping: 0.22,
+                resonance_rad_s: 125.0,
+                resonance_damping: 0.06,
+            }],
+        }
+    }
+
+    /// Checks the paper's assumptions: `K > 0`, `Td ≥ 0`, `0 < ω0 < ω̃k < ωk`,
+    /// `ω̃k`/`ωk` increasing with `k`, all dampings in `(0, 1)`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming the first offending field.
+    pub fn validate(&self) -> Result<()> {
+        check_positive("gain", self.gain)?;
+        check_non_negative("delay_s", self.delay_s)?;
+        check_positive("motor.freq_rad_s", self.motor.freq_rad_s)?;
+        check_damping("motor.damping", self.motor.damping)?;
+        let mut previous = self.motor.freq_rad_s;
+        for (k, m) in self.modes.iter().enumerate() {
+            let name = |field: &str| format!("modes[{k}].{field}");
+            if !(m.antiresonance_rad_s.is_finite() && m.antiresonance_rad_s > previous) {
+                return Err(Error::invalid(
+                    name("antiresonance_rad_s"),
+                    m.antiresonance_rad_s,
+                    format!("> {previous} (the previous frequency)"),
+                ));
+            }
+            if !(m.resonance_rad_s.is_finite() && m.resonance_rad_s > m.antiresonance_rad_s) {
+                return Err(Error::invalid(
+                    name("resonance_rad_s"),
+                    m.resonance_rad_s,
+                    format!("> {} (its anti-resonance)", m.antiresonance_rad_s),
+                ));
+            }
+            check_damping(&name("antiresonance_damping"), m.antiresonance_damping)?;
+            check_damping(&name("resonance_damping"), m.resonance_damping)?;
+            previous = m.resonance_rad_s;
+        }
+        Ok(())
+    }
+
+    /// `R0(s)` as a rational transfer function (unit DC gain).
+    #[must_use]
+    pub fn r0(&self) -> Tf {
+        let mut num = Poly::one();
+        let mut den = Poly::second_order_normalised(self.motor.freq_rad_s, self.motor.damping);
+        for m in &self.modes {
+            num = &num
+                * &Poly::second_order_normalised(m.antiresonance_rad_s, m.antiresonance_damping);
+            den = &den * &Poly::second_order_normalised(m.resonance_rad_s, m.resonance_damping);
+        }
+        Tf { num, den }
+    }
+
+    /// `K/s · R0(s)`, the delay-free part.
+    #[must_use]
+    pub fn delay_free(&self) -> Tf {
+        &Tf::integrator().scale(self.gain) * &self.r0()
+    }
+
+    /// `R0(jω)`, evaluated factor by factor.
+    #[must_use]
+    pub fn r0_response(&self, freq_rad_s: f64) -> Complex64 {
+        let s = Complex64::new(0.0, freq_rad_s);
+        let mut r = Poly::second_order_normalised(self.motor.freq_rad_s, self.motor.damping)
+            .eval(s)
+            .inv();
+        for m in &self.modes {
+            r *= Poly::second_order_normalised(m.antiresonance_rad_s, m.antiresonance_damping)
+                .eval(s)
+                / Poly::second_order_normalised(m.resonance_rad_s, m.resonance_damping).eval(s);
+        }
+        r
+    }
+
+    /// `P0(jω)` with the delay evaluated exactly as `e^{-jωTd}`.
+    #[must_use]
+    pub fn freq_response(&self, freq_rad_s: f64) -> Complex64 {
+        let s = Complex64::new(0.0, freq_rad_s);
+        self.gain / s
+            * self.r0_response(freq_rad_s)
+            * Complex64::from_polar(1.0, -freq_rad_s * self.delay_s)
+    }
+
+    /// The highest frequency in `R0` (the last resonance, or ω0 without modes).
+    #[must_use]
+    pub fn max_freq_rad_s(&self) -> f64 {
+        self.modes
+            .iter()
+            .map(|m| m.resonance_rad_s)
+            .fold(self.motor.freq_rad_s, f64::max)
+    }
+
+    /// The same model without flexible modes and without the motor pair (`R0 = 1`),
+    /// as used when the controller "ignores the flexible modes".
+    #[must_use]
+    pub fn rigid(&self) -> RigidModel {
+        RigidModel {
+            gain: self.gain,
+            delay_s: self.delay_s,
+        }
+    }
+}
+
+/// `K/s · e^{-Td s}` alone (`R0 = 1`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RigidModel {
+    /// Integrator gain K.
+    pub gain: f64,
+    /// Delay Td (s).
+    pub delay_s: f64,
+}
+
+fn check_damping(name: &str, value: f64) -> Result<()> {
+    if value.is_finite() && value > 0.0 && value < 1.0 {
+        Ok(())
+    } else {
+        Err(Error::invalid(name, value, "in (0, 1)"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paper_model_is_valid_and_has_unit_dc_r0() {
+        let p = PlantModel::paper();
+        p.validate().expect("paper model is valid");
+        assert!((p.r0().dc_gain() - 1.0).abs() < 1e-15);
+        assert!((p.r0_response(1e-6) - Complex64::new(1.0, 0.0)).norm() < 1e-6);
+        assert_eq!(p.max_freq_rad_s(), 125.0);
+    }
+
+    #[test]
+    fn factored_and_rational_responses_agree() {
+        let p = PlantModel::paper();
+        for w in [0.1, 1.0, 10.0, 95.0, 115.0, 125.0, 1000.0] {
+            let s = Complex64::new(0.0, w);
+            let a = p.r0().eval(s);
+            let b = p.r0_response(w);
+            assert!((a - b).norm() <= 1e-10 * b.norm(), "ω = {w}");
+        }
+    }
+
+    #[test]
+    fn delay_phase_is_exact() {
+        let mut p = PlantModel::paper();
+        let w = 7.3;
+        let with = p.freq_response(w);
+        p.delay_s = 0.0;
+        let without = p.freq_response(w);
+        let dphi = (with / without).arg();
+        assert!((dphi - (-w * 0.2)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn invalid_models_name_the_field() {
+        let mut p = PlantModel::paper();
+        p.modes[0].antiresonance_rad_s = 90.0;
+        let err = p.validate().expect_err("ω̃ below ω0");
+        assert!(
+            err.to_string().contains("modes[0].antiresonance_rad_s"),
+            "{err}"
+        );
+        let mut p = PlantModel::paper();
+        p.modes[0].resonance_damping = 1.2;
+        assert!(p.validate().is_err());
+        let mut p = PlantModel::paper();
+        p.gain = -1.0;
+        assert!(
+            p.validate()
+                .expect_err("negative")
+                .to_string()
+                .contains("gain")
+        );
+    }
+}
