@@ -18,12 +18,19 @@
 //! Building blocks: [`poly::Poly`], [`tf::Tf`], [`ss::StateSpace`] (realisation, exact ZOH,
 //! Tustin), [`quasi`] (rational functions with pure delays, evaluated exactly).
 
+pub mod analysis;
+pub mod baseline;
+pub mod design;
 pub mod error;
 pub mod plant_model;
 pub mod poly;
+pub mod quasi;
+pub mod realtime;
+pub mod sim;
 pub mod ss;
 pub mod tf;
 
+pub use baseline::BaselineTuning;
 pub use error::{Error, Result};
 pub use plant_model::{FlexMode, PlantModel, PolePair, RigidModel};
 pub use poly::Poly;

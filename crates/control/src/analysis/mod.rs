@@ -1,0 +1,1 @@
+//! Exact-delay analysis: crossings and margins, closed-loop stability, robust stability, VM map.

@@ -1,0 +1,1 @@
+//! Rational functions with pure delays, evaluated exactly (`e^{-jωT}`, no Padé).

@@ -1,0 +1,1 @@
+//! A linear closed-loop simulator: exact-ZOH plant, delay line, discrete controller.

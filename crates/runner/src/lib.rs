@@ -1,0 +1,8 @@
+//! # flexarm (runner)
+//!
+//! The `flexarm` binary's library: subcommands, scene files, the identify → design →
+//! closed-loop pipeline, metrics and MCAP logging. `main.rs` only calls [`cli::main`].
+
+pub mod cli;
+pub mod mcap_log;
+pub mod metrics;

@@ -1,0 +1,1 @@
+//! MCAP logging (zstd chunks, JSON-schema channels, Foxglove well-known schemas).

@@ -1,0 +1,1 @@
+//! Closed-loop metrics: settling, overshoot, rise time, IAE, disturbance peak/recovery/residual.
