@@ -22,6 +22,7 @@ pub mod analysis;
 pub mod baseline;
 pub mod design;
 pub mod error;
+pub mod metrics;
 pub mod plant_model;
 pub mod poly;
 pub mod quasi;

@@ -5,4 +5,4 @@
 
 pub mod cli;
 pub mod mcap_log;
-pub mod metrics;
+pub mod scene;

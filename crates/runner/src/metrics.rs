@@ -1,1 +1,0 @@
-//! Closed-loop metrics: settling, overshoot, rise time, IAE, disturbance peak/recovery/residual.

@@ -1,0 +1,1 @@
+//! Scene files (`scenes/*.toml`): the serde format, validation with file:line:col errors.
