@@ -7,8 +7,24 @@
 //! set-point loop:    ur  = Kr · (r − ym0 − e),    Kr = 1/(Kv·Tr)
 //! disturbance loop:  u   = ur − M(s) · e,         M(s) = K0 (1 + Td·s)/(1 + Td·s/N)
 //! ```
+//!
+//! Nominally `y/r = e^{−θs}/(Tr s + 1)` and the disturbance loop is `s + M(s)·Kv·e^{−θs} = 0`.
+//! For loop analysis on a plant `P` the controller is the single feedback block of
+//! `L = P · C`:
+//!
+//! ```text
+//! C  = Cr (1 + M e^{−θs} Kv/s) + M,       Cr = Kr / (1 + Kr (Kv/s)(1 − e^{−θs}))
+//!    = [Kr (s·Dm + Kv·Nm e^{−θs}) + Nm·Δ] / (Δ·Dm),   Δ = s + Kr·Kv (1 − e^{−θs}),  M = Nm/Dm
+//! ```
+//! `Δ` carries the model integrator `Kv/s` (its zero at `s = 0` is the controller's integral
+//! action); no other factor is introduced, so `den(L) + num(L)` is the characteristic
+//! quasi-polynomial of the interconnection. This is a **reconstruction** (the paper gives
+//! neither the tuning nor the exact structure), which reproduces every behaviour it reports.
 
 use crate::error::{Result, check_positive};
+use crate::poly::Poly;
+use crate::quasi::{DelayTf, QuasiPoly};
+use crate::tf::Tf;
 
 /// Tuning of the reconstructed Mataušek–Micić controller.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -63,5 +79,91 @@ impl BaselineTuning {
     #[must_use]
     pub fn kr(&self) -> f64 {
         1.0 / (self.kv * self.tr_s)
+    }
+
+    /// The disturbance-loop filter `M(s) = K0 (1 + Td s)/(1 + Td s/N)` (continuous time).
+    #[must_use]
+    pub fn m(&self) -> Tf {
+        Tf {
+            num: Poly::new(vec![self.k0, self.k0 * self.td_s]),
+            den: Poly::new(vec![1.0, self.td_s / self.n]),
+        }
+    }
+
+    /// `Δ(s) = s + Kr·Kv (1 − e^{−θs})`: `s` times the set-point loop's return difference.
+    fn delta(&self) -> Result<QuasiPoly> {
+        let g = self.kr() * self.kv;
+        QuasiPoly::new(vec![
+            (Poly::new(vec![g, 1.0]), 0.0),
+            (Poly::constant(-g), self.theta_s),
+        ])
+    }
+
+    /// The set-point loop `Cr(s) = Kr / (1 + Kr (Kv/s)(1 − e^{−θs})) = Kr·s / Δ(s)`.
+    ///
+    /// # Errors
+    /// [`crate::Error::InvalidParameter`] for an invalid tuning (see [`Self::validate`]).
+    pub fn cr(&self) -> Result<DelayTf> {
+        self.validate()?;
+        DelayTf::new(
+            QuasiPoly::from_poly(Poly::new(vec![0.0, self.kr()])),
+            self.delta()?,
+        )
+    }
+
+    /// The feedback controller `C` of the loop `L = P·C` used for analysis (see the module
+    /// docs): `C = Cr (1 + M e^{−θs} Kv/s) + M`, formed as
+    /// `[Kr (s·Dm + Kv·Nm e^{−θs}) + Nm·Δ] / (Δ·Dm)` with no spurious common factor.
+    ///
+    /// # Errors
+    /// [`crate::Error::InvalidParameter`] for an invalid tuning (see [`Self::validate`]).
+    pub fn feedback_controller(&self) -> Result<DelayTf> {
+        self.validate()?;
+        let m = self.m();
+        let delta = self.delta()?;
+        let kr = self.kr();
+        let setpoint = QuasiPoly::new(vec![
+            ((&Poly::s() * &m.den).scale(kr), 0.0),
+            (m.num.scale(kr * self.kv), self.theta_s),
+        ])?;
+        let num = &setpoint + &delta.mul_poly(&m.num);
+        let den = delta.mul_poly(&m.den);
+        DelayTf::new(num, den)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use num_complex::Complex64;
+
+    use super::*;
+
+    #[test]
+    fn controller_matches_block_formula() {
+        let t = BaselineTuning::default_for(20.0, 0.2).expect("valid");
+        let c = t.feedback_controller().expect("valid");
+        let m = t.m();
+        for w in [0.05, 0.7, 3.0, 40.0] {
+            let s = Complex64::new(0.0, w);
+            let delay = (-s * t.theta_s).exp();
+            let cr = t.kr() / (1.0 + t.kr() * (t.kv / s) * (1.0 - delay));
+            let mm = m.eval(s);
+            let want = cr * (1.0 + mm * delay * t.kv / s) + mm;
+            let got = c.eval(s);
+            assert!((got - want).norm() < 1e-10 * want.norm(), "ω = {w}");
+            assert!((t.cr().expect("valid").eval(s) - cr).norm() < 1e-12 * cr.norm());
+        }
+    }
+
+    #[test]
+    fn controller_has_integral_action() {
+        let t = BaselineTuning::default_for(20.0, 0.2).expect("valid");
+        let c = t.feedback_controller().expect("valid");
+        assert_eq!(c.den.s_multiplicity(), 0);
+        assert!(c.den.freq_response(0.0).norm() < 1e-15);
+        assert!(c.num.freq_response(0.0).norm() > 1e-3);
+        let mut bad = t;
+        bad.n = 0.0;
+        assert!(bad.feedback_controller().is_err());
     }
 }
