@@ -1,1 +1,441 @@
 //! A linear closed-loop simulator: exact-ZOH plant, delay line, discrete controller.
+//!
+//! ```text
+//!  r(t_k) ─▶ controller.step(r, y) ─ u[k] ─▶(+)─▶ delay line (N = Td/dt samples) ─▶ ZOH K/s·R0 ─┬─▶ y
+//!                    ▲                 d(t_k)┘                                                 │
+//!                    └─────────────────────────────── y[k] = C x[k] ◀────────────────────────────┘
+//! ```
+//!
+//! **Sample timing.** At `t_k = k·dt` the plant output `y[k] = C x[k]` is measured (the
+//! delay-free part `K/s·R0` is strictly proper, so it does not depend on the current input),
+//! the controller computes `u[k]` from `r(t_k)` and `y[k]` with no computation delay, and
+//! `u[k] + d(t_k)` is held constant over `[t_k, t_{k+1})`. The input disturbance is added to
+//! the torque at the plant input and travels through the plant's delay with it, i.e.
+//! `y = P0 (u + d)` with `P0 = K/s · R0 · e^{−Td s}`. The delay is an exact
+//! `N`-sample shift, so `Td/dt` must be a whole number (within 1e-9 relative). The
+//! delay-free plant is realised in series form (integrator, motor pair, one section per
+//! flexible mode) and discretised with the exact ZOH of the whole series.
+//!
+//! A divergence guard stops the run when `|y|` or `|u|` exceeds a bound or is not finite;
+//! the result then holds the samples up to and including the offending one.
+
+use crate::error::{Error, Result, check_non_negative, check_positive};
+use crate::plant_model::PlantModel;
+use crate::poly::Poly;
+use crate::realtime::RealTimeController;
+use crate::realtime::sections::realise_factors;
+use crate::realtime::window::WHOLE_SAMPLE_TOL;
+use crate::ss::DiscreteSs;
+use crate::tf::Tf;
+
+/// A test signal of time: reference or input disturbance.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Signal {
+    /// Identically zero.
+    Zero,
+    /// `amplitude` for `t ≥ start_s`, zero before.
+    Step {
+        /// Switch-on time (s).
+        start_s: f64,
+        /// Level after the step.
+        amplitude: f64,
+    },
+    /// `amplitude · sin(freq_rad_s · (t − start_s))` for `t ≥ start_s`, zero before.
+    Sine {
+        /// Switch-on time (s).
+        start_s: f64,
+        /// Amplitude.
+        amplitude: f64,
+        /// Angular frequency (rad/s).
+        freq_rad_s: f64,
+    },
+}
+
+impl Signal {
+    /// A unit step at `t = 0`.
+    #[must_use]
+    pub fn unit_step() -> Self {
+        Self::Step {
+            start_s: 0.0,
+            amplitude: 1.0,
+        }
+    }
+
+    /// The value at time `t_s`.
+    #[must_use]
+    pub fn eval(&self, t_s: f64) -> f64 {
+        match *self {
+            Self::Zero => 0.0,
+            Self::Step { start_s, amplitude } => {
+                if t_s >= start_s {
+                    amplitude
+                } else {
+                    0.0
+                }
+            }
+            Self::Sine {
+                start_s,
+                amplitude,
+                freq_rad_s,
+            } => {
+                if t_s >= start_s {
+                    amplitude * (freq_rad_s * (t_s - start_s)).sin()
+                } else {
+                    0.0
+                }
+            }
+        }
+    }
+
+    fn validate(&self, name: &str) -> Result<()> {
+        let finite = |field: &str, v: f64| {
+            if v.is_finite() {
+                Ok(())
+            } else {
+                Err(Error::invalid(format!("{name}.{field}"), v, "finite"))
+            }
+        };
+        match *self {
+            Self::Zero => Ok(()),
+            Self::Step { start_s, amplitude } => {
+                finite("start_s", start_s)?;
+                finite("amplitude", amplitude)
+            }
+            Self::Sine {
+                start_s,
+                amplitude,
+                freq_rad_s,
+            } => {
+                finite("start_s", start_s)?;
+                finite("amplitude", amplitude)?;
+                finite("freq_rad_s", freq_rad_s)
+            }
+        }
+    }
+}
+
+/// What to simulate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Scenario {
+    /// Simulated time (s); samples at `0, dt, …` up to and including `duration_s`.
+    pub duration_s: f64,
+    /// Reference `r(t)`.
+    pub reference: Signal,
+    /// Input disturbance `d(t)` added to the torque (N·m).
+    pub disturbance: Signal,
+    /// Divergence bound on `|y|` and `|u|` (default 1e6).
+    pub divergence_bound: f64,
+}
+
+impl Scenario {
+    /// Default divergence bound on `|y|` and `|u|`.
+    pub const DEFAULT_BOUND: f64 = 1e6;
+
+    /// A unit set-point step at `t = 0`, no disturbance.
+    #[must_use]
+    pub fn setpoint_step(duration_s: f64) -> Self {
+        Self {
+            duration_s,
+            reference: Signal::unit_step(),
+            disturbance: Signal::Zero,
+            divergence_bound: Self::DEFAULT_BOUND,
+        }
+    }
+
+    /// A constant input disturbance of `amplitude` from `t = 0`, zero reference.
+    #[must_use]
+    pub fn input_step(duration_s: f64, amplitude: f64) -> Self {
+        Self {
+            duration_s,
+            reference: Signal::Zero,
+            disturbance: Signal::Step {
+                start_s: 0.0,
+                amplitude,
+            },
+            divergence_bound: Self::DEFAULT_BOUND,
+        }
+    }
+
+    /// A sinusoidal input disturbance `amplitude · sin(ω t)` from `t = 0`, zero reference.
+    #[must_use]
+    pub fn input_sine(duration_s: f64, amplitude: f64, freq_rad_s: f64) -> Self {
+        Self {
+            duration_s,
+            reference: Signal::Zero,
+            disturbance: Signal::Sine {
+                start_s: 0.0,
+                amplitude,
+                freq_rad_s,
+            },
+            divergence_bound: Self::DEFAULT_BOUND,
+        }
+    }
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Outcome {
+    /// The whole duration was simulated.
+    Completed,
+    /// The divergence guard stopped the run.
+    Diverged {
+        /// Time of the offending sample (s).
+        time_s: f64,
+        /// `"y"` or `"u"`.
+        signal: &'static str,
+        /// Its value (possibly non-finite).
+        value: f64,
+    },
+}
+
+/// Sampled signals of one run (all vectors have the same length).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimResult {
+    /// Sample times (s).
+    pub t_s: Vec<f64>,
+    /// Reference.
+    pub r: Vec<f64>,
+    /// Measured output (rad/s).
+    pub y: Vec<f64>,
+    /// Controller torque (N·m, after its limit).
+    pub u: Vec<f64>,
+    /// Input disturbance (N·m).
+    pub d: Vec<f64>,
+    /// Names of the controller's internal signals.
+    pub signal_names: Vec<&'static str>,
+    /// The controller's internal signals, one vector per name.
+    pub signals: Vec<Vec<f64>>,
+    /// How the run ended.
+    pub outcome: Outcome,
+}
+
+impl SimResult {
+    /// Whether the divergence guard stopped the run.
+    #[must_use]
+    pub fn diverged(&self) -> bool {
+        matches!(self.outcome, Outcome::Diverged { .. })
+    }
+
+    /// The internal signal called `name`, if the controller reports it.
+    #[must_use]
+    pub fn signal(&self, name: &str) -> Option<&[f64]> {
+        self.signal_names
+            .iter()
+            .position(|n| *n == name)
+            .map(|i| self.signals[i].as_slice())
+    }
+}
+
+/// The plant `K/s · R0 · e^{−Td s}` as an exact-ZOH system plus an integer delay line.
+#[derive(Debug, Clone)]
+pub struct LinearLoop {
+    plant: DiscreteSs,
+    delay: Vec<f64>,
+    head: usize,
+    dt_s: f64,
+}
+
+impl LinearLoop {
+    /// Discretises `plant` at sample time `dt_s`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for an invalid plant, a non-positive `dt_s`, or a delay
+    /// that is not a whole number of samples (within 1e-9 relative).
+    pub fn new(plant: &PlantModel, dt_s: f64) -> Result<Self> {
+        plant.validate()?;
+        check_positive("dt_s", dt_s)?;
+        let ratio = plant.delay_s / dt_s;
+        let n = ratio.round();
+        if (ratio - n).abs() > WHOLE_SAMPLE_TOL * n.max(1.0) || n > 1e8 {
+            return Err(Error::invalid(
+                "delay_s",
+                plant.delay_s,
+                format!("a whole number of samples of dt_s = {dt_s} (Td/dt = {ratio})"),
+            ));
+        }
+        let mut factors = vec![Tf::integrator().scale(plant.gain)];
+        factors.push(Tf {
+            num: Poly::one(),
+            den: Poly::second_order_normalised(plant.motor.freq_rad_s, plant.motor.damping),
+        });
+        for m in &plant.modes {
+            factors.push(Tf {
+                num: Poly::second_order_normalised(m.antiresonance_rad_s, m.antiresonance_damping),
+                den: Poly::second_order_normalised(m.resonance_rad_s, m.resonance_damping),
+            });
+        }
+        let plant = realise_factors(&factors)?.zoh(dt_s)?;
+        Ok(Self {
+            plant,
+            // Cast is exact: `n` is a non-negative integer ≤ 1e8.
+            delay: vec![0.0; n as usize],
+            head: 0,
+            dt_s,
+        })
+    }
+
+    /// Sample time (s).
+    #[must_use]
+    pub fn dt_s(&self) -> f64 {
+        self.dt_s
+    }
+
+    /// The plant delay in samples.
+    #[must_use]
+    pub fn delay_samples(&self) -> usize {
+        self.delay.len()
+    }
+
+    /// Zeroes the plant state and the delay line.
+    pub fn reset(&mut self) {
+        self.plant.reset();
+        self.delay.iter_mut().for_each(|v| *v = 0.0);
+        self.head = 0;
+    }
+
+    /// The current measurement `y[k] = C x[k]`.
+    #[must_use]
+    pub fn output(&self) -> f64 {
+        self.plant.output_free()
+    }
+
+    /// Holds the torque `input` (controller torque plus disturbance) for one sample:
+    /// it enters the delay line, and the sample that leaves it drives the plant.
+    pub fn advance(&mut self, input: f64) {
+        let delayed = if self.delay.is_empty() {
+            input
+        } else {
+            let out = self.delay[self.head];
+            self.delay[self.head] = input;
+            self.head = (self.head + 1) % self.delay.len();
+            out
+        };
+        self.plant.advance(delayed);
+    }
+
+    /// Runs `scenario` in closed loop with `controller`. The loop and the controller are
+    /// reset first, so repeated runs are identical.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] when the controller's sample time differs from the
+    /// loop's, or for a negative duration, a non-positive bound or a non-finite signal
+    /// parameter.
+    pub fn run<C: RealTimeController + ?Sized>(
+        &mut self,
+        controller: &mut C,
+        scenario: &Scenario,
+    ) -> Result<SimResult> {
+        let dt = self.dt_s;
+        if (controller.dt_s() - dt).abs() > 1e-12 * dt {
+            return Err(Error::invalid(
+                "controller dt_s",
+                controller.dt_s(),
+                format!("equal to the loop's dt_s = {dt}"),
+            ));
+        }
+        check_non_negative("duration_s", scenario.duration_s)?;
+        check_positive("divergence_bound", scenario.divergence_bound)?;
+        scenario.reference.validate("reference")?;
+        scenario.disturbance.validate("disturbance")?;
+        let steps = (scenario.duration_s / dt + 1e-9).floor();
+        if steps > 1e9 {
+            return Err(Error::invalid(
+                "duration_s",
+                scenario.duration_s,
+                "at most 1e9 samples",
+            ));
+        }
+        // Cast is exact: a non-negative integer ≤ 1e9.
+        let samples = steps as usize + 1;
+        self.reset();
+        controller.reset();
+        let names = controller.signal_names();
+        let mut out = SimResult {
+            t_s: Vec::with_capacity(samples),
+            r: Vec::with_capacity(samples),
+            y: Vec::with_capacity(samples),
+            u: Vec::with_capacity(samples),
+            d: Vec::with_capacity(samples),
+            signal_names: names.to_vec(),
+            signals: vec![Vec::with_capacity(samples); names.len()],
+            outcome: Outcome::Completed,
+        };
+        let mut scratch = vec![0.0; names.len()];
+        let bound = scenario.divergence_bound;
+        for k in 0..samples {
+            let t = k as f64 * dt;
+            let r = scenario.reference.eval(t);
+            let d = scenario.disturbance.eval(t);
+            let y = self.output();
+            let u = controller.step(r, y);
+            controller.signals(&mut scratch);
+            out.t_s.push(t);
+            out.r.push(r);
+            out.y.push(y);
+            out.u.push(u);
+            out.d.push(d);
+            for (s, v) in out.signals.iter_mut().zip(&scratch) {
+                s.push(*v);
+            }
+            let bad = |v: f64| !v.is_finite() || v.abs() > bound;
+            if bad(y) || bad(u) {
+                let (signal, value) = if bad(y) { ("y", y) } else { ("u", u) };
+                out.outcome = Outcome::Diverged {
+                    time_s: t,
+                    signal,
+                    value,
+                };
+                break;
+            }
+            self.advance(u + d);
+        }
+        Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn open_loop_step_matches_the_integrator_after_the_delay() {
+        // Plant without flexible modes; motor pair fast: y ≈ K·(t − Td) for t ≫ 1/ω0.
+        let mut p = PlantModel::paper();
+        p.modes.clear();
+        let mut lp = LinearLoop::new(&p, 1e-3).expect("valid");
+        assert_eq!(lp.delay_samples(), 200);
+        for _ in 0..1000 {
+            lp.advance(1.0);
+        }
+        // t = 1 s: the input has acted for 0.8 s; the motor pair lags by 2ζ/ω0.
+        let want = 20.0 * (0.8 - 2.0 * 0.15 / 95.0);
+        assert!((lp.output() - want).abs() < 1e-4, "{}", lp.output());
+    }
+
+    #[test]
+    fn fractional_delay_is_an_error() {
+        let mut p = PlantModel::paper();
+        p.delay_s = 0.2005;
+        let err = LinearLoop::new(&p, 1e-3).expect_err("not whole");
+        assert!(err.to_string().contains("delay_s"), "{err}");
+        p.delay_s = 0.2 + 1e-14;
+        assert!(LinearLoop::new(&p, 1e-3).is_ok());
+    }
+
+    #[test]
+    fn signals_evaluate() {
+        assert_eq!(Signal::Zero.eval(3.0), 0.0);
+        let s = Signal::Step {
+            start_s: 1.0,
+            amplitude: 2.0,
+        };
+        assert_eq!(s.eval(0.999), 0.0);
+        assert_eq!(s.eval(1.0), 2.0);
+        let w = Signal::Sine {
+            start_s: 0.0,
+            amplitude: 1.0,
+            freq_rad_s: 1.5,
+        };
+        assert!((w.eval(1.0) - 1.5f64.sin()).abs() < 1e-15);
+    }
+}

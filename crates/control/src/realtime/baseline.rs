@@ -1,0 +1,133 @@
+//! The baseline: the Mataušek–Micić modified Smith predictor **as reconstructed** in
+//! `paper-reference.md` (see [`crate::baseline`]), at a fixed sample time.
+//!
+//! ```text
+//! model:             ym0 = (Kv/s) · ur                    accumulator, ZOH-exact
+//! delayed model:     ym0(t − θ) = ym0 − Kv · W(ur)         W = moving-window sum over θ
+//! error:             e   = y − ym0(t − θ)
+//! set-point loop:    ur  = Kr (r − ym0 − e) = Kr (r − y − Kv·W(ur))
+//! disturbance loop:  u   = ur − M(s) e,   M = K0 (1 + Td s)/(1 + Td s/N), Tustin
+//! ```
+//!
+//! The delayed model is the model minus the moving-window integral of its input, i.e.
+//! exactly the value `ym0` had θ seconds ago (the window holds past samples only, so it is
+//! the ZOH-exact delay line in FIR form, with a fractional last tap when `θ/dt` is not
+//! whole). The set-point loop therefore only sees the finite window `Kv·W(ur)`: nothing
+//! there can drift. `M(s)` is discretised by Tustin, as in the reference computation.
+//!
+//! **Torque limit.** When `u` is clipped, the model is driven by
+//! `ur_eff = ur + (u − u_pre)`, so model and plant receive the same torque deficit and the
+//! disturbance loop does not mistake the saturation for a load (no windup of `M` or of the
+//! set-point loop).
+
+use crate::baseline::BaselineTuning;
+use crate::error::{Result, check_positive};
+use crate::poly::Poly;
+use crate::ss::{DiscreteSs, StateSpace};
+use crate::tf::Tf;
+
+use super::window::MovingWindowIntegral;
+use super::{RealTimeController, check_limit, copy_signals, saturate};
+
+/// Names of [`DiscreteBaseline`]'s internal signals.
+pub const BASELINE_SIGNALS: [&str; 7] = [
+    "ym0",
+    "ym0_delayed",
+    "model_error",
+    "ur",
+    "m_output",
+    "u_unlimited",
+    "u",
+];
+
+/// The reconstructed Mataušek–Micić controller at sample time `dt`.
+#[derive(Debug, Clone)]
+pub struct DiscreteBaseline {
+    tuning: BaselineTuning,
+    kr: f64,
+    m: DiscreteSs,
+    window: MovingWindowIntegral,
+    ym0: f64,
+    torque_limit_nm: Option<f64>,
+    dt_s: f64,
+    last: [f64; 7],
+}
+
+impl DiscreteBaseline {
+    /// Discretises a tuning at sample time `dt_s`, with an optional symmetric torque limit.
+    ///
+    /// # Errors
+    /// [`crate::Error::InvalidParameter`] for an invalid tuning field or a non-positive
+    /// `dt_s` or torque limit; [`crate::Error::Singular`] if the Tustin map of `M(s)` is
+    /// singular (only when its pole sits exactly at `s = 2/dt`).
+    pub fn new(tuning: &BaselineTuning, dt_s: f64, torque_limit_nm: Option<f64>) -> Result<Self> {
+        tuning.validate()?;
+        check_positive("dt_s", dt_s)?;
+        check_limit(torque_limit_nm)?;
+        let m = Tf {
+            num: Poly::new(vec![tuning.k0, tuning.k0 * tuning.td_s]),
+            den: Poly::new(vec![1.0, tuning.td_s / tuning.n]),
+        };
+        let m = StateSpace::realise(&m)?.tustin(dt_s, None)?;
+        Ok(Self {
+            tuning: *tuning,
+            kr: tuning.kr(),
+            m,
+            window: MovingWindowIntegral::new(tuning.theta_s, dt_s)?,
+            ym0: 0.0,
+            torque_limit_nm,
+            dt_s,
+            last: [0.0; 7],
+        })
+    }
+
+    /// The tuning.
+    #[must_use]
+    pub fn tuning(&self) -> &BaselineTuning {
+        &self.tuning
+    }
+
+    /// The torque limit (N·m), if any.
+    #[must_use]
+    pub fn torque_limit_nm(&self) -> Option<f64> {
+        self.torque_limit_nm
+    }
+}
+
+impl RealTimeController for DiscreteBaseline {
+    fn step(&mut self, r: f64, y: f64) -> f64 {
+        let kv = self.tuning.kv;
+        let ym0 = self.ym0;
+        let ym0_delayed = ym0 - kv * self.window.value();
+        let e = y - ym0_delayed;
+        let ur = self.kr * (r - ym0 - e);
+        let m_out = self.m.output(e);
+        let u_pre = ur - m_out;
+        let u = saturate(u_pre, self.torque_limit_nm);
+        let ur_eff = ur + (u - u_pre);
+        self.m.advance(e);
+        self.ym0 += kv * self.dt_s * ur_eff;
+        self.window.push(ur_eff);
+        self.last = [ym0, ym0_delayed, e, ur_eff, m_out, u_pre, u];
+        u
+    }
+
+    fn reset(&mut self) {
+        self.m.reset();
+        self.window.reset();
+        self.ym0 = 0.0;
+        self.last = [0.0; 7];
+    }
+
+    fn dt_s(&self) -> f64 {
+        self.dt_s
+    }
+
+    fn signal_names(&self) -> &'static [&'static str] {
+        &BASELINE_SIGNALS
+    }
+
+    fn signals(&self, out: &mut [f64]) {
+        copy_signals(&self.last, out);
+    }
+}

@@ -1,0 +1,238 @@
+//! The proposed controller, paper eq. (2) and Fig. 2, at a fixed sample time.
+//!
+//! ```text
+//!  r ─▶ H ─▶(+)─ e_in ─▶(+)─ x ─▶ C0 ─┬─ v ─▶ R̂ε⁻¹/K̂ ─▶ u_pre ─▶ [±limit] ─▶ u
+//!           −│               −│       │
+//!            y                └── W ◀─┘   W = (1 − e^{−T̂d s})/s as a moving-window sum
+//! ```
+//!
+//! `u = C1 (H r − y)` with `C1 = R̂ε⁻¹/K̂ · C0/(1 + C0 (1 − e^{−T̂d s})/s)`.
+//!
+//! **Discretisation.** `C0`, `R̂ε⁻¹` and `H` use the exact zero-order-hold equivalent of a
+//! series realisation ([`super::sections`]). The inner loop `(1 − e^{−T̂d s})/s` is the
+//! [`MovingWindowIntegral`] of the past samples of `v`, which is the *exact* ZOH equivalent of
+//! that block (a strictly causal FIR, with a fractional last tap when `T̂d/dt` is not whole).
+//! With these choices the nominal discrete loop (`R̂ = R0 = 1`, `K̂ = K`, `T̂d = Td`) reduces
+//! exactly to `1 + C0_d(z) · dt/(z − 1) = 0`, the ZOH image of the design equation (5): the
+//! predictor's delay cancellation is exact in discrete time. ZOH also keeps every DC gain,
+//! so `1 + C0_d(1) · W(1) = 1 + C0(0)·T̂d = 0` and C1 keeps its pole at `z = 1` (type 1).
+//! Because `W` is strictly causal there is **no algebraic loop** through C0's feed-through.
+//!
+//! **Torque limit.** When `u_pre` is clipped, the controller is *conditioned* (Hanus): the
+//! value `v_eff` that would have produced the applied `u` through `R̂ε⁻¹/K̂` is solved from
+//! its feed-through, and C0's input is shifted by `(v_eff − v)/D0` so that its output equals
+//! `v_eff`. The window, `R̂ε⁻¹` and C0 are then advanced with these consistent values, so the
+//! predictor models the torque that was actually applied and C0 (which has unstable poles)
+//! cannot wind up: in saturation its state follows its (stable) zeros. A block without
+//! feed-through cannot be conditioned and is advanced with its unclipped input.
+
+use crate::error::{Error, Result, check_positive};
+use crate::poly::Poly;
+use crate::ss::DiscreteSs;
+use crate::tf::Tf;
+
+use super::sections::realise_series;
+use super::window::MovingWindowIntegral;
+use super::{RealTimeController, check_limit, copy_signals, saturate};
+
+/// Everything [`DiscreteSmith`] needs, in continuous time.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SmithSpec {
+    /// The free part `C0(s)` of the design (proper; eq. 13 is biproper).
+    pub c0: Tf,
+    /// `R̂ε⁻¹(s) = R̂0⁻¹(s)/(1 + εs)²`; must be proper and stable (`ε > 0` whenever
+    /// `R̂0 ≠ 1`). `Tf::constant(1.0)` when the flexible modes are ignored.
+    pub r_eps_inv: Tf,
+    /// Model gain `K̂` (> 0).
+    pub k_hat: f64,
+    /// Model delay `T̂d` (s, > 0): the length of the moving window.
+    pub td_hat_s: f64,
+    /// Optional prefilter `H(s)` on the reference (proper, stable; `None` means `H = 1`).
+    pub prefilter: Option<Tf>,
+    /// Optional symmetric torque limit (N·m, > 0; default none).
+    pub torque_limit_nm: Option<f64>,
+}
+
+impl SmithSpec {
+    /// A specification without prefilter and without torque limit.
+    #[must_use]
+    pub fn new(c0: Tf, r_eps_inv: Tf, k_hat: f64, td_hat_s: f64) -> Self {
+        Self {
+            c0,
+            r_eps_inv,
+            k_hat,
+            td_hat_s,
+            prefilter: None,
+            torque_limit_nm: None,
+        }
+    }
+
+    /// Adds the first-order prefilter `H(s) = 1/(1 + τs)` of eq. (16).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for a non-positive `tau_s`.
+    pub fn with_prefilter_tau(mut self, tau_s: f64) -> Result<Self> {
+        check_positive("prefilter_tau_s", tau_s)?;
+        self.prefilter = Some(Tf {
+            num: Poly::one(),
+            den: Poly::new(vec![1.0, tau_s]),
+        });
+        Ok(self)
+    }
+
+    /// Sets (or removes) the torque limit.
+    #[must_use]
+    pub fn with_torque_limit(mut self, torque_limit_nm: Option<f64>) -> Self {
+        self.torque_limit_nm = torque_limit_nm;
+        self
+    }
+}
+
+/// Names of [`DiscreteSmith`]'s internal signals.
+pub const SMITH_SIGNALS: [&str; 7] = [
+    "r_filtered",
+    "error",
+    "window",
+    "c0_input",
+    "c0_output",
+    "u_unlimited",
+    "u",
+];
+
+/// The proposed controller `u = C1 (H r − y)` at sample time `dt`.
+#[derive(Debug, Clone)]
+pub struct DiscreteSmith {
+    c0: DiscreteSs,
+    r_inv: DiscreteSs,
+    prefilter: Option<DiscreteSs>,
+    window: MovingWindowIntegral,
+    k_hat: f64,
+    torque_limit_nm: Option<f64>,
+    dt_s: f64,
+    last: [f64; 7],
+}
+
+impl DiscreteSmith {
+    /// Discretises a specification at sample time `dt_s`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for a non-positive `dt_s`, `k_hat`, `td_hat_s` or torque
+    /// limit; [`Error::Improper`] when `C0`, `R̂ε⁻¹` (use `ε > 0`) or `H` is improper;
+    /// [`Error::Infeasible`] when `R̂ε⁻¹` or `H` is not stable.
+    pub fn new(spec: &SmithSpec, dt_s: f64) -> Result<Self> {
+        check_positive("dt_s", dt_s)?;
+        check_positive("k_hat", spec.k_hat)?;
+        check_positive("td_hat_s", spec.td_hat_s)?;
+        check_limit(spec.torque_limit_nm)?;
+        let c0 = discretise(&spec.c0, "C0", false, dt_s)?;
+        let r_inv = discretise(
+            &spec.r_eps_inv,
+            "R̂ε⁻¹ (choose ε > 0 so that R̂0⁻¹/(1 + εs)² is proper)",
+            true,
+            dt_s,
+        )?;
+        let prefilter = match &spec.prefilter {
+            Some(h) => Some(discretise(h, "prefilter H", true, dt_s)?),
+            None => None,
+        };
+        Ok(Self {
+            c0,
+            r_inv,
+            prefilter,
+            window: MovingWindowIntegral::new(spec.td_hat_s, dt_s)?,
+            k_hat: spec.k_hat,
+            torque_limit_nm: spec.torque_limit_nm,
+            dt_s,
+            last: [0.0; 7],
+        })
+    }
+
+    /// The moving window that implements `(1 − e^{−T̂d s})/s`.
+    #[must_use]
+    pub fn window(&self) -> &MovingWindowIntegral {
+        &self.window
+    }
+
+    /// The torque limit (N·m), if any.
+    #[must_use]
+    pub fn torque_limit_nm(&self) -> Option<f64> {
+        self.torque_limit_nm
+    }
+}
+
+/// Exact ZOH of the series realisation, after the properness (and stability) checks.
+fn discretise(tf: &Tf, what: &str, must_be_stable: bool, dt_s: f64) -> Result<DiscreteSs> {
+    if !tf.is_proper() {
+        return Err(Error::Improper {
+            what: what.into(),
+            num_degree: tf.num.degree(),
+            den_degree: tf.den.degree(),
+        });
+    }
+    if must_be_stable {
+        let unstable = tf.poles()?.into_iter().find(|p| p.re >= 0.0);
+        if let Some(p) = unstable {
+            return Err(Error::Infeasible {
+                reason: format!("{what} must be stable, but has a pole at {p}"),
+            });
+        }
+    }
+    realise_series(tf)?.zoh(dt_s)
+}
+
+impl RealTimeController for DiscreteSmith {
+    fn step(&mut self, r: f64, y: f64) -> f64 {
+        let r_filtered = match &mut self.prefilter {
+            Some(h) => h.step(r),
+            None => r,
+        };
+        let error = r_filtered - y;
+        let window = self.window.value();
+        let x = error - window;
+        let v = self.c0.output(x);
+        let u_pre = self.r_inv.output(v) / self.k_hat;
+        let u = saturate(u_pre, self.torque_limit_nm);
+        let (x_eff, v_eff) = if u == u_pre {
+            (x, v)
+        } else {
+            // Conditioning: the `v` that yields the applied `u`, and the C0 input that
+            // yields that `v`.
+            let dr = self.r_inv.feedthrough();
+            let v_eff = if dr != 0.0 {
+                (self.k_hat * u - self.r_inv.output_free()) / dr
+            } else {
+                v
+            };
+            let d0 = self.c0.feedthrough();
+            let x_eff = if d0 != 0.0 { x + (v_eff - v) / d0 } else { x };
+            (x_eff, v_eff)
+        };
+        self.c0.advance(x_eff);
+        self.r_inv.advance(v_eff);
+        self.window.push(v_eff);
+        self.last = [r_filtered, error, window, x_eff, v_eff, u_pre, u];
+        u
+    }
+
+    fn reset(&mut self) {
+        self.c0.reset();
+        self.r_inv.reset();
+        if let Some(h) = &mut self.prefilter {
+            h.reset();
+        }
+        self.window.reset();
+        self.last = [0.0; 7];
+    }
+
+    fn dt_s(&self) -> f64 {
+        self.dt_s
+    }
+
+    fn signal_names(&self) -> &'static [&'static str] {
+        &SMITH_SIGNALS
+    }
+
+    fn signals(&self, out: &mut [f64]) {
+        copy_signals(&self.last, out);
+    }
+}
