@@ -1,1 +1,202 @@
 //! Exact-delay analysis: crossings and margins, closed-loop stability, robust stability, VM map.
+//!
+//! ```text
+//! PlantModel ──plant_tf──▶ P(s) = K·N_R0 e^{-Td s} / (s·D_R0)        (DelayTf, exact delay)
+//! controller (SmithDesign::c1, BaselineTuning::feedback_controller)   (DelayTf)
+//!        │
+//!        ▼
+//! OpenLoop  G = P·C = N/D   (common s^k cancelled; nothing else)
+//!   ├─ margins(grid)       every |G| = 1 and ∠G = −180° crossing, refined; GM, PM, DM, VM
+//!   ├─ stability()         RHP zeros of χ = D + N by the argument principle (retarded χ only)
+//!   └─ robust_stability    test (23): |Δm(jω)| < 1/|T0(jω)|, T0 = G/(1 + G)
+//! vm_map(plant R0, C, K × Td grid)   Fig. 7: VM, with VM = 0 where the loop is unstable
+//! ```
+//!
+//! Every frequency response is evaluated with `e^{-jωT}` exactly (no Padé). The closed loop's
+//! characteristic quasi-polynomial `χ = D + N` is formed from the blocks without cancellation,
+//! so the stability verdict sees every mode of the interconnection (including the ones a
+//! Smith predictor hides from `G`) and does not rely on the margins.
+
+mod margins;
+mod robust;
+mod stability;
+mod vm_map;
+
+pub use margins::{GainCrossing, Margins, PhaseCrossing};
+pub use robust::{RobustStability, robust_stability, robust_stability_with};
+pub use stability::{Stability, rhp_zeros};
+pub use vm_map::{VmMap, VmMapSpec, vm_map};
+
+use num_complex::Complex64;
+
+use crate::error::{Error, Result, check_non_negative, check_positive};
+use crate::plant_model::PlantModel;
+use crate::poly::Poly;
+use crate::quasi::{DelayTf, QuasiPoly};
+
+/// A logarithmic frequency grid for the margin search.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FreqGrid {
+    /// Lowest frequency (rad/s, > 0; default `1e-3`).
+    pub min_rad_s: f64,
+    /// Highest frequency (rad/s, > `min_rad_s`; default `3e3`).
+    pub max_rad_s: f64,
+    /// Number of log-spaced points (≥ 2; default 20 000).
+    pub points: usize,
+}
+
+impl Default for FreqGrid {
+    fn default() -> Self {
+        Self {
+            min_rad_s: 1e-3,
+            max_rad_s: 3e3,
+            points: 20_000,
+        }
+    }
+}
+
+impl FreqGrid {
+    /// A validated grid.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] unless `0 < min < max` (finite) and `points ≥ 2`.
+    pub fn log(min_rad_s: f64, max_rad_s: f64, points: usize) -> Result<Self> {
+        let g = Self {
+            min_rad_s,
+            max_rad_s,
+            points,
+        };
+        g.validate()?;
+        Ok(g)
+    }
+
+    /// Checks the ranges.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming the offending field.
+    pub fn validate(&self) -> Result<()> {
+        check_positive("min_rad_s", self.min_rad_s)?;
+        check_positive("max_rad_s", self.max_rad_s)?;
+        if self.max_rad_s <= self.min_rad_s {
+            return Err(Error::invalid(
+                "max_rad_s",
+                self.max_rad_s,
+                format!("> min_rad_s = {}", self.min_rad_s),
+            ));
+        }
+        if self.points < 2 {
+            return Err(Error::invalid("points", self.points as f64, ">= 2"));
+        }
+        Ok(())
+    }
+
+    /// The log-spaced frequencies (rad/s), increasing.
+    #[must_use]
+    pub fn frequencies(&self) -> Vec<f64> {
+        let (l0, l1) = (self.min_rad_s.ln(), self.max_rad_s.ln());
+        let n = self.points.max(2);
+        (0..n)
+            .map(|i| (l0 + (l1 - l0) * i as f64 / (n - 1) as f64).exp())
+            .collect()
+    }
+}
+
+/// `P(s) = K/s · R0(s) · e^{-Td s}` of a validated plant model, as `K·N_R0 e^{-Td s}/(s·D_R0)`.
+///
+/// # Errors
+/// [`Error::InvalidParameter`] when the model fails [`PlantModel::validate`].
+pub fn plant_tf(plant: &PlantModel) -> Result<DelayTf> {
+    plant.validate()?;
+    let r0 = plant.r0();
+    DelayTf::new(
+        QuasiPoly::delayed(r0.num.scale(plant.gain), plant.delay_s)?,
+        QuasiPoly::from_poly(&Poly::s() * &r0.den),
+    )
+}
+
+/// `P(s) = K/s · e^{-Td s}` (no flexible part).
+///
+/// # Errors
+/// [`Error::InvalidParameter`] for `gain ≤ 0` or `delay_s < 0`.
+pub fn rigid_plant_tf(gain: f64, delay_s: f64) -> Result<DelayTf> {
+    check_positive("gain", gain)?;
+    check_non_negative("delay_s", delay_s)?;
+    DelayTf::new(
+        QuasiPoly::delayed(Poly::constant(gain), delay_s)?,
+        QuasiPoly::from_poly(Poly::s()),
+    )
+}
+
+/// An open loop `G = P·C = N/D` with exact delays (common `s^k` of `N` and `D` cancelled).
+#[derive(Debug, Clone, PartialEq)]
+pub struct OpenLoop {
+    g: DelayTf,
+}
+
+impl OpenLoop {
+    /// From the loop transfer function; a common factor `s^k` is cancelled.
+    ///
+    /// # Errors
+    /// [`Error::Singular`] when the loop is identically zero.
+    pub fn new(g: DelayTf) -> Result<Self> {
+        if g.num.is_zero() {
+            return Err(Error::Singular {
+                what: "open loop is identically zero".into(),
+            });
+        }
+        Ok(Self {
+            g: g.cancel_s_factors(),
+        })
+    }
+
+    /// `G = P·C` for a plant model and a feedback controller.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for an invalid plant model; see [`Self::new`].
+    pub fn from_plant(plant: &PlantModel, controller: &DelayTf) -> Result<Self> {
+        Self::new(&plant_tf(plant)? * controller)
+    }
+
+    /// `G = P·C` for any plant transfer function.
+    ///
+    /// # Errors
+    /// See [`Self::new`].
+    pub fn series(plant: &DelayTf, controller: &DelayTf) -> Result<Self> {
+        Self::new(plant * controller)
+    }
+
+    /// The loop transfer function `N/D`.
+    #[must_use]
+    pub fn transfer(&self) -> &DelayTf {
+        &self.g
+    }
+
+    /// `G(jω)`, delays exact.
+    #[must_use]
+    pub fn freq_response(&self, freq_rad_s: f64) -> Complex64 {
+        self.g.freq_response(freq_rad_s)
+    }
+
+    /// The closed-loop characteristic quasi-polynomial `χ = D + N`.
+    #[must_use]
+    pub fn characteristic(&self) -> QuasiPoly {
+        &self.g.den + &self.g.num
+    }
+
+    /// Every gain and phase crossing with its margin, and the summary margins.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for an invalid grid.
+    pub fn margins(&self, grid: &FreqGrid) -> Result<Margins> {
+        margins::margins(self, grid)
+    }
+
+    /// The number of unstable closed-loop poles (right-half-plane zeros of `χ = D + N`).
+    ///
+    /// # Errors
+    /// [`Error::Infeasible`] for a neutral (non-retarded) `χ`; [`Error::Numerical`] when the
+    /// closed loop has a pole on (or numerically at) the imaginary axis.
+    pub fn stability(&self) -> Result<Stability> {
+        rhp_zeros(&self.characteristic())
+    }
+}
