@@ -1,0 +1,161 @@
+//! Identified vs nominal: one row per parameter with absolute and relative error.
+//!
+//! ```text
+//! Identified (model ± σ) ─┐
+//!                         ├─▶ Comparison { rows: name, nominal, identified, σ, abs, rel, |err|/σ }
+//! nominal PlantModel    ──┘        (Display: a plain-text table)
+//! ```
+//! When the identified model has fewer modes than the nominal one (e.g. one mode fitted to
+//! a four-segment arm), the first modes are compared. The delay is compared as given: the
+//! identified `Td` of sampled data is the continuous delay between the held command and the
+//! sampled measurement (see [`crate::model`]); pass a nominal model whose `delay_s` follows
+//! the same definition.
+
+use std::fmt;
+
+use flexarm_control::PlantModel;
+
+use crate::fit::{Identified, StdErrors};
+
+/// One parameter compared.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParamRow {
+    /// Parameter name (`gain`, `delay_s`, `motor.freq_rad_s`, `modes[0].resonance_damping`, …).
+    pub name: String,
+    /// Nominal value.
+    pub nominal: f64,
+    /// Identified value.
+    pub identified: f64,
+    /// Standard error of the identified value.
+    pub std_err: f64,
+    /// `identified − nominal`.
+    pub abs_err: f64,
+    /// `(identified − nominal) / |nominal|`.
+    pub rel_err: f64,
+}
+
+impl ParamRow {
+    /// `|identified − nominal| / σ` (∞ for σ = 0 and a non-zero error).
+    #[must_use]
+    pub fn sigmas(&self) -> f64 {
+        if self.abs_err == 0.0 {
+            0.0
+        } else {
+            self.abs_err.abs() / self.std_err
+        }
+    }
+}
+
+/// The comparison table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Comparison {
+    /// One row per compared parameter.
+    pub rows: Vec<ParamRow>,
+}
+
+/// `(name, value)` for every parameter of `m`, in a fixed order.
+#[must_use]
+pub fn parameters(m: &PlantModel) -> Vec<(String, f64)> {
+    let mut v = vec![
+        ("gain".to_string(), m.gain),
+        ("delay_s".to_string(), m.delay_s),
+        ("motor.freq_rad_s".to_string(), m.motor.freq_rad_s),
+        ("motor.damping".to_string(), m.motor.damping),
+    ];
+    for (k, f) in m.modes.iter().enumerate() {
+        v.push((
+            format!("modes[{k}].antiresonance_rad_s"),
+            f.antiresonance_rad_s,
+        ));
+        v.push((
+            format!("modes[{k}].antiresonance_damping"),
+            f.antiresonance_damping,
+        ));
+        v.push((format!("modes[{k}].resonance_rad_s"), f.resonance_rad_s));
+        v.push((format!("modes[{k}].resonance_damping"), f.resonance_damping));
+    }
+    v
+}
+
+fn std_values(s: &StdErrors) -> Vec<f64> {
+    let mut v = vec![s.gain, s.delay_s, s.motor.freq_rad_s, s.motor.damping];
+    for f in &s.modes {
+        v.extend([
+            f.antiresonance_rad_s,
+            f.antiresonance_damping,
+            f.resonance_rad_s,
+            f.resonance_damping,
+        ]);
+    }
+    v
+}
+
+impl Comparison {
+    /// Compares `identified` with `nominal`, parameter by parameter.
+    #[must_use]
+    pub fn new(identified: &Identified, nominal: &PlantModel) -> Self {
+        let ident = parameters(&identified.model);
+        let sig = std_values(&identified.std_err);
+        let nom = parameters(nominal);
+        let rows = ident
+            .iter()
+            .zip(&sig)
+            .filter_map(|((name, value), s)| {
+                let (_, n) = nom.iter().find(|(nn, _)| nn == name)?;
+                let abs_err = value - n;
+                Some(ParamRow {
+                    name: name.clone(),
+                    nominal: *n,
+                    identified: *value,
+                    std_err: *s,
+                    abs_err,
+                    rel_err: if *n != 0.0 {
+                        abs_err / n.abs()
+                    } else {
+                        f64::INFINITY
+                    },
+                })
+            })
+            .collect();
+        Self { rows }
+    }
+
+    /// The row of parameter `name`.
+    #[must_use]
+    pub fn row(&self, name: &str) -> Option<&ParamRow> {
+        self.rows.iter().find(|r| r.name == name)
+    }
+
+    /// Largest `|rel_err|` over the rows.
+    #[must_use]
+    pub fn max_abs_rel_err(&self) -> f64 {
+        self.rows
+            .iter()
+            .map(|r| r.rel_err.abs())
+            .fold(0.0, f64::max)
+    }
+}
+
+impl fmt::Display for Comparison {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(
+            f,
+            "{:<34} {:>13} {:>13} {:>11} {:>12} {:>9} {:>7}",
+            "parameter", "nominal", "identified", "std err", "abs err", "rel err", "err/σ"
+        )?;
+        for r in &self.rows {
+            writeln!(
+                f,
+                "{:<34} {:>13.6} {:>13.6} {:>11.3e} {:>12.3e} {:>8.4}% {:>7.2}",
+                r.name,
+                r.nominal,
+                r.identified,
+                r.std_err,
+                r.abs_err,
+                100.0 * r.rel_err,
+                r.sigmas()
+            )?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,109 @@
+//! The one error type of `flexarm-ident`.
+
+/// Everything that can go wrong while exciting, estimating or fitting.
+///
+/// Bad input (a record too short, a band above Nyquist, no excitation, a NaN) and numerical
+/// failure (a fit that does not converge) are values, never panics.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A parameter is outside the range it is allowed to take.
+    #[error("invalid parameter `{name}` = {value}: must be {allowed}")]
+    InvalidParameter {
+        /// Name of the parameter (with its unit suffix, e.g. `band_hi_rad_s`).
+        name: String,
+        /// The value that was given.
+        value: f64,
+        /// The allowed range, in words.
+        allowed: String,
+    },
+    /// The record does not hold enough whole excitation periods.
+    #[error(
+        "record too short: {samples} samples hold {periods} usable period(s) of {period_samples} samples; at least {needed} are needed"
+    )]
+    RecordTooShort {
+        /// Samples in the record.
+        samples: usize,
+        /// Samples per excitation period.
+        period_samples: usize,
+        /// Usable periods found (after the discarded transient).
+        periods: usize,
+        /// Periods needed.
+        needed: usize,
+    },
+    /// A signal contains NaN or an infinity.
+    #[error("non-finite value in `{signal}` at sample {index}")]
+    NonFinite {
+        /// Which signal.
+        signal: String,
+        /// Index of the first non-finite sample.
+        index: usize,
+    },
+    /// The input carries no energy at (some of) the lines to estimate.
+    #[error("zero excitation: {what}")]
+    ZeroExcitation {
+        /// Where the excitation is missing.
+        what: String,
+    },
+    /// The data and the request do not fit together (lengths, sample times, counts).
+    #[error("inconsistent data: {what}")]
+    Inconsistent {
+        /// What disagrees.
+        what: String,
+    },
+    /// The parametric fit did not converge.
+    #[error(
+        "fit did not converge after {iterations} iterations (weighted cost {cost:.6e}): {reason}"
+    )]
+    NotConverged {
+        /// Iterations performed.
+        iterations: usize,
+        /// Weighted cost `Σ r²` reached.
+        cost: f64,
+        /// Why it stopped.
+        reason: String,
+    },
+    /// A linear system that had to be solved is singular.
+    #[error("singular problem: {what}")]
+    Singular {
+        /// What was being solved.
+        what: String,
+    },
+    /// An error from the control crate (model validation, polynomial roots, …).
+    #[error(transparent)]
+    Control(#[from] flexarm_control::Error),
+}
+
+/// `Result` with [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+impl Error {
+    /// Shorthand for [`Error::InvalidParameter`].
+    pub fn invalid(name: impl Into<String>, value: f64, allowed: impl Into<String>) -> Self {
+        Self::InvalidParameter {
+            name: name.into(),
+            value,
+            allowed: allowed.into(),
+        }
+    }
+}
+
+/// Checks that `value` is finite and strictly positive.
+pub(crate) fn check_positive(name: &str, value: f64) -> Result<()> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::invalid(name, value, "finite and > 0"))
+    }
+}
+
+/// Index of the first non-finite sample, as an error.
+pub(crate) fn check_finite(signal: &str, data: &[f64]) -> Result<()> {
+    match data.iter().position(|v| !v.is_finite()) {
+        Some(index) => Err(Error::NonFinite {
+            signal: signal.into(),
+            index,
+        }),
+        None => Ok(()),
+    }
+}

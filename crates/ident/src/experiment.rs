@@ -1,0 +1,147 @@
+//! Running an excitation on a plant and recording what happened.
+//!
+//! ```text
+//! Multisine ──▶ Plant::reset, then Plant::step(u[k]) for every sample ──▶ Record { u, y }
+//! ```
+//! Any [`flexarm_plant::Plant`] works: the rapier arm or the linear twin. The record keeps
+//! the torque *command* `u[k]` and the *measured* rate `y[k]` returned by the same `step`
+//! call, so the plant's delays, sampling and sensor are all inside the estimate.
+
+use flexarm_plant::Plant;
+
+use crate::error::{Error, Result, check_finite};
+use crate::excitation::Multisine;
+
+/// A periodic experiment: input, output and the excitation layout.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Record {
+    /// Sample time (s).
+    pub dt_s: f64,
+    /// Torque commands (N·m), one per sample.
+    pub torque_nm: Vec<f64>,
+    /// Measured hub rate (rad/s), one per sample.
+    pub rate_rad_s: Vec<f64>,
+    /// Samples per excitation period.
+    pub period_samples: usize,
+    /// Leading periods to discard as transient.
+    pub transient_periods: usize,
+    /// Harmonic indices of the excited lines.
+    pub harmonics: Vec<usize>,
+}
+
+impl Record {
+    /// A record from raw data (e.g. loaded from a file).
+    ///
+    /// # Errors
+    /// [`Error::Inconsistent`] for signals of different lengths or a zero period,
+    /// [`Error::NonFinite`] for NaN/∞ samples, [`Error::InvalidParameter`] for a bad `dt_s`.
+    pub fn new(
+        dt_s: f64,
+        torque_nm: Vec<f64>,
+        rate_rad_s: Vec<f64>,
+        period_samples: usize,
+        transient_periods: usize,
+        harmonics: Vec<usize>,
+    ) -> Result<Self> {
+        let r = Self {
+            dt_s,
+            torque_nm,
+            rate_rad_s,
+            period_samples,
+            transient_periods,
+            harmonics,
+        };
+        r.validate()?;
+        Ok(r)
+    }
+
+    /// Checks lengths, finiteness and the line layout.
+    ///
+    /// # Errors
+    /// As [`Record::new`].
+    pub fn validate(&self) -> Result<()> {
+        crate::error::check_positive("dt_s", self.dt_s)?;
+        if self.torque_nm.len() != self.rate_rad_s.len() {
+            return Err(Error::Inconsistent {
+                what: format!(
+                    "{} torque samples but {} rate samples",
+                    self.torque_nm.len(),
+                    self.rate_rad_s.len()
+                ),
+            });
+        }
+        if self.period_samples < 4 {
+            return Err(Error::invalid(
+                "period_samples",
+                self.period_samples as f64,
+                ">= 4",
+            ));
+        }
+        if self.harmonics.is_empty() {
+            return Err(Error::Inconsistent {
+                what: "no excited lines".into(),
+            });
+        }
+        if let Some(&k) = self
+            .harmonics
+            .iter()
+            .find(|&&k| k == 0 || 2 * k >= self.period_samples)
+        {
+            return Err(Error::invalid(
+                "harmonics",
+                k as f64,
+                format!(
+                    "in [1, {}) (between DC and the Nyquist frequency)",
+                    self.period_samples.div_ceil(2)
+                ),
+            ));
+        }
+        check_finite("torque_nm", &self.torque_nm)?;
+        check_finite("rate_rad_s", &self.rate_rad_s)?;
+        Ok(())
+    }
+
+    /// Whole periods available after the transient.
+    #[must_use]
+    pub fn usable_periods(&self) -> usize {
+        (self.torque_nm.len() / self.period_samples).saturating_sub(self.transient_periods)
+    }
+}
+
+/// Resets `plant`, applies the whole multisine record and returns the data.
+///
+/// # Errors
+/// [`Error::Inconsistent`] when the plant's sample time differs from the excitation's;
+/// [`Error::NonFinite`] when the plant returns NaN/∞ (the run stops there).
+pub fn run<P: Plant + ?Sized>(plant: &mut P, excitation: &Multisine) -> Result<Record> {
+    let dt = plant.dt_s();
+    if !(dt.is_finite() && (dt - excitation.dt_s()).abs() <= 1e-9 * excitation.dt_s()) {
+        return Err(Error::Inconsistent {
+            what: format!(
+                "plant dt_s = {dt} but the excitation was designed for dt_s = {}",
+                excitation.dt_s()
+            ),
+        });
+    }
+    plant.reset();
+    let torque_nm = excitation.signal();
+    let mut rate_rad_s = Vec::with_capacity(torque_nm.len());
+    for (k, &u) in torque_nm.iter().enumerate() {
+        let y = plant.step(u);
+        if !y.is_finite() {
+            return Err(Error::NonFinite {
+                signal: "rate_rad_s (plant output)".into(),
+                index: k,
+            });
+        }
+        rate_rad_s.push(y);
+    }
+    Record::new(
+        dt,
+        torque_nm,
+        rate_rad_s,
+        excitation.period_samples(),
+        excitation.spec().transient_periods,
+        excitation.harmonics().to_vec(),
+    )
+}

@@ -1,0 +1,696 @@
+//! Parametric fit of `K/s · R0(s) · e^{-Td s}` to a frequency response.
+//!
+//! ```text
+//! Frf ─▶ K₀ from the lowest lines (R0 ≈ 1) ─▶ Td₀ from the phase slope of jω·G
+//!     ─▶ delay profile: for each Td on a grid around Td₀, a linear Sanathanan–Koerner fit
+//!        of jω·G·e^{jωTd} ≈ B(s)/A(s) (deg A = 2n+2, deg B = 2n) gives K, the motor pair
+//!        and n modes; the candidate is scored by the nonlinear weighted cost
+//!     ─▶ Levenberg–Marquardt from the best few profile minima on
+//!        r_i = (M(jω_i; θ) − G_i) / max(σ_i, floor·|G_i|)   (real and imaginary parts)
+//!        θ = [ln K, Td, ln ω0, logit ζ0, (ln ω̃k, logit ζ̃k, ln ωk, logit ζk)…]
+//!     ─▶ lowest valid optimum: PlantModel, standard errors s²(JᵀJ)⁻¹, fit quality
+//! ```
+//! The integrator is fixed in the structure, so `K` comes out directly. Log and logit
+//! parameters keep frequencies positive and dampings in (0, 1). For sampled data
+//! (`Frf::dt_s = Some(T)`) the model `M` is the exact ZOH-sampled response of
+//! [`crate::model`], so `Td` is the continuous delay between the held command and the sampled
+//! measurement in the plant crate's timing, without the half-sample of the hold.
+
+use flexarm_control::{FlexMode, PlantModel, PolePair, Poly};
+use nalgebra::{DMatrix, DVector};
+use num_complex::Complex64;
+
+use crate::error::{Error, Result};
+use crate::frf::Frf;
+use crate::lm::{self, LmOptions};
+use crate::model;
+
+/// Options of [`fit`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct FitOptions {
+    /// Number of flexible modes to fit (0, 1, 2, …). Default `1`.
+    pub n_modes: usize,
+    /// Floor of the per-line standard error, relative to `|G|`, so that noise-free data
+    /// still has finite weights (relative-error weighting). Default `1e-3`.
+    pub noise_floor_rel: f64,
+    /// Half width (s) of the delay profile around the phase-slope estimate. Default `0.03`.
+    pub delay_search_half_width_s: f64,
+    /// Points of the delay profile. Default `61`.
+    pub delay_grid_points: usize,
+    /// Profile minima from which LM is started. Default `3`.
+    pub starts: usize,
+    /// Start from this model instead of the profile (its `modes.len()` must be `n_modes`).
+    pub initial: Option<PlantModel>,
+    /// LM stopping rules.
+    pub lm: LmOptions,
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        Self {
+            n_modes: 1,
+            noise_floor_rel: 1e-3,
+            delay_search_half_width_s: 0.03,
+            delay_grid_points: 61,
+            starts: 3,
+            initial: None,
+            lm: LmOptions::default(),
+        }
+    }
+}
+
+/// One standard error per model parameter, in the same layout as [`PlantModel`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct StdErrors {
+    /// σ of the gain K.
+    pub gain: f64,
+    /// σ of the delay (s).
+    pub delay_s: f64,
+    /// σ of the motor pair's frequency (rad/s) and damping.
+    pub motor: PolePair,
+    /// σ of each mode's four parameters.
+    pub modes: Vec<FlexMode>,
+}
+
+/// How well the model reproduces the data.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FitQuality {
+    /// Weighted cost `χ² = Σ r²`.
+    pub chi2: f64,
+    /// Degrees of freedom `2·lines − parameters`.
+    pub dof: usize,
+    /// `χ²/dof` (≈ 1 when the model is right and the noise estimate is right).
+    pub reduced_chi2: f64,
+    /// RMS over lines of `|M − G|/|G|`.
+    pub rms_rel_error: f64,
+    /// Largest `|M − G|/|G|` over lines.
+    pub max_rel_error: f64,
+    /// LM iterations of the chosen start.
+    pub iterations: usize,
+}
+
+/// The result of [`fit`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Identified {
+    /// The identified model, in the controller crate's form, ready for the design.
+    pub model: PlantModel,
+    /// Standard errors of every parameter (from the Jacobian at the optimum).
+    pub std_err: StdErrors,
+    /// Fit quality.
+    pub quality: FitQuality,
+    /// The delay profile: `(Td, cost of the linear-stage candidate)` per grid point.
+    pub delay_profile: Vec<(f64, f64)>,
+    /// Whether the model is the exact sampled one (`Frf::dt_s` was `Some`).
+    pub sampled: bool,
+}
+
+const N_BASE: usize = 4;
+
+fn logit(p: f64) -> f64 {
+    (p / (1.0 - p)).ln()
+}
+
+fn sigmoid(x: f64) -> f64 {
+    1.0 / (1.0 + (-x).exp())
+}
+
+fn pack(m: &PlantModel) -> DVector<f64> {
+    let mut v = vec![
+        m.gain.ln(),
+        m.delay_s,
+        m.motor.freq_rad_s.ln(),
+        logit(m.motor.damping),
+    ];
+    for f in &m.modes {
+        v.extend([
+            f.antiresonance_rad_s.ln(),
+            logit(f.antiresonance_damping),
+            f.resonance_rad_s.ln(),
+            logit(f.resonance_damping),
+        ]);
+    }
+    DVector::from_vec(v)
+}
+
+fn unpack(x: &DVector<f64>, n_modes: usize) -> PlantModel {
+    PlantModel {
+        gain: x[0].exp(),
+        delay_s: x[1],
+        motor: PolePair {
+            freq_rad_s: x[2].exp(),
+            damping: sigmoid(x[3]),
+        },
+        modes: (0..n_modes)
+            .map(|k| {
+                let o = N_BASE + 4 * k;
+                FlexMode {
+                    antiresonance_rad_s: x[o].exp(),
+                    antiresonance_damping: sigmoid(x[o + 1]),
+                    resonance_rad_s: x[o + 2].exp(),
+                    resonance_damping: sigmoid(x[o + 3]),
+                }
+            })
+            .collect(),
+    }
+}
+
+/// Data and weights in the form the cost needs.
+struct Problem<'a> {
+    frf: &'a Frf,
+    weight: Vec<f64>,
+    n_modes: usize,
+    scratch: Vec<Complex64>,
+}
+
+impl Problem<'_> {
+    fn residual(&mut self, x: &DVector<f64>, r: &mut DVector<f64>) -> bool {
+        if !x.iter().all(|v| v.is_finite()) || x[1] < 0.0 {
+            return false;
+        }
+        let m = unpack(x, self.n_modes);
+        self.model_residual(&m, r)
+    }
+
+    fn model_residual(&mut self, m: &PlantModel, r: &mut DVector<f64>) -> bool {
+        model::response_into(m, &self.frf.freq_rad_s, self.frf.dt_s, &mut self.scratch);
+        for (i, (mi, gi)) in self.scratch.iter().zip(&self.frf.response).enumerate() {
+            let e = (mi - gi) * self.weight[i];
+            r[2 * i] = e.re;
+            r[2 * i + 1] = e.im;
+        }
+        r.iter().all(|v| v.is_finite())
+    }
+
+    fn cost(&mut self, m: &PlantModel) -> f64 {
+        let mut r = DVector::zeros(2 * self.frf.len());
+        if self.model_residual(m, &mut r) {
+            r.norm_squared()
+        } else {
+            f64::INFINITY
+        }
+    }
+}
+
+/// Fits `K/s · R0(s) · e^{-Td s}` with `options.n_modes` flexible modes to `frf`.
+///
+/// # Errors
+/// [`Error::Inconsistent`]/[`Error::NonFinite`] for a malformed response or too few lines
+/// for the parameters; [`Error::InvalidParameter`] for bad options;
+/// [`Error::NotConverged`] when no start converges to a model satisfying
+/// `0 < ω0 < ω̃1 < ω1 < …` with dampings in (0, 1).
+pub fn fit(frf: &Frf, options: &FitOptions) -> Result<Identified> {
+    frf.validate()?;
+    let n_modes = options.n_modes;
+    let p = N_BASE + 4 * n_modes;
+    let lines = frf.len();
+    if 2 * lines <= p + 1 {
+        return Err(Error::Inconsistent {
+            what: format!("{lines} lines cannot determine {p} parameters"),
+        });
+    }
+    if !(options.noise_floor_rel.is_finite() && options.noise_floor_rel > 0.0) {
+        return Err(Error::invalid(
+            "noise_floor_rel",
+            options.noise_floor_rel,
+            "finite and > 0",
+        ));
+    }
+    if !(options.delay_search_half_width_s.is_finite() && options.delay_search_half_width_s >= 0.0)
+    {
+        return Err(Error::invalid(
+            "delay_search_half_width_s",
+            options.delay_search_half_width_s,
+            "finite and >= 0",
+        ));
+    }
+    let weight: Vec<f64> = frf
+        .response
+        .iter()
+        .zip(&frf.std_err)
+        // `std_err` is the complex standard error; real and imaginary parts each carry
+        // σ/√2, so that χ² ≈ dof for a right model and a right noise estimate.
+        .map(|(g, s)| {
+            1.0 / (s * std::f64::consts::FRAC_1_SQRT_2)
+                .max(options.noise_floor_rel * g.norm())
+                .max(1e-300)
+        })
+        .collect();
+    let mut problem = Problem {
+        frf,
+        weight,
+        n_modes,
+        scratch: vec![Complex64::new(0.0, 0.0); lines],
+    };
+
+    let (starts, profile) = match &options.initial {
+        Some(init) => {
+            if init.modes.len() != n_modes {
+                return Err(Error::Inconsistent {
+                    what: format!(
+                        "initial model has {} modes but n_modes = {n_modes}",
+                        init.modes.len()
+                    ),
+                });
+            }
+            init.validate()?;
+            (vec![init.clone()], Vec::new())
+        }
+        None => initial_candidates(&mut problem, options)?,
+    };
+
+    let mut fd = vec![1e-6; p];
+    fd[1] = 1e-7;
+    let fd = DVector::from_vec(fd);
+    let mut best: Option<(lm::LmReport, PlantModel)> = None;
+    let mut first_error = None;
+    for start in &starts {
+        let x0 = pack(start);
+        match lm::minimize(
+            |x, r| problem.residual(x, r),
+            x0,
+            2 * lines,
+            &fd,
+            &options.lm,
+        ) {
+            Ok(rep) => {
+                let mut m = unpack(&rep.x, n_modes);
+                sort_modes(&mut m);
+                if m.validate().is_err() {
+                    first_error.get_or_insert(Error::NotConverged {
+                        iterations: rep.iterations,
+                        cost: rep.cost,
+                        reason: format!("converged to a model outside the paper's form: {m:?}"),
+                    });
+                    continue;
+                }
+                if best.as_ref().is_none_or(|(b, _)| rep.cost < b.cost) {
+                    best = Some((rep, m));
+                }
+            }
+            Err(e) => {
+                first_error.get_or_insert(e);
+            }
+        }
+    }
+    let Some((rep, model)) = best else {
+        return Err(first_error.unwrap_or(Error::NotConverged {
+            iterations: 0,
+            cost: f64::NAN,
+            reason: "no start point".into(),
+        }));
+    };
+    // Re-evaluate at the sorted model so the Jacobian's layout matches the returned model.
+    let x_opt = pack(&model);
+    let jac = if x_opt == rep.x {
+        rep.jacobian.clone()
+    } else {
+        jacobian_at(&mut problem, &x_opt, &fd)?
+    };
+    let chi2 = rep.cost;
+    let dof = 2 * lines - p;
+    let s2 = chi2 / dof as f64;
+    let std_err = std_errors(&model, &jac, s2);
+    problem
+        .scratch
+        .iter_mut()
+        .for_each(|z| *z = Complex64::new(0.0, 0.0));
+    model::response_into(&model, &frf.freq_rad_s, frf.dt_s, &mut problem.scratch);
+    let rel: Vec<f64> = problem
+        .scratch
+        .iter()
+        .zip(&frf.response)
+        .map(|(m, g)| (m - g).norm() / g.norm().max(1e-300))
+        .collect();
+    let quality = FitQuality {
+        chi2,
+        dof,
+        reduced_chi2: s2,
+        rms_rel_error: (rel.iter().map(|e| e * e).sum::<f64>() / lines as f64).sqrt(),
+        max_rel_error: rel.iter().copied().fold(0.0, f64::max),
+        iterations: rep.iterations,
+    };
+    Ok(Identified {
+        model,
+        std_err,
+        quality,
+        delay_profile: profile,
+        sampled: frf.dt_s.is_some(),
+    })
+}
+
+fn jacobian_at(
+    problem: &mut Problem<'_>,
+    x: &DVector<f64>,
+    fd: &DVector<f64>,
+) -> Result<DMatrix<f64>> {
+    let m = 2 * problem.frf.len();
+    let mut jac = DMatrix::zeros(m, x.len());
+    let mut rp = DVector::zeros(m);
+    let mut rm = DVector::zeros(m);
+    let mut xp = x.clone();
+    for j in 0..x.len() {
+        xp[j] = x[j] + fd[j];
+        let a = problem.residual(&xp, &mut rp);
+        xp[j] = x[j] - fd[j];
+        let b = problem.residual(&xp, &mut rm);
+        xp[j] = x[j];
+        if !(a && b) {
+            return Err(Error::Singular {
+                what: "Jacobian at the optimum cannot be evaluated".into(),
+            });
+        }
+        jac.set_column(j, &((&rp - &rm) / (2.0 * fd[j])));
+    }
+    Ok(jac)
+}
+
+/// Modes in increasing frequency (LM may swap two modes' roles).
+fn sort_modes(m: &mut PlantModel) {
+    m.modes
+        .sort_by(|a, b| a.resonance_rad_s.total_cmp(&b.resonance_rad_s));
+}
+
+fn std_errors(m: &PlantModel, jac: &DMatrix<f64>, s2: f64) -> StdErrors {
+    let p = jac.ncols();
+    let jtj = jac.transpose() * jac;
+    let diag: Vec<f64> = match jtj.clone().cholesky() {
+        Some(ch) => {
+            let inv = ch.inverse();
+            (0..p).map(|i| (inv[(i, i)] * s2).max(0.0).sqrt()).collect()
+        }
+        None => vec![f64::INFINITY; p],
+    };
+    let zeta = |z: f64, s: f64| z * (1.0 - z) * s;
+    StdErrors {
+        gain: m.gain * diag[0],
+        delay_s: diag[1],
+        motor: PolePair {
+            freq_rad_s: m.motor.freq_rad_s * diag[2],
+            damping: zeta(m.motor.damping, diag[3]),
+        },
+        modes: m
+            .modes
+            .iter()
+            .enumerate()
+            .map(|(k, f)| {
+                let o = N_BASE + 4 * k;
+                FlexMode {
+                    antiresonance_rad_s: f.antiresonance_rad_s * diag[o],
+                    antiresonance_damping: zeta(f.antiresonance_damping, diag[o + 1]),
+                    resonance_rad_s: f.resonance_rad_s * diag[o + 2],
+                    resonance_damping: zeta(f.resonance_damping, diag[o + 3]),
+                }
+            })
+            .collect(),
+    }
+}
+
+/// Start points for LM and the delay profile `(Td, cost)`.
+type Starts = (Vec<PlantModel>, Vec<(f64, f64)>);
+
+/// K₀, Td₀, the delay profile and the start points for LM.
+fn initial_candidates(problem: &mut Problem<'_>, options: &FitOptions) -> Result<Starts> {
+    let frf = problem.frf;
+    let lines = frf.len();
+    // K₀: |jω G| at the lowest lines, where R0 ≈ 1.
+    let low = (lines / 20).clamp(1, 5);
+    let mut k_low: Vec<f64> = (0..low)
+        .map(|i| frf.freq_rad_s[i] * frf.response[i].norm())
+        .collect();
+    k_low.sort_by(f64::total_cmp);
+    let k0 = k_low[k_low.len() / 2];
+    if !(k0.is_finite() && k0 > 0.0) {
+        return Err(Error::ZeroExcitation {
+            what: "the response is zero at the lowest lines".into(),
+        });
+    }
+    // Td₀: least-squares slope through the origin of the unwrapped phase of jω·G, over the
+    // low lines where |R0| is still within 10 % of one.
+    let mut phase = Vec::new();
+    let mut prev = 0.0;
+    for i in 0..lines {
+        let d = Complex64::new(0.0, frf.freq_rad_s[i]) * frf.response[i];
+        if i >= 3 && ((d.norm() / k0) - 1.0).abs() > 0.1 {
+            break;
+        }
+        let mut a = d.arg();
+        while a - prev > std::f64::consts::PI {
+            a -= 2.0 * std::f64::consts::PI;
+        }
+        while a - prev < -std::f64::consts::PI {
+            a += 2.0 * std::f64::consts::PI;
+        }
+        prev = a;
+        phase.push((frf.freq_rad_s[i], a));
+    }
+    let num: f64 = phase.iter().map(|(w, a)| w * a).sum();
+    let den: f64 = phase.iter().map(|(w, _)| w * w).sum();
+    let td0 = (-num / den).max(0.0);
+
+    // Sampled data look like P0 · e^{+jωT/2} (hold: −T/2, end-of-step sample: +T), so the
+    // linear stage's delay is Td − T/2.
+    let half_sample = frf.dt_s.map_or(0.0, |dt| -dt / 2.0);
+    let hw = options.delay_search_half_width_s;
+    let npts = options.delay_grid_points.max(1);
+    let lo = (td0 - hw).max(0.0);
+    let hi = td0 + hw;
+    let mut profile = Vec::with_capacity(npts);
+    let mut cands: Vec<(f64, PlantModel)> = Vec::with_capacity(npts);
+    for j in 0..npts {
+        let td = if npts == 1 {
+            td0
+        } else {
+            lo + (hi - lo) * j as f64 / (npts - 1) as f64
+        };
+        let cand = sk_candidate(problem, td, k0, options.n_modes).map(|mut m| {
+            m.delay_s = (td - half_sample).max(0.0);
+            m
+        });
+        let cost = cand.as_ref().map_or(f64::INFINITY, |m| problem.cost(m));
+        profile.push((td - half_sample, cost));
+        if let Some(m) = cand {
+            cands.push((cost, m));
+        }
+    }
+    // Local minima of the profile, best first; then the rest by cost.
+    let mut order: Vec<usize> = (0..profile.len())
+        .filter(|&j| {
+            let c = profile[j].1;
+            c.is_finite()
+                && (j == 0 || profile[j - 1].1 >= c)
+                && (j + 1 == profile.len() || profile[j + 1].1 >= c)
+        })
+        .collect();
+    order.sort_by(|&a, &b| profile[a].1.total_cmp(&profile[b].1));
+    let mut starts = Vec::new();
+    for j in order {
+        if starts.len() >= options.starts.max(1) {
+            break;
+        }
+        // `cands` holds only the finite candidates; find the one at this delay.
+        let td = profile[j].0.max(0.0);
+        if let Some((_, m)) = cands.iter().find(|(_, m)| m.delay_s == td) {
+            starts.push(m.clone());
+        }
+    }
+    if starts.is_empty() {
+        // The linear stage failed everywhere: start from a generic shape.
+        starts.push(generic_start(
+            frf,
+            k0,
+            (td0 - half_sample).max(0.0),
+            options.n_modes,
+        ));
+    }
+    Ok((starts, profile))
+}
+
+/// A start point without the linear stage: modes spread over the upper band.
+fn generic_start(frf: &Frf, k0: f64, td: f64, n_modes: usize) -> PlantModel {
+    let w_hi = frf.freq_rad_s.last().copied().unwrap_or(100.0);
+    let w0 = w_hi / 4.0;
+    PlantModel {
+        gain: k0,
+        delay_s: td,
+        motor: PolePair {
+            freq_rad_s: w0,
+            damping: 0.3,
+        },
+        modes: (0..n_modes)
+            .map(|k| {
+                let w = w0 * 1.5f64.powi(k as i32 + 1);
+                FlexMode {
+                    antiresonance_rad_s: w * 0.9,
+                    antiresonance_damping: 0.1,
+                    resonance_rad_s: w,
+                    resonance_damping: 0.1,
+                }
+            })
+            .collect(),
+    }
+}
+
+/// Sanathanan–Koerner fit of `jω·G·e^{jωTd} ≈ B/A` and its conversion to a model.
+fn sk_candidate(problem: &Problem<'_>, td: f64, k0: f64, n_modes: usize) -> Option<PlantModel> {
+    let frf = problem.frf;
+    let lines = frf.len();
+    let na = 2 * n_modes + 2;
+    let nb = 2 * n_modes;
+    let nu = na + nb + 1;
+    let w_s = frf.freq_rad_s.last().copied()?;
+    let s: Vec<Complex64> = frf
+        .freq_rad_s
+        .iter()
+        .map(|w| Complex64::new(0.0, w / w_s))
+        .collect();
+    let d: Vec<Complex64> = frf
+        .freq_rad_s
+        .iter()
+        .zip(&frf.response)
+        .map(|(w, g)| Complex64::new(0.0, *w) * g * Complex64::from_polar(1.0, w * td))
+        .collect();
+    let wd: Vec<f64> = frf
+        .freq_rad_s
+        .iter()
+        .zip(&problem.weight)
+        .map(|(w, q)| q / w)
+        .collect();
+    let mut a_prev = vec![Complex64::new(1.0, 0.0); lines];
+    let mut coeffs = None;
+    for _ in 0..6 {
+        let mut mat = DMatrix::zeros(2 * lines, nu);
+        let mut rhs = DVector::zeros(2 * lines);
+        for i in 0..lines {
+            let c = wd[i] / a_prev[i];
+            let mut pw = Complex64::new(1.0, 0.0);
+            let mut powers = Vec::with_capacity(na + 1);
+            for _ in 0..=na {
+                powers.push(pw);
+                pw *= s[i];
+            }
+            for k in 0..=nb {
+                let v = c * powers[k];
+                mat[(2 * i, k)] = v.re;
+                mat[(2 * i + 1, k)] = v.im;
+            }
+            for k in 0..na {
+                let v = -c * d[i] * powers[k];
+                mat[(2 * i, nb + 1 + k)] = v.re;
+                mat[(2 * i + 1, nb + 1 + k)] = v.im;
+            }
+            let v = c * d[i] * powers[na];
+            rhs[2 * i] = v.re;
+            rhs[2 * i + 1] = v.im;
+        }
+        // Column scaling for conditioning.
+        let norms: Vec<f64> = (0..nu).map(|j| mat.column(j).norm().max(1e-300)).collect();
+        for (j, nj) in norms.iter().enumerate() {
+            mat.column_mut(j).scale_mut(1.0 / nj);
+        }
+        let sol = mat.svd(true, true).solve(&rhs, 1e-13).ok()?;
+        let theta: Vec<f64> = sol.iter().zip(&norms).map(|(v, n)| v / n).collect();
+        let b = Poly::new(theta[..=nb].to_vec());
+        let mut a_c = theta[nb + 1..].to_vec();
+        a_c.push(1.0);
+        let a = Poly::new(a_c);
+        for i in 0..lines {
+            a_prev[i] = a.eval(s[i]);
+            if a_prev[i].norm() == 0.0 {
+                return None;
+            }
+        }
+        coeffs = Some((b, a));
+    }
+    let (b, a) = coeffs?;
+    let poles = a.roots().ok()?;
+    let zeros = if nb > 0 { b.roots().ok()? } else { Vec::new() };
+    let mut pole_pairs = pairs(&poles, w_s)?;
+    let mut zero_pairs = pairs(&zeros, w_s)?;
+    if pole_pairs.len() != n_modes + 1 || zero_pairs.len() != n_modes {
+        return None;
+    }
+    pole_pairs.sort_by(|x, y| x.0.total_cmp(&y.0));
+    zero_pairs.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let a0 = a.coeffs()[0];
+    let b0 = b.coeffs()[0];
+    let k = if a0 != 0.0 && b0 / a0 > 0.0 {
+        b0 / a0
+    } else {
+        k0
+    };
+    let k = if (k / k0).ln().abs() < 1.0 { k } else { k0 };
+    Some(PlantModel {
+        gain: k,
+        delay_s: td,
+        motor: PolePair {
+            freq_rad_s: pole_pairs[0].0,
+            damping: pole_pairs[0].1,
+        },
+        modes: (0..n_modes)
+            .map(|m| FlexMode {
+                antiresonance_rad_s: zero_pairs[m].0,
+                antiresonance_damping: zero_pairs[m].1,
+                resonance_rad_s: pole_pairs[m + 1].0,
+                resonance_damping: pole_pairs[m + 1].1,
+            })
+            .collect(),
+    })
+}
+
+/// Groups the roots of a real polynomial into second-order factors `(ω, ζ)`, with ζ clamped
+/// to `[1e-3, 0.95]` (unstable or over-damped factors become admissible start values).
+fn pairs(roots: &[Complex64], scale: f64) -> Option<Vec<(f64, f64)>> {
+    let mut out = Vec::new();
+    let mut reals = Vec::new();
+    for r in roots {
+        let r = r * scale;
+        if r.im > 1e-9 * r.norm() {
+            let w = r.norm();
+            out.push((w, (-r.re / w).clamp(1e-3, 0.95)));
+        } else if r.im.abs() <= 1e-9 * r.norm() {
+            reals.push(r.re);
+        }
+    }
+    reals.sort_by(f64::total_cmp);
+    for c in reals.chunks(2) {
+        if c.len() < 2 {
+            return None;
+        }
+        let w = (c[0] * c[1]).abs().sqrt();
+        if w.is_nan() || w <= 0.0 {
+            return None;
+        }
+        out.push((w, (-(c[0] + c[1]) / (2.0 * w)).clamp(1e-3, 0.95)));
+    }
+    if out.iter().all(|(w, z)| w.is_finite() && z.is_finite()) {
+        Some(out)
+    } else {
+        None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn packing_round_trips() {
+        let m = PlantModel::paper();
+        let back = unpack(&pack(&m), 1);
+        assert!((back.gain - m.gain).abs() < 1e-12);
+        assert!((back.modes[0].resonance_damping - 0.06).abs() < 1e-12);
+        assert!((back.motor.freq_rad_s - 95.0).abs() < 1e-10);
+    }
+
+    #[test]
+    fn pairs_of_complex_and_real_roots() {
+        let p = Poly::second_order(10.0, 0.2);
+        let r = p.roots().expect("roots");
+        let pr = pairs(&r, 1.0).expect("pairs");
+        assert_eq!(pr.len(), 1);
+        assert!((pr[0].0 - 10.0).abs() < 1e-9 && (pr[0].1 - 0.2).abs() < 1e-9);
+        let real = [Complex64::new(-1.0, 0.0), Complex64::new(-4.0, 0.0)];
+        let pr = pairs(&real, 1.0).expect("pairs");
+        assert!((pr[0].0 - 2.0).abs() < 1e-12 && (pr[0].1 - 0.95).abs() < 1e-12);
+    }
+}
