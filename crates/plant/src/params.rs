@@ -1,0 +1,519 @@
+//! Parameters of the plant, in SI units, with documented defaults.
+//!
+//! ```text
+//! PlantParams
+//!  ├─ arm:    ArmParams     hub + n segments (physical), or from targets:
+//!  │                         ArmParams::from_one_segment_targets(K, ω̃, ω, ζ)
+//!  │                         ArmParams::from_beam_targets(J_total, ω1, ζ1, n)
+//!  ├─ motor:  MotorParams   drive pole pair (ω0, ζ0), optional torque limit
+//!  ├─ delay:  DelayParams   input (command → motor) and output (sensor → controller) delays
+//!  ├─ sensor: SensorParams  seeded Gaussian noise, quantisation
+//!  └─ sim:    SimParams     sample time dt, rapier substeps
+//! ```
+//! [`PlantParams::validate`] checks everything and names the first offending field.
+//! The default is the paper-sized arm: `K = 20`, `ω̃1 = 115`, `ω1 = 125`, `ζ1 = 0.06`,
+//! motor `ω0 = 95`, `ζ0 = 0.15`, `Td = 0.1 + 0.1 s`, `dt = 1 ms`, 4 substeps.
+
+use crate::error::{Error, Result, check_non_negative, check_positive};
+use crate::linear;
+
+/// One rigid segment of the chain and the compliant joint at its proximal end.
+///
+/// The segment's frame has its origin at that joint and its x axis along the segment.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SegmentParams {
+    /// Mass (kg), > 0.
+    pub mass_kg: f64,
+    /// Length (m) from the proximal joint to the distal joint (the next segment's joint), > 0.
+    pub length_m: f64,
+    /// Distance of the centre of mass from the proximal joint along the segment (m),
+    /// in `[0, length_m]`.
+    pub com_m: f64,
+    /// Moment of inertia about the centre of mass, about the joint axis z (kg·m²), > 0.
+    pub inertia_kg_m2: f64,
+    /// Stiffness of the proximal joint (N·m/rad), > 0.
+    pub joint_stiffness_nm_per_rad: f64,
+    /// Viscous damping of the proximal joint (N·m·s/rad), ≥ 0.
+    pub joint_damping_nms_per_rad: f64,
+}
+
+impl SegmentParams {
+    /// A uniform slender rod: centre of mass at `length/2`, inertia `m L²/12`.
+    #[must_use]
+    pub fn uniform_rod(
+        mass_kg: f64,
+        length_m: f64,
+        joint_stiffness_nm_per_rad: f64,
+        joint_damping_nms_per_rad: f64,
+    ) -> Self {
+        Self {
+            mass_kg,
+            length_m,
+            com_m: 0.5 * length_m,
+            inertia_kg_m2: mass_kg * length_m * length_m / 12.0,
+            joint_stiffness_nm_per_rad,
+            joint_damping_nms_per_rad,
+        }
+    }
+
+    /// Inertia about the proximal joint, `I + m c²` (kg·m²).
+    #[must_use]
+    pub fn inertia_about_joint_kg_m2(&self) -> f64 {
+        self.inertia_kg_m2 + self.mass_kg * self.com_m * self.com_m
+    }
+}
+
+/// The arm: a hub on a revolute joint to the ground driving `n ≥ 1` segments chained by
+/// compliant revolute joints. Planar motion about z; gravity is off.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArmParams {
+    /// Hub moment of inertia about its axis (kg·m²), > 0. Default: paper arm, 0.042320.
+    pub hub_inertia_kg_m2: f64,
+    /// Distance from the hub axis to the first segment's joint (m), ≥ 0. Default 0.
+    pub hub_radius_m: f64,
+    /// Viscous friction of the hub bearing (N·m·s/rad), ≥ 0. Default 0 (a pure integrator).
+    pub hub_friction_nms_per_rad: f64,
+    /// The segments, from the hub outwards (at least one).
+    pub segments: Vec<SegmentParams>,
+}
+
+/// Targets for a hub and one segment (a uniform rod): the paper's `K`, `ω̃1`, `ω1`, `ζ1`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OneSegmentTargets {
+    /// Integrator gain K = 1/(J_hub + J_link) (rad/s² per N·m), > 0.
+    pub gain: f64,
+    /// Anti-resonance ω̃ (rad/s), `0 < ω̃ < ω`.
+    pub antiresonance_rad_s: f64,
+    /// Resonance ω (rad/s).
+    pub resonance_rad_s: f64,
+    /// Resonance damping ζ, in `[0, 1)`. The anti-resonance damping follows as
+    /// `ζ̃ = ζ·ω̃/ω` (one joint damper fixes both).
+    pub resonance_damping: f64,
+    /// Length of the segment (m), > 0. Only the pose (visualisation) depends on it.
+    pub length_m: f64,
+}
+
+impl OneSegmentTargets {
+    /// The paper-sized arm: K = 20, ω̃ = 115, ω = 125, ζ = 0.06, length 0.5 m.
+    #[must_use]
+    pub fn paper() -> Self {
+        Self {
+            gain: 20.0,
+            antiresonance_rad_s: 115.0,
+            resonance_rad_s: 125.0,
+            resonance_damping: 0.06,
+            length_m: 0.5,
+        }
+    }
+
+    /// The anti-resonance damping that one joint damper produces, `ζ̃ = ζ ω̃/ω`.
+    #[must_use]
+    pub fn antiresonance_damping(&self) -> f64 {
+        self.resonance_damping * self.antiresonance_rad_s / self.resonance_rad_s
+    }
+}
+
+/// Targets for a uniform beam on a hub, discretised into `segments` equal rigid segments
+/// with equal joint stiffness and stiffness-proportional joint damping.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BeamTargets {
+    /// Total inertia about the hub axis, hub + beam (kg·m²), > 0 (K = 1/total).
+    pub total_inertia_kg_m2: f64,
+    /// Fraction of the total inertia in the hub, in (0, 1).
+    pub hub_fraction: f64,
+    /// First resonance of the free chain (rad/s), > 0.
+    pub first_resonance_rad_s: f64,
+    /// Damping of the first resonance, in `[0, 1)`. Joint damping `c = β k` with
+    /// `β = 2ζ1/ω1`, so every mode `i` (free or clamped) has `ζ = β ωᵢ / 2`.
+    pub first_resonance_damping: f64,
+    /// Beam length (m), > 0.
+    pub length_m: f64,
+    /// Number of segments, ≥ 1.
+    pub segments: usize,
+}
+
+impl BeamTargets {
+    /// The paper-sized arm as a beam: J = 0.05 (K = 20), hub fraction (115/125)², ω1 = 125,
+    /// ζ1 = 0.06, length 0.5 m, in `segments` segments.
+    #[must_use]
+    pub fn paper_sized(segments: usize) -> Self {
+        Self {
+            total_inertia_kg_m2: 0.05,
+            hub_fraction: (115.0f64 / 125.0).powi(2),
+            first_resonance_rad_s: 125.0,
+            first_resonance_damping: 0.06,
+            length_m: 0.5,
+            segments,
+        }
+    }
+}
+
+impl Default for ArmParams {
+    /// The paper-sized arm, [`OneSegmentTargets::paper`].
+    fn default() -> Self {
+        one_segment(&OneSegmentTargets::paper())
+    }
+}
+
+fn one_segment(t: &OneSegmentTargets) -> ArmParams {
+    let total = 1.0 / t.gain;
+    let ratio = (t.resonance_rad_s / t.antiresonance_rad_s).powi(2) - 1.0;
+    let hub = total / (1.0 + ratio);
+    let link = hub * ratio;
+    let k = link * t.antiresonance_rad_s * t.antiresonance_rad_s;
+    let j_eff = hub * link / total;
+    let c = 2.0 * t.resonance_damping * t.resonance_rad_s * j_eff;
+    // Uniform rod: inertia about the joint m L²/3.
+    let mass = 3.0 * link / (t.length_m * t.length_m);
+    ArmParams {
+        hub_inertia_kg_m2: hub,
+        hub_radius_m: 0.0,
+        hub_friction_nms_per_rad: 0.0,
+        segments: vec![SegmentParams::uniform_rod(mass, t.length_m, k, c)],
+    }
+}
+
+fn check_damping_target(name: &str, value: f64) -> Result<()> {
+    if value.is_finite() && (0.0..1.0).contains(&value) {
+        Ok(())
+    } else {
+        Err(Error::invalid(name, value, "in [0, 1)"))
+    }
+}
+
+impl ArmParams {
+    /// The physical parameters of a hub + one uniform rod that give the targets exactly:
+    /// `J_h + J_l = 1/K`, `J_l/J_h = (ω/ω̃)² − 1`, `k = J_l ω̃²`, `c = 2ζω J_h J_l/(J_h + J_l)`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for `K ≤ 0`, `ω̃ ≤ 0`, `ω̃ ≥ ω` (not physical: a collocated
+    /// anti-resonance lies below its resonance), `ζ ∉ [0, 1)`, or a non-positive length.
+    pub fn from_one_segment_targets(t: &OneSegmentTargets) -> Result<Self> {
+        check_positive("targets.gain", t.gain)?;
+        check_positive("targets.antiresonance_rad_s", t.antiresonance_rad_s)?;
+        if !(t.resonance_rad_s.is_finite() && t.resonance_rad_s > t.antiresonance_rad_s) {
+            return Err(Error::invalid(
+                "targets.resonance_rad_s",
+                t.resonance_rad_s,
+                format!(
+                    "> targets.antiresonance_rad_s = {} (the anti-resonance of a hub-driven arm lies below its resonance)",
+                    t.antiresonance_rad_s
+                ),
+            ));
+        }
+        check_damping_target("targets.resonance_damping", t.resonance_damping)?;
+        check_positive("targets.length_m", t.length_m)?;
+        let arm = one_segment(t);
+        arm.validate()?;
+        Ok(arm)
+    }
+
+    /// A uniform beam on a hub, discretised into `n` equal segments (uniform rods of length
+    /// `L/n`, mass `m/n`) with equal joint stiffness, scaled so that the first free
+    /// resonance is `ω1`, and joint damping `c = (2ζ1/ω1) k` (stiffness-proportional, so the
+    /// damping ratio of every mode is `ζ1 ωᵢ/ω1`).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for a non-positive inertia, frequency or length, a hub
+    /// fraction outside (0, 1), a damping outside [0, 1) or zero segments.
+    pub fn from_beam_targets(t: &BeamTargets) -> Result<Self> {
+        check_positive("targets.total_inertia_kg_m2", t.total_inertia_kg_m2)?;
+        if !(t.hub_fraction.is_finite() && t.hub_fraction > 0.0 && t.hub_fraction < 1.0) {
+            return Err(Error::invalid(
+                "targets.hub_fraction",
+                t.hub_fraction,
+                "in (0, 1)",
+            ));
+        }
+        check_positive("targets.first_resonance_rad_s", t.first_resonance_rad_s)?;
+        check_damping_target("targets.first_resonance_damping", t.first_resonance_damping)?;
+        check_positive("targets.length_m", t.length_m)?;
+        if t.segments == 0 {
+            return Err(Error::invalid("targets.segments", 0.0, ">= 1"));
+        }
+        let n = t.segments as f64;
+        let hub = t.hub_fraction * t.total_inertia_kg_m2;
+        // A uniform beam has inertia m L²/3 about its root; so do n equal uniform rods.
+        let beam_mass = 3.0 * (t.total_inertia_kg_m2 - hub) / (t.length_m * t.length_m);
+        let seg_len = t.length_m / n;
+        let unit = ArmParams {
+            hub_inertia_kg_m2: hub,
+            hub_radius_m: 0.0,
+            hub_friction_nms_per_rad: 0.0,
+            segments: vec![
+                SegmentParams::uniform_rod(beam_mass / n, seg_len, 1.0, 0.0);
+                t.segments
+            ],
+        };
+        let w_unit = linear::free_undamped_frequencies(&unit)?
+            .first()
+            .copied()
+            .ok_or_else(|| Error::NotRepresentable {
+                what: "the chain has no flexible mode".into(),
+            })?;
+        let k = (t.first_resonance_rad_s / w_unit).powi(2);
+        let c = 2.0 * t.first_resonance_damping / t.first_resonance_rad_s * k;
+        let mut arm = unit;
+        for s in &mut arm.segments {
+            s.joint_stiffness_nm_per_rad = k;
+            s.joint_damping_nms_per_rad = c;
+        }
+        arm.validate()?;
+        Ok(arm)
+    }
+
+    /// Total inertia about the hub axis in the straight configuration (kg·m²).
+    #[must_use]
+    pub fn total_inertia_kg_m2(&self) -> f64 {
+        linear::chain_matrices(self).mass[(0, 0)]
+    }
+
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming the first offending field and its allowed range.
+    pub fn validate(&self) -> Result<()> {
+        check_positive("arm.hub_inertia_kg_m2", self.hub_inertia_kg_m2)?;
+        check_non_negative("arm.hub_radius_m", self.hub_radius_m)?;
+        check_non_negative(
+            "arm.hub_friction_nms_per_rad",
+            self.hub_friction_nms_per_rad,
+        )?;
+        if self.segments.is_empty() {
+            return Err(Error::invalid("arm.segments (count)", 0.0, ">= 1"));
+        }
+        for (i, s) in self.segments.iter().enumerate() {
+            let name = |f: &str| format!("arm.segments[{i}].{f}");
+            check_positive(&name("mass_kg"), s.mass_kg)?;
+            check_positive(&name("length_m"), s.length_m)?;
+            if !(s.com_m.is_finite() && s.com_m >= 0.0 && s.com_m <= s.length_m) {
+                return Err(Error::invalid(
+                    name("com_m"),
+                    s.com_m,
+                    format!("in [0, length_m = {}]", s.length_m),
+                ));
+            }
+            check_positive(&name("inertia_kg_m2"), s.inertia_kg_m2)?;
+            check_positive(
+                &name("joint_stiffness_nm_per_rad"),
+                s.joint_stiffness_nm_per_rad,
+            )?;
+            check_non_negative(
+                &name("joint_damping_nms_per_rad"),
+                s.joint_damping_nms_per_rad,
+            )?;
+        }
+        Ok(())
+    }
+}
+
+/// The drive: torque command → applied torque through `ω0² / (s² + 2ζ0ω0 s + ω0²)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MotorParams {
+    /// Natural frequency ω0 (rad/s), > 0. Default 95 (the paper's first pole pair).
+    pub freq_rad_s: f64,
+    /// Damping ratio ζ0, > 0. Default 0.15.
+    pub damping: f64,
+    /// Optional limit (N·m) on the command entering the drive (the drive's torque-reference
+    /// limit; the command is clamped to `±limit` before the drive dynamics, so with ζ0 < 1 the
+    /// applied torque can overshoot it transiently). Default `None`.
+    pub torque_limit_nm: Option<f64>,
+}
+
+impl Default for MotorParams {
+    fn default() -> Self {
+        Self {
+            freq_rad_s: 95.0,
+            damping: 0.15,
+            torque_limit_nm: None,
+        }
+    }
+}
+
+impl MotorParams {
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming the offending field.
+    pub fn validate(&self) -> Result<()> {
+        check_positive("motor.freq_rad_s", self.freq_rad_s)?;
+        check_positive("motor.damping", self.damping)?;
+        if let Some(l) = self.torque_limit_nm {
+            check_positive("motor.torque_limit_nm", l)?;
+        }
+        Ok(())
+    }
+}
+
+/// The transport-delay line: whole numbers of samples only (a fractional delay is rejected).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DelayParams {
+    /// Delay from the torque command to the motor input (s). Default 0.1.
+    pub input_delay_s: f64,
+    /// Delay from the sensor to the controller (s). Default 0.1.
+    pub output_delay_s: f64,
+}
+
+impl Default for DelayParams {
+    fn default() -> Self {
+        Self {
+            input_delay_s: 0.1,
+            output_delay_s: 0.1,
+        }
+    }
+}
+
+impl DelayParams {
+    /// No delay at all.
+    #[must_use]
+    pub fn none() -> Self {
+        Self {
+            input_delay_s: 0.0,
+            output_delay_s: 0.0,
+        }
+    }
+
+    /// Total delay `input + output` (s), the `Td` of the plant model.
+    #[must_use]
+    pub fn total_s(&self) -> f64 {
+        self.input_delay_s + self.output_delay_s
+    }
+
+    /// The delays in samples of `dt_s` (input, output).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for a negative delay, a non-zero delay shorter than one
+    /// sample, or a delay that is not a whole number of samples.
+    pub fn samples(&self, dt_s: f64) -> Result<(usize, usize)> {
+        Ok((
+            delay_samples("delay.input_delay_s", self.input_delay_s, dt_s)?,
+            delay_samples("delay.output_delay_s", self.output_delay_s, dt_s)?,
+        ))
+    }
+}
+
+fn delay_samples(name: &str, delay_s: f64, dt_s: f64) -> Result<usize> {
+    check_non_negative(name, delay_s)?;
+    if delay_s == 0.0 {
+        return Ok(0);
+    }
+    if delay_s < dt_s * (1.0 - 1e-9) {
+        return Err(Error::invalid(
+            name,
+            delay_s,
+            format!("0 or >= one sample (dt_s = {dt_s})"),
+        ));
+    }
+    let n = (delay_s / dt_s).round();
+    if ((delay_s / dt_s) - n).abs() > 1e-6 || n > 1e9 {
+        return Err(Error::invalid(
+            name,
+            delay_s,
+            format!(
+                "a whole number of samples of dt_s = {dt_s} (nearest: {} s)",
+                n * dt_s
+            ),
+        ));
+    }
+    // n is a positive integer below 1e9 here.
+    Ok(n as usize)
+}
+
+/// The hub-rate sensor.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensorParams {
+    /// Standard deviation of additive white Gaussian noise (rad/s), ≥ 0. Default 0.
+    pub noise_std_rad_s: f64,
+    /// Quantisation step (rad/s), ≥ 0; 0 = none. Default 0.
+    pub quantum_rad_s: f64,
+    /// Seed of the noise generator. Default 0.
+    pub seed: u64,
+}
+
+impl Default for SensorParams {
+    fn default() -> Self {
+        Self {
+            noise_std_rad_s: 0.0,
+            quantum_rad_s: 0.0,
+            seed: 0,
+        }
+    }
+}
+
+impl SensorParams {
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming the offending field.
+    pub fn validate(&self) -> Result<()> {
+        check_non_negative("sensor.noise_std_rad_s", self.noise_std_rad_s)?;
+        check_non_negative("sensor.quantum_rad_s", self.quantum_rad_s)
+    }
+}
+
+/// Time stepping.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimParams {
+    /// Sample time of [`crate::Plant::step`] (s), > 0. Default 0.001.
+    pub dt_s: f64,
+    /// rapier substeps (solver iterations) per sample, ≥ 1. Default 4.
+    pub substeps: usize,
+}
+
+impl Default for SimParams {
+    fn default() -> Self {
+        Self {
+            dt_s: 1e-3,
+            substeps: 4,
+        }
+    }
+}
+
+impl SimParams {
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming the offending field.
+    pub fn validate(&self) -> Result<()> {
+        check_positive("sim.dt_s", self.dt_s)?;
+        if self.substeps == 0 {
+            return Err(Error::invalid("sim.substeps", 0.0, ">= 1"));
+        }
+        Ok(())
+    }
+
+    /// The substep `h = dt / substeps` (s).
+    #[must_use]
+    pub fn substep_s(&self) -> f64 {
+        self.dt_s / self.substeps as f64
+    }
+}
+
+/// Everything that defines a plant.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PlantParams {
+    /// The arm.
+    pub arm: ArmParams,
+    /// The drive.
+    pub motor: MotorParams,
+    /// The delay line.
+    pub delay: DelayParams,
+    /// The sensor.
+    pub sensor: SensorParams,
+    /// Time stepping.
+    pub sim: SimParams,
+}
+
+impl PlantParams {
+    /// Checks every part.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming the first offending field and its allowed range.
+    pub fn validate(&self) -> Result<()> {
+        self.sim.validate()?;
+        self.arm.validate()?;
+        self.motor.validate()?;
+        self.delay.samples(self.sim.dt_s)?;
+        self.sensor.validate()
+    }
+}
