@@ -47,14 +47,80 @@ pub fn series(first: &StateSpace, second: &StateSpace) -> StateSpace {
     }
 }
 
-/// The series realisation of a product of proper factors (applied left to right).
+/// A scaled realisation of a proper section whose denominator has degree ≤ 2 (higher
+/// degrees fall back to [`StateSpace::realise`]).
+///
+/// With the monic denominator `s² + a1 s + a0` and `σ = √|a0|` (or `max(|a1|, 1)` when
+/// `a0 = 0`), the section is realised as `A = [[0, σ], [−a0/σ, −a1]]`, `B = [0, σ]ᵀ`,
+/// so that every entry scales with the section's own frequency (the controllable
+/// canonical form has entries of order `a0`, which ruins the matrix exponential of a
+/// series of fast sections). First order: `A = [p]`, `B = [max(|p|, 1)]`.
+///
+/// # Errors
+/// [`Error::Improper`] when the section is improper.
+pub fn realise_section(tf: &Tf) -> Result<StateSpace> {
+    if !tf.is_proper() {
+        return Err(Error::Improper {
+            what: "section realisation".into(),
+            num_degree: tf.num.degree(),
+            den_degree: tf.den.degree(),
+        });
+    }
+    let tf = tf.normalised()?;
+    let n = tf.den.degree();
+    if n > 2 {
+        return StateSpace::realise(&tf);
+    }
+    let den = tf.den.coeffs();
+    let mut num = tf.num.coeffs().to_vec();
+    num.resize(n + 1, 0.0);
+    let d = num[n];
+    // Strictly proper remainder β(s) = num − d·den (degree < n).
+    let beta: Vec<f64> = (0..n).map(|k| num[k] - d * den[k]).collect();
+    match n {
+        0 => Ok(StateSpace {
+            a: DMatrix::zeros(0, 0),
+            b: DVector::zeros(0),
+            c: DVector::zeros(0),
+            d,
+        }),
+        1 => {
+            let p = -den[0];
+            let scale = p.abs().max(1.0);
+            Ok(StateSpace {
+                a: DMatrix::from_element(1, 1, p),
+                b: DVector::from_element(1, scale),
+                c: DVector::from_element(1, beta[0] / scale),
+                d,
+            })
+        }
+        _ => {
+            let (a0, a1) = (den[0], den[1]);
+            let sigma = if a0 != 0.0 {
+                a0.abs().sqrt()
+            } else {
+                a1.abs().max(1.0)
+            };
+            // (sI − A)⁻¹ B = [σ², σ s]ᵀ / (s² + a1 s + a0)  ⇒  C = [β0/σ², β1/σ].
+            Ok(StateSpace {
+                a: DMatrix::from_row_slice(2, 2, &[0.0, sigma, -a0 / sigma, -a1]),
+                b: DVector::from_column_slice(&[0.0, sigma]),
+                c: DVector::from_column_slice(&[beta[0] / (sigma * sigma), beta[1] / sigma]),
+                d,
+            })
+        }
+    }
+}
+
+/// The series realisation of a product of proper factors (applied left to right), each
+/// realised by [`realise_section`].
 ///
 /// # Errors
 /// [`Error::Improper`] when a factor is improper.
 pub fn realise_factors(factors: &[Tf]) -> Result<StateSpace> {
     let mut acc: Option<StateSpace> = None;
     for f in factors {
-        let ss = StateSpace::realise(f)?;
+        let ss = realise_section(f)?;
         acc = Some(match acc {
             None => ss,
             Some(prev) => series(&prev, &ss),
@@ -93,10 +159,19 @@ pub fn sections(tf: &Tf) -> Result<Vec<Tf>> {
     let (zero_pairs, mut zero_reals) = split_roots(&zpk.zeros, "zeros")?;
 
     // Pole groups: conjugate pairs, then real poles two by two, then a leftover single.
+    // Groups and zeros are sorted by magnitude so that each section pairs poles and zeros
+    // of similar frequency (moderate section gains, well-scaled states).
     let mut groups: Vec<Vec<Complex64>> = pole_pairs.iter().map(|&p| vec![p, p.conj()]).collect();
+    let mut pole_reals = pole_reals;
+    pole_reals.sort_by(|a, b| a.abs().total_cmp(&b.abs()));
     for chunk in pole_reals.chunks(2) {
         groups.push(chunk.iter().map(|&r| Complex64::new(r, 0.0)).collect());
     }
+    groups.sort_by(|a, b| a[0].norm().total_cmp(&b[0].norm()));
+    let mut zero_pairs = zero_pairs;
+    zero_pairs.sort_by(|a, b| a.norm().total_cmp(&b.norm()));
+    // Popped from the back: largest last ⇒ sort descending so the smallest comes first.
+    zero_reals.sort_by(|a, b| b.abs().total_cmp(&a.abs()));
     let mut zeros_of: Vec<Vec<Complex64>> = vec![Vec::new(); groups.len()];
     // Complex zero pairs need a second-order group; there are always enough of them
     // because #zeros ≤ #poles and every group but at most one is second order.
@@ -202,6 +277,44 @@ mod tests {
         for w in [0.0, 0.3, 3.0, 95.0, 115.0, 125.0, 1e3, 1e4] {
             let want = g.freq_response(w);
             let got = response(&ss, w);
+            assert!(
+                (got - want).norm() < 1e-9 * want.norm(),
+                "ω = {w}: {got} vs {want}"
+            );
+        }
+    }
+
+    /// Frequency response of a discrete system at `z = e^{jω dt}`.
+    fn discrete_response(d: &crate::ss::DiscreteSs, w: f64) -> Complex64 {
+        let n = d.order();
+        let z = Complex64::from_polar(1.0, w * d.dt_s());
+        let m = DMatrix::<Complex64>::identity(n, n) * z - d.ad().map(Complex64::from);
+        let x = m.try_inverse().expect("regular")
+            * DVector::from_column_slice(d.bd()).map(Complex64::from);
+        DVector::from_column_slice(d.cd())
+            .map(Complex64::from)
+            .dot(&x)
+            + d.feedthrough()
+    }
+
+    #[test]
+    fn tustin_of_a_stiff_series_is_the_bilinear_substitution() {
+        // R̂ε⁻¹ with ε = 1 ms: poles at −1000, zeros at 95 and 125 rad/s, feed-through ≈ 94.
+        let r0 = crate::PlantModel::paper().r0();
+        let lag = Tf {
+            num: Poly::one(),
+            den: Poly::new(vec![1.0, 1e-3]).powi(2),
+        };
+        let g = &r0.inverse().expect("non-zero") * &lag;
+        let dt = 1e-3;
+        let d = realise_series(&g)
+            .expect("proper")
+            .tustin(dt, None)
+            .expect("dt");
+        for w in [0.0, 0.1, 1.0, 10.0, 100.0, 120.0, 1000.0] {
+            let z = Complex64::from_polar(1.0, w * dt);
+            let want = g.eval((z - 1.0) / (z + 1.0) * (2.0 / dt));
+            let got = discrete_response(&d, w);
             assert!(
                 (got - want).norm() < 1e-9 * want.norm(),
                 "ω = {w}: {got} vs {want}"

@@ -8,14 +8,22 @@
 //!
 //! `u = C1 (H r − y)` with `C1 = R̂ε⁻¹/K̂ · C0/(1 + C0 (1 − e^{−T̂d s})/s)`.
 //!
-//! **Discretisation.** `C0`, `R̂ε⁻¹` and `H` use the exact zero-order-hold equivalent of a
-//! series realisation ([`super::sections`]). The inner loop `(1 − e^{−T̂d s})/s` is the
-//! [`MovingWindowIntegral`] of the past samples of `v`, which is the *exact* ZOH equivalent of
-//! that block (a strictly causal FIR, with a fractional last tap when `T̂d/dt` is not whole).
-//! With these choices the nominal discrete loop (`R̂ = R0 = 1`, `K̂ = K`, `T̂d = Td`) reduces
-//! exactly to `1 + C0_d(z) · dt/(z − 1) = 0`, the ZOH image of the design equation (5): the
-//! predictor's delay cancellation is exact in discrete time. ZOH also keeps every DC gain,
-//! so `1 + C0_d(1) · W(1) = 1 + C0(0)·T̂d = 0` and C1 keeps its pole at `z = 1` (type 1).
+//! **Discretisation.** All rational blocks are realised in series form
+//! ([`super::sections`]) and discretised as a whole:
+//! - `C0` and `H`: exact zero-order hold. The inner loop `(1 − e^{−T̂d s})/s` is the
+//!   [`MovingWindowIntegral`] of the past samples of `v`, which is the *exact* ZOH equivalent
+//!   of that block (a strictly causal FIR, with a fractional last tap when `T̂d/dt` is not
+//!   whole). With `R̂ = R0 = 1`, `K̂ = K`, `T̂d = Td` the discrete loop then reduces exactly to
+//!   `1 + C0_d(z) · dt/(z − 1) = 0`: the predictor's delay cancellation is exact in discrete
+//!   time. ZOH keeps DC gains, so `1 + C0_d(1)·W(1) = 1 + C0(0)·T̂d = 0` and C1 keeps its
+//!   pole at `z = 1` (type 1).
+//! - `R̂ε⁻¹`: **Tustin**. Its feed-through (≈ 94 for the paper's `R̂0` and `ε = 1 ms`) is two
+//!   orders of magnitude above its DC gain 1; a ZOH equivalent delays the strictly proper
+//!   part by half a sample relative to the feed-through, which turns into a phase *lead* of
+//!   ≈ 0.06 rad per rad/s at low frequency and destabilises the loop. The bilinear map keeps
+//!   the frequency response up to a warping of `O((ω dt)²)` (0.13 % at 125 rad/s and 1 ms)
+//!   and keeps the DC gain, so `u` still has the right static level.
+//!
 //! Because `W` is strictly causal there is **no algebraic loop** through C0's feed-through.
 //!
 //! **Torque limit.** When `u_pre` is clipped, the controller is *conditioned* (Hanus): the
@@ -124,15 +132,16 @@ impl DiscreteSmith {
         check_positive("k_hat", spec.k_hat)?;
         check_positive("td_hat_s", spec.td_hat_s)?;
         check_limit(spec.torque_limit_nm)?;
-        let c0 = discretise(&spec.c0, "C0", false, dt_s)?;
+        let c0 = discretise(&spec.c0, "C0", false, Method::Zoh, dt_s)?;
         let r_inv = discretise(
             &spec.r_eps_inv,
             "R̂ε⁻¹ (choose ε > 0 so that R̂0⁻¹/(1 + εs)² is proper)",
             true,
+            Method::Tustin,
             dt_s,
         )?;
         let prefilter = match &spec.prefilter {
-            Some(h) => Some(discretise(h, "prefilter H", true, dt_s)?),
+            Some(h) => Some(discretise(h, "prefilter H", true, Method::Zoh, dt_s)?),
             None => None,
         };
         Ok(Self {
@@ -160,8 +169,21 @@ impl DiscreteSmith {
     }
 }
 
-/// Exact ZOH of the series realisation, after the properness (and stability) checks.
-fn discretise(tf: &Tf, what: &str, must_be_stable: bool, dt_s: f64) -> Result<DiscreteSs> {
+/// Discretisation method of one block.
+#[derive(Debug, Clone, Copy)]
+enum Method {
+    Zoh,
+    Tustin,
+}
+
+/// Discretises the series realisation, after the properness (and stability) checks.
+fn discretise(
+    tf: &Tf,
+    what: &str,
+    must_be_stable: bool,
+    method: Method,
+    dt_s: f64,
+) -> Result<DiscreteSs> {
     if !tf.is_proper() {
         return Err(Error::Improper {
             what: what.into(),
@@ -177,7 +199,11 @@ fn discretise(tf: &Tf, what: &str, must_be_stable: bool, dt_s: f64) -> Result<Di
             });
         }
     }
-    realise_series(tf)?.zoh(dt_s)
+    let ss = realise_series(tf)?;
+    match method {
+        Method::Zoh => ss.zoh(dt_s),
+        Method::Tustin => ss.tustin(dt_s, None),
+    }
 }
 
 impl RealTimeController for DiscreteSmith {
