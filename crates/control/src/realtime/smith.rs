@@ -34,6 +34,7 @@
 //! cannot wind up: in saturation its state follows its (stable) zeros. A block without
 //! feed-through cannot be conditioned and is advanced with its unclipped input.
 
+use crate::design::SmithDesign;
 use crate::error::{Error, Result, check_positive};
 use crate::poly::Poly;
 use crate::ss::DiscreteSs;
@@ -73,6 +74,21 @@ impl SmithSpec {
             prefilter: None,
             torque_limit_nm: None,
         }
+    }
+
+    /// The real-time specification of a design: its `C0`, `R̂ε⁻¹`, `K̂`, `T̂d` and prefilter
+    /// (no torque limit). A design with `ε = 0` and a model `R̂0` gives an improper `R̂ε⁻¹`,
+    /// which [`DiscreteSmith::new`] refuses.
+    #[must_use]
+    pub fn from_design(design: &SmithDesign) -> Self {
+        let mut spec = Self::new(
+            design.c0(),
+            design.r_eps_inv(),
+            design.gain_hat(),
+            design.delay_hat_s(),
+        );
+        spec.prefilter = design.prefilter_tau_s().map(|_| design.prefilter());
+        spec
     }
 
     /// Adds the first-order prefilter `H(s) = 1/(1 + τs)` of eq. (16).
@@ -154,6 +170,21 @@ impl DiscreteSmith {
             dt_s,
             last: [0.0; 7],
         })
+    }
+
+    /// Discretises a design ([`SmithSpec::from_design`]) with an optional torque limit.
+    ///
+    /// # Errors
+    /// As [`Self::new`]; in particular [`Error::Improper`] for `ε = 0` with a model `R̂0`.
+    pub fn from_design(
+        design: &SmithDesign,
+        dt_s: f64,
+        torque_limit_nm: Option<f64>,
+    ) -> Result<Self> {
+        Self::new(
+            &SmithSpec::from_design(design).with_torque_limit(torque_limit_nm),
+            dt_s,
+        )
     }
 
     /// The moving window that implements `(1 − e^{−T̂d s})/s`.
