@@ -1,0 +1,118 @@
+//! The VM map of Fig. 7: its stable/unstable flags agree with the adaptive stability verdict,
+//! its VM with the full margin computation, and the nominal point has the nominal VM.
+
+use flexarm_control::PlantModel;
+use flexarm_control::analysis::{FreqGrid, OpenLoop, VmMapSpec, vm_map};
+use flexarm_control::design::SmithDesign;
+
+fn plant(k: f64, td: f64) -> PlantModel {
+    PlantModel {
+        gain: k,
+        delay_s: td,
+        ..PlantModel::paper()
+    }
+}
+
+#[test]
+fn map_agrees_with_the_full_verdict_and_margins() {
+    let d = SmithDesign::paper().expect("design");
+    let c1 = d.c1();
+    let spec = VmMapSpec {
+        gain_points: 16,
+        delay_points: 15,
+        ..VmMapSpec::paper()
+    };
+    let map = vm_map(&PlantModel::paper(), &c1, &spec).expect("map");
+    let (mut stable, mut unstable) = (0, 0);
+    for (i, &k) in map.gains().iter().enumerate() {
+        for (j, &td) in map.delays_s().iter().enumerate() {
+            let ol = OpenLoop::from_plant(&plant(k, td), &c1).expect("loop");
+            let Ok(v) = ol.stability() else {
+                continue; // on the boundary
+            };
+            assert_eq!(
+                map.unstable_poles(i, j),
+                Some(v.unstable_poles as u32),
+                "K = {k}, Td = {td}"
+            );
+            let vm = map.vm(i, j).expect("in range");
+            if v.is_stable() {
+                stable += 1;
+                let full = ol
+                    .margins(&FreqGrid::default())
+                    .expect("margins")
+                    .vector_margin;
+                // The map's grid (2000 log points) is coarser than the margins' and is not
+                // refined: its minimum is at or above the true one. The largest gap (≈ 0.03)
+                // is at K = 1 and large Td, where |1 + G| dips sharply next to the pole at ωd.
+                assert!(
+                    vm >= full - 1e-9 && vm <= full + 0.035,
+                    "K = {k}, Td = {td}: {vm} vs {full}"
+                );
+            } else {
+                unstable += 1;
+                assert_eq!(vm, 0.0);
+            }
+        }
+    }
+    assert!(
+        stable > 50 && unstable > 50,
+        "{stable} stable, {unstable} unstable"
+    );
+}
+
+#[test]
+fn nominal_point_has_the_nominal_vector_margin() {
+    let d = SmithDesign::paper().expect("design");
+    let spec = VmMapSpec {
+        gain_min: 20.0,
+        gain_max: 20.0,
+        gain_points: 1,
+        delay_min_s: 0.2,
+        delay_max_s: 0.2,
+        delay_points: 1,
+        ..VmMapSpec::paper()
+    };
+    let map = vm_map(&PlantModel::paper(), &d.c1(), &spec).expect("map");
+    let vm = map.vm(0, 0).expect("in range");
+    assert!((vm - 0.6263).abs() < 0.002, "{vm}");
+    assert_eq!(map.is_stable(0, 0), Some(true));
+    assert_eq!(map.vm(1, 0), None);
+}
+
+#[test]
+fn paper_map_has_a_stability_boundary_at_high_gain_and_delay() {
+    let d = SmithDesign::paper().expect("design");
+    let map = vm_map(&PlantModel::paper(), &d.c1(), &VmMapSpec::paper()).expect("map");
+    let (ng, nd) = (map.gains().len(), map.delays_s().len());
+    assert_eq!((ng, nd), (200, 200));
+    // K = 60, Td = 0.55: unstable; K = 1, Td = 0: stable; VM ≤ 1 up to the finite grid
+    // (|1 + G| → 1 as ω → ∞; at 3e3 rad/s it is within 1e-3 of 1).
+    assert_eq!(map.is_stable(ng - 1, nd - 1), Some(false));
+    assert_eq!(map.is_stable(0, 0), Some(true));
+    assert!(
+        map.values()
+            .iter()
+            .all(|&v| (0.0..=1.0 + 1e-3).contains(&v))
+    );
+}
+
+#[test]
+fn invalid_specs_are_errors() {
+    let d = SmithDesign::paper().expect("design");
+    let bad = VmMapSpec {
+        gain_min: 0.0,
+        ..VmMapSpec::paper()
+    };
+    assert!(vm_map(&PlantModel::paper(), &d.c1(), &bad).is_err());
+    let short = VmMapSpec {
+        freqs: FreqGrid {
+            min_rad_s: 1e-3,
+            max_rad_s: 10.0,
+            points: 100,
+        },
+        ..VmMapSpec::paper()
+    };
+    // The grid ends before the delay-free term dominates: the tail would not be exact.
+    assert!(vm_map(&PlantModel::paper(), &d.c1(), &short).is_err());
+}
