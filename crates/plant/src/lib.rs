@@ -14,6 +14,12 @@
 //!                 ─▶ sensor (noise, quantisation) ─▶ output delay ─▶ returned
 //! ```
 //!
+//! Speed (`cargo bench -p flexarm-plant`, one full `step` with delay line and motor, dt = 1 ms,
+//! 4 substeps, measured on the shared 2-core machine under a load average of 6–9): rapier
+//! n = 1: 29 µs (34× real time), n = 4: 68 µs (15×), n = 8: 197 µs (5×); linear twin n = 1:
+//! 92 ns (10 800×), n = 8: 457 ns (2 200×). The machine was heavily shared at the time, so
+//! these are upper bounds on the cost of a step.
+//!
 //! ```
 //! use flexarm_plant::{LinearModel, Plant, PlantParams, RapierPlant};
 //!

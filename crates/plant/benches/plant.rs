@@ -1,0 +1,57 @@
+//! One `Plant::step` (delay line + motor + arm + sensor) at dt = 1 ms, 4 substeps:
+//! the rapier arm with 1, 4 and 8 segments and the linear twin with 1 and 8 segments.
+//! Real-time factor = 1 ms / (time per step).
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use flexarm_plant::{ArmParams, BeamTargets, LinearTwin, Plant, PlantParams, RapierPlant};
+
+fn params(segments: usize) -> PlantParams {
+    let arm = if segments == 1 {
+        ArmParams::default()
+    } else {
+        match ArmParams::from_beam_targets(&BeamTargets::paper_sized(segments)) {
+            Ok(a) => a,
+            Err(e) => panic!("beam targets: {e}"),
+        }
+    };
+    PlantParams {
+        arm,
+        ..PlantParams::default()
+    }
+}
+
+fn bench_step(c: &mut Criterion, name: &str, plant: &mut dyn Plant) {
+    let mut k = 0u64;
+    c.bench_function(name, |b| {
+        b.iter(|| {
+            k += 1;
+            // A bounded, zero-mean command so that long runs stay near the linear regime.
+            let u = if (k / 500).is_multiple_of(2) {
+                0.05
+            } else {
+                -0.05
+            };
+            black_box(plant.step(black_box(u)))
+        })
+    });
+}
+
+fn benches(c: &mut Criterion) {
+    for n in [1usize, 4, 8] {
+        match RapierPlant::new(&params(n)) {
+            Ok(mut p) => bench_step(c, &format!("rapier_step_n{n}"), &mut p),
+            Err(e) => panic!("rapier n={n}: {e}"),
+        }
+    }
+    for n in [1usize, 8] {
+        match LinearTwin::new(&params(n)) {
+            Ok(mut p) => bench_step(c, &format!("twin_step_n{n}"), &mut p),
+            Err(e) => panic!("twin n={n}: {e}"),
+        }
+    }
+}
+
+criterion_group!(plant_benches, benches);
+criterion_main!(plant_benches);
