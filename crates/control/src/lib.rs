@@ -31,9 +31,12 @@ pub mod sim;
 pub mod ss;
 pub mod tf;
 
+pub use analysis::{FreqGrid, Margins, OpenLoop, Stability};
 pub use baseline::BaselineTuning;
+pub use design::{DesignParams, Prefilter, R0Hat, SmithDesign};
 pub use error::{Error, Result};
 pub use plant_model::{FlexMode, PlantModel, PolePair, RigidModel};
 pub use poly::Poly;
+pub use quasi::{DelayTerm, DelayTf, QuasiPoly};
 pub use ss::{DiscreteSs, StateSpace};
 pub use tf::{Tf, Zpk};

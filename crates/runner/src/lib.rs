@@ -4,5 +4,6 @@
 //! closed-loop pipeline, metrics and MCAP logging. `main.rs` only calls [`cli::main`].
 
 pub mod cli;
+pub mod commands;
 pub mod mcap_log;
 pub mod scene;
