@@ -9,6 +9,7 @@
 //! optional frequency pre-warping. [`DiscreteSs::step`] does not allocate.
 
 use nalgebra::{DMatrix, DVector};
+use num_complex::Complex64;
 
 use crate::error::{Error, Result, check_positive};
 use crate::tf::Tf;
@@ -224,6 +225,25 @@ impl DiscreteSs {
         &self.cd
     }
 
+    /// The transfer function `Cd (zI − Ad)⁻¹ Bd + Dd` at a complex point `z`.
+    ///
+    /// # Errors
+    /// [`Error::Singular`] when `z` is an eigenvalue of `Ad`.
+    pub fn eval_z(&self, z: Complex64) -> Result<Complex64> {
+        let n = self.n;
+        let m = DMatrix::<Complex64>::from_fn(n, n, |i, j| {
+            let a = Complex64::new(self.ad[i * n + j], 0.0);
+            if i == j { z - a } else { -a }
+        });
+        let b =
+            DVector::<Complex64>::from_iterator(n, self.bd.iter().map(|&v| Complex64::new(v, 0.0)));
+        let x = m.lu().solve(&b).ok_or_else(|| Error::Singular {
+            what: format!("zI − Ad at z = {z}"),
+        })?;
+        let y: Complex64 = self.cd.iter().zip(x.iter()).map(|(&c, &xi)| xi * c).sum();
+        Ok(y + self.dd)
+    }
+
     /// Sets the state to zero.
     pub fn reset(&mut self) {
         self.x.iter_mut().for_each(|v| *v = 0.0);
@@ -264,7 +284,6 @@ impl DiscreteSs {
 mod tests {
     use super::*;
     use crate::poly::Poly;
-    use num_complex::Complex64;
 
     fn second_order() -> Tf {
         // 2(s + 3) / (s² + 0.4 s + 4)
@@ -332,6 +351,22 @@ mod tests {
         let want = g.freq_response(w);
         assert!((y - want).norm() < 1e-10 * want.norm(), "{y} vs {want}");
         assert!(ss.tustin(dt, Some(100.0)).is_err());
+    }
+
+    #[test]
+    fn eval_z_matches_tustin_at_prewarp_frequency() {
+        let g = second_order();
+        let dt = 0.05;
+        let w = 1.3;
+        let d = StateSpace::realise(&g)
+            .expect("proper")
+            .tustin(dt, Some(w))
+            .expect("valid");
+        let got = d
+            .eval_z(Complex64::from_polar(1.0, w * dt))
+            .expect("regular");
+        let want = g.freq_response(w);
+        assert!((got - want).norm() < 1e-10 * want.norm(), "{got} vs {want}");
     }
 
     #[test]

@@ -114,10 +114,12 @@ fn only_the_proposed_controller_rejects_the_sinusoidal_disturbance() {
     let p = run(&PlantModel::paper(), &mut proposed(Prefilter::None), &s);
     let peak = peak_deviation(&p.t_s, &p.y, 0.0).expect("valid").value;
     assert!((peak - 6.36).abs() <= 0.01 * 6.36, "proposed peak {peak}");
-    // Reference 0.0089. In discrete time the poles of C1 sit next to, not exactly on,
-    // e^{±jωd dt}, which leaves this small residual (it is not a transient).
+    // Reference 0.0089 over the last 10 s of 60 s, decaying. The discrete controller keeps
+    // its poles exactly at e^{±jωd dt} (internal-model correction of the window), so the
+    // sinusoid is rejected down to rounding: without the correction the residual would stay
+    // at ≈ 8.9e-3 for ever.
     let res = residual_half_peak_to_peak(&p.t_s, &p.y, 10.0).expect("valid");
-    assert!(res <= 0.0089 * 1.05, "proposed residual {res}");
+    assert!(res < 1e-6, "proposed residual {res}");
 
     let b = run(&PlantModel::paper(), &mut baseline(), &s);
     let peak = peak_deviation(&b.t_s, &b.y, 0.0).expect("valid").value;

@@ -26,6 +26,15 @@
 //!
 //! Because `W` is strictly causal there is **no algebraic loop** through C0's feed-through.
 //!
+//! **Internal model of ωd, exact in discrete time.** The continuous design puts poles of
+//! `C1` at `±jωd` (condition (4)); the discretised blocks move the discrete poles slightly
+//! off `z = e^{±jωd dt}` (a phase error of `O(ωd dt)`), which would leave a small persistent
+//! residual of a sinusoidal disturbance at ωd. With [`SmithSpec::disturbance_freq_rad_s`]
+//! set (as [`SmithSpec::from_design`] does), the window output `W` is passed through
+//! `1 + α(1 − z⁻¹) + β(1 − z⁻ᴸ)` (an FIR correction) with `α, β` solved so that
+//! `1 + C0_d·W·(1 + κ) = 0` exactly at `e^{jωd dt}`. Since `κ = 0` at `z = 1`, the type-1
+//! pole is untouched, and the whole inner filter stays FIR.
+//!
 //! **Torque limit.** When `u_pre` is clipped, the controller is *conditioned* (Hanus): the
 //! value `v_eff` that would have produced the applied `u` through `R̂ε⁻¹/K̂` is solved from
 //! its feed-through, and C0's input is shifted by `(v_eff − v)/D0` so that its output equals
@@ -33,6 +42,8 @@
 //! predictor models the torque that was actually applied and C0 (which has unstable poles)
 //! cannot wind up: in saturation its state follows its (stable) zeros. A block without
 //! feed-through cannot be conditioned and is advanced with its unclipped input.
+
+use num_complex::Complex64;
 
 use crate::design::SmithDesign;
 use crate::error::{Error, Result, check_positive};
@@ -60,6 +71,10 @@ pub struct SmithSpec {
     pub prefilter: Option<Tf>,
     /// Optional symmetric torque limit (N·m, > 0; default none).
     pub torque_limit_nm: Option<f64>,
+    /// The disturbance frequency `ωd` (rad/s) whose internal model (poles of `C1` at
+    /// `±jωd`, condition (4)) is restored exactly in discrete time; `None` leaves the
+    /// discretised loop as it is.
+    pub disturbance_freq_rad_s: Option<f64>,
 }
 
 impl SmithSpec {
@@ -73,6 +88,7 @@ impl SmithSpec {
             td_hat_s,
             prefilter: None,
             torque_limit_nm: None,
+            disturbance_freq_rad_s: None,
         }
     }
 
@@ -88,6 +104,7 @@ impl SmithSpec {
             design.delay_hat_s(),
         );
         spec.prefilter = design.prefilter_tau_s().map(|_| design.prefilter());
+        spec.disturbance_freq_rad_s = Some(design.disturbance_freq_rad_s());
         spec
     }
 
@@ -130,6 +147,12 @@ pub struct DiscreteSmith {
     r_inv: DiscreteSs,
     prefilter: Option<DiscreteSs>,
     window: MovingWindowIntegral,
+    /// The window correction `1 + α(1 − z⁻¹) + β(1 − z⁻ᴸ)` (internal model of ωd).
+    correction: Correction,
+    /// Ring buffer of the last `L` raw window values (empty without a correction).
+    window_past: Vec<f64>,
+    /// Index of the oldest value in `window_past`.
+    past_head: usize,
     k_hat: f64,
     torque_limit_nm: Option<f64>,
     dt_s: f64,
@@ -160,11 +183,19 @@ impl DiscreteSmith {
             Some(h) => Some(discretise(h, "prefilter H", true, Method::Zoh, dt_s)?),
             None => None,
         };
+        let window = MovingWindowIntegral::new(spec.td_hat_s, dt_s)?;
+        let correction = match spec.disturbance_freq_rad_s {
+            Some(wd) => internal_model_correction(&c0, &window, wd, dt_s)?,
+            None => Correction::NONE,
+        };
         Ok(Self {
             c0,
             r_inv,
             prefilter,
-            window: MovingWindowIntegral::new(spec.td_hat_s, dt_s)?,
+            window,
+            window_past: vec![0.0; correction.lag],
+            past_head: 0,
+            correction,
             k_hat: spec.k_hat,
             torque_limit_nm: spec.torque_limit_nm,
             dt_s,
@@ -198,6 +229,101 @@ impl DiscreteSmith {
     pub fn torque_limit_nm(&self) -> Option<f64> {
         self.torque_limit_nm
     }
+
+    /// The window correction `1 + α(1 − z⁻¹) + β(1 − z⁻ᴸ)` that restores the internal model
+    /// of `ωd` exactly: `(α, β, L)`, `(0, 0, 0)` without one.
+    #[must_use]
+    pub fn internal_model_correction(&self) -> (f64, f64, usize) {
+        (
+            self.correction.alpha,
+            self.correction.beta,
+            self.correction.lag,
+        )
+    }
+}
+
+/// `1 + α(1 − z⁻¹) + β(1 − z⁻ᴸ)` applied to the window output.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Correction {
+    alpha: f64,
+    beta: f64,
+    lag: usize,
+}
+
+impl Correction {
+    const NONE: Self = Self {
+        alpha: 0.0,
+        beta: 0.0,
+        lag: 0,
+    };
+}
+
+/// Solves the window correction `κ(z) = α(1 − z⁻¹) + β(1 − z⁻ᴸ)` so that the discrete inner
+/// loop has its poles exactly at `z = e^{±jωd dt}`: `1 + C0_d(z)·W(z)·(1 + κ(z)) = 0` there.
+///
+/// `κ(1) = 0`, so the pole at `z = 1` (type 1) is untouched. The discretisation error at ωd
+/// is a phase of `O(ωd dt)` (about 1.5 samples: the strictly causal window and C0's hold) and
+/// a gain of the same order (C0's feed-through is not delayed, its dynamic part is). Near
+/// `z = 1` every FIR `κ` with `κ(1) = 0` is imaginary to first order, so the gain part needs a
+/// long lag: `L ≈ π/(4 ωd dt)` puts `ωd L dt` near 45°, which keeps `α, β` small (|α| ≲ 1.5,
+/// |β| ≲ 0.01 for the paper at 1 ms) and the correction's gain at every frequency near 1.
+fn internal_model_correction(
+    c0: &DiscreteSs,
+    window: &MovingWindowIntegral,
+    wd: f64,
+    dt_s: f64,
+) -> Result<Correction> {
+    let nyquist = std::f64::consts::PI / dt_s;
+    if !(wd.is_finite() && wd > 0.0 && wd < nyquist / 4.0) {
+        return Err(Error::invalid(
+            "disturbance_freq_rad_s",
+            wd,
+            format!(
+                "in (0, {}) (below a quarter of the Nyquist frequency)",
+                nyquist / 4.0
+            ),
+        ));
+    }
+    let x = wd * dt_s;
+    let z = Complex64::from_polar(1.0, x);
+    let zinv = z.inv();
+    // W(z) = dt (Σ_{i=1..N} z^{-i} + α z^{-N-1}).
+    let mut w = Complex64::new(0.0, 0.0);
+    let mut zk = Complex64::new(1.0, 0.0);
+    for _ in 0..window.full_taps() {
+        zk *= zinv;
+        w += zk;
+    }
+    w += zk * zinv * window.fraction();
+    w *= dt_s;
+    let loop_gain = c0.eval_z(z)? * w;
+    if loop_gain.norm() == 0.0 {
+        return Err(Error::Singular {
+            what: "C0·W vanishes at the disturbance frequency".into(),
+        });
+    }
+    let target = -loop_gain.inv() - 1.0; // κ(e^{jωd dt})
+    // Cast: a positive integer well below 1e9 (x ≥ 1e-9 for any sensible dt and ωd).
+    let lag = ((std::f64::consts::FRAC_PI_4 / x).round() as usize).clamp(2, 1 << 24);
+    let p = Complex64::new(1.0, 0.0) - zinv;
+    let q = Complex64::new(1.0, 0.0) - Complex64::from_polar(1.0, -(lag as f64) * x);
+    let det = p.re * q.im - q.re * p.im;
+    if det.abs() < 1e3 * f64::EPSILON * p.norm() * q.norm() {
+        return Err(Error::Singular {
+            what: "internal-model correction at the disturbance frequency".into(),
+        });
+    }
+    let alpha = (target.re * q.im - q.re * target.im) / det;
+    let beta = (p.re * target.im - target.re * p.im) / det;
+    if !(alpha.is_finite() && beta.is_finite() && alpha.abs() < 10.0 && beta.abs() < 1.0) {
+        return Err(Error::Infeasible {
+            reason: format!(
+                "the discretised loop is too far from condition (4) at ωd = {wd} rad/s \
+                 (window correction α = {alpha}, β = {beta}); use a smaller dt_s"
+            ),
+        });
+    }
+    Ok(Correction { alpha, beta, lag })
 }
 
 /// Discretisation method of one block.
@@ -244,7 +370,17 @@ impl RealTimeController for DiscreteSmith {
             None => r,
         };
         let error = r_filtered - y;
-        let window = self.window.value();
+        let raw = self.window.value();
+        let window = match self.correction.lag {
+            0 => raw,
+            lag => {
+                let newest = self.window_past[(self.past_head + lag - 1) % lag];
+                let oldest = self.window_past[self.past_head];
+                self.window_past[self.past_head] = raw;
+                self.past_head = (self.past_head + 1) % lag;
+                raw + self.correction.alpha * (raw - newest) + self.correction.beta * (raw - oldest)
+            }
+        };
         let x = error - window;
         let v = self.c0.output(x);
         let u_pre = self.r_inv.output(v) / self.k_hat;
@@ -278,6 +414,8 @@ impl RealTimeController for DiscreteSmith {
             h.reset();
         }
         self.window.reset();
+        self.window_past.iter_mut().for_each(|v| *v = 0.0);
+        self.past_head = 0;
         self.last = [0.0; 7];
     }
 
