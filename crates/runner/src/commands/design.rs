@@ -169,17 +169,8 @@ pub fn compute(args: &DesignArgs) -> Result<DesignReport> {
     let margins = open_loop.margins(&FreqGrid::default()).context("margins")?;
     let stability = open_loop.stability().context("stability verdict")?;
 
-    let mut spec = SmithSpec::new(
-        design.c0(),
-        design.r_eps_inv(),
-        design.gain_hat(),
-        design.delay_hat_s(),
-    );
-    if let Some(tau_s) = design.prefilter_tau_s() {
-        spec = spec.with_prefilter_tau(tau_s)?;
-    }
-    let mut controller =
-        DiscreteSmith::new(&spec, args.dt_s).map_err(|e| anyhow::anyhow!("--dt: {e}"))?;
+    let mut controller = DiscreteSmith::new(&SmithSpec::from_design(&design), args.dt_s)
+        .map_err(|e| anyhow::anyhow!("--dt: {e}"))?;
     let mut linear = LinearLoop::new(&plant, args.dt_s)
         .map_err(|e| anyhow::anyhow!("linear plant at --dt {}: {e}", args.dt_s))?;
     if !(args.duration_s.is_finite() && args.duration_s > 0.0) {
