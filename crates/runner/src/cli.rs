@@ -30,6 +30,12 @@ pub struct Cli {
 pub enum Command {
     /// Design the paper's controller for K̂/s·R̂0·e^{-T̂d s} and print its analysis.
     Design(commands::design::DesignArgs),
+    /// Run scenes: identify, design, closed loop on the arm, metrics, expectations, MCAP log.
+    Run(commands::run::RunArgs),
+    /// Run a scene's identification experiment and compare the fit with the nominal model.
+    Identify(commands::identify::IdentifyArgs),
+    /// Validate scene files without running them.
+    Check(commands::check::CheckArgs),
 }
 
 /// Entry point of the binary: parses the command line, runs it, prints an error once
@@ -65,5 +71,8 @@ pub fn main() -> ExitCode {
 pub fn run(cli: Cli) -> anyhow::Result<u8> {
     match cli.command {
         Command::Design(args) => commands::design::run(&args),
+        Command::Run(args) => commands::run::run(&args),
+        Command::Identify(args) => commands::identify::run(&args),
+        Command::Check(args) => commands::check::run(&args),
     }
 }

@@ -6,4 +6,5 @@
 pub mod cli;
 pub mod commands;
 pub mod mcap_log;
+pub mod pipeline;
 pub mod scene;

@@ -1,3 +1,6 @@
 //! One module per subcommand.
 
+pub mod check;
 pub mod design;
+pub mod identify;
+pub mod run;

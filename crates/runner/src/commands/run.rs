@@ -1,0 +1,364 @@
+//! `flexarm run SCENE… [--out DIR] [--json] [--backend rapier|linear]`: the whole pipeline
+//! per scene, tables (or JSON) on stdout, one MCAP log per scene in `--out`.
+//!
+//! ```text
+//! every SCENE ─ read + Scene::parse (all of them first: a bad scene stops before any work)
+//!   └─ per scene: pipeline::run_scene (identify → design → runs on 2 threads → metrics →
+//!                 expectations) ─ pipeline::log::write (DIR/<scene stem>.mcap) ─ print
+//! exit 0: every expectation holds · 1: one failed · 2: error or Ctrl-C (the log is still
+//! finished and readable, with the runs cut where they stopped)
+//! ```
+//! With one scene `--json` prints one object; with several, an array of them.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use serde_json::{Value, json};
+
+use crate::cli::{EXIT_EXPECTATION_FAILED, EXIT_OK};
+use crate::commands::identify::BackendArg;
+use crate::pipeline::{self, DesignKind, RunOptions, SceneReport};
+use crate::scene::{Backend, CaseKind, Scene, SceneError};
+
+/// Worker threads of the closed-loop runs (the machine has two cores).
+pub const THREADS: usize = 2;
+
+/// Flags of `flexarm run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Scene files to run, in order.
+    #[arg(required = true, value_name = "SCENE")]
+    pub scenes: Vec<PathBuf>,
+    /// Folder of the MCAP logs (created if missing); one `<scene stem>.mcap` per scene.
+    #[arg(long = "out", value_name = "DIR", default_value = "out")]
+    pub out_dir: PathBuf,
+    /// Print JSON instead of tables.
+    #[arg(long)]
+    pub json: bool,
+    /// Simulation backend for every scene (default: each scene's `sim.backend`).
+    #[arg(long, value_enum)]
+    pub backend: Option<BackendArg>,
+}
+
+/// The flag set by Ctrl-C (installed once per process).
+fn stop_flag() -> &'static AtomicBool {
+    static FLAG: OnceLock<&'static AtomicBool> = OnceLock::new();
+    FLAG.get_or_init(|| {
+        let flag: &'static AtomicBool = Box::leak(Box::new(AtomicBool::new(false)));
+        // Without a handler (e.g. one already installed) Ctrl-C simply ends the process.
+        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+        flag
+    })
+}
+
+fn load(path: &Path) -> Result<(Scene, String)> {
+    let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let scene = Scene::parse(&text, path)?;
+    Ok((scene, text))
+}
+
+fn mcap_path(out_dir: &Path, scene_path: &Path) -> PathBuf {
+    let stem = scene_path
+        .file_stem()
+        .map_or_else(|| "scene".into(), |s| s.to_string_lossy().into_owned());
+    out_dir.join(format!("{stem}.mcap"))
+}
+
+/// Runs `flexarm run`.
+///
+/// # Errors
+/// An invalid scene (one line with file:line:col, before anything is written), a failed
+/// pipeline step or log, or an interruption by Ctrl-C (after the log has been finished).
+pub fn run(args: &RunArgs) -> Result<u8> {
+    let scenes = args
+        .scenes
+        .iter()
+        .map(|p| load(p))
+        .collect::<Result<Vec<_>>>()?;
+    let paths: Vec<PathBuf> = args
+        .scenes
+        .iter()
+        .map(|p| mcap_path(&args.out_dir, p))
+        .collect();
+    for (i, p) in paths.iter().enumerate() {
+        if paths[..i].contains(p) {
+            bail!(
+                "{}: two scenes would write the same log {}; run them separately or rename one",
+                args.scenes[i].display(),
+                p.display()
+            );
+        }
+    }
+    std::fs::create_dir_all(&args.out_dir)
+        .with_context(|| format!("cannot create the output folder {}", args.out_dir.display()))?;
+    let stop = stop_flag();
+    let mut outputs = Vec::new();
+    let mut code = EXIT_OK;
+    for (((scene, text), scene_path), mcap) in scenes.iter().zip(&args.scenes).zip(&paths) {
+        let bar = if std::io::stderr().is_terminal() {
+            ProgressBar::with_draw_target(
+                Some(pipeline::total_samples(scene)),
+                ProgressDrawTarget::stderr(),
+            )
+        } else {
+            ProgressBar::hidden()
+        };
+        if let Ok(style) = ProgressStyle::with_template(
+            "{prefix} [{bar:30}] {percent:>3}% {msg} ({elapsed}, eta {eta})",
+        ) {
+            bar.set_style(style.progress_chars("=> "));
+        }
+        bar.set_prefix(scene_path.display().to_string());
+        bar.set_message("identify + design");
+        let tick = |n: u64| {
+            bar.set_message("closed loop");
+            bar.inc(n);
+        };
+        let options = RunOptions {
+            backend: args.backend.map(Backend::from),
+            threads: THREADS,
+            stop: Some(stop),
+            progress: Some(&tick),
+        };
+        let report = pipeline::run_scene(scene, &options)
+            .with_context(|| format!("{}: run failed", scene_path.display()))?;
+        bar.set_message("writing the log");
+        let params = pipeline::plant_params(scene)?;
+        let log = pipeline::log::write(mcap, scene, scene_path, text, &params, &report)
+            .with_context(|| format!("{}: cannot write the log", scene_path.display()))?;
+        bar.finish_and_clear();
+        if args.json {
+            outputs.push(to_json(scene_path, &report, &log.path));
+        } else {
+            print_tables(scene, scene_path, &report);
+            println!(
+                "MCAP: {} ({:.1} MB, {} messages, {} channels)",
+                log.path.display(),
+                log.size_bytes as f64 / 1e6,
+                log.message_count,
+                log.channel_count
+            );
+            println!();
+        }
+        if report.interrupted {
+            if args.json {
+                print_json(&outputs)?;
+            }
+            bail!(
+                "interrupted (Ctrl-C): the runs were cut short; the finished log is {}",
+                log.path.display()
+            );
+        }
+        if !report.all_ok() {
+            code = EXIT_EXPECTATION_FAILED;
+        }
+    }
+    if args.json {
+        print_json(&outputs)?;
+    }
+    Ok(code)
+}
+
+fn print_json(outputs: &[Value]) -> Result<()> {
+    let v = match outputs {
+        [one] => one.clone(),
+        many => Value::Array(many.to_vec()),
+    };
+    println!("{}", serde_json::to_string_pretty(&v)?);
+    Ok(())
+}
+
+/// The JSON object of one scene's run.
+#[must_use]
+pub fn to_json(scene_path: &Path, report: &SceneReport, mcap: &Path) -> Value {
+    json!({
+        "scene": scene_path.display().to_string(),
+        "backend": format!("{:?}", report.backend).to_lowercase(),
+        "identification": pipeline::identification_json(&report.ident),
+        "designs": report.designs.iter().map(pipeline::design_json).collect::<Vec<_>>(),
+        "runs": report.runs.iter().map(pipeline::run_json).collect::<Vec<_>>(),
+        "expectations": report.expectations.iter().map(pipeline::expectation_json).collect::<Vec<_>>(),
+        "interrupted": report.interrupted,
+        "mcap": mcap.display().to_string(),
+    })
+}
+
+fn fmt(x: Option<f64>, prec: usize) -> String {
+    match x {
+        Some(v) if v.is_finite() => format!("{v:.prec$}"),
+        _ => "—".into(),
+    }
+}
+
+fn fmt_value(v: &Value) -> String {
+    match v {
+        Value::Number(n) => n
+            .as_f64()
+            .map_or_else(|| n.to_string(), |x| format!("{x:.6}")),
+        Value::Null => "—".into(),
+        other => other.to_string(),
+    }
+}
+
+fn print_tables(scene: &Scene, path: &Path, r: &SceneReport) {
+    println!("Scene {}", path.display());
+    if let Some(d) = &scene.description {
+        println!("  {d}");
+    }
+    println!(
+        "  backend {}, dt {} s, {} substeps, seed {}",
+        format!("{:?}", r.backend).to_lowercase(),
+        scene.sim.dt_s,
+        scene.sim.substeps,
+        scene.sim.seed
+    );
+    println!();
+    match &r.ident.comparison {
+        Some(cmp) => {
+            println!("Identified vs nominal");
+            print!("{cmp}");
+        }
+        None => {
+            let m = &r.ident.nominal;
+            println!("Model: the plant's nominal model (no identification experiment)");
+            println!(
+                "  K = {:.6}, Td = {:.6} s, motor ω0 = {:.4} rad/s ζ0 = {:.4}",
+                m.gain, m.delay_s, m.motor.freq_rad_s, m.motor.damping
+            );
+            for (i, f) in m.modes.iter().enumerate() {
+                println!(
+                    "  mode {}: ω̃ = {:.4} rad/s ζ̃ = {:.4}, ω = {:.4} rad/s ζ = {:.4}",
+                    i + 1,
+                    f.antiresonance_rad_s,
+                    f.antiresonance_damping,
+                    f.resonance_rad_s,
+                    f.resonance_damping
+                );
+            }
+        }
+    }
+    println!();
+    println!("Controllers (margins on the nominal plant model, exact delay)");
+    println!(
+        "  {:<18} {:<9} {:>8} {:>8} {:>8} {:>10} {:>7} {:>8} {:>8} {:>7}  verdict",
+        "name", "kind", "K̂", "T̂d (s)", "b", "c / Tr", "d", "GM", "PM (°)", "VM"
+    );
+    for d in &r.designs {
+        let m = &d.margins;
+        let (kind, b, c, dd, extra) = match &d.kind {
+            DesignKind::Proposed(s) => (
+                "proposed",
+                fmt(Some(s.b()), 4),
+                fmt(Some(s.c()), 4),
+                fmt(Some(s.d()), 4),
+                format!("prefilter τ = {} s", fmt(s.prefilter_tau_s(), 4)),
+            ),
+            DesignKind::Baseline(t) => (
+                "baseline",
+                "—".into(),
+                fmt(Some(t.tr_s), 3),
+                "—".into(),
+                format!("K0 = {:.4}, Td = {:.4} s, N = {}", t.k0, t.td_s, t.n),
+            ),
+        };
+        println!(
+            "  {:<18} {:<9} {:>8.4} {:>8.4} {:>8} {:>10} {:>7} {:>8} {:>8} {:>7.4}  {} (DM {} s; {}{})",
+            d.name,
+            kind,
+            d.model.gain,
+            d.model.delay_s,
+            b,
+            c,
+            dd,
+            fmt(m.gm(), 3),
+            fmt(m.pm_deg(), 2),
+            m.vector_margin,
+            if d.stability.is_stable() {
+                "stable"
+            } else {
+                "UNSTABLE"
+            },
+            fmt(m.dm_s(), 4),
+            extra,
+            if d.ignores_flexible_modes {
+                "; flexible modes ignored"
+            } else {
+                ""
+            }
+        );
+    }
+    println!();
+    println!("Runs");
+    println!(
+        "  {:<18} {:<22} {:<9} {:>10} {:>9} {:>8} {:>9} {:>9} {:>10} {:>11}",
+        "controller",
+        "case",
+        "stable",
+        "settle (s)",
+        "overshoot",
+        "rise (s)",
+        "IAE",
+        "peak",
+        "recover(s)",
+        "residual"
+    );
+    for run in &r.runs {
+        let m = &run.metrics;
+        let status = if run.stable {
+            "yes".to_string()
+        } else if let Some((t, _)) = run.diverged {
+            format!("DIVERGED@{t:.1}s")
+        } else if run.growing {
+            "NO (grows)".into()
+        } else {
+            "NO".into()
+        };
+        let is_step = run.kind == CaseKind::Step;
+        println!(
+            "  {:<18} {:<22} {:<9} {:>10} {:>9} {:>8} {:>9} {:>9} {:>10} {:>11}{}",
+            run.controller,
+            run.case,
+            status,
+            fmt(m.settling_time_s, 3),
+            if is_step {
+                format!("{} %", fmt(m.overshoot_pct, 2))
+            } else {
+                "".into()
+            },
+            fmt(m.rise_time_s, 3),
+            fmt(m.iae, 4),
+            fmt(m.disturbance_peak, 4),
+            fmt(m.recovery_time_s, 2),
+            m.residual
+                .map_or_else(|| "—".into(), |v| format!("{v:.3e}")),
+            if run.interrupted {
+                " (interrupted)"
+            } else {
+                ""
+            }
+        );
+    }
+    println!();
+    if r.expectations.is_empty() {
+        println!("Expectations: none");
+    } else {
+        println!("Expectations");
+        for e in &r.expectations {
+            println!(
+                "  {:<4} {}  (value {}, limit {})",
+                if e.ok { "ok" } else { "FAIL" },
+                e.name,
+                fmt_value(&e.value),
+                fmt_value(&e.limit)
+            );
+        }
+    }
+}
