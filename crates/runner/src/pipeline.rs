@@ -245,9 +245,19 @@ pub fn excitation(scene: &Scene, nominal: &PlantModel) -> Result<Multisine> {
 /// Plant, experiment or fit failures.
 pub fn identify(scene: &Scene, backend: Backend) -> Result<IdentOutcome> {
     let params = plant_params(scene)?;
-    let nominal = LinearModel::new(&params)
+    let mut nominal = LinearModel::new(&params)
         .and_then(|m| m.nominal_model())
         .context("nominal model of the plant")?;
+    // Stiffness-proportional joint damping over-damps the highest modes of a long chain
+    // (ζ ≥ 1: real poles, not a pole pair the model type accepts); they sit far above the
+    // loop's bandwidth, so the nominal model keeps the modes below the first over-damped one.
+    if let Some(k) = nominal
+        .modes
+        .iter()
+        .position(|m| m.antiresonance_damping >= 1.0 || m.resonance_damping >= 1.0)
+    {
+        nominal.modes.truncate(k);
+    }
     if scene.identification.mode != IdentMode::Experiment {
         return Ok(IdentOutcome {
             nominal,
