@@ -221,6 +221,8 @@ pub enum LegendPos {
     BottomLeft,
     /// Bottom right.
     BottomRight,
+    /// Right of the plot area (the figure grows wider).
+    Outside,
 }
 
 /// A line plot.
@@ -323,15 +325,15 @@ impl Frame {
     }
 }
 
-fn header(out: &mut String, title: &str) {
+fn header(out: &mut String, title: &str, width: f64) {
     let _ = write!(
         out,
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{WIDTH}\" height=\"{HEIGHT}\" \
-         viewBox=\"0 0 {WIDTH} {HEIGHT}\">\n<title>{t}</title>\n\
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{width}\" height=\"{HEIGHT}\" \
+         viewBox=\"0 0 {width} {HEIGHT}\">\n<title>{t}</title>\n\
          <rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n\
          <text x=\"{cx}\" y=\"26\" text-anchor=\"middle\" font-size=\"16\" {FONT}>{t}</text>\n",
         t = escape(title),
-        cx = WIDTH / 2.0,
+        cx = width / 2.0,
     );
 }
 
@@ -440,13 +442,22 @@ fn markers(out: &mut String, f: &Frame, x: &Axis, y: &Axis, list: &[Marker]) {
         let Some((px, py)) = f.px(x, y, (m.x, m.y)) else {
             continue;
         };
+        if !(f.x0..=f.x0 + f.w).contains(&px) || !(f.y0..=f.y0 + f.h).contains(&py) {
+            continue;
+        }
+        // Labels of points in the right part of the plot go to their left.
+        let (tx, anchor) = if px > f.x0 + 0.6 * f.w {
+            (px - 8.0, "end")
+        } else {
+            (px + 8.0, "start")
+        };
         let _ = writeln!(
             out,
             "<circle cx=\"{px:.2}\" cy=\"{py:.2}\" r=\"5\" fill=\"{}\" stroke=\"black\" \
-             stroke-width=\"1.5\"/>\n<text x=\"{:.2}\" y=\"{:.2}\" font-size=\"12\" {FONT} \
-             stroke=\"white\" stroke-width=\"3\" paint-order=\"stroke\">{}</text>",
+             stroke-width=\"1.5\"/>\n<text x=\"{tx:.2}\" y=\"{:.2}\" text-anchor=\"{anchor}\" \
+             font-size=\"12\" {FONT} stroke=\"white\" stroke-width=\"3\" \
+             paint-order=\"stroke\">{}</text>",
             escape(&m.color),
-            px + 8.0,
             py - 8.0,
             escape(&m.label)
         );
@@ -464,19 +475,23 @@ enum Swatch<'a> {
     Dot(&'a str),
 }
 
+const LEGEND_ROW_H: f64 = 17.0;
+
+/// Width and height of a legend box with these rows (px).
+fn legend_size(rows: &[&str]) -> (f64, f64) {
+    let longest = rows.iter().map(|t| t.chars().count()).max().unwrap_or(0) as f64;
+    (44.0 + 6.6 * longest, 8.0 + LEGEND_ROW_H * rows.len() as f64)
+}
+
 fn legend(out: &mut String, f: &Frame, pos: LegendPos, rows: &[(Swatch<'_>, &str)]) {
     if rows.is_empty() {
         return;
     }
-    let row_h = 17.0;
-    let longest = rows
-        .iter()
-        .map(|(_, t)| t.chars().count())
-        .max()
-        .unwrap_or(0) as f64;
-    let w = 44.0 + 6.6 * longest;
-    let h = 8.0 + row_h * rows.len() as f64;
+    let row_h = LEGEND_ROW_H;
+    let texts: Vec<&str> = rows.iter().map(|r| r.1).collect();
+    let (w, h) = legend_size(&texts);
     let (bx, by) = match pos {
+        LegendPos::Outside => (f.x0 + f.w + 16.0, f.y0),
         LegendPos::TopLeft => (f.x0 + 8.0, f.y0 + 8.0),
         LegendPos::TopRight => (f.x0 + f.w - w - 8.0, f.y0 + 8.0),
         LegendPos::BottomLeft => (f.x0 + 8.0, f.y0 + f.h - h - 8.0),
@@ -491,12 +506,15 @@ fn legend(out: &mut String, f: &Frame, pos: LegendPos, rows: &[(Swatch<'_>, &str
         let cy = by + 4.0 + row_h * (k as f64 + 0.5);
         match swatch {
             Swatch::Line { color, width, dash } => {
+                // A dark underlay keeps light (e.g. white) lines visible on the light box.
                 let _ = writeln!(
                     out,
-                    "<path d=\"M{:.2} {cy:.2} L{:.2} {cy:.2}\" {}/>",
-                    bx + 6.0,
-                    bx + 32.0,
-                    stroke_attrs(color, *width, *dash)
+                    "<path d=\"M{x0:.2} {cy:.2} L{x1:.2} {cy:.2}\" {}/>\n\
+                     <path d=\"M{x0:.2} {cy:.2} L{x1:.2} {cy:.2}\" {}/>",
+                    stroke_attrs("#555555", width + 1.6, *dash),
+                    stroke_attrs(color, *width, *dash),
+                    x0 = bx + 6.0,
+                    x1 = bx + 32.0,
                 );
             }
             Swatch::Fill(color) => {
@@ -539,8 +557,19 @@ impl LinePlot {
         self.x.validate()?;
         self.y.validate()?;
         let f = Frame::new(30.0);
+        let width = if self.legend == LegendPos::Outside {
+            let rows: Vec<&str> = self
+                .series
+                .iter()
+                .filter_map(|s| s.label.as_deref())
+                .chain(self.markers.iter().map(|m| m.label.as_str()))
+                .collect();
+            WIDTH + legend_size(&rows).0 + 8.0
+        } else {
+            WIDTH
+        };
         let mut out = String::new();
-        header(&mut out, &self.title);
+        header(&mut out, &self.title, width);
         clip(&mut out, &f);
         axes(&mut out, &f, &self.x, &self.y, true);
         out.push_str("<g clip-path=\"url(#plot-area)\">\n");
@@ -557,8 +586,8 @@ impl LinePlot {
                 stroke_attrs(&s.color, s.width, s.dash.as_deref())
             );
         }
-        markers(&mut out, &f, &self.x, &self.y, &self.markers);
         out.push_str("</g>\n");
+        markers(&mut out, &f, &self.x, &self.y, &self.markers);
         if drawn == 0 {
             return Err(PlotError::Data {
                 what: format!("line plot `{}`: no series has a point to draw", self.title),
@@ -664,6 +693,13 @@ pub fn contour_segments(
             let mut cross: Vec<(usize, (f64, f64))> = Vec::with_capacity(4);
             for k in 0..4 {
                 let (a, b) = (c[k], c[(k + 1) % 4]);
+                // Interpolate from the lower corner, so that the two cells sharing an edge
+                // compute bit-identical points (the lines can then be chained).
+                let (a, b) = if (a.0, a.1) <= (b.0, b.1) {
+                    (a, b)
+                } else {
+                    (b, a)
+                };
                 if above[k] != above[(k + 1) % 4] {
                     let t = (level - a.2) / (b.2 - a.2);
                     cross.push((k, (a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1))));
@@ -688,6 +724,56 @@ pub fn contour_segments(
         }
     }
     Ok(segments)
+}
+
+/// [`contour_segments`] chained into polylines (segments sharing an end point are joined),
+/// so that dashes run along a line instead of restarting in every cell.
+///
+/// # Errors
+/// See [`contour_segments`].
+pub fn contour_lines(
+    xs: &[f64],
+    ys: &[f64],
+    field: &[f64],
+    level: f64,
+) -> Result<Vec<Vec<(f64, f64)>>> {
+    use std::collections::HashMap;
+    let segs = contour_segments(xs, ys, field, level)?;
+    let key = |p: (f64, f64)| (p.0.to_bits(), p.1.to_bits());
+    let mut at: HashMap<(u64, u64), Vec<usize>> = HashMap::new();
+    for (k, s) in segs.iter().enumerate() {
+        at.entry(key(s[0])).or_default().push(k);
+        at.entry(key(s[1])).or_default().push(k);
+    }
+    let mut used = vec![false; segs.len()];
+    let mut lines = Vec::new();
+    for start in 0..segs.len() {
+        if used[start] {
+            continue;
+        }
+        used[start] = true;
+        let mut line = std::collections::VecDeque::from(vec![segs[start][0], segs[start][1]]);
+        // Grow at the back, then at the front.
+        for front in [false, true] {
+            loop {
+                let end = if front { line[0] } else { line[line.len() - 1] };
+                let next = at
+                    .get(&key(end))
+                    .and_then(|ks| ks.iter().copied().find(|&k| !used[k]));
+                let Some(k) = next else { break };
+                used[k] = true;
+                let s = segs[k];
+                let other = if key(s[0]) == key(end) { s[1] } else { s[0] };
+                if front {
+                    line.push_front(other);
+                } else {
+                    line.push_back(other);
+                }
+            }
+        }
+        lines.push(line.into_iter().collect());
+    }
+    Ok(lines)
 }
 
 /// Cell edges around increasing centres (midpoints, half a step beyond the ends).
@@ -763,7 +849,7 @@ impl HeatMap {
         let f = Frame::new(120.0);
         let (x, y) = (&self.x, &self.y);
         let mut out = String::new();
-        header(&mut out, &self.title);
+        header(&mut out, &self.title, WIDTH);
         clip(&mut out, &f);
         out.push_str("<g clip-path=\"url(#plot-area)\" shape-rendering=\"crispEdges\">\n");
         let (ex, ey) = (edges(&self.xs), edges(&self.ys));
@@ -810,12 +896,9 @@ impl HeatMap {
         out.push_str("</g>\n<g clip-path=\"url(#plot-area)\">\n");
         for c in &self.contours {
             let field = c.field.as_deref().unwrap_or(&self.values);
-            let segs = contour_segments(&self.xs, &self.ys, field, c.level)?;
             let mut d = String::new();
-            for [a, b] in segs {
-                if let (Some(p), Some(q)) = (f.px(x, y, a), f.px(x, y, b)) {
-                    let _ = write!(d, "M{:.2} {:.2} L{:.2} {:.2} ", p.0, p.1, q.0, q.1);
-                }
+            for line in contour_lines(&self.xs, &self.ys, field, c.level)? {
+                let _ = write!(d, "{} ", path_data(&f, x, y, &line));
             }
             if !d.is_empty() {
                 let _ = writeln!(
@@ -827,8 +910,8 @@ impl HeatMap {
                 );
             }
         }
-        markers(&mut out, &f, x, y, &self.markers);
         out.push_str("</g>\n");
+        markers(&mut out, &f, x, y, &self.markers);
         axes(&mut out, &f, x, y, false);
         self.color_bar(&mut out, &f);
         let mut rows: Vec<(Swatch<'_>, &str)> = self
@@ -945,6 +1028,20 @@ mod tests {
             }
         }
         assert!(contour_segments(&xs, &ys, &field[1..], 0.5).is_err());
+    }
+
+    #[test]
+    fn contour_segments_chain_into_one_line() {
+        // f = x + y on a 5 × 4 grid: the level 3 contour is one straight polyline.
+        let xs = [0.0, 1.0, 2.0, 3.0, 4.0];
+        let ys = [0.0, 1.0, 2.0, 3.0];
+        let field: Vec<f64> = (0..20).map(|k| xs[k % 5] + ys[k / 5] + 0.1).collect();
+        let lines = contour_lines(&xs, &ys, &field, 3.0).expect("sizes match");
+        assert_eq!(lines.len(), 1, "{lines:?}");
+        assert!(lines[0].len() >= 4);
+        for p in &lines[0] {
+            assert!((p.0 + p.1 + 0.1 - 3.0).abs() < 1e-12, "{p:?}");
+        }
     }
 
     #[test]

@@ -511,7 +511,7 @@ pub fn fig10_svg(args: &UncertaintyArgs, r: &UncertaintyReport) -> Result<String
         y: Axis::log10("magnitude (1)", y0, y1),
         series,
         markers,
-        legend: LegendPos::TopLeft,
+        legend: LegendPos::Outside,
     };
     Ok(plot.to_svg()?)
 }
