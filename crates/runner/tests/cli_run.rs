@@ -1,0 +1,379 @@
+//! `flexarm run` as a real binary on temporary scenes: the JSON keys of the issue, exit codes
+//! 0 / 1 / 2, bit-identical results for a seeded scene, and the MCAP log read back (channels,
+//! message counts, time order, metadata, attachment). Bad scenes give one line with
+//! file:line:col, exit code 2 and no log (not even a temporary file).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+/// A short two-controller set-point scene on the linear twin.
+fn scene(extra_expect: &str) -> String {
+    format!(
+        r#"description = "CLI test scene"
+[sim]
+dt_s = 0.001
+duration_s = 20.0
+seed = 3
+backend = "linear"
+[arm]
+gain = 20.0
+antiresonance_rad_s = 115.0
+resonance_rad_s = 125.0
+resonance_damping = 0.06
+[motor]
+freq_rad_s = 95.0
+damping = 0.15
+[delay]
+input_s = 0.1
+output_s = 0.1
+[[controller]]
+kind = "proposed"
+name = "proposed"
+model = "nominal"
+[[controller]]
+kind = "baseline"
+name = "baseline"
+model = "nominal"
+[[case]]
+name = "step"
+kind = "step"
+[[expect]]
+stable = true
+[[expect]]
+controller = "proposed"
+settling_time_max_s = 7.7
+faster_than = "baseline"
+{extra_expect}
+"#
+    )
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).expect("write scene");
+    p
+}
+
+fn flexarm(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_flexarm"))
+        .args(args)
+        .output()
+        .expect("the flexarm binary runs")
+}
+
+fn run_json(scene: &Path, out: &Path, extra: &[&str]) -> (Output, Value) {
+    let mut args = vec![
+        "run",
+        scene.to_str().expect("utf-8 path"),
+        "--out",
+        out.to_str().expect("utf-8 path"),
+        "--json",
+    ];
+    args.extend_from_slice(extra);
+    let o = flexarm(&args);
+    let v = serde_json::from_slice(&o.stdout).unwrap_or(Value::Null);
+    (o, v)
+}
+
+#[test]
+fn json_has_the_issue_keys_and_the_log_reads_back() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let s = write(dir.path(), "short.toml", &scene(""));
+    let out = dir.path().join("out");
+    let (o, v) = run_json(&s, &out, &[]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        v["scene"]
+            .as_str()
+            .is_some_and(|p| p.ends_with("short.toml"))
+    );
+    for key in ["nominal", "identified", "relative_error"] {
+        let m = &v["identification"][key];
+        for f in ["gain", "delay_s"] {
+            assert!(m[f].is_number(), "{key}.{f} in {m}");
+        }
+        assert!(m["motor"]["freq_rad_s"].is_number() && m["motor"]["damping"].is_number());
+        let mode = &m["modes"][0];
+        for f in [
+            "antiresonance_rad_s",
+            "antiresonance_damping",
+            "resonance_rad_s",
+            "resonance_damping",
+        ] {
+            assert!(mode[f].is_number(), "{key}.modes[0].{f}");
+        }
+    }
+    let runs = v["runs"].as_array().expect("runs[]");
+    assert_eq!(runs.len(), 2);
+    for r in runs {
+        for k in [
+            "controller",
+            "case",
+            "stable",
+            "settling_time_s",
+            "overshoot_pct",
+            "disturbance_peak",
+            "disturbance_residual",
+        ] {
+            assert!(r.get(k).is_some(), "runs[].{k} missing in {r}");
+        }
+        assert_eq!(r["stable"], Value::Bool(true));
+    }
+    let ts = |name: &str| {
+        runs.iter()
+            .find(|r| r["controller"] == name)
+            .and_then(|r| r["settling_time_s"].as_f64())
+            .expect("settles")
+    };
+    // Linear plant, paper design: 7.19 s and 13.11 s (paper-reference.md, ±0.15 s).
+    assert!((ts("proposed") - 7.19).abs() < 0.15, "{}", ts("proposed"));
+    assert!((ts("baseline") - 13.11).abs() < 0.15, "{}", ts("baseline"));
+    let ex = v["expectations"].as_array().expect("expectations[]");
+    assert_eq!(ex.len(), 4);
+    for e in ex {
+        for k in ["name", "limit", "value", "ok"] {
+            assert!(e.get(k).is_some(), "expectations[].{k}");
+        }
+        assert_eq!(e["ok"], Value::Bool(true), "{e}");
+    }
+
+    // The log.
+    let mcap_path = PathBuf::from(v["mcap"].as_str().expect("mcap"));
+    assert_eq!(mcap_path, out.join("short.mcap"));
+    let bytes = std::fs::read(&mcap_path).expect("log written");
+    let summary = mcap::Summary::read(&bytes)
+        .expect("summary")
+        .expect("a finished file has a summary");
+    let topics: Vec<&str> = summary
+        .channels
+        .values()
+        .map(|c| c.topic.as_str())
+        .collect();
+    for t in [
+        "/loop/proposed/step",
+        "/loop/baseline/step",
+        "/arm/proposed/step/tf",
+        "/arm/baseline/step/links",
+    ] {
+        assert!(topics.contains(&t), "{t} not in {topics:?}");
+    }
+    let stats = summary.stats.as_ref().expect("statistics");
+    let count = |topic: &str| {
+        let id = summary
+            .channels
+            .values()
+            .find(|c| c.topic == topic)
+            .map(|c| c.id)
+            .expect("channel");
+        stats.channel_message_counts.get(&id).copied().unwrap_or(0)
+    };
+    // 20 s at 1 kHz = 20 001 samples, logged at 200 Hz; poses at 50 Hz; one scene update.
+    assert_eq!(count("/loop/proposed/step"), 4001);
+    assert_eq!(count("/arm/proposed/step/tf"), 1001);
+    assert_eq!(count("/arm/proposed/step/links"), 1);
+    let mut last = 0;
+    let mut n = 0u64;
+    for m in mcap::MessageStream::new(&bytes).expect("stream") {
+        let m = m.expect("message");
+        assert!(m.log_time >= last, "time order");
+        last = m.log_time;
+        let v: Value = serde_json::from_slice(&m.data).expect("JSON message");
+        assert!(v.is_object());
+        n += 1;
+    }
+    assert_eq!(n, stats.message_count);
+    let meta: Vec<&str> = summary
+        .metadata_indexes
+        .iter()
+        .map(|m| m.name.as_str())
+        .collect();
+    for name in [
+        "scene",
+        "nominal_model",
+        "design/proposed",
+        "metrics/baseline/step",
+        "expectations",
+    ] {
+        assert!(meta.contains(&name), "metadata {name} not in {meta:?}");
+    }
+    assert!(
+        summary
+            .attachment_indexes
+            .iter()
+            .any(|a| a.name == "short.toml")
+    );
+    assert!(!out.join("short.mcap.tmp").exists());
+}
+
+#[test]
+fn a_failed_expectation_exits_1_and_still_writes_the_log() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let s = write(
+        dir.path(),
+        "strict.toml",
+        &scene("[[expect]]\ncontroller = \"baseline\"\nsettling_time_max_s = 5.0\n"),
+    );
+    let out = dir.path().join("out");
+    let (o, v) = run_json(&s, &out, &[]);
+    assert_eq!(o.status.code(), Some(1));
+    let failed: Vec<&Value> = v["expectations"]
+        .as_array()
+        .expect("expectations")
+        .iter()
+        .filter(|e| e["ok"] == Value::Bool(false))
+        .collect();
+    assert_eq!(failed.len(), 1, "{failed:?}");
+    assert!(
+        failed[0]["name"]
+            .as_str()
+            .is_some_and(|n| n.contains("baseline"))
+    );
+    assert!(out.join("strict.mcap").exists());
+}
+
+#[test]
+fn a_seeded_scene_gives_bit_identical_results_on_rapier() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let text = scene("")
+        .replace("duration_s = 20.0", "duration_s = 3.0")
+        .replace("[[expect]]\ncontroller = \"proposed\"\nsettling_time_max_s = 7.7\nfaster_than = \"baseline\"\n", "")
+        .replace("[sim]\n", "[sim]\nsubsteps = 4\n")
+        .replace("backend = \"linear\"", "backend = \"rapier\"")
+        + "[sensor]\nnoise_std_rad_s = 0.01\n";
+    let s = write(dir.path(), "seeded.toml", &text);
+    let (a_out, b_out) = (dir.path().join("a"), dir.path().join("b"));
+    let (oa, a) = run_json(&s, &a_out, &[]);
+    let (ob, b) = run_json(&s, &b_out, &[]);
+    assert_eq!(
+        oa.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&oa.stderr)
+    );
+    assert_eq!(ob.status.code(), Some(0));
+    assert_eq!(a["runs"], b["runs"]);
+    assert_eq!(a["identification"], b["identification"]);
+    let fa = std::fs::read(a_out.join("seeded.mcap")).expect("log a");
+    let fb = std::fs::read(b_out.join("seeded.mcap")).expect("log b");
+    assert!(fa == fb, "the two logs differ");
+}
+
+#[test]
+fn backend_flag_overrides_the_scene() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let s = write(
+        dir.path(),
+        "b.toml",
+        &scene("").replace("duration_s = 20.0", "duration_s = 2.0").replace(
+            "[[expect]]\ncontroller = \"proposed\"\nsettling_time_max_s = 7.7\nfaster_than = \"baseline\"\n",
+            "",
+        ),
+    );
+    let (o, v) = run_json(&s, &dir.path().join("out"), &["--backend", "rapier"]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert_eq!(v["backend"], "rapier");
+}
+
+/// Each bad scene: (name, edit of the good scene, the field the message must name).
+fn bad_scenes() -> Vec<(&'static str, String, &'static str)> {
+    let good = scene("");
+    vec![
+        (
+            "wrong_type",
+            good.replace("dt_s = 0.001", "dt_s = \"fast\""),
+            "dt_s",
+        ),
+        (
+            "unknown_field",
+            good.replace("seed = 3", "seed = 3\nspeed = 2"),
+            "speed",
+        ),
+        (
+            "missing_section",
+            good.replace("[motor]\nfreq_rad_s = 95.0\ndamping = 0.15\n", ""),
+            "motor",
+        ),
+        (
+            "negative_inertia",
+            good.replace(
+                "gain = 20.0\nantiresonance_rad_s = 115.0\nresonance_rad_s = 125.0\nresonance_damping = 0.06\n",
+                "hub_inertia_kg_m2 = -0.04\n[[arm.segment]]\nmass_kg = 0.1\nlength_m = 0.5\ninertia_kg_m2 = 0.002\njoint_stiffness_nm_per_rad = 100.0\njoint_damping_nms_per_rad = 0.01\n",
+            ),
+            "hub_inertia_kg_m2",
+        ),
+        (
+            "fractional_delay",
+            good.replace("input_s = 0.1\n", "input_s = 0.1005\n"),
+            "input_s",
+        ),
+        (
+            "zero_disturbance_frequency",
+            good.replace(
+                "name = \"proposed\"\nmodel = \"nominal\"\n",
+                "name = \"proposed\"\nmodel = \"nominal\"\ndisturbance_freq_rad_s = 0.0\n",
+            ),
+            "disturbance_freq_rad_s",
+        ),
+    ]
+}
+
+#[test]
+fn bad_scenes_exit_2_with_one_located_line_and_no_log() {
+    for (name, text, field) in bad_scenes() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let file = format!("{name}.toml");
+        let s = write(dir.path(), &file, &text);
+        let out = dir.path().join("out");
+        let o = flexarm(&[
+            "run",
+            s.to_str().expect("utf-8"),
+            "--out",
+            out.to_str().expect("utf-8"),
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{name}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        let lines: Vec<&str> = err.lines().collect();
+        assert_eq!(lines.len(), 1, "{name}: {err}");
+        // "<path>:<line>:<col>: `field`: message"
+        let at = lines[0].find(&file).expect("names the file") + file.len();
+        let mut parts = lines[0][at..].splitn(4, ':');
+        assert_eq!(parts.next(), Some(""), "{name}: {err}");
+        let line: usize = parts.next().and_then(|l| l.parse().ok()).expect("line");
+        let col: usize = parts.next().and_then(|c| c.parse().ok()).expect("column");
+        assert!(line >= 1 && col >= 1);
+        assert!(lines[0].contains(field), "{name}: {err}");
+        assert!(o.stdout.is_empty(), "{name}: nothing on stdout");
+        let leftovers: Vec<_> = std::fs::read_dir(dir.path())
+            .expect("dir")
+            .filter_map(Result::ok)
+            .map(|e| e.file_name())
+            .filter(|n| n.to_string_lossy().contains("mcap") || *n == "out")
+            .collect();
+        assert!(leftovers.is_empty(), "{name}: {leftovers:?}");
+    }
+}
+
+#[test]
+fn a_missing_scene_file_exits_2() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let o = flexarm(&[
+        "run",
+        dir.path().join("nope.toml").to_str().expect("utf-8"),
+        "--out",
+        dir.path().join("out").to_str().expect("utf-8"),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("nope.toml"));
+}
