@@ -1,0 +1,117 @@
+//! `flexarm identify` as a real binary: on the linear twin without noise the fit recovers the
+//! nominal model (relative errors below 1e-3), the JSON has `nominal`, `identified` and
+//! `relative_error` of the same shape; a scene without an experiment exits 2.
+
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+const SCENE: &str = r#"[sim]
+dt_s = 0.001
+duration_s = 10.0
+seed = 1
+backend = "linear"
+[arm]
+gain = 20.0
+antiresonance_rad_s = 115.0
+resonance_rad_s = 125.0
+resonance_damping = 0.06
+[motor]
+freq_rad_s = 95.0
+damping = 0.15
+[delay]
+input_s = 0.1
+output_s = 0.1
+[identification]
+mode = "experiment"
+band_rad_s = [0.5, 400.0]
+lines = 80
+periods = 3
+amplitude_nm = 0.05
+modes = 1
+seed = 7
+[[controller]]
+kind = "proposed"
+name = "proposed"
+model = "identified"
+[[case]]
+name = "step"
+kind = "step"
+"#;
+
+fn flexarm(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_flexarm"))
+        .args(args)
+        .output()
+        .expect("the flexarm binary runs")
+}
+
+#[test]
+fn identify_json_recovers_the_nominal_model() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = dir.path().join("id.toml");
+    std::fs::write(&p, SCENE).expect("write");
+    let o = flexarm(&["identify", p.to_str().expect("utf-8"), "--json"]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v: Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    let rel = &v["relative_error"];
+    let mut values = vec![
+        rel["gain"].as_f64(),
+        rel["delay_s"].as_f64(),
+        rel["motor"]["freq_rad_s"].as_f64(),
+        rel["motor"]["damping"].as_f64(),
+    ];
+    let mode = &rel["modes"][0];
+    for f in [
+        "antiresonance_rad_s",
+        "antiresonance_damping",
+        "resonance_rad_s",
+        "resonance_damping",
+    ] {
+        values.push(mode[f].as_f64());
+        assert!(v["nominal"]["modes"][0][f].is_number());
+        assert!(v["identified"]["modes"][0][f].is_number());
+    }
+    for x in values {
+        let x = x.expect("a number");
+        assert!(x.abs() < 1e-3, "relative error {x} in {rel}");
+    }
+    assert!((v["identified"]["gain"].as_f64().expect("gain") - 20.0).abs() < 0.02);
+    assert!((v["identified"]["delay_s"].as_f64().expect("delay") - 0.2).abs() < 1e-4);
+}
+
+#[test]
+fn identify_table_shows_identified_vs_nominal() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = dir.path().join("id.toml");
+    std::fs::write(&p, SCENE).expect("write");
+    let o = flexarm(&["identify", p.to_str().expect("utf-8")]);
+    assert_eq!(o.status.code(), Some(0));
+    let text = String::from_utf8_lossy(&o.stdout);
+    for w in [
+        "nominal",
+        "identified",
+        "rel err",
+        "modes[0].resonance_rad_s",
+    ] {
+        assert!(text.contains(w), "{w} missing in {text}");
+    }
+}
+
+#[test]
+fn a_scene_without_experiment_exits_2() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = dir.path().join("nominal.toml");
+    let text = SCENE
+        .replace("mode = \"experiment\"", "mode = \"nominal\"")
+        .replace("model = \"identified\"", "model = \"nominal\"");
+    std::fs::write(&p, text).expect("write");
+    let o = flexarm(&["identify", p.to_str().expect("utf-8"), "--json"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("identification.mode"));
+}
