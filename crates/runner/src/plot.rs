@@ -1048,7 +1048,7 @@ mod tests {
     fn saddle_gives_two_segments() {
         let xs = [0.0, 1.0];
         let ys = [0.0, 1.0];
-        let segs = contour_segments(&xs, &ys, &[1.0, 0.0, 1.0, 0.0], 0.5).expect("ok");
+        let segs = contour_segments(&xs, &ys, &[1.0, 0.0, 0.0, 1.0], 0.5).expect("ok");
         assert_eq!(segs.len(), 2);
     }
 
