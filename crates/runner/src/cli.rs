@@ -36,6 +36,8 @@ pub enum Command {
     Identify(commands::identify::IdentifyArgs),
     /// Validate scene files without running them.
     Check(commands::check::CheckArgs),
+    /// Robustness studies: VM map over (K, Td), parameter uncertainty vs 1/|T0|.
+    Analyze(commands::analyze::AnalyzeArgs),
 }
 
 /// Entry point of the binary: parses the command line, runs it, prints an error once
@@ -74,5 +76,6 @@ pub fn run(cli: Cli) -> anyhow::Result<u8> {
         Command::Run(args) => commands::run::run(&args),
         Command::Identify(args) => commands::identify::run(&args),
         Command::Check(args) => commands::check::run(&args),
+        Command::Analyze(args) => commands::analyze::run(&args),
     }
 }

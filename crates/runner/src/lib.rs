@@ -7,4 +7,5 @@ pub mod cli;
 pub mod commands;
 pub mod mcap_log;
 pub mod pipeline;
+pub mod plot;
 pub mod scene;
