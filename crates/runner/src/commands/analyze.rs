@@ -11,8 +11,8 @@
 //!                         unmodelled, K and Td + 25 %, proposed vs baseline ─▶ table | JSON, SVG
 //! ```
 
-mod uncertainty;
-mod vm_map;
+pub(crate) mod uncertainty;
+pub(crate) mod vm_map;
 
 use anyhow::{Result, anyhow};
 use clap::{Args, Subcommand};
