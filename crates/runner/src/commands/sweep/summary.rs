@@ -1,0 +1,307 @@
+//! `flexarm sweep-summary FILE… [--json]`: the stability fraction per (controller, case) and
+//! the distribution (count, min, median, mean, max) of each metric over sweep JSON lines.
+//!
+//! ```text
+//! FILE… (or `-` for stdin) ─ one JSON object per non-blank line ─ each index once
+//!   └─ per (controller, case), in order of first appearance: runs, stable, fraction,
+//!      metric → {n, min, median, mean, max} over the points where it is a finite number
+//! ```
+
+use std::collections::BTreeSet;
+use std::io::Read;
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, anyhow, bail};
+use clap::Args;
+use serde_json::{Value, json};
+
+use crate::cli::EXIT_OK;
+
+/// The metrics of a sweep line's runs, in output order.
+pub const METRICS: [&str; 4] = [
+    "settling_time_s",
+    "overshoot_pct",
+    "disturbance_peak",
+    "disturbance_residual",
+];
+
+/// Flags of `flexarm sweep-summary`.
+#[derive(Debug, Args)]
+pub struct SweepSummaryArgs {
+    /// Files of `flexarm sweep` lines (`-` reads stdin), e.g. the shards of one study.
+    #[arg(required = true, value_name = "FILE")]
+    pub files: Vec<PathBuf>,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Distribution of one metric.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stats {
+    /// Number of finite values.
+    pub n: usize,
+    /// Smallest value.
+    pub min: f64,
+    /// Median (mean of the two middle values for an even count).
+    pub median: f64,
+    /// Arithmetic mean.
+    pub mean: f64,
+    /// Largest value.
+    pub max: f64,
+}
+
+impl Stats {
+    /// The statistics of `values` (`None` when empty).
+    #[must_use]
+    pub fn of(values: &[f64]) -> Option<Self> {
+        let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+        if v.is_empty() {
+            return None;
+        }
+        v.sort_by(f64::total_cmp);
+        let n = v.len();
+        let median = if n % 2 == 1 {
+            v[n / 2]
+        } else {
+            0.5 * (v[n / 2 - 1] + v[n / 2])
+        };
+        Some(Self {
+            n,
+            min: v[0],
+            median,
+            mean: v.iter().sum::<f64>() / n as f64,
+            max: v[n - 1],
+        })
+    }
+
+    fn json(s: Option<Self>) -> Value {
+        s.map_or(
+            Value::Null,
+            |s| json!({"n": s.n, "min": s.min, "median": s.median, "mean": s.mean, "max": s.max}),
+        )
+    }
+}
+
+/// The summary of one (controller, case).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Group {
+    /// Controller name.
+    pub controller: String,
+    /// Case name.
+    pub case: String,
+    /// Points with this run.
+    pub runs: usize,
+    /// Of which stable.
+    pub stable: usize,
+    /// Per metric of [`METRICS`]: its distribution (`None` when never a number).
+    pub metrics: Vec<Option<Stats>>,
+}
+
+impl Group {
+    /// `stable / runs`.
+    #[must_use]
+    pub fn stable_fraction(&self) -> f64 {
+        if self.runs == 0 {
+            0.0
+        } else {
+            self.stable as f64 / self.runs as f64
+        }
+    }
+}
+
+/// The summary of a set of sweep lines.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Summary {
+    /// Number of points (lines).
+    pub points: usize,
+    /// Per (controller, case), in order of first appearance.
+    pub groups: Vec<Group>,
+}
+
+/// Summarises sweep lines given as `(source, line number, text)`.
+///
+/// # Errors
+/// A line that is not a sweep object (naming the source and line), or an index given twice.
+pub fn summarize<'a>(
+    lines: impl IntoIterator<Item = (&'a str, usize, &'a str)>,
+) -> Result<Summary> {
+    let mut seen = BTreeSet::new();
+    let mut keys: Vec<(String, String)> = Vec::new();
+    let mut runs: Vec<(usize, usize, Vec<Vec<f64>>)> = Vec::new();
+    let mut points = 0;
+    for (source, no, text) in lines {
+        if text.trim().is_empty() {
+            continue;
+        }
+        let at = || format!("{source}:{no}");
+        let v: Value =
+            serde_json::from_str(text).with_context(|| format!("{}: not a JSON line", at()))?;
+        let index = v
+            .get("index")
+            .and_then(Value::as_u64)
+            .ok_or_else(|| anyhow!("{}: no `index` (not a `flexarm sweep` line)", at()))?;
+        if !seen.insert(index) {
+            bail!(
+                "{}: index {index} appears twice (the same shard given twice?)",
+                at()
+            );
+        }
+        let list = v
+            .get("runs")
+            .and_then(Value::as_array)
+            .ok_or_else(|| anyhow!("{}: no `runs` array", at()))?;
+        points += 1;
+        for r in list {
+            let name = |k: &str| {
+                r.get(k)
+                    .and_then(Value::as_str)
+                    .map(str::to_string)
+                    .ok_or_else(|| anyhow!("{}: a run without `{k}`", at()))
+            };
+            let key = (name("controller")?, name("case")?);
+            let g = match keys.iter().position(|k| *k == key) {
+                Some(g) => g,
+                None => {
+                    keys.push(key);
+                    runs.push((0, 0, vec![Vec::new(); METRICS.len()]));
+                    keys.len() - 1
+                }
+            };
+            let stable = r
+                .get("stable")
+                .and_then(Value::as_bool)
+                .ok_or_else(|| anyhow!("{}: a run without a boolean `stable`", at()))?;
+            let entry = &mut runs[g];
+            entry.0 += 1;
+            entry.1 += usize::from(stable);
+            for (m, values) in METRICS.iter().zip(entry.2.iter_mut()) {
+                if let Some(x) = r.get(*m).and_then(Value::as_f64) {
+                    values.push(x);
+                }
+            }
+        }
+    }
+    let groups = keys
+        .into_iter()
+        .zip(runs)
+        .map(|((controller, case), (n, stable, values))| Group {
+            controller,
+            case,
+            runs: n,
+            stable,
+            metrics: values.iter().map(|v| Stats::of(v)).collect(),
+        })
+        .collect();
+    Ok(Summary { points, groups })
+}
+
+/// The summary as a JSON object: `points`, `groups[]` with `controller`, `case`, `runs`,
+/// `stable`, `stable_fraction` and `metrics` {name: {n, min, median, mean, max} | null}.
+#[must_use]
+pub fn to_json(s: &Summary) -> Value {
+    json!({
+        "points": s.points,
+        "groups": s.groups.iter().map(|g| {
+            let metrics: serde_json::Map<String, Value> = METRICS
+                .iter()
+                .zip(&g.metrics)
+                .map(|(m, st)| ((*m).to_string(), Stats::json(*st)))
+                .collect();
+            json!({
+                "controller": g.controller,
+                "case": g.case,
+                "runs": g.runs,
+                "stable": g.stable,
+                "stable_fraction": g.stable_fraction(),
+                "metrics": metrics,
+            })
+        }).collect::<Vec<_>>(),
+    })
+}
+
+fn read_all(files: &[PathBuf]) -> Result<Vec<(String, String)>> {
+    let mut out = Vec::new();
+    for f in files {
+        let name = f.display().to_string();
+        let mut text = String::new();
+        if name == "-" {
+            std::io::stdin()
+                .lock()
+                .read_to_string(&mut text)
+                .context("cannot read stdin")?;
+        } else {
+            text = std::fs::read_to_string(f)
+                .with_context(|| format!("{name}: cannot read the file"))?;
+        }
+        out.push((name, text));
+    }
+    Ok(out)
+}
+
+/// Runs `flexarm sweep-summary`.
+///
+/// # Errors
+/// A file that cannot be read or a line that is not a sweep line.
+pub fn run(args: &SweepSummaryArgs) -> Result<u8> {
+    let texts = read_all(&args.files)?;
+    let summary = summarize(texts.iter().flat_map(|(name, text)| {
+        text.lines()
+            .enumerate()
+            .map(move |(i, l)| (name.as_str(), i + 1, l))
+    }))?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&to_json(&summary))?);
+        return Ok(EXIT_OK);
+    }
+    println!("{} points", summary.points);
+    for g in &summary.groups {
+        println!();
+        println!(
+            "{} / {}: stable {}/{} ({:.1} %)",
+            g.controller,
+            g.case,
+            g.stable,
+            g.runs,
+            100.0 * g.stable_fraction()
+        );
+        println!(
+            "  {:<22} {:>6} {:>12} {:>12} {:>12} {:>12}",
+            "metric", "n", "min", "median", "mean", "max"
+        );
+        for (m, st) in METRICS.iter().zip(&g.metrics) {
+            match st {
+                Some(s) => println!(
+                    "  {:<22} {:>6} {:>12.6} {:>12.6} {:>12.6} {:>12.6}",
+                    m, s.n, s.min, s.median, s.mean, s.max
+                ),
+                None => println!("  {m:<22} {:>6} {:>12}", 0, "—"),
+            }
+        }
+    }
+    Ok(EXIT_OK)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stats_median_even_and_odd() {
+        let s = Stats::of(&[3.0, 1.0, 2.0]).expect("stats");
+        assert_eq!(
+            (s.n, s.min, s.median, s.mean, s.max),
+            (3, 1.0, 2.0, 2.0, 3.0)
+        );
+        let s = Stats::of(&[4.0, 1.0, 2.0, 3.0]).expect("stats");
+        assert_eq!((s.median, s.mean), (2.5, 2.5));
+        assert!(Stats::of(&[]).is_none());
+    }
+
+    #[test]
+    fn duplicate_index_is_an_error() {
+        let line = r#"{"index":0,"params":{},"stable":true,"runs":[]}"#;
+        let e = summarize([("a", 1, line), ("b", 1, line)]).expect_err("twice");
+        assert!(e.to_string().contains("index 0 appears twice"), "{e}");
+    }
+}

@@ -1,0 +1,327 @@
+//! `flexarm sweep` and `flexarm sweep-summary` as a real binary on a temporary linear-twin
+//! scene (trimmed from `scenes/paper.toml`, short runs): the JSON line format, determinism for
+//! a seed, `--threads 1` vs every core, 1 shard vs 3 shards concatenated, bad `--vary` /
+//! `--shard` → exit 2 with a clear message, and the summary's numbers on a hand-written file.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+const SCENE: &str = r#"description = "sweep test scene (linear twin)"
+[sim]
+dt_s = 0.001
+duration_s = 20.0
+seed = 3
+backend = "linear"
+[arm]
+gain = 20.0
+antiresonance_rad_s = 115.0
+resonance_rad_s = 125.0
+resonance_damping = 0.06
+[motor]
+freq_rad_s = 95.0
+damping = 0.15
+[delay]
+input_s = 0.1
+output_s = 0.1
+[[controller]]
+kind = "proposed"
+name = "proposed"
+model = "nominal"
+[[controller]]
+kind = "baseline"
+name = "baseline"
+model = "nominal"
+[[case]]
+name = "step"
+kind = "step"
+[[case]]
+name = "constant_disturbance"
+kind = "constant_disturbance"
+"#;
+
+fn scene(dir: &Path) -> PathBuf {
+    let p = dir.join("sweep.toml");
+    std::fs::write(&p, SCENE).expect("write scene");
+    p
+}
+
+fn flexarm(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_flexarm"))
+        .args(args)
+        .output()
+        .expect("run flexarm")
+}
+
+fn stdout(o: &Output) -> String {
+    assert!(
+        o.status.success(),
+        "exit {:?}, stderr: {}",
+        o.status.code(),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8(o.stdout.clone()).expect("utf-8")
+}
+
+fn sweep(scene: &Path, extra: &[&str]) -> String {
+    let s = scene.to_str().expect("path");
+    let mut args = vec!["sweep", s, "--backend", "linear", "--duration", "6"];
+    args.extend_from_slice(extra);
+    stdout(&flexarm(&args))
+}
+
+fn index_of(line: &str) -> u64 {
+    let v: Value = serde_json::from_str(line).expect("json line");
+    v["index"].as_u64().expect("index")
+}
+
+#[test]
+fn grid_lines_have_the_issue_keys_in_index_order_and_the_grid_values() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let p = scene(dir.path());
+    let out = sweep(
+        &p,
+        &[
+            "--vary",
+            "arm.gain=10:30:3",
+            "--vary",
+            "controller.proposed.a=0.5:1.5:2",
+        ],
+    );
+    let lines: Vec<&str> = out.lines().collect();
+    assert_eq!(lines.len(), 6);
+    let gains = [10.0, 10.0, 20.0, 20.0, 30.0, 30.0];
+    let a = [0.5, 1.5, 0.5, 1.5, 0.5, 1.5];
+    for (i, l) in lines.iter().enumerate() {
+        let v: Value = serde_json::from_str(l).expect("json");
+        assert_eq!(v["index"].as_u64(), Some(i as u64));
+        assert_eq!(v["params"]["arm.gain"].as_f64(), Some(gains[i]));
+        assert_eq!(v["params"]["controller.proposed.a"].as_f64(), Some(a[i]));
+        let runs = v["runs"].as_array().expect("runs");
+        assert_eq!(runs.len(), 4, "2 controllers × 2 cases");
+        for r in runs {
+            for k in [
+                "controller",
+                "case",
+                "stable",
+                "settling_time_s",
+                "overshoot_pct",
+                "disturbance_peak",
+                "disturbance_residual",
+            ] {
+                assert!(r.get(k).is_some(), "{k} missing in {r}");
+            }
+            assert_eq!(r["stable"], Value::Bool(true), "{r}");
+            if r["case"] == "step" {
+                assert!(r["overshoot_pct"].is_number() && r["disturbance_residual"].is_null());
+            } else {
+                assert!(r["disturbance_peak"].as_f64().expect("peak") > 0.0);
+                assert!(r["disturbance_residual"].is_number());
+            }
+        }
+    }
+    // The proposed controller's settling time changes with its pole a.
+    let settle = |l: &str| {
+        let v: Value = serde_json::from_str(l).expect("json");
+        v["runs"][0]["settling_time_s"].as_f64()
+    };
+    assert_ne!(settle(lines[2]), settle(lines[3]));
+}
+
+#[test]
+fn monte_carlo_is_deterministic_for_a_seed_and_thread_independent() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let p = scene(dir.path());
+    let vary = [
+        "--vary",
+        "arm.gain=15:25",
+        "--vary",
+        "motor.damping=0.1:0.3",
+        "--samples",
+        "6",
+    ];
+    let run = |seed: &str, threads: Option<&str>| {
+        let mut a = vary.to_vec();
+        a.extend_from_slice(&["--seed", seed]);
+        if let Some(t) = threads {
+            a.extend_from_slice(&["--threads", t]);
+        }
+        sweep(&p, &a)
+    };
+    let one = run("11", Some("1"));
+    assert_eq!(one.lines().count(), 6);
+    assert_eq!(one, run("11", None), "--threads 1 vs default");
+    assert_eq!(one, run("11", Some("3")), "--threads 1 vs 3");
+    assert_ne!(one, run("12", Some("2")), "another seed gives other points");
+    for l in one.lines() {
+        let v: Value = serde_json::from_str(l).expect("json");
+        let k = v["params"]["arm.gain"].as_f64().expect("gain");
+        let z = v["params"]["motor.damping"].as_f64().expect("damping");
+        assert!((15.0..25.0).contains(&k) && (0.1..0.3).contains(&z), "{v}");
+    }
+}
+
+#[test]
+fn three_shards_concatenated_equal_one_sweep() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let p = scene(dir.path());
+    let vary = [
+        "--vary",
+        "delay.input_s=0.05:0.15:4",
+        "--vary",
+        "arm.gain=18:22:2",
+    ];
+    let whole = sweep(&p, &vary);
+    assert_eq!(whole.lines().count(), 8);
+    let mut lines: Vec<String> = Vec::new();
+    for i in 1..=3 {
+        let shard = format!("{i}/3");
+        let mut a = vary.to_vec();
+        a.extend_from_slice(&["--shard", &shard, "--threads", "1"]);
+        let out = sweep(&p, &a);
+        for l in out.lines() {
+            assert_eq!(index_of(l) % 3, i - 1, "shard {shard}");
+            lines.push(l.to_string());
+        }
+    }
+    lines.sort_by_key(|l| index_of(l));
+    let joined: Vec<&str> = whole.lines().collect();
+    assert_eq!(lines, joined);
+}
+
+fn fails(args: &[&str], needle: &str) {
+    let o = flexarm(args);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{args:?}: stderr {err}");
+    assert!(err.contains(needle), "{args:?}: `{needle}` not in {err}");
+    assert!(o.stdout.is_empty(), "{args:?}: no output on error");
+}
+
+#[test]
+fn bad_vary_and_shard_exit_2_with_a_clear_message() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let p = scene(dir.path());
+    let s = p.to_str().expect("path");
+    fails(&["sweep", s, "--vary", "arm.mass=1:2"], "arm.mass");
+    fails(
+        &["sweep", s, "--vary", "hub.gain=1:2"],
+        "the scene has no `hub`",
+    );
+    fails(
+        &["sweep", s, "--vary", "controller.nope.a=1:2"],
+        "`controller` has no element `nope`",
+    );
+    fails(&["sweep", s, "--vary", "arm.gain=30:10"], "LO 30 > HI 10");
+    fails(&["sweep", s, "--vary", "arm.gain=10:30:0"], "N is 0");
+    fails(
+        &["sweep", s, "--vary", "arm.gain"],
+        "expected PARAM=LO:HI[:N]",
+    );
+    fails(
+        &["sweep", s, "--vary", "arm.gain=10:30", "--shard", "4/3"],
+        "--shard `4/3`",
+    );
+    fails(
+        &["sweep", s, "--vary", "arm.gain=10:30", "--shard", "0/3"],
+        "1 ≤ I ≤ N",
+    );
+    fails(
+        &["sweep", s, "--vary", "arm.gain=10:30", "--shard", "x"],
+        "expected I/N",
+    );
+    // A range end outside what the scene allows: the scene's own message names the field.
+    fails(
+        &["sweep", s, "--vary", "motor.damping=0.5:1.5"],
+        "motor.damping",
+    );
+    fails(
+        &["sweep", s, "--vary", "arm.gain=10:30", "--seed", "1"],
+        "--seed needs --samples",
+    );
+}
+
+const HAND_WRITTEN: &str = r#"{"index":0,"params":{"arm.gain":1.0},"stable":true,"runs":[{"controller":"p","case":"step","stable":true,"settling_time_s":2.0,"overshoot_pct":1.0,"disturbance_peak":null,"disturbance_residual":null},{"controller":"p","case":"dist","stable":true,"settling_time_s":null,"overshoot_pct":null,"disturbance_peak":0.5,"disturbance_residual":0.001}]}
+{"index":2,"params":{"arm.gain":3.0},"stable":false,"runs":[{"controller":"p","case":"step","stable":false,"settling_time_s":null,"overshoot_pct":null,"disturbance_peak":null,"disturbance_residual":null},{"controller":"p","case":"dist","stable":true,"settling_time_s":null,"overshoot_pct":null,"disturbance_peak":0.7,"disturbance_residual":0.003}]}
+
+{"index":1,"params":{"arm.gain":2.0},"stable":true,"runs":[{"controller":"p","case":"step","stable":true,"settling_time_s":6.0,"overshoot_pct":3.0,"disturbance_peak":null,"disturbance_residual":null},{"controller":"p","case":"dist","stable":true,"settling_time_s":null,"overshoot_pct":null,"disturbance_peak":1.2,"disturbance_residual":0.002}]}
+{"index":3,"params":{"arm.gain":4.0},"stable":true,"runs":[{"controller":"p","case":"step","stable":true,"settling_time_s":3.0,"overshoot_pct":0.0,"disturbance_peak":null,"disturbance_residual":null},{"controller":"p","case":"dist","stable":false,"settling_time_s":null,"overshoot_pct":null,"disturbance_peak":0.6,"disturbance_residual":null}]}
+"#;
+
+#[test]
+fn summary_numbers_on_a_hand_written_file() {
+    let dir = tempfile::tempdir().expect("tmp");
+    // Two "shards": lines 1-2 (indices 0, 2) and the rest (a blank line, indices 1, 3).
+    let all: Vec<&str> = HAND_WRITTEN.lines().collect();
+    let (a, b) = all.split_at(2);
+    let f1 = dir.path().join("shard1.jsonl");
+    let f2 = dir.path().join("shard2.jsonl");
+    std::fs::write(&f1, a.join("\n")).expect("write");
+    std::fs::write(&f2, b.join("\n")).expect("write");
+    let out = stdout(&flexarm(&[
+        "sweep-summary",
+        "--json",
+        f1.to_str().expect("p"),
+        f2.to_str().expect("p"),
+    ]));
+    let v: Value = serde_json::from_str(&out).expect("json");
+    assert_eq!(v["points"], 4);
+    let groups = v["groups"].as_array().expect("groups");
+    assert_eq!(groups.len(), 2);
+    let step = &groups[0];
+    assert_eq!(
+        (step["controller"].as_str(), step["case"].as_str()),
+        (Some("p"), Some("step"))
+    );
+    assert_eq!(
+        (step["runs"].as_u64(), step["stable"].as_u64()),
+        (Some(4), Some(3))
+    );
+    assert_eq!(step["stable_fraction"].as_f64(), Some(0.75));
+    let st = &step["metrics"]["settling_time_s"];
+    assert_eq!(st["n"], 3);
+    assert_eq!(
+        [&st["min"], &st["median"], &st["mean"], &st["max"]].map(|x| x.as_f64()),
+        [Some(2.0), Some(3.0), Some(11.0 / 3.0), Some(6.0)]
+    );
+    assert!(step["metrics"]["disturbance_peak"].is_null());
+    let dist = &groups[1];
+    assert_eq!(dist["stable_fraction"].as_f64(), Some(0.75));
+    let pk = &dist["metrics"]["disturbance_peak"];
+    assert_eq!(
+        [&pk["n"], &pk["min"], &pk["median"], &pk["mean"], &pk["max"]].map(|x| x.as_f64()),
+        [Some(4.0), Some(0.5), Some(0.65), Some(0.75), Some(1.2)]
+    );
+    let res = &dist["metrics"]["disturbance_residual"];
+    assert_eq!(res["n"], 3);
+    assert_eq!(res["median"].as_f64(), Some(0.002));
+
+    // The table, from stdin.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_flexarm"))
+        .args(["sweep-summary", "-"])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    {
+        use std::io::Write;
+        let mut stdin = child.stdin.take().expect("stdin");
+        stdin
+            .write_all(HAND_WRITTEN.as_bytes())
+            .expect("write stdin");
+    }
+    let o = child.wait_with_output().expect("wait");
+    let table = stdout(&o);
+    assert!(table.contains("4 points"), "{table}");
+    assert!(table.contains("p / step: stable 3/4 (75.0 %)"), "{table}");
+    assert!(table.contains("settling_time_s"), "{table}");
+
+    // The same shard twice is refused.
+    let o = flexarm(&[
+        "sweep-summary",
+        f1.to_str().expect("p"),
+        f1.to_str().expect("p"),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("appears twice"));
+}
