@@ -117,7 +117,12 @@ fn padded_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
 /// Every k-th sample so that a curve has at most about `max_points` points.
 fn decimate(t: &[f64], v: &[f64], max_points: usize) -> Vec<(f64, f64)> {
     let step = (t.len() / max_points.max(1)).max(1);
-    let mut pts: Vec<(f64, f64)> = t.iter().zip(v).step_by(step).map(|(&a, &b)| (a, b)).collect();
+    let mut pts: Vec<(f64, f64)> = t
+        .iter()
+        .zip(v)
+        .step_by(step)
+        .map(|(&a, &b)| (a, b))
+        .collect();
     if let (Some(&a), Some(&b)) = (t.last(), v.last())
         && pts.last() != Some(&(a, b))
     {
@@ -301,7 +306,9 @@ fn nearest_branch(phase: f64, target: f64) -> f64 {
 /// Interpolated unwrapped phase (radians) at `w` on the grid `ws` with phases `ph`, then the
 /// branch of `arg(value)` nearest it.
 fn phase_at(ws: &[f64], ph: &[f64], w: f64, value: Complex64) -> f64 {
-    let i = ws.partition_point(|&x| x < w).min(ws.len().saturating_sub(1));
+    let i = ws
+        .partition_point(|&x| x < w)
+        .min(ws.len().saturating_sub(1));
     let guess = ph.get(i).copied().unwrap_or(0.0);
     nearest_branch(value.arg(), guess)
 }
@@ -480,7 +487,26 @@ pub fn nyquist_figure(report: &SceneReport) -> Result<Figure> {
     let (im_lo, im_hi) = (-1.8, 1.8);
     let width = (im_hi - im_lo) * 710.0 / 452.0;
     let (re_lo, re_hi) = (-1.0 - 0.5 * width, -1.0 + 0.5 * width);
-    let ws = log_freqs(1e-3, 3e3, 20_000);
+    let ws = log_freqs(1e-3, 3e3, 12_000);
+    let near = |v: &Complex64| {
+        v.re > re_lo - width && v.re < re_hi + width && v.im > 2.0 * im_lo && v.im < 2.0 * im_hi
+    };
+    // Only the part of the curve near the window (and one point beyond, so that lines still
+    // cross the frame); the rest breaks the polyline.
+    let window = |g: &[Complex64], sign: f64| -> Vec<(f64, f64)> {
+        (0..g.len())
+            .map(|k| {
+                let keep = near(&g[k])
+                    || (k > 0 && near(&g[k - 1]))
+                    || g.get(k + 1).is_some_and(|v| near(v));
+                if keep {
+                    (g[k].re, sign * g[k].im)
+                } else {
+                    (f64::NAN, f64::NAN)
+                }
+            })
+            .collect()
+    };
     let mut ss = Vec::new();
     let mut markers = vec![Marker {
         label: "critical point −1".into(),
@@ -494,13 +520,13 @@ pub fn nyquist_figure(report: &SceneReport) -> Result<Figure> {
         let g: Vec<Complex64> = ws.iter().map(|&w| l.open_loop.freq_response(w)).collect();
         ss.push(series(
             Some(format!("{name}: G(jω), ω > 0")),
-            g.iter().map(|v| (v.re, v.im)).collect(),
+            window(&g, 1.0),
             color(i),
             false,
         ));
         ss.push(Series {
             label: None,
-            points: g.iter().map(|v| (v.re, -v.im)).collect(),
+            points: window(&g, -1.0),
             color: color(i),
             width: 0.8,
             dash: Some("3 3".into()),
@@ -519,7 +545,9 @@ pub fn nyquist_figure(report: &SceneReport) -> Result<Figure> {
             width: 1.0,
             dash: Some("6 4".into()),
         });
-        let v = l.open_loop.freq_response(l.margins.vector_margin_freq_rad_s);
+        let v = l
+            .open_loop
+            .freq_response(l.margins.vector_margin_freq_rad_s);
         markers.push(Marker {
             label: format!(
                 "{name}: nearest at ω = {:.3} rad/s",
@@ -619,7 +647,10 @@ pub fn robustness_figures(report: &SceneReport) -> Result<(Vec<Figure>, Value)> 
         json: false,
     };
     let unc = uncertainty::compute(&unc_args).context("uncertainty study")?;
-    let section = format!("Robustness of `{}` (paper's R0 as the plant family)", d.name);
+    let section = format!(
+        "Robustness of `{}` (paper's R0 as the plant family)",
+        d.name
+    );
     let passed = unc.perturbations.iter().filter(|p| p.test.passed).count();
     let figures = vec![
         Figure {
@@ -697,8 +728,7 @@ pub fn robustness_figures(report: &SceneReport) -> Result<(Vec<Figure>, Value)> 
 /// # Errors
 /// An FRF estimate, model response or figure that fails.
 pub fn ident_figures(report: &SceneReport) -> Result<Vec<Figure>> {
-    let (Some(record), Some(identified)) = (&report.ident.record, &report.ident.identified)
-    else {
+    let (Some(record), Some(identified)) = (&report.ident.record, &report.ident.identified) else {
         return Ok(Vec::new());
     };
     let frf = flexarm_ident::estimate(record, &flexarm_ident::FrfOptions::default())
@@ -730,7 +760,10 @@ pub fn ident_figures(report: &SceneReport) -> Result<Vec<Figure>> {
         ));
         ph.push(series(
             Some(name.into()),
-            ws.iter().zip(&p).map(|(&w, &v)| (w, v.to_degrees())).collect(),
+            ws.iter()
+                .zip(&p)
+                .map(|(&w, &v)| (w, v.to_degrees()))
+                .collect(),
             c.into(),
             dash,
         ));
@@ -749,8 +782,22 @@ pub fn ident_figures(report: &SceneReport) -> Result<Vec<Figure>> {
         let p = phase_at(&ws, &nominal_phase, w, v).to_degrees();
         mags.push(m);
         phs.push(p);
-        mag_pts.extend([(w / 1.03, m), (w * 1.03, m), nan, (w, m - 1.0), (w, m + 1.0), nan]);
-        ph_pts.extend([(w / 1.03, p), (w * 1.03, p), nan, (w, p - 8.0), (w, p + 8.0), nan]);
+        mag_pts.extend([
+            (w / 1.03, m),
+            (w * 1.03, m),
+            nan,
+            (w, m - 1.0),
+            (w, m + 1.0),
+            nan,
+        ]);
+        ph_pts.extend([
+            (w / 1.03, p),
+            (w * 1.03, p),
+            nan,
+            (w, p - 8.0),
+            (w, p + 8.0),
+            nan,
+        ]);
     }
     let line = |points| Series {
         label: Some(format!("FRF estimate at the {} excited lines", frf.len())),
@@ -1060,11 +1107,7 @@ pub fn run(args: &ReportArgs) -> Result<u8> {
         "report.json",
         &serde_json::to_string_pretty(&doc)?,
     )?;
-    println!(
-        "report: {} ({} figures)",
-        index.display(),
-        figs.len()
-    );
+    println!("report: {} ({} figures)", index.display(), figs.len());
     Ok(if report.all_ok() {
         EXIT_OK
     } else {
