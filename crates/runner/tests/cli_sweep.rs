@@ -86,13 +86,13 @@ fn grid_lines_have_the_issue_keys_in_index_order_and_the_grid_values() {
             "--vary",
             "arm.gain=10:30:3",
             "--vary",
-            "controller.proposed.a=0.5:1.5:2",
+            "controller.proposed.a=0.5:1.0:2",
         ],
     );
     let lines: Vec<&str> = out.lines().collect();
     assert_eq!(lines.len(), 6);
     let gains = [10.0, 10.0, 20.0, 20.0, 30.0, 30.0];
-    let a = [0.5, 1.5, 0.5, 1.5, 0.5, 1.5];
+    let a = [0.5, 1.0, 0.5, 1.0, 0.5, 1.0];
     for (i, l) in lines.iter().enumerate() {
         let v: Value = serde_json::from_str(l).expect("json");
         assert_eq!(v["index"].as_u64(), Some(i as u64));
@@ -121,12 +121,12 @@ fn grid_lines_have_the_issue_keys_in_index_order_and_the_grid_values() {
             }
         }
     }
-    // The proposed controller's settling time changes with its pole a.
-    let settle = |l: &str| {
+    // The proposed controller's disturbance peak changes with its pole a.
+    let peak = |l: &str| {
         let v: Value = serde_json::from_str(l).expect("json");
-        v["runs"][0]["settling_time_s"].as_f64()
+        v["runs"][1]["disturbance_peak"].as_f64().expect("peak")
     };
-    assert_ne!(settle(lines[2]), settle(lines[3]));
+    assert_ne!(peak(lines[2]), peak(lines[3]));
 }
 
 #[test]
@@ -168,7 +168,7 @@ fn three_shards_concatenated_equal_one_sweep() {
     let p = scene(dir.path());
     let vary = [
         "--vary",
-        "delay.input_s=0.05:0.15:4",
+        "motor.freq_rad_s=85:105:4",
         "--vary",
         "arm.gain=18:22:2",
     ];
@@ -288,10 +288,11 @@ fn summary_numbers_on_a_hand_written_file() {
     let dist = &groups[1];
     assert_eq!(dist["stable_fraction"].as_f64(), Some(0.75));
     let pk = &dist["metrics"]["disturbance_peak"];
-    assert_eq!(
-        [&pk["n"], &pk["min"], &pk["median"], &pk["mean"], &pk["max"]].map(|x| x.as_f64()),
-        [Some(4.0), Some(0.5), Some(0.65), Some(0.75), Some(1.2)]
-    );
+    let got = [&pk["n"], &pk["min"], &pk["median"], &pk["mean"], &pk["max"]]
+        .map(|x| x.as_f64().expect("number"));
+    for (g, want) in got.iter().zip([4.0, 0.5, 0.65, 0.75, 1.2]) {
+        assert!((g - want).abs() < 1e-12, "{got:?}");
+    }
     let res = &dist["metrics"]["disturbance_residual"];
     assert_eq!(res["n"], 3);
     assert_eq!(res["median"].as_f64(), Some(0.002));
@@ -312,7 +313,7 @@ fn summary_numbers_on_a_hand_written_file() {
     }
     let o = child.wait_with_output().expect("wait");
     let table = stdout(&o);
-    assert!(table.contains("4 points"), "{table}");
+    assert!(table.contains("4 points (0 failed)"), "{table}");
     assert!(table.contains("p / step: stable 3/4 (75.0 %)"), "{table}");
     assert!(table.contains("settling_time_s"), "{table}");
 

@@ -28,6 +28,7 @@
 //! One line: `{"index", "params": {path: value}, "stable" (every run), "runs": [{"controller",
 //! "case", "stable", "settling_time_s", "overshoot_pct", "disturbance_peak",
 //! "disturbance_residual"}]}` (a metric that does not apply or was not reached is `null`).
+//! A point whose scene is invalid or whose pipeline fails has `"error"` and no runs.
 
 pub mod summary;
 
@@ -390,10 +391,12 @@ fn number(x: Option<f64>) -> Value {
     x.filter(|v| v.is_finite()).map_or(Value::Null, Value::from)
 }
 
-/// Runs one point and returns its JSON line (as a value).
+/// Runs one point and returns its JSON line (as a value). A point that is not a valid scene
+/// or whose pipeline fails (e.g. a design error) is a line with `"error"` (the message),
+/// `"stable": false` and no runs, so one bad point does not end a long study.
 ///
 /// # Errors
-/// An invalid point scene or a failed pipeline step, prefixed with the point's parameters.
+/// None at present (kept for future I/O); failures are reported in the line.
 pub fn run_point(
     base: &toml::Table,
     axes: &[Axis],
@@ -403,27 +406,38 @@ pub fn run_point(
     backend: Option<Backend>,
 ) -> Result<Value> {
     let values = point_values(axes, design, index);
-    let describe = || {
-        axes.iter()
-            .zip(&values)
-            .map(|(a, v)| format!("{} = {v}", a.path))
-            .collect::<Vec<_>>()
-            .join(", ")
+    let mut params = Map::new();
+    let failed = |params: Map<String, Value>, err: anyhow::Error| {
+        json!({
+            "index": index,
+            "params": params,
+            "stable": false,
+            "error": format!("{err:#}"),
+            "runs": [],
+        })
     };
-    let (scene, used) = point_scene(base, axes, &values, scene_path)
-        .with_context(|| format!("point {index} ({})", describe()))?;
+    let (scene, used) = match point_scene(base, axes, &values, scene_path) {
+        Ok(x) => x,
+        Err(e) => {
+            for (a, v) in axes.iter().zip(&values) {
+                params.insert(a.path.clone(), Value::from(*v));
+            }
+            return Ok(failed(params, e));
+        }
+    };
+    for (a, v) in axes.iter().zip(&used) {
+        params.insert(a.path.clone(), Value::from(*v));
+    }
     let options = RunOptions {
         backend,
         threads: 1,
         stop: None,
         progress: None,
     };
-    let report = pipeline::run_scene(&scene, &options)
-        .with_context(|| format!("point {index} ({}): run failed", describe()))?;
-    let mut params = Map::new();
-    for (a, v) in axes.iter().zip(&used) {
-        params.insert(a.path.clone(), Value::from(*v));
-    }
+    let report = match pipeline::run_scene(&scene, &options) {
+        Ok(r) => r,
+        Err(e) => return Ok(failed(params, e)),
+    };
     let runs: Vec<Value> = report
         .runs
         .iter()
@@ -537,10 +551,18 @@ pub fn run(args: &SweepArgs) -> Result<u8> {
     bar.finish_and_clear();
     let stdout = std::io::stdout();
     let mut out = std::io::BufWriter::new(stdout.lock());
+    let mut errors = 0usize;
     for line in lines {
-        writeln!(out, "{}", line?)?;
+        let line = line?;
+        if line.contains("\"error\":") {
+            errors += 1;
+        }
+        writeln!(out, "{line}")?;
     }
     out.flush()?;
+    if errors > 0 {
+        eprintln!("warning: {errors} point(s) failed; their lines carry an `error` field");
+    }
     Ok(EXIT_OK)
 }
 

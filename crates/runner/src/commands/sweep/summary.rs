@@ -115,6 +115,8 @@ impl Group {
 pub struct Summary {
     /// Number of points (lines).
     pub points: usize,
+    /// Points whose line has an `error` (no runs).
+    pub errors: usize,
     /// Per (controller, case), in order of first appearance.
     pub groups: Vec<Group>,
 }
@@ -130,6 +132,7 @@ pub fn summarize<'a>(
     let mut keys: Vec<(String, String)> = Vec::new();
     let mut runs: Vec<(usize, usize, Vec<Vec<f64>>)> = Vec::new();
     let mut points = 0;
+    let mut errors = 0;
     for (source, no, text) in lines {
         if text.trim().is_empty() {
             continue;
@@ -152,6 +155,9 @@ pub fn summarize<'a>(
             .and_then(Value::as_array)
             .ok_or_else(|| anyhow!("{}: no `runs` array", at()))?;
         points += 1;
+        if v.get("error").is_some() {
+            errors += 1;
+        }
         for r in list {
             let name = |k: &str| {
                 r.get(k)
@@ -193,7 +199,11 @@ pub fn summarize<'a>(
             metrics: values.iter().map(|v| Stats::of(v)).collect(),
         })
         .collect();
-    Ok(Summary { points, groups })
+    Ok(Summary {
+        points,
+        errors,
+        groups,
+    })
 }
 
 /// The summary as a JSON object: `points`, `groups[]` with `controller`, `case`, `runs`,
@@ -202,6 +212,7 @@ pub fn summarize<'a>(
 pub fn to_json(s: &Summary) -> Value {
     json!({
         "points": s.points,
+        "errors": s.errors,
         "groups": s.groups.iter().map(|g| {
             let metrics: serde_json::Map<String, Value> = METRICS
                 .iter()
@@ -254,7 +265,7 @@ pub fn run(args: &SweepSummaryArgs) -> Result<u8> {
         println!("{}", serde_json::to_string_pretty(&to_json(&summary))?);
         return Ok(EXIT_OK);
     }
-    println!("{} points", summary.points);
+    println!("{} points ({} failed)", summary.points, summary.errors);
     for g in &summary.groups {
         println!();
         println!(
