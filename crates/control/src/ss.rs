@@ -263,11 +263,62 @@ impl DiscreteSs {
 
     /// Advances the state with input `u` (without computing the output).
     pub fn advance(&mut self, u: f64) {
+        /// `x ← Ad x + Bd u` for a compile-time order `N` (unrolled, no bounds checks in the
+        /// loops); `false` if the slices are shorter than `N` (never, by construction).
+        fn fixed<const N: usize>(ad: &[f64], bd: &[f64], x: &mut [f64], u: f64) -> bool {
+            let (Some(ad), Some(bd), Some(x)) = (ad.get(..N * N), bd.get(..N), x.get_mut(..N))
+            else {
+                return false;
+            };
+            let Ok(x) = <&mut [f64; N]>::try_from(x) else {
+                return false;
+            };
+            let old = *x;
+            for ((next, row), b) in x.iter_mut().zip(ad.chunks_exact(N)).zip(bd) {
+                let Ok(row) = <&[f64; N]>::try_from(row) else {
+                    return false;
+                };
+                let mut acc = -0.0;
+                for j in 0..N {
+                    acc += row[j] * old[j];
+                }
+                *next = acc + b * u;
+            }
+            true
+        }
+
+        // Every path sums `Ad[i][0] x[0] + … + Ad[i][n−1] x[n−1]` in this order from −0.0
+        // (as `Iterator::sum` does) and then adds `Bd[i] u`: the results are bit-identical.
         let n = self.n;
-        for i in 0..n {
-            let row = &self.ad[i * n..(i + 1) * n];
-            self.scratch[i] =
-                row.iter().zip(&self.x).map(|(a, x)| a * x).sum::<f64>() + self.bd[i] * u;
+        let done = match n {
+            0 => true,
+            1 => fixed::<1>(&self.ad, &self.bd, &mut self.x, u),
+            2 => fixed::<2>(&self.ad, &self.bd, &mut self.x, u),
+            3 => fixed::<3>(&self.ad, &self.bd, &mut self.x, u),
+            4 => fixed::<4>(&self.ad, &self.bd, &mut self.x, u),
+            5 => fixed::<5>(&self.ad, &self.bd, &mut self.x, u),
+            6 => fixed::<6>(&self.ad, &self.bd, &mut self.x, u),
+            7 => fixed::<7>(&self.ad, &self.bd, &mut self.x, u),
+            8 => fixed::<8>(&self.ad, &self.bd, &mut self.x, u),
+            10 => fixed::<10>(&self.ad, &self.bd, &mut self.x, u),
+            12 => fixed::<12>(&self.ad, &self.bd, &mut self.x, u),
+            14 => fixed::<14>(&self.ad, &self.bd, &mut self.x, u),
+            16 => fixed::<16>(&self.ad, &self.bd, &mut self.x, u),
+            18 => fixed::<18>(&self.ad, &self.bd, &mut self.x, u),
+            20 => fixed::<20>(&self.ad, &self.bd, &mut self.x, u),
+            _ => false,
+        };
+        if done {
+            return;
+        }
+        let x = &self.x[..n];
+        let rows = self.ad[..n * n].chunks_exact(n);
+        for ((next, row), b) in self.scratch[..n].iter_mut().zip(rows).zip(&self.bd[..n]) {
+            let mut acc = -0.0;
+            for (a, xj) in row.iter().zip(x) {
+                acc += a * xj;
+            }
+            *next = acc + b * u;
         }
         std::mem::swap(&mut self.x, &mut self.scratch);
     }

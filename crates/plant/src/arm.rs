@@ -63,6 +63,12 @@ impl RapierArm {
         world.gravity = Vector::ZERO;
         world.integration_parameters.dt = sim.dt_s;
         world.integration_parameters.num_solver_iterations = sim.substeps;
+        // No colliders and no position constraints: the stabilization pass and CCD have nothing
+        // to do (the trajectory is bit-identical without them) but cost ~1 % of a step.
+        world
+            .integration_parameters
+            .num_internal_stabilization_iterations = 0;
+        world.integration_parameters.max_ccd_substeps = 0;
 
         let ground = world.insert_body(RigidBodyBuilder::fixed());
         let jh = params.hub_inertia_kg_m2;
