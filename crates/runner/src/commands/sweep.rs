@@ -1,7 +1,7 @@
 //! `flexarm sweep SCENE --vary PARAM=LO:HI[:N] … [--samples N --seed S] [--shard I/N]
 //! [--threads T] [--backend rapier|linear] [--duration S]`: a grid or Monte Carlo study over
 //! scene parameters, one full closed-loop run of the scene per point, one JSON line per point.
-//! `flexarm sweep-summary FILE…` ([`summary`]) reads such lines back.
+//! `flexarm sweep-summary FILE…` ([`summary::run`]) reads such lines back.
 //!
 //! ```text
 //! SCENE ─ read ─ toml::Table (the scene's own value tree) ─ Scene::parse (base check)
