@@ -496,9 +496,8 @@ pub fn nyquist_figure(report: &SceneReport) -> Result<Figure> {
     let window = |g: &[Complex64], sign: f64| -> Vec<(f64, f64)> {
         (0..g.len())
             .map(|k| {
-                let keep = near(&g[k])
-                    || (k > 0 && near(&g[k - 1]))
-                    || g.get(k + 1).is_some_and(|v| near(v));
+                let keep =
+                    near(&g[k]) || (k > 0 && near(&g[k - 1])) || g.get(k + 1).is_some_and(&near);
                 if keep {
                     (g[k].re, sign * g[k].im)
                 } else {
