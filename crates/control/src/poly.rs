@@ -7,7 +7,7 @@
 
 use std::ops::{Add, Mul, Neg, Sub};
 
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, Schur};
 use num_complex::Complex64;
 
 use crate::error::{Error, Result};
@@ -205,16 +205,38 @@ impl Poly {
         let m = reduced.len() - 1;
         let mut roots = vec![Complex64::new(0.0, 0.0); zeros_at_origin];
         if m > 0 {
+            // Scale s = σ·t so that the roots of q(t) cluster around |t| = 1 (σ = the geometric
+            // mean of the root magnitudes); unscaled companion matrices of polynomials whose
+            // roots span many decades (e.g. a double root at −1/ε next to roots near 1) make
+            // the Schur iteration fail.
             let lead = reduced[m];
-            let mut companion = DMatrix::<f64>::zeros(m, m);
-            for i in 1..m {
-                companion[(i, i - 1)] = 1.0;
+            let geometric = (reduced[0] / lead).abs().powf(1.0 / m as f64);
+            let scales = [geometric, 1.0];
+            let mut found = None;
+            for sigma in scales.into_iter().filter(|s| s.is_finite() && *s > 0.0) {
+                let mut companion = DMatrix::<f64>::zeros(m, m);
+                for i in 1..m {
+                    companion[(i, i - 1)] = 1.0;
+                }
+                for (i, &c) in reduced.iter().take(m).enumerate() {
+                    // q_i = c_i σ^i / (lead σ^m)
+                    companion[(i, m - 1)] = -c / lead * sigma.powi(i as i32 - m as i32);
+                }
+                let eig = Schur::try_new(companion, f64::EPSILON, 100_000)
+                    .map(|schur| schur.complex_eigenvalues());
+                if let Some(eig) =
+                    eig.filter(|e| e.iter().all(|z| z.re.is_finite() && z.im.is_finite()))
+                {
+                    found = Some(eig.iter().map(|z| z * sigma).collect::<Vec<_>>());
+                    break;
+                }
             }
-            for i in 0..m {
-                companion[(i, m - 1)] = -reduced[i] / lead;
-            }
-            let eig = companion.complex_eigenvalues();
-            roots.extend(eig.iter().copied());
+            let found = found.ok_or_else(|| Error::Numerical {
+                what: format!(
+                    "roots of a degree-{m} polynomial (Schur iteration did not converge)"
+                ),
+            })?;
+            roots.extend(found);
         }
         roots.sort_by(|a, b| a.re.total_cmp(&b.re).then(a.im.total_cmp(&b.im)));
         Ok(roots)
@@ -339,7 +361,37 @@ mod tests {
         for r in roots {
             assert!(p.eval(r).norm() < 1e-12);
         }
-        assert_eq!(p.roots().expect("roots")[0], Complex64::new(-0.5, -1.5));
+        assert!((p.roots().expect("roots")[0] - Complex64::new(-0.5, -1.5)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn roots_spanning_many_decades_are_finite() {
+        // The principal term of a closed-loop characteristic quasi-polynomial with ε = 1e-4:
+        // a double root at −1e4 next to roots between 1.4 and 125 rad/s. Unscaled, the Schur
+        // iteration of its companion matrix does not converge (NaN eigenvalues).
+        let p = Poly::new(vec![
+            45.0,
+            105.2375052631579,
+            103.06580820861363,
+            50.5681570479873,
+            10.290472975087896,
+            0.06578887015893063,
+            0.00262854096403143,
+            9.474341424753244e-6,
+            2.1172211941658343e-7,
+            3.7021138946493377e-10,
+            5.429854038621136e-12,
+            1.0757067746073968e-15,
+            5.3621268373400913e-20,
+        ]);
+        let r = p.roots().expect("converges");
+        assert_eq!(r.len(), 12);
+        let big = r.iter().filter(|z| (z.norm() - 1e4).abs() < 1.0).count();
+        assert_eq!(big, 2, "{r:?}");
+        for z in &r {
+            assert!(z.re.is_finite() && z.im.is_finite());
+            assert!(z.re < 0.0, "stable roots only: {z}");
+        }
     }
 
     #[test]
