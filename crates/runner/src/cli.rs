@@ -38,6 +38,12 @@ pub enum Command {
     Check(commands::check::CheckArgs),
     /// Robustness studies: VM map over (K, Td), parameter uncertainty vs 1/|T0|.
     Analyze(commands::analyze::AnalyzeArgs),
+    /// Run a scene and write its figures (SVG), index.html and report.json to a folder.
+    Report(commands::report::ReportArgs),
+    /// Grid or Monte Carlo sweep of scene parameters, one JSON line per point.
+    Sweep(commands::sweep::SweepArgs),
+    /// Stability fraction and metric distributions of sweep JSON lines.
+    SweepSummary(commands::sweep::SweepSummaryArgs),
 }
 
 /// Entry point of the binary: parses the command line, runs it, prints an error once
@@ -77,5 +83,8 @@ pub fn run(cli: Cli) -> anyhow::Result<u8> {
         Command::Identify(args) => commands::identify::run(&args),
         Command::Check(args) => commands::check::run(&args),
         Command::Analyze(args) => commands::analyze::run(&args),
+        Command::Report(args) => commands::report::run(&args),
+        Command::Sweep(args) => commands::sweep::run(&args),
+        Command::SweepSummary(args) => commands::sweep::summary(&args),
     }
 }

@@ -4,4 +4,6 @@ pub mod analyze;
 pub mod check;
 pub mod design;
 pub mod identify;
+pub mod report;
 pub mod run;
+pub mod sweep;

@@ -64,7 +64,7 @@ pub struct ReportArgs {
     /// Simulation backend (default: the scene's `sim.backend`).
     #[arg(long, value_enum)]
     pub backend: Option<BackendArg>,
-    /// Also write the MCAP log of the runs as DIR/<scene stem>.mcap.
+    /// Also write the MCAP log of the runs as `DIR/<scene stem>.mcap`.
     #[arg(long)]
     pub mcap: bool,
 }
