@@ -15,10 +15,10 @@
 //! ```
 //!
 //! Speed (`cargo bench -p flexarm-plant`, one full `step` with delay line and motor, dt = 1 ms,
-//! 4 substeps, measured on the shared 2-core machine under a load average of 6–9): rapier
-//! n = 1: 29 µs (34× real time), n = 4: 68 µs (15×), n = 8: 197 µs (5×); linear twin n = 1:
-//! 92 ns (10 800×), n = 8: 457 ns (2 200×). The machine was heavily shared at the time, so
-//! these are upper bounds on the cost of a step.
+//! 4 substeps, 2-core machine, quiet): rapier n = 1: 13.0 µs (77× real time), n = 4: 31.5 µs
+//! (32×), n = 8: 83 µs (12×); linear twin n = 1: 26.7 ns (37 000×), n = 8: 154 ns (6 500×).
+//! About 99 % of a rapier step is rapier's multibody solver (callgrind: ≈ 90 k instructions
+//! for n = 1, 44 % recomputing the mass matrix once per substep).
 //!
 //! ```
 //! use flexarm_plant::{LinearModel, Plant, PlantParams, RapierPlant};
