@@ -11,6 +11,7 @@
 //!   proposed C1 (R̂ε = 1) and the baseline: robust_stability(P0·C, P0, P)
 //! ```
 
+use flexarm_ident::excitation::SplitMix64;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
@@ -155,25 +156,6 @@ pub fn run(args: &UncertaintyArgs) -> Result<u8> {
     Ok(EXIT_OK)
 }
 
-/// SplitMix64: a small, seeded, portable generator.
-#[derive(Debug, Clone)]
-struct SplitMix64(u64);
-
-impl SplitMix64 {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in [0, 1).
-    fn next_f64(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
 /// The model with each of the 8 parameters multiplied by its factor.
 #[must_use]
 pub fn perturbed(nominal: &PlantModel, factors: &[f64; 8]) -> PlantModel {
@@ -242,7 +224,7 @@ pub fn compute(args: &UncertaintyArgs) -> Result<UncertaintyReport> {
             cases.push((format!("{key} ×{factor}"), Some(k), f));
         }
     }
-    let mut rng = SplitMix64(args.seed);
+    let mut rng = SplitMix64::new(args.seed);
     for n in 0..args.random {
         let mut f = [1.0; 8];
         for x in &mut f {
@@ -591,14 +573,14 @@ mod tests {
 
     #[test]
     fn splitmix_is_deterministic_and_in_range() {
-        let mut a = SplitMix64(7);
-        let mut b = SplitMix64(7);
+        let mut a = SplitMix64::new(7);
+        let mut b = SplitMix64::new(7);
         for _ in 0..1000 {
             let x = a.next_f64();
             assert_eq!(x, b.next_f64());
             assert!((0.0..1.0).contains(&x));
         }
-        assert_ne!(SplitMix64(1).next_u64(), SplitMix64(2).next_u64());
+        assert_ne!(SplitMix64::new(1).next_u64(), SplitMix64::new(2).next_u64());
     }
 
     #[test]
