@@ -1,10 +1,15 @@
 //! One `Plant::step` (delay line + motor + arm + sensor) at dt = 1 ms, 4 substeps:
 //! the rapier arm with 1, 4 and 8 segments and the linear twin with 1 and 8 segments.
 //! Real-time factor = 1 ms / (time per step).
+//!
+//! `rapier_arm_only_n1` steps the bare [`RapierArm`] (one `PhysicsWorld::step` plus setting the
+//! hub torque, no motor, delay line or sensor): the difference to `rapier_step_n1` is the cost
+//! of flexarm's own code around rapier.
 
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use flexarm_plant::arm::RapierArm;
 use flexarm_plant::{ArmParams, BeamTargets, LinearTwin, Plant, PlantParams, RapierPlant};
 
 fn params(segments: usize) -> PlantParams {
@@ -44,6 +49,25 @@ fn benches(c: &mut Criterion) {
             Ok(mut p) => bench_step(c, &format!("rapier_step_n{n}"), &mut p),
             Err(e) => panic!("rapier n={n}: {e}"),
         }
+    }
+    let p = params(1);
+    match RapierArm::new(&p.arm, &p.sim) {
+        Ok(mut arm) => {
+            let mut k = 0u64;
+            c.bench_function("rapier_arm_only_n1", |b| {
+                b.iter(|| {
+                    k += 1;
+                    let u = if (k / 500).is_multiple_of(2) {
+                        0.05
+                    } else {
+                        -0.05
+                    };
+                    arm.step(black_box(u));
+                    black_box(arm.hub_rate_rad_s())
+                })
+            });
+        }
+        Err(e) => panic!("rapier arm n=1: {e}"),
     }
     for n in [1usize, 8] {
         match LinearTwin::new(&params(n)) {
