@@ -4,29 +4,17 @@
 //! the baseline fails at the resonance (Fig. 12); random combinations are seeded; large
 //! variations do fail; the figures are written; bad flags exit 2.
 
-use std::process::{Command, Output};
-
 use serde_json::Value;
 
-fn flexarm(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_flexarm"))
-        .args(args)
-        .output()
-        .expect("the flexarm binary runs")
-}
+mod common;
+
+use common::{flexarm, success_json};
 
 fn uncertainty(extra: &[&str]) -> Value {
     let mut args = vec!["analyze", "uncertainty"];
     args.extend_from_slice(extra);
     args.push("--json");
-    let out = flexarm(&args);
-    assert!(
-        out.status.success(),
-        "exit {:?}: {}",
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("one JSON object on stdout")
+    success_json(&args)
 }
 
 fn cases(v: &Value) -> &Vec<Value> {

@@ -4,34 +4,11 @@
 //! next to the stability boundary agrees with the adaptive verdict, the CSV and SVG are
 //! complete, and bad flags exit 2 naming the flag.
 
-use std::process::{Command, Output};
-
 use serde_json::Value;
 
-fn flexarm(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_flexarm"))
-        .args(args)
-        .output()
-        .expect("the flexarm binary runs")
-}
+mod common;
 
-fn json_of(args: &[&str]) -> Value {
-    let out = flexarm(args);
-    assert!(
-        out.status.success(),
-        "{args:?}: exit {:?}: {}",
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("one JSON object on stdout")
-}
-
-fn f(v: &Value, path: &str) -> f64 {
-    path.split('.')
-        .fold(v, |v, k| &v[k])
-        .as_f64()
-        .unwrap_or_else(|| panic!("{path} is not a number in {v}"))
-}
+use common::{assert_well_formed_svg, flexarm, num, success_json};
 
 /// A small map (the default 200 × 200 is for the figure, not the test).
 const SMALL: [&str; 6] = [
@@ -48,12 +25,12 @@ fn vm_map(extra: &[&str]) -> Value {
     args.extend_from_slice(&SMALL);
     args.extend_from_slice(extra);
     args.push("--json");
-    json_of(&args)
+    success_json(&args)
 }
 
 #[test]
 fn nominal_vm_equals_the_design_vm() {
-    let design = json_of(&[
+    let design = success_json(&[
         "design",
         "--gain",
         "20",
@@ -69,11 +46,11 @@ fn nominal_vm_equals_the_design_vm() {
         "1.5",
         "--json",
     ]);
-    let want = f(&design, "margins.vector");
+    let want = num(&design, "margins.vector");
     let map = vm_map(&[]);
-    assert!((f(&map, "nominal.vm") - want).abs() < 1e-9, "{map}");
+    assert!((num(&map, "nominal.vm") - want).abs() < 1e-9, "{map}");
     // On the map's own (coarser, unrefined) frequency grid the minimum is at or above it.
-    let grid = f(&map, "nominal.vm_map_grid");
+    let grid = num(&map, "nominal.vm_map_grid");
     assert!(
         grid >= want - 1e-9 && grid <= want + 0.005,
         "{grid} vs {want}"
@@ -85,12 +62,12 @@ fn nominal_vm_equals_the_design_vm() {
 #[test]
 fn detuned_gain_gives_the_papers_vm() {
     let map = vm_map(&["--gain-hat", "28.5"]);
-    let vm = f(&map, "nominal.vm");
+    let vm = num(&map, "nominal.vm");
     assert!((vm - 0.716).abs() <= 0.002, "margins: {vm}");
-    let grid = f(&map, "nominal.vm_map_grid");
+    let grid = num(&map, "nominal.vm_map_grid");
     assert!((grid - 0.716).abs() <= 0.002, "map grid: {grid}");
-    assert_eq!(f(&map, "controller.gain_hat"), 28.5);
-    assert_eq!(f(&map, "nominal.gain"), 20.0);
+    assert_eq!(num(&map, "controller.gain_hat"), 28.5);
+    assert_eq!(num(&map, "nominal.gain"), 20.0);
 }
 
 #[test]
@@ -99,12 +76,12 @@ fn boundary_agrees_with_the_stability_verdict_and_csv_is_complete() {
     let csv = dir.path().join("vm.csv");
     let csv_s = csv.to_str().expect("utf-8 path");
     let map = vm_map(&["--csv", csv_s]);
-    assert!(f(&map, "boundary.points_checked") > 10.0, "{map}");
+    assert!(num(&map, "boundary.points_checked") > 10.0, "{map}");
     assert_eq!(
         map["boundary"]["disagree"].as_array().map(Vec::len),
         Some(0)
     );
-    let frac = f(&map, "stable_fraction");
+    let frac = num(&map, "stable_fraction");
     assert!(frac > 0.3 && frac < 0.95, "{frac}");
     let text = std::fs::read_to_string(&csv).expect("csv written");
     let mut lines = text.lines();
@@ -129,24 +106,6 @@ fn boundary_agrees_with_the_stability_verdict_and_csv_is_complete() {
     assert_eq!(rows[rows.len() - 1][4], "false");
 }
 
-/// Tags balance and every element is closed (a minimal XML well-formedness check).
-fn assert_well_formed(svg: &str) {
-    let mut stack: Vec<String> = Vec::new();
-    let mut rest = svg;
-    while let Some(start) = rest.find('<') {
-        let end = rest[start..].find('>').expect("tag closes") + start;
-        let tag = &rest[start + 1..end];
-        if let Some(name) = tag.strip_prefix('/') {
-            assert_eq!(stack.pop().as_deref(), Some(name.trim()), "closing {name}");
-        } else if !tag.ends_with('/') && !tag.starts_with('?') && !tag.starts_with('!') {
-            let name = tag.split_whitespace().next().expect("tag name");
-            stack.push(name.to_string());
-        }
-        rest = &rest[end + 1..];
-    }
-    assert!(stack.is_empty(), "unclosed: {stack:?}");
-}
-
 #[test]
 fn svg_heat_map_has_contours_boundary_axes_and_the_nominal_point() {
     let dir = tempfile::tempdir().expect("temp dir");
@@ -155,7 +114,7 @@ fn svg_heat_map_has_contours_boundary_axes_and_the_nominal_point() {
     assert!(map["svg"].is_string());
     let text = std::fs::read_to_string(&svg).expect("svg written");
     assert!(text.starts_with("<svg"), "{}", &text[..80]);
-    assert_well_formed(&text);
+    assert_well_formed_svg("vm-map.svg", &text);
     for label in [
         "plant gain K",
         "plant delay Td (s)",

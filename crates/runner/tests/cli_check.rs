@@ -3,14 +3,10 @@
 //! valid scenes given with it are still reported.
 
 use std::path::PathBuf;
-use std::process::{Command, Output};
 
-fn flexarm(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_flexarm"))
-        .args(args)
-        .output()
-        .expect("the flexarm binary runs")
-}
+mod common;
+
+use common::flexarm;
 
 fn shipped_scenes() -> Vec<PathBuf> {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenes");

@@ -2,16 +2,11 @@
 //! values (`paper-reference.md`) in its JSON, the Fig. 11 mismatch stays stable, and bad flags
 //! give one clear message with exit code 2.
 
-use std::process::{Command, Output};
-
 use serde_json::Value;
 
-fn flexarm(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_flexarm"))
-        .args(args)
-        .output()
-        .expect("the flexarm binary runs")
-}
+mod common;
+
+use common::{flexarm, num, success_json};
 
 const PAPER: [&str; 12] = [
     "design",
@@ -33,29 +28,15 @@ fn design_json(extra: &[&str]) -> Value {
     args.push("1.5");
     args.extend_from_slice(extra);
     args.push("--json");
-    let out = flexarm(&args);
-    assert!(
-        out.status.success(),
-        "exit {:?}: {}",
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("one JSON object on stdout")
-}
-
-fn f(v: &Value, path: &str) -> f64 {
-    path.split('.')
-        .fold(v, |v, k| &v[k])
-        .as_f64()
-        .unwrap_or_else(|| panic!("{path} is not a number in {v}"))
+    success_json(&args)
 }
 
 #[test]
 fn paper_design_json_matches_reference() {
     let v = design_json(&[]);
-    assert!((f(&v, "q.b") - 3.87892).abs() < 1e-4 * 3.87892);
-    assert!((f(&v, "q.c") - 0.98651).abs() < 1e-4);
-    assert!((f(&v, "q.d") - 2.4).abs() < 1e-4 * 2.4);
+    assert!((num(&v, "q.b") - 3.87892).abs() < 1e-4 * 3.87892);
+    assert!((num(&v, "q.c") - 0.98651).abs() < 1e-4);
+    assert!((num(&v, "q.d") - 2.4).abs() < 1e-4 * 2.4);
     let zeros = v["c0"]["zeros"].as_array().expect("zeros");
     let poles = v["c0"]["poles"].as_array().expect("poles");
     assert_eq!((zeros.len(), poles.len()), (3, 3));
@@ -67,32 +48,32 @@ fn paper_design_json_matches_reference() {
     };
     assert!(has(zeros, -0.35724, 0.0) && has(zeros, -0.22993, 1.04624));
     assert!(has(poles, 0.13738, 0.0) && has(poles, 0.37077, -1.66558));
-    assert!((f(&v, "prefilter_tau_s") - 1.0 / 0.35724).abs() < 1e-3);
-    assert!((f(&v, "margins.gain") / 2.996 - 1.0).abs() < 0.01);
-    assert!((f(&v, "margins.gain_db") - 20.0 * 2.996f64.log10()).abs() < 0.1);
-    assert!((f(&v, "margins.phase_deg") - 46.92).abs() < 0.3);
-    assert!((f(&v, "margins.delay_s") - 0.2647).abs() < 0.002);
-    assert!((f(&v, "margins.vector") - 0.6263).abs() < 0.002);
+    assert!((num(&v, "prefilter_tau_s") - 1.0 / 0.35724).abs() < 1e-3);
+    assert!((num(&v, "margins.gain") / 2.996 - 1.0).abs() < 0.01);
+    assert!((num(&v, "margins.gain_db") - 20.0 * 2.996f64.log10()).abs() < 0.1);
+    assert!((num(&v, "margins.phase_deg") - 46.92).abs() < 0.3);
+    assert!((num(&v, "margins.delay_s") - 0.2647).abs() < 0.002);
+    assert!((num(&v, "margins.vector") - 0.6263).abs() < 0.002);
     let crossings = v["margins"]["crossings"].as_array().expect("crossings");
     let gain: Vec<&Value> = crossings.iter().filter(|c| c["kind"] == "gain").collect();
     assert_eq!(gain.len(), 1, "one gain crossing");
-    assert!((f(gain[0], "freq_rad_s") - 3.094).abs() < 0.01);
+    assert!((num(gain[0], "freq_rad_s") - 3.094).abs() < 0.01);
     assert!(
         crossings
             .iter()
-            .any(|c| c["kind"] == "phase" && (f(c, "freq_rad_s") - 9.53).abs() < 0.05)
+            .any(|c| c["kind"] == "phase" && (num(c, "freq_rad_s") - 9.53).abs() < 0.05)
     );
     assert_eq!(v["stable"], Value::Bool(true));
-    assert!((f(&v, "setpoint.settling_time_s") - 7.19).abs() < 0.15);
-    assert!(f(&v, "setpoint.overshoot_pct") < 0.5);
+    assert!((num(&v, "setpoint.settling_time_s") - 7.19).abs() < 0.15);
+    assert!(num(&v, "setpoint.overshoot_pct") < 0.5);
 }
 
 #[test]
 fn no_prefilter_overshoots_like_t0_alone() {
     let v = design_json(&["--no-prefilter"]);
     assert_eq!(v["prefilter_tau_s"], Value::Null);
-    assert!((f(&v, "setpoint.settling_time_s") - 7.61).abs() < 0.15);
-    assert!((f(&v, "setpoint.overshoot_pct") - 18.6).abs() < 1.0);
+    assert!((num(&v, "setpoint.settling_time_s") - 7.61).abs() < 0.15);
+    assert!((num(&v, "setpoint.overshoot_pct") - 18.6).abs() < 1.0);
 }
 
 #[test]
@@ -103,9 +84,9 @@ fn detuned_gain_hat_has_larger_margins() {
     let out = flexarm(&args);
     assert!(out.status.success());
     let v: Value = serde_json::from_slice(&out.stdout).expect("json");
-    assert!((f(&v, "margins.vector") - 0.7161).abs() < 0.002);
-    assert!((f(&v, "margins.gain") / 4.269 - 1.0).abs() < 0.01);
-    assert!((f(&v, "margins.delay_s") - 0.3365).abs() < 0.002);
+    assert!((num(&v, "margins.vector") - 0.7161).abs() < 0.002);
+    assert!((num(&v, "margins.gain") / 4.269 - 1.0).abs() < 0.01);
+    assert!((num(&v, "margins.delay_s") - 0.3365).abs() < 0.002);
 }
 
 #[test]
@@ -118,10 +99,10 @@ fn fig11_mismatch_is_stable_with_reported_margins() {
         "0.25",
     ]);
     assert_eq!(v["stable"], Value::Bool(true));
-    assert!((f(&v, "margins.vector") - 0.422).abs() < 0.002);
-    assert!((f(&v, "margins.gain") / 1.92 - 1.0).abs() < 0.01);
-    assert!((f(&v, "margins.phase_deg") - 33.9).abs() < 0.3);
-    assert!((f(&v, "margins.delay_s") - 0.160).abs() < 0.002);
+    assert!((num(&v, "margins.vector") - 0.422).abs() < 0.002);
+    assert!((num(&v, "margins.gain") / 1.92 - 1.0).abs() < 0.01);
+    assert!((num(&v, "margins.phase_deg") - 33.9).abs() < 0.3);
+    assert!((num(&v, "margins.delay_s") - 0.160).abs() < 0.002);
     assert!(v["setpoint"]["settling_time_s"].is_number());
 }
 

@@ -2,9 +2,11 @@
 //! nominal model (relative errors below 1e-3), the JSON has `nominal`, `identified` and
 //! `relative_error` of the same shape; a scene without an experiment exits 2.
 
-use std::process::{Command, Output};
-
 use serde_json::Value;
+
+mod common;
+
+use common::flexarm;
 
 const SCENE: &str = r#"[sim]
 dt_s = 0.001
@@ -38,13 +40,6 @@ model = "identified"
 name = "step"
 kind = "step"
 "#;
-
-fn flexarm(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_flexarm"))
-        .args(args)
-        .output()
-        .expect("the flexarm binary runs")
-}
 
 #[test]
 fn identify_json_recovers_the_nominal_model() {

@@ -4,10 +4,12 @@
 //! metrics and the robustness verdicts, and a bad scene exits 2 without writing a report.
 
 use std::collections::BTreeSet;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 use serde_json::Value;
+
+mod common;
+
+use common::{assert_well_formed_svg, flexarm, write};
 
 /// Two controllers, a step and a sinusoidal disturbance, and an identification experiment.
 const SCENE: &str = r#"description = "report test scene"
@@ -54,42 +56,6 @@ freq_rad_s = 1.5
 [[expect]]
 stable = true
 "#;
-
-fn flexarm(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_flexarm"))
-        .args(args)
-        .output()
-        .expect("run flexarm")
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let p = dir.join(name);
-    std::fs::write(&p, text).expect("write scene");
-    p
-}
-
-/// Tags balance and every element is closed (a minimal XML well-formedness check).
-fn assert_well_formed(name: &str, svg: &str) {
-    let mut stack: Vec<String> = Vec::new();
-    let mut rest = svg;
-    while let Some(start) = rest.find('<') {
-        let end = rest[start..].find('>').expect("tag closes") + start;
-        let tag = &rest[start + 1..end];
-        if let Some(n) = tag.strip_prefix('/') {
-            assert_eq!(
-                stack.pop().as_deref(),
-                Some(n.trim()),
-                "{name}: closing {n}"
-            );
-        } else if !tag.ends_with('/') && !tag.starts_with('?') && !tag.starts_with('!') {
-            let n = tag.split_whitespace().next().expect("tag name");
-            stack.push(n.to_string());
-        }
-        rest = &rest[end + 1..];
-    }
-    assert!(stack.is_empty(), "{name}: unclosed {stack:?}");
-    assert!(svg.trim_start().starts_with("<svg"), "{name}: not an SVG");
-}
 
 /// Values of `attr="…"` on `<tag …>` elements.
 fn attrs<'a>(svg: &'a str, tag: &str, attr: &str) -> Vec<&'a str> {
@@ -205,7 +171,7 @@ fn report_writes_parseable_figures_an_index_and_the_metrics() {
     }
     for name in &svgs {
         let svg = std::fs::read_to_string(out.join(name)).expect("read svg");
-        assert_well_formed(name, &svg);
+        assert_well_formed_svg(name, &svg);
         let paths = attrs(&svg, "path", "d");
         let polylines = attrs(&svg, "polyline", "points");
         assert!(

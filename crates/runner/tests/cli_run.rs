@@ -4,9 +4,13 @@
 //! file:line:col, exit code 2 and no log (not even a temporary file).
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 use serde_json::Value;
+
+mod common;
+
+use common::{flexarm, write};
 
 /// A short two-controller set-point scene on the linear twin.
 fn scene(extra_expect: &str) -> String {
@@ -48,19 +52,6 @@ faster_than = "baseline"
 {extra_expect}
 "#
     )
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let p = dir.join(name);
-    std::fs::write(&p, text).expect("write scene");
-    p
-}
-
-fn flexarm(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_flexarm"))
-        .args(args)
-        .output()
-        .expect("the flexarm binary runs")
 }
 
 fn run_json(scene: &Path, out: &Path, extra: &[&str]) -> (Output, Value) {

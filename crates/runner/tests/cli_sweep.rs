@@ -8,6 +8,10 @@ use std::process::{Command, Output};
 
 use serde_json::Value;
 
+mod common;
+
+use common::flexarm;
+
 const SCENE: &str = r#"description = "sweep test scene (linear twin)"
 [sim]
 dt_s = 0.001
@@ -45,13 +49,6 @@ fn scene(dir: &Path) -> PathBuf {
     let p = dir.join("sweep.toml");
     std::fs::write(&p, SCENE).expect("write scene");
     p
-}
-
-fn flexarm(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_flexarm"))
-        .args(args)
-        .output()
-        .expect("run flexarm")
 }
 
 fn stdout(o: &Output) -> String {

@@ -4,23 +4,9 @@
 
 use flexarm::plot::{Axis, Contour, HeatMap, LegendPos, LinePlot, Marker, PlotError, Series};
 
-/// Tags balance and every element is closed (a minimal XML well-formedness check).
-fn assert_well_formed(svg: &str) {
-    let mut stack: Vec<String> = Vec::new();
-    let mut rest = svg;
-    while let Some(start) = rest.find('<') {
-        let end = rest[start..].find('>').expect("tag closes") + start;
-        let tag = &rest[start + 1..end];
-        if let Some(name) = tag.strip_prefix('/') {
-            assert_eq!(stack.pop().as_deref(), Some(name.trim()), "closing {name}");
-        } else if !tag.ends_with('/') {
-            let name = tag.split_whitespace().next().expect("tag name");
-            stack.push(name.to_string());
-        }
-        rest = &rest[end + 1..];
-    }
-    assert!(stack.is_empty(), "unclosed: {stack:?}");
-}
+mod common;
+
+use common::assert_well_formed_svg;
 
 fn line_plot(legend: LegendPos) -> LinePlot {
     let w: Vec<f64> = (0..200)
@@ -65,7 +51,7 @@ fn line_plot_is_well_formed_with_labels_and_paths() {
     ] {
         let svg = line_plot(legend).to_svg().expect("drawable");
         assert!(svg.starts_with("<svg"));
-        assert_well_formed(&svg);
+        assert_well_formed_svg("plot", &svg);
         assert!(svg.contains("frequency ω (rad/s)") && svg.contains("magnitude (1)"));
         assert!(svg.contains("Bode &lt;test&gt; &amp; co"), "title escaped");
         assert!(
@@ -135,7 +121,7 @@ fn heat_map_draws_cells_colour_bar_contours_and_mask() {
         }],
     };
     let svg = hm.to_svg().expect("drawable");
-    assert_well_formed(&svg);
+    assert_well_formed_svg("plot", &svg);
     for label in [
         "K (1)",
         "Td (s)",
