@@ -51,19 +51,6 @@ fn thirty_db_snr_twin_within_tolerance_and_three_sigma() {
         let id = fit(&frf, &FitOptions::default()).expect("fit");
         let cmp = Comparison::new(&id, &nominal);
         println!("seed {seed}\n{cmp}\n{:?}", id.quality);
-        for row in &cmp.rows {
-            let ok = match row.name.as_str() {
-                "delay_s" => row.abs_err.abs() < 1e-3,
-                n if n.ends_with("damping") => row.rel_err.abs() < 0.10,
-                _ => row.rel_err.abs() < 0.01,
-            };
-            assert!(ok, "seed {seed}: {} off by {}", row.name, row.rel_err);
-            assert!(
-                row.sigmas() < 3.0,
-                "seed {seed}: {} is {:.2} σ away",
-                row.name,
-                row.sigmas()
-            );
-        }
+        common::assert_noisy_fit_within(&cmp, seed);
     }
 }

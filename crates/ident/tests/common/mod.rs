@@ -4,7 +4,7 @@
 use std::collections::VecDeque;
 
 use flexarm_control::{DiscreteSs, PlantModel, StateSpace};
-use flexarm_ident::{DenseBand, Multisine, MultisineSpec, SplitMix64};
+use flexarm_ident::{Comparison, DenseBand, Multisine, MultisineSpec, SplitMix64};
 use flexarm_plant::Plant;
 
 /// Exact ZOH simulation of a `PlantModel` with an integer-sample input delay line:
@@ -104,4 +104,23 @@ pub fn rms(x: &[f64], skip: usize) -> f64 {
     let x = &x[skip..];
     let mean = x.iter().sum::<f64>() / x.len() as f64;
     (x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / x.len() as f64).sqrt()
+}
+
+/// The acceptance of a fit to a noisy (30 dB SNR) record: delay within 1 ms, dampings within
+/// 10 %, every other parameter within 1 %, and each estimate within 3 σ of the truth.
+pub fn assert_noisy_fit_within(cmp: &Comparison, seed: u64) {
+    for row in &cmp.rows {
+        let ok = match row.name.as_str() {
+            "delay_s" => row.abs_err.abs() < 1e-3,
+            n if n.ends_with("damping") => row.rel_err.abs() < 0.10,
+            _ => row.rel_err.abs() < 0.01,
+        };
+        assert!(ok, "seed {seed}: {} off by {}", row.name, row.rel_err);
+        assert!(
+            row.sigmas() < 3.0,
+            "seed {seed}: {} is {:.2} σ away",
+            row.name,
+            row.sigmas()
+        );
+    }
 }
