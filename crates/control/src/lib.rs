@@ -16,7 +16,8 @@
 //! ```
 //!
 //! Building blocks: [`poly::Poly`], [`tf::Tf`], [`ss::StateSpace`] (realisation, exact ZOH,
-//! Tustin), [`quasi`] (rational functions with pure delays, evaluated exactly).
+//! Tustin), [`quasi`] (rational functions with pure delays, evaluated exactly), and
+//! [`rng::SplitMix64`], the seeded generator behind every random number in the workspace.
 
 pub mod analysis;
 pub mod baseline;
@@ -27,6 +28,7 @@ pub mod plant_model;
 pub mod poly;
 pub mod quasi;
 pub mod realtime;
+pub mod rng;
 pub mod sim;
 pub mod ss;
 pub mod tf;
@@ -38,5 +40,6 @@ pub use error::{Error, Result};
 pub use plant_model::{FlexMode, PlantModel, PolePair, RigidModel};
 pub use poly::Poly;
 pub use quasi::{DelayTerm, DelayTf, QuasiPoly};
+pub use rng::SplitMix64;
 pub use ss::{DiscreteSs, StateSpace};
 pub use tf::{Tf, Zpk};

@@ -38,7 +38,7 @@ pub mod model;
 
 pub use compare::{Comparison, ParamRow};
 pub use error::{Error, Result};
-pub use excitation::{DenseBand, Multisine, MultisineSpec, SplitMix64, log_chirp};
+pub use excitation::{DenseBand, Multisine, MultisineSpec, log_chirp};
 pub use experiment::{Record, run};
 pub use fit::{FitOptions, FitQuality, Identified, StdErrors, fit};
 pub use frf::{Frf, FrfOptions, estimate};

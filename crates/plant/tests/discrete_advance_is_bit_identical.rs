@@ -3,7 +3,7 @@
 //! order from 0 to 23 (so both the specialised and the fallback orders are covered).
 
 use flexarm_control::DiscreteSs;
-use flexarm_plant::sensor::SplitMix64;
+use flexarm_control::SplitMix64;
 use nalgebra::{DMatrix, DVector};
 
 fn reference_advance(ad: &DMatrix<f64>, bd: &[f64], x: &[f64], u: f64) -> Vec<f64> {
@@ -30,7 +30,7 @@ fn advance_matches_the_ordered_sum_bit_for_bit() {
         );
         let mut x = vec![0.0; n];
         for k in 0..200 {
-            let u = rng.next_gaussian(&mut None) + f64::from(k % 3);
+            let u = rng.next_normal() + f64::from(k % 3);
             let y_ref = cd.iter().zip(&x).map(|(c, v)| c * v).sum::<f64>() + 0.25 * u;
             let y = sys.step(u);
             assert_eq!(y.to_bits(), y_ref.to_bits(), "n = {n}, k = {k}: output");

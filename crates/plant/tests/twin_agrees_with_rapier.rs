@@ -2,20 +2,19 @@
 //! reference steps, proportional rate feedback through the default 0.1 + 0.1 s delay line):
 //! the RMS difference of the measured rates is within 2 % of their RMS.
 
-use flexarm_plant::sensor::SplitMix64;
+use flexarm_control::SplitMix64;
 use flexarm_plant::{ArmParams, BeamTargets, LinearTwin, Plant, PlantParams, RapierPlant};
 
 fn run(plant: &mut dyn Plant, seed: u64) -> Vec<f64> {
     let mut rng = SplitMix64::new(seed);
-    let mut cache = None;
     let mut y = 0.0;
     let mut r = 0.0;
     let mut out = Vec::with_capacity(5000);
     for k in 0..5000 {
         if k % 50 == 0 {
-            r = 0.2 * rng.next_gaussian(&mut cache);
+            r = 0.2 * rng.next_normal();
         }
-        let u = r - 0.02 * y + 0.05 * rng.next_gaussian(&mut cache);
+        let u = r - 0.02 * y + 0.05 * rng.next_normal();
         y = plant.step(u);
         out.push(y);
     }

@@ -3,8 +3,8 @@
 
 use std::collections::VecDeque;
 
-use flexarm_control::{DiscreteSs, PlantModel, StateSpace};
-use flexarm_ident::{Comparison, DenseBand, Multisine, MultisineSpec, SplitMix64};
+use flexarm_control::{DiscreteSs, PlantModel, SplitMix64, StateSpace};
+use flexarm_ident::{Comparison, DenseBand, Multisine, MultisineSpec};
 use flexarm_plant::Plant;
 
 /// Exact ZOH simulation of a `PlantModel` with an integer-sample input delay line:

@@ -11,7 +11,7 @@
 //!   proposed C1 (R̂ε = 1) and the baseline: robust_stability(P0·C, P0, P)
 //! ```
 
-use flexarm_ident::excitation::SplitMix64;
+use flexarm_control::SplitMix64;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
@@ -570,18 +570,6 @@ pub fn fig12_svg(args: &UncertaintyArgs, r: &UncertaintyReport) -> Result<String
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn splitmix_is_deterministic_and_in_range() {
-        let mut a = SplitMix64::new(7);
-        let mut b = SplitMix64::new(7);
-        for _ in 0..1000 {
-            let x = a.next_f64();
-            assert_eq!(x, b.next_f64());
-            assert!((0.0..1.0).contains(&x));
-        }
-        assert_ne!(SplitMix64::new(1).next_u64(), SplitMix64::new(2).next_u64());
-    }
 
     #[test]
     fn unit_factors_give_zero_perturbation() {
