@@ -27,18 +27,22 @@ fn params(segments: usize) -> PlantParams {
     }
 }
 
+/// A bounded, zero-mean square-wave torque (N·m) at step `k`, so that long runs stay near the
+/// linear regime.
+fn command_nm(k: u64) -> f64 {
+    if (k / 500).is_multiple_of(2) {
+        0.05
+    } else {
+        -0.05
+    }
+}
+
 fn bench_step(c: &mut Criterion, name: &str, plant: &mut dyn Plant) {
     let mut k = 0u64;
     c.bench_function(name, |b| {
         b.iter(|| {
             k += 1;
-            // A bounded, zero-mean command so that long runs stay near the linear regime.
-            let u = if (k / 500).is_multiple_of(2) {
-                0.05
-            } else {
-                -0.05
-            };
-            black_box(plant.step(black_box(u)))
+            black_box(plant.step(black_box(command_nm(k))))
         })
     });
 }
@@ -57,12 +61,7 @@ fn benches(c: &mut Criterion) {
             c.bench_function("rapier_arm_only_n1", |b| {
                 b.iter(|| {
                     k += 1;
-                    let u = if (k / 500).is_multiple_of(2) {
-                        0.05
-                    } else {
-                        -0.05
-                    };
-                    arm.step(black_box(u));
+                    arm.step(black_box(command_nm(k)));
                     black_box(arm.hub_rate_rad_s())
                 })
             });
