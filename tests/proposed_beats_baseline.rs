@@ -8,16 +8,17 @@
 use std::path::PathBuf;
 use std::sync::OnceLock;
 
-use flexarm::pipeline::{RunOptions, RunResult, SceneReport, run_scene};
-use flexarm::scene::{Backend, Scene};
+use flexarm_plant::Backend;
+use flexarm_scenario::LoadedScene;
+use flexarm_scenario::pipeline::{RunOptions, RunResult, SceneRun, run_scene};
 
-fn run(name: &str, backend: Backend) -> SceneReport {
+fn run(name: &str, backend: Backend) -> SceneRun {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("scenes")
         .join(name);
-    let scene = Scene::load(&path).expect("valid scene");
+    let scene = LoadedScene::load(&path).expect("valid scene");
     run_scene(
-        &scene,
+        &scene.plan,
         &RunOptions {
             backend: Some(backend),
             threads: 2,
@@ -27,12 +28,12 @@ fn run(name: &str, backend: Backend) -> SceneReport {
     .expect("the scene runs")
 }
 
-fn paper_rapier() -> &'static SceneReport {
-    static R: OnceLock<SceneReport> = OnceLock::new();
+fn paper_rapier() -> &'static SceneRun {
+    static R: OnceLock<SceneRun> = OnceLock::new();
     R.get_or_init(|| run("paper.toml", Backend::Rapier))
 }
 
-fn find<'a>(r: &'a SceneReport, controller: &str, case: &str) -> &'a RunResult {
+fn find<'a>(r: &'a SceneRun, controller: &str, case: &str) -> &'a RunResult {
     r.runs
         .iter()
         .find(|x| x.controller == controller && x.case == case)
@@ -59,7 +60,7 @@ fn proposed_settles_faster_than_the_baseline() {
 fn rapier_settling_is_within_half_a_second_of_the_linear_twin() {
     let rapier = settling(find(paper_rapier(), "proposed", "step"));
     let linear = settling(find(
-        &run("fig3_setpoint.toml", Backend::Linear),
+        &run("fig3_setpoint.toml", Backend::LinearTwin),
         "proposed",
         "step",
     ));

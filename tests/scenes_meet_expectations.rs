@@ -3,10 +3,11 @@
 //! expectation; it means a change in the plant, the identification, the designs, the
 //! discrete controllers or the metrics moved a paper result past its scene limit.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
-use flexarm::pipeline::{RunOptions, run_scene};
-use flexarm::scene::{Backend, Scene};
+use flexarm_plant::Backend;
+use flexarm_scenario::LoadedScene;
+use flexarm_scenario::pipeline::{RunOptions, SceneRun, run_scene};
 
 fn scenes() -> Vec<PathBuf> {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes");
@@ -20,10 +21,10 @@ fn scenes() -> Vec<PathBuf> {
     v
 }
 
-fn assert_meets(path: &PathBuf, backend: Backend) {
-    let scene = Scene::load(path).expect("valid scene");
+fn assert_meets(path: &Path, backend: Backend) {
+    let scene = LoadedScene::load(path).expect("valid scene");
     let report = run_scene(
-        &scene,
+        &scene.plan,
         &RunOptions {
             backend: Some(backend),
             threads: 2,
@@ -42,7 +43,52 @@ fn assert_meets(path: &PathBuf, backend: Backend) {
         "{} on {backend:?}: {failed:#?}",
         path.display()
     );
-    assert!(!report.expectations.is_empty() || scene.expect.is_empty());
+    assert!(!report.expectations.is_empty() || scene.plan.expectations.is_empty());
+    assert!(
+        report.all_ok(),
+        "{}: all_ok disagrees with the entries",
+        path.display()
+    );
+}
+
+fn run_linear(path: &Path) -> SceneRun {
+    let scene = LoadedScene::load(path).expect("valid scene");
+    run_scene(
+        &scene.plan,
+        &RunOptions {
+            backend: Some(Backend::LinearTwin),
+            threads: 2,
+            ..RunOptions::default()
+        },
+    )
+    .expect("the scene runs")
+}
+
+/// The check above can fail: a scene with an impossible settling limit reports exactly that
+/// expectation as failed (and the one that holds as ok).
+#[test]
+fn an_impossible_expectation_is_reported_as_failed() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/must_fail.toml");
+    let report = run_linear(&path);
+    let failed: Vec<&str> = report
+        .expectations
+        .iter()
+        .filter(|e| !e.ok)
+        .map(|e| e.name.as_str())
+        .collect();
+    assert_eq!(
+        failed,
+        ["proposed/step: settling_time_s ≤ 1"],
+        "{:#?}",
+        report.expectations
+    );
+    assert!(
+        report
+            .expectations
+            .iter()
+            .any(|e| e.ok && e.name.contains("stable"))
+    );
+    assert!(!report.all_ok());
 }
 
 #[test]
@@ -50,7 +96,7 @@ fn every_scene_meets_its_expectations_on_the_linear_twin() {
     let all = scenes();
     assert!(all.len() >= 7, "{all:?}");
     for p in &all {
-        assert_meets(p, Backend::Linear);
+        assert_meets(p, Backend::LinearTwin);
     }
 }
 

@@ -104,6 +104,18 @@ pub enum Prefilter {
     },
 }
 
+/// Default pole `a` of the design (the paper's choice).
+pub const DEFAULT_A: f64 = 1.0;
+/// Default `e` of `s² + e s + f` (the paper's choice).
+pub const DEFAULT_E: f64 = 2.0;
+/// Default `f` of `s² + e s + f` (the paper's choice).
+pub const DEFAULT_F: f64 = 2.0;
+/// Default rejected disturbance frequency ωd (rad/s, the paper's choice).
+pub const DEFAULT_DISTURBANCE_FREQ_RAD_S: f64 = 1.5;
+/// Default roll-off ε of `R̂ε⁻¹ = R̂0⁻¹/(1 + εs)²` (s): small enough to leave the margins of
+/// the exact inverse unchanged to four digits, large enough to keep `C1` proper.
+pub const DEFAULT_EPSILON_S: f64 = 1e-4;
+
 /// Inputs of the design (the paper's notation in brackets).
 #[derive(Debug, Clone, PartialEq)]
 pub struct DesignParams {

@@ -1,20 +1,14 @@
 //! Command-line interface: parses flags, validates them into typed values, and dispatches
 //! to one module per subcommand under [`crate::commands`].
 //!
-//! Exit codes: 0 ok, 1 an expectation failed, 2 error (bad flags, bad input, failed run).
+//! Exit codes: [`crate::exit`].
 
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
 use crate::commands;
-
-/// Exit code for success.
-pub const EXIT_OK: u8 = 0;
-/// Exit code when a run completed but an expectation failed.
-pub const EXIT_EXPECTATION_FAILED: u8 = 1;
-/// Exit code for errors (bad flags, bad input, failed computation).
-pub const EXIT_ERROR: u8 = 2;
+use crate::exit::{EXIT_ERROR, EXIT_OK};
 
 /// flexarm — a testbed for controlling a flexible robot arm with time delay.
 #[derive(Debug, Parser)]
@@ -63,13 +57,40 @@ pub fn main() -> ExitCode {
             return ExitCode::from(code);
         }
     };
-    match run(cli) {
+    let outcome = run(cli);
+    // A closed stdout (`| head`) is a normal end; any other write failure is an error.
+    if let Some(e) = crate::output::take_error() {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            return ExitCode::from(EXIT_OK);
+        }
+        crate::errln!("error: cannot write to standard output: {e}");
+        return ExitCode::from(EXIT_ERROR);
+    }
+    match outcome {
         Ok(code) => ExitCode::from(code),
         Err(err) => {
-            eprintln!("error: {err:#}");
+            crate::errln!("error: {}", message(&err));
             ExitCode::from(EXIT_ERROR)
         }
     }
+}
+
+/// The error and its causes on one line, each cause once: a cause whose text its parent
+/// already shows (the library errors print their cause) is not repeated.
+#[must_use]
+pub fn message(err: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in err.chain() {
+        let text = cause.to_string();
+        if out.contains(&text) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(&text);
+    }
+    out
 }
 
 /// Runs a parsed command line; returns the exit code on success.

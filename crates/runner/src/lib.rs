@@ -1,11 +1,10 @@
 //! # flexarm (runner)
 //!
-//! The `flexarm` binary's library: subcommands, scene files, the identify → design →
-//! closed-loop pipeline, metrics and MCAP logging. `main.rs` only calls [`cli::main`].
+//! The `flexarm` command line only: flag parsing, one module per subcommand, printing and
+//! exit codes. The work is done by [`flexarm_scenario`] (scene → plan → pipeline → MCAP log)
+//! and [`flexarm_report`] (figures and studies). `main.rs` only calls [`cli::main`].
 
 pub mod cli;
 pub mod commands;
-pub mod mcap_log;
-pub mod pipeline;
-pub mod plot;
-pub mod scene;
+pub mod exit;
+pub mod output;

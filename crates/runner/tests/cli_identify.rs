@@ -8,44 +8,22 @@ mod common;
 
 use common::flexarm;
 
-const SCENE: &str = r#"[sim]
-dt_s = 0.001
-duration_s = 10.0
-seed = 1
-backend = "linear"
-[arm]
-gain = 20.0
-antiresonance_rad_s = 115.0
-resonance_rad_s = 125.0
-resonance_damping = 0.06
-[motor]
-freq_rad_s = 95.0
-damping = 0.15
-[delay]
-input_s = 0.1
-output_s = 0.1
-[identification]
-mode = "experiment"
-band_rad_s = [0.5, 400.0]
-lines = 80
-periods = 3
-amplitude_nm = 0.05
-modes = 1
-seed = 7
-[[controller]]
-kind = "proposed"
-name = "proposed"
-model = "identified"
-[[case]]
-name = "step"
-kind = "step"
-"#;
+fn scene() -> String {
+    common::paper_scene(
+        "linear",
+        10.0,
+        1,
+        Some(80),
+        "[[controller]]\nkind = \"proposed\"\nname = \"proposed\"\nmodel = \"identified\"\n\
+         [[case]]\nname = \"step\"\nkind = \"step\"\n",
+    )
+}
 
 #[test]
 fn identify_json_recovers_the_nominal_model() {
     let dir = tempfile::tempdir().expect("tempdir");
     let p = dir.path().join("id.toml");
-    std::fs::write(&p, SCENE).expect("write");
+    std::fs::write(&p, scene()).expect("write");
     let o = flexarm(&["identify", p.to_str().expect("utf-8"), "--json"]);
     assert_eq!(
         o.status.code(),
@@ -84,7 +62,7 @@ fn identify_json_recovers_the_nominal_model() {
 fn identify_table_shows_identified_vs_nominal() {
     let dir = tempfile::tempdir().expect("tempdir");
     let p = dir.path().join("id.toml");
-    std::fs::write(&p, SCENE).expect("write");
+    std::fs::write(&p, scene()).expect("write");
     let o = flexarm(&["identify", p.to_str().expect("utf-8")]);
     assert_eq!(o.status.code(), Some(0));
     let text = String::from_utf8_lossy(&o.stdout);
@@ -102,7 +80,7 @@ fn identify_table_shows_identified_vs_nominal() {
 fn a_scene_without_experiment_exits_2() {
     let dir = tempfile::tempdir().expect("tempdir");
     let p = dir.path().join("nominal.toml");
-    let text = SCENE
+    let text = scene()
         .replace("mode = \"experiment\"", "mode = \"nominal\"")
         .replace("model = \"identified\"", "model = \"nominal\"");
     std::fs::write(&p, text).expect("write");

@@ -12,50 +12,19 @@ mod common;
 use common::{assert_well_formed_svg, flexarm, write};
 
 /// Two controllers, a step and a sinusoidal disturbance, and an identification experiment.
-const SCENE: &str = r#"description = "report test scene"
-[sim]
-dt_s = 0.001
-duration_s = 15.0
-seed = 3
-backend = "rapier"
-[arm]
-gain = 20.0
-antiresonance_rad_s = 115.0
-resonance_rad_s = 125.0
-resonance_damping = 0.06
-[motor]
-freq_rad_s = 95.0
-damping = 0.15
-[delay]
-input_s = 0.1
-output_s = 0.1
-[identification]
-mode = "experiment"
-band_rad_s = [0.5, 400.0]
-lines = 40
-periods = 3
-amplitude_nm = 0.05
-modes = 1
-seed = 7
-[[controller]]
-kind = "proposed"
-name = "proposed"
-model = "identified"
-[[controller]]
-kind = "baseline"
-name = "baseline"
-model = "identified"
-[[case]]
-name = "step"
-kind = "step"
-[[case]]
-name = "sine"
-kind = "sine_disturbance"
-amplitude = 1.0
-freq_rad_s = 1.5
-[[expect]]
-stable = true
-"#;
+fn scene() -> String {
+    common::paper_scene(
+        "rapier",
+        15.0,
+        3,
+        Some(40),
+        &format!(
+            "{}[[case]]\nname = \"step\"\nkind = \"step\"\n[[case]]\nname = \"sine\"\n\
+             kind = \"sine_disturbance\"\namplitude = 1.0\nfreq_rad_s = 1.5\n[[expect]]\nstable = true\n",
+            common::both_controllers("identified")
+        ),
+    )
+}
 
 /// Values of `attr="…"` on `<tag …>` elements.
 fn attrs<'a>(svg: &'a str, tag: &str, attr: &str) -> Vec<&'a str> {
@@ -131,7 +100,7 @@ const LABELS: [(&str, &[&str]); 10] = [
 #[test]
 fn report_writes_parseable_figures_an_index_and_the_metrics() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let scene = write(dir.path(), "scene.toml", SCENE);
+    let scene = write(dir.path(), "scene.toml", &scene());
     let out = dir.path().join("report");
     let o = flexarm(&[
         "report",
@@ -225,17 +194,28 @@ fn report_writes_parseable_figures_an_index_and_the_metrics() {
         })
         .expect("proposed step run");
     let settle = step["settling_time_s"].as_f64().expect("settling time");
-    assert!((5.0..9.0).contains(&settle), "settling {settle} s");
+    // The paper's 7.19 s on the linear plant (±0.15 s), here on the rapier arm from the
+    // identified model.
+    assert!((settle - 7.19).abs() < 0.15, "settling {settle} s");
     assert_eq!(json["figures"].as_array().map(Vec::len), Some(svgs.len()));
-    // The paper's verdicts: every ±20 % perturbation passes test (23); Fig. 12 case passes
-    // for the proposed controller, fails for the baseline.
+    // Every ±20 % perturbation passes test (23); the Fig. 12 mismatch passes for the proposed
+    // controller. The study runs on the scene's own R0 (ζ̃1 = ζ1·ω̃1/ω1 = 0.055 for this arm,
+    // not the paper's 0.22), where the baseline's verdict differs from the paper's Fig. 12:
+    // each verdict must just be its margin's (min ratio > 1).
     let u = &json["robustness"]["uncertainty"];
     assert_eq!(u["perturbations"], u["passed"]);
     assert_eq!(u["perturbations"].as_u64(), Some(16));
     let mismatch = u["mismatch"].as_array().expect("mismatch cases");
     assert_eq!(mismatch.len(), 2);
-    assert!(mismatch.iter().any(|m| m["passed"] == true));
-    assert!(mismatch.iter().any(|m| m["passed"] == false));
+    assert!(
+        mismatch
+            .iter()
+            .any(|m| m["controller"] == "proposed" && m["passed"] == true)
+    );
+    for m in mismatch {
+        let ratio = m["min_ratio"].as_f64().expect("min ratio");
+        assert_eq!(m["passed"] == true, ratio > 1.0, "{m}");
+    }
     // The VM of the map at the nominal point is the design's VM.
     let vm = json["robustness"]["vm_map"]["nominal_vm"]
         .as_f64()
@@ -244,9 +224,10 @@ fn report_writes_parseable_figures_an_index_and_the_metrics() {
         .as_f64()
         .expect("design vm");
     assert!(vm > 0.3 && vm < 1.0, "vm {vm}");
+    // The study runs on the very controller and nominal model of the run.
     assert!(
-        (vm - design_vm).abs() < 0.05,
-        "map nominal VM {vm} vs design VM {design_vm} (identified model vs paper's R0)"
+        (vm - design_vm).abs() < 1e-9,
+        "report VM {vm} vs the run's design VM {design_vm}"
     );
     assert_eq!(json["robustness"]["vm_map"]["boundary_disagreements"], 0);
 }
@@ -257,7 +238,7 @@ fn bad_scene_exits_2_and_writes_nothing() {
     let scene = write(
         dir.path(),
         "bad.toml",
-        &SCENE.replace("dt_s = 0.001", "dt_s = -1.0"),
+        &scene().replace("dt_s = 0.001", "dt_s = -1.0"),
     );
     let out = dir.path().join("report");
     let o = flexarm(&[
@@ -280,4 +261,57 @@ fn bad_scene_exits_2_and_writes_nothing() {
     ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(!out.exists());
+}
+
+/// The report's robustness figures study the very controller that ran: on the four-segment
+/// arm (identified model, higher modes unmodelled) the report's VM equals the VM that
+/// `run --json` prints for that design, to 1e-9.
+#[test]
+fn four_segment_report_shows_the_vm_of_the_design_that_ran() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let scene =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/four_segments.toml");
+    let s = scene.to_str().expect("utf-8");
+    let out = dir.path().join("report");
+    let o = flexarm(&[
+        "report",
+        s,
+        "--out",
+        out.to_str().expect("utf-8"),
+        "--backend",
+        "linear",
+    ]);
+    assert!(
+        o.status.code().is_some_and(|c| c <= 1),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("report.json")).expect("report.json"),
+    )
+    .expect("json");
+    let logs = dir.path().join("logs");
+    let run = common::success_json(&[
+        "run",
+        s,
+        "--backend",
+        "linear",
+        "--json",
+        "--out",
+        logs.to_str().expect("utf-8"),
+    ]);
+    let name = report["robustness"]["controller"]
+        .as_str()
+        .expect("studied controller");
+    let design = run["designs"]
+        .as_array()
+        .expect("designs")
+        .iter()
+        .find(|d| d["name"] == name)
+        .expect("the studied design ran");
+    let (a, b) = (
+        common::num(&report, "robustness.vm_map.nominal_vm"),
+        common::num(design, "margins.vector"),
+    );
+    assert!((a - b).abs() < 1e-9, "report VM {a} vs run VM {b}");
 }

@@ -14,43 +14,17 @@ use common::{flexarm, write};
 
 /// A short two-controller set-point scene on the linear twin.
 fn scene(extra_expect: &str) -> String {
-    format!(
-        r#"description = "CLI test scene"
-[sim]
-dt_s = 0.001
-duration_s = 20.0
-seed = 3
-backend = "linear"
-[arm]
-gain = 20.0
-antiresonance_rad_s = 115.0
-resonance_rad_s = 125.0
-resonance_damping = 0.06
-[motor]
-freq_rad_s = 95.0
-damping = 0.15
-[delay]
-input_s = 0.1
-output_s = 0.1
-[[controller]]
-kind = "proposed"
-name = "proposed"
-model = "nominal"
-[[controller]]
-kind = "baseline"
-name = "baseline"
-model = "nominal"
-[[case]]
-name = "step"
-kind = "step"
-[[expect]]
-stable = true
-[[expect]]
-controller = "proposed"
-settling_time_max_s = 7.7
-faster_than = "baseline"
-{extra_expect}
-"#
+    common::paper_scene(
+        "linear",
+        20.0,
+        3,
+        None,
+        &format!(
+            "{}[[case]]\nname = \"step\"\nkind = \"step\"\n[[expect]]\nstable = true\n\
+             [[expect]]\ncontroller = \"proposed\"\nsettling_time_max_s = 7.7\n\
+             faster_than = \"baseline\"\n{extra_expect}\n",
+            common::both_controllers("nominal")
+        ),
     )
 }
 

@@ -12,42 +12,23 @@ mod common;
 
 use common::flexarm;
 
-const SCENE: &str = r#"description = "sweep test scene (linear twin)"
-[sim]
-dt_s = 0.001
-duration_s = 20.0
-seed = 3
-backend = "linear"
-[arm]
-gain = 20.0
-antiresonance_rad_s = 115.0
-resonance_rad_s = 125.0
-resonance_damping = 0.06
-[motor]
-freq_rad_s = 95.0
-damping = 0.15
-[delay]
-input_s = 0.1
-output_s = 0.1
-[[controller]]
-kind = "proposed"
-name = "proposed"
-model = "nominal"
-[[controller]]
-kind = "baseline"
-name = "baseline"
-model = "nominal"
-[[case]]
-name = "step"
-kind = "step"
-[[case]]
-name = "constant_disturbance"
-kind = "constant_disturbance"
-"#;
+fn scene_text() -> String {
+    common::paper_scene(
+        "linear",
+        20.0,
+        3,
+        None,
+        &format!(
+            "{}[[case]]\nname = \"step\"\nkind = \"step\"\n[[case]]\n\
+             name = \"constant_disturbance\"\nkind = \"constant_disturbance\"\n",
+            common::both_controllers("nominal")
+        ),
+    )
+}
 
 fn scene(dir: &Path) -> PathBuf {
     let p = dir.join("sweep.toml");
-    std::fs::write(&p, SCENE).expect("write scene");
+    std::fs::write(&p, scene_text()).expect("write scene");
     p
 }
 

@@ -11,8 +11,8 @@
 //!                         unmodelled, K and Td + 25 %, proposed vs baseline ─▶ table | JSON, SVG
 //! ```
 
-pub(crate) mod uncertainty;
-pub(crate) mod vm_map;
+pub mod uncertainty;
+pub mod vm_map;
 
 use anyhow::{Result, anyhow};
 use clap::{Args, Subcommand};
@@ -20,10 +20,10 @@ use clap::{Args, Subcommand};
 use flexarm_control::design::{DesignParams, Prefilter, R0Hat, SmithDesign};
 use flexarm_control::{Error, PlantModel};
 
-use crate::commands::design::DEFAULT_EPSILON_S;
+use flexarm_control::design::DEFAULT_EPSILON_S;
 
-pub use uncertainty::{UncertaintyArgs, UncertaintyReport};
-pub use vm_map::{VmMapArgs, VmMapReport};
+pub use uncertainty::UncertaintyArgs;
+pub use vm_map::VmMapArgs;
 
 /// Flags of `flexarm analyze`.
 #[derive(Debug, Args)]

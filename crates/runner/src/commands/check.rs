@@ -1,19 +1,22 @@
-//! `flexarm check SCENE…`: validates scene files without running them.
+//! `flexarm check SCENE…`: plans scene files without running them.
 //!
 //! ```text
-//! each SCENE ─ Scene::load (format, ranges, cross-references; file:line:col errors)
-//!            └ plant_params (the arm the plant crate builds from it) ─▶ "ok  <path>" | error line
+//! each SCENE ─ LoadedScene::load: read, parse, plan (ranges, cross-references, the plant
+//!              crate's validation, the nominal model, every design that does not wait for
+//!              the identification with its discrete controller) ─▶ "ok  <path>" | error line
 //! ```
-//! Exit code 0 when every scene is valid, 2 otherwise (each error printed once, on stderr).
+//! Every error `flexarm run` can raise from a scene's content is raised here, with
+//! `file:line:col` and the field. Exit code 0 when every scene is valid, 2 otherwise (each
+//! error printed once, on stderr).
 
 use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args;
 
-use crate::cli::{EXIT_ERROR, EXIT_OK};
-use crate::pipeline;
-use crate::scene::Scene;
+use flexarm_scenario::LoadedScene;
+
+use crate::exit::{EXIT_ERROR, EXIT_OK};
 
 /// Flags of `flexarm check`.
 #[derive(Debug, Args)]
@@ -30,19 +33,16 @@ pub struct CheckArgs {
 pub fn run(args: &CheckArgs) -> Result<u8> {
     let mut code = EXIT_OK;
     for path in &args.scenes {
-        let checked = Scene::load(path)
-            .map_err(anyhow::Error::from)
-            .and_then(|scene| pipeline::plant_params(&scene).map(|_| scene));
-        match checked {
-            Ok(scene) => println!(
+        match LoadedScene::load(path) {
+            Ok(loaded) => crate::outln!(
                 "ok  {}  ({} controller(s), {} case(s), {} expectation rule(s))",
                 path.display(),
-                scene.controller.len(),
-                scene.case.len(),
-                scene.expect.len()
+                loaded.plan.controllers.len(),
+                loaded.plan.cases.len(),
+                loaded.plan.expectations.len()
             ),
             Err(err) => {
-                eprintln!("error: {err:#}");
+                crate::errln!("error: {err}");
                 code = EXIT_ERROR;
             }
         }

@@ -21,10 +21,10 @@ use flexarm_control::metrics;
 use flexarm_control::realtime::{DiscreteSmith, SmithSpec};
 use flexarm_control::sim::{LinearLoop, Scenario};
 
-use crate::cli::EXIT_OK;
+use crate::exit::EXIT_OK;
 
-/// Default roll-off ε of the approximate inverse (s).
-pub const DEFAULT_EPSILON_S: f64 = 1e-4;
+/// Default roll-off ε (s): [`flexarm_control::design::DEFAULT_EPSILON_S`].
+pub const DEFAULT_EPSILON_S: f64 = flexarm_control::design::DEFAULT_EPSILON_S;
 
 /// Phase crossings listed in the table before the rest are summarised (JSON lists all).
 const TABLE_PHASE_CROSSINGS: usize = 6;
@@ -113,7 +113,7 @@ pub struct DesignReport {
 pub fn run(args: &DesignArgs) -> Result<u8> {
     let report = compute(args)?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&to_json(&report)?)?);
+        crate::outln!("{}", serde_json::to_string_pretty(&to_json(&report)?)?);
     } else {
         print_table(&report)?;
     }
@@ -313,7 +313,7 @@ fn print_table(r: &DesignReport) -> Result<()> {
     let p = r.design.params();
     let c0 = r.design.c0().zpk()?;
     let m = &r.margins;
-    println!(
+    crate::outln!(
         "Design  K̂ = {}, T̂d = {} s, a = {}, e = {}, f = {}, ωd = {} rad/s, ε = {} s, R̂0: {}",
         p.gain_hat,
         p.delay_hat_s,
@@ -328,78 +328,84 @@ fn print_table(r: &DesignReport) -> Result<()> {
             "ignored (R̂ε = 1)"
         }
     );
-    println!(
+    crate::outln!(
         "Plant   K = {}, Td = {} s, R0 of the paper (eq. 18)",
-        r.plant.gain, r.plant.delay_s
+        r.plant.gain,
+        r.plant.delay_s
     );
-    println!();
-    println!(
+    crate::outln!();
+    crate::outln!(
         "  Q(s) = (b s² + c s + d)/(s² + e s + f)   b = {:.6}  c = {:.6}  d = {:.6}",
         r.design.b(),
         r.design.c(),
         r.design.d()
     );
-    println!("  C0 zeros  {}", fmt_roots(&c0.zeros));
-    println!("  C0 poles  {}", fmt_roots(&c0.poles));
-    println!("  C0 gain   {:.6}", c0.gain);
-    println!(
+    crate::outln!("  C0 zeros  {}", fmt_roots(&c0.zeros));
+    crate::outln!("  C0 poles  {}", fmt_roots(&c0.poles));
+    crate::outln!("  C0 gain   {:.6}", c0.gain);
+    crate::outln!(
         "  prefilter τ = {}",
         fmt_opt(r.design.prefilter_tau_s(), " s")
     );
-    println!();
-    println!("  {:<16} {:>14} {:>14}", "margin", "value", "at (rad/s)");
-    println!(
+    crate::outln!();
+    crate::outln!("  {:<16} {:>14} {:>14}", "margin", "value", "at (rad/s)");
+    crate::outln!(
         "  {:<16} {:>14} {:>14}",
         "gain",
         fmt_opt(m.gm(), ""),
         fmt_opt(m.gain_margin.map(|c| c.freq_rad_s), "")
     );
-    println!(
+    crate::outln!(
         "  {:<16} {:>14} {:>14}",
         "gain (dB)",
         fmt_opt(m.gm_db(), ""),
         ""
     );
-    println!(
+    crate::outln!(
         "  {:<16} {:>14} {:>14}",
         "phase (deg)",
         fmt_opt(m.pm_deg(), ""),
         fmt_opt(m.phase_margin.map(|c| c.freq_rad_s), "")
     );
-    println!(
+    crate::outln!(
         "  {:<16} {:>14} {:>14}",
         "delay (s)",
         fmt_opt(m.dm_s(), ""),
         fmt_opt(m.delay_margin.map(|c| c.freq_rad_s), "")
     );
-    println!(
+    crate::outln!(
         "  {:<16} {:>14.4} {:>14.4}",
-        "vector", m.vector_margin, m.vector_margin_freq_rad_s
+        "vector",
+        m.vector_margin,
+        m.vector_margin_freq_rad_s
     );
-    println!();
-    println!("  crossings:");
+    crate::outln!();
+    crate::outln!("  crossings:");
     for c in &m.gain_crossings {
-        println!(
+        crate::outln!(
             "    gain   at {:>10.4} rad/s   PM {:>8.3}°   DM {:.4} s",
-            c.freq_rad_s, c.phase_margin_deg, c.delay_margin_s
+            c.freq_rad_s,
+            c.phase_margin_deg,
+            c.delay_margin_s
         );
     }
     for c in m.phase_crossings.iter().take(TABLE_PHASE_CROSSINGS) {
-        println!(
+        crate::outln!(
             "    phase  at {:>10.4} rad/s   GM {:>8.4}",
-            c.freq_rad_s, c.gain_margin
+            c.freq_rad_s,
+            c.gain_margin
         );
     }
     let rest = &m.phase_crossings[m.phase_crossings.len().min(TABLE_PHASE_CROSSINGS)..];
     if let Some(lowest) = rest.iter().map(|c| c.gain_margin).reduce(f64::min) {
-        println!(
+        crate::outln!(
             "    … {} more phase crossings up to {:.0} rad/s, all with GM ≥ {lowest:.3} (see --json)",
             rest.len(),
             rest.iter().map(|c| c.freq_rad_s).fold(0.0, f64::max)
         );
     }
-    println!();
-    println!(
+    crate::outln!();
+    crate::outln!(
         "  closed loop: {} ({} unstable pole(s))",
         if r.stability.is_stable() {
             "stable"
@@ -409,9 +415,9 @@ fn print_table(r: &DesignReport) -> Result<()> {
         r.stability.unstable_poles
     );
     if r.diverged {
-        println!("  set-point step (discrete, linear plant): diverged");
+        crate::outln!("  set-point step (discrete, linear plant): diverged");
     } else {
-        println!(
+        crate::outln!(
             "  set-point step (discrete, linear plant): 2 % settling {}, overshoot {:.2} %",
             fmt_opt(r.settling_time_s, " s"),
             r.overshoot_pct

@@ -2,7 +2,7 @@
 //! identified model against the plant's nominal one.
 //!
 //! ```text
-//! SCENE ─ Scene::load ─ pipeline::identify (fresh plant, multisine, FRF, fit) ─▶ Comparison
+//! SCENE ─ LoadedScene::load (plan) ─ pipeline::identify (fresh plant, multisine, FRF, fit) ─▶ Comparison
 //!       ─▶ table (parameter, nominal, identified, σ, errors) | --json {nominal, identified, relative_error}
 //! ```
 
@@ -11,9 +11,11 @@ use std::path::PathBuf;
 use anyhow::{Result, bail};
 use clap::Args;
 
-use crate::cli::EXIT_OK;
-use crate::pipeline;
-use crate::scene::{Backend, IdentMode, Scene};
+use flexarm_plant::Backend;
+use flexarm_scenario::{LoadedScene, backend_name, pipeline};
+
+use super::parse_backend;
+use crate::exit::EXIT_OK;
 
 /// Flags of `flexarm identify`.
 #[derive(Debug, Args)]
@@ -22,29 +24,11 @@ pub struct IdentifyArgs {
     #[arg(value_name = "SCENE")]
     pub scene: PathBuf,
     /// Simulation backend (default: the scene's `sim.backend`).
-    #[arg(long, value_enum)]
-    pub backend: Option<BackendArg>,
+    #[arg(long, value_parser = parse_backend, value_name = "rapier|linear")]
+    pub backend: Option<Backend>,
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
-}
-
-/// `--backend` values.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum BackendArg {
-    /// The rapier3d multibody arm.
-    Rapier,
-    /// The exact-ZOH linear twin.
-    Linear,
-}
-
-impl From<BackendArg> for Backend {
-    fn from(b: BackendArg) -> Self {
-        match b {
-            BackendArg::Rapier => Backend::Rapier,
-            BackendArg::Linear => Backend::Linear,
-        }
-    }
 }
 
 /// Runs `flexarm identify`.
@@ -52,35 +36,37 @@ impl From<BackendArg> for Backend {
 /// # Errors
 /// An invalid scene (file:line:col), a scene without experiment, or a failed experiment/fit.
 pub fn run(args: &IdentifyArgs) -> Result<u8> {
-    let scene = Scene::load(&args.scene)?;
-    if scene.identification.mode != IdentMode::Experiment {
+    let loaded = LoadedScene::load(&args.scene)?;
+    if loaded.plan.ident.is_none() {
         bail!(
             "{}: `identification.mode` is \"nominal\": nothing to identify; set \
              [identification] mode = \"experiment\" with band_rad_s, lines, periods, amplitude_nm, modes",
             args.scene.display()
         );
     }
-    let backend = args.backend.map_or(scene.sim.backend, Backend::from);
-    let ident = pipeline::identify(&scene, backend)?;
+    let backend = args.backend.unwrap_or(loaded.plan.sim.backend);
+    let ident = pipeline::identify(&loaded.plan, backend)?;
     if args.json {
-        println!(
+        crate::outln!(
             "{}",
             serde_json::to_string_pretty(&pipeline::identification_json(&ident))?
         );
         return Ok(EXIT_OK);
     }
-    println!(
+    crate::outln!(
         "Identification of {} ({} backend)",
         args.scene.display(),
-        format!("{backend:?}").to_lowercase()
+        backend_name(backend)
     );
     if let Some(cmp) = &ident.comparison {
-        print!("{cmp}");
+        crate::out!("{cmp}");
     }
     if let Some(id) = &ident.identified {
-        println!(
+        crate::outln!(
             "fit: rms relative error {:.3e}, max {:.3e}, {} iterations",
-            id.quality.rms_rel_error, id.quality.max_rel_error, id.quality.iterations
+            id.quality.rms_rel_error,
+            id.quality.max_rel_error,
+            id.quality.iterations
         );
     }
     Ok(EXIT_OK)

@@ -1,4 +1,5 @@
-//! One module per subcommand.
+//! One module per subcommand; each parses its flags, calls the library crates and prints.
+//! What several commands share (the backend flag, the worker count) is here.
 
 pub mod analyze;
 pub mod check;
@@ -7,3 +8,77 @@ pub mod identify;
 pub mod report;
 pub mod run;
 pub mod sweep;
+
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use anyhow::{Context, Result};
+use flexarm_plant::Backend;
+
+/// Worker threads of the closed-loop runs (the machine has two cores).
+pub const THREADS: usize = 2;
+
+/// Parses `--backend rapier|linear`.
+///
+/// # Errors
+/// Any other name, with the allowed ones.
+pub fn parse_backend(name: &str) -> Result<Backend, String> {
+    match name {
+        "rapier" => Ok(Backend::Rapier),
+        "linear" => Ok(Backend::LinearTwin),
+        other => Err(format!("unknown backend `{other}`; one of: rapier, linear")),
+    }
+}
+
+/// The flag raised by SIGINT, SIGTERM or SIGHUP (the handler is installed once per process):
+/// every long loop polls it, and an interrupted command exits 2.
+pub fn stop_flag() -> &'static AtomicBool {
+    static FLAG: OnceLock<&'static AtomicBool> = OnceLock::new();
+    FLAG.get_or_init(|| {
+        let flag: &'static AtomicBool = Box::leak(Box::new(AtomicBool::new(false)));
+        // Without a handler (e.g. one already installed) a signal simply ends the process.
+        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+        flag
+    })
+}
+
+/// An output folder, checked for writing before any work.
+#[derive(Debug)]
+pub struct OutDir {
+    path: PathBuf,
+    created: bool,
+}
+
+impl OutDir {
+    /// Creates the folder if missing and checks that a file can be written in it.
+    ///
+    /// # Errors
+    /// The folder cannot be created or written, named.
+    pub fn prepare(path: &Path) -> Result<Self> {
+        let created = !path.exists();
+        std::fs::create_dir_all(path)
+            .with_context(|| format!("cannot create the output folder {}", path.display()))?;
+        let out = Self {
+            path: path.to_path_buf(),
+            created,
+        };
+        let probe = path.join(format!(".flexarm-write-test.{}", std::process::id()));
+        if let Err(e) = std::fs::write(&probe, b"") {
+            out.discard_if_empty();
+            return Err(anyhow::anyhow!(
+                "the output folder {} is not writable: {e}",
+                path.display()
+            ));
+        }
+        let _ = std::fs::remove_file(&probe);
+        Ok(out)
+    }
+
+    /// Removes the folder if this command created it and left it empty.
+    pub fn discard_if_empty(&self) {
+        if self.created {
+            let _ = std::fs::remove_dir(&self.path);
+        }
+    }
+}

@@ -2,9 +2,10 @@
 //! per scene, tables (or JSON) on stdout, one MCAP log per scene in `--out`.
 //!
 //! ```text
-//! every SCENE ─ read + Scene::parse (all of them first: a bad scene stops before any work)
+//! every SCENE ─ LoadedScene::load: read, parse, plan (all of them first: a bad scene stops
+//!                before any work, with the same errors as `flexarm check`)
 //!   └─ per scene: pipeline::run_scene (identify → design → runs on 2 threads → metrics →
-//!                 expectations) ─ pipeline::log::write (DIR/<scene stem>.mcap) ─ print
+//!                 expectations) ─ log::write (DIR/<scene stem>.mcap) ─ print
 //! exit 0: every expectation holds · 1: one failed · 2: error or Ctrl-C (the log is still
 //! finished and readable, with the runs cut where they stopped)
 //! ```
@@ -12,7 +13,6 @@
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::{Context, Result, bail};
@@ -20,13 +20,16 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde_json::{Value, json};
 
-use crate::cli::{EXIT_EXPECTATION_FAILED, EXIT_OK};
-use crate::commands::identify::BackendArg;
-use crate::pipeline::{self, DesignKind, RunOptions, SceneReport};
-use crate::scene::{Backend, CaseKind, Scene, SceneError};
+use flexarm_plant::Backend;
+use flexarm_scenario::design::DesignKind;
+use flexarm_scenario::pipeline::{self, RunOptions, SceneRun};
+use flexarm_scenario::scene::CaseKind;
+use flexarm_scenario::{LoadedScene, backend_name};
 
-/// Worker threads of the closed-loop runs (the machine has two cores).
-pub const THREADS: usize = 2;
+use flexarm_scenario::log::clean_stale_temps;
+
+use super::{OutDir, THREADS, parse_backend, stop_flag};
+use crate::exit::{EXIT_EXPECTATION_FAILED, EXIT_OK};
 
 /// Flags of `flexarm run`.
 #[derive(Debug, Args)]
@@ -41,28 +44,8 @@ pub struct RunArgs {
     #[arg(long)]
     pub json: bool,
     /// Simulation backend for every scene (default: each scene's `sim.backend`).
-    #[arg(long, value_enum)]
-    pub backend: Option<BackendArg>,
-}
-
-/// The flag set by Ctrl-C (installed once per process).
-fn stop_flag() -> &'static AtomicBool {
-    static FLAG: OnceLock<&'static AtomicBool> = OnceLock::new();
-    FLAG.get_or_init(|| {
-        let flag: &'static AtomicBool = Box::leak(Box::new(AtomicBool::new(false)));
-        // Without a handler (e.g. one already installed) Ctrl-C simply ends the process.
-        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
-        flag
-    })
-}
-
-fn load(path: &Path) -> Result<(Scene, String)> {
-    let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    let scene = Scene::parse(&text, path)?;
-    Ok((scene, text))
+    #[arg(long, value_parser = parse_backend, value_name = "rapier|linear")]
+    pub backend: Option<Backend>,
 }
 
 fn mcap_path(out_dir: &Path, scene_path: &Path) -> PathBuf {
@@ -76,13 +59,14 @@ fn mcap_path(out_dir: &Path, scene_path: &Path) -> PathBuf {
 ///
 /// # Errors
 /// An invalid scene (one line with file:line:col, before anything is written), a failed
-/// pipeline step or log, or an interruption by Ctrl-C (after the log has been finished).
+/// pipeline step or log, or an interruption by SIGINT, SIGTERM or SIGHUP (after the partial
+/// log has been finished under its own name).
 pub fn run(args: &RunArgs) -> Result<u8> {
     let scenes = args
         .scenes
         .iter()
-        .map(|p| load(p))
-        .collect::<Result<Vec<_>>>()?;
+        .map(|p| LoadedScene::load(p))
+        .collect::<Result<Vec<_>, _>>()?;
     let paths: Vec<PathBuf> = args
         .scenes
         .iter()
@@ -97,17 +81,31 @@ pub fn run(args: &RunArgs) -> Result<u8> {
             );
         }
     }
-    std::fs::create_dir_all(&args.out_dir)
-        .with_context(|| format!("cannot create the output folder {}", args.out_dir.display()))?;
+    // The folder is checked for writing before any simulation; a run that fails leaves no
+    // folder it created behind.
+    let out_dir = OutDir::prepare(&args.out_dir)?;
     let stop = stop_flag();
+    let result = run_all(args, &scenes, &paths, stop);
+    if result.is_err() {
+        out_dir.discard_if_empty();
+    }
+    result
+}
+
+fn run_all(
+    args: &RunArgs,
+    scenes: &[LoadedScene],
+    paths: &[PathBuf],
+    stop: &'static AtomicBool,
+) -> Result<u8> {
     let mut outputs = Vec::new();
     let mut code = EXIT_OK;
-    for (((scene, text), scene_path), mcap) in scenes.iter().zip(&args.scenes).zip(&paths) {
+    for (loaded, mcap) in scenes.iter().zip(paths) {
+        clean_stale_temps(mcap);
+        let scene_path = &loaded.path;
+        let plan = &loaded.plan;
         let bar = if std::io::stderr().is_terminal() {
-            ProgressBar::with_draw_target(
-                Some(pipeline::total_samples(scene)),
-                ProgressDrawTarget::stderr(),
-            )
+            ProgressBar::with_draw_target(Some(plan.total_samples()), ProgressDrawTarget::stderr())
         } else {
             ProgressBar::hidden()
         };
@@ -123,38 +121,38 @@ pub fn run(args: &RunArgs) -> Result<u8> {
             bar.inc(n);
         };
         let options = RunOptions {
-            backend: args.backend.map(Backend::from),
+            backend: args.backend,
             threads: THREADS,
             stop: Some(stop),
             progress: Some(&tick),
         };
-        let report = pipeline::run_scene(scene, &options)
+        let report = pipeline::run_scene(plan, &options)
             .with_context(|| format!("{}: run failed", scene_path.display()))?;
         bar.set_message("writing the log");
-        let params = pipeline::plant_params(scene)?;
-        let log = pipeline::log::write(mcap, scene, scene_path, text, &params, &report)
+        let log = flexarm_scenario::log::write(mcap, loaded, &report, Some(stop))
             .with_context(|| format!("{}: cannot write the log", scene_path.display()))?;
         bar.finish_and_clear();
         if args.json {
             outputs.push(to_json(scene_path, &report, &log.path));
         } else {
-            print_tables(scene, scene_path, &report);
-            println!(
+            print_tables(loaded, &report);
+            crate::outln!(
                 "MCAP: {} ({:.1} MB, {} messages, {} channels)",
                 log.path.display(),
                 log.size_bytes as f64 / 1e6,
                 log.message_count,
                 log.channel_count
             );
-            println!();
+            crate::outln!();
         }
-        if report.interrupted {
+        if report.interrupted || stop.load(Ordering::SeqCst) {
             if args.json {
                 print_json(&outputs)?;
             }
             bail!(
-                "interrupted (Ctrl-C): the runs were cut short; the finished log is {}",
-                log.path.display()
+                "interrupted: the runs were cut short; the partial log is {} ({} untouched)",
+                log.path.display(),
+                mcap.display()
             );
         }
         if !report.all_ok() {
@@ -172,16 +170,16 @@ fn print_json(outputs: &[Value]) -> Result<()> {
         [one] => one.clone(),
         many => Value::Array(many.to_vec()),
     };
-    println!("{}", serde_json::to_string_pretty(&v)?);
+    crate::outln!("{}", serde_json::to_string_pretty(&v)?);
     Ok(())
 }
 
 /// The JSON object of one scene's run.
 #[must_use]
-pub fn to_json(scene_path: &Path, report: &SceneReport, mcap: &Path) -> Value {
+pub fn to_json(scene_path: &Path, report: &SceneRun, mcap: &Path) -> Value {
     json!({
         "scene": scene_path.display().to_string(),
-        "backend": format!("{:?}", report.backend).to_lowercase(),
+        "backend": backend_name(report.backend),
         "identification": pipeline::identification_json(&report.ident),
         "designs": report.designs.iter().map(pipeline::design_json).collect::<Vec<_>>(),
         "runs": report.runs.iter().map(pipeline::run_json).collect::<Vec<_>>(),
@@ -208,33 +206,37 @@ fn fmt_value(v: &Value) -> String {
     }
 }
 
-fn print_tables(scene: &Scene, path: &Path, r: &SceneReport) {
-    println!("Scene {}", path.display());
-    if let Some(d) = &scene.description {
-        println!("  {d}");
+fn print_tables(loaded: &LoadedScene, r: &SceneRun) {
+    let plan = &loaded.plan;
+    crate::outln!("Scene {}", loaded.path.display());
+    if let Some(d) = &plan.description {
+        crate::outln!("  {d}");
     }
-    println!(
+    crate::outln!(
         "  backend {}, dt {} s, {} substeps, seed {}",
-        format!("{:?}", r.backend).to_lowercase(),
-        scene.sim.dt_s,
-        scene.sim.substeps,
-        scene.sim.seed
+        backend_name(r.backend),
+        plan.sim.dt_s,
+        plan.sim.substeps,
+        plan.sim.seed
     );
-    println!();
+    crate::outln!();
     match &r.ident.comparison {
         Some(cmp) => {
-            println!("Identified vs nominal");
-            print!("{cmp}");
+            crate::outln!("Identified vs nominal");
+            crate::out!("{cmp}");
         }
         None => {
             let m = &r.ident.nominal;
-            println!("Model: the plant's nominal model (no identification experiment)");
-            println!(
+            crate::outln!("Model: the plant's nominal model (no identification experiment)");
+            crate::outln!(
                 "  K = {:.6}, Td = {:.6} s, motor ω0 = {:.4} rad/s ζ0 = {:.4}",
-                m.gain, m.delay_s, m.motor.freq_rad_s, m.motor.damping
+                m.gain,
+                m.delay_s,
+                m.motor.freq_rad_s,
+                m.motor.damping
             );
             for (i, f) in m.modes.iter().enumerate() {
-                println!(
+                crate::outln!(
                     "  mode {}: ω̃ = {:.4} rad/s ζ̃ = {:.4}, ω = {:.4} rad/s ζ = {:.4}",
                     i + 1,
                     f.antiresonance_rad_s,
@@ -245,11 +247,20 @@ fn print_tables(scene: &Scene, path: &Path, r: &SceneReport) {
             }
         }
     }
-    println!();
-    println!("Controllers (margins on the nominal plant model, exact delay)");
-    println!(
+    crate::outln!();
+    crate::outln!("Controllers (margins on the nominal plant model, exact delay)");
+    crate::outln!(
         "  {:<18} {:<9} {:>8} {:>8} {:>8} {:>10} {:>7} {:>8} {:>8} {:>7}  verdict",
-        "name", "kind", "K̂", "T̂d (s)", "b", "c / Tr", "d", "GM", "PM (°)", "VM"
+        "name",
+        "kind",
+        "K̂",
+        "T̂d (s)",
+        "b",
+        "c / Tr",
+        "d",
+        "GM",
+        "PM (°)",
+        "VM"
     );
     for d in &r.designs {
         let m = &d.margins;
@@ -269,7 +280,7 @@ fn print_tables(scene: &Scene, path: &Path, r: &SceneReport) {
                 format!("K0 = {:.4}, Td = {:.4} s, N = {}", t.k0, t.td_s, t.n),
             ),
         };
-        println!(
+        crate::outln!(
             "  {:<18} {:<9} {:>8.4} {:>8.4} {:>8} {:>10} {:>7} {:>8} {:>8} {:>7.4}  {} (DM {} s; {}{})",
             d.name,
             kind,
@@ -295,9 +306,9 @@ fn print_tables(scene: &Scene, path: &Path, r: &SceneReport) {
             }
         );
     }
-    println!();
-    println!("Runs");
-    println!(
+    crate::outln!();
+    crate::outln!("Runs");
+    crate::outln!(
         "  {:<18} {:<22} {:<9} {:>10} {:>9} {:>8} {:>9} {:>9} {:>10} {:>11}",
         "controller",
         "case",
@@ -314,7 +325,7 @@ fn print_tables(scene: &Scene, path: &Path, r: &SceneReport) {
         let m = &run.metrics;
         let status = if run.stable {
             "yes".to_string()
-        } else if let Some((t, _)) = run.diverged {
+        } else if let Some((t, _)) = run.diverged() {
             format!("DIVERGED@{t:.1}s")
         } else if run.growing {
             "NO (grows)".into()
@@ -322,7 +333,7 @@ fn print_tables(scene: &Scene, path: &Path, r: &SceneReport) {
             "NO".into()
         };
         let is_step = run.kind == CaseKind::Step;
-        println!(
+        crate::outln!(
             "  {:<18} {:<22} {:<9} {:>10} {:>9} {:>8} {:>9} {:>9} {:>10} {:>11}{}",
             run.controller,
             run.case,
@@ -346,13 +357,13 @@ fn print_tables(scene: &Scene, path: &Path, r: &SceneReport) {
             }
         );
     }
-    println!();
+    crate::outln!();
     if r.expectations.is_empty() {
-        println!("Expectations: none");
+        crate::outln!("Expectations: none");
     } else {
-        println!("Expectations");
+        crate::outln!("Expectations");
         for e in &r.expectations {
-            println!(
+            crate::outln!(
                 "  {:<4} {}  (value {}, limit {})",
                 if e.ok { "ok" } else { "FAIL" },
                 e.name,

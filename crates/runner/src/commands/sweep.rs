@@ -42,10 +42,13 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 use serde_json::{Map, Value, json};
 
-use crate::cli::EXIT_OK;
-use crate::commands::identify::BackendArg;
-use crate::pipeline::{self, RunOptions};
-use crate::scene::{Backend, Scene, SceneError};
+use flexarm_plant::Backend;
+use flexarm_scenario::pipeline::{self, RunOptions};
+use flexarm_scenario::scene::{CaseKind, SceneError};
+use flexarm_scenario::{LoadedScene, ScenePlan};
+
+use super::parse_backend;
+use crate::exit::EXIT_OK;
 
 pub use summary::{SweepSummaryArgs, run as summary};
 
@@ -75,8 +78,8 @@ pub struct SweepArgs {
     #[arg(long)]
     pub threads: Option<usize>,
     /// Simulation backend for every point (default: the scene's `sim.backend`).
-    #[arg(long, value_enum)]
-    pub backend: Option<BackendArg>,
+    #[arg(long, value_parser = parse_backend, value_name = "rapier|linear")]
+    pub backend: Option<Backend>,
     /// Duration of every case (s): sets `sim.duration_s` and every case's `duration_s`.
     #[arg(long, value_name = "S")]
     pub duration: Option<f64>,
@@ -84,7 +87,7 @@ pub struct SweepArgs {
 
 /// One `--vary` axis.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Axis {
+pub struct SweepAxis {
     /// Dotted scene path.
     pub path: String,
     /// Lower end of the range.
@@ -95,7 +98,7 @@ pub struct Axis {
     pub points: usize,
 }
 
-impl Axis {
+impl SweepAxis {
     /// Parses `PARAM=LO:HI[:N]`.
     ///
     /// # Errors
@@ -193,7 +196,7 @@ impl Shard {
 
 /// How the points are drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Design {
+pub enum Sampling {
     /// The Cartesian product of the axes' grids.
     Grid,
     /// `samples` uniform points from `seed`.
@@ -209,10 +212,10 @@ pub enum Design {
 ///
 /// # Errors
 /// A grid whose size overflows.
-pub fn point_count(axes: &[Axis], design: Design) -> Result<usize> {
+pub fn point_count(axes: &[SweepAxis], design: Sampling) -> Result<usize> {
     match design {
-        Design::MonteCarlo { samples, .. } => Ok(samples),
-        Design::Grid => axes.iter().try_fold(1usize, |acc, a| {
+        Sampling::MonteCarlo { samples, .. } => Ok(samples),
+        Sampling::Grid => axes.iter().try_fold(1usize, |acc, a| {
             acc.checked_mul(a.points)
                 .ok_or_else(|| anyhow!("the grid has too many points"))
         }),
@@ -222,9 +225,9 @@ pub fn point_count(axes: &[Axis], design: Design) -> Result<usize> {
 /// The parameter values of point `index` (one per axis, in axis order). Grid: the last axis
 /// varies fastest. Monte Carlo: a SplitMix64 seeded from `seed` and `index` only.
 #[must_use]
-pub fn point_values(axes: &[Axis], design: Design, index: usize) -> Vec<f64> {
+pub fn point_values(axes: &[SweepAxis], design: Sampling, index: usize) -> Vec<f64> {
     match design {
-        Design::Grid => {
+        Sampling::Grid => {
             let mut rest = index;
             let mut v = vec![0.0; axes.len()];
             for (k, a) in axes.iter().enumerate().rev() {
@@ -233,7 +236,7 @@ pub fn point_values(axes: &[Axis], design: Design, index: usize) -> Vec<f64> {
             }
             v
         }
-        Design::MonteCarlo { seed, .. } => {
+        Sampling::MonteCarlo { seed, .. } => {
             // Key the generator by the point: mix the index into the seed, then decorrelate.
             let mut key =
                 SplitMix64::new(seed ^ (index as u64).wrapping_mul(0xD1B5_4A32_D192_ED03));
@@ -347,30 +350,31 @@ fn set_leaf(slot: &mut toml::Value, path: &str, value: f64) -> Result<f64> {
     }
 }
 
-/// The scene of one point: the tree with every axis set, through the scene parser.
+/// The plan of one point: the tree with every axis set, through the scene parser and the
+/// plan's checks.
 ///
 /// # Errors
 /// As [`set_param`], or the scene's own message when the point is not a valid scene.
 pub fn point_scene(
     base: &toml::Table,
-    axes: &[Axis],
+    axes: &[SweepAxis],
     values: &[f64],
     scene_path: &std::path::Path,
-) -> Result<(Scene, Vec<f64>)> {
+) -> Result<(ScenePlan, Vec<f64>)> {
     let mut tree = base.clone();
     let mut used = Vec::with_capacity(axes.len());
     for (a, &v) in axes.iter().zip(values) {
         used.push(set_param(&mut tree, &a.path, v)?);
     }
     let text = toml::to_string(&tree).context("cannot write the edited scene")?;
-    let scene = Scene::parse(&text, scene_path).map_err(|e| match e {
+    let loaded = LoadedScene::from_text(text, scene_path).map_err(|e| match e {
         // The line and column refer to the edited text, not the file: name the field only.
         SceneError::Invalid { field, message, .. } => {
             anyhow!("{}: `{field}`: {message}", scene_path.display())
         }
         other => anyhow!(other),
     })?;
-    Ok((scene, used))
+    Ok((loaded.plan, used))
 }
 
 fn set_duration(tree: &mut toml::Table, duration_s: f64) -> Result<()> {
@@ -399,8 +403,8 @@ fn number(x: Option<f64>) -> Value {
 /// None at present (kept for future I/O); failures are reported in the line.
 pub fn run_point(
     base: &toml::Table,
-    axes: &[Axis],
-    design: Design,
+    axes: &[SweepAxis],
+    design: Sampling,
     index: usize,
     scene_path: &std::path::Path,
     backend: Option<Backend>,
@@ -436,7 +440,7 @@ pub fn run_point(
     };
     let report = match pipeline::run_scene(&scene, &options) {
         Ok(r) => r,
-        Err(e) => return Ok(failed(params, e)),
+        Err(e) => return Ok(failed(params, e.into())),
     };
     let runs: Vec<Value> = report
         .runs
@@ -450,7 +454,7 @@ pub fn run_point(
                 "settling_time_s": number(m.settling_time_s),
                 "overshoot_pct": number(m.overshoot_pct),
                 "disturbance_peak": number(m.disturbance_peak),
-                "disturbance_residual": if r.kind == crate::scene::CaseKind::Step {
+                "disturbance_residual": if r.kind == CaseKind::Step {
                     Value::Null
                 } else {
                     number(m.residual)
@@ -475,7 +479,7 @@ pub fn run(args: &SweepArgs) -> Result<u8> {
     let axes = args
         .vary
         .iter()
-        .map(|s| Axis::parse(s))
+        .map(|s| SweepAxis::parse(s))
         .collect::<Result<Vec<_>>>()?;
     for (i, a) in axes.iter().enumerate() {
         if axes[..i].iter().any(|b| b.path == a.path) {
@@ -485,22 +489,18 @@ pub fn run(args: &SweepArgs) -> Result<u8> {
     let shard = args.shard.as_deref().map(Shard::parse).transpose()?;
     let design = match (args.samples, args.seed) {
         (Some(0), _) => bail!("--samples is 0; must be ≥ 1"),
-        (Some(samples), seed) => Design::MonteCarlo {
+        (Some(samples), seed) => Sampling::MonteCarlo {
             samples,
             seed: seed.unwrap_or(0),
         },
         (None, Some(_)) => bail!("--seed needs --samples (a grid has no randomness)"),
-        (None, None) => Design::Grid,
+        (None, None) => Sampling::Grid,
     };
     if args.threads == Some(0) {
         bail!("--threads is 0; must be ≥ 1");
     }
-    let text = std::fs::read_to_string(&args.scene).map_err(|source| SceneError::Io {
-        path: args.scene.clone(),
-        source,
-    })?;
     // The file itself must be a valid scene (its own file:line:col messages).
-    Scene::parse(&text, &args.scene)?;
+    let text = LoadedScene::load(&args.scene)?.text;
     let mut base: toml::Table = text
         .parse()
         .with_context(|| format!("{}: cannot read the value tree", args.scene.display()))?;
@@ -521,7 +521,7 @@ pub fn run(args: &SweepArgs) -> Result<u8> {
     let indices: Vec<usize> = (0..total)
         .filter(|&i| shard.is_none_or(|s| s.contains(i)))
         .collect();
-    let backend = args.backend.map(Backend::from);
+    let backend = args.backend;
     let bar = if std::io::stderr().is_terminal() {
         ProgressBar::with_draw_target(Some(indices.len() as u64), ProgressDrawTarget::stderr())
     } else {
@@ -561,7 +561,7 @@ pub fn run(args: &SweepArgs) -> Result<u8> {
     }
     out.flush()?;
     if errors > 0 {
-        eprintln!("warning: {errors} point(s) failed; their lines carry an `error` field");
+        crate::errln!("warning: {errors} point(s) failed; their lines carry an `error` field");
     }
     Ok(EXIT_OK)
 }
@@ -572,14 +572,16 @@ mod tests {
 
     #[test]
     fn axis_parses_ranges_and_rejects_bad_ones() {
-        let a = Axis::parse("arm.gain=10:30:3").expect("axis");
+        let a = SweepAxis::parse("arm.gain=10:30:3").expect("axis");
         assert_eq!((a.lo, a.hi, a.points), (10.0, 30.0, 3));
         assert_eq!(
             [a.grid_value(0), a.grid_value(1), a.grid_value(2)],
             [10.0, 20.0, 30.0]
         );
         assert_eq!(
-            Axis::parse("motor.damping=0.1:0.2").expect("axis").points,
+            SweepAxis::parse("motor.damping=0.1:0.2")
+                .expect("axis")
+                .points,
             5
         );
         for bad in [
@@ -591,7 +593,7 @@ mod tests {
             "x=1",
             "x=1:nan",
         ] {
-            assert!(Axis::parse(bad).is_err(), "{bad}");
+            assert!(SweepAxis::parse(bad).is_err(), "{bad}");
         }
     }
 
@@ -607,22 +609,22 @@ mod tests {
     #[test]
     fn grid_is_the_cartesian_product_last_axis_fastest() {
         let axes = [
-            Axis::parse("a=0:1:2").expect("a"),
-            Axis::parse("b=0:2:3").expect("b"),
+            SweepAxis::parse("a=0:1:2").expect("a"),
+            SweepAxis::parse("b=0:2:3").expect("b"),
         ];
-        assert_eq!(point_count(&axes, Design::Grid).expect("n"), 6);
-        assert_eq!(point_values(&axes, Design::Grid, 0), vec![0.0, 0.0]);
-        assert_eq!(point_values(&axes, Design::Grid, 2), vec![0.0, 2.0]);
-        assert_eq!(point_values(&axes, Design::Grid, 4), vec![1.0, 1.0]);
+        assert_eq!(point_count(&axes, Sampling::Grid).expect("n"), 6);
+        assert_eq!(point_values(&axes, Sampling::Grid, 0), vec![0.0, 0.0]);
+        assert_eq!(point_values(&axes, Sampling::Grid, 2), vec![0.0, 2.0]);
+        assert_eq!(point_values(&axes, Sampling::Grid, 4), vec![1.0, 1.0]);
     }
 
     #[test]
     fn monte_carlo_points_depend_on_seed_and_index_only() {
         let axes = [
-            Axis::parse("a=2:3").expect("a"),
-            Axis::parse("b=-1:1").expect("b"),
+            SweepAxis::parse("a=2:3").expect("a"),
+            SweepAxis::parse("b=-1:1").expect("b"),
         ];
-        let d = Design::MonteCarlo {
+        let d = Sampling::MonteCarlo {
             samples: 10,
             seed: 4,
         };
@@ -633,7 +635,7 @@ mod tests {
             p,
             point_values(
                 &axes,
-                Design::MonteCarlo {
+                Sampling::MonteCarlo {
                     samples: 10,
                     seed: 5
                 },

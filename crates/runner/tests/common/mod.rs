@@ -44,26 +44,43 @@ pub fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     p
 }
 
-/// A minimal XML well-formedness check of the SVG document `name`: it starts with `<svg`,
-/// tags balance and every element is closed (`<?…?>` and `<!…>` are not elements).
+/// Asserts that the SVG document `name` is well formed ([`flexarm_report::plot::well_formed`]).
 pub fn assert_well_formed_svg(name: &str, svg: &str) {
-    let mut stack: Vec<String> = Vec::new();
-    let mut rest = svg;
-    while let Some(start) = rest.find('<') {
-        let end = rest[start..].find('>').expect("tag closes") + start;
-        let tag = &rest[start + 1..end];
-        if let Some(n) = tag.strip_prefix('/') {
-            assert_eq!(
-                stack.pop().as_deref(),
-                Some(n.trim()),
-                "{name}: closing {n}"
-            );
-        } else if !tag.ends_with('/') && !tag.starts_with('?') && !tag.starts_with('!') {
-            let n = tag.split_whitespace().next().expect("tag name");
-            stack.push(n.to_string());
-        }
-        rest = &rest[end + 1..];
+    if let Err(e) = flexarm_report::plot::well_formed(svg) {
+        panic!("{name}: {e}");
     }
-    assert!(stack.is_empty(), "{name}: unclosed {stack:?}");
-    assert!(svg.trim_start().starts_with("<svg"), "{name}: not an SVG");
+}
+
+/// The one test scene of the runner's tests: the paper's arm (K = 20, modes 115/125 rad/s,
+/// motor 95 rad/s, delays 0.1 + 0.1 s) at dt = 1 ms on `backend`, for `duration_s`, seeded
+/// with `seed`; with `ident_lines`, an identification experiment of that many lines over
+/// [0.5, 400] rad/s (3 periods, 0.05 N·m, one mode, seed 7). `rest` holds the controllers,
+/// cases and expectations.
+pub fn paper_scene(
+    backend: &str,
+    duration_s: f64,
+    seed: u64,
+    ident_lines: Option<u32>,
+    rest: &str,
+) -> String {
+    let ident = ident_lines.map_or_else(String::new, |lines| {
+        format!(
+            "[identification]\nmode = \"experiment\"\nband_rad_s = [0.5, 400.0]\nlines = {lines}\n\
+             periods = 3\namplitude_nm = 0.05\nmodes = 1\nseed = 7\n"
+        )
+    });
+    format!(
+        "description = \"flexarm test scene\"\n[sim]\ndt_s = 0.001\nduration_s = {duration_s:?}\n\
+         seed = {seed}\nbackend = \"{backend}\"\n[arm]\ngain = 20.0\nantiresonance_rad_s = 115.0\n\
+         resonance_rad_s = 125.0\nresonance_damping = 0.06\n[motor]\nfreq_rad_s = 95.0\n\
+         damping = 0.15\n[delay]\ninput_s = 0.1\noutput_s = 0.1\n{ident}{rest}"
+    )
+}
+
+/// `[[controller]]` tables of a proposed and a baseline controller, both `model = MODEL`.
+pub fn both_controllers(model: &str) -> String {
+    format!(
+        "[[controller]]\nkind = \"proposed\"\nname = \"proposed\"\nmodel = \"{model}\"\n\
+         [[controller]]\nkind = \"baseline\"\nname = \"baseline\"\nmodel = \"{model}\"\n"
+    )
 }

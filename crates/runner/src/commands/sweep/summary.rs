@@ -15,7 +15,7 @@ use anyhow::{Context, Result, anyhow, bail};
 use clap::Args;
 use serde_json::{Value, json};
 
-use crate::cli::EXIT_OK;
+use crate::exit::EXIT_OK;
 
 /// The metrics of a sweep line's runs, in output order.
 pub const METRICS: [&str; 4] = [
@@ -262,13 +262,13 @@ pub fn run(args: &SweepSummaryArgs) -> Result<u8> {
             .map(move |(i, l)| (name.as_str(), i + 1, l))
     }))?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&to_json(&summary))?);
+        crate::outln!("{}", serde_json::to_string_pretty(&to_json(&summary))?);
         return Ok(EXIT_OK);
     }
-    println!("{} points ({} failed)", summary.points, summary.errors);
+    crate::outln!("{} points ({} failed)", summary.points, summary.errors);
     for g in &summary.groups {
-        println!();
-        println!(
+        crate::outln!();
+        crate::outln!(
             "{} / {}: stable {}/{} ({:.1} %)",
             g.controller,
             g.case,
@@ -276,17 +276,27 @@ pub fn run(args: &SweepSummaryArgs) -> Result<u8> {
             g.runs,
             100.0 * g.stable_fraction()
         );
-        println!(
+        crate::outln!(
             "  {:<22} {:>6} {:>12} {:>12} {:>12} {:>12}",
-            "metric", "n", "min", "median", "mean", "max"
+            "metric",
+            "n",
+            "min",
+            "median",
+            "mean",
+            "max"
         );
         for (m, st) in METRICS.iter().zip(&g.metrics) {
             match st {
-                Some(s) => println!(
+                Some(s) => crate::outln!(
                     "  {:<22} {:>6} {:>12.6} {:>12.6} {:>12.6} {:>12.6}",
-                    m, s.n, s.min, s.median, s.mean, s.max
+                    m,
+                    s.n,
+                    s.min,
+                    s.median,
+                    s.mean,
+                    s.max
                 ),
-                None => println!("  {m:<22} {:>6} {:>12}", 0, "—"),
+                None => crate::outln!("  {m:<22} {:>6} {:>12}", 0, "—"),
             }
         }
     }

@@ -1,0 +1,102 @@
+//! The scenario crate's one error type. Each variant's message is complete (context and
+//! cause on one line), so a binary prints it once with no repeated causes.
+
+use std::path::PathBuf;
+
+use crate::log::McapLogError;
+use crate::scene::{FieldPath, SceneError};
+
+/// Everything that can go wrong while planning, running or logging a scene.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// The scene file cannot be read or is not a valid scene (file:line:col).
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    /// A control-crate computation failed (design, analysis, discretisation).
+    #[error("{context}: {cause}")]
+    Control {
+        /// What was being done, e.g. "controller\[0\] `proposed`".
+        context: String,
+        /// The scene field the failure is about, when one is known.
+        field: Option<FieldPath>,
+        /// The control crate's error.
+        cause: flexarm_control::Error,
+    },
+    /// The plant could not be built or stepped.
+    #[error("{context}: {cause}")]
+    Plant {
+        /// What was being done.
+        context: String,
+        /// The plant crate's error.
+        cause: flexarm_plant::Error,
+    },
+    /// The identification experiment or fit failed.
+    #[error("{context}: {cause}")]
+    Ident {
+        /// What was being done.
+        context: String,
+        /// The identification crate's error.
+        cause: flexarm_ident::Error,
+    },
+    /// The MCAP log could not be written.
+    #[error("{}: cannot write the log: {cause}", path.display())]
+    Log {
+        /// The log file.
+        path: PathBuf,
+        /// The writer's error.
+        cause: McapLogError,
+    },
+    /// A file or folder could not be read or written.
+    #[error("{}: {what}: {cause}", path.display())]
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// What was being done ("cannot create the folder").
+        what: &'static str,
+        /// The I/O error.
+        cause: std::io::Error,
+    },
+    /// A simulation thread panicked (a bug): its run has no result.
+    #[error("a simulation thread panicked; its run has no result")]
+    ThreadPanicked,
+    /// A simulation ended without completing or being interrupted.
+    #[error("a simulation did not complete")]
+    Incomplete,
+}
+
+impl Error {
+    /// The scene field this error is about, when known.
+    #[must_use]
+    pub fn field(&self) -> Option<&FieldPath> {
+        match self {
+            Self::Control { field, .. } => field.as_ref(),
+            _ => None,
+        }
+    }
+
+    pub(crate) fn control(context: impl Into<String>, cause: flexarm_control::Error) -> Self {
+        Self::Control {
+            context: context.into(),
+            field: None,
+            cause,
+        }
+    }
+
+    pub(crate) fn plant(context: impl Into<String>, cause: flexarm_plant::Error) -> Self {
+        Self::Plant {
+            context: context.into(),
+            cause,
+        }
+    }
+
+    pub(crate) fn ident(context: impl Into<String>, cause: flexarm_ident::Error) -> Self {
+        Self::Ident {
+            context: context.into(),
+            cause,
+        }
+    }
+}
+
+/// `Result` with [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;

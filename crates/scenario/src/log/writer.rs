@@ -1,0 +1,846 @@
+//! MCAP logging: zstd chunks, JSON-schema'd channels, Foxglove well-known schemas.
+//!
+//! ```text
+//! McapLog::create("out/paper.mcap")        writes to out/paper.mcap.tmp
+//!   .channel(topic, schema_name, schema)   once per topic (deduplicated by topic)
+//!   .log(ch, time_ns, &msg) / .log_flat()  buffered, every number checked finite
+//!   .flush_until(t_ns)                     optional: write what is ≤ t_ns, in time order
+//!   .metadata(name, map) / .attach(..)     written at once (not time-ordered records)
+//!   .finish()                              flush in time order, summary, fsync, rename
+//! dropped without finish() or an error     the .tmp file is removed; nothing at the final path
+//! ```
+//!
+//! ## Time order
+//! Foxglove and indexed readers expect log times that never decrease in file order. Messages are
+//! therefore **buffered** and written sorted by log time (ties keep the order they were logged
+//! in) when [`McapLog::flush_until`] or [`McapLog::finish`] is called. A caller may log every
+//! (controller, case) run from `t = 0` on its own topics and have them overlaid on one time axis
+//! (the simplest use: everything is flushed at `finish()`, memory ≈ the JSON size of all
+//! messages, see [`McapLog::buffered_bytes`]), or it may place runs one after another with a time
+//! offset and call `flush_until(offset_of_next_run)` after each run to bound memory. Once a time
+//! has been flushed, a message with an earlier log time is refused
+//! ([`McapLogError::OutOfOrder`]).
+//!
+//! ## Finite numbers only
+//! JSON has no NaN or infinity (`serde_json` silently writes them as `null`), so every message
+//! is checked: a non-finite number, or any `null` (which is how a NaN arrives after conversion
+//! to a [`serde_json::Value`]), is refused with [`McapLogError::NonFinite`] naming the field.
+//! Leave absent optional fields out of messages (`#[serde(skip_serializing_if = ...)]`).
+//!
+//! ## Schemas
+//! Flat numeric records (loop signals) use a [`FlatSchema`]; the Foxglove well-known schemas
+//! and messages are in [`super::foxglove`].
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+use mcap::records::{MessageHeader, Metadata};
+use mcap::{Attachment, Compression, WriteOptions, Writer};
+use serde::Serialize;
+use serde_json::{Map, Value, json};
+
+/// Schema encoding of every channel written here.
+pub const SCHEMA_ENCODING: &str = "jsonschema";
+/// Message encoding of every channel written here.
+pub const MESSAGE_ENCODING: &str = "json";
+
+/// Everything that can go wrong while writing an MCAP log.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum McapLogError {
+    /// A file-system operation failed.
+    #[error("MCAP log {}: {what}: {source}", path.display())]
+    Io {
+        /// The file concerned (the temporary or the final path).
+        path: PathBuf,
+        /// What was being done.
+        what: &'static str,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// The MCAP writer failed.
+    #[error("MCAP log {}: {what}: {source}", path.display())]
+    Mcap {
+        /// The temporary file being written.
+        path: PathBuf,
+        /// What was being done.
+        what: String,
+        /// The underlying error.
+        source: mcap::McapError,
+    },
+    /// A message holds a non-finite number (or a `null`, which is how NaN/inf arrive).
+    #[error(
+        "message on `{topic}` at t = {time_ns} ns: field `{field}` is not a finite number (NaN, inf and null cannot be logged)"
+    )]
+    NonFinite {
+        /// Topic of the refused message.
+        topic: String,
+        /// Log time of the refused message.
+        time_ns: u64,
+        /// Path of the offending field (e.g. `transforms[0].translation.x`).
+        field: String,
+    },
+    /// A message is earlier than a time that has already been written.
+    #[error(
+        "message on `{topic}` at t = {time_ns} ns is earlier than {flushed_ns} ns, which has already been written (log times must not decrease)"
+    )]
+    OutOfOrder {
+        /// Topic of the refused message.
+        topic: String,
+        /// Its log time.
+        time_ns: u64,
+        /// The time up to which the log has been flushed.
+        flushed_ns: u64,
+    },
+    /// A topic or schema name is registered twice with different contents.
+    #[error("conflicting registration of {what} `{name}`: {reason}")]
+    Conflict {
+        /// `topic` or `schema`.
+        what: &'static str,
+        /// The topic or schema name.
+        name: String,
+        /// What differs.
+        reason: String,
+    },
+    /// A JSON schema is not valid JSON, or a message cannot be serialised.
+    #[error("{what}: {source}")]
+    Json {
+        /// What was being converted.
+        what: String,
+        /// The underlying error.
+        source: serde_json::Error,
+    },
+    /// A [`ChannelId`] that this log did not hand out, or a record of the wrong shape.
+    #[error("invalid argument `{name}`: {reason}")]
+    Invalid {
+        /// The argument.
+        name: &'static str,
+        /// Why it is refused.
+        reason: String,
+    },
+}
+
+/// `Result` with [`McapLogError`].
+pub type Result<T, E = McapLogError> = std::result::Result<T, E>;
+
+/// A channel of one [`McapLog`], returned by [`McapLog::channel`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct ChannelId(usize);
+
+#[derive(Debug)]
+struct ChannelInfo {
+    topic: String,
+    schema_name: String,
+    mcap_id: u16,
+    sequence: u32,
+}
+
+#[derive(Debug)]
+struct Pending {
+    time_ns: u64,
+    channel: usize,
+    data: Vec<u8>,
+}
+
+/// What [`McapLog::finish`] wrote.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FinishedLog {
+    /// The final path of the file.
+    pub path: PathBuf,
+    /// Size of the file in bytes.
+    pub size_bytes: u64,
+    /// Number of messages written.
+    pub message_count: u64,
+    /// Number of channels.
+    pub channel_count: usize,
+}
+
+/// An MCAP file being written: see the [module documentation](self) for the flow.
+pub struct McapLog {
+    final_path: PathBuf,
+    tmp_path: PathBuf,
+    writer: Option<Writer<BufWriter<File>>>,
+    channels: Vec<ChannelInfo>,
+    by_topic: BTreeMap<String, usize>,
+    schemas: BTreeMap<String, (u16, String)>,
+    pending: Vec<Pending>,
+    pending_bytes: usize,
+    flushed_ns: Option<u64>,
+    message_count: u64,
+}
+
+impl std::fmt::Debug for McapLog {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("McapLog")
+            .field("final_path", &self.final_path)
+            .field("tmp_path", &self.tmp_path)
+            .field("channels", &self.channels)
+            .field("pending", &self.pending.len())
+            .field("flushed_ns", &self.flushed_ns)
+            .finish_non_exhaustive()
+    }
+}
+
+/// The temporary path a log is written to before `finish()`: `<final>.<pid>.tmp`, so two
+/// processes writing the same log never share a temporary file.
+#[must_use]
+pub fn temp_path_for(final_path: &Path) -> PathBuf {
+    let mut name = final_path.as_os_str().to_owned();
+    name.push(format!(".{}.tmp", std::process::id()));
+    PathBuf::from(name)
+}
+
+/// Where an interrupted run's partial log goes: `<stem>.interrupted.mcap` beside `final_path`,
+/// so a complete log at `final_path` is never replaced by a partial one.
+#[must_use]
+pub fn interrupted_path(final_path: &Path) -> PathBuf {
+    let stem = final_path
+        .file_stem()
+        .map_or_else(|| "log".into(), |s| s.to_string_lossy().into_owned());
+    final_path.with_file_name(format!("{stem}.interrupted.mcap"))
+}
+
+/// Removes the temporary files that a killed process left for `final_path` (and for its
+/// interrupted twin): `<final>.<pid>.tmp` whose process no longer runs (Linux: no
+/// `/proc/<pid>`; elsewhere: older than a day), and the legacy `<final>.tmp`. Returns how
+/// many were removed; errors are ignored (a file another process removed first is fine).
+pub fn clean_stale_temps(final_path: &Path) -> usize {
+    let Some(dir) = final_path.parent() else {
+        return 0;
+    };
+    let dir = if dir.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        dir
+    };
+    let names: Vec<String> = [final_path.to_path_buf(), interrupted_path(final_path)]
+        .iter()
+        .filter_map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
+        .collect();
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return 0;
+    };
+    let proc_fs = Path::new("/proc/self").exists();
+    let mut removed = 0;
+    for entry in entries.flatten() {
+        let file = entry.file_name().to_string_lossy().into_owned();
+        let Some(rest) = names.iter().find_map(|n| file.strip_prefix(n.as_str())) else {
+            continue;
+        };
+        let stale = if rest == ".tmp" {
+            true
+        } else if let Some(pid) = rest
+            .strip_prefix('.')
+            .and_then(|r| r.strip_suffix(".tmp"))
+            .and_then(|p| p.parse::<u32>().ok())
+        {
+            if pid == std::process::id() {
+                false
+            } else if proc_fs {
+                !Path::new(&format!("/proc/{pid}")).exists()
+            } else {
+                entry
+                    .metadata()
+                    .and_then(|m| m.modified())
+                    .ok()
+                    .and_then(|t| t.elapsed().ok())
+                    .is_some_and(|age| age.as_secs() > 86_400)
+            }
+        } else {
+            false
+        };
+        if stale && std::fs::remove_file(entry.path()).is_ok() {
+            removed += 1;
+        }
+    }
+    removed
+}
+
+impl McapLog {
+    /// Starts a log that will appear at `final_path` when [`finish`](Self::finish) succeeds.
+    /// Writes to [`temp_path_for`]`(final_path)`; the parent folder must exist.
+    ///
+    /// # Errors
+    /// [`McapLogError::Io`] if the temporary file cannot be created, [`McapLogError::Mcap`] if
+    /// the header cannot be written (the temporary file is then removed).
+    pub fn create(final_path: impl AsRef<Path>) -> Result<Self> {
+        let final_path = final_path.as_ref().to_path_buf();
+        let tmp_path = temp_path_for(&final_path);
+        let file = File::create(&tmp_path).map_err(|source| McapLogError::Io {
+            path: tmp_path.clone(),
+            what: "cannot create the temporary file",
+            source,
+        })?;
+        let options = WriteOptions::new()
+            .compression(Some(Compression::Zstd))
+            .profile("");
+        match Writer::with_options(BufWriter::new(file), options) {
+            Ok(writer) => Ok(Self {
+                final_path,
+                tmp_path,
+                writer: Some(writer),
+                channels: Vec::new(),
+                by_topic: BTreeMap::new(),
+                schemas: BTreeMap::new(),
+                pending: Vec::new(),
+                pending_bytes: 0,
+                flushed_ns: None,
+                message_count: 0,
+            }),
+            Err(source) => {
+                let _ = std::fs::remove_file(&tmp_path);
+                Err(McapLogError::Mcap {
+                    path: tmp_path,
+                    what: "cannot write the MCAP header".into(),
+                    source,
+                })
+            }
+        }
+    }
+
+    /// The path the file will have after a successful [`finish`](Self::finish).
+    #[must_use]
+    pub fn final_path(&self) -> &Path {
+        &self.final_path
+    }
+
+    /// Changes the path [`finish`](Self::finish) renames the file to (e.g. to the
+    /// [`interrupted_path`] when a run is interrupted while its log is being written).
+    pub fn set_final_path(&mut self, final_path: impl AsRef<Path>) {
+        self.final_path = final_path.as_ref().to_path_buf();
+    }
+
+    /// The temporary path being written.
+    #[must_use]
+    pub fn temp_path(&self) -> &Path {
+        &self.tmp_path
+    }
+
+    /// Bytes of JSON waiting in the time-order buffer.
+    #[must_use]
+    pub fn buffered_bytes(&self) -> usize {
+        self.pending_bytes
+    }
+
+    fn writer(&mut self) -> Result<&mut Writer<BufWriter<File>>> {
+        match self.writer.as_mut() {
+            Some(w) => Ok(w),
+            None => Err(McapLogError::Invalid {
+                name: "self",
+                reason: "the log has already been finished or abandoned".into(),
+            }),
+        }
+    }
+
+    fn mcap_err(&self, what: String) -> impl FnOnce(mcap::McapError) -> McapLogError + use<> {
+        let path = self.tmp_path.clone();
+
+        move |source| McapLogError::Mcap { path, what, source }
+    }
+
+    /// Registers (once) the channel `topic` with the JSON schema `json_schema` named
+    /// `schema_name`; a second call with the same topic and schema name returns the same id.
+    ///
+    /// # Errors
+    /// [`McapLogError::Json`] if `json_schema` is not JSON, [`McapLogError::Conflict`] if the
+    /// topic exists with another schema or the schema name with other contents,
+    /// [`McapLogError::Mcap`] if the records cannot be written.
+    pub fn channel(
+        &mut self,
+        topic: &str,
+        schema_name: &str,
+        json_schema: &str,
+    ) -> Result<ChannelId> {
+        if let Some(&index) = self.by_topic.get(topic) {
+            let existing = &self.channels[index];
+            if existing.schema_name != schema_name {
+                return Err(McapLogError::Conflict {
+                    what: "topic",
+                    name: topic.into(),
+                    reason: format!(
+                        "already registered with schema `{}`, now `{schema_name}`",
+                        existing.schema_name
+                    ),
+                });
+            }
+            return Ok(ChannelId(index));
+        }
+        serde_json::from_str::<Value>(json_schema).map_err(|source| McapLogError::Json {
+            what: format!("JSON schema `{schema_name}` is not valid JSON"),
+            source,
+        })?;
+        let schema_id = match self.schemas.get(schema_name) {
+            Some((id, data)) if data == json_schema => *id,
+            Some(_) => {
+                return Err(McapLogError::Conflict {
+                    what: "schema",
+                    name: schema_name.into(),
+                    reason: "already registered with a different JSON schema".into(),
+                });
+            }
+            None => {
+                let err = self.mcap_err(format!("cannot add schema `{schema_name}`"));
+                let id = self
+                    .writer()?
+                    .add_schema(schema_name, SCHEMA_ENCODING, json_schema.as_bytes())
+                    .map_err(err)?;
+                self.schemas
+                    .insert(schema_name.into(), (id, json_schema.into()));
+                id
+            }
+        };
+        let err = self.mcap_err(format!("cannot add channel `{topic}`"));
+        let mcap_id = self
+            .writer()?
+            .add_channel(schema_id, topic, MESSAGE_ENCODING, &BTreeMap::new())
+            .map_err(err)?;
+        let index = self.channels.len();
+        self.channels.push(ChannelInfo {
+            topic: topic.into(),
+            schema_name: schema_name.into(),
+            mcap_id,
+            sequence: 0,
+        });
+        self.by_topic.insert(topic.into(), index);
+        Ok(ChannelId(index))
+    }
+
+    fn channel_info(&self, channel: ChannelId) -> Result<&ChannelInfo> {
+        self.channels
+            .get(channel.0)
+            .ok_or_else(|| McapLogError::Invalid {
+                name: "channel",
+                reason: format!("channel #{} was not registered in this log", channel.0),
+            })
+    }
+
+    fn check_time(&self, channel: ChannelId, time_ns: u64) -> Result<()> {
+        let info = self.channel_info(channel)?;
+        match self.flushed_ns {
+            Some(flushed_ns) if time_ns < flushed_ns => Err(McapLogError::OutOfOrder {
+                topic: info.topic.clone(),
+                time_ns,
+                flushed_ns,
+            }),
+            _ => Ok(()),
+        }
+    }
+
+    fn push(&mut self, channel: ChannelId, time_ns: u64, data: Vec<u8>) {
+        self.pending_bytes += data.len();
+        self.pending.push(Pending {
+            time_ns,
+            channel: channel.0,
+            data,
+        });
+    }
+
+    /// Buffers one message (any [`Serialize`] value, e.g. a [`serde_json::Value`]) at log time
+    /// `time_ns` (publish time = log time).
+    ///
+    /// # Errors
+    /// [`McapLogError::NonFinite`] for a NaN/inf/null anywhere in the message,
+    /// [`McapLogError::OutOfOrder`] for a time before one already flushed,
+    /// [`McapLogError::Json`] if the value cannot be serialised, [`McapLogError::Invalid`] for a
+    /// foreign channel id.
+    pub fn log<T: Serialize + ?Sized>(
+        &mut self,
+        channel: ChannelId,
+        time_ns: u64,
+        message: &T,
+    ) -> Result<()> {
+        self.check_time(channel, time_ns)?;
+        let topic = || self.channels[channel.0].topic.clone();
+        let value = serde_json::to_value(message).map_err(|source| McapLogError::Json {
+            what: format!("cannot serialise a message on `{}`", topic()),
+            source,
+        })?;
+        if let Some(field) = first_non_finite(&value, &mut String::new()) {
+            return Err(McapLogError::NonFinite {
+                topic: topic(),
+                time_ns,
+                field,
+            });
+        }
+        let data = serde_json::to_vec(&value).map_err(|source| McapLogError::Json {
+            what: format!("cannot serialise a message on `{}`", topic()),
+            source,
+        })?;
+        self.push(channel, time_ns, data);
+        Ok(())
+    }
+
+    /// Buffers one flat numeric record `{field0: values[0], …}` described by `schema`.
+    ///
+    /// # Errors
+    /// [`McapLogError::Invalid`] if `values` does not match the schema's fields,
+    /// [`McapLogError::NonFinite`] naming the first non-finite field, and the errors of
+    /// [`log`](Self::log).
+    pub fn log_flat(
+        &mut self,
+        channel: ChannelId,
+        time_ns: u64,
+        schema: &FlatSchema,
+        values: &[f64],
+    ) -> Result<()> {
+        self.check_time(channel, time_ns)?;
+        let value = schema.record(values).map_err(|err| match err {
+            FlatRecordError::Length { expected, got } => McapLogError::Invalid {
+                name: "values",
+                reason: format!(
+                    "schema `{}` has {expected} fields, got {got} values",
+                    schema.name
+                ),
+            },
+            FlatRecordError::NonFinite(field) => McapLogError::NonFinite {
+                topic: self.channels[channel.0].topic.clone(),
+                time_ns,
+                field,
+            },
+        })?;
+        let data = serde_json::to_vec(&value).map_err(|source| McapLogError::Json {
+            what: format!("cannot serialise a `{}` record", schema.name),
+            source,
+        })?;
+        self.push(channel, time_ns, data);
+        Ok(())
+    }
+
+    /// Writes every buffered message with log time `≤ time_ns`, in time order (ties in the
+    /// order logged). Afterwards messages earlier than `time_ns` are refused.
+    ///
+    /// # Errors
+    /// [`McapLogError::Mcap`] if a message cannot be written.
+    pub fn flush_until(&mut self, time_ns: u64) -> Result<()> {
+        self.pending.sort_by_key(|p| p.time_ns); // stable: ties keep their logging order
+        let split = self.pending.partition_point(|p| p.time_ns <= time_ns);
+        let ready: Vec<Pending> = self.pending.drain(..split).collect();
+        self.flushed_ns = Some(self.flushed_ns.map_or(time_ns, |f| f.max(time_ns)));
+        for p in ready {
+            self.pending_bytes -= p.data.len();
+            let info = &mut self.channels[p.channel];
+            let header = MessageHeader {
+                channel_id: info.mcap_id,
+                sequence: info.sequence,
+                log_time: p.time_ns,
+                publish_time: p.time_ns,
+            };
+            info.sequence = info.sequence.wrapping_add(1);
+            let Some(writer) = self.writer.as_mut() else {
+                return Err(McapLogError::Invalid {
+                    name: "self",
+                    reason: "the log has already been finished or abandoned".into(),
+                });
+            };
+            if let Err(source) = writer.write_to_known_channel(&header, &p.data) {
+                return Err(McapLogError::Mcap {
+                    path: self.tmp_path.clone(),
+                    what: format!("cannot write a message on `{}`", info.topic),
+                    source,
+                });
+            }
+            self.message_count += 1;
+        }
+        Ok(())
+    }
+
+    /// Writes a metadata record `name` → `map` (not time-ordered; written at once).
+    ///
+    /// # Errors
+    /// [`McapLogError::Mcap`] if the record cannot be written.
+    pub fn metadata(&mut self, name: &str, map: BTreeMap<String, String>) -> Result<()> {
+        let err = self.mcap_err(format!("cannot write metadata `{name}`"));
+        self.writer()?
+            .write_metadata(&Metadata {
+                name: name.into(),
+                metadata: map,
+            })
+            .map_err(err)
+    }
+
+    /// Writes an attachment (e.g. the scene file, `media_type = "application/toml"`).
+    ///
+    /// # Errors
+    /// [`McapLogError::Mcap`] if the record cannot be written.
+    pub fn attach(&mut self, name: &str, media_type: &str, bytes: &[u8]) -> Result<()> {
+        let err = self.mcap_err(format!("cannot write attachment `{name}`"));
+        self.writer()?
+            .attach(&Attachment {
+                log_time: 0,
+                create_time: 0,
+                name: name.into(),
+                media_type: media_type.into(),
+                data: std::borrow::Cow::Borrowed(bytes),
+            })
+            .map_err(err)
+    }
+
+    /// Flushes the buffer in time order, writes the summary, syncs the file and renames it to
+    /// the final path. On any error the temporary file is removed and nothing is left at the
+    /// final path.
+    ///
+    /// # Errors
+    /// [`McapLogError::Mcap`] or [`McapLogError::Io`] naming the step that failed.
+    pub fn finish(mut self) -> Result<FinishedLog> {
+        self.flush_until(u64::MAX)?;
+        let err = self.mcap_err("cannot write the summary".into());
+        self.writer()?.finish().map_err(err)?;
+        let Some(writer) = self.writer.take() else {
+            return Err(McapLogError::Invalid {
+                name: "self",
+                reason: "the log has already been finished".into(),
+            });
+        };
+        let io = |what: &'static str, path: &Path| {
+            let path = path.to_path_buf();
+            move |source| McapLogError::Io { path, what, source }
+        };
+        let file = writer
+            .into_inner()
+            .into_inner()
+            .map_err(|e| io("cannot flush the file", &self.tmp_path)(e.into_error()))?;
+        file.sync_all()
+            .map_err(io("cannot sync the file", &self.tmp_path))?;
+        drop(file);
+        std::fs::rename(&self.tmp_path, &self.final_path).map_err(io(
+            "cannot rename the temporary file to the final path",
+            &self.final_path,
+        ))?;
+        let size_bytes = std::fs::metadata(&self.final_path)
+            .map_err(io("cannot stat the finished file", &self.final_path))?
+            .len();
+        Ok(FinishedLog {
+            path: self.final_path.clone(),
+            size_bytes,
+            message_count: self.message_count,
+            channel_count: self.channels.len(),
+        })
+    }
+}
+
+impl Drop for McapLog {
+    /// A log dropped without a successful [`McapLog::finish`] removes its temporary file.
+    fn drop(&mut self) {
+        if let Some(writer) = self.writer.take() {
+            // `into_inner` releases the file without writing a summary.
+            drop(writer.into_inner());
+        }
+        if self.tmp_path.exists() {
+            let _ = std::fs::remove_file(&self.tmp_path);
+        }
+    }
+}
+
+/// The first field of `value` that is `null` or a non-finite number, as a path.
+fn first_non_finite(value: &Value, path: &mut String) -> Option<String> {
+    match value {
+        Value::Null => Some(if path.is_empty() {
+            "(message)".into()
+        } else {
+            path.clone()
+        }),
+        Value::Number(n) => match n.as_f64() {
+            Some(x) if x.is_finite() => None,
+            _ => Some(path.clone()),
+        },
+        Value::Bool(_) | Value::String(_) => None,
+        Value::Array(items) => items.iter().enumerate().find_map(|(i, item)| {
+            let len = path.len();
+            path.push_str(&format!("[{i}]"));
+            let found = first_non_finite(item, path);
+            path.truncate(len);
+            found
+        }),
+        Value::Object(map) => map.iter().find_map(|(key, item)| {
+            let len = path.len();
+            if !path.is_empty() {
+                path.push('.');
+            }
+            path.push_str(key);
+            let found = first_non_finite(item, path);
+            path.truncate(len);
+            found
+        }),
+    }
+}
+
+/// Why a [`FlatSchema`] record could not be built.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum FlatRecordError {
+    /// Wrong number of values.
+    Length {
+        /// Number of fields in the schema.
+        expected: usize,
+        /// Number of values given.
+        got: usize,
+    },
+    /// The named field is NaN or infinite.
+    NonFinite(String),
+}
+
+/// A JSON schema for a flat record of numbers, e.g. the loop signals
+/// `{t, r, r_filtered, y, u, d, e, …}`; every field is a required `number`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FlatSchema {
+    /// Schema name (e.g. `flexarm.LoopSignals`).
+    pub name: String,
+    /// Field names, in order.
+    pub fields: Vec<String>,
+    /// Optional per-field descriptions (unit, meaning), same length as `fields` or empty.
+    pub descriptions: Vec<String>,
+}
+
+impl FlatSchema {
+    /// A schema `name` with the given numeric fields.
+    ///
+    /// # Errors
+    /// [`McapLogError::Invalid`] for an empty or duplicated field name.
+    pub fn new(name: &str, fields: &[&str]) -> Result<Self> {
+        let mut seen = std::collections::BTreeSet::new();
+        for f in fields {
+            if f.is_empty() || !seen.insert(*f) {
+                return Err(McapLogError::Invalid {
+                    name: "fields",
+                    reason: format!("field name `{f}` is empty or repeated in schema `{name}`"),
+                });
+            }
+        }
+        Ok(Self {
+            name: name.into(),
+            fields: fields.iter().map(|f| (*f).to_string()).collect(),
+            descriptions: Vec::new(),
+        })
+    }
+
+    /// Adds descriptions (unit and meaning) of the fields, in the same order.
+    ///
+    /// # Errors
+    /// [`McapLogError::Invalid`] if the number of descriptions differs from the fields.
+    pub fn with_descriptions(mut self, descriptions: &[&str]) -> Result<Self> {
+        if descriptions.len() != self.fields.len() {
+            return Err(McapLogError::Invalid {
+                name: "descriptions",
+                reason: format!(
+                    "{} descriptions for {} fields",
+                    descriptions.len(),
+                    self.fields.len()
+                ),
+            });
+        }
+        self.descriptions = descriptions.iter().map(|d| (*d).to_string()).collect();
+        Ok(self)
+    }
+
+    /// The JSON schema text (draft 2020-12 object with required number properties).
+    #[must_use]
+    pub fn json_schema(&self) -> String {
+        let mut properties = Map::new();
+        for (i, f) in self.fields.iter().enumerate() {
+            let mut p = Map::new();
+            p.insert("type".into(), json!("number"));
+            if let Some(d) = self.descriptions.get(i) {
+                p.insert("description".into(), json!(d));
+            }
+            properties.insert(f.clone(), Value::Object(p));
+        }
+        json!({
+            "$schema": "https://json-schema.org/draft/2020-12/schema",
+            "title": self.name,
+            "type": "object",
+            "properties": properties,
+            "required": self.fields,
+            "additionalProperties": false,
+        })
+        .to_string()
+    }
+
+    /// The record `{fields[i]: values[i]}`.
+    ///
+    /// # Errors
+    /// [`FlatRecordError`] for a length mismatch or a non-finite value.
+    pub fn record(&self, values: &[f64]) -> Result<Value, FlatRecordError> {
+        if values.len() != self.fields.len() {
+            return Err(FlatRecordError::Length {
+                expected: self.fields.len(),
+                got: values.len(),
+            });
+        }
+        let mut map = Map::new();
+        for (f, &v) in self.fields.iter().zip(values) {
+            let n = serde_json::Number::from_f64(v)
+                .ok_or_else(|| FlatRecordError::NonFinite(f.clone()))?;
+            map.insert(f.clone(), Value::Number(n));
+        }
+        Ok(Value::Object(map))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    #[test]
+    fn flat_schema_builds_a_required_number_record() {
+        let s = FlatSchema::new("flexarm.Loop", &["t", "y"]).expect("schema");
+        let schema: Value = serde_json::from_str(&s.json_schema()).expect("json");
+        let rec = s.record(&[0.5, 1.0]).expect("record");
+        crate::log::foxglove::tests::conforms(&schema, &rec, "").expect("conforms");
+        assert!(crate::log::foxglove::tests::conforms(&schema, &json!({"t": 0.5}), "").is_err());
+        assert_eq!(
+            s.record(&[f64::NAN, 1.0]),
+            Err(FlatRecordError::NonFinite("t".into()))
+        );
+        assert_eq!(
+            s.record(&[1.0]),
+            Err(FlatRecordError::Length {
+                expected: 2,
+                got: 1
+            })
+        );
+        assert!(FlatSchema::new("x", &["a", "a"]).is_err());
+    }
+
+    #[test]
+    fn non_finite_paths_name_the_field() {
+        let v = serde_json::to_value(json!({"a": {"b": [1.0, f64::NAN]}})).expect("value");
+        assert_eq!(
+            first_non_finite(&v, &mut String::new()).as_deref(),
+            Some("a.b[1]")
+        );
+        assert_eq!(first_non_finite(&json!({"a": 1}), &mut String::new()), None);
+    }
+
+    #[test]
+    fn temp_path_appends_the_pid_and_tmp() {
+        assert_eq!(
+            temp_path_for(Path::new("out/a.mcap")),
+            PathBuf::from(format!("out/a.mcap.{}.tmp", std::process::id()))
+        );
+        assert_eq!(
+            interrupted_path(Path::new("out/a.mcap")),
+            PathBuf::from("out/a.interrupted.mcap")
+        );
+    }
+
+    #[test]
+    fn stale_temporary_files_of_dead_processes_are_removed() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let final_path = dir.path().join("a.mcap");
+        // A pid that cannot be running (above the kernel's pid_max), ours, a legacy name,
+        // an interrupted twin's, and an unrelated file.
+        let dead = dir.path().join("a.mcap.4294967295.tmp");
+        let ours = temp_path_for(&final_path);
+        let legacy = dir.path().join("a.mcap.tmp");
+        let twin = dir.path().join("a.interrupted.mcap.4294967294.tmp");
+        let other = dir.path().join("b.mcap.4294967295.tmp");
+        for p in [&dead, &ours, &legacy, &twin, &other] {
+            std::fs::write(p, b"x").expect("write");
+        }
+        assert_eq!(clean_stale_temps(&final_path), 3);
+        assert!(!dead.exists() && !legacy.exists() && !twin.exists());
+        assert!(ours.exists() && other.exists());
+    }
+}

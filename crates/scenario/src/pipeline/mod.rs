@@ -1,0 +1,203 @@
+//! The scenario pipeline: a [`ScenePlan`] → identification → designs → closed-loop runs →
+//! metrics → expectations (→ MCAP log, see [`crate::log`]).
+//!
+//! ```text
+//! ScenePlan ─ plant: PlantParams, nominal: PlantModel (made once, by the plan)
+//!   │   ident: IdentPlan ─ fresh plant ─ multisine experiment ─ FRF ─ fit ─▶ Identified
+//!   │                                                                   Comparison (vs nominal)
+//!   ├─ controllers ─ model (identified | nominal | explicit) + overrides
+//!   │        ─▶ SmithDesign / BaselineTuning ─▶ margins + stability on the nominal model
+//!   ├─ cases × controllers ─ fresh plant, closed loop at dt (2 threads, ordered):
+//!   │        y ─▶ controller.step(r, y) ─▶ u ─(+ d)─▶ plant.step ─▶ y   (divergence guard)
+//!   │        ─▶ Metrics (settling, overshoot, rise, IAE | peak, recovery, residual; stability)
+//!   └─ expectations ─▶ Expectation { name, limit, value, ok }
+//! ```
+//!
+//! **Timing.** At `t_k = k·dt` the controller gets `r(t_k)` and the measurement `y_k` (the
+//! plant's output of the previous step, `y_0 = 0`), returns `u_k`, and `u_k + d(t_k)` goes
+//! into [`flexarm_plant::Plant::step`], which returns `y_{k+1}` — the timing of
+//! [`flexarm_control::sim::LinearLoop`], so the linear twin reproduces it exactly.
+//!
+//! **Stability** of a run: the exact-delay verdict of the loop on the nominal model
+//! ([`ControllerDesign::stability`]) and no divergence (every value finite and below
+//! [`DIVERGENCE_BOUND`]) and no growing oscillation (the deviation over the last window is
+//! not more than [`GROWTH_FACTOR`] times the one over the window before).
+//!
+//! **Determinism.** Every random source is seeded from the scene; each run has its own plant
+//! and controller, so the parallel schedule does not change any number.
+
+mod case;
+mod expect;
+mod identify;
+mod json;
+mod metrics;
+
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+use flexarm_plant::Backend;
+
+pub use case::{RunResult, run_case};
+pub use expect::{Expectation, check_expectations};
+pub use identify::{IdentOutcome, identify};
+pub use json::{
+    design_json, expectation_json, identification_json, model_json, relative_error_json, run_json,
+};
+pub use metrics::Metrics;
+
+use crate::design::{ControllerDesign, design_controller};
+use crate::error::{Error, Result};
+use crate::plan::ScenePlan;
+
+/// A run ends as diverged when `|y|` or `|u|` exceeds this bound (or is not finite).
+pub const DIVERGENCE_BOUND: f64 = 1e6;
+
+/// A run is "growing" when its deviation over the last window exceeds this factor times the
+/// deviation over the window before (and [`GROWTH_FLOOR`] times the case amplitude).
+pub const GROWTH_FACTOR: f64 = 1.25;
+
+/// Deviations below this fraction of the case amplitude never count as growth.
+pub const GROWTH_FLOOR: f64 = 1e-3;
+
+/// Length of the "last window" of residual and growth metrics (s), at most a quarter of the run.
+pub const RESIDUAL_WINDOW_S: f64 = 10.0;
+
+/// Rate at which arm poses are kept for the log (Hz).
+pub const POSE_RATE_HZ: f64 = 50.0;
+
+/// How often (in samples) a run looks at the stop flag and reports progress.
+pub(crate) const TICK_SAMPLES: usize = 1000;
+
+/// Options of [`run_scene`] beyond the scene itself.
+#[derive(Default)]
+pub struct RunOptions<'a> {
+    /// Backend override (`--backend`); the scene's `sim.backend` otherwise.
+    pub backend: Option<Backend>,
+    /// Worker threads for the (controller, case) runs (0 or 1: sequential).
+    pub threads: usize,
+    /// When set (Ctrl-C), running loops stop at the next tick and no new run starts.
+    pub stop: Option<&'a AtomicBool>,
+    /// Called with the number of samples just simulated (progress bar).
+    pub progress: Option<&'a (dyn Fn(u64) + Sync)>,
+}
+
+impl std::fmt::Debug for RunOptions<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RunOptions")
+            .field("backend", &self.backend)
+            .field("threads", &self.threads)
+            .finish_non_exhaustive()
+    }
+}
+
+/// Everything a scene run produced.
+#[derive(Debug, Clone)]
+pub struct SceneRun {
+    /// Nominal and identified models.
+    pub ident: IdentOutcome,
+    /// The designed controllers, in scene order.
+    pub designs: Vec<ControllerDesign>,
+    /// The runs, controller-major (every case of the first controller, then the next …).
+    pub runs: Vec<RunResult>,
+    /// The checked expectations.
+    pub expectations: Vec<Expectation>,
+    /// The backend used.
+    pub backend: Backend,
+    /// Ctrl-C stopped the run early.
+    pub interrupted: bool,
+}
+
+impl SceneRun {
+    /// Every expectation holds (and the run was not interrupted).
+    #[must_use]
+    pub fn all_ok(&self) -> bool {
+        !self.interrupted && self.expectations.iter().all(|e| e.ok)
+    }
+}
+
+/// Designs every controller of a plan from an identification outcome (the designs made by
+/// the plan's checks are reused).
+///
+/// # Errors
+/// As [`design_controller`].
+pub fn design_all(plan: &ScenePlan, ident: &IdentOutcome) -> Result<Vec<ControllerDesign>> {
+    plan.controllers
+        .iter()
+        .zip(&plan.preflight)
+        .map(|(c, pre)| match pre {
+            Some(d) => Ok(d.clone()),
+            None => design_controller(
+                c,
+                &ident.nominal,
+                ident.identified.as_ref().map(|i| &i.model),
+            ),
+        })
+        .collect()
+}
+
+/// Runs a whole scene: identify, design, every (controller, case) in closed loop, metrics,
+/// expectations. Writing the log is [`crate::log::write`].
+///
+/// # Errors
+/// Plant, identification, design or construction failures (a diverging loop is a result).
+pub fn run_scene(plan: &ScenePlan, options: &RunOptions<'_>) -> Result<SceneRun> {
+    let backend = options.backend.unwrap_or(plan.sim.backend);
+    let ident = identify(plan, backend)?;
+    let designs = design_all(plan, &ident)?;
+    let params = &plan.plant;
+    let jobs: Vec<(usize, usize)> = (0..designs.len())
+        .flat_map(|c| (0..plan.cases.len()).map(move |k| (c, k)))
+        .collect();
+    let results: Vec<Mutex<Option<Result<RunResult>>>> =
+        jobs.iter().map(|_| Mutex::new(None)).collect();
+    let next = AtomicUsize::new(0);
+    let stopped = || options.stop.is_some_and(|s| s.load(Ordering::Relaxed));
+    let worker = || {
+        loop {
+            let j = next.fetch_add(1, Ordering::Relaxed);
+            let Some(&(c, k)) = jobs.get(j) else { break };
+            if stopped() {
+                break;
+            }
+            let r = run_case(params, backend, &designs[c], &plan.cases[k], options);
+            if let Ok(mut slot) = results[j].lock() {
+                *slot = Some(r);
+            }
+        }
+    };
+    let threads = options.threads.clamp(1, jobs.len().max(1));
+    if threads == 1 {
+        worker();
+    } else {
+        std::thread::scope(|s| {
+            for _ in 0..threads {
+                s.spawn(worker);
+            }
+        });
+    }
+    let mut runs = Vec::with_capacity(jobs.len());
+    let mut interrupted = false;
+    for slot in results {
+        let value = slot.into_inner().map_err(|_| Error::ThreadPanicked)?;
+        match value {
+            Some(r) => {
+                let r = r?;
+                interrupted |= r.interrupted;
+                runs.push(r);
+            }
+            None => interrupted = true,
+        }
+    }
+    if interrupted && !stopped() {
+        return Err(Error::Incomplete);
+    }
+    let expectations = check_expectations(plan, &runs);
+    Ok(SceneRun {
+        ident,
+        designs,
+        runs,
+        expectations,
+        backend,
+        interrupted,
+    })
+}

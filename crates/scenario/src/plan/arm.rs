@@ -1,0 +1,170 @@
+//! `[arm]` → [`ArmParams`]: the physical form is copied (with `com_m` defaulted), the target
+//! forms are sized by the plant crate (one segment exactly; several as a uniform beam whose
+//! first free resonance is `resonance_rad_s`).
+
+use flexarm_plant::{ArmParams, BeamTargets, OneSegmentTargets, SegmentParams};
+
+use super::budget::at_most;
+use super::checks::{in_range, non_negative, positive, required};
+use crate::scene::{Arm, FieldPath, Issue};
+
+const PHYSICAL_FIELDS: &str =
+    "hub_inertia_kg_m2, hub_radius_m, hub_friction_nms_per_rad, [[arm.segment]]";
+const TARGET_FIELDS: &str =
+    "gain, antiresonance_rad_s, resonance_rad_s, resonance_damping, segments, length_m";
+
+/// The arm's parameters from whichever form `[arm]` uses, with defaults filled in and ranges
+/// checked; the target forms are sized by the plant crate.
+///
+/// # Errors
+/// An [`Issue`] naming the field: both forms mixed, neither given, a missing field, a value
+/// out of range, or targets the plant crate cannot realise.
+pub(crate) fn arm_params(arm: &Arm, max_segments: usize) -> Result<ArmParams, Issue> {
+    let this = arm;
+    {
+        let physical = this.hub_inertia_kg_m2.is_some()
+            || this.hub_radius_m.is_some()
+            || this.hub_friction_nms_per_rad.is_some()
+            || !this.segment.is_empty();
+        let target = this.gain.is_some()
+            || this.antiresonance_rad_s.is_some()
+            || this.resonance_rad_s.is_some()
+            || this.resonance_damping.is_some()
+            || this.segments.is_some()
+            || this.length_m.is_some();
+        let p = |f: &str| FieldPath::key("arm").then(f);
+        match (physical, target) {
+            (true, true) => {
+                let field = [
+                    ("gain", this.gain.is_some()),
+                    ("antiresonance_rad_s", this.antiresonance_rad_s.is_some()),
+                    ("resonance_rad_s", this.resonance_rad_s.is_some()),
+                    ("resonance_damping", this.resonance_damping.is_some()),
+                    ("segments", this.segments.is_some()),
+                    ("length_m", this.length_m.is_some()),
+                ]
+                .iter()
+                .find(|(_, set)| *set)
+                .map_or("gain", |(f, _)| *f);
+                Err(Issue::new(
+                    p(field),
+                    format!(
+                        "the physical form ({PHYSICAL_FIELDS}) and the target form ({TARGET_FIELDS}) are mixed; use one"
+                    ),
+                ))
+            }
+            (false, false) => Err(Issue::new(
+                FieldPath::key("arm"),
+                format!(
+                    "give either the physical form ({PHYSICAL_FIELDS}) or the target form ({TARGET_FIELDS})"
+                ),
+            )),
+            (true, false) => {
+                let hub = required(this.hub_inertia_kg_m2, p("hub_inertia_kg_m2"))?;
+                positive(hub, p("hub_inertia_kg_m2"))?;
+                let radius = this.hub_radius_m.unwrap_or(0.0);
+                non_negative(radius, p("hub_radius_m"))?;
+                let friction = this.hub_friction_nms_per_rad.unwrap_or(0.0);
+                non_negative(friction, p("hub_friction_nms_per_rad"))?;
+                at_most(
+                    this.segment.len() as f64,
+                    max_segments as f64,
+                    p("segment"),
+                    "the number of [[arm.segment]] tables (on this backend)",
+                )?;
+                if this.segment.is_empty() {
+                    return Err(Issue::new(
+                        p("segment"),
+                        "the physical form needs at least one [[arm.segment]]",
+                    ));
+                }
+                let mut segments = Vec::with_capacity(this.segment.len());
+                for (i, s) in this.segment.iter().enumerate() {
+                    let q = |f: &str| FieldPath::key("arm").then("segment").index(i).then(f);
+                    positive(s.mass_kg, q("mass_kg"))?;
+                    positive(s.length_m, q("length_m"))?;
+                    positive(s.inertia_kg_m2, q("inertia_kg_m2"))?;
+                    positive(
+                        s.joint_stiffness_nm_per_rad,
+                        q("joint_stiffness_nm_per_rad"),
+                    )?;
+                    non_negative(s.joint_damping_nms_per_rad, q("joint_damping_nms_per_rad"))?;
+                    let com = s.com_m.unwrap_or(0.5 * s.length_m);
+                    in_range(com, 0.0, s.length_m, q("com_m"), "in [0, length_m]")?;
+                    segments.push(SegmentParams {
+                        mass_kg: s.mass_kg,
+                        length_m: s.length_m,
+                        com_m: com,
+                        inertia_kg_m2: s.inertia_kg_m2,
+                        joint_stiffness_nm_per_rad: s.joint_stiffness_nm_per_rad,
+                        joint_damping_nms_per_rad: s.joint_damping_nms_per_rad,
+                    });
+                }
+                Ok(ArmParams {
+                    hub_inertia_kg_m2: hub,
+                    hub_radius_m: radius,
+                    hub_friction_nms_per_rad: friction,
+                    segments,
+                })
+            }
+            (false, true) => {
+                let gain = required(this.gain, p("gain"))?;
+                positive(gain, p("gain"))?;
+                let anti = required(this.antiresonance_rad_s, p("antiresonance_rad_s"))?;
+                positive(anti, p("antiresonance_rad_s"))?;
+                let res = required(this.resonance_rad_s, p("resonance_rad_s"))?;
+                if !(res.is_finite() && res > anti) {
+                    return Err(Issue::new(
+                        p("resonance_rad_s"),
+                        format!("is {res}; must be > antiresonance_rad_s = {anti}"),
+                    ));
+                }
+                let zeta = required(this.resonance_damping, p("resonance_damping"))?;
+                if !(zeta.is_finite() && (0.0..1.0).contains(&zeta)) {
+                    return Err(Issue::new(
+                        p("resonance_damping"),
+                        format!("is {zeta}; must be in [0, 1)"),
+                    ));
+                }
+                let segments = this.segments.unwrap_or(1);
+                if segments < 1 {
+                    return Err(Issue::new(p("segments"), "is 0; must be ≥ 1"));
+                }
+                at_most(
+                    f64::from(segments),
+                    max_segments as f64,
+                    p("segments"),
+                    "the number of segments (on this backend)",
+                )?;
+                let length_m = this.length_m.unwrap_or(0.5);
+                positive(length_m, p("length_m"))?;
+                let sized = if segments <= 1 {
+                    ArmParams::from_one_segment_targets(&OneSegmentTargets {
+                        gain,
+                        antiresonance_rad_s: anti,
+                        resonance_rad_s: res,
+                        resonance_damping: zeta,
+                        length_m,
+                    })
+                } else {
+                    // Several segments: a uniform beam with the hub share of one segment's
+                    // sizing, `(ω̃/ω)²`, and the first free resonance at `resonance_rad_s`.
+                    ArmParams::from_beam_targets(&BeamTargets {
+                        total_inertia_kg_m2: 1.0 / gain,
+                        hub_fraction: (anti / res).powi(2),
+                        first_resonance_rad_s: res,
+                        first_resonance_damping: zeta,
+                        length_m,
+                        segments: segments as usize,
+                    })
+                };
+                sized.map_err(|e| {
+                    Issue::new(
+                        FieldPath::key("arm"),
+                        format!("the plant cannot realise these targets: {e}"),
+                    )
+                })
+            }
+        }
+    }
+}

@@ -1,0 +1,530 @@
+//! The typed plan of a scene: every value checked, defaulted and converted once, before any
+//! work starts. `flexarm check` builds it, `flexarm run` consumes it, so every error that a
+//! scene's content can cause is raised by `check`, with `file:line:col` and the field.
+//!
+//! ```text
+//! Scene (serde format) ─ ScenePlan::new ─┬ sim        dt, substeps, seed, backend
+//!                                        ├ plant      PlantParams (arm sized from its form)
+//!                                        ├ nominal    PlantModel of the arm (analytic modes)
+//!                                        ├ ident      Option<IdentPlan>: multisine spec + fit options
+//!                                        ├ controllers[i]  model source + design parameters
+//!                                        ├ cases[k]   control::sim::Scenario + sample count
+//!                                        ├ expect[j]  typed rules (names resolved)
+//!                                        └ preflight  every design that does not wait for the
+//!                                                     identification, with margins and verdict,
+//!                                                     and its discrete controller at dt
+//! any Issue ─ locate(text, file) ─▶ SceneError::Invalid "<file>:<line>:<col>: `<field>`: …"
+//! ```
+//!
+//! Defaults live in the crate that owns the concept: design defaults in
+//! [`flexarm_control::design`], the excitation and fit defaults in [`flexarm_ident`]; the
+//! scene-level ones (the excitation's band, lines and periods when a scene leaves them out)
+//! are the constants below.
+
+mod arm;
+pub mod budget;
+pub(crate) mod checks;
+mod controllers;
+mod entries;
+
+use std::path::{Path, PathBuf};
+
+use flexarm_control::sim::Scenario;
+use flexarm_control::{PlantModel, sim::Signal};
+use flexarm_ident::{DenseBand, FitOptions, MultisineSpec};
+use flexarm_plant::{DelayParams, LinearModel, MotorParams, PlantParams, SensorParams, SimParams};
+
+pub use controllers::{BaselineOverrides, ControllerPlan, ModelPlan, ProposedTuning, Tuning};
+pub use entries::CasePlan;
+
+use crate::design::ControllerDesign;
+use crate::scene::{
+    Backend, CaseKind, Expect, FieldPath, IdentMode, Issue, Scene, SceneError, read_scene_text,
+};
+use checks::{non_negative, open_unit, opt, positive, required, whole_samples};
+
+/// Default excited band when `[identification]` gives none (rad/s).
+pub const DEFAULT_BAND_RAD_S: [f64; 2] = [1.0, 400.0];
+/// Default number of excited lines.
+pub const DEFAULT_LINES: u32 = 120;
+/// Default number of periods, the first one dropped as transient.
+pub const DEFAULT_PERIODS: u32 = 5;
+/// Default peak torque of the excitation (N·m).
+pub const DEFAULT_AMPLITUDE_NM: f64 = 1.0;
+/// Shortest excitation period (s).
+pub const MIN_PERIOD_S: f64 = 10.0;
+
+/// `[sim]`, checked.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimPlan {
+    /// Control/sample period (s).
+    pub dt_s: f64,
+    /// Physics sub-steps per sample.
+    pub substeps: usize,
+    /// Seed of every random source.
+    pub seed: u64,
+    /// The scene's backend (`--backend` may override it at run time).
+    pub backend: flexarm_plant::Backend,
+    /// Work budget: closed-loop samples over every run.
+    pub max_samples: u64,
+}
+
+/// `[identification] mode = "experiment"`, checked and converted.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IdentPlan {
+    /// The multisine (band, lines with the dense bands around the nominal motor pair and
+    /// first mode, periods, peak torque, seed).
+    pub excitation: MultisineSpec,
+    /// Fit options (number of modes).
+    pub fit: FitOptions,
+    /// Seed of the experiment's sensor noise.
+    pub seed: u64,
+}
+
+/// A scene, fully checked: what every stage of the pipeline consumes.
+#[derive(Debug, Clone)]
+pub struct ScenePlan {
+    /// The scene's description.
+    pub description: Option<String>,
+    /// Simulation settings.
+    pub sim: SimPlan,
+    /// The plant (arm, motor, delays, sensor seeded with `sim.seed`, sim).
+    pub plant: PlantParams,
+    /// The plant's nominal model: the analytic modes of the arm below the first over-damped
+    /// one (those sit far above the loop's bandwidth).
+    pub nominal: PlantModel,
+    /// The identification experiment, when the scene asks for one.
+    pub ident: Option<IdentPlan>,
+    /// The controllers, in scene order.
+    pub controllers: Vec<ControllerPlan>,
+    /// The cases, in scene order.
+    pub cases: Vec<CasePlan>,
+    /// The expectation rules, in scene order (names checked).
+    pub expectations: Vec<Expect>,
+    /// Designs that do not depend on the identification (model `nominal` or `explicit`),
+    /// made while checking; `None` for `identified` ones.
+    pub(crate) preflight: Vec<Option<ControllerDesign>>,
+}
+
+/// A scene file read, parsed and planned.
+#[derive(Debug, Clone)]
+pub struct LoadedScene {
+    /// The file as given.
+    pub path: PathBuf,
+    /// Its text (attached to the log).
+    pub text: String,
+    /// The parsed format.
+    pub scene: Scene,
+    /// The plan.
+    pub plan: ScenePlan,
+}
+
+impl LoadedScene {
+    /// Reads, parses and plans a scene file.
+    ///
+    /// # Errors
+    /// [`SceneError::Io`] if it cannot be read; [`SceneError::Invalid`] with `file:line:col`
+    /// and the field for any syntax, range, cross-reference or model-level problem.
+    pub fn load(path: &Path) -> Result<Self, SceneError> {
+        let text = read_scene_text(path)?;
+        Self::from_text(text, path)
+    }
+
+    /// Parses and plans scene text; `path` names the file in messages.
+    ///
+    /// # Errors
+    /// As [`LoadedScene::load`].
+    pub fn from_text(text: String, path: &Path) -> Result<Self, SceneError> {
+        let scene = Scene::parse(&text, path)?;
+        let plan = ScenePlan::new(&scene).map_err(|issue| issue.locate(&text, path))?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            text,
+            scene,
+            plan,
+        })
+    }
+}
+
+impl ScenePlan {
+    /// Checks a parsed scene and builds its plan, including the model-level checks: the
+    /// plant crate's parameter validation, the nominal model, and every design (with its
+    /// margins, stability verdict and discrete controller) that does not wait for the
+    /// identification.
+    ///
+    /// # Errors
+    /// The first [`Issue`] found, naming the field.
+    pub fn new(scene: &Scene) -> Result<Self, Issue> {
+        let sim = sim_plan(scene)?;
+        count_limits(scene)?;
+        let plant = plant_params(scene, &sim)?;
+        let nominal = nominal_model(&plant)?;
+        let ident = ident_plan(scene, &sim, &nominal)?;
+        let controllers = controllers::plans(scene, &nominal)?;
+        let cases = entries::cases(scene, &sim)?;
+        budget::loop_samples(
+            &sim,
+            cases.iter().map(|c| c.samples as u64).sum(),
+            controllers.len(),
+            FieldPath::key("sim").then("duration_s"),
+        )?;
+        let expectations = entries::expectations(scene)?;
+        let preflight = controllers::preflight(&controllers, &nominal, sim.dt_s)?;
+        Ok(Self {
+            description: scene.description.clone(),
+            sim,
+            plant,
+            nominal,
+            ident,
+            controllers,
+            cases,
+            expectations,
+            preflight,
+        })
+    }
+
+    /// The plant parameters for `backend` (the sensor seeded as the scene says).
+    #[must_use]
+    pub fn plant_params(&self) -> &PlantParams {
+        &self.plant
+    }
+
+    /// Delays in whole samples: `(input, output)`.
+    #[must_use]
+    pub fn delay_samples(&self) -> (usize, usize) {
+        let n = |x: f64| (x / self.sim.dt_s).round() as usize;
+        (
+            n(self.plant.delay.input_delay_s),
+            n(self.plant.delay.output_delay_s),
+        )
+    }
+
+    /// Samples simulated in closed loop, over every (controller, case) run.
+    #[must_use]
+    pub fn total_samples(&self) -> u64 {
+        let per_controller: u64 = self.cases.iter().map(|c| c.samples as u64).sum();
+        per_controller * self.controllers.len() as u64
+    }
+}
+
+/// The counts that size everything else, checked first (before any allocation they drive).
+fn count_limits(scene: &Scene) -> Result<(), Issue> {
+    let (nc, nk) = (scene.controller.len(), scene.case.len());
+    budget::at_most(
+        nc as f64,
+        budget::MAX_CONTROLLERS as f64,
+        FieldPath::key("controller"),
+        "the number of controllers",
+    )?;
+    budget::at_most(
+        nk as f64,
+        budget::MAX_CASES as f64,
+        FieldPath::key("case"),
+        "the number of cases",
+    )?;
+    budget::at_most(
+        (nc * nk) as f64,
+        budget::MAX_RUNS as f64,
+        FieldPath::key("case"),
+        "the number of (controller, case) runs",
+    )
+}
+
+fn sim_plan(scene: &Scene) -> Result<SimPlan, Issue> {
+    let s = &scene.sim;
+    let sim = |f: &str| FieldPath::key("sim").then(f);
+    positive(s.dt_s, sim("dt_s"))?;
+    if s.substeps < 1 {
+        return Err(Issue::new(sim("substeps"), "is 0; must be ≥ 1"));
+    }
+    budget::at_most(
+        f64::from(s.substeps),
+        f64::from(budget::MAX_SUBSTEPS),
+        sim("substeps"),
+        "the number of physics sub-steps per sample",
+    )?;
+    let max_samples = s.max_samples.unwrap_or(budget::DEFAULT_MAX_SAMPLES);
+    if max_samples < 1 {
+        return Err(Issue::new(sim("max_samples"), "is 0; must be ≥ 1"));
+    }
+    if !(s.duration_s.is_finite() && s.duration_s > s.dt_s) {
+        return Err(Issue::new(
+            sim("duration_s"),
+            format!("is {}; must be > dt_s = {}", s.duration_s, s.dt_s),
+        ));
+    }
+    Ok(SimPlan {
+        dt_s: s.dt_s,
+        substeps: s.substeps as usize,
+        seed: s.seed,
+        backend: match s.backend {
+            Backend::Rapier => flexarm_plant::Backend::Rapier,
+            Backend::Linear => flexarm_plant::Backend::LinearTwin,
+        },
+        max_samples,
+    })
+}
+
+fn plant_params(scene: &Scene, sim: &SimPlan) -> Result<PlantParams, Issue> {
+    let arm = arm::arm_params(&scene.arm, budget::max_segments(sim.backend))?;
+    let m = |f: &str| FieldPath::key("motor").then(f);
+    positive(scene.motor.freq_rad_s, m("freq_rad_s"))?;
+    open_unit(scene.motor.damping, m("damping"))?;
+    opt(scene.motor.torque_limit_nm, m("torque_limit_nm"), positive)?;
+    for (field, value) in [
+        ("input_s", scene.delay.input_s),
+        ("output_s", scene.delay.output_s),
+    ] {
+        let path = FieldPath::key("delay").then(field);
+        non_negative(value, path.clone())?;
+        budget::at_most(
+            value / sim.dt_s,
+            budget::MAX_DELAY_SAMPLES,
+            path.clone(),
+            &format!("the delay in samples of dt_s = {}", sim.dt_s),
+        )?;
+        whole_samples(value, sim.dt_s, path)?;
+    }
+    let se = |f: &str| FieldPath::key("sensor").then(f);
+    non_negative(scene.sensor.noise_std_rad_s, se("noise_std_rad_s"))?;
+    opt(scene.sensor.quantum_rad_s, se("quantum_rad_s"), positive)?;
+    let params = PlantParams {
+        arm,
+        motor: MotorParams {
+            freq_rad_s: scene.motor.freq_rad_s,
+            damping: scene.motor.damping,
+            torque_limit_nm: scene.motor.torque_limit_nm,
+        },
+        delay: DelayParams {
+            input_delay_s: scene.delay.input_s,
+            output_delay_s: scene.delay.output_s,
+        },
+        sensor: SensorParams {
+            noise_std_rad_s: scene.sensor.noise_std_rad_s,
+            quantum_rad_s: scene.sensor.quantum_rad_s.unwrap_or(0.0),
+            seed: scene.sim.seed,
+        },
+        sim: SimParams {
+            dt_s: sim.dt_s,
+            substeps: sim.substeps,
+        },
+    };
+    params
+        .validate()
+        .map_err(|e| Issue::new(plant_field(&e.to_string()), format!("{e}")))?;
+    Ok(params)
+}
+
+/// The scene field a plant-crate message is about (its parameter names are the scene's field
+/// names with a section prefix), else the `[arm]` table.
+fn plant_field(message: &str) -> FieldPath {
+    const FIELDS: [(&str, &str, &str); 8] = [
+        ("input_delay_s", "delay", "input_s"),
+        ("output_delay_s", "delay", "output_s"),
+        ("dt_s", "sim", "dt_s"),
+        ("substeps", "sim", "substeps"),
+        ("noise_std_rad_s", "sensor", "noise_std_rad_s"),
+        ("quantum_rad_s", "sensor", "quantum_rad_s"),
+        ("torque_limit_nm", "motor", "torque_limit_nm"),
+        ("freq_rad_s", "motor", "freq_rad_s"),
+    ];
+    FIELDS
+        .iter()
+        .find(|(name, _, _)| message.contains(name))
+        .map_or_else(
+            || FieldPath::key("arm"),
+            |(_, section, field)| FieldPath::key(section).then(field),
+        )
+}
+
+fn nominal_model(plant: &PlantParams) -> Result<PlantModel, Issue> {
+    let mut nominal = LinearModel::new(plant)
+        .and_then(|m| m.nominal_model())
+        .map_err(|e| {
+            Issue::new(
+                FieldPath::key("arm"),
+                format!("the arm has no valid nominal model: {e}"),
+            )
+        })?;
+    // Stiffness-proportional joint damping over-damps the highest modes of a long chain
+    // (ζ ≥ 1: real poles, not a pole pair the model type accepts); they sit far above the
+    // loop's bandwidth, so the nominal model keeps the modes below the first over-damped one.
+    if let Some(k) = nominal
+        .modes
+        .iter()
+        .position(|m| m.antiresonance_damping >= 1.0 || m.resonance_damping >= 1.0)
+    {
+        nominal.modes.truncate(k);
+    }
+    nominal.validate().map_err(|e| {
+        Issue::new(
+            FieldPath::key("arm"),
+            format!("the arm's nominal model is outside the model form: {e}"),
+        )
+    })?;
+    Ok(nominal)
+}
+
+fn ident_plan(
+    scene: &Scene,
+    sim: &SimPlan,
+    nominal: &PlantModel,
+) -> Result<Option<IdentPlan>, Issue> {
+    let id = &scene.identification;
+    let p = |f: &str| FieldPath::key("identification").then(f);
+    if id.mode != IdentMode::Experiment {
+        return Ok(None);
+    }
+    let band = required(id.band_rad_s, p("band_rad_s"))?;
+    if !(band[0].is_finite() && band[1].is_finite() && 0.0 < band[0] && band[0] < band[1]) {
+        return Err(Issue::new(
+            p("band_rad_s"),
+            format!(
+                "is [{}, {}]; must be [lo, hi] with 0 < lo < hi",
+                band[0], band[1]
+            ),
+        ));
+    }
+    let nyquist = std::f64::consts::PI / sim.dt_s;
+    if band[1] >= nyquist {
+        return Err(Issue::new(
+            p("band_rad_s"),
+            format!(
+                "upper edge {} must be below the Nyquist frequency π/dt_s = {nyquist:.1} rad/s",
+                band[1]
+            ),
+        ));
+    }
+    let lines = required(id.lines, p("lines"))?;
+    if lines < 1 {
+        return Err(Issue::new(p("lines"), "is 0; must be ≥ 1"));
+    }
+    budget::at_most(
+        f64::from(lines),
+        f64::from(budget::MAX_LINES),
+        p("lines"),
+        "the number of excited lines",
+    )?;
+    let periods = required(id.periods, p("periods"))?;
+    if periods < 2 {
+        return Err(Issue::new(
+            p("periods"),
+            "must be ≥ 2 (the first period is dropped as transient)",
+        ));
+    }
+    // The record: `periods` periods of max(MIN_PERIOD_S, 2π/lo) each.
+    let period_s = (1.001 * 2.0 * std::f64::consts::PI / band[0]).max(MIN_PERIOD_S);
+    let record = f64::from(periods) * period_s / sim.dt_s;
+    if record > budget::MAX_IDENT_SAMPLES as f64 {
+        let field =
+            if f64::from(periods) * MIN_PERIOD_S / sim.dt_s > budget::MAX_IDENT_SAMPLES as f64 {
+                p("periods")
+            } else {
+                p("band_rad_s")
+            };
+        return Err(Issue::new(
+            field,
+            format!(
+                "the experiment would record {record:.3e} samples ({periods} periods of \
+                 {period_s:.4e} s at dt_s = {}); the limit is {:.0e} (raise the band's lower \
+                 edge or use fewer periods)",
+                sim.dt_s,
+                budget::MAX_IDENT_SAMPLES as f64
+            ),
+        ));
+    }
+    let amplitude_nm = required(id.amplitude_nm, p("amplitude_nm"))?;
+    positive(amplitude_nm, p("amplitude_nm"))?;
+    let n_modes = required(id.modes, p("modes"))?;
+    let seed = id.seed.unwrap_or(sim.seed);
+    let excitation = excitation_spec(
+        band,
+        lines as usize,
+        periods,
+        amplitude_nm,
+        seed,
+        sim,
+        nominal,
+    );
+    // The excitation refuses what it cannot build (e.g. a band too narrow for one line):
+    // found here, named with the section.
+    flexarm_ident::Multisine::new(excitation.clone()).map_err(|e| {
+        Issue::new(
+            FieldPath::key("identification"),
+            format!("the excitation cannot be built: {e}"),
+        )
+    })?;
+    Ok(Some(IdentPlan {
+        excitation,
+        fit: FitOptions {
+            n_modes: n_modes as usize,
+            ..FitOptions::default()
+        },
+        seed,
+    }))
+}
+
+/// The multisine of an experiment: the band, lines and periods (the first dropped), peak
+/// torque and seed; the period is at least [`MIN_PERIOD_S`] and long enough for the lower
+/// band edge; half of the lines are placed densely (±25 % and ±15 %) around the nominal
+/// motor pair and first mode, the prior knowledge an experimenter has.
+fn excitation_spec(
+    band: [f64; 2],
+    lines: usize,
+    periods: u32,
+    amplitude_nm: f64,
+    seed: u64,
+    sim: &SimPlan,
+    nominal: &PlantModel,
+) -> MultisineSpec {
+    let mut dense = vec![DenseBand {
+        center_rad_s: nominal.motor.freq_rad_s,
+        half_width_rel: 0.25,
+        n_lines: lines / 4,
+    }];
+    if let Some(m) = nominal.modes.first() {
+        dense.push(DenseBand {
+            center_rad_s: 0.5 * (m.antiresonance_rad_s + m.resonance_rad_s),
+            half_width_rel: 0.15,
+            n_lines: lines / 4,
+        });
+    }
+    dense.retain(|d| d.n_lines > 0 && d.center_rad_s < band[1]);
+    MultisineSpec {
+        dt_s: sim.dt_s,
+        // Slightly longer than 2π/lo so that rounding to whole samples keeps lo excited.
+        period_s: (1.001 * 2.0 * std::f64::consts::PI / band[0]).max(MIN_PERIOD_S),
+        band_lo_rad_s: band[0],
+        band_hi_rad_s: band[1],
+        n_lines: lines - dense.iter().map(|d| d.n_lines).sum::<usize>(),
+        dense,
+        peak_torque_nm: amplitude_nm,
+        periods: periods.saturating_sub(1) as usize,
+        transient_periods: 1,
+        seed,
+        ..MultisineSpec::default()
+    }
+}
+
+/// The scenario of a case: a reference step, or a constant or sinusoidal input disturbance,
+/// switched on at `start_s`.
+pub(crate) fn case_scenario(kind: CaseKind, amplitude: f64, start_s: f64, freq: f64) -> Scenario {
+    let (reference, disturbance) = match kind {
+        CaseKind::Step => (Signal::Step { start_s, amplitude }, Signal::Zero),
+        CaseKind::ConstantDisturbance => (Signal::Zero, Signal::Step { start_s, amplitude }),
+        CaseKind::SineDisturbance => (
+            Signal::Zero,
+            Signal::Sine {
+                start_s,
+                amplitude,
+                freq_rad_s: freq,
+            },
+        ),
+    };
+    Scenario {
+        duration_s: 0.0,
+        reference,
+        disturbance,
+        divergence_bound: Scenario::DEFAULT_BOUND,
+    }
+}

@@ -1,0 +1,511 @@
+//! Scene files (`scenes/*.toml`): the serde format only. Checking ranges, cross-references and
+//! the model-level conditions, and filling in every default, is [`crate::plan`]'s job; where a
+//! field sits in the text is [`location`]'s.
+//!
+//! ```text
+//! Scene::load(path) ─ read ─ Scene::parse(text, path) ─ toml → Scene (unknown fields refused)
+//! any syntax or type error → SceneError::Invalid: "<file>:<line>:<col>: `<field>`: <message>"
+//! ```
+//!
+//! Sections: `[sim]`, `[arm]` (physical form with `[[arm.segment]]` tables, or target form
+//! with `gain`, `antiresonance_rad_s`, `resonance_rad_s`, `resonance_damping`, `segments = n`),
+//! `[motor]`, `[delay]`, optional `[sensor]`, optional `[identification]` (default: use the
+//! nominal model), one or more `[[controller]]`, one or more `[[case]]`, and optional
+//! `[[expect]]` rules, each selecting a controller and/or case by name.
+//!
+//! Example (abridged; see `scenes/paper.toml`):
+//! ```toml
+//! [sim]
+//! dt_s = 0.001
+//! duration_s = 40.0
+//! [arm]
+//! gain = 20.0
+//! antiresonance_rad_s = 115.0
+//! resonance_rad_s = 125.0
+//! resonance_damping = 0.06
+//! [motor]
+//! freq_rad_s = 95.0
+//! damping = 0.15
+//! [delay]
+//! input_s = 0.1
+//! output_s = 0.1
+//! [[controller]]
+//! kind = "proposed"
+//! name = "proposed"
+//! model = "nominal"
+//! [[case]]
+//! name = "step"
+//! kind = "step"
+//! ```
+
+pub mod location;
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+use serde::de::{self, Visitor};
+
+use location::toml_error;
+pub use location::{FieldPath, Issue, PathStep};
+
+/// A scene file that could not be read, parsed or validated.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SceneError {
+    /// The file could not be read.
+    #[error("{}: cannot read the scene file: {source}", path.display())]
+    Io {
+        /// The scene file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// The file is not a valid scene: one line with file:line:col, the field and the reason.
+    #[error("{}:{line}:{column}: `{field}`: {message}", file.display())]
+    Invalid {
+        /// The scene file (as given for messages).
+        file: PathBuf,
+        /// 1-based line of the offending key or value.
+        line: usize,
+        /// 1-based column (in characters).
+        column: usize,
+        /// Dotted path of the field (e.g. `controller[1].disturbance_freq_rad_s`).
+        field: String,
+        /// What is wrong and what is allowed.
+        message: String,
+    },
+}
+
+/// Simulation back end.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Backend {
+    /// The rapier3d multibody arm (default).
+    #[default]
+    Rapier,
+    /// The exact discretised linear model.
+    Linear,
+}
+
+/// `[sim]`: time step, sub-steps, duration, seed and back end.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Sim {
+    /// Control/sample period (s), > 0.
+    pub dt_s: f64,
+    /// Physics sub-steps per control step, ≥ 1 (default 4).
+    #[serde(default = "default_substeps")]
+    pub substeps: u32,
+    /// Default duration of every case (s), > `dt_s`.
+    pub duration_s: f64,
+    /// Seed of every random source (default 0).
+    #[serde(default)]
+    pub seed: u64,
+    /// `"rapier"` (default) or `"linear"`.
+    #[serde(default)]
+    pub backend: Backend,
+    /// Work budget: closed-loop samples over every (controller, case) run, ≥ 1 (default
+    /// 1e7, about 1 GB of kept signals); raise it for a longer study.
+    pub max_samples: Option<u64>,
+}
+
+fn default_substeps() -> u32 {
+    4
+}
+
+/// One `[[arm.segment]]` of the physical arm form (field names as in the plant crate).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SegmentSpec {
+    /// Mass (kg), > 0.
+    pub mass_kg: f64,
+    /// Length (m), > 0.
+    pub length_m: f64,
+    /// Centre of mass from the proximal joint (m), in `[0, length_m]` (default `length_m/2`).
+    pub com_m: Option<f64>,
+    /// Inertia about the centre of mass (kg·m²), > 0.
+    pub inertia_kg_m2: f64,
+    /// Stiffness of the proximal joint (N·m/rad), > 0.
+    pub joint_stiffness_nm_per_rad: f64,
+    /// Viscous damping of the proximal joint (N·m·s/rad), ≥ 0.
+    pub joint_damping_nms_per_rad: f64,
+}
+
+/// `[arm]` as written: the fields of both forms; the plan tells which one is used and sizes the arm.
+#[derive(Debug, Clone, PartialEq, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct Arm {
+    /// Physical form: hub inertia (kg·m²), > 0.
+    pub hub_inertia_kg_m2: Option<f64>,
+    /// Physical form: hub radius (m), ≥ 0 (default 0).
+    pub hub_radius_m: Option<f64>,
+    /// Physical form: hub viscous friction (N·m·s/rad), ≥ 0 (default 0).
+    pub hub_friction_nms_per_rad: Option<f64>,
+    /// Physical form: the segments, from the hub outwards (`[[arm.segment]]`).
+    #[serde(default)]
+    pub segment: Vec<SegmentSpec>,
+    /// Target form: integrator gain K (rad/s² per N·m), > 0.
+    pub gain: Option<f64>,
+    /// Target form: first anti-resonance ω̃1 (rad/s), in `(0, resonance_rad_s)`.
+    pub antiresonance_rad_s: Option<f64>,
+    /// Target form: first resonance ω1 (rad/s).
+    pub resonance_rad_s: Option<f64>,
+    /// Target form: first resonance damping ζ1, in `[0, 1)`.
+    pub resonance_damping: Option<f64>,
+    /// Target form: number of equal segments, ≥ 1 (default 1); with more than one, the higher
+    /// modes exist in the plant but are not targeted.
+    pub segments: Option<u32>,
+    /// Target form: total length (m), > 0 (default 0.5; only the drawing depends on it).
+    pub length_m: Option<f64>,
+}
+
+/// `[motor]`: the drive's pole pair (the paper's ω0, ζ0) and torque limit.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Motor {
+    /// ω0 (rad/s), > 0.
+    pub freq_rad_s: f64,
+    /// ζ0, in (0, 1).
+    pub damping: f64,
+    /// Saturation of the commanded torque (N·m), > 0; none if absent.
+    pub torque_limit_nm: Option<f64>,
+}
+
+/// `[delay]`: input (actuation) and output (measurement) delays; each a whole number of samples.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Delay {
+    /// Input delay (s), ≥ 0.
+    pub input_s: f64,
+    /// Output delay (s), ≥ 0.
+    pub output_s: f64,
+}
+
+impl Delay {
+    /// Total delay Td (s).
+    #[must_use]
+    pub fn total_s(&self) -> f64 {
+        self.input_s + self.output_s
+    }
+}
+
+/// `[sensor]`: measurement noise and quantisation of the hub rate.
+#[derive(Debug, Clone, PartialEq, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct Sensor {
+    /// White-noise standard deviation (rad/s), ≥ 0 (default 0).
+    #[serde(default)]
+    pub noise_std_rad_s: f64,
+    /// Quantisation step (rad/s), > 0; none if absent.
+    pub quantum_rad_s: Option<f64>,
+}
+
+/// How the model used by `model = "identified"` controllers is obtained.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum IdentMode {
+    /// Run the multisine experiment on the plant and fit the model.
+    Experiment,
+    /// Skip the experiment; use the plant's nominal model (default).
+    #[default]
+    Nominal,
+}
+
+/// `[identification]`: the experiment (multisine) and fit.
+#[derive(Debug, Clone, PartialEq, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct Identification {
+    /// `"experiment"` or `"nominal"` (default).
+    #[serde(default)]
+    pub mode: IdentMode,
+    /// Excited band `[lo, hi]` (rad/s), `0 < lo < hi`.
+    pub band_rad_s: Option<[f64; 2]>,
+    /// Number of excited lines, ≥ 1.
+    pub lines: Option<u32>,
+    /// Number of periods, ≥ 2 (the first is dropped).
+    pub periods: Option<u32>,
+    /// Torque amplitude (N·m), > 0.
+    pub amplitude_nm: Option<f64>,
+    /// Number of flexible modes to fit, ≥ 0.
+    pub modes: Option<u32>,
+    /// Seed of the phases and the noise (default: `sim.seed`).
+    pub seed: Option<u64>,
+}
+
+/// Controller kind.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ControllerKind {
+    /// The paper's Smith-predictor design.
+    Proposed,
+    /// The reconstructed Mataušek–Micić baseline.
+    Baseline,
+}
+
+/// Which model a controller is designed from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ModelSource {
+    /// The identified model (needs `[identification] mode = "experiment"`).
+    Identified,
+    /// The plant's nominal model (default).
+    #[default]
+    Nominal,
+    /// Explicit values: `gain_hat`, `delay_hat_s` and optionally `motor_*`, `flexible_modes`.
+    Explicit,
+}
+
+/// The prefilter `H(s)` of the proposed design.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Prefilter {
+    /// `H = 1/(1 + τ s)` with τ cancelling the fastest real zero of `T0` (default).
+    #[default]
+    Auto,
+    /// `H = 1`.
+    None,
+    /// `H = 1/(1 + τ s)` with this τ (s).
+    TauS(f64),
+}
+
+impl<'de> Deserialize<'de> for Prefilter {
+    fn deserialize<D: de::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl Visitor<'_> for V {
+            type Value = Prefilter;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("\"auto\", \"none\" or a time constant tau_s > 0 (a number)")
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<Prefilter, E> {
+                match v {
+                    "auto" => Ok(Prefilter::Auto),
+                    "none" => Ok(Prefilter::None),
+                    _ => Err(E::invalid_value(de::Unexpected::Str(v), &self)),
+                }
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<Prefilter, E> {
+                Ok(Prefilter::TauS(v))
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<Prefilter, E> {
+                Ok(Prefilter::TauS(v as f64))
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<Prefilter, E> {
+                Ok(Prefilter::TauS(v as f64))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// One flexible mode of an explicit model.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModeSpec {
+    /// ω̃ (rad/s).
+    pub antiresonance_rad_s: f64,
+    /// ζ̃.
+    pub antiresonance_damping: f64,
+    /// ω (rad/s).
+    pub resonance_rad_s: f64,
+    /// ζ.
+    pub resonance_damping: f64,
+}
+
+/// One `[[controller]]`: kind, name, model source, overrides and tuning.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Controller {
+    /// `"proposed"` or `"baseline"`.
+    pub kind: ControllerKind,
+    /// Unique name (used by `[[expect]]` and in logs).
+    pub name: String,
+    /// `"identified"`, `"nominal"` (default) or `"explicit"`.
+    #[serde(default)]
+    pub model: ModelSource,
+    /// Override of the model gain K̂, > 0 (required for `model = "explicit"`).
+    pub gain_hat: Option<f64>,
+    /// Override of the model delay T̂d (s), ≥ 0 (required for `model = "explicit"`).
+    pub delay_hat_s: Option<f64>,
+    /// Design with `R̂ = 1` (ignore motor pair and flexible modes; default false).
+    #[serde(default)]
+    pub ignore_flexible_modes: bool,
+    /// Explicit model: ω0 (rad/s), > 0.
+    pub motor_freq_rad_s: Option<f64>,
+    /// Explicit model: ζ0, in (0, 1).
+    pub motor_damping: Option<f64>,
+    /// Explicit model: the flexible modes.
+    pub flexible_modes: Option<Vec<ModeSpec>>,
+    /// Proposed: pole `a` > 0 (default 1).
+    pub a: Option<f64>,
+    /// Proposed: `e` > 0 of `s² + e s + f` (default 2).
+    pub e: Option<f64>,
+    /// Proposed: `f` > 0 (default 2).
+    pub f: Option<f64>,
+    /// Proposed: rejected disturbance frequency ωd (rad/s), > 0 (default 1.5).
+    pub disturbance_freq_rad_s: Option<f64>,
+    /// Proposed: ε of `1/(1 + ε s)²` in `R̂ε⁻¹` (s), ≥ 0.
+    pub epsilon_s: Option<f64>,
+    /// Proposed: `"auto"` (default), `"none"` or τ (s) > 0.
+    #[serde(default)]
+    pub prefilter: Prefilter,
+    /// Torque limit applied by the controller (N·m), > 0.
+    pub torque_limit_nm: Option<f64>,
+    /// Baseline: set-point time constant Tr (s), > 0 (default 3.3).
+    pub tr_s: Option<f64>,
+    /// Baseline: disturbance-loop gain K0, > 0 (default `0.5/(Kv θ)`).
+    pub k0: Option<f64>,
+    /// Baseline: derivative time (s), > 0 (default `θ/2`).
+    pub td_s: Option<f64>,
+    /// Baseline: derivative filter ratio N, > 0 (default 10).
+    pub n: Option<f64>,
+}
+
+/// Test-case kind.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CaseKind {
+    /// Reference step of `amplitude` (rad/s) at `start_s`.
+    Step,
+    /// Constant input (torque) disturbance of `amplitude` (N·m) from `start_s`.
+    ConstantDisturbance,
+    /// Input disturbance `amplitude · sin(freq_rad_s (t − start_s))` from `start_s`.
+    SineDisturbance,
+}
+
+/// One `[[case]]`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Case {
+    /// Unique name.
+    pub name: String,
+    /// `"step"`, `"constant_disturbance"` or `"sine_disturbance"`.
+    pub kind: CaseKind,
+    /// Amplitude (rad/s for a step, N·m for a disturbance; default 1).
+    #[serde(default = "one")]
+    pub amplitude: f64,
+    /// Start time (s), ≥ 0 (default 0).
+    #[serde(default)]
+    pub start_s: f64,
+    /// Sine frequency (rad/s), > 0 (sine disturbance only).
+    pub freq_rad_s: Option<f64>,
+    /// Duration (s), default `sim.duration_s`.
+    pub duration_s: Option<f64>,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// One `[[expect]]` rule: limits for the runs it selects (every controller and/or case when
+/// the selector is absent).
+#[derive(Debug, Clone, PartialEq, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct Expect {
+    /// Select this controller (by name); all when absent.
+    pub controller: Option<String>,
+    /// Select this case (by name); all when absent.
+    pub case: Option<String>,
+    /// The run must be stable (true) or must diverge (false).
+    pub stable: Option<bool>,
+    /// 2 % settling time at most (s), > 0.
+    pub settling_time_max_s: Option<f64>,
+    /// Overshoot at most (%), ≥ 0.
+    pub overshoot_max_pct: Option<f64>,
+    /// Peak deviation under a disturbance at most, > 0.
+    pub peak_max: Option<f64>,
+    /// Residual amplitude over the last window at most, > 0.
+    pub residual_max: Option<f64>,
+    /// Residual at most this fraction of `relative_to`'s residual in the same case, > 0.
+    pub residual_ratio_max: Option<f64>,
+    /// The controller that `residual_ratio_max` compares with.
+    pub relative_to: Option<String>,
+    /// Settles faster than this controller in the same case.
+    pub faster_than: Option<String>,
+}
+
+/// A scene file, parsed and validated.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// Optional description.
+    pub description: Option<String>,
+    /// `[sim]`.
+    pub sim: Sim,
+    /// `[arm]`.
+    pub arm: Arm,
+    /// `[motor]`.
+    pub motor: Motor,
+    /// `[delay]`.
+    pub delay: Delay,
+    /// `[sensor]` (default: no noise).
+    #[serde(default)]
+    pub sensor: Sensor,
+    /// `[identification]` (default: `mode = "nominal"`).
+    #[serde(default)]
+    pub identification: Identification,
+    /// `[[controller]]`, at least one.
+    #[serde(default)]
+    pub controller: Vec<Controller>,
+    /// `[[case]]`, at least one.
+    #[serde(default)]
+    pub case: Vec<Case>,
+    /// `[[expect]]` rules.
+    #[serde(default)]
+    pub expect: Vec<Expect>,
+}
+
+impl Scene {
+    /// Reads and parses a scene file (the format only; [`crate::plan::ScenePlan`] checks it).
+    ///
+    /// # Errors
+    /// [`SceneError::Io`] if it cannot be read, [`SceneError::Invalid`] (file:line:col) if it
+    /// is not valid TOML of the scene format.
+    pub fn load(path: impl AsRef<Path>) -> Result<Self, SceneError> {
+        let path = path.as_ref();
+        let text = read_scene_text(path)?;
+        Self::parse(&text, path)
+    }
+
+    /// Parses scene text; `path` is used in messages only.
+    ///
+    /// # Errors
+    /// [`SceneError::Invalid`] with the file, line and column of the offending key or value.
+    pub fn parse(text: &str, path: impl AsRef<Path>) -> Result<Self, SceneError> {
+        let path = path.as_ref();
+        toml::from_str(text).map_err(|e| toml_error(&e, text, path))
+    }
+}
+
+/// Reads a scene file as UTF-8 text.
+///
+/// At most [`crate::plan::budget::MAX_SCENE_BYTES`] are read: a larger input (or an endless
+/// one such as `/dev/zero`) is refused, as is text that is not UTF-8 (with the byte offset).
+///
+/// # Errors
+/// [`SceneError::Io`] naming the file.
+pub fn read_scene_text(path: &Path) -> Result<String, SceneError> {
+    use std::io::Read as _;
+    let limit = crate::plan::budget::MAX_SCENE_BYTES;
+    let io = |source| SceneError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let file = std::fs::File::open(path).map_err(io)?;
+    let mut bytes = Vec::new();
+    file.take(limit + 1).read_to_end(&mut bytes).map_err(io)?;
+    if bytes.len() as u64 > limit {
+        return Err(io(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("larger than {limit} bytes; a scene file is a page of TOML"),
+        )));
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        io(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!(
+                "not UTF-8 text (invalid byte at offset {})",
+                e.utf8_error().valid_up_to()
+            ),
+        ))
+    })
+}
