@@ -21,6 +21,7 @@
 
 pub mod analysis;
 pub mod baseline;
+pub mod delay;
 pub mod design;
 pub mod error;
 pub mod metrics;
@@ -41,5 +42,6 @@ pub use plant_model::{FlexMode, PlantModel, PolePair, RigidModel};
 pub use poly::Poly;
 pub use quasi::{DelayTerm, DelayTf, QuasiPoly};
 pub use rng::SplitMix64;
+pub use sim::Plant;
 pub use ss::{DiscreteSs, StateSpace};
 pub use tf::{Tf, Zpk};

@@ -16,9 +16,16 @@
 //! delay-free plant is realised in series form (integrator, motor pair, one section per
 //! flexible mode) and discretised with the exact ZOH of the whole series.
 //!
-//! A divergence guard stops the run when `|y|` or `|u|` exceeds a bound or is not finite;
-//! the result then holds the samples up to and including the offending one.
+//! [`run_closed_loop`] is the one closed loop of the workspace: any [`Plant`] (this
+//! module's [`LinearLoop`], or the rapier arm and linear twin of `flexarm-plant`) with any
+//! [`RealTimeController`], with a per-sample callback for logging, progress and stopping.
+//! A divergence guard ends a run at the first sample whose `|y|` or `|u|` exceeds a bound or
+//! is not finite, or whose controller signals are not finite; that sample is not kept (see
+//! [`Outcome`]).
 
+use std::ops::ControlFlow;
+
+use crate::delay::DelayLine;
 use crate::error::{Error, Result, check_non_negative, check_positive};
 use crate::plant_model::PlantModel;
 use crate::poly::Poly;
@@ -27,6 +34,26 @@ use crate::realtime::sections::realise_factors;
 use crate::realtime::window::WHOLE_SAMPLE_TOL;
 use crate::ss::DiscreteSs;
 use crate::tf::Tf;
+
+/// One stepping interface for every plant: the rapier arm and the linear twin of
+/// `flexarm-plant`, and [`LinearLoop`] here.
+///
+/// A closed loop calls [`Plant::step`] once per sample: the torque command goes in (through
+/// the input delay and whatever actuator the plant models), the plant advances by
+/// [`Plant::dt_s`], and the measured output (output-delayed, noisy, quantised if the plant
+/// models that) at the end of the step comes out. After [`Plant::reset`] a plant is at rest
+/// and its measured output is 0.
+pub trait Plant {
+    /// Sample time (s).
+    fn dt_s(&self) -> f64;
+    /// Advances one sample with torque command `torque_cmd_nm` (N·m) held over the sample and
+    /// returns the measured output at the end of it (for the arm: hub rate, rad/s).
+    fn step(&mut self, torque_cmd_nm: f64) -> f64;
+    /// Back to the initial state (time 0, zero state, delay lines empty, noise re-seeded).
+    fn reset(&mut self);
+    /// Simulated time (s) since the last reset.
+    fn time_s(&self) -> f64;
+}
 
 /// A test signal of time: reference or input disturbance.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -173,18 +200,32 @@ impl Scenario {
 }
 
 /// How a run ended.
+///
+/// **Divergence convention** (one for the workspace): at each sample the measurement `y[k]`,
+/// the controller output `u[k]` and the controller's internal signals are checked *before*
+/// the sample is kept. A sample whose `y` or `u` is non-finite or exceeds
+/// [`Scenario::divergence_bound`] in magnitude, or whose internal signals are not all
+/// finite, is **not** kept: the run ends with [`Outcome::Diverged`] naming it, and every
+/// kept sample is finite (so logs built from a [`SimResult`] never hold NaN).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Outcome {
     /// The whole duration was simulated.
     Completed,
-    /// The divergence guard stopped the run.
+    /// The divergence guard stopped the run; the offending sample is not in the result.
     Diverged {
-        /// Time of the offending sample (s).
+        /// Time of the offending sample (s), one `dt` after the last kept sample.
         time_s: f64,
-        /// `"y"` or `"u"`.
+        /// `"y"`, `"u"`, or the name of the controller's internal signal that was not
+        /// finite (as in [`SimResult::signal_names`]).
         signal: &'static str,
         /// Its value (possibly non-finite).
         value: f64,
+    },
+    /// The per-sample callback of [`run_closed_loop`] asked to stop; the sample at
+    /// `time_s` is the last one kept (the plant was not stepped past it).
+    Stopped {
+        /// Time of the last kept sample (s).
+        time_s: f64,
     },
 }
 
@@ -216,6 +257,12 @@ impl SimResult {
         matches!(self.outcome, Outcome::Diverged { .. })
     }
 
+    /// Whether the per-sample callback stopped the run early.
+    #[must_use]
+    pub fn stopped(&self) -> bool {
+        matches!(self.outcome, Outcome::Stopped { .. })
+    }
+
     /// The internal signal called `name`, if the controller reports it.
     #[must_use]
     pub fn signal(&self, name: &str) -> Option<&[f64]> {
@@ -230,9 +277,9 @@ impl SimResult {
 #[derive(Debug, Clone)]
 pub struct LinearLoop {
     plant: DiscreteSs,
-    delay: Vec<f64>,
-    head: usize,
+    delay: DelayLine,
     dt_s: f64,
+    steps: u64,
 }
 
 impl LinearLoop {
@@ -268,9 +315,9 @@ impl LinearLoop {
         Ok(Self {
             plant,
             // Cast is exact: `n` is a non-negative integer ≤ 1e8.
-            delay: vec![0.0; n as usize],
-            head: 0,
+            delay: DelayLine::new(n as usize),
             dt_s,
+            steps: 0,
         })
     }
 
@@ -283,14 +330,14 @@ impl LinearLoop {
     /// The plant delay in samples.
     #[must_use]
     pub fn delay_samples(&self) -> usize {
-        self.delay.len()
+        self.delay.samples()
     }
 
     /// Zeroes the plant state and the delay line.
     pub fn reset(&mut self) {
         self.plant.reset();
-        self.delay.iter_mut().for_each(|v| *v = 0.0);
-        self.head = 0;
+        self.delay.reset();
+        self.steps = 0;
     }
 
     /// The current measurement `y[k] = C x[k]`.
@@ -302,95 +349,155 @@ impl LinearLoop {
     /// Holds the torque `input` (controller torque plus disturbance) for one sample:
     /// it enters the delay line, and the sample that leaves it drives the plant.
     pub fn advance(&mut self, input: f64) {
-        let delayed = if self.delay.is_empty() {
-            input
-        } else {
-            let out = self.delay[self.head];
-            self.delay[self.head] = input;
-            self.head = (self.head + 1) % self.delay.len();
-            out
-        };
+        let delayed = self.delay.push(input);
         self.plant.advance(delayed);
+        self.steps += 1;
     }
 
-    /// Runs `scenario` in closed loop with `controller`. The loop and the controller are
+    /// Runs `scenario` in closed loop with `controller`: a thin call of
+    /// [`run_closed_loop`] with no per-sample callback. The loop and the controller are
     /// reset first, so repeated runs are identical.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] when the controller's sample time differs from the
-    /// loop's, or for a negative duration, a non-positive bound or a non-finite signal
-    /// parameter.
+    /// As [`run_closed_loop`].
     pub fn run<C: RealTimeController + ?Sized>(
         &mut self,
         controller: &mut C,
         scenario: &Scenario,
     ) -> Result<SimResult> {
-        let dt = self.dt_s;
-        if (controller.dt_s() - dt).abs() > 1e-12 * dt {
-            return Err(Error::invalid(
-                "controller dt_s",
-                controller.dt_s(),
-                format!("equal to the loop's dt_s = {dt}"),
-            ));
-        }
-        check_non_negative("duration_s", scenario.duration_s)?;
-        check_positive("divergence_bound", scenario.divergence_bound)?;
-        scenario.reference.validate("reference")?;
-        scenario.disturbance.validate("disturbance")?;
-        let steps = (scenario.duration_s / dt + 1e-9).floor();
-        if steps > 1e9 {
-            return Err(Error::invalid(
-                "duration_s",
-                scenario.duration_s,
-                "at most 1e9 samples",
-            ));
-        }
-        // Cast is exact: a non-negative integer ≤ 1e9.
-        let samples = steps as usize + 1;
-        self.reset();
-        controller.reset();
-        let names = controller.signal_names();
-        let mut out = SimResult {
-            t_s: Vec::with_capacity(samples),
-            r: Vec::with_capacity(samples),
-            y: Vec::with_capacity(samples),
-            u: Vec::with_capacity(samples),
-            d: Vec::with_capacity(samples),
-            signal_names: names.to_vec(),
-            signals: vec![Vec::with_capacity(samples); names.len()],
-            outcome: Outcome::Completed,
-        };
-        let mut scratch = vec![0.0; names.len()];
-        let bound = scenario.divergence_bound;
-        for k in 0..samples {
-            let t = k as f64 * dt;
-            let r = scenario.reference.eval(t);
-            let d = scenario.disturbance.eval(t);
-            let y = self.output();
-            let u = controller.step(r, y);
-            controller.signals(&mut scratch);
-            out.t_s.push(t);
-            out.r.push(r);
-            out.y.push(y);
-            out.u.push(u);
-            out.d.push(d);
-            for (s, v) in out.signals.iter_mut().zip(&scratch) {
-                s.push(*v);
-            }
-            let bad = |v: f64| !v.is_finite() || v.abs() > bound;
-            if bad(y) || bad(u) {
-                let (signal, value) = if bad(y) { ("y", y) } else { ("u", u) };
-                out.outcome = Outcome::Diverged {
-                    time_s: t,
-                    signal,
-                    value,
-                };
-                break;
-            }
-            self.advance(u + d);
-        }
-        Ok(out)
+        run_closed_loop(self, controller, scenario, |_, _| ControlFlow::Continue(()))
     }
+}
+
+impl Plant for LinearLoop {
+    fn dt_s(&self) -> f64 {
+        self.dt_s
+    }
+
+    /// [`LinearLoop::advance`], then [`LinearLoop::output`].
+    fn step(&mut self, torque_cmd_nm: f64) -> f64 {
+        self.advance(torque_cmd_nm);
+        self.output()
+    }
+
+    fn reset(&mut self) {
+        LinearLoop::reset(self);
+    }
+
+    fn time_s(&self) -> f64 {
+        self.steps as f64 * self.dt_s
+    }
+}
+
+/// The number of samples of a run of `duration_s` at `dt_s`: `floor(duration/dt + 1e-9) + 1`
+/// (samples at `0, dt, …` up to and including `duration_s`, tolerating rounding noise).
+///
+/// # Errors
+/// [`Error::InvalidParameter`] for a negative or non-finite duration, a non-positive `dt_s`,
+/// or more than 1e9 samples.
+pub fn sample_count(duration_s: f64, dt_s: f64) -> Result<usize> {
+    check_positive("dt_s", dt_s)?;
+    check_non_negative("duration_s", duration_s)?;
+    let steps = (duration_s / dt_s + 1e-9).floor();
+    if steps > 1e9 {
+        return Err(Error::invalid("duration_s", duration_s, "at most 1e9 samples"));
+    }
+    // Cast is exact: a non-negative integer ≤ 1e9.
+    Ok(steps as usize + 1)
+}
+
+/// The one closed loop of the workspace: any [`Plant`] with any [`RealTimeController`].
+///
+/// `plant` and `controller` are reset first. Then for `k = 0, 1, …` (see
+/// [`sample_count`]), at `t_k = k·dt`: the controller gets `r(t_k)` and the measurement
+/// `y_k` (`y_0 = 0`, the output of a plant at rest after reset; `y_{k+1}` is what
+/// [`Plant::step`] returned) and returns `u_k`; the sample is checked (see [`Outcome`] for
+/// the divergence convention) and kept; `on_sample(plant, k)` is called (the plant still at
+/// `t_k`, not yet stepped: a caller records poses, reports progress or polls a stop flag
+/// here); then `u_k + d(t_k)` is held over `[t_k, t_{k+1})` by [`Plant::step`].
+/// [`ControlFlow::Break`] from `on_sample` ends the run with [`Outcome::Stopped`] after
+/// sample `k`.
+///
+/// # Errors
+/// [`Error::InvalidParameter`] when the controller's sample time differs from the
+/// plant's (1e-12 relative), or for a negative duration, more than 1e9 samples, a
+/// non-positive bound or a non-finite signal parameter. A divergence is a result, not an
+/// error.
+pub fn run_closed_loop<P: Plant + ?Sized, C: RealTimeController + ?Sized>(
+    plant: &mut P,
+    controller: &mut C,
+    scenario: &Scenario,
+    mut on_sample: impl FnMut(&P, usize) -> ControlFlow<()>,
+) -> Result<SimResult> {
+    let dt = plant.dt_s();
+    if !(dt.is_finite() && (controller.dt_s() - dt).abs() <= 1e-12 * dt) {
+        return Err(Error::invalid(
+            "controller dt_s",
+            controller.dt_s(),
+            format!("equal to the plant's dt_s = {dt}"),
+        ));
+    }
+    check_positive("divergence_bound", scenario.divergence_bound)?;
+    scenario.reference.validate("reference")?;
+    scenario.disturbance.validate("disturbance")?;
+    let samples = sample_count(scenario.duration_s, dt)?;
+    plant.reset();
+    controller.reset();
+    let names = controller.signal_names();
+    let mut out = SimResult {
+        t_s: Vec::with_capacity(samples),
+        r: Vec::with_capacity(samples),
+        y: Vec::with_capacity(samples),
+        u: Vec::with_capacity(samples),
+        d: Vec::with_capacity(samples),
+        signal_names: names.to_vec(),
+        signals: vec![Vec::with_capacity(samples); names.len()],
+        outcome: Outcome::Completed,
+    };
+    let mut scratch = vec![0.0; names.len()];
+    let bound = scenario.divergence_bound;
+    let bad = |v: f64| !v.is_finite() || v.abs() > bound;
+    let mut y = 0.0;
+    for k in 0..samples {
+        let t = k as f64 * dt;
+        let r = scenario.reference.eval(t);
+        let d = scenario.disturbance.eval(t);
+        let u = controller.step(r, y);
+        controller.signals(&mut scratch);
+        let offending = if bad(y) {
+            Some(("y", y))
+        } else if bad(u) {
+            Some(("u", u))
+        } else {
+            scratch
+                .iter()
+                .zip(names)
+                .find(|(v, _)| !v.is_finite())
+                .map(|(v, n)| (*n, *v))
+        };
+        if let Some((signal, value)) = offending {
+            out.outcome = Outcome::Diverged {
+                time_s: t,
+                signal,
+                value,
+            };
+            break;
+        }
+        out.t_s.push(t);
+        out.r.push(r);
+        out.y.push(y);
+        out.u.push(u);
+        out.d.push(d);
+        for (s, v) in out.signals.iter_mut().zip(&scratch) {
+            s.push(*v);
+        }
+        if on_sample(plant, k).is_break() {
+            out.outcome = Outcome::Stopped { time_s: t };
+            break;
+        }
+        y = plant.step(u + d);
+    }
+    Ok(out)
 }
 
 #[cfg(test)]

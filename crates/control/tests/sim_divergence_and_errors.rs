@@ -1,4 +1,5 @@
-//! The linear loop refuses what it cannot simulate exactly and stops a diverging run.
+//! The linear loop refuses what it cannot simulate exactly and stops a diverging run
+//! before the offending sample (every kept sample is finite).
 
 use flexarm_control::PlantModel;
 use flexarm_control::design::{DesignParams, Prefilter, SmithDesign};
@@ -36,7 +37,10 @@ fn an_unstable_loop_is_stopped_and_reported() {
     assert!(time_s < 120.0);
     assert_eq!(r.t_s.len(), r.y.len());
     assert_eq!(r.t_s.len(), r.signals[0].len());
-    assert!((r.t_s[r.t_s.len() - 1] - time_s).abs() < 1e-12);
+    // The offending sample is not kept: every kept sample is finite and within the bound.
+    assert!((r.t_s[r.t_s.len() - 1] - (time_s - 1e-3)).abs() < 1e-12);
+    assert!(r.y.iter().chain(&r.u).all(|v| v.is_finite() && v.abs() <= 1e3));
+    assert!(r.signals.iter().flatten().all(|v| v.is_finite()));
 }
 
 #[test]

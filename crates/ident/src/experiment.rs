@@ -3,11 +3,11 @@
 //! ```text
 //! Multisine ──▶ Plant::reset, then Plant::step(u[k]) for every sample ──▶ Record { u, y }
 //! ```
-//! Any [`flexarm_plant::Plant`] works: the rapier arm or the linear twin. The record keeps
+//! Any [`flexarm_control::Plant`] works: the rapier arm or the linear twin of `flexarm-plant`. The record keeps
 //! the torque *command* `u[k]` and the *measured* rate `y[k]` returned by the same `step`
 //! call, so the plant's delays, sampling and sensor are all inside the estimate.
 
-use flexarm_plant::Plant;
+use flexarm_control::Plant;
 
 use crate::error::{Error, Result, check_finite};
 use crate::excitation::Multisine;

@@ -6,7 +6,7 @@
 //! ```
 //! The sampled form is the exact zero-order-hold equivalent of `P0` with a *fractional*
 //! delay `Td = (m + φ)T`, `0 ≤ φ < 1` (modified z-transform), in the timing of
-//! [`flexarm_plant::Plant::step`] as the plant crate defines it: `u[k]` is held on
+//! [`flexarm_control::Plant::step`] as the control crate defines it: `u[k]` is held on
 //! `[kT, (k+1)T)` and the value returned by the same call, `y[k]`, is the rate at the *end*
 //! of the step, `t = (k+1)T` (hence the factor `z`: `H = z · ZOH{P0}`). `p_i` are the poles of
 //! `K/s · R0` (the integrator and one pair per second-order factor), `r_i` their residues,

@@ -53,19 +53,6 @@ pub use params::{
 };
 pub use sim::{AnyPlant, ArmState, Backend, LinearTwin, RapierPlant};
 
-/// One stepping interface for every backend (rapier arm or linear twin).
-///
-/// A closed loop calls [`Plant::step`] once per sample: the torque command goes in (through
-/// the input delay and the motor), the arm advances by [`Plant::dt_s`], and the measured
-/// (output-delayed, noisy, quantised) hub angular velocity comes out.
-pub trait Plant {
-    /// Sample time (s).
-    fn dt_s(&self) -> f64;
-    /// Advances one sample with torque command `torque_cmd_nm` (N·m) and returns the
-    /// measured hub rate (rad/s).
-    fn step(&mut self, torque_cmd_nm: f64) -> f64;
-    /// Back to the initial state (time 0, zero state, delay lines empty, noise re-seeded).
-    fn reset(&mut self);
-    /// Simulated time (s) since the last reset.
-    fn time_s(&self) -> f64;
-}
+/// One stepping interface for every backend (rapier arm or linear twin); defined in
+/// [`flexarm_control::sim`] so that identification and the closed loop need no rapier.
+pub use flexarm_control::sim::Plant;
