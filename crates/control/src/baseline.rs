@@ -21,7 +21,7 @@
 //! quasi-polynomial of the interconnection. This is a **reconstruction** (the paper gives
 //! neither the tuning nor the exact structure), which reproduces every behaviour it reports.
 
-use crate::error::{Result, check_positive};
+use crate::error::{Error, Result, check_positive};
 use crate::poly::Poly;
 use crate::quasi::{DelayTf, QuasiPoly};
 use crate::tf::Tf;
@@ -72,7 +72,7 @@ impl BaselineTuning {
         check_positive("tr_s", self.tr_s)?;
         check_positive("k0", self.k0)?;
         check_positive("td_s", self.td_s)?;
-        check_positive("n", self.n)
+        check_positive("n", self.n).map_err(Error::from)
     }
 
     /// `Kr = 1/(Kv·Tr)`.

@@ -52,31 +52,23 @@ pub enum Error {
 /// `Result` with [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
+pub(crate) use crate::check::{check_positive, check_non_negative};
+
 impl Error {
     /// Shorthand for [`Error::InvalidParameter`].
     pub fn invalid(name: impl Into<String>, value: f64, allowed: impl Into<String>) -> Self {
+        crate::check::InvalidParameter::new(name, value, allowed).into()
+    }
+}
+
+/// The shared parameter error becomes [`Error::InvalidParameter`] (same fields, same
+/// message), so the checks of [`crate::check`] work with `?` here.
+impl From<crate::check::InvalidParameter> for Error {
+    fn from(e: crate::check::InvalidParameter) -> Self {
         Self::InvalidParameter {
-            name: name.into(),
-            value,
-            allowed: allowed.into(),
+            name: e.name,
+            value: e.value,
+            allowed: e.allowed,
         }
-    }
-}
-
-/// Checks that `value` is finite and strictly positive.
-pub(crate) fn check_positive(name: &str, value: f64) -> Result<()> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(Error::invalid(name, value, "finite and > 0"))
-    }
-}
-
-/// Checks that `value` is finite and non-negative.
-pub(crate) fn check_non_negative(name: &str, value: f64) -> Result<()> {
-    if value.is_finite() && value >= 0.0 {
-        Ok(())
-    } else {
-        Err(Error::invalid(name, value, "finite and >= 0"))
     }
 }

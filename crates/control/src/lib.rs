@@ -21,6 +21,7 @@
 
 pub mod analysis;
 pub mod baseline;
+pub mod check;
 pub mod delay;
 pub mod design;
 pub mod error;
@@ -30,6 +31,7 @@ pub mod poly;
 pub mod quasi;
 pub mod realtime;
 pub mod rng;
+pub mod samples;
 pub mod sim;
 pub mod ss;
 pub mod tf;

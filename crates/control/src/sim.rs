@@ -12,7 +12,7 @@
 //! `u[k] + d(t_k)` is held constant over `[t_k, t_{k+1})`. The input disturbance is added to
 //! the torque at the plant input and travels through the plant's delay with it, i.e.
 //! `y = P0 (u + d)` with `P0 = K/s · R0 · e^{−Td s}`. The delay is an exact
-//! `N`-sample shift, so `Td/dt` must be a whole number (within 1e-9 relative). The
+//! `N`-sample shift, so `Td/dt` must be a whole number ([`crate::samples::whole_samples`]). The
 //! delay-free plant is realised in series form (integrator, motor pair, one section per
 //! flexible mode) and discretised with the exact ZOH of the whole series.
 //!
@@ -31,7 +31,7 @@ use crate::plant_model::PlantModel;
 use crate::poly::Poly;
 use crate::realtime::RealTimeController;
 use crate::realtime::sections::realise_factors;
-use crate::realtime::window::WHOLE_SAMPLE_TOL;
+use crate::samples::whole_samples;
 use crate::ss::DiscreteSs;
 use crate::tf::Tf;
 
@@ -287,19 +287,12 @@ impl LinearLoop {
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] for an invalid plant, a non-positive `dt_s`, or a delay
-    /// that is not a whole number of samples (within 1e-9 relative).
+    /// that is not a whole number of samples ([`whole_samples`]: 1e-9 relative, at most 1e8).
     pub fn new(plant: &PlantModel, dt_s: f64) -> Result<Self> {
         plant.validate()?;
         check_positive("dt_s", dt_s)?;
-        let ratio = plant.delay_s / dt_s;
-        let n = ratio.round();
-        if (ratio - n).abs() > WHOLE_SAMPLE_TOL * n.max(1.0) || n > 1e8 {
-            return Err(Error::invalid(
-                "delay_s",
-                plant.delay_s,
-                format!("a whole number of samples of dt_s = {dt_s} (Td/dt = {ratio})"),
-            ));
-        }
+        let delay_samples = whole_samples(plant.delay_s, dt_s)
+            .map_err(|e| Error::from(e.invalid_parameter("delay_s")))?;
         let mut factors = vec![Tf::integrator().scale(plant.gain)];
         factors.push(Tf {
             num: Poly::one(),
@@ -314,8 +307,7 @@ impl LinearLoop {
         let plant = realise_factors(&factors)?.zoh(dt_s)?;
         Ok(Self {
             plant,
-            // Cast is exact: `n` is a non-negative integer ≤ 1e8.
-            delay: DelayLine::new(n as usize),
+            delay: DelayLine::new(delay_samples),
             dt_s,
             steps: 0,
         })

@@ -77,23 +77,24 @@ pub enum Error {
 /// `Result` with [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
+pub(crate) use flexarm_control::check::check_positive;
+
 impl Error {
     /// Shorthand for [`Error::InvalidParameter`].
     pub fn invalid(name: impl Into<String>, value: f64, allowed: impl Into<String>) -> Self {
-        Self::InvalidParameter {
-            name: name.into(),
-            value,
-            allowed: allowed.into(),
-        }
+        flexarm_control::check::InvalidParameter::new(name, value, allowed).into()
     }
 }
 
-/// Checks that `value` is finite and strictly positive.
-pub(crate) fn check_positive(name: &str, value: f64) -> Result<()> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(Error::invalid(name, value, "finite and > 0"))
+/// The shared parameter error becomes [`Error::InvalidParameter`] (same fields, same
+/// message), so the checks of [`flexarm_control::check`] work with `?` here.
+impl From<flexarm_control::check::InvalidParameter> for Error {
+    fn from(e: flexarm_control::check::InvalidParameter) -> Self {
+        Self::InvalidParameter {
+            name: e.name,
+            value: e.value,
+            allowed: e.allowed,
+        }
     }
 }
 

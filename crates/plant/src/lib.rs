@@ -51,7 +51,7 @@ pub use params::{
     ArmParams, BeamTargets, DelayParams, MotorParams, OneSegmentTargets, PlantParams,
     SegmentParams, SensorParams, SimParams,
 };
-pub use sim::{AnyPlant, ArmState, Backend, LinearTwin, RapierPlant};
+pub use sim::{AnyPlant, ArmState, Backend, LinearTwin, ParseBackendError, RapierPlant};
 
 /// One stepping interface for every backend (rapier arm or linear twin); defined in
 /// [`flexarm_control::sim`] so that identification and the closed loop need no rapier.

@@ -404,19 +404,8 @@ fn delay_samples(name: &str, delay_s: f64, dt_s: f64) -> Result<usize> {
             format!("0 or >= one sample (dt_s = {dt_s})"),
         ));
     }
-    let n = (delay_s / dt_s).round();
-    if ((delay_s / dt_s) - n).abs() > 1e-6 || n > 1e9 {
-        return Err(Error::invalid(
-            name,
-            delay_s,
-            format!(
-                "a whole number of samples of dt_s = {dt_s} (nearest: {} s)",
-                n * dt_s
-            ),
-        ));
-    }
-    // n is a positive integer below 1e9 here.
-    Ok(n as usize)
+    flexarm_control::samples::whole_samples(delay_s, dt_s)
+        .map_err(|e| e.invalid_parameter(name).into())
 }
 
 /// The hub-rate sensor.
@@ -447,7 +436,8 @@ impl SensorParams {
     /// [`Error::InvalidParameter`] naming the offending field.
     pub fn validate(&self) -> Result<()> {
         check_non_negative("sensor.noise_std_rad_s", self.noise_std_rad_s)?;
-        check_non_negative("sensor.quantum_rad_s", self.quantum_rad_s)
+        check_non_negative("sensor.quantum_rad_s", self.quantum_rad_s)?;
+        Ok(())
     }
 }
 

@@ -260,14 +260,74 @@ impl Plant for LinearTwin {
     }
 }
 
-/// Which backend simulates the arm.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+/// Which backend simulates the arm: the one backend enum of the workspace.
+///
+/// Names (for [`Backend::as_str`], [`std::fmt::Display`], [`std::str::FromStr`] and, with
+/// the `serde` feature, serde): `"rapier"` and `"linear"`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum Backend {
-    /// The rapier3d multibody.
+    /// The rapier3d multibody ([`RapierPlant`]).
     #[default]
     Rapier,
-    /// The exact-ZOH linear twin.
-    LinearTwin,
+    /// The exact-ZOH linear twin ([`LinearTwin`]).
+    Linear,
+}
+
+impl Backend {
+    /// Every backend, in the order of [`Backend::NAMES`].
+    pub const ALL: [Self; 2] = [Self::Rapier, Self::Linear];
+    /// The names accepted by [`std::str::FromStr`].
+    pub const NAMES: [&'static str; 2] = ["rapier", "linear"];
+
+    /// `"rapier"` or `"linear"`.
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Rapier => "rapier",
+            Self::Linear => "linear",
+        }
+    }
+}
+
+impl std::fmt::Display for Backend {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// A backend name that is none of [`Backend::NAMES`].
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown backend `{given}`: expected one of `rapier`, `linear`")]
+pub struct ParseBackendError {
+    /// The name that was given.
+    pub given: String,
+}
+
+impl std::str::FromStr for Backend {
+    type Err = ParseBackendError;
+
+    fn from_str(s: &str) -> std::result::Result<Self, Self::Err> {
+        Self::ALL
+            .into_iter()
+            .find(|b| b.as_str() == s)
+            .ok_or_else(|| ParseBackendError { given: s.into() })
+    }
+}
+
+#[cfg(feature = "serde")]
+impl serde::Serialize for Backend {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        s.serialize_str(self.as_str())
+    }
+}
+
+#[cfg(feature = "serde")]
+impl<'de> serde::Deserialize<'de> for Backend {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        let name = <std::borrow::Cow<'de, str>>::deserialize(d)?;
+        name.parse()
+            .map_err(|_| serde::de::Error::unknown_variant(&name, &Self::NAMES))
+    }
 }
 
 /// Either backend, selected at run time.
@@ -287,7 +347,7 @@ impl AnyPlant {
     pub fn new(params: &PlantParams, backend: Backend) -> Result<Self> {
         Ok(match backend {
             Backend::Rapier => Self::Rapier(Box::new(RapierPlant::new(params)?)),
-            Backend::LinearTwin => Self::Twin(Box::new(LinearTwin::new(params)?)),
+            Backend::Linear => Self::Twin(Box::new(LinearTwin::new(params)?)),
         })
     }
 
@@ -337,5 +397,20 @@ impl Plant for AnyPlant {
             Self::Rapier(p) => p.time_s(),
             Self::Twin(p) => p.time_s(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn backend_names_round_trip() {
+        for b in Backend::ALL {
+            assert_eq!(b.as_str().parse::<Backend>(), Ok(b));
+            assert_eq!(b.to_string(), b.as_str());
+        }
+        let e = "twin".parse::<Backend>().expect_err("unknown");
+        assert!(e.to_string().contains("`rapier`, `linear`"), "{e}");
     }
 }

@@ -23,7 +23,7 @@ fn same_seed_gives_bit_identical_trajectories() {
         },
         ..PlantParams::default()
     };
-    for backend in [Backend::Rapier, Backend::LinearTwin] {
+    for backend in [Backend::Rapier, Backend::Linear] {
         let mut a = AnyPlant::new(&params, backend).expect("valid");
         let mut b = AnyPlant::new(&params, backend).expect("valid");
         let ta = trajectory(&mut a);

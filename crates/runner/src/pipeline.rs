@@ -102,7 +102,7 @@ impl std::fmt::Debug for RunOptions<'_> {
 pub fn plant_backend(b: Backend) -> flexarm_plant::Backend {
     match b {
         Backend::Rapier => flexarm_plant::Backend::Rapier,
-        Backend::Linear => flexarm_plant::Backend::LinearTwin,
+        Backend::Linear => flexarm_plant::Backend::Linear,
     }
 }
 

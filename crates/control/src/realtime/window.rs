@@ -18,9 +18,11 @@
 //! length so that rounding cannot accumulate.
 
 use crate::error::{Error, Result};
+use crate::samples::WholeSamplesError;
 
-/// Relative tolerance under which `T/dt` counts as a whole number of samples.
-pub const WHOLE_SAMPLE_TOL: f64 = 1e-9;
+/// Relative tolerance under which `T/dt` counts as a whole number of samples (the one rule
+/// of [`crate::samples`]).
+pub use crate::samples::WHOLE_SAMPLE_TOL;
 
 /// Splits a duration into whole samples and a fractional remainder in `[0, 1)`.
 ///
@@ -40,13 +42,14 @@ pub fn split_samples(duration_s: f64, dt_s: f64) -> Result<(usize, f64)> {
             format!("at most 1e8 samples of dt_s = {dt_s}"),
         ));
     }
-    let nearest = ratio.round();
-    if (ratio - nearest).abs() <= WHOLE_SAMPLE_TOL * nearest.max(1.0) {
-        // Cast is exact: `nearest` is a non-negative integer below 1e8.
-        Ok((nearest as usize, 0.0))
-    } else {
-        let whole = ratio.floor();
-        Ok((whole as usize, ratio - whole))
+    match crate::samples::whole_samples(duration_s, dt_s) {
+        Ok(n) => Ok((n, 0.0)),
+        Err(WholeSamplesError::NotWhole { .. }) => {
+            let whole = ratio.floor();
+            // Cast is exact: `whole` is a non-negative integer below 1e8.
+            Ok((whole as usize, ratio - whole))
+        }
+        Err(e) => Err(e.invalid_parameter("window_s").into()),
     }
 }
 
