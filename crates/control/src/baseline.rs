@@ -28,6 +28,7 @@ use crate::tf::Tf;
 
 /// Tuning of the reconstructed Mataušek–Micić controller.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct BaselineTuning {
     /// Model gain Kv (the integrator gain of the delay-free model; default `K̂`).
     pub kv: f64,

@@ -31,6 +31,7 @@ use crate::tf::Tf;
 /// The controller's model `R̂0` of the flexible part: motor pair and flexible modes, in the
 /// form of [`PlantModel`] (same validation rules).
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct R0Hat {
     /// Estimated motor/drive pole pair (ω0, ζ0).
     pub motor: PolePair,
@@ -104,8 +105,54 @@ pub enum Prefilter {
     },
 }
 
+/// Serde format: the string `"auto"`, the string `"none"`, or a number = `τ` in seconds.
+#[cfg(feature = "serde")]
+impl serde::Serialize for Prefilter {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        match *self {
+            Self::None => s.serialize_str("none"),
+            Self::Auto => s.serialize_str("auto"),
+            Self::TimeConstant { tau_s } => s.serialize_f64(tau_s),
+        }
+    }
+}
+
+/// Accepts `"auto"`, `"none"` or a number (`τ` in seconds; its range is checked by
+/// [`DesignParams::validate`], not here).
+#[cfg(feature = "serde")]
+impl<'de> serde::Deserialize<'de> for Prefilter {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        use serde::de::{self, Visitor};
+        struct V;
+        impl Visitor<'_> for V {
+            type Value = Prefilter;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("\"auto\", \"none\" or a time constant tau_s > 0 (a number)")
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> std::result::Result<Prefilter, E> {
+                match v {
+                    "auto" => Ok(Prefilter::Auto),
+                    "none" => Ok(Prefilter::None),
+                    _ => Err(E::invalid_value(de::Unexpected::Str(v), &self)),
+                }
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> std::result::Result<Prefilter, E> {
+                Ok(Prefilter::TimeConstant { tau_s: v })
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> std::result::Result<Prefilter, E> {
+                Ok(Prefilter::TimeConstant { tau_s: v as f64 })
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> std::result::Result<Prefilter, E> {
+                Ok(Prefilter::TimeConstant { tau_s: v as f64 })
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
 /// Inputs of the design (the paper's notation in brackets).
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct DesignParams {
     /// Pole of the coprime factorisation of `1/s`, closed-loop double pole at `−a` (`a`, > 0;
     /// paper: 1).
@@ -188,6 +235,31 @@ impl Default for DesignParams {
     fn default() -> Self {
         Self::paper()
     }
+}
+
+/// What [`SmithDesign::summary`] reports: the free parameters and `b, c, d, τ` of eq. (12)
+/// and (16), under the keys of the design JSON.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct DesignSummary {
+    /// `a`.
+    pub a: f64,
+    /// `e`.
+    pub e: f64,
+    /// `f`.
+    pub f: f64,
+    /// `ωd` (rad/s).
+    pub disturbance_freq_rad_s: f64,
+    /// `ε` (s).
+    pub epsilon_s: f64,
+    /// `b` of `Q(s)`.
+    pub b: f64,
+    /// `c` of `Q(s)`.
+    pub c: f64,
+    /// `d` of `Q(s)`.
+    pub d: f64,
+    /// Prefilter time constant τ (s; `None`: `H = 1`).
+    pub prefilter_tau_s: Option<f64>,
 }
 
 /// The designed controller: `Q`, `C0`, `C1`, `T0`, `H` of the paper.
@@ -310,6 +382,23 @@ impl SmithDesign {
     #[must_use]
     pub fn params(&self) -> &DesignParams {
         &self.params
+    }
+
+    /// The free parameters and the designed numbers (the proposed controller's `design`
+    /// object of the runner's design JSON, without its `kind` tag).
+    #[must_use]
+    pub fn summary(&self) -> DesignSummary {
+        DesignSummary {
+            a: self.params.a,
+            e: self.params.e,
+            f: self.params.f,
+            disturbance_freq_rad_s: self.params.disturbance_freq_rad_s,
+            epsilon_s: self.params.epsilon_s,
+            b: self.b,
+            c: self.c,
+            d: self.d,
+            prefilter_tau_s: self.prefilter_tau_s,
+        }
     }
 
     /// `b` of `Q(s)` (coefficient of `s²` in its numerator).

@@ -16,6 +16,7 @@ use crate::tf::Tf;
 
 /// A second-order pole pair `s² + 2ζωs + ω²` (normalised to unit DC gain in `R0`).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct PolePair {
     /// Natural frequency ω (rad/s).
     pub freq_rad_s: f64,
@@ -25,6 +26,7 @@ pub struct PolePair {
 
 /// One flexible mode: an anti-resonance (zero pair) below a resonance (pole pair).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct FlexMode {
     /// Anti-resonance frequency ω̃ (rad/s).
     pub antiresonance_rad_s: f64,
@@ -38,6 +40,7 @@ pub struct FlexMode {
 
 /// `K/s · R0(s) · e^{-Td s}`: gain, total delay, motor pair and flexible modes.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct PlantModel {
     /// Integrator gain K (rad/s² per N·m, i.e. 1/inertia times any scaling).
     pub gain: f64,
@@ -239,5 +242,110 @@ mod tests {
                 .to_string()
                 .contains("gain")
         );
+    }
+}
+
+/// The JSON of the domain types is part of the runner's output format (`identify --json`,
+/// `design --json`): a failure here means a key changed for every consumer of those files.
+#[cfg(all(test, feature = "serde"))]
+mod serde_tests {
+    use serde_json::json;
+
+    use super::*;
+    use crate::design::{DesignParams, Prefilter, SmithDesign};
+    use crate::{BaselineTuning, FreqGrid, OpenLoop, analysis};
+
+    #[test]
+    fn paper_model_json_has_the_runner_keys() {
+        let v = serde_json::to_value(PlantModel::paper()).expect("serialise");
+        assert_eq!(
+            v,
+            json!({
+                "gain": 20.0,
+                "delay_s": 0.2,
+                "motor": {"freq_rad_s": 95.0, "damping": 0.15},
+                "modes": [{
+                    "antiresonance_rad_s": 115.0,
+                    "antiresonance_damping": 0.22,
+                    "resonance_rad_s": 125.0,
+                    "resonance_damping": 0.06,
+                }],
+            })
+        );
+        let back: PlantModel = serde_json::from_value(v).expect("deserialise");
+        assert_eq!(back, PlantModel::paper());
+    }
+
+    #[test]
+    fn prefilter_is_auto_none_or_a_time_constant() {
+        assert_eq!(
+            serde_json::to_value(Prefilter::Auto).ok(),
+            Some(json!("auto"))
+        );
+        assert_eq!(
+            serde_json::to_value(Prefilter::None).ok(),
+            Some(json!("none"))
+        );
+        let tau = Prefilter::TimeConstant { tau_s: 2.5 };
+        assert_eq!(serde_json::to_value(tau).ok(), Some(json!(2.5)));
+        for p in [Prefilter::Auto, Prefilter::None, tau] {
+            let v = serde_json::to_value(p).expect("serialise");
+            assert_eq!(serde_json::from_value::<Prefilter>(v).ok(), Some(p));
+        }
+        assert_eq!(
+            serde_json::from_str::<Prefilter>("3").ok(),
+            Some(Prefilter::TimeConstant { tau_s: 3.0 })
+        );
+        assert!(serde_json::from_str::<Prefilter>("\"fast\"").is_err());
+    }
+
+    #[test]
+    fn design_baseline_and_margins_json_have_the_runner_keys() {
+        let params = DesignParams::paper();
+        let v = serde_json::to_value(&params).expect("serialise");
+        assert_eq!(v["prefilter"], json!("auto"));
+        let back: DesignParams = serde_json::from_value(v).expect("deserialise");
+        assert_eq!(back, params);
+
+        let design = SmithDesign::new(&params).expect("design");
+        let v = serde_json::to_value(design.summary()).expect("serialise");
+        let mut keys: Vec<&str> = v
+            .as_object()
+            .map(|o| o.keys().map(String::as_str).collect())
+            .unwrap_or_default();
+        keys.sort_unstable();
+        let mut want = [
+            "a",
+            "e",
+            "f",
+            "disturbance_freq_rad_s",
+            "epsilon_s",
+            "b",
+            "c",
+            "d",
+            "prefilter_tau_s",
+        ];
+        want.sort_unstable();
+        assert_eq!(keys, want);
+        assert!((v["b"].as_f64().unwrap_or(0.0) - 3.87892).abs() < 1e-4);
+
+        let t = BaselineTuning::default_for(20.0, 0.2).expect("tuning");
+        assert_eq!(
+            serde_json::to_value(t).ok(),
+            Some(
+                json!({"kv": 20.0, "theta_s": 0.2, "tr_s": 3.3, "k0": 0.125, "td_s": 0.1, "n": 10.0})
+            )
+        );
+
+        let plant = analysis::plant_tf(&PlantModel::paper()).expect("plant");
+        let ol = OpenLoop::series(&plant, &design.c1()).expect("loop");
+        let m = ol.margins(&FreqGrid::default()).expect("margins");
+        let s = serde_json::to_value(m.summary()).expect("serialise");
+        for key in ["gain", "gain_db", "phase_deg", "delay_s", "vector"] {
+            assert!(s[key].is_number(), "{key}: {s}");
+        }
+        let full = serde_json::to_value(&m).expect("serialise");
+        let back: crate::Margins = serde_json::from_value(full).expect("deserialise");
+        assert_eq!(back, m);
     }
 }

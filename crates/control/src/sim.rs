@@ -392,7 +392,11 @@ pub fn sample_count(duration_s: f64, dt_s: f64) -> Result<usize> {
     check_non_negative("duration_s", duration_s)?;
     let steps = (duration_s / dt_s + 1e-9).floor();
     if steps > 1e9 {
-        return Err(Error::invalid("duration_s", duration_s, "at most 1e9 samples"));
+        return Err(Error::invalid(
+            "duration_s",
+            duration_s,
+            "at most 1e9 samples",
+        ));
     }
     // Cast is exact: a non-negative integer ≤ 1e9.
     Ok(steps as usize + 1)

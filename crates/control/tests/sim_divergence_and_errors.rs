@@ -39,7 +39,11 @@ fn an_unstable_loop_is_stopped_and_reported() {
     assert_eq!(r.t_s.len(), r.signals[0].len());
     // The offending sample is not kept: every kept sample is finite and within the bound.
     assert!((r.t_s[r.t_s.len() - 1] - (time_s - 1e-3)).abs() < 1e-12);
-    assert!(r.y.iter().chain(&r.u).all(|v| v.is_finite() && v.abs() <= 1e3));
+    assert!(
+        r.y.iter()
+            .chain(&r.u)
+            .all(|v| v.is_finite() && v.abs() <= 1e3)
+    );
     assert!(r.signals.iter().flatten().all(|v| v.is_finite()));
 }
 

@@ -19,6 +19,7 @@ use crate::fit::{Identified, StdErrors};
 
 /// One parameter compared.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ParamRow {
     /// Parameter name (`gain`, `delay_s`, `motor.freq_rad_s`, `modes[0].resonance_damping`, …).
     pub name: String,
@@ -48,6 +49,7 @@ impl ParamRow {
 
 /// The comparison table.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Comparison {
     /// One row per compared parameter.
     pub rows: Vec<ParamRow>,
@@ -136,6 +138,73 @@ impl Comparison {
     }
 }
 
+/// `(identified − nominal)/|nominal|` of one pole pair (`None` for a zero nominal value).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct RelativePolePair {
+    /// Of ω (rad/s).
+    pub freq_rad_s: Option<f64>,
+    /// Of ζ.
+    pub damping: Option<f64>,
+}
+
+/// `(identified − nominal)/|nominal|` of one flexible mode (`None` for a zero nominal value).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct RelativeFlexMode {
+    /// Of ω̃.
+    pub antiresonance_rad_s: Option<f64>,
+    /// Of ζ̃.
+    pub antiresonance_damping: Option<f64>,
+    /// Of ω.
+    pub resonance_rad_s: Option<f64>,
+    /// Of ζ.
+    pub resonance_damping: Option<f64>,
+}
+
+/// `(identified − nominal)/|nominal|` in the shape of [`PlantModel`] (same field names, so
+/// the same JSON keys): the first `min(len)` modes are compared, and a zero nominal value
+/// gives `None` (JSON `null`).
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct RelativeErrors {
+    /// Of K.
+    pub gain: Option<f64>,
+    /// Of Td.
+    pub delay_s: Option<f64>,
+    /// Of the motor pair.
+    pub motor: RelativePolePair,
+    /// Of the flexible modes.
+    pub modes: Vec<RelativeFlexMode>,
+}
+
+impl RelativeErrors {
+    /// Compares `identified` with `nominal`.
+    #[must_use]
+    pub fn new(identified: &PlantModel, nominal: &PlantModel) -> Self {
+        let rel = |a: f64, b: f64| Some((a - b) / b.abs()).filter(|_| b != 0.0);
+        Self {
+            gain: rel(identified.gain, nominal.gain),
+            delay_s: rel(identified.delay_s, nominal.delay_s),
+            motor: RelativePolePair {
+                freq_rad_s: rel(identified.motor.freq_rad_s, nominal.motor.freq_rad_s),
+                damping: rel(identified.motor.damping, nominal.motor.damping),
+            },
+            modes: identified
+                .modes
+                .iter()
+                .zip(&nominal.modes)
+                .map(|(a, b)| RelativeFlexMode {
+                    antiresonance_rad_s: rel(a.antiresonance_rad_s, b.antiresonance_rad_s),
+                    antiresonance_damping: rel(a.antiresonance_damping, b.antiresonance_damping),
+                    resonance_rad_s: rel(a.resonance_rad_s, b.resonance_rad_s),
+                    resonance_damping: rel(a.resonance_damping, b.resonance_damping),
+                })
+                .collect(),
+        }
+    }
+}
+
 impl fmt::Display for Comparison {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(
@@ -157,5 +226,79 @@ impl fmt::Display for Comparison {
             )?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn relative_errors_follow_the_model_shape() {
+        let nominal = PlantModel::paper();
+        let mut identified = nominal.clone();
+        identified.gain = 21.0;
+        identified.modes.clear();
+        let r = RelativeErrors::new(&identified, &nominal);
+        assert_eq!(r.gain, Some(0.05));
+        assert_eq!(r.delay_s, Some(0.0));
+        assert!(r.modes.is_empty(), "only min(len) modes are compared");
+        let zero = PlantModel {
+            delay_s: 0.0,
+            ..nominal.clone()
+        };
+        assert_eq!(RelativeErrors::new(&nominal, &zero).delay_s, None);
+    }
+}
+
+/// The JSON of the comparison is what the runner writes (`identify --json`): a failure here
+/// means a key changed for every consumer.
+#[cfg(all(test, feature = "serde"))]
+mod serde_tests {
+    use serde_json::json;
+
+    use super::*;
+
+    #[test]
+    fn paper_model_relative_errors_json_is_pinned() {
+        let nominal = PlantModel::paper();
+        let mut identified = nominal.clone();
+        identified.gain = 21.0;
+        identified.modes[0].resonance_rad_s = 150.0;
+        let zero_delay = PlantModel {
+            delay_s: 0.0,
+            ..nominal.clone()
+        };
+        let v =
+            serde_json::to_value(RelativeErrors::new(&identified, &zero_delay)).expect("serialise");
+        assert_eq!(
+            v,
+            json!({
+                "gain": 0.05,
+                "delay_s": null,
+                "motor": {"freq_rad_s": 0.0, "damping": 0.0},
+                "modes": [{
+                    "antiresonance_rad_s": 0.0,
+                    "antiresonance_damping": 0.0,
+                    "resonance_rad_s": 0.2,
+                    "resonance_damping": 0.0,
+                }],
+            })
+        );
+        let row = ParamRow {
+            name: "gain".into(),
+            nominal: 20.0,
+            identified: 21.0,
+            std_err: 0.5,
+            abs_err: 1.0,
+            rel_err: 0.05,
+        };
+        assert_eq!(
+            serde_json::to_value(Comparison { rows: vec![row] }).ok(),
+            Some(json!({"rows": [{
+                "name": "gain", "nominal": 20.0, "identified": 21.0,
+                "std_err": 0.5, "abs_err": 1.0, "rel_err": 0.05,
+            }]}))
+        );
     }
 }

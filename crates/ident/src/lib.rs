@@ -36,7 +36,7 @@ pub mod frf;
 pub mod lm;
 pub mod model;
 
-pub use compare::{Comparison, ParamRow};
+pub use compare::{Comparison, ParamRow, RelativeErrors};
 pub use error::{Error, Result};
 pub use excitation::{DenseBand, Multisine, MultisineSpec, log_chirp};
 pub use experiment::{Record, run};

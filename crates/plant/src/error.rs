@@ -38,7 +38,7 @@ pub enum Error {
 /// `Result` with [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
-pub(crate) use flexarm_control::check::{check_positive, check_non_negative};
+pub(crate) use flexarm_control::check::{check_non_negative, check_positive};
 
 impl Error {
     /// Shorthand for [`Error::InvalidParameter`].

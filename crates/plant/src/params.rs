@@ -21,6 +21,7 @@ use crate::linear;
 ///
 /// The segment's frame has its origin at that joint and its x axis along the segment.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct SegmentParams {
     /// Mass (kg), > 0.
     pub mass_kg: f64,
@@ -66,6 +67,7 @@ impl SegmentParams {
 /// The arm: a hub on a revolute joint to the ground driving `n ≥ 1` segments chained by
 /// compliant revolute joints. Planar motion about z; gravity is off.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ArmParams {
     /// Hub moment of inertia about its axis (kg·m²), > 0. Default: paper arm, 0.042320.
     pub hub_inertia_kg_m2: f64,
@@ -79,6 +81,7 @@ pub struct ArmParams {
 
 /// Targets for a hub and one segment (a uniform rod): the paper's `K`, `ω̃1`, `ω1`, `ζ1`.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct OneSegmentTargets {
     /// Integrator gain K = 1/(J_hub + J_link) (rad/s² per N·m), > 0.
     pub gain: f64,
@@ -116,6 +119,7 @@ impl OneSegmentTargets {
 /// Targets for a uniform beam on a hub, discretised into `segments` equal rigid segments
 /// with equal joint stiffness and stiffness-proportional joint damping.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct BeamTargets {
     /// Total inertia about the hub axis, hub + beam (kg·m²), > 0 (K = 1/total).
     pub total_inertia_kg_m2: f64,
@@ -309,6 +313,7 @@ impl ArmParams {
 
 /// The drive: torque command → applied torque through `ω0² / (s² + 2ζ0ω0 s + ω0²)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct MotorParams {
     /// Natural frequency ω0 (rad/s), > 0. Default 95 (the paper's first pole pair).
     pub freq_rad_s: f64,
@@ -347,6 +352,7 @@ impl MotorParams {
 
 /// The transport-delay line: whole numbers of samples only (a fractional delay is rejected).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct DelayParams {
     /// Delay from the torque command to the motor input (s). Default 0.1.
     pub input_delay_s: f64,
@@ -410,6 +416,7 @@ fn delay_samples(name: &str, delay_s: f64, dt_s: f64) -> Result<usize> {
 
 /// The hub-rate sensor.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct SensorParams {
     /// Standard deviation of additive white Gaussian noise (rad/s), ≥ 0. Default 0.
     pub noise_std_rad_s: f64,
@@ -443,6 +450,7 @@ impl SensorParams {
 
 /// Time stepping.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct SimParams {
     /// Sample time of [`crate::Plant::step`] (s), > 0. Default 0.001.
     pub dt_s: f64,
@@ -481,6 +489,7 @@ impl SimParams {
 
 /// Everything that defines a plant.
 #[derive(Debug, Clone, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct PlantParams {
     /// The arm.
     pub arm: ArmParams,
@@ -505,5 +514,89 @@ impl PlantParams {
         self.motor.validate()?;
         self.delay.samples(self.sim.dt_s)?;
         self.sensor.validate()
+    }
+}
+
+/// The JSON of the plant parameters and of the nominal model is what scene tooling and the
+/// runner's output read: a failure here means a key changed for every consumer.
+#[cfg(all(test, feature = "serde"))]
+mod serde_tests {
+    use serde_json::json;
+
+    use super::*;
+    use crate::{Backend, LinearModel};
+
+    #[test]
+    fn paper_plant_json_is_pinned() {
+        let params = PlantParams::default();
+        let v = serde_json::to_value(&params).expect("serialise");
+        let keys = |v: &serde_json::Value| -> Vec<String> {
+            let mut k: Vec<String> = v
+                .as_object()
+                .map(|o| o.keys().cloned().collect())
+                .unwrap_or_default();
+            k.sort_unstable();
+            k
+        };
+        assert_eq!(keys(&v), ["arm", "delay", "motor", "sensor", "sim"]);
+        assert_eq!(
+            v["delay"],
+            json!({"input_delay_s": 0.1, "output_delay_s": 0.1})
+        );
+        assert_eq!(
+            keys(&v["arm"]),
+            [
+                "hub_friction_nms_per_rad",
+                "hub_inertia_kg_m2",
+                "hub_radius_m",
+                "segments"
+            ]
+        );
+        assert_eq!(
+            keys(&v["arm"]["segments"][0]),
+            [
+                "com_m",
+                "inertia_kg_m2",
+                "joint_damping_nms_per_rad",
+                "joint_stiffness_nm_per_rad",
+                "length_m",
+                "mass_kg"
+            ]
+        );
+        assert_eq!(
+            keys(&v["motor"]),
+            ["damping", "freq_rad_s", "torque_limit_nm"]
+        );
+        assert_eq!(
+            keys(&v["sensor"]),
+            ["noise_std_rad_s", "quantum_rad_s", "seed"]
+        );
+        assert_eq!(keys(&v["sim"]), ["dt_s", "substeps"]);
+        let back: PlantParams = serde_json::from_value(v).expect("deserialise");
+        assert_eq!(back, params);
+
+        // The nominal model of the paper-sized arm, in the runner's `model` keys.
+        let nominal = LinearModel::new(&params)
+            .and_then(|m| m.nominal_model())
+            .expect("nominal");
+        let m = serde_json::to_value(&nominal).expect("serialise");
+        assert_eq!(keys(&m), ["delay_s", "gain", "modes", "motor"]);
+        assert!((m["gain"].as_f64().unwrap_or(0.0) - 20.0).abs() < 1e-9);
+        assert_eq!(m["delay_s"], json!(0.2));
+        assert_eq!(m["motor"], json!({"freq_rad_s": 95.0, "damping": 0.15}));
+    }
+
+    #[test]
+    fn backend_json_uses_the_names() {
+        assert_eq!(
+            serde_json::to_value(Backend::Linear).ok(),
+            Some(json!("linear"))
+        );
+        assert_eq!(
+            serde_json::from_value::<Backend>(json!("rapier")).ok(),
+            Some(Backend::Rapier)
+        );
+        let e = serde_json::from_value::<Backend>(json!("twin")).expect_err("unknown");
+        assert!(e.to_string().contains("rapier"), "{e}");
     }
 }

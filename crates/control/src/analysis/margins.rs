@@ -24,6 +24,7 @@ use crate::error::Result;
 
 /// A gain crossing `|G(jω)| = 1`.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct GainCrossing {
     /// Crossing frequency (rad/s).
     pub freq_rad_s: f64,
@@ -35,6 +36,7 @@ pub struct GainCrossing {
 
 /// A phase crossing `∠G(jω) = −180°` (mod 360°).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct PhaseCrossing {
     /// Crossing frequency (rad/s).
     pub freq_rad_s: f64,
@@ -44,6 +46,7 @@ pub struct PhaseCrossing {
 
 /// All crossings and the summary margins.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Margins {
     /// Every gain crossing, by increasing frequency.
     pub gain_crossings: Vec<GainCrossing>,
@@ -85,6 +88,35 @@ impl Margins {
     pub fn dm_s(&self) -> Option<f64> {
         self.delay_margin.map(|c| c.delay_margin_s)
     }
+
+    /// The summary margins alone (the `margins` object of the runner's design JSON).
+    #[must_use]
+    pub fn summary(&self) -> MarginSummary {
+        MarginSummary {
+            gain: self.gm(),
+            gain_db: self.gm_db(),
+            phase_deg: self.pm_deg(),
+            delay_s: self.dm_s(),
+            vector: self.vector_margin,
+        }
+    }
+}
+
+/// The summary margins of [`Margins`], with the keys of the design JSON (`gain`, `gain_db`,
+/// `phase_deg`, `delay_s`, `vector`; `None` = no such crossing, JSON `null`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct MarginSummary {
+    /// [`Margins::gm`].
+    pub gain: Option<f64>,
+    /// [`Margins::gm_db`].
+    pub gain_db: Option<f64>,
+    /// [`Margins::pm_deg`] (degrees).
+    pub phase_deg: Option<f64>,
+    /// [`Margins::dm_s`] (s).
+    pub delay_s: Option<f64>,
+    /// [`Margins::vector_margin`].
+    pub vector: f64,
 }
 
 /// Relative frequency tolerance of the refinements.

@@ -22,7 +22,7 @@ mod robust;
 mod stability;
 mod vm_map;
 
-pub use margins::{GainCrossing, Margins, PhaseCrossing};
+pub use margins::{GainCrossing, MarginSummary, Margins, PhaseCrossing};
 pub use robust::{RobustStability, robust_stability, robust_stability_with};
 pub use stability::{Stability, rhp_zeros};
 pub use vm_map::{VmMap, VmMapSpec, vm_map};
