@@ -1,5 +1,8 @@
-//! The baseline: the Mataušek–Micić modified Smith predictor, **as reconstructed** in
-//! `shared/notes/paper-reference.md` (the paper compares against it without giving its tuning).
+//! The baseline: the Mataušek–Micić modified Smith predictor (IEEE TAC 1996, 41(8); 1999,
+//! 44(8)), **as reconstructed** for flexarm (the paper compares against it without giving its
+//! tuning; this structure and the default tuning [`BaselineTuning::default_for`] reproduce
+//! the 13.1 s settling, the fast constant-disturbance rejection, the lack of rejection of
+//! the sinusoid and the instability of the Fig. 11 case that the paper reports).
 //!
 //! ```text
 //! model:             ym0 = (Kv/s) · ur            (delay-free model, driven by ur only)
@@ -26,6 +29,15 @@ use crate::poly::Poly;
 use crate::quasi::{DelayTf, QuasiPoly};
 use crate::tf::Tf;
 
+/// Default set-point time constant Tr (s).
+pub const DEFAULT_TR_S: f64 = 3.3;
+/// Default disturbance-loop gain as a multiple of `1/(Kv θ)`: `K0 = 0.5/(Kv θ)`.
+pub const DEFAULT_K0_TIMES_KV_THETA: f64 = 0.5;
+/// Default derivative time as a fraction of θ: `Td = θ/2`.
+pub const DEFAULT_TD_OVER_THETA: f64 = 0.5;
+/// Default derivative filter ratio N.
+pub const DEFAULT_N: f64 = 10.0;
+
 /// Tuning of the reconstructed Mataušek–Micić controller.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -45,8 +57,10 @@ pub struct BaselineTuning {
 }
 
 impl BaselineTuning {
-    /// The default tuning of `paper-reference.md` for a model gain and delay:
-    /// `Tr = 3.3 s`, `K0 = 0.5/(Kv θ)`, `Td = θ/2`, `N = 10`.
+    /// The default tuning for a model gain and delay: `Tr` = [`DEFAULT_TR_S`] = 3.3 s,
+    /// `K0 = 0.5/(Kv θ)` ([`DEFAULT_K0_TIMES_KV_THETA`]), `Td = θ/2`
+    /// ([`DEFAULT_TD_OVER_THETA`]), `N` = [`DEFAULT_N`] = 10. Its nominal margins on the
+    /// paper's plant: VM 0.648, GM 2.90, PM 66.1°.
     ///
     /// # Errors
     /// [`crate::Error::InvalidParameter`] for a non-positive gain or delay.
@@ -56,10 +70,10 @@ impl BaselineTuning {
         Ok(Self {
             kv,
             theta_s,
-            tr_s: 3.3,
-            k0: 0.5 / (kv * theta_s),
-            td_s: theta_s / 2.0,
-            n: 10.0,
+            tr_s: DEFAULT_TR_S,
+            k0: DEFAULT_K0_TIMES_KV_THETA / (kv * theta_s),
+            td_s: DEFAULT_TD_OVER_THETA * theta_s,
+            n: DEFAULT_N,
         })
     }
 

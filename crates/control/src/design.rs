@@ -28,6 +28,21 @@ use crate::poly::Poly;
 use crate::quasi::{DelayTf, QuasiPoly};
 use crate::tf::Tf;
 
+/// Default pole `a` of the coprime factorisation (closed-loop double pole at `−a`; paper: 1).
+pub const DEFAULT_A: f64 = 1.0;
+/// Default `e` of the closed-loop pair `s² + es + f` (paper: 2).
+pub const DEFAULT_E: f64 = 2.0;
+/// Default `f` of the closed-loop pair `s² + es + f` (paper: 2).
+pub const DEFAULT_F: f64 = 2.0;
+/// Default frequency ωd of the periodic disturbance to reject (rad/s; paper: 1.5).
+pub const DEFAULT_DISTURBANCE_FREQ_RAD_S: f64 = 1.5;
+/// Default roll-off ε of the approximate inverse `R̂ε⁻¹` for a real-time controller (s).
+///
+/// The paper's analysis takes ε → 0 ([`DesignParams::paper`] uses ε = 0, the exact and
+/// improper inverse); a discrete controller needs ε > 0 whenever `R̂0 ≠ 1`. 1e-4 s puts the
+/// roll-off corner at 1/ε = 10⁴ rad/s, 80 times the paper's fastest mode (125 rad/s).
+pub const DEFAULT_EPSILON_S: f64 = 1e-4;
+
 /// The controller's model `R̂0` of the flexible part: motor pair and flexible modes, in the
 /// form of [`PlantModel`] (same validation rules).
 #[derive(Debug, Clone, PartialEq)]
@@ -184,20 +199,32 @@ impl DesignParams {
         Self::for_plant(&PlantModel::paper())
     }
 
-    /// The paper's free parameters (a = 1, e = 2, f = 2, ωd = 1.5 rad/s, ε = 0, automatic
-    /// prefilter) with `K̂`, `T̂d` and `R̂0` taken from `model`.
+    /// The paper's free parameters ([`DEFAULT_A`] = 1, [`DEFAULT_E`] = 2, [`DEFAULT_F`] = 2,
+    /// [`DEFAULT_DISTURBANCE_FREQ_RAD_S`] = 1.5 rad/s, ε = 0, automatic prefilter) with `K̂`,
+    /// `T̂d` and `R̂0` taken from `model`. For a real-time controller use
+    /// [`DesignParams::realtime_for_plant`] (ε = [`DEFAULT_EPSILON_S`]).
     #[must_use]
     pub fn for_plant(model: &PlantModel) -> Self {
         Self {
-            a: 1.0,
-            e: 2.0,
-            f: 2.0,
-            disturbance_freq_rad_s: 1.5,
+            a: DEFAULT_A,
+            e: DEFAULT_E,
+            f: DEFAULT_F,
+            disturbance_freq_rad_s: DEFAULT_DISTURBANCE_FREQ_RAD_S,
             gain_hat: model.gain,
             delay_hat_s: model.delay_s,
             r0_hat: Some(R0Hat::from_model(model)),
             epsilon_s: 0.0,
             prefilter: Prefilter::Auto,
+        }
+    }
+
+    /// [`DesignParams::for_plant`] with ε = [`DEFAULT_EPSILON_S`]: the default design of a
+    /// discrete (real-time) controller, whose approximate inverse must be proper.
+    #[must_use]
+    pub fn realtime_for_plant(model: &PlantModel) -> Self {
+        Self {
+            epsilon_s: DEFAULT_EPSILON_S,
+            ..Self::for_plant(model)
         }
     }
 

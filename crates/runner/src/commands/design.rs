@@ -24,7 +24,7 @@ use flexarm_control::sim::{LinearLoop, Scenario};
 use crate::cli::EXIT_OK;
 
 /// Default roll-off ε of the approximate inverse (s).
-pub const DEFAULT_EPSILON_S: f64 = 1e-4;
+pub const DEFAULT_EPSILON_S: f64 = flexarm_control::design::DEFAULT_EPSILON_S;
 
 /// Phase crossings listed in the table before the rest are summarised (JSON lists all).
 const TABLE_PHASE_CROSSINGS: usize = 6;
