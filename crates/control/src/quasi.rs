@@ -428,45 +428,7 @@ impl From<&Tf> for DelayTf {
     }
 }
 
-impl Mul for &DelayTf {
-    type Output = DelayTf;
-    fn mul(self, rhs: &DelayTf) -> DelayTf {
-        DelayTf {
-            num: &self.num * &rhs.num,
-            den: &self.den * &rhs.den,
-        }
-    }
-}
-
-impl Add for &DelayTf {
-    type Output = DelayTf;
-    fn add(self, rhs: &DelayTf) -> DelayTf {
-        if self.den == rhs.den {
-            return DelayTf {
-                num: &self.num + &rhs.num,
-                den: self.den.clone(),
-            };
-        }
-        DelayTf {
-            num: &(&self.num * &rhs.den) + &(&rhs.num * &self.den),
-            den: &self.den * &rhs.den,
-        }
-    }
-}
-
-impl Neg for &DelayTf {
-    type Output = DelayTf;
-    fn neg(self) -> DelayTf {
-        self.scale(-1.0)
-    }
-}
-
-impl Sub for &DelayTf {
-    type Output = DelayTf;
-    fn sub(self, rhs: &DelayTf) -> DelayTf {
-        self + &(-rhs)
-    }
-}
+crate::tf::ratio_ops!(DelayTf);
 
 #[cfg(test)]
 mod tests {

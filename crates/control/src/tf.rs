@@ -3,8 +3,6 @@
 //! Pure delays are not part of [`Tf`]; the delay-aware objects built on top of it live in
 //! [`crate::quasi`]. Evaluating at `s = jω` is exact.
 
-use std::ops::{Add, Mul, Neg, Sub};
-
 use num_complex::Complex64;
 
 use crate::error::{Error, Result};
@@ -172,45 +170,56 @@ impl Tf {
     }
 }
 
-impl Mul for &Tf {
-    type Output = Tf;
-    fn mul(self, rhs: &Tf) -> Tf {
-        Tf {
-            num: &self.num * &rhs.num,
-            den: &self.den * &rhs.den,
+/// `Mul`, `Add`, `Neg` and `Sub` on references of a ratio type `$t { num, den }` whose
+/// numerator and denominator multiply and add by reference and which has `scale(k)`:
+/// [`Tf`] here and [`crate::quasi::DelayTf`] (written once for both). `a + b` keeps a common
+/// denominator as it is; otherwise it cross-multiplies.
+macro_rules! ratio_ops {
+    ($t:ident) => {
+        impl std::ops::Mul for &$t {
+            type Output = $t;
+            fn mul(self, rhs: &$t) -> $t {
+                $t {
+                    num: &self.num * &rhs.num,
+                    den: &self.den * &rhs.den,
+                }
+            }
         }
-    }
-}
 
-impl Add for &Tf {
-    type Output = Tf;
-    fn add(self, rhs: &Tf) -> Tf {
-        if self.den == rhs.den {
-            return Tf {
-                num: &self.num + &rhs.num,
-                den: self.den.clone(),
-            };
+        impl std::ops::Add for &$t {
+            type Output = $t;
+            fn add(self, rhs: &$t) -> $t {
+                if self.den == rhs.den {
+                    return $t {
+                        num: &self.num + &rhs.num,
+                        den: self.den.clone(),
+                    };
+                }
+                $t {
+                    num: &(&self.num * &rhs.den) + &(&rhs.num * &self.den),
+                    den: &self.den * &rhs.den,
+                }
+            }
         }
-        Tf {
-            num: &(&self.num * &rhs.den) + &(&rhs.num * &self.den),
-            den: &self.den * &rhs.den,
+
+        impl std::ops::Neg for &$t {
+            type Output = $t;
+            fn neg(self) -> $t {
+                self.scale(-1.0)
+            }
         }
-    }
-}
 
-impl Neg for &Tf {
-    type Output = Tf;
-    fn neg(self) -> Tf {
-        self.scale(-1.0)
-    }
+        impl std::ops::Sub for &$t {
+            type Output = $t;
+            fn sub(self, rhs: &$t) -> $t {
+                self + &(-rhs)
+            }
+        }
+    };
 }
+pub(crate) use ratio_ops;
 
-impl Sub for &Tf {
-    type Output = Tf;
-    fn sub(self, rhs: &Tf) -> Tf {
-        self + &(-rhs)
-    }
-}
+ratio_ops!(Tf);
 
 #[cfg(test)]
 mod tests {

@@ -44,14 +44,15 @@ pub mod motor;
 pub mod params;
 pub mod sensor;
 pub mod sim;
+pub mod sizing;
 
 pub use error::{Error, Result};
 pub use linear::{ChainMatrices, LinearModel, NominalModes};
 pub use params::{
-    ArmParams, BeamTargets, DelayParams, MotorParams, OneSegmentTargets, PlantParams,
-    SegmentParams, SensorParams, SimParams,
+    ArmParams, DelayParams, MotorParams, PlantParams, SegmentParams, SensorParams, SimParams,
 };
 pub use sim::{AnyPlant, ArmState, Backend, LinearTwin, ParseBackendError, RapierPlant};
+pub use sizing::{BeamTargets, OneSegmentTargets};
 
 /// One stepping interface for every backend (rapier arm or linear twin); defined in
 /// [`flexarm_control::sim`] so that identification and the closed loop need no rapier.

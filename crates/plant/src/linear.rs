@@ -548,7 +548,7 @@ pub fn discrete_freq_response(sys: &flexarm_control::DiscreteSs, freq_rad_s: f64
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::params::{BeamTargets, OneSegmentTargets};
+    use crate::sizing::{BeamTargets, OneSegmentTargets};
 
     fn paper() -> PlantParams {
         PlantParams::default()
