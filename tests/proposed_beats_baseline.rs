@@ -60,7 +60,7 @@ fn proposed_settles_faster_than_the_baseline() {
 fn rapier_settling_is_within_half_a_second_of_the_linear_twin() {
     let rapier = settling(find(paper_rapier(), "proposed", "step"));
     let linear = settling(find(
-        &run("fig3_setpoint.toml", Backend::LinearTwin),
+        &run("fig3_setpoint.toml", Backend::Linear),
         "proposed",
         "step",
     ));

@@ -56,7 +56,7 @@ fn run_linear(path: &Path) -> SceneRun {
     run_scene(
         &scene.plan,
         &RunOptions {
-            backend: Some(Backend::LinearTwin),
+            backend: Some(Backend::Linear),
             threads: 2,
             ..RunOptions::default()
         },
@@ -96,7 +96,7 @@ fn every_scene_meets_its_expectations_on_the_linear_twin() {
     let all = scenes();
     assert!(all.len() >= 7, "{all:?}");
     for p in &all {
-        assert_meets(p, Backend::LinearTwin);
+        assert_meets(p, Backend::Linear);
     }
 }
 

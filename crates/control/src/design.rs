@@ -28,9 +28,25 @@ use crate::poly::Poly;
 use crate::quasi::{DelayTf, QuasiPoly};
 use crate::tf::Tf;
 
+/// Default pole `a` of the coprime factorisation (closed-loop double pole at `−a`; paper: 1).
+pub const DEFAULT_A: f64 = 1.0;
+/// Default `e` of the closed-loop pair `s² + es + f` (paper: 2).
+pub const DEFAULT_E: f64 = 2.0;
+/// Default `f` of the closed-loop pair `s² + es + f` (paper: 2).
+pub const DEFAULT_F: f64 = 2.0;
+/// Default frequency ωd of the periodic disturbance to reject (rad/s; paper: 1.5).
+pub const DEFAULT_DISTURBANCE_FREQ_RAD_S: f64 = 1.5;
+/// Default roll-off ε of the approximate inverse `R̂ε⁻¹` for a real-time controller (s).
+///
+/// The paper's analysis takes ε → 0 ([`DesignParams::paper`] uses ε = 0, the exact and
+/// improper inverse); a discrete controller needs ε > 0 whenever `R̂0 ≠ 1`. 1e-4 s puts the
+/// roll-off corner at 1/ε = 10⁴ rad/s, 80 times the paper's fastest mode (125 rad/s).
+pub const DEFAULT_EPSILON_S: f64 = 1e-4;
+
 /// The controller's model `R̂0` of the flexible part: motor pair and flexible modes, in the
 /// form of [`PlantModel`] (same validation rules).
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct R0Hat {
     /// Estimated motor/drive pole pair (ω0, ζ0).
     pub motor: PolePair,
@@ -104,20 +120,54 @@ pub enum Prefilter {
     },
 }
 
-/// Default pole `a` of the design (the paper's choice).
-pub const DEFAULT_A: f64 = 1.0;
-/// Default `e` of `s² + e s + f` (the paper's choice).
-pub const DEFAULT_E: f64 = 2.0;
-/// Default `f` of `s² + e s + f` (the paper's choice).
-pub const DEFAULT_F: f64 = 2.0;
-/// Default rejected disturbance frequency ωd (rad/s, the paper's choice).
-pub const DEFAULT_DISTURBANCE_FREQ_RAD_S: f64 = 1.5;
-/// Default roll-off ε of `R̂ε⁻¹ = R̂0⁻¹/(1 + εs)²` (s): small enough to leave the margins of
-/// the exact inverse unchanged to four digits, large enough to keep `C1` proper.
-pub const DEFAULT_EPSILON_S: f64 = 1e-4;
+/// Serde format: the string `"auto"`, the string `"none"`, or a number = `τ` in seconds.
+#[cfg(feature = "serde")]
+impl serde::Serialize for Prefilter {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        match *self {
+            Self::None => s.serialize_str("none"),
+            Self::Auto => s.serialize_str("auto"),
+            Self::TimeConstant { tau_s } => s.serialize_f64(tau_s),
+        }
+    }
+}
+
+/// Accepts `"auto"`, `"none"` or a number (`τ` in seconds; its range is checked by
+/// [`DesignParams::validate`], not here).
+#[cfg(feature = "serde")]
+impl<'de> serde::Deserialize<'de> for Prefilter {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        use serde::de::{self, Visitor};
+        struct V;
+        impl Visitor<'_> for V {
+            type Value = Prefilter;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("\"auto\", \"none\" or a time constant tau_s > 0 (a number)")
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> std::result::Result<Prefilter, E> {
+                match v {
+                    "auto" => Ok(Prefilter::Auto),
+                    "none" => Ok(Prefilter::None),
+                    _ => Err(E::invalid_value(de::Unexpected::Str(v), &self)),
+                }
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> std::result::Result<Prefilter, E> {
+                Ok(Prefilter::TimeConstant { tau_s: v })
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> std::result::Result<Prefilter, E> {
+                Ok(Prefilter::TimeConstant { tau_s: v as f64 })
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> std::result::Result<Prefilter, E> {
+                Ok(Prefilter::TimeConstant { tau_s: v as f64 })
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
 
 /// Inputs of the design (the paper's notation in brackets).
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct DesignParams {
     /// Pole of the coprime factorisation of `1/s`, closed-loop double pole at `−a` (`a`, > 0;
     /// paper: 1).
@@ -149,20 +199,32 @@ impl DesignParams {
         Self::for_plant(&PlantModel::paper())
     }
 
-    /// The paper's free parameters (a = 1, e = 2, f = 2, ωd = 1.5 rad/s, ε = 0, automatic
-    /// prefilter) with `K̂`, `T̂d` and `R̂0` taken from `model`.
+    /// The paper's free parameters ([`DEFAULT_A`] = 1, [`DEFAULT_E`] = 2, [`DEFAULT_F`] = 2,
+    /// [`DEFAULT_DISTURBANCE_FREQ_RAD_S`] = 1.5 rad/s, ε = 0, automatic prefilter) with `K̂`,
+    /// `T̂d` and `R̂0` taken from `model`. For a real-time controller use
+    /// [`DesignParams::realtime_for_plant`] (ε = [`DEFAULT_EPSILON_S`]).
     #[must_use]
     pub fn for_plant(model: &PlantModel) -> Self {
         Self {
-            a: 1.0,
-            e: 2.0,
-            f: 2.0,
-            disturbance_freq_rad_s: 1.5,
+            a: DEFAULT_A,
+            e: DEFAULT_E,
+            f: DEFAULT_F,
+            disturbance_freq_rad_s: DEFAULT_DISTURBANCE_FREQ_RAD_S,
             gain_hat: model.gain,
             delay_hat_s: model.delay_s,
             r0_hat: Some(R0Hat::from_model(model)),
             epsilon_s: 0.0,
             prefilter: Prefilter::Auto,
+        }
+    }
+
+    /// [`DesignParams::for_plant`] with ε = [`DEFAULT_EPSILON_S`]: the default design of a
+    /// discrete (real-time) controller, whose approximate inverse must be proper.
+    #[must_use]
+    pub fn realtime_for_plant(model: &PlantModel) -> Self {
+        Self {
+            epsilon_s: DEFAULT_EPSILON_S,
+            ..Self::for_plant(model)
         }
     }
 
@@ -200,6 +262,31 @@ impl Default for DesignParams {
     fn default() -> Self {
         Self::paper()
     }
+}
+
+/// What [`SmithDesign::summary`] reports: the free parameters and `b, c, d, τ` of eq. (12)
+/// and (16), under the keys of the design JSON.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct DesignSummary {
+    /// `a`.
+    pub a: f64,
+    /// `e`.
+    pub e: f64,
+    /// `f`.
+    pub f: f64,
+    /// `ωd` (rad/s).
+    pub disturbance_freq_rad_s: f64,
+    /// `ε` (s).
+    pub epsilon_s: f64,
+    /// `b` of `Q(s)`.
+    pub b: f64,
+    /// `c` of `Q(s)`.
+    pub c: f64,
+    /// `d` of `Q(s)`.
+    pub d: f64,
+    /// Prefilter time constant τ (s; `None`: `H = 1`).
+    pub prefilter_tau_s: Option<f64>,
 }
 
 /// The designed controller: `Q`, `C0`, `C1`, `T0`, `H` of the paper.
@@ -322,6 +409,23 @@ impl SmithDesign {
     #[must_use]
     pub fn params(&self) -> &DesignParams {
         &self.params
+    }
+
+    /// The free parameters and the designed numbers (the proposed controller's `design`
+    /// object of the runner's design JSON, without its `kind` tag).
+    #[must_use]
+    pub fn summary(&self) -> DesignSummary {
+        DesignSummary {
+            a: self.params.a,
+            e: self.params.e,
+            f: self.params.f,
+            disturbance_freq_rad_s: self.params.disturbance_freq_rad_s,
+            epsilon_s: self.params.epsilon_s,
+            b: self.b,
+            c: self.c,
+            d: self.d,
+            prefilter_tau_s: self.prefilter_tau_s,
+        }
     }
 
     /// `b` of `Q(s)` (coefficient of `s²` in its numerator).

@@ -26,7 +26,7 @@ fn main() -> anyhow::Result<()> {
     let loaded = LoadedScene::load(&scene)?;
     let plan = &loaded.plan;
     let backend = if linear {
-        Backend::LinearTwin
+        Backend::Linear
     } else {
         plan.sim.backend
     };

@@ -31,6 +31,6 @@ pub use plan::{LoadedScene, ScenePlan};
 pub fn backend_name(b: flexarm_plant::Backend) -> &'static str {
     match b {
         flexarm_plant::Backend::Rapier => "rapier",
-        flexarm_plant::Backend::LinearTwin => "linear",
+        flexarm_plant::Backend::Linear => "linear",
     }
 }

@@ -26,7 +26,7 @@ pub const THREADS: usize = 2;
 pub fn parse_backend(name: &str) -> Result<Backend, String> {
     match name {
         "rapier" => Ok(Backend::Rapier),
-        "linear" => Ok(Backend::LinearTwin),
+        "linear" => Ok(Backend::Linear),
         other => Err(format!("unknown backend `{other}`; one of: rapier, linear")),
     }
 }

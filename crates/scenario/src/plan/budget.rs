@@ -60,7 +60,7 @@ pub(crate) fn at_most(n: f64, max: f64, field: FieldPath, what: &str) -> Result<
 pub fn max_segments(backend: flexarm_plant::Backend) -> usize {
     match backend {
         flexarm_plant::Backend::Rapier => MAX_RAPIER_SEGMENTS,
-        flexarm_plant::Backend::LinearTwin => MAX_SEGMENTS,
+        flexarm_plant::Backend::Linear => MAX_SEGMENTS,
     }
 }
 

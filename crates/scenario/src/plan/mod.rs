@@ -259,7 +259,7 @@ fn sim_plan(scene: &Scene) -> Result<SimPlan, Issue> {
         seed: s.seed,
         backend: match s.backend {
             Backend::Rapier => flexarm_plant::Backend::Rapier,
-            Backend::Linear => flexarm_plant::Backend::LinearTwin,
+            Backend::Linear => flexarm_plant::Backend::Linear,
         },
         max_samples,
     })
