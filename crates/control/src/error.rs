@@ -47,6 +47,16 @@ pub enum Error {
         /// What failed.
         what: String,
     },
+    /// An iterative procedure hit its iteration, evaluation or size cap before finishing
+    /// (the inputs are outside the range the analysis can resolve; see
+    /// [`crate::analysis::check_admissible`]).
+    #[error("did not converge: {what} (cap: {limit})")]
+    NotConverged {
+        /// What was being computed, with the quantity that made it too expensive.
+        what: String,
+        /// The cap that was reached (iterations, evaluations or points).
+        limit: usize,
+    },
 }
 
 /// `Result` with [`Error`].

@@ -20,7 +20,7 @@ use std::f64::consts::PI;
 use num_complex::Complex64;
 
 use super::{FreqGrid, OpenLoop};
-use crate::error::Result;
+use crate::error::{Error, Result};
 
 /// A gain crossing `|G(jω)| = 1`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -87,15 +87,139 @@ impl Margins {
     }
 }
 
+/// Largest number of frequencies of a margin or robust-stability grid after refinement.
+pub const MAX_GRID_POINTS: usize = 2_000_000;
+
 /// Relative frequency tolerance of the refinements.
 const FREQ_REL_TOL: f64 = 1e-13;
 
+/// Largest number of evaluations of `G(jω)` by the adaptive sampler of [`margins_adaptive`].
+pub const MAX_ADAPTIVE_EVALUATIONS: usize = 1_000_000;
+
+/// Largest delay phase (rad) one accepted adaptive step may add (its midpoint halves it).
+const ADAPTIVE_DELAY_PHASE_RAD: f64 = 1.0;
+
+/// Dense-grid margins: `G` on the refined log grid of `grid`, then [`from_samples`].
 pub(super) fn margins(ol: &OpenLoop, grid: &FreqGrid) -> Result<Margins> {
     grid.validate()?;
-    let g = |w: f64| ol.freq_response(w);
     let tau_max = ol.transfer().num.max_delay_s() + ol.transfer().den.max_delay_s();
-    let freqs = refined_grid(&grid.frequencies(), tau_max);
-    let samples: Vec<Complex64> = freqs.iter().map(|&w| g(w)).collect();
+    let freqs = refined_grid(&grid.frequencies(), tau_max)?;
+    let samples: Vec<Complex64> = freqs.iter().map(|&w| ol.freq_response(w)).collect();
+    Ok(from_samples(ol, &freqs, &samples).0)
+}
+
+/// Adaptive margins: the `grid.points` log-spaced seeds, each interval subdivided until
+/// `ln G` is resolved (see [`adaptive_samples`]), then [`from_samples`]; returns the
+/// margins and the number of evaluations of `G(jω)`.
+pub(super) fn margins_adaptive(ol: &OpenLoop, grid: &FreqGrid) -> Result<(Margins, usize)> {
+    grid.validate()?;
+    let tau_max = ol.transfer().num.max_delay_s() + ol.transfer().den.max_delay_s();
+    let (freqs, samples) = adaptive_samples(ol, grid, tau_max)?;
+    let (m, refine_evals) = from_samples(ol, &freqs, &samples);
+    Ok((m, freqs.len() + refine_evals))
+}
+
+/// Samples of `G` on `[grid.min, grid.max]`: from each sample, a step `h` is accepted when
+/// `G` at `w + h/2` and `w + h` satisfies `|ln(G(w+h)/G(w))| ≤ 1`,
+/// `|ln(G(w+h/2)/G(w)) − ½ ln(G(w+h)/G(w))| ≤ 0.05` (ln G is close to linear over the step),
+/// the same for `ln(1 + G)` (so that the VM dip is resolved)
+/// and `h·τ_max ≤ 1 rad` (no delay can alias); the step is halved otherwise and doubled
+/// after an easy step. Below `1e-7·w` a step is accepted anyway: that is a pole or zero of
+/// `G` on the axis, where |G| is 0 or ∞ (neither a crossing nor the VM).
+fn adaptive_samples(
+    ol: &OpenLoop,
+    grid: &FreqGrid,
+    tau_max_s: f64,
+) -> Result<(Vec<f64>, Vec<Complex64>)> {
+    let (w_lo, w_hi) = (grid.min_rad_s, grid.max_rad_s);
+    let h_delay = if tau_max_s > 0.0 {
+        ADAPTIVE_DELAY_PHASE_RAD / tau_max_s
+    } else {
+        f64::INFINITY
+    };
+    let needed = (w_hi - w_lo) / h_delay;
+    if !(needed < MAX_ADAPTIVE_EVALUATIONS as f64 / 2.0) {
+        return Err(Error::NotConverged {
+            what: format!(
+                "adaptive margin grid: a delay of {tau_max_s:.3e} s over [{w_lo:.3e},                  {w_hi:.3e}] rad/s needs at least {:.3e} evaluations",
+                2.0 * needed
+            ),
+            limit: MAX_ADAPTIVE_EVALUATIONS,
+        });
+    }
+    let seeds = grid.frequencies();
+    let mut freqs = vec![w_lo];
+    let mut samples = vec![ol.freq_response(w_lo)];
+    let mut w = w_lo;
+    let mut z0 = samples[0];
+    let mut h = (seeds[1] - seeds[0]).min(h_delay) / 4.0;
+    let mut seed = 1;
+    while w < w_hi {
+        if freqs.len() + 2 > MAX_ADAPTIVE_EVALUATIONS {
+            return Err(Error::NotConverged {
+                what: format!(
+                    "adaptive margin grid: stopped at ω = {w:.3e} rad/s of [{w_lo:.3e},                      {w_hi:.3e}]; G(jω) varies too fast to resolve"
+                ),
+                limit: MAX_ADAPTIVE_EVALUATIONS,
+            });
+        }
+        while seed < seeds.len() && seeds[seed] <= w {
+            seed += 1;
+        }
+        let next_seed = seeds.get(seed).copied().unwrap_or(w_hi);
+        let span = (next_seed - seeds[seed - 1]).max(f64::MIN_POSITIVE);
+        let step = h.min(h_delay).min(span);
+        let w1 = if w + step >= next_seed * (1.0 - 1e-12) {
+            next_seed
+        } else {
+            w + step
+        };
+        let wm = 0.5 * (w + w1);
+        let (zm, z1) = (ol.freq_response(wm), ol.freq_response(w1));
+        let lb = ln_ratio(z1, z0);
+        let lm = ln_ratio(zm, z0);
+        // ln G and ln(1 + G) (the distance to −1, for the VM) both close to linear.
+        let (vb, vm) = (ln_ratio(1.0 + z1, 1.0 + z0), ln_ratio(1.0 + zm, 1.0 + z0));
+        let curvature = (lm - 0.5 * lb).norm().max((vm - 0.5 * vb).norm());
+        let resolved = lb.norm() <= 1.0
+            && lm.norm() <= 0.75
+            && vb.norm() <= 1.0
+            && vm.norm() <= 0.75
+            && curvature <= 0.05;
+        let tiny = w1 - w <= 1e-7 * w1;
+        if resolved || tiny {
+            freqs.push(wm);
+            samples.push(zm);
+            freqs.push(w1);
+            samples.push(z1);
+            if resolved && curvature <= 0.0125 {
+                h = 2.0 * (w1 - w);
+            } else {
+                h = w1 - w;
+            }
+            w = w1;
+            z0 = z1;
+        } else {
+            h = 0.5 * (w1 - w);
+        }
+    }
+    Ok((freqs, samples))
+}
+
+/// `ln(a/b)` (principal branch); `±∞`/NaN parts where either is 0 or not finite.
+fn ln_ratio(a: Complex64, b: Complex64) -> Complex64 {
+    let r = a / b;
+    Complex64::new(r.norm().ln(), r.arg())
+}
+
+/// Crossings and margins from samples of `G` at increasing frequencies; also returns the
+/// evaluations of `G` spent refining.
+fn from_samples(ol: &OpenLoop, freqs: &[f64], samples: &[Complex64]) -> (Margins, usize) {
+    let evals = std::cell::Cell::new(0usize);
+    let g = |w: f64| {
+        evals.set(evals.get() + 1);
+        ol.freq_response(w)
+    };
 
     // --- gain crossings -------------------------------------------------------------
     let log_mag = |w: f64| g(w).norm().ln();
@@ -203,7 +327,7 @@ pub(super) fn margins(ol: &OpenLoop, grid: &FreqGrid) -> Result<Margins> {
         .iter()
         .copied()
         .min_by(|a, b| a.delay_margin_s.total_cmp(&b.delay_margin_s));
-    Ok(Margins {
+    let m = Margins {
         gain_crossings,
         phase_crossings,
         gain_margin,
@@ -211,17 +335,36 @@ pub(super) fn margins(ol: &OpenLoop, grid: &FreqGrid) -> Result<Margins> {
         delay_margin,
         vector_margin: vm,
         vector_margin_freq_rad_s: vm_w,
-    })
+    };
+    (m, evals.get())
 }
 
 /// The grid with every interval split so that no step exceeds `0.25/τ_max` (a delay `τ_max`
 /// then rotates by at most 0.25 rad between samples).
-pub(super) fn refined_grid(freqs: &[f64], tau_max_s: f64) -> Vec<f64> {
+///
+/// # Errors
+/// [`Error::NotConverged`] when the refined grid would have more than [`MAX_GRID_POINTS`]
+/// points (checked before anything is allocated).
+pub(super) fn refined_grid(freqs: &[f64], tau_max_s: f64) -> Result<Vec<f64>> {
     if tau_max_s <= 0.0 {
-        return freqs.to_vec();
+        return Ok(freqs.to_vec());
     }
     let h_max = 0.25 / tau_max_s;
-    let mut out = Vec::with_capacity(freqs.len());
+    let mut count = 1.0f64;
+    for pair in freqs.windows(2) {
+        count += ((pair[1] - pair[0]) / h_max).ceil().max(1.0);
+    }
+    if !(count <= MAX_GRID_POINTS as f64) {
+        return Err(Error::NotConverged {
+            what: format!(
+                "margin grid: a delay of {tau_max_s:.3e} s over [{:.3e}, {:.3e}] rad/s needs                  {count:.3e} points (0.25 rad of delay phase per step)",
+                freqs.first().copied().unwrap_or(0.0),
+                freqs.last().copied().unwrap_or(0.0)
+            ),
+            limit: MAX_GRID_POINTS,
+        });
+    }
+    let mut out = Vec::with_capacity(count as usize);
     for pair in freqs.windows(2) {
         let (a, b) = (pair[0], pair[1]);
         out.push(a);
@@ -233,11 +376,55 @@ pub(super) fn refined_grid(freqs: &[f64], tau_max_s: f64) -> Vec<f64> {
     if let Some(&last) = freqs.last() {
         out.push(last);
     }
-    out
+    Ok(out)
 }
 
-/// Bisection for a sign change of `f` on `[lo, hi]`; `f_lo` is `f(lo)`.
-fn bisect(f: &impl Fn(f64) -> f64, mut lo: f64, mut hi: f64, f_lo: f64) -> f64 {
+/// A sign change of `f` on `[lo, hi]` (`f_lo = f(lo)`) by the Illinois variant of regula
+/// falsi (superlinear; bisection steps when an interpolate leaves the bracket), to a relative
+/// bracket width of `FREQ_REL_TOL`, at most 200 evaluations.
+fn bisect(f: &impl Fn(f64) -> f64, lo: f64, hi: f64, f_lo: f64) -> f64 {
+    let (mut a, mut fa, mut b) = (lo, f_lo, hi);
+    let mut fb = f(b);
+    if !(fa.is_finite() && fb.is_finite()) || (fa >= 0.0) == (fb >= 0.0) {
+        return plain_bisect(f, lo, hi, f_lo);
+    }
+    let mut side = 0i8;
+    for _ in 0..200 {
+        if (b - a).abs() <= FREQ_REL_TOL * a.abs().max(b.abs()) {
+            break;
+        }
+        let mut c = (a * fb - b * fa) / (fb - fa);
+        if !(c > a.min(b) && c < a.max(b)) {
+            c = 0.5 * (a + b);
+        }
+        let fc = f(c);
+        if fc == 0.0 {
+            return c;
+        }
+        if !fc.is_finite() {
+            return plain_bisect(f, a, b, fa);
+        }
+        if (fc >= 0.0) == (fb >= 0.0) {
+            b = c;
+            fb = fc;
+            if side == -1 {
+                fa *= 0.5;
+            }
+            side = -1;
+        } else {
+            a = c;
+            fa = fc;
+            if side == 1 {
+                fb *= 0.5;
+            }
+            side = 1;
+        }
+    }
+    0.5 * (a + b)
+}
+
+/// Plain bisection for a sign change of `f` on `[lo, hi]`; `f_lo` is `f(lo)`.
+fn plain_bisect(f: &impl Fn(f64) -> f64, mut lo: f64, mut hi: f64, f_lo: f64) -> f64 {
     let lo_positive = f_lo >= 0.0;
     for _ in 0..200 {
         if hi - lo <= FREQ_REL_TOL * hi {

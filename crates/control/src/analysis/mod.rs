@@ -22,9 +22,11 @@ mod robust;
 mod stability;
 mod vm_map;
 
-pub use margins::{GainCrossing, Margins, PhaseCrossing};
+pub use margins::{
+    GainCrossing, MAX_ADAPTIVE_EVALUATIONS, MAX_GRID_POINTS, Margins, PhaseCrossing,
+};
 pub use robust::{RobustStability, robust_stability, robust_stability_with};
-pub use stability::{Stability, rhp_zeros};
+pub use stability::{MAX_VERDICT_EVALUATIONS, Stability, rhp_zeros, rhp_zeros_capped};
 pub use vm_map::{VmMap, VmMapSpec, vm_map};
 
 use num_complex::Complex64;
@@ -56,6 +58,16 @@ impl Default for FreqGrid {
 }
 
 impl FreqGrid {
+    /// The seeds of [`OpenLoop::margins_adaptive`]: the default band `[1e-3, 3e3]` rad/s
+    /// with 60 log-spaced points (10 per decade), refined adaptively.
+    #[must_use]
+    pub fn adaptive() -> Self {
+        Self {
+            points: 60,
+            ..Self::default()
+        }
+    }
+
     /// A validated grid.
     ///
     /// # Errors
@@ -84,8 +96,12 @@ impl FreqGrid {
                 format!("> min_rad_s = {}", self.min_rad_s),
             ));
         }
-        if self.points < 2 {
-            return Err(Error::invalid("points", self.points as f64, ">= 2"));
+        if self.points < 2 || self.points > MAX_GRID_POINTS {
+            return Err(Error::invalid(
+                "points",
+                self.points as f64,
+                format!("in 2 ..= {MAX_GRID_POINTS}"),
+            ));
         }
         Ok(())
     }
@@ -183,12 +199,29 @@ impl OpenLoop {
         &self.g.den + &self.g.num
     }
 
-    /// Every gain and phase crossing with its margin, and the summary margins.
+    /// Every gain and phase crossing with its margin, and the summary margins, from `G` on
+    /// the dense grid `grid` (refined so that no delay turns by more than 0.25 rad per step).
+    /// The reference for [`Self::margins_adaptive`], which is much faster.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] for an invalid grid.
+    /// [`Error::InvalidParameter`] for an invalid grid; [`Error::NotConverged`] when the
+    /// refined grid would exceed [`MAX_GRID_POINTS`] (delays far too long for the band).
     pub fn margins(&self, grid: &FreqGrid) -> Result<Margins> {
         margins::margins(self, grid)
+    }
+
+    /// The same crossings and margins as [`Self::margins`] on the band of `seeds`, from an
+    /// adaptive grid: each interval between the log-spaced seeds is split until `ln G` is
+    /// resolved (close to linear over every step, no delay turning more than 1 rad per step;
+    /// see the `margins` module docs), then the same detection and refinement runs on those
+    /// samples. Use [`FreqGrid::adaptive`] for the default band. Also returns the evaluations
+    /// of `G(jω)`, bounded by [`MAX_ADAPTIVE_EVALUATIONS`].
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for an invalid grid; [`Error::NotConverged`] when the band
+    /// and the delays would need more than [`MAX_ADAPTIVE_EVALUATIONS`] evaluations.
+    pub fn margins_adaptive(&self, seeds: &FreqGrid) -> Result<(Margins, usize)> {
+        margins::margins_adaptive(self, seeds)
     }
 
     /// The number of unstable closed-loop poles (right-half-plane zeros of `χ = D + N`).

@@ -69,7 +69,7 @@ pub fn robust_stability_with(
         min_ratio: f64::INFINITY,
         worst_freq_rad_s: grid.min_rad_s,
     };
-    for w in refined_grid(&grid.frequencies(), tau) {
+    for w in refined_grid(&grid.frequencies(), tau)? {
         let g = nominal.freq_response(w);
         let dm = delta_m(w);
         if !(dm.re.is_finite() && dm.im.is_finite()) {
