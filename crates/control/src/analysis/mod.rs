@@ -20,6 +20,7 @@
 mod margins;
 mod robust;
 mod stability;
+mod vm_check;
 mod vm_map;
 
 pub use margins::{
@@ -27,6 +28,7 @@ pub use margins::{
 };
 pub use robust::{RobustStability, robust_stability, robust_stability_with};
 pub use stability::{MAX_VERDICT_EVALUATIONS, Stability, rhp_zeros, rhp_zeros_capped};
+pub use vm_check::{BoundaryCheck, CheckedVmMap, vm_map_checked};
 pub use vm_map::{VmMap, VmMapSpec, vm_map};
 
 use num_complex::Complex64;
