@@ -90,14 +90,18 @@ impl Margins {
 /// Largest number of frequencies of a margin or robust-stability grid after refinement.
 pub const MAX_GRID_POINTS: usize = 2_000_000;
 
-/// Relative frequency tolerance of the refinements.
+/// Relative frequency tolerance of the crossing refinements.
 const FREQ_REL_TOL: f64 = 1e-13;
+
+/// Relative bracket width at which a golden-section search stops: the minimum value is then
+/// exact to rounding (it is quadratic in the frequency error).
+const MIN_REL_TOL: f64 = 1e-10;
 
 /// Largest number of evaluations of `G(jω)` by the adaptive sampler of [`margins_adaptive`].
 pub const MAX_ADAPTIVE_EVALUATIONS: usize = 1_000_000;
 
 /// Largest delay phase (rad) one accepted adaptive step may add (its midpoint halves it).
-const ADAPTIVE_DELAY_PHASE_RAD: f64 = 1.0;
+const ADAPTIVE_DELAY_PHASE_RAD: f64 = 2.0;
 
 /// Dense-grid margins: `G` on the refined log grid of `grid`, then [`from_samples`].
 pub(super) fn margins(ol: &OpenLoop, grid: &FreqGrid) -> Result<Margins> {
@@ -113,17 +117,21 @@ pub(super) fn margins(ol: &OpenLoop, grid: &FreqGrid) -> Result<Margins> {
 /// margins and the number of evaluations of `G(jω)`.
 pub(super) fn margins_adaptive(ol: &OpenLoop, grid: &FreqGrid) -> Result<(Margins, usize)> {
     grid.validate()?;
-    let tau_max = ol.transfer().num.max_delay_s() + ol.transfer().den.max_delay_s();
-    let (freqs, samples) = adaptive_samples(ol, grid, tau_max)?;
+    // Only the spread of the delays inside N or D can alias (a common delay is a linear
+    // phase, bounded per step by the |ln(G(w+h)/G(w))| test).
+    let spread = |q: &crate::quasi::QuasiPoly| q.max_delay_s() - q.min_delay_s();
+    let tau = spread(&ol.transfer().num).max(spread(&ol.transfer().den));
+    let (freqs, samples) = adaptive_samples(ol, grid, tau)?;
     let (m, refine_evals) = from_samples(ol, &freqs, &samples);
     Ok((m, freqs.len() + refine_evals))
 }
 
 /// Samples of `G` on `[grid.min, grid.max]`: from each sample, a step `h` is accepted when
-/// `G` at `w + h/2` and `w + h` satisfies `|ln(G(w+h)/G(w))| ≤ 1`,
+/// `G` at `w + h/2` and `w + h` satisfies `|ln|G(w+h)/G(w)|| ≤ 1`, `|Δ∠G| ≤ 2 rad`,
 /// `|ln(G(w+h/2)/G(w)) − ½ ln(G(w+h)/G(w))| ≤ 0.05` (ln G is close to linear over the step),
 /// the same for `ln(1 + G)` (so that the VM dip is resolved)
-/// and `h·τ_max ≤ 1 rad` (no delay can alias); the step is halved otherwise and doubled
+/// and `h·τ ≤ 2 rad` with `τ` the largest spread of the delays inside `N` or `D` (no delay
+/// ripple can alias); the step is halved otherwise and doubled
 /// after an easy step. Below `1e-7·w` a step is accepted anyway: that is a pole or zero of
 /// `G` on the axis, where |G| is 0 or ∞ (neither a crossing nor the VM).
 fn adaptive_samples(
@@ -180,19 +188,19 @@ fn adaptive_samples(
         let lm = ln_ratio(zm, z0);
         // ln G and ln(1 + G) (the distance to −1, for the VM) both close to linear.
         let (vb, vm) = (ln_ratio(1.0 + z1, 1.0 + z0), ln_ratio(1.0 + zm, 1.0 + z0));
-        let curvature = (lm - 0.5 * lb).norm().max((vm - 0.5 * vb).norm());
-        let resolved = lb.norm() <= 1.0
-            && lm.norm() <= 0.75
-            && vb.norm() <= 1.0
-            && vm.norm() <= 0.75
-            && curvature <= 0.05;
+        let curvature2 = (lm - 0.5 * lb).norm_sqr().max((vm - 0.5 * vb).norm_sqr());
+        let resolved = small(lb, 1.0)
+            && small(lm, 0.75)
+            && small(vb, 1.0)
+            && small(vm, 0.75)
+            && curvature2 <= 0.0025;
         let tiny = w1 - w <= 1e-7 * w1;
         if resolved || tiny {
             freqs.push(wm);
             samples.push(zm);
             freqs.push(w1);
             samples.push(z1);
-            if resolved && curvature <= 0.0125 {
+            if resolved && curvature2 <= 0.0125 * 0.0125 {
                 h = 2.0 * (w1 - w);
             } else {
                 h = w1 - w;
@@ -206,10 +214,16 @@ fn adaptive_samples(
     Ok((freqs, samples))
 }
 
+/// `|Re l| ≤ m` and `|Im l| ≤ 2m`: a log-magnitude change of at most `m` and a phase change
+/// of at most `2m` rad.
+fn small(l: Complex64, m: f64) -> bool {
+    l.re.abs() <= m && l.im.abs() <= 2.0 * m
+}
+
 /// `ln(a/b)` (principal branch); `±∞`/NaN parts where either is 0 or not finite.
 fn ln_ratio(a: Complex64, b: Complex64) -> Complex64 {
     let r = a / b;
-    Complex64::new(r.norm().ln(), r.arg())
+    Complex64::new(0.5 * r.norm_sqr().ln(), r.arg())
 }
 
 /// Crossings and margins from samples of `G` at increasing frequencies; also returns the
@@ -222,13 +236,13 @@ fn from_samples(ol: &OpenLoop, freqs: &[f64], samples: &[Complex64]) -> (Margins
     };
 
     // --- gain crossings -------------------------------------------------------------
-    let log_mag = |w: f64| g(w).norm().ln();
-    let lm: Vec<f64> = samples.iter().map(|z| z.norm().ln()).collect();
+    let log_mag = |w: f64| 0.5 * g(w).norm_sqr().ln();
+    let lm: Vec<f64> = samples.iter().map(|z| 0.5 * z.norm_sqr().ln()).collect();
     let mut gain_freqs = Vec::new();
     for i in 0..freqs.len() - 1 {
         let (a, b) = (lm[i], lm[i + 1]);
         if a.is_finite() && b.is_finite() && (a >= 0.0) != (b >= 0.0) {
-            gain_freqs.push(bisect(&log_mag, freqs[i], freqs[i + 1], a));
+            gain_freqs.push(bisect(&log_mag, freqs[i], freqs[i + 1], a, Some(b)));
         }
     }
     // A pair of crossings hidden between two samples (narrow peak or notch).
@@ -243,8 +257,8 @@ fn from_samples(ol: &OpenLoop, freqs: &[f64], samples: &[Complex64]) -> (Margins
         let (w_ext, v_ext) = golden_min(|w| -sign * log_mag(w), freqs[i - 1], freqs[i + 1]);
         let ext_value = -sign * v_ext; // ln|G| at the extremum
         if (peak && ext_value > 0.0) || (notch && ext_value < 0.0) {
-            gain_freqs.push(bisect(&log_mag, freqs[i - 1], w_ext, l));
-            gain_freqs.push(bisect(&log_mag, w_ext, freqs[i + 1], ext_value));
+            gain_freqs.push(bisect(&log_mag, freqs[i - 1], w_ext, l, Some(ext_value)));
+            gain_freqs.push(bisect(&log_mag, w_ext, freqs[i + 1], ext_value, Some(r)));
         }
     }
     gain_freqs.sort_by(f64::total_cmp);
@@ -279,7 +293,7 @@ fn from_samples(ol: &OpenLoop, freqs: &[f64], samples: &[Complex64]) -> (Margins
         if za.re >= 0.0 && zb.re >= 0.0 {
             continue;
         }
-        let w = bisect(&im, freqs[i], freqs[i + 1], za.im);
+        let w = bisect(&im, freqs[i], freqs[i + 1], za.im, Some(zb.im));
         let z = g(w);
         let mag = z.norm();
         // A genuine crossing: G finite, on the negative real axis. A flip at a pole has
@@ -380,15 +394,16 @@ pub(super) fn refined_grid(freqs: &[f64], tau_max_s: f64) -> Result<Vec<f64>> {
 }
 
 /// A sign change of `f` on `[lo, hi]` (`f_lo = f(lo)`) by the Illinois variant of regula
-/// falsi (superlinear; bisection steps when an interpolate leaves the bracket), to a relative
-/// bracket width of `FREQ_REL_TOL`, at most 200 evaluations.
-fn bisect(f: &impl Fn(f64) -> f64, lo: f64, hi: f64, f_lo: f64) -> f64 {
+/// falsi (superlinear; bisection steps when an interpolate leaves the bracket), until the
+/// bracket or the last step is below `FREQ_REL_TOL` relative, at most 200 evaluations. `f_hi` is `f(hi)` if known.
+fn bisect(f: &impl Fn(f64) -> f64, lo: f64, hi: f64, f_lo: f64, f_hi: Option<f64>) -> f64 {
     let (mut a, mut fa, mut b) = (lo, f_lo, hi);
-    let mut fb = f(b);
+    let mut fb = f_hi.unwrap_or_else(|| f(b));
     if !(fa.is_finite() && fb.is_finite()) || (fa >= 0.0) == (fb >= 0.0) {
         return plain_bisect(f, lo, hi, f_lo);
     }
     let mut side = 0i8;
+    let mut last = f64::NAN;
     for _ in 0..200 {
         if (b - a).abs() <= FREQ_REL_TOL * a.abs().max(b.abs()) {
             break;
@@ -398,9 +413,10 @@ fn bisect(f: &impl Fn(f64) -> f64, lo: f64, hi: f64, f_lo: f64) -> f64 {
             c = 0.5 * (a + b);
         }
         let fc = f(c);
-        if fc == 0.0 {
+        if fc == 0.0 || (c - last).abs() <= FREQ_REL_TOL * c.abs() {
             return c;
         }
+        last = c;
         if !fc.is_finite() {
             return plain_bisect(f, a, b, fa);
         }
@@ -448,7 +464,7 @@ pub(super) fn golden_min(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> (f
     let mut x2 = lo + r * (hi - lo);
     let (mut f1, mut f2) = (f(x1), f(x2));
     for _ in 0..200 {
-        if hi - lo <= FREQ_REL_TOL * hi {
+        if hi - lo <= MIN_REL_TOL * hi {
             break;
         }
         if f1 < f2 {

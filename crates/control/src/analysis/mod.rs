@@ -17,6 +17,7 @@
 //! so the stability verdict sees every mode of the interconnection (including the ones a
 //! Smith predictor hides from `G`) and does not rely on the margins.
 
+mod jw;
 mod margins;
 mod robust;
 mod stability;
@@ -149,6 +150,7 @@ pub fn rigid_plant_tf(gain: f64, delay_s: f64) -> Result<DelayTf> {
 #[derive(Debug, Clone, PartialEq)]
 pub struct OpenLoop {
     g: DelayTf,
+    jw: jw::JwTf,
 }
 
 impl OpenLoop {
@@ -162,8 +164,10 @@ impl OpenLoop {
                 what: "open loop is identically zero".into(),
             });
         }
+        let g = g.cancel_s_factors();
         Ok(Self {
-            g: g.cancel_s_factors(),
+            jw: jw::JwTf::new(&g),
+            g,
         })
     }
 
@@ -189,10 +193,10 @@ impl OpenLoop {
         &self.g
     }
 
-    /// `G(jω)`, delays exact.
+    /// `G(jω)`, delays exact (real Horner on the even and odd parts of each term).
     #[must_use]
     pub fn freq_response(&self, freq_rad_s: f64) -> Complex64 {
-        self.g.freq_response(freq_rad_s)
+        self.jw.eval(freq_rad_s)
     }
 
     /// The closed-loop characteristic quasi-polynomial `χ = D + N`.
