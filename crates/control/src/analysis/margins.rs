@@ -140,21 +140,26 @@ fn adaptive_samples(
     tau_max_s: f64,
 ) -> Result<(Vec<f64>, Vec<Complex64>)> {
     let (w_lo, w_hi) = (grid.min_rad_s, grid.max_rad_s);
+    let g = ol.transfer();
+    // The net delay of G turns its phase linearly; at most 2 rad per accepted step.
+    let net_delay_s = (g.num.min_delay_s() - g.den.min_delay_s()).abs();
+    let lower_bound = (w_hi - w_lo) * net_delay_s.max(tau_max_s) / ADAPTIVE_DELAY_PHASE_RAD;
+    if !(lower_bound < MAX_ADAPTIVE_EVALUATIONS as f64 / 2.0) {
+        return Err(Error::NotConverged {
+            what: format!(
+                "adaptive margin grid: delays of {:.3e} s over [{w_lo:.3e}, {w_hi:.3e}] rad/s \
+                 need about {:.3e} evaluations",
+                net_delay_s.max(tau_max_s),
+                2.0 * lower_bound
+            ),
+            limit: MAX_ADAPTIVE_EVALUATIONS,
+        });
+    }
     let h_delay = if tau_max_s > 0.0 {
         ADAPTIVE_DELAY_PHASE_RAD / tau_max_s
     } else {
         f64::INFINITY
     };
-    let needed = (w_hi - w_lo) / h_delay;
-    if !(needed < MAX_ADAPTIVE_EVALUATIONS as f64 / 2.0) {
-        return Err(Error::NotConverged {
-            what: format!(
-                "adaptive margin grid: a delay of {tau_max_s:.3e} s over [{w_lo:.3e},                  {w_hi:.3e}] rad/s needs at least {:.3e} evaluations",
-                2.0 * needed
-            ),
-            limit: MAX_ADAPTIVE_EVALUATIONS,
-        });
-    }
     let seeds = grid.frequencies();
     let mut freqs = vec![w_lo];
     let mut samples = vec![ol.freq_response(w_lo)];
@@ -166,7 +171,8 @@ fn adaptive_samples(
         if freqs.len() + 2 > MAX_ADAPTIVE_EVALUATIONS {
             return Err(Error::NotConverged {
                 what: format!(
-                    "adaptive margin grid: stopped at ω = {w:.3e} rad/s of [{w_lo:.3e},                      {w_hi:.3e}]; G(jω) varies too fast to resolve"
+                    "adaptive margin grid: stopped at ω = {w:.3e} rad/s of [{w_lo:.3e}, \
+                 {w_hi:.3e}]; G(jω) varies too fast to resolve"
                 ),
                 limit: MAX_ADAPTIVE_EVALUATIONS,
             });
@@ -371,7 +377,8 @@ pub(super) fn refined_grid(freqs: &[f64], tau_max_s: f64) -> Result<Vec<f64>> {
     if !(count <= MAX_GRID_POINTS as f64) {
         return Err(Error::NotConverged {
             what: format!(
-                "margin grid: a delay of {tau_max_s:.3e} s over [{:.3e}, {:.3e}] rad/s needs                  {count:.3e} points (0.25 rad of delay phase per step)",
+                "margin grid: a delay of {tau_max_s:.3e} s over [{:.3e}, {:.3e}] rad/s needs \
+                 {count:.3e} points (0.25 rad of delay phase per step)",
                 freqs.first().copied().unwrap_or(0.0),
                 freqs.last().copied().unwrap_or(0.0)
             ),

@@ -18,12 +18,16 @@
 //! Smith predictor hides from `G`) and does not rely on the margins.
 
 mod jw;
+mod limits;
 mod margins;
 mod robust;
 mod stability;
 mod vm_check;
 mod vm_map;
 
+pub use limits::{
+    MAX_DELAY_S, MAX_DYNAMICS_FREQ_RAD_S, MAX_FREQ_DELAY_PRODUCT_RAD, check_admissible,
+};
 pub use margins::{
     GainCrossing, MAX_ADAPTIVE_EVALUATIONS, MAX_GRID_POINTS, Margins, PhaseCrossing,
 };
