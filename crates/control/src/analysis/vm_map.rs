@@ -304,6 +304,9 @@ fn fill_rows(
         return;
     };
     let m = pre.w.len();
+    // Structure of arrays, so that the per-point loops vectorise.
+    let dr: Vec<f64> = pre.d.iter().map(|z| z.re).collect();
+    let di: Vec<f64> = pre.d.iter().map(|z| z.im).collect();
     // e^{-jω Td} for the first row, and its per-row multiplier.
     let mut rot: Vec<Complex64> = pre
         .w
@@ -315,38 +318,50 @@ fn fill_rows(
         .iter()
         .map(|&w| Complex64::from_polar(1.0, -w * step_s))
         .collect();
-    let mut b = vec![Complex64::new(0.0, 0.0); m];
+    let (mut br, mut bi) = (vec![0.0; m], vec![0.0; m]);
+    let (mut zr, mut zi) = ([0.0; 2], [0.0; 2]);
     let half_n = pre.degree as f64 / 2.0;
-    for (r, _) in rows.iter().enumerate() {
-        for ((bi, n1), rot) in b.iter_mut().zip(&pre.n1).zip(&rot) {
-            *bi = n1 * rot;
+    for r in 0..rows.len() {
+        for k in 0..m {
+            let b = pre.n1[k] * rot[k];
+            br[k] = b.re;
+            bi[k] = b.im;
         }
         for (k, &gain) in gains.iter().enumerate() {
-            let mut z_prev = pre.d[0] + gain * b[0];
-            let z_first = z_prev;
-            let mut min_d2 = z_prev.norm_sqr() * pre.inv_d2[0];
+            // χ(jω) = D + K·N1·e^{-jωTd} and min |1 + G|² = min |χ|²/|D|²; signed
+            // crossings of the negative real axis: +1 for upper → lower half-plane turning
+            // counter-clockwise (cross product > 0), −1 for the reverse.
+            let (x0, y0) = (dr[0] + gain * br[0], di[0] + gain * bi[0]);
+            let mut min_d2 = (x0 * x0 + y0 * y0) * pre.inv_d2[0];
+            let (mut xp, mut yp) = (x0, y0);
             let mut crossings: i64 = 0;
-            for ((d, bi), inv_d2) in pre.d.iter().zip(&b).zip(&pre.inv_d2).skip(1) {
-                let z = d + gain * bi;
-                let d2 = z.norm_sqr() * inv_d2;
+            for i in 1..m {
+                let (x, y) = (dr[i] + gain * br[i], di[i] + gain * bi[i]);
+                let d2 = (x * x + y * y) * pre.inv_d2[i];
                 if d2 < min_d2 {
                     min_d2 = d2;
                 }
-                let up_prev = z_prev.im >= 0.0;
-                let up = z.im >= 0.0;
-                if up_prev != up {
-                    let cross = z_prev.re * z.im - z_prev.im * z.re;
-                    if up_prev && cross > 0.0 {
+                if (yp >= 0.0) != (y >= 0.0) {
+                    let cross = xp * y - yp * x;
+                    if yp >= 0.0 && cross > 0.0 {
                         crossings += 1;
-                    } else if !up_prev && cross < 0.0 {
+                    } else if yp < 0.0 && cross < 0.0 {
                         crossings -= 1;
                     }
                 }
-                z_prev = z;
+                xp = x;
+                yp = y;
             }
-            let delta =
-                z_prev.arg() - z_first.arg() + 2.0 * PI * crossings as f64 + pre.principal_tail
-                    - (z_prev / pre.p0_end).arg();
+            zr[0] = x0;
+            zi[0] = y0;
+            zr[1] = xp;
+            zi[1] = yp;
+            let z_first = Complex64::new(zr[0], zi[0]);
+            let z_last = Complex64::new(zr[1], zi[1]);
+            let delta = z_last.arg() - z_first.arg()
+                + 2.0 * PI * crossings as f64
+                + pre.principal_tail
+                - (z_last / pre.p0_end).arg();
             let count = (half_n - delta / PI).round().max(0.0) as u32;
             let idx = r * gains.len() + k;
             unstable[idx] = count;
