@@ -16,15 +16,18 @@ fn design_and_margins(c: &mut Criterion) {
     let params = DesignParams::paper();
     let dense = FreqGrid::default();
     let seeds = FreqGrid::adaptive();
-    c.bench_function("design + margins + stability (paper, dense 20k grid)", |b| {
-        b.iter(|| {
-            let d = SmithDesign::new(black_box(&params)).expect("design");
-            let ol = OpenLoop::from_plant(&plant, &d.c1()).expect("loop");
-            let m = ol.margins(&dense).expect("margins");
-            let v = ol.stability().expect("verdict");
-            black_box((m.vector_margin, v.unstable_poles))
-        });
-    });
+    c.bench_function(
+        "design + margins + stability (paper, dense 20k grid)",
+        |b| {
+            b.iter(|| {
+                let d = SmithDesign::new(black_box(&params)).expect("design");
+                let ol = OpenLoop::from_plant(&plant, &d.c1()).expect("loop");
+                let m = ol.margins(&dense).expect("margins");
+                let v = ol.stability().expect("verdict");
+                black_box((m.vector_margin, v.unstable_poles))
+            });
+        },
+    );
     c.bench_function("design + margins + stability (paper, adaptive grid)", |b| {
         b.iter(|| {
             let d = SmithDesign::new(black_box(&params)).expect("design");
@@ -58,7 +61,16 @@ fn vm_map_paper(c: &mut Criterion) {
         let mut spec = spec;
         // As `flexarm analyze vm-map`: the highest frequency doubled until χ's delay-free
         // term dominates there (6e3 rad/s for ε = 0, 4.8e4 rad/s for ε = 1e-4).
-        while vm_map(&plant, &c1, &VmMapSpec { gain_points: 1, delay_points: 1, ..spec }).is_err()
+        while vm_map(
+            &plant,
+            &c1,
+            &VmMapSpec {
+                gain_points: 1,
+                delay_points: 1,
+                ..spec
+            },
+        )
+        .is_err()
         {
             spec.freqs.max_rad_s *= 2.0;
         }
@@ -68,9 +80,7 @@ fn vm_map_paper(c: &mut Criterion) {
         group.bench_function(
             format!("200 x 200 x 2000 + boundary re-check, eps = {eps}"),
             |b| {
-                b.iter(|| {
-                    black_box(vm_map_checked(&plant, &c1, black_box(&spec)).expect("map"))
-                });
+                b.iter(|| black_box(vm_map_checked(&plant, &c1, black_box(&spec)).expect("map")));
             },
         );
     }

@@ -36,7 +36,10 @@ fn compare(ol: &OpenLoop, dense: &Margins, fast: &Margins, what: &str) -> bool {
             (d.phase_margin_deg - f.phase_margin_deg).abs() <= TOL * 180.0,
             "{what}: {d:?} vs {f:?}"
         );
-        assert!(rel_close(d.delay_margin_s, f.delay_margin_s, TOL), "{what}: {d:?} vs {f:?}");
+        assert!(
+            rel_close(d.delay_margin_s, f.delay_margin_s, TOL),
+            "{what}: {d:?} vs {f:?}"
+        );
     }
     if fast.gain_crossings.len() != dense.gain_crossings.len() {
         dense_missed = true;
@@ -51,7 +54,10 @@ fn compare(ol: &OpenLoop, dense: &Margins, fast: &Margins, what: &str) -> bool {
             .iter()
             .find(|f| rel_close(d.freq_rad_s, f.freq_rad_s, TOL))
             .unwrap_or_else(|| panic!("{what}: adaptive missed {d:?}"));
-        assert!(rel_close(d.gain_margin, f.gain_margin, TOL), "{what}: {d:?} vs {f:?}");
+        assert!(
+            rel_close(d.gain_margin, f.gain_margin, TOL),
+            "{what}: {d:?} vs {f:?}"
+        );
     }
     if fast.phase_crossings.len() != dense.phase_crossings.len() {
         dense_missed = true;
@@ -64,7 +70,10 @@ fn compare(ol: &OpenLoop, dense: &Margins, fast: &Margins, what: &str) -> bool {
     if !rel_close(vd, vf, TOL) {
         assert!(vf < vd, "{what}: adaptive VM {vf} above the dense {vd}");
         let at = (1.0 + ol.freq_response(fast.vector_margin_freq_rad_s)).norm();
-        assert!(rel_close(at, vf, 1e-12), "{what}: VM {vf} is not |1 + G| = {at}");
+        assert!(
+            rel_close(at, vf, 1e-12),
+            "{what}: VM {vf} is not |1 + G| = {at}"
+        );
         dense_missed = true;
     }
     dense_missed
@@ -164,15 +173,22 @@ fn a_thousand_random_designs_match_the_dense_grid() {
         let Ok(ol) = OpenLoop::from_plant(&plant, &d.c1()) else {
             continue;
         };
-        let (evals, missed) =
-            assert_same(&ol, &format!("random design {checked}: {params:?} {plant:?}"));
+        let (evals, missed) = assert_same(
+            &ol,
+            &format!("random design {checked}: {params:?} {plant:?}"),
+        );
         total_evals += evals;
         dense_missed += usize::from(missed);
         checked += 1;
     }
     // The adaptive grid resolves more than the dense one, never less; the dense one misses a
     // narrow feature (a VM dip next to −1, a hidden crossing pair) on a few loops only.
-    assert!(dense_missed < 50, "dense grid missed features on {dense_missed} loops");
+    assert!(
+        dense_missed < 50,
+        "dense grid missed features on {dense_missed} loops"
+    );
     assert!(total_evals < 1000 * 20_000, "{total_evals} evaluations");
-    eprintln!("{dense_missed} of 1000 loops had features the dense grid missed; {total_evals} evaluations");
+    eprintln!(
+        "{dense_missed} of 1000 loops had features the dense grid missed; {total_evals} evaluations"
+    );
 }

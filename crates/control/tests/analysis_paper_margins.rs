@@ -25,7 +25,20 @@ fn nominal_loop(gain_hat: f64) -> OpenLoop {
 
 #[test]
 fn nominal_design_margins() {
-    let m = margins(&nominal_loop(20.0));
+    let ol = nominal_loop(20.0);
+    let dense = margins(&ol);
+    let (m, _) = ol
+        .margins_adaptive(&FreqGrid::adaptive())
+        .expect("adaptive margins");
+    // The adaptive grid gives the paper's numbers too, equal to the dense grid's to 1e-6.
+    for (a, b) in [
+        (m.gm().expect("gm"), dense.gm().expect("gm")),
+        (m.pm_deg().expect("pm"), dense.pm_deg().expect("pm")),
+        (m.dm_s().expect("dm"), dense.dm_s().expect("dm")),
+        (m.vector_margin, dense.vector_margin),
+    ] {
+        close(a, b, 1e-6 * b.abs(), "adaptive vs dense");
+    }
     let gm = m.gain_margin.expect("phase crossing");
     close(gm.gain_margin, 2.996, 0.01 * 2.996, "GM");
     close(gm.freq_rad_s, 9.53, 0.01, "GM frequency");

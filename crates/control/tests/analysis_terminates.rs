@@ -42,8 +42,13 @@ fn assert_typed(results: &[Result<usize, Error>]) -> usize {
             Ok(_) => {}
             Err(Error::NotConverged { limit, .. }) => {
                 assert!(
-                    [MAX_ADAPTIVE_EVALUATIONS, MAX_GRID_POINTS, MAX_VERDICT_EVALUATIONS, 400]
-                        .contains(limit),
+                    [
+                        MAX_ADAPTIVE_EVALUATIONS,
+                        MAX_GRID_POINTS,
+                        MAX_VERDICT_EVALUATIONS,
+                        400
+                    ]
+                    .contains(limit),
                     "{r:?}"
                 );
                 capped += 1;
@@ -82,7 +87,9 @@ fn controller_dynamics_at_1e9_rad_s_terminate() {
     p.r0_hat = Some(flexarm_control::R0Hat::from_model(&plant));
     let r = analyse(&p, &plant);
     assert_typed(&r);
-    let msg = check_admissible(&p, &plant).expect_err("outside").to_string();
+    let msg = check_admissible(&p, &plant)
+        .expect_err("outside")
+        .to_string();
     assert!(msg.contains("`a`"), "{msg}");
 }
 

@@ -2,7 +2,8 @@
 //! its VM with the full margin computation, and the nominal point has the nominal VM.
 
 use flexarm_control::PlantModel;
-use flexarm_control::analysis::{FreqGrid, OpenLoop, VmMapSpec, vm_map};
+use flexarm_control::analysis::{FreqGrid, OpenLoop, VmMapSpec, vm_map, vm_map_checked};
+use flexarm_control::design::DesignParams;
 use flexarm_control::design::SmithDesign;
 
 fn plant(k: f64, td: f64) -> PlantModel {
@@ -115,4 +116,45 @@ fn invalid_specs_are_errors() {
     };
     // The grid ends before the delay-free term dominates: the tail would not be exact.
     assert!(vm_map(&PlantModel::paper(), &d.c1(), &short).is_err());
+}
+
+#[test]
+fn checked_map_boundary_cells_agree_with_the_full_verdict() {
+    // ε = 1e-4 as `flexarm analyze vm-map` by default: the grid must reach 4.8e4 rad/s.
+    let mut p = DesignParams::paper();
+    p.epsilon_s = 1e-4;
+    let c1 = SmithDesign::new(&p).expect("design").c1();
+    let mut spec = VmMapSpec {
+        gain_points: 40,
+        delay_points: 30,
+        ..VmMapSpec::paper()
+    };
+    spec.freqs.max_rad_s = 4.8e4;
+    let checked = vm_map_checked(&PlantModel::paper(), &c1, &spec).expect("map");
+    assert_eq!(
+        checked.map,
+        vm_map(&PlantModel::paper(), &c1, &spec).expect("map")
+    );
+    assert!(checked.boundary.len() > 20, "{}", checked.boundary.len());
+    assert!(
+        checked.disagreements().is_empty(),
+        "{:?}",
+        checked.disagreements()
+    );
+    for b in &checked.boundary {
+        assert_eq!(
+            (
+                checked.map.gains()[b.i_gain],
+                checked.map.delays_s()[b.j_delay]
+            ),
+            (b.gain, b.delay_s)
+        );
+        // The cached verdict is the verdict of the assembled loop.
+        let full = OpenLoop::from_plant(&plant(b.gain, b.delay_s), &c1)
+            .expect("loop")
+            .stability()
+            .ok()
+            .map(|v| v.unstable_poles as u32);
+        assert_eq!(b.verdict_unstable_poles, full, "{b:?}");
+    }
 }

@@ -104,7 +104,10 @@ mod tests {
         for w in [0.0, 1e-3, 0.7, 3.0, 41.0, 1234.5] {
             let want = q.freq_response(w);
             let got = fast.eval(w);
-            assert!((got - want).norm() <= 1e-13 * want.norm().max(1.0), "ω = {w}");
+            assert!(
+                (got - want).norm() <= 1e-13 * want.norm().max(1.0),
+                "ω = {w}"
+            );
         }
     }
 }

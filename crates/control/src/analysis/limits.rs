@@ -50,7 +50,12 @@ pub fn check_admissible(params: &DesignParams, plant: &PlantModel) -> Result<()>
     too_large("a", params.a, cap, "pole of the target loop at -a rad/s")?;
     // Roots of s² + e s + f: magnitudes at most e (real pair) or √f (complex pair).
     too_large("e", params.e, cap, "roots of s² + e s + f reach e rad/s")?;
-    too_large("f", params.f, cap * cap, "roots of s² + e s + f reach √f rad/s")?;
+    too_large(
+        "f",
+        params.f,
+        cap * cap,
+        "roots of s² + e s + f reach √f rad/s",
+    )?;
     too_large(
         "disturbance_freq_rad_s",
         params.disturbance_freq_rad_s,
@@ -74,12 +79,27 @@ pub fn check_admissible(params: &DesignParams, plant: &PlantModel) -> Result<()>
         fastest = fastest.max(1.0 / params.epsilon_s);
     }
     if let Some(r0) = &params.r0_hat {
-        too_large("r0_hat.max_freq_rad_s", r0.max_freq_rad_s(), cap, "modes of R̂0")?;
+        too_large(
+            "r0_hat.max_freq_rad_s",
+            r0.max_freq_rad_s(),
+            cap,
+            "modes of R̂0",
+        )?;
         fastest = fastest.max(r0.max_freq_rad_s());
     }
-    too_large("plant.max_freq_rad_s", plant.max_freq_rad_s(), cap, "modes of the plant")?;
+    too_large(
+        "plant.max_freq_rad_s",
+        plant.max_freq_rad_s(),
+        cap,
+        "modes of the plant",
+    )?;
     fastest = fastest.max(plant.max_freq_rad_s());
-    too_large("delay_hat_s", params.delay_hat_s, MAX_DELAY_S, "controller delay model")?;
+    too_large(
+        "delay_hat_s",
+        params.delay_hat_s,
+        MAX_DELAY_S,
+        "controller delay model",
+    )?;
     too_large("plant.delay_s", plant.delay_s, MAX_DELAY_S, "plant delay")?;
     let delay = params.delay_hat_s.max(plant.delay_s);
     too_large(
@@ -101,7 +121,10 @@ mod tests {
         p.e = 1e9;
         let err = check_admissible(&p, &PlantModel::paper()).expect_err("e too large");
         let msg = err.to_string();
-        assert!(msg.contains("`e`") && msg.contains("1000000000") && msg.contains("1e6"), "{msg}");
+        assert!(
+            msg.contains("`e`") && msg.contains("1000000000") && msg.contains("1e6"),
+            "{msg}"
+        );
         let mut p = DesignParams::paper();
         p.delay_hat_s = 4.29e9;
         let msg = check_admissible(&p, &PlantModel::paper())

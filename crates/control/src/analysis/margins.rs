@@ -1,14 +1,24 @@
 //! Crossings and margins of an open loop, like MATLAB's `allmargin`, with exact delays.
 //!
 //! ```text
-//! log grid (+ linear refinement so that no step rotates a delay by more than 0.25 rad)
-//!   → G(jω) samples
+//! samples of G(jω), either
+//!   dense:    log grid (+ linear refinement so that no step rotates a delay by > 0.25 rad)
+//!   adaptive: log seeds (10/decade), each step halved until ln G and ln(1 + G) are close
+//!             to linear over it (midpoint test), change by ≤ 1 in log-magnitude and ≤ 2 rad
+//!             in phase, and the delay spread inside N or D turns by ≤ 2 rad; doubled after
+//!             an easy step; a step below 1e-7·ω is accepted (a pole/zero of G on the axis)
 //!   → gain crossings:  sign changes of ln|G|, plus local extrema of ln|G| refined by golden
-//!                      section (catches a pair of crossings between two samples), bisection
-//!   → phase crossings: sign changes of Im G with Re G < 0, bisection; a flip at an
+//!                      section (catches a pair of crossings between two samples), Illinois
+//!   → phase crossings: sign changes of Im G with Re G < 0, Illinois; a flip at an
 //!                      imaginary-axis pole (|G| → ∞, Im G does not tend to 0) is skipped
 //!   → VM: min |1 + G| over the samples, every near-minimal local minimum refined
 //! ```
+//! The adaptive samples are no proof that nothing is missed; the test
+//! `analysis_adaptive_margins` checks that they find every crossing of the dense grid with
+//! the same values (1e-6 relative) on the shipped scenes' loops and 1,000 random designs
+//! (where the two differ, the adaptive grid found a feature narrower than the dense grid,
+//! checked to be genuine: 2 of the 1,000). Both are capped ([`MAX_GRID_POINTS`],
+//! [`MAX_ADAPTIVE_EVALUATIONS`]; the size is estimated before anything is allocated).
 //! Definitions (`paper-reference.md`, "Margins: definitions"): PM at a crossing is
 //! `180° + ∠G` wrapped to `(−180°, 180°]`, the summary PM is the one smallest in magnitude;
 //! GM at a phase crossing is `1/|G|`, the summary GM is the one with the smallest `|ln GM|`;
@@ -144,7 +154,7 @@ fn adaptive_samples(
     // The net delay of G turns its phase linearly; at most 2 rad per accepted step.
     let net_delay_s = (g.num.min_delay_s() - g.den.min_delay_s()).abs();
     let lower_bound = (w_hi - w_lo) * net_delay_s.max(tau_max_s) / ADAPTIVE_DELAY_PHASE_RAD;
-    if !(lower_bound < MAX_ADAPTIVE_EVALUATIONS as f64 / 2.0) {
+    if lower_bound.is_nan() || lower_bound >= MAX_ADAPTIVE_EVALUATIONS as f64 / 2.0 {
         return Err(Error::NotConverged {
             what: format!(
                 "adaptive margin grid: delays of {:.3e} s over [{w_lo:.3e}, {w_hi:.3e}] rad/s \
@@ -374,7 +384,7 @@ pub(super) fn refined_grid(freqs: &[f64], tau_max_s: f64) -> Result<Vec<f64>> {
     for pair in freqs.windows(2) {
         count += ((pair[1] - pair[0]) / h_max).ceil().max(1.0);
     }
-    if !(count <= MAX_GRID_POINTS as f64) {
+    if count.is_nan() || count > MAX_GRID_POINTS as f64 {
         return Err(Error::NotConverged {
             what: format!(
                 "margin grid: a delay of {tau_max_s:.3e} s over [{:.3e}, {:.3e}] rad/s needs \

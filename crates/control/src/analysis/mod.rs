@@ -6,11 +6,41 @@
 //!        │
 //!        ▼
 //! OpenLoop  G = P·C = N/D   (common s^k cancelled; nothing else)
-//!   ├─ margins(grid)       every |G| = 1 and ∠G = −180° crossing, refined; GM, PM, DM, VM
+//!   ├─ margins_adaptive(FreqGrid::adaptive())  every |G| = 1 and ∠G = −180° crossing,
+//!   │                      refined; GM, PM, DM, VM (adaptive grid; fast)
+//!   ├─ margins(grid)       the same on a dense grid (the reference)
 //!   ├─ stability()         RHP zeros of χ = D + N by the argument principle (retarded χ only)
 //!   └─ robust_stability    test (23): |Δm(jω)| < 1/|T0(jω)|, T0 = G/(1 + G)
 //! vm_map(plant R0, C, K × Td grid)   Fig. 7: VM, with VM = 0 where the loop is unstable
+//! vm_map_checked                      … and every boundary cell re-checked by the verdict
+//! check_admissible(design, plant)     the parameter ranges the analysis resolves
 //! ```
+//! Every loop is capped (evaluations, grid points, iterations) and reports
+//! [`Error::NotConverged`] at its cap, never a hang or an unbounded allocation.
+//!
+//! # Performance
+//!
+//! Criterion (`cargo bench -p flexarm-control --bench analysis`), old = the code before the
+//! adaptive grid (commit 06943f6), new = this code, run back to back on the same machine,
+//! which was heavily loaded (load average ≈ 10 on 2 cores, so absolute times are ≈ 3×
+//! those of an idle machine; compare within a row):
+//!
+//! | paper loop, per call                           | old      | new      |
+//! |------------------------------------------------|----------|----------|
+//! | design + all-crossing margins + verdict        | 8.16 ms  | 0.676 ms (12×; dense grid with the new verdict: 5.07 ms) |
+//! | stability verdict alone (ε = 0 / ε = 1e-4)     | —        | 58 µs / 103 µs |
+//! | VM map 200 × 200 × 2000 (kernel, ε = 0)        | 374 ms   | 339 ms   |
+//! | VM map + boundary re-check (ε = 0 / ε = 1e-4)  | —        | 477 ms / 534 ms |
+//!
+//! The adaptive margins evaluate `G(jω)` ≈ 2 200 times for the paper loop (1 200 samples,
+//! ≈ 1 000 in the refinement of its 96 phase crossings) instead of ≈ 25 000. For the record,
+//! the figures quoted by the issue on an idle machine: old 2.80 ms per design + margins +
+//! verdict, python-control `stability_margins` with Padé(3) 1.92 ms, the numpy 20k-grid
+//! oracle 2.04 ms (12× faster puts the new code near 0.23 ms); VM map kernel 71 ms against
+//! a floor of ≈ 10 ms, a numpy script on the same grid 0.38–0.41 s. The boundary re-check
+//! used to take ≈ 5 ms per cell with the full verdict (1.08 s for 339 cells at ε = 1e-4);
+//! [`vm_map_checked`] shares the roots of `χ`'s terms across cells and the verdict skips
+//! every interval where the delay-free term provably dominates.
 //!
 //! Every frequency response is evaluated with `e^{-jωT}` exactly (no Padé). The closed loop's
 //! characteristic quasi-polynomial `χ = D + N` is formed from the blocks without cancellation,

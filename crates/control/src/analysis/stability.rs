@@ -140,7 +140,10 @@ impl Retarded {
     pub(super) fn dominance_freq(&self, extra: &[&Poly], extra_gain: f64) -> Result<f64> {
         let mut bounds: Vec<(f64, Vec<f64>)> = Vec::new();
         for (t, roots) in self.rest.iter().zip(&self.rest_roots) {
-            bounds.push((t.poly.leading().abs(), roots.iter().map(|r| r.norm()).collect()));
+            bounds.push((
+                t.poly.leading().abs(),
+                roots.iter().map(|r| r.norm()).collect(),
+            ));
         }
         for p in extra {
             bounds.push((p.leading().abs() * extra_gain, root_magnitudes(p)?));
@@ -236,7 +239,7 @@ impl Retarded {
                 u *= sup(r);
             }
             upper += u;
-            if !(upper < 0.9 * lower0) {
+            if upper.is_nan() || upper >= 0.9 * lower0 {
                 return false;
             }
         }

@@ -240,7 +240,13 @@ mod tests {
         };
         let a = OpenLoop::from_plant(&unit, &c1).expect("loop");
         let family = Family::new(a.transfer()).expect("family");
-        for (k, td) in [(20.0, 0.2), (20.0, 0.0), (35.0, 0.31), (55.0, 0.5), (5.0, 0.05)] {
+        for (k, td) in [
+            (20.0, 0.2),
+            (20.0, 0.0),
+            (35.0, 0.31),
+            (55.0, 0.5),
+            (5.0, 0.05),
+        ] {
             let plant = PlantModel {
                 gain: k,
                 delay_s: td,
@@ -250,7 +256,11 @@ mod tests {
                 .expect("loop")
                 .stability()
                 .map(|v| v.unstable_poles);
-            assert_eq!(family.stability(k, td).ok(), full.ok(), "K = {k}, Td = {td}");
+            assert_eq!(
+                family.stability(k, td).ok(),
+                full.ok(),
+                "K = {k}, Td = {td}"
+            );
         }
     }
 }

@@ -358,10 +358,9 @@ fn fill_rows(
             zi[1] = yp;
             let z_first = Complex64::new(zr[0], zi[0]);
             let z_last = Complex64::new(zr[1], zi[1]);
-            let delta = z_last.arg() - z_first.arg()
-                + 2.0 * PI * crossings as f64
-                + pre.principal_tail
-                - (z_last / pre.p0_end).arg();
+            let delta =
+                z_last.arg() - z_first.arg() + 2.0 * PI * crossings as f64 + pre.principal_tail
+                    - (z_last / pre.p0_end).arg();
             let count = (half_n - delta / PI).round().max(0.0) as u32;
             let idx = r * gains.len() + k;
             unstable[idx] = count;
