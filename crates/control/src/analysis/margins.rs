@@ -107,7 +107,7 @@ const FREQ_REL_TOL: f64 = 1e-13;
 /// exact to rounding (it is quadratic in the frequency error).
 const MIN_REL_TOL: f64 = 1e-10;
 
-/// Largest number of evaluations of `G(jω)` by the adaptive sampler of [`margins_adaptive`].
+/// Largest number of evaluations of `G(jω)` by [`super::OpenLoop::margins_adaptive`].
 pub const MAX_ADAPTIVE_EVALUATIONS: usize = 1_000_000;
 
 /// Largest delay phase (rad) one accepted adaptive step may add (its midpoint halves it).
