@@ -12,6 +12,9 @@ use num_complex::Complex64;
 
 use crate::error::{Error, Result};
 
+/// Iteration cap of the Schur decomposition behind [`Poly::roots`] (per scaling tried).
+pub const SCHUR_MAX_ITERATIONS: usize = 100_000;
+
 /// A real polynomial, coefficients in ascending powers of `s`.
 ///
 /// The representation is kept trimmed: the leading coefficient is non-zero unless the
@@ -188,7 +191,9 @@ impl Poly {
     /// Roots are returned sorted by real part, then imaginary part.
     ///
     /// # Errors
-    /// [`Error::Singular`] for the zero polynomial (every point is a root).
+    /// [`Error::Singular`] for the zero polynomial (every point is a root);
+    /// [`Error::NotConverged`] when the Schur iteration does not converge within
+    /// [`SCHUR_MAX_ITERATIONS`] or gives non-finite eigenvalues.
     pub fn roots(&self) -> Result<Vec<Complex64>> {
         if self.is_zero() {
             return Err(Error::Singular {
@@ -222,7 +227,7 @@ impl Poly {
                     // q_i = c_i σ^i / (lead σ^m)
                     companion[(i, m - 1)] = -c / lead * sigma.powi(i as i32 - m as i32);
                 }
-                let eig = Schur::try_new(companion, f64::EPSILON, 100_000)
+                let eig = Schur::try_new(companion, f64::EPSILON, SCHUR_MAX_ITERATIONS)
                     .map(|schur| schur.complex_eigenvalues());
                 if let Some(eig) =
                     eig.filter(|e| e.iter().all(|z| z.re.is_finite() && z.im.is_finite()))
@@ -231,10 +236,11 @@ impl Poly {
                     break;
                 }
             }
-            let found = found.ok_or_else(|| Error::Numerical {
+            let found = found.ok_or_else(|| Error::NotConverged {
                 what: format!(
-                    "roots of a degree-{m} polynomial (Schur iteration did not converge)"
+                    "roots of a degree-{m} polynomial (Schur iteration of the companion matrix)"
                 ),
+                limit: SCHUR_MAX_ITERATIONS,
             })?;
             roots.extend(found);
         }

@@ -8,6 +8,7 @@ use flexarm_control::analysis::{
     check_admissible,
 };
 use flexarm_control::design::{DesignParams, SmithDesign};
+use flexarm_control::poly::SCHUR_MAX_ITERATIONS;
 use flexarm_control::{Error, FlexMode, PlantModel};
 
 /// Runs the whole analysis of `flexarm design` on a loop: every call must return; a result
@@ -46,7 +47,8 @@ fn assert_typed(results: &[Result<usize, Error>]) -> usize {
                         MAX_ADAPTIVE_EVALUATIONS,
                         MAX_GRID_POINTS,
                         MAX_VERDICT_EVALUATIONS,
-                        400
+                        SCHUR_MAX_ITERATIONS,
+                        400,
                     ]
                     .contains(limit),
                     "{r:?}"
