@@ -1,14 +1,24 @@
 //! Crossings and margins of an open loop, like MATLAB's `allmargin`, with exact delays.
 //!
 //! ```text
-//! log grid (+ linear refinement so that no step rotates a delay by more than 0.25 rad)
-//!   → G(jω) samples
+//! samples of G(jω), either
+//!   dense:    log grid (+ linear refinement so that no step rotates a delay by > 0.25 rad)
+//!   adaptive: log seeds (10/decade), each step halved until ln G and ln(1 + G) are close
+//!             to linear over it (midpoint test), change by ≤ 1 in log-magnitude and ≤ 2 rad
+//!             in phase, and the delay spread inside N or D turns by ≤ 2 rad; doubled after
+//!             an easy step; a step below 1e-7·ω is accepted (a pole/zero of G on the axis)
 //!   → gain crossings:  sign changes of ln|G|, plus local extrema of ln|G| refined by golden
-//!                      section (catches a pair of crossings between two samples), bisection
-//!   → phase crossings: sign changes of Im G with Re G < 0, bisection; a flip at an
+//!                      section (catches a pair of crossings between two samples), Illinois
+//!   → phase crossings: sign changes of Im G with Re G < 0, Illinois; a flip at an
 //!                      imaginary-axis pole (|G| → ∞, Im G does not tend to 0) is skipped
 //!   → VM: min |1 + G| over the samples, every near-minimal local minimum refined
 //! ```
+//! The adaptive samples are no proof that nothing is missed; the test
+//! `analysis_adaptive_margins` checks that they find every crossing of the dense grid with
+//! the same values (1e-6 relative) on the shipped scenes' loops and 1,000 random designs
+//! (where the two differ, the adaptive grid found a feature narrower than the dense grid,
+//! checked to be genuine: 2 of the 1,000). Both are capped ([`MAX_GRID_POINTS`],
+//! [`MAX_ADAPTIVE_EVALUATIONS`]; the size is estimated before anything is allocated).
 //! Definitions (`paper-reference.md`, "Margins: definitions"): PM at a crossing is
 //! `180° + ∠G` wrapped to `(−180°, 180°]`, the summary PM is the one smallest in magnitude;
 //! GM at a phase crossing is `1/|G|`, the summary GM is the one with the smallest `|ln GM|`;
@@ -20,7 +30,7 @@ use std::f64::consts::PI;
 use num_complex::Complex64;
 
 use super::{FreqGrid, OpenLoop};
-use crate::error::Result;
+use crate::error::{Error, Result};
 
 /// A gain crossing `|G(jω)| = 1`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -119,24 +129,168 @@ pub struct MarginSummary {
     pub vector: f64,
 }
 
-/// Relative frequency tolerance of the refinements.
+/// Largest number of frequencies of a margin or robust-stability grid after refinement.
+pub const MAX_GRID_POINTS: usize = 2_000_000;
+
+/// Relative frequency tolerance of the crossing refinements.
 const FREQ_REL_TOL: f64 = 1e-13;
 
+/// Relative bracket width at which a golden-section search stops: the minimum value is then
+/// exact to rounding (it is quadratic in the frequency error).
+const MIN_REL_TOL: f64 = 1e-10;
+
+/// Largest number of evaluations of `G(jω)` by [`super::OpenLoop::margins_adaptive`].
+pub const MAX_ADAPTIVE_EVALUATIONS: usize = 1_000_000;
+
+/// Largest delay phase (rad) one accepted adaptive step may add (its midpoint halves it).
+const ADAPTIVE_DELAY_PHASE_RAD: f64 = 2.0;
+
+/// Dense-grid margins: `G` on the refined log grid of `grid`, then [`from_samples`].
 pub(super) fn margins(ol: &OpenLoop, grid: &FreqGrid) -> Result<Margins> {
     grid.validate()?;
-    let g = |w: f64| ol.freq_response(w);
     let tau_max = ol.transfer().num.max_delay_s() + ol.transfer().den.max_delay_s();
-    let freqs = refined_grid(&grid.frequencies(), tau_max);
-    let samples: Vec<Complex64> = freqs.iter().map(|&w| g(w)).collect();
+    let freqs = refined_grid(&grid.frequencies(), tau_max)?;
+    let samples: Vec<Complex64> = freqs.iter().map(|&w| ol.freq_response(w)).collect();
+    Ok(from_samples(ol, &freqs, &samples).0)
+}
+
+/// Adaptive margins: the `grid.points` log-spaced seeds, each interval subdivided until
+/// `ln G` is resolved (see [`adaptive_samples`]), then [`from_samples`]; returns the
+/// margins and the number of evaluations of `G(jω)`.
+pub(super) fn margins_adaptive(ol: &OpenLoop, grid: &FreqGrid) -> Result<(Margins, usize)> {
+    grid.validate()?;
+    // Only the spread of the delays inside N or D can alias (a common delay is a linear
+    // phase, bounded per step by the |ln(G(w+h)/G(w))| test).
+    let spread = |q: &crate::quasi::QuasiPoly| q.max_delay_s() - q.min_delay_s();
+    let tau = spread(&ol.transfer().num).max(spread(&ol.transfer().den));
+    let (freqs, samples) = adaptive_samples(ol, grid, tau)?;
+    let (m, refine_evals) = from_samples(ol, &freqs, &samples);
+    Ok((m, freqs.len() + refine_evals))
+}
+
+/// Samples of `G` on `[grid.min, grid.max]`: from each sample, a step `h` is accepted when
+/// `G` at `w + h/2` and `w + h` satisfies `|ln|G(w+h)/G(w)|| ≤ 1`, `|Δ∠G| ≤ 2 rad`,
+/// `|ln(G(w+h/2)/G(w)) − ½ ln(G(w+h)/G(w))| ≤ 0.05` (ln G is close to linear over the step),
+/// the same for `ln(1 + G)` (so that the VM dip is resolved)
+/// and `h·τ ≤ 2 rad` with `τ` the largest spread of the delays inside `N` or `D` (no delay
+/// ripple can alias); the step is halved otherwise and doubled
+/// after an easy step. Below `1e-7·w` a step is accepted anyway: that is a pole or zero of
+/// `G` on the axis, where |G| is 0 or ∞ (neither a crossing nor the VM).
+fn adaptive_samples(
+    ol: &OpenLoop,
+    grid: &FreqGrid,
+    tau_max_s: f64,
+) -> Result<(Vec<f64>, Vec<Complex64>)> {
+    let (w_lo, w_hi) = (grid.min_rad_s, grid.max_rad_s);
+    let g = ol.transfer();
+    // The net delay of G turns its phase linearly; at most 2 rad per accepted step.
+    let net_delay_s = (g.num.min_delay_s() - g.den.min_delay_s()).abs();
+    let lower_bound = (w_hi - w_lo) * net_delay_s.max(tau_max_s) / ADAPTIVE_DELAY_PHASE_RAD;
+    if lower_bound.is_nan() || lower_bound >= MAX_ADAPTIVE_EVALUATIONS as f64 / 2.0 {
+        return Err(Error::NotConverged {
+            what: format!(
+                "adaptive margin grid: delays of {:.3e} s over [{w_lo:.3e}, {w_hi:.3e}] rad/s \
+                 need about {:.3e} evaluations",
+                net_delay_s.max(tau_max_s),
+                2.0 * lower_bound
+            ),
+            limit: MAX_ADAPTIVE_EVALUATIONS,
+        });
+    }
+    let h_delay = if tau_max_s > 0.0 {
+        ADAPTIVE_DELAY_PHASE_RAD / tau_max_s
+    } else {
+        f64::INFINITY
+    };
+    let seeds = grid.frequencies();
+    let mut freqs = vec![w_lo];
+    let mut samples = vec![ol.freq_response(w_lo)];
+    let mut w = w_lo;
+    let mut z0 = samples[0];
+    let mut h = (seeds[1] - seeds[0]).min(h_delay) / 4.0;
+    let mut seed = 1;
+    while w < w_hi {
+        if freqs.len() + 2 > MAX_ADAPTIVE_EVALUATIONS {
+            return Err(Error::NotConverged {
+                what: format!(
+                    "adaptive margin grid: stopped at ω = {w:.3e} rad/s of [{w_lo:.3e}, \
+                 {w_hi:.3e}]; G(jω) varies too fast to resolve"
+                ),
+                limit: MAX_ADAPTIVE_EVALUATIONS,
+            });
+        }
+        while seed < seeds.len() && seeds[seed] <= w {
+            seed += 1;
+        }
+        let next_seed = seeds.get(seed).copied().unwrap_or(w_hi);
+        let span = (next_seed - seeds[seed - 1]).max(f64::MIN_POSITIVE);
+        let step = h.min(h_delay).min(span);
+        let w1 = if w + step >= next_seed * (1.0 - 1e-12) {
+            next_seed
+        } else {
+            w + step
+        };
+        let wm = 0.5 * (w + w1);
+        let (zm, z1) = (ol.freq_response(wm), ol.freq_response(w1));
+        let lb = ln_ratio(z1, z0);
+        let lm = ln_ratio(zm, z0);
+        // ln G and ln(1 + G) (the distance to −1, for the VM) both close to linear.
+        let (vb, vm) = (ln_ratio(1.0 + z1, 1.0 + z0), ln_ratio(1.0 + zm, 1.0 + z0));
+        let curvature2 = (lm - 0.5 * lb).norm_sqr().max((vm - 0.5 * vb).norm_sqr());
+        let resolved = small(lb, 1.0)
+            && small(lm, 0.75)
+            && small(vb, 1.0)
+            && small(vm, 0.75)
+            && curvature2 <= 0.0025;
+        let tiny = w1 - w <= 1e-7 * w1;
+        if resolved || tiny {
+            freqs.push(wm);
+            samples.push(zm);
+            freqs.push(w1);
+            samples.push(z1);
+            if resolved && curvature2 <= 0.0125 * 0.0125 {
+                h = 2.0 * (w1 - w);
+            } else {
+                h = w1 - w;
+            }
+            w = w1;
+            z0 = z1;
+        } else {
+            h = 0.5 * (w1 - w);
+        }
+    }
+    Ok((freqs, samples))
+}
+
+/// `|Re l| ≤ m` and `|Im l| ≤ 2m`: a log-magnitude change of at most `m` and a phase change
+/// of at most `2m` rad.
+fn small(l: Complex64, m: f64) -> bool {
+    l.re.abs() <= m && l.im.abs() <= 2.0 * m
+}
+
+/// `ln(a/b)` (principal branch); `±∞`/NaN parts where either is 0 or not finite.
+fn ln_ratio(a: Complex64, b: Complex64) -> Complex64 {
+    let r = a / b;
+    Complex64::new(0.5 * r.norm_sqr().ln(), r.arg())
+}
+
+/// Crossings and margins from samples of `G` at increasing frequencies; also returns the
+/// evaluations of `G` spent refining.
+fn from_samples(ol: &OpenLoop, freqs: &[f64], samples: &[Complex64]) -> (Margins, usize) {
+    let evals = std::cell::Cell::new(0usize);
+    let g = |w: f64| {
+        evals.set(evals.get() + 1);
+        ol.freq_response(w)
+    };
 
     // --- gain crossings -------------------------------------------------------------
-    let log_mag = |w: f64| g(w).norm().ln();
-    let lm: Vec<f64> = samples.iter().map(|z| z.norm().ln()).collect();
+    let log_mag = |w: f64| 0.5 * g(w).norm_sqr().ln();
+    let lm: Vec<f64> = samples.iter().map(|z| 0.5 * z.norm_sqr().ln()).collect();
     let mut gain_freqs = Vec::new();
     for i in 0..freqs.len() - 1 {
         let (a, b) = (lm[i], lm[i + 1]);
         if a.is_finite() && b.is_finite() && (a >= 0.0) != (b >= 0.0) {
-            gain_freqs.push(bisect(&log_mag, freqs[i], freqs[i + 1], a));
+            gain_freqs.push(bisect(&log_mag, freqs[i], freqs[i + 1], a, Some(b)));
         }
     }
     // A pair of crossings hidden between two samples (narrow peak or notch).
@@ -151,8 +305,8 @@ pub(super) fn margins(ol: &OpenLoop, grid: &FreqGrid) -> Result<Margins> {
         let (w_ext, v_ext) = golden_min(|w| -sign * log_mag(w), freqs[i - 1], freqs[i + 1]);
         let ext_value = -sign * v_ext; // ln|G| at the extremum
         if (peak && ext_value > 0.0) || (notch && ext_value < 0.0) {
-            gain_freqs.push(bisect(&log_mag, freqs[i - 1], w_ext, l));
-            gain_freqs.push(bisect(&log_mag, w_ext, freqs[i + 1], ext_value));
+            gain_freqs.push(bisect(&log_mag, freqs[i - 1], w_ext, l, Some(ext_value)));
+            gain_freqs.push(bisect(&log_mag, w_ext, freqs[i + 1], ext_value, Some(r)));
         }
     }
     gain_freqs.sort_by(f64::total_cmp);
@@ -187,7 +341,7 @@ pub(super) fn margins(ol: &OpenLoop, grid: &FreqGrid) -> Result<Margins> {
         if za.re >= 0.0 && zb.re >= 0.0 {
             continue;
         }
-        let w = bisect(&im, freqs[i], freqs[i + 1], za.im);
+        let w = bisect(&im, freqs[i], freqs[i + 1], za.im, Some(zb.im));
         let z = g(w);
         let mag = z.norm();
         // A genuine crossing: G finite, on the negative real axis. A flip at a pole has
@@ -235,7 +389,7 @@ pub(super) fn margins(ol: &OpenLoop, grid: &FreqGrid) -> Result<Margins> {
         .iter()
         .copied()
         .min_by(|a, b| a.delay_margin_s.total_cmp(&b.delay_margin_s));
-    Ok(Margins {
+    let m = Margins {
         gain_crossings,
         phase_crossings,
         gain_margin,
@@ -243,17 +397,37 @@ pub(super) fn margins(ol: &OpenLoop, grid: &FreqGrid) -> Result<Margins> {
         delay_margin,
         vector_margin: vm,
         vector_margin_freq_rad_s: vm_w,
-    })
+    };
+    (m, evals.get())
 }
 
 /// The grid with every interval split so that no step exceeds `0.25/τ_max` (a delay `τ_max`
 /// then rotates by at most 0.25 rad between samples).
-pub(super) fn refined_grid(freqs: &[f64], tau_max_s: f64) -> Vec<f64> {
+///
+/// # Errors
+/// [`Error::NotConverged`] when the refined grid would have more than [`MAX_GRID_POINTS`]
+/// points (checked before anything is allocated).
+pub(super) fn refined_grid(freqs: &[f64], tau_max_s: f64) -> Result<Vec<f64>> {
     if tau_max_s <= 0.0 {
-        return freqs.to_vec();
+        return Ok(freqs.to_vec());
     }
     let h_max = 0.25 / tau_max_s;
-    let mut out = Vec::with_capacity(freqs.len());
+    let mut count = 1.0f64;
+    for pair in freqs.windows(2) {
+        count += ((pair[1] - pair[0]) / h_max).ceil().max(1.0);
+    }
+    if count.is_nan() || count > MAX_GRID_POINTS as f64 {
+        return Err(Error::NotConverged {
+            what: format!(
+                "margin grid: a delay of {tau_max_s:.3e} s over [{:.3e}, {:.3e}] rad/s needs \
+                 {count:.3e} points (0.25 rad of delay phase per step)",
+                freqs.first().copied().unwrap_or(0.0),
+                freqs.last().copied().unwrap_or(0.0)
+            ),
+            limit: MAX_GRID_POINTS,
+        });
+    }
+    let mut out = Vec::with_capacity(count as usize);
     for pair in freqs.windows(2) {
         let (a, b) = (pair[0], pair[1]);
         out.push(a);
@@ -265,11 +439,57 @@ pub(super) fn refined_grid(freqs: &[f64], tau_max_s: f64) -> Vec<f64> {
     if let Some(&last) = freqs.last() {
         out.push(last);
     }
-    out
+    Ok(out)
 }
 
-/// Bisection for a sign change of `f` on `[lo, hi]`; `f_lo` is `f(lo)`.
-fn bisect(f: &impl Fn(f64) -> f64, mut lo: f64, mut hi: f64, f_lo: f64) -> f64 {
+/// A sign change of `f` on `[lo, hi]` (`f_lo = f(lo)`) by the Illinois variant of regula
+/// falsi (superlinear; bisection steps when an interpolate leaves the bracket), until the
+/// bracket or the last step is below `FREQ_REL_TOL` relative, at most 200 evaluations. `f_hi` is `f(hi)` if known.
+fn bisect(f: &impl Fn(f64) -> f64, lo: f64, hi: f64, f_lo: f64, f_hi: Option<f64>) -> f64 {
+    let (mut a, mut fa, mut b) = (lo, f_lo, hi);
+    let mut fb = f_hi.unwrap_or_else(|| f(b));
+    if !(fa.is_finite() && fb.is_finite()) || (fa >= 0.0) == (fb >= 0.0) {
+        return plain_bisect(f, lo, hi, f_lo);
+    }
+    let mut side = 0i8;
+    let mut last = f64::NAN;
+    for _ in 0..200 {
+        if (b - a).abs() <= FREQ_REL_TOL * a.abs().max(b.abs()) {
+            break;
+        }
+        let mut c = (a * fb - b * fa) / (fb - fa);
+        if !(c > a.min(b) && c < a.max(b)) {
+            c = 0.5 * (a + b);
+        }
+        let fc = f(c);
+        if fc == 0.0 || (c - last).abs() <= FREQ_REL_TOL * c.abs() {
+            return c;
+        }
+        last = c;
+        if !fc.is_finite() {
+            return plain_bisect(f, a, b, fa);
+        }
+        if (fc >= 0.0) == (fb >= 0.0) {
+            b = c;
+            fb = fc;
+            if side == -1 {
+                fa *= 0.5;
+            }
+            side = -1;
+        } else {
+            a = c;
+            fa = fc;
+            if side == 1 {
+                fb *= 0.5;
+            }
+            side = 1;
+        }
+    }
+    0.5 * (a + b)
+}
+
+/// Plain bisection for a sign change of `f` on `[lo, hi]`; `f_lo` is `f(lo)`.
+fn plain_bisect(f: &impl Fn(f64) -> f64, mut lo: f64, mut hi: f64, f_lo: f64) -> f64 {
     let lo_positive = f_lo >= 0.0;
     for _ in 0..200 {
         if hi - lo <= FREQ_REL_TOL * hi {
@@ -293,7 +513,7 @@ pub(super) fn golden_min(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> (f
     let mut x2 = lo + r * (hi - lo);
     let (mut f1, mut f2) = (f(x1), f(x2));
     for _ in 0..200 {
-        if hi - lo <= FREQ_REL_TOL * hi {
+        if hi - lo <= MIN_REL_TOL * hi {
             break;
         }
         if f1 < f2 {

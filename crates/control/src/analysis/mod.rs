@@ -6,25 +6,64 @@
 //!        │
 //!        ▼
 //! OpenLoop  G = P·C = N/D   (common s^k cancelled; nothing else)
-//!   ├─ margins(grid)       every |G| = 1 and ∠G = −180° crossing, refined; GM, PM, DM, VM
+//!   ├─ margins_adaptive(FreqGrid::adaptive())  every |G| = 1 and ∠G = −180° crossing,
+//!   │                      refined; GM, PM, DM, VM (adaptive grid; fast)
+//!   ├─ margins(grid)       the same on a dense grid (the reference)
 //!   ├─ stability()         RHP zeros of χ = D + N by the argument principle (retarded χ only)
 //!   └─ robust_stability    test (23): |Δm(jω)| < 1/|T0(jω)|, T0 = G/(1 + G)
 //! vm_map(plant R0, C, K × Td grid)   Fig. 7: VM, with VM = 0 where the loop is unstable
+//! vm_map_checked                      … and every boundary cell re-checked by the verdict
+//! check_admissible(design, plant)     the parameter ranges the analysis resolves
 //! ```
+//! Every loop is capped (evaluations, grid points, iterations) and reports
+//! [`Error::NotConverged`] at its cap, never a hang or an unbounded allocation.
+//!
+//! # Performance
+//!
+//! Criterion (`cargo bench -p flexarm-control --bench analysis`), old = the code before the
+//! adaptive grid (commit 06943f6), new = this code, run back to back on the same machine,
+//! which was heavily loaded (load average ≈ 10 on 2 cores, so absolute times are ≈ 3×
+//! those of an idle machine; compare within a row):
+//!
+//! | paper loop, per call                           | old      | new      |
+//! |------------------------------------------------|----------|----------|
+//! | design + all-crossing margins + verdict        | 8.16 ms  | 0.676 ms (12×; dense grid with the new verdict: 5.07 ms) |
+//! | stability verdict alone (ε = 0 / ε = 1e-4)     | —        | 58 µs / 103 µs |
+//! | VM map 200 × 200 × 2000 (kernel, ε = 0)        | 374 ms   | 339 ms   |
+//! | VM map + boundary re-check (ε = 0 / ε = 1e-4)  | —        | 477 ms / 534 ms |
+//!
+//! The adaptive margins evaluate `G(jω)` ≈ 2 200 times for the paper loop (1 200 samples,
+//! ≈ 1 000 in the refinement of its 96 phase crossings) instead of ≈ 25 000. For the record,
+//! the figures quoted by the issue on an idle machine: old 2.80 ms per design + margins +
+//! verdict, python-control `stability_margins` with Padé(3) 1.92 ms, the numpy 20k-grid
+//! oracle 2.04 ms (12× faster puts the new code near 0.23 ms); VM map kernel 71 ms against
+//! a floor of ≈ 10 ms, a numpy script on the same grid 0.38–0.41 s. The boundary re-check
+//! used to take ≈ 5 ms per cell with the full verdict (1.08 s for 339 cells at ε = 1e-4);
+//! [`vm_map_checked`] shares the roots of `χ`'s terms across cells and the verdict skips
+//! every interval where the delay-free term provably dominates.
 //!
 //! Every frequency response is evaluated with `e^{-jωT}` exactly (no Padé). The closed loop's
 //! characteristic quasi-polynomial `χ = D + N` is formed from the blocks without cancellation,
 //! so the stability verdict sees every mode of the interconnection (including the ones a
 //! Smith predictor hides from `G`) and does not rely on the margins.
 
+mod jw;
+mod limits;
 mod margins;
 mod robust;
 mod stability;
+mod vm_check;
 mod vm_map;
 
-pub use margins::{GainCrossing, MarginSummary, Margins, PhaseCrossing};
+pub use limits::{
+    MAX_DELAY_S, MAX_DYNAMICS_FREQ_RAD_S, MAX_FREQ_DELAY_PRODUCT_RAD, check_admissible,
+};
+pub use margins::{
+    GainCrossing, MAX_ADAPTIVE_EVALUATIONS, MAX_GRID_POINTS, MarginSummary, Margins, PhaseCrossing,
+};
 pub use robust::{RobustStability, robust_stability, robust_stability_with};
-pub use stability::{Stability, rhp_zeros};
+pub use stability::{MAX_VERDICT_EVALUATIONS, Stability, rhp_zeros, rhp_zeros_capped};
+pub use vm_check::{BoundaryCheck, CheckedVmMap, vm_map_checked};
 pub use vm_map::{VmMap, VmMapSpec, vm_map};
 
 use num_complex::Complex64;
@@ -56,6 +95,16 @@ impl Default for FreqGrid {
 }
 
 impl FreqGrid {
+    /// The seeds of [`OpenLoop::margins_adaptive`]: the default band `[1e-3, 3e3]` rad/s
+    /// with 60 log-spaced points (10 per decade), refined adaptively.
+    #[must_use]
+    pub fn adaptive() -> Self {
+        Self {
+            points: 60,
+            ..Self::default()
+        }
+    }
+
     /// A validated grid.
     ///
     /// # Errors
@@ -84,8 +133,12 @@ impl FreqGrid {
                 format!("> min_rad_s = {}", self.min_rad_s),
             ));
         }
-        if self.points < 2 {
-            return Err(Error::invalid("points", self.points as f64, ">= 2"));
+        if self.points < 2 || self.points > MAX_GRID_POINTS {
+            return Err(Error::invalid(
+                "points",
+                self.points as f64,
+                format!("in 2 ..= {MAX_GRID_POINTS}"),
+            ));
         }
         Ok(())
     }
@@ -131,6 +184,7 @@ pub fn rigid_plant_tf(gain: f64, delay_s: f64) -> Result<DelayTf> {
 #[derive(Debug, Clone, PartialEq)]
 pub struct OpenLoop {
     g: DelayTf,
+    jw: jw::JwTf,
 }
 
 impl OpenLoop {
@@ -144,8 +198,10 @@ impl OpenLoop {
                 what: "open loop is identically zero".into(),
             });
         }
+        let g = g.cancel_s_factors();
         Ok(Self {
-            g: g.cancel_s_factors(),
+            jw: jw::JwTf::new(&g),
+            g,
         })
     }
 
@@ -171,10 +227,10 @@ impl OpenLoop {
         &self.g
     }
 
-    /// `G(jω)`, delays exact.
+    /// `G(jω)`, delays exact (real Horner on the even and odd parts of each term).
     #[must_use]
     pub fn freq_response(&self, freq_rad_s: f64) -> Complex64 {
-        self.g.freq_response(freq_rad_s)
+        self.jw.eval(freq_rad_s)
     }
 
     /// The closed-loop characteristic quasi-polynomial `χ = D + N`.
@@ -183,12 +239,29 @@ impl OpenLoop {
         &self.g.den + &self.g.num
     }
 
-    /// Every gain and phase crossing with its margin, and the summary margins.
+    /// Every gain and phase crossing with its margin, and the summary margins, from `G` on
+    /// the dense grid `grid` (refined so that no delay turns by more than 0.25 rad per step).
+    /// The reference for [`Self::margins_adaptive`], which is much faster.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] for an invalid grid.
+    /// [`Error::InvalidParameter`] for an invalid grid; [`Error::NotConverged`] when the
+    /// refined grid would exceed [`MAX_GRID_POINTS`] (delays far too long for the band).
     pub fn margins(&self, grid: &FreqGrid) -> Result<Margins> {
         margins::margins(self, grid)
+    }
+
+    /// The same crossings and margins as [`Self::margins`] on the band of `seeds`, from an
+    /// adaptive grid: each interval between the log-spaced seeds is split until `ln G` is
+    /// resolved (close to linear over every step, no delay turning more than 1 rad per step;
+    /// see the `margins` module docs), then the same detection and refinement runs on those
+    /// samples. Use [`FreqGrid::adaptive`] for the default band. Also returns the evaluations
+    /// of `G(jω)`, bounded by [`MAX_ADAPTIVE_EVALUATIONS`].
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for an invalid grid; [`Error::NotConverged`] when the band
+    /// and the delays would need more than [`MAX_ADAPTIVE_EVALUATIONS`] evaluations.
+    pub fn margins_adaptive(&self, seeds: &FreqGrid) -> Result<(Margins, usize)> {
+        margins::margins_adaptive(self, seeds)
     }
 
     /// The number of unstable closed-loop poles (right-half-plane zeros of `χ = D + N`).
