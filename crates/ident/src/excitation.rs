@@ -6,18 +6,37 @@
 //!     ├─ lines: log-spaced harmonics of ω_P = 2π/period  ∪  dense harmonics around resonances
 //!     ├─ amplitudes  ∝ (ω/ω_lo)^slope  (slope 1 flattens the integrator's output spectrum)
 //!     ├─ phases: seeded random start → clipping iterations that lower the crest factor
+//!     │          (each pass: clip, one forward FFT for the line phases, one inverse FFT)
 //!     └─ one period, scaled so that max |u| = peak_torque_nm
+//!
+//! Multisine::new(spec)     designs it                      O(iterations · N log N)
+//! Multisine::shared(spec)  the process-wide shared design  Arc, designed once per spec
 //! ```
 //! Every line is an exact harmonic of the period, so an integer number of periods has no
 //! leakage. There is no DC line: each period has zero mean, which keeps the rate of the
 //! integrating plant bounded in open loop. The record is `transient_periods` (discarded by
 //! the estimator) followed by `periods` measured periods.
+//!
+//! Because every line is a harmonic `k` of the `N`-sample period, the lines are exactly the
+//! bins `k` of an `N`-point DFT, and synthesis and analysis use an FFT of any length `N`
+//! (not only powers of two). The result equals the original direct sums of sines to
+//! rounding; that path is kept ([`Multisine::new_direct_sum`], hidden) as the reference of
+//! the tests and benchmarks. A sweep whose points share an excitation spec should use
+//! [`Multisine::shared`], which designs each spec once per process.
 
 use std::f64::consts::PI;
+use std::sync::Arc;
 
 use flexarm_control::SplitMix64;
 
 use crate::error::{Error, Result, check_positive};
+
+mod cache;
+mod synth;
+
+pub use cache::SHARED_CAPACITY;
+pub(crate) use synth::Twiddles;
+use synth::{DirectSum, FftSynth, Synth, crest_factor, crest_passes, peak};
 
 /// Extra lines around an expected resonance or anti-resonance.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -88,40 +107,6 @@ pub struct Multisine {
     amplitudes_nm: Vec<f64>,
     phases_rad: Vec<f64>,
     period: Vec<f64>,
-}
-
-/// A cos/sin table of one period, `cos(2π i/N)`, `sin(2π i/N)`.
-pub(crate) struct Twiddles {
-    cos: Vec<f64>,
-    sin: Vec<f64>,
-}
-
-impl Twiddles {
-    pub(crate) fn new(n: usize) -> Self {
-        let (cos, sin) = (0..n)
-            .map(|i| {
-                let a = 2.0 * PI * i as f64 / n as f64;
-                (a.cos(), a.sin())
-            })
-            .unzip();
-        Self { cos, sin }
-    }
-
-    /// `Σ_n x[n] e^{-j2πkn/N}` as `(re, im)`.
-    pub(crate) fn dft_line(&self, x: &[f64], k: usize) -> (f64, f64) {
-        let n = self.cos.len();
-        let (mut re, mut im) = (0.0, 0.0);
-        let mut idx = 0usize;
-        for &v in x {
-            re += v * self.cos[idx];
-            im -= v * self.sin[idx];
-            idx += k;
-            if idx >= n {
-                idx -= n;
-            }
-        }
-        (re, im)
-    }
 }
 
 impl MultisineSpec {
@@ -209,91 +194,55 @@ impl MultisineSpec {
 }
 
 impl Multisine {
-    /// Designs the multisine.
+    /// Designs the multisine (FFT synthesis, O(N log N) per crest-factor pass).
+    ///
+    /// A sweep that designs the same spec for many points should call
+    /// [`Multisine::shared`] instead.
     ///
     /// # Errors
-    /// Whatever [`MultisineSpec::validate`] reports.
+    /// Whatever [`MultisineSpec::validate`] reports; [`Error::ZeroExcitation`] if the
+    /// period has no energy.
     pub fn new(spec: MultisineSpec) -> Result<Self> {
+        Self::design(spec, FftSynth::new)
+    }
+
+    /// The design of `spec` shared by the whole process: every call with a bit-identical
+    /// spec (the sample time included) returns the same `Arc`, designed on the first call.
+    /// Thread-safe; concurrent first calls for one spec design it once. The result is the
+    /// value [`Multisine::new`] returns (the design is deterministic). The cache keeps the
+    /// [`SHARED_CAPACITY`] most recently used designs.
+    ///
+    /// # Errors
+    /// As [`Multisine::new`]; an invalid spec is rejected before the cache is consulted and
+    /// a failed design is not cached.
+    pub fn shared(spec: MultisineSpec) -> Result<Arc<Self>> {
         spec.validate()?;
-        let n = (spec.period_s / spec.dt_s).round() as usize;
-        let w_p = 2.0 * PI / (n as f64 * spec.dt_s);
-        let k_lo = ((spec.band_lo_rad_s / w_p) * (1.0 - 1e-12)).ceil().max(1.0) as usize;
-        let k_hi = ((spec.band_hi_rad_s / w_p) * (1.0 + 1e-12)).floor() as usize;
-        let k_hi = k_hi.min((n - 1) / 2);
-        if k_hi < k_lo {
-            return Err(Error::invalid(
-                "band_hi_rad_s",
-                spec.band_hi_rad_s,
-                format!("wide enough to hold a harmonic of {w_p} rad/s"),
-            ));
-        }
-        let mut harmonics = Vec::new();
-        let count = spec.n_lines;
-        let (l0, l1) = ((k_lo as f64).ln(), (k_hi as f64).ln());
-        for i in 0..count {
-            let t = if count == 1 {
-                0.0
-            } else {
-                i as f64 / (count - 1) as f64
-            };
-            harmonics.push((l0 + t * (l1 - l0)).exp().round() as usize);
-        }
-        for d in &spec.dense {
-            let a = ((d.center_rad_s * (1.0 - d.half_width_rel) / w_p).ceil() as usize).max(k_lo);
-            let b = ((d.center_rad_s * (1.0 + d.half_width_rel) / w_p).floor() as usize).min(k_hi);
-            if b < a || d.n_lines == 0 {
-                continue;
-            }
-            let span = b - a;
-            let m = d.n_lines.min(span + 1);
-            for i in 0..m {
-                let t = if m == 1 {
-                    0.5
-                } else {
-                    i as f64 / (m - 1) as f64
-                };
-                harmonics.push(a + (t * span as f64).round() as usize);
-            }
-        }
-        harmonics.retain(|&k| (k_lo..=k_hi).contains(&k));
-        harmonics.sort_unstable();
-        harmonics.dedup();
+        cache::SHARED.get_or_design(spec, Self::new)
+    }
 
-        let amplitudes: Vec<f64> = harmonics
-            .iter()
-            .map(|&k| (k as f64 * w_p / spec.band_lo_rad_s).powf(spec.amplitude_slope))
-            .collect();
-        let mut rng = SplitMix64::new(spec.seed);
-        let mut phases: Vec<f64> = harmonics
-            .iter()
-            .map(|_| 2.0 * PI * rng.next_f64())
-            .collect();
+    /// The same design with the original O(L·N) direct sums of sines per crest-factor pass
+    /// (L lines, N samples per period): the reference the FFT path is tested and
+    /// benchmarked against. Not part of the stable API.
+    ///
+    /// # Errors
+    /// As [`Multisine::new`].
+    #[doc(hidden)]
+    pub fn new_direct_sum(spec: MultisineSpec) -> Result<Self> {
+        Self::design(spec, DirectSum::new)
+    }
 
-        let tw = Twiddles::new(n);
-        let mut x = synthesise(&tw, n, &harmonics, &amplitudes, &phases);
-        let mut best = (crest_factor(&x), phases.clone());
-        for _ in 0..spec.crest_iterations {
-            let peak = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            let level = 0.85 * peak;
-            for v in &mut x {
-                *v = v.clamp(-level, level);
-            }
-            for (i, &k) in harmonics.iter().enumerate() {
-                let (re, im) = tw.dft_line(&x, k);
-                // x = Σ A cos(ω n + φ) has DFT (N/2) A e^{jφ} at line k.
-                if re != 0.0 || im != 0.0 {
-                    phases[i] = im.atan2(re);
-                }
-            }
-            x = synthesise(&tw, n, &harmonics, &amplitudes, &phases);
-            let cf = crest_factor(&x);
-            if cf < best.0 {
-                best = (cf, phases.clone());
-            }
-        }
-        let phases = best.1;
-        let x = synthesise(&tw, n, &harmonics, &amplitudes, &phases);
-        let peak = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    fn design<S: Synth>(spec: MultisineSpec, synth: impl FnOnce(usize) -> S) -> Result<Self> {
+        let lines = Lines::new(&spec)?;
+        let n = lines.period_samples;
+        let (phases, x) = crest_passes(
+            &mut synth(n),
+            n,
+            &lines.harmonics,
+            &lines.amplitudes,
+            lines.start_phases,
+            spec.crest_iterations,
+        );
+        let peak = peak(&x);
         if peak.is_nan() || peak <= 0.0 {
             return Err(Error::ZeroExcitation {
                 what: "the multisine has no energy".into(),
@@ -301,11 +250,11 @@ impl Multisine {
         }
         let scale = spec.peak_torque_nm / peak;
         let period: Vec<f64> = x.iter().map(|v| v * scale).collect();
-        let amplitudes_nm = amplitudes.iter().map(|a| a * scale).collect();
+        let amplitudes_nm = lines.amplitudes.iter().map(|a| a * scale).collect();
         Ok(Self {
             spec,
             period_samples: n,
-            harmonics,
+            harmonics: lines.harmonics,
             amplitudes_nm,
             phases_rad: phases,
             period,
@@ -381,33 +330,125 @@ impl Multisine {
     }
 }
 
-fn synthesise(
-    tw: &Twiddles,
-    n: usize,
-    harmonics: &[usize],
-    amplitudes: &[f64],
-    phases: &[f64],
-) -> Vec<f64> {
-    let mut x = vec![0.0; n];
-    for ((&k, &a), &p) in harmonics.iter().zip(amplitudes).zip(phases) {
-        let (c, s) = (a * p.cos(), a * p.sin());
-        let mut idx = 0usize;
-        for v in x.iter_mut() {
-            // A cos(θ + φ) = A cos φ cos θ − A sin φ sin θ
-            *v += c * tw.cos[idx] - s * tw.sin[idx];
-            idx += k;
-            if idx >= n {
-                idx -= n;
-            }
-        }
-    }
-    x
+/// The line layout of a spec before the crest-factor passes: harmonics, relative
+/// amplitudes and the seeded random start phases.
+pub(crate) struct Lines {
+    pub(crate) period_samples: usize,
+    pub(crate) harmonics: Vec<usize>,
+    pub(crate) amplitudes: Vec<f64>,
+    pub(crate) start_phases: Vec<f64>,
 }
 
-fn crest_factor(x: &[f64]) -> f64 {
-    let peak = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    let rms = (x.iter().map(|v| v * v).sum::<f64>() / x.len().max(1) as f64).sqrt();
-    if rms > 0.0 { peak / rms } else { f64::INFINITY }
+impl Lines {
+    pub(crate) fn new(spec: &MultisineSpec) -> Result<Self> {
+        spec.validate()?;
+        let n = (spec.period_s / spec.dt_s).round() as usize;
+        let w_p = 2.0 * PI / (n as f64 * spec.dt_s);
+        let k_lo = ((spec.band_lo_rad_s / w_p) * (1.0 - 1e-12)).ceil().max(1.0) as usize;
+        let k_hi = ((spec.band_hi_rad_s / w_p) * (1.0 + 1e-12)).floor() as usize;
+        let k_hi = k_hi.min((n - 1) / 2);
+        if k_hi < k_lo {
+            return Err(Error::invalid(
+                "band_hi_rad_s",
+                spec.band_hi_rad_s,
+                format!("wide enough to hold a harmonic of {w_p} rad/s"),
+            ));
+        }
+        let mut harmonics = Vec::new();
+        let count = spec.n_lines;
+        let (l0, l1) = ((k_lo as f64).ln(), (k_hi as f64).ln());
+        for i in 0..count {
+            let t = if count == 1 {
+                0.0
+            } else {
+                i as f64 / (count - 1) as f64
+            };
+            harmonics.push((l0 + t * (l1 - l0)).exp().round() as usize);
+        }
+        for d in &spec.dense {
+            let a = ((d.center_rad_s * (1.0 - d.half_width_rel) / w_p).ceil() as usize).max(k_lo);
+            let b = ((d.center_rad_s * (1.0 + d.half_width_rel) / w_p).floor() as usize).min(k_hi);
+            if b < a || d.n_lines == 0 {
+                continue;
+            }
+            let span = b - a;
+            let m = d.n_lines.min(span + 1);
+            for i in 0..m {
+                let t = if m == 1 {
+                    0.5
+                } else {
+                    i as f64 / (m - 1) as f64
+                };
+                harmonics.push(a + (t * span as f64).round() as usize);
+            }
+        }
+        harmonics.retain(|&k| (k_lo..=k_hi).contains(&k));
+        harmonics.sort_unstable();
+        harmonics.dedup();
+
+        let amplitudes: Vec<f64> = harmonics
+            .iter()
+            .map(|&k| (k as f64 * w_p / spec.band_lo_rad_s).powf(spec.amplitude_slope))
+            .collect();
+        let mut rng = SplitMix64::new(spec.seed);
+        let phases: Vec<f64> = harmonics
+            .iter()
+            .map(|_| 2.0 * PI * rng.next_f64())
+            .collect();
+
+        Ok(Self {
+            period_samples: n,
+            harmonics,
+            amplitudes,
+            start_phases: phases,
+        })
+    }
+}
+
+/// The crest-factor passes of a spec alone (line layout done once), for the benchmarks.
+/// Not part of the stable API.
+#[doc(hidden)]
+pub struct CrestPasses {
+    lines: Lines,
+    iterations: usize,
+}
+
+impl CrestPasses {
+    /// Lays out the lines of `spec`.
+    ///
+    /// # Errors
+    /// As [`Multisine::new`].
+    pub fn new(spec: &MultisineSpec) -> Result<Self> {
+        Ok(Self {
+            lines: Lines::new(spec)?,
+            iterations: spec.crest_iterations,
+        })
+    }
+
+    /// Runs the passes with FFT synthesis (planning included); returns the unscaled period.
+    #[must_use]
+    pub fn run_fft(&self) -> Vec<f64> {
+        self.run(FftSynth::new(self.lines.period_samples))
+    }
+
+    /// Runs the passes with direct sums (table included); returns the unscaled period.
+    #[must_use]
+    pub fn run_direct_sum(&self) -> Vec<f64> {
+        self.run(DirectSum::new(self.lines.period_samples))
+    }
+
+    fn run<S: Synth>(&self, mut synth: S) -> Vec<f64> {
+        let l = &self.lines;
+        crest_passes(
+            &mut synth,
+            l.period_samples,
+            &l.harmonics,
+            &l.amplitudes,
+            l.start_phases.clone(),
+            self.iterations,
+        )
+        .1
+    }
 }
 
 /// One period of a zero-mean logarithmic chirp from `lo_rad_s` to `hi_rad_s` (an
@@ -550,6 +591,73 @@ mod tests {
             })
             .is_err()
         );
+    }
+
+    #[test]
+    fn fft_design_equals_the_direct_sum_design() {
+        let specs = [
+            MultisineSpec::default(),
+            MultisineSpec {
+                dense: vec![
+                    DenseBand {
+                        center_rad_s: 95.0,
+                        half_width_rel: 0.25,
+                        n_lines: 40,
+                    },
+                    DenseBand {
+                        center_rad_s: 120.0,
+                        half_width_rel: 0.15,
+                        n_lines: 40,
+                    },
+                ],
+                ..MultisineSpec::default()
+            },
+            // N = 10007 samples, a prime period length.
+            MultisineSpec {
+                period_s: 10.007,
+                n_lines: 60,
+                ..MultisineSpec::default()
+            },
+        ];
+        for spec in specs {
+            let f = Multisine::new(spec.clone()).expect("valid");
+            let d = Multisine::new_direct_sum(spec).expect("valid");
+            assert_eq!(f.harmonics(), d.harmonics());
+            let err = f
+                .period()
+                .iter()
+                .zip(d.period())
+                .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+            println!("N = {}: max |fft − direct| = {err:e}", f.period_samples());
+            // Both are scaled to max |u| = 1 N·m, so this is relative to the peak.
+            assert!(err < 1e-9, "N = {}: max error {err}", f.period_samples());
+            for (x, y) in f.amplitudes_nm().iter().zip(d.amplitudes_nm()) {
+                assert!((x - y).abs() < 1e-9 * y);
+            }
+            for (x, y) in f.phases_rad().iter().zip(d.phases_rad()) {
+                assert!((x - y).sin().abs() < 1e-9);
+            }
+        }
+    }
+
+    #[test]
+    fn crest_pass_hook_matches_the_design() {
+        let spec = MultisineSpec {
+            n_lines: 40,
+            crest_iterations: 8,
+            ..MultisineSpec::default()
+        };
+        let passes = CrestPasses::new(&spec).expect("valid");
+        let (f, d) = (passes.run_fft(), passes.run_direct_sum());
+        let ms = Multisine::new(spec).expect("valid");
+        let scale = ms.period()[0] / f[0];
+        let err = f
+            .iter()
+            .zip(ms.period())
+            .fold(0.0f64, |m, (x, y)| m.max((x * scale - y).abs()));
+        assert!(err < 1e-12, "{err}");
+        let peak = peak(&d);
+        assert!(f.iter().zip(&d).all(|(x, y)| (x - y).abs() < 1e-9 * peak));
     }
 
     #[test]
