@@ -14,7 +14,11 @@ use crate::error::{Error, Result, check_non_negative, check_positive};
 use crate::poly::Poly;
 use crate::tf::Tf;
 
-/// A second-order pole pair `s² + 2ζωs + ω²` (normalised to unit DC gain in `R0`).
+/// A second-order factor `s² + 2ζωs + ω²` (normalised to unit DC gain in `R0`).
+///
+/// `ζ < 1`: a complex-conjugate pair. `ζ ≥ 1`: an over-damped factor, two real roots
+/// `−ω(ζ ± √(ζ²−1))` with product `ω²` (ω is then their geometric mean, not a frequency
+/// at which anything rings); [`Self::real_roots`] gives them.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PolePair {
     /// Natural frequency ω (rad/s).
@@ -23,7 +27,42 @@ pub struct PolePair {
     pub damping: f64,
 }
 
+impl PolePair {
+    /// Whether the factor has two real roots (`ζ ≥ 1`).
+    #[must_use]
+    pub fn is_overdamped(&self) -> bool {
+        self.damping >= 1.0
+    }
+
+    /// The two real roots `−ω(ζ ± √(ζ²−1))` (rad/s, slowest first) of an over-damped
+    /// factor; `None` for `ζ < 1`.
+    #[must_use]
+    pub fn real_roots(&self) -> Option<(f64, f64)> {
+        if !self.is_overdamped() {
+            return None;
+        }
+        let r = (self.damping * self.damping - 1.0).sqrt();
+        let fast = -self.freq_rad_s * (self.damping + r);
+        // Product of the roots is ω²: the slow one without cancellation.
+        Some((self.freq_rad_s * self.freq_rad_s / fast, fast))
+    }
+
+    /// The factor built from two real roots `r1, r2 < 0` (rad/s): `ω = √(r1 r2)`,
+    /// `ζ = −(r1 + r2)/(2ω) ≥ 1`.
+    #[must_use]
+    pub fn from_real_roots(r1: f64, r2: f64) -> Self {
+        let w = (r1 * r2).sqrt();
+        Self {
+            freq_rad_s: w,
+            damping: -(r1 + r2) / (2.0 * w),
+        }
+    }
+}
+
 /// One flexible mode: an anti-resonance (zero pair) below a resonance (pole pair).
+///
+/// Either factor may be over-damped (damping `≥ 1`, see [`PolePair`]): a real pole/zero pair
+/// of a heavily damped high mode of a chain.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FlexMode {
     /// Anti-resonance frequency ω̃ (rad/s).
@@ -36,16 +75,42 @@ pub struct FlexMode {
     pub resonance_damping: f64,
 }
 
-/// `K/s · R0(s) · e^{-Td s}`: gain, total delay, motor pair and flexible modes.
+impl FlexMode {
+    /// The anti-resonance factor `(ω̃, ζ̃)`.
+    #[must_use]
+    pub fn antiresonance(&self) -> PolePair {
+        PolePair {
+            freq_rad_s: self.antiresonance_rad_s,
+            damping: self.antiresonance_damping,
+        }
+    }
+
+    /// The resonance factor `(ω, ζ)`.
+    #[must_use]
+    pub fn resonance(&self) -> PolePair {
+        PolePair {
+            freq_rad_s: self.resonance_rad_s,
+            damping: self.resonance_damping,
+        }
+    }
+
+    /// Whether either factor is over-damped (a real pole or zero pair, damping `≥ 1`).
+    #[must_use]
+    pub fn is_overdamped(&self) -> bool {
+        self.antiresonance().is_overdamped() || self.resonance().is_overdamped()
+    }
+}
+
+/// `K/s · R0(s) · e^{-Td s}`: gain, total delay, drive pair and flexible modes.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlantModel {
     /// Integrator gain K (rad/s² per N·m, i.e. 1/inertia times any scaling).
     pub gain: f64,
     /// Total input–output delay Td (s).
     pub delay_s: f64,
-    /// The first pole pair (ω0, ζ0): the motor/drive dynamics.
+    /// The drive pole pair (ω0, ζ0): actuator dynamics, anywhere relative to the modes.
     pub motor: PolePair,
-    /// Flexible modes, in increasing frequency.
+    /// Flexible modes, in increasing frequency (interlacing, see [`Self::validate`]).
     pub modes: Vec<FlexMode>,
 }
 
@@ -70,8 +135,17 @@ impl PlantModel {
         }
     }
 
-    /// Checks the paper's assumptions: `K > 0`, `Td ≥ 0`, `0 < ω0 < ω̃k < ωk`,
-    /// `ω̃k`/`ωk` increasing with `k`, all dampings in `(0, 1)`.
+    /// Checks what physics and the design need, not the paper's ordering:
+    ///
+    /// * `K > 0`, `Td ≥ 0`;
+    /// * every frequency finite and `> 0`, every damping finite and `> 0`; a damping `≥ 1`
+    ///   is an over-damped factor `s² + 2ζωs + ω²` with two real roots `−ω(ζ ± √(ζ²−1))`
+    ///   (see [`PolePair::is_overdamped`]);
+    /// * the flexible modes interlace, as for any torque-in, hub-rate-out (collocated) chain:
+    ///   `ω̃1 < ω1 < ω̃2 < ω2 < …` (each mode's anti-resonance below its resonance, and each
+    ///   mode above the previous one);
+    /// * the drive pair `(ω0, ζ0)` is actuator dynamics and may lie anywhere: below, between
+    ///   or above the modes.
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] naming the first offending field.
@@ -80,26 +154,35 @@ impl PlantModel {
         check_non_negative("delay_s", self.delay_s)?;
         check_positive("motor.freq_rad_s", self.motor.freq_rad_s)?;
         check_damping("motor.damping", self.motor.damping)?;
-        let mut previous = self.motor.freq_rad_s;
+        let mut previous: Option<f64> = None;
         for (k, m) in self.modes.iter().enumerate() {
             let name = |field: &str| format!("modes[{k}].{field}");
-            if !(m.antiresonance_rad_s.is_finite() && m.antiresonance_rad_s > previous) {
+            check_positive(&name("antiresonance_rad_s"), m.antiresonance_rad_s)?;
+            if let Some(prev) = previous
+                && m.antiresonance_rad_s <= prev
+            {
                 return Err(Error::invalid(
                     name("antiresonance_rad_s"),
                     m.antiresonance_rad_s,
-                    format!("> {previous} (the previous frequency)"),
+                    format!(
+                        "> modes[{}].resonance_rad_s = {prev} (anti-resonances and resonances interlace)",
+                        k - 1
+                    ),
                 ));
             }
             if !(m.resonance_rad_s.is_finite() && m.resonance_rad_s > m.antiresonance_rad_s) {
                 return Err(Error::invalid(
                     name("resonance_rad_s"),
                     m.resonance_rad_s,
-                    format!("> {} (its anti-resonance)", m.antiresonance_rad_s),
+                    format!(
+                        "> modes[{k}].antiresonance_rad_s = {} (a collocated anti-resonance lies below its resonance)",
+                        m.antiresonance_rad_s
+                    ),
                 ));
             }
             check_damping(&name("antiresonance_damping"), m.antiresonance_damping)?;
             check_damping(&name("resonance_damping"), m.resonance_damping)?;
-            previous = m.resonance_rad_s;
+            previous = Some(m.resonance_rad_s);
         }
         Ok(())
     }
@@ -177,10 +260,14 @@ pub struct RigidModel {
 }
 
 fn check_damping(name: &str, value: f64) -> Result<()> {
-    if value.is_finite() && value > 0.0 && value < 1.0 {
+    if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
-        Err(Error::invalid(name, value, "in (0, 1)"))
+        Err(Error::invalid(
+            name,
+            value,
+            "finite and > 0 (in (0, 1) for a pair, >= 1 for an over-damped real pair)",
+        ))
     }
 }
 
@@ -221,15 +308,28 @@ mod tests {
 
     #[test]
     fn invalid_models_name_the_field() {
+        // Interlacing: the second mode's anti-resonance must lie above the first resonance.
         let mut p = PlantModel::paper();
-        p.modes[0].antiresonance_rad_s = 90.0;
-        let err = p.validate().expect_err("ω̃ below ω0");
+        p.modes.push(FlexMode {
+            antiresonance_rad_s: 120.0,
+            antiresonance_damping: 0.1,
+            resonance_rad_s: 300.0,
+            resonance_damping: 0.1,
+        });
+        let err = p.validate().expect_err("ω̃2 below ω1");
         assert!(
-            err.to_string().contains("modes[0].antiresonance_rad_s"),
+            err.to_string().contains("modes[1].antiresonance_rad_s"),
             "{err}"
         );
         let mut p = PlantModel::paper();
-        p.modes[0].resonance_damping = 1.2;
+        p.modes[0].resonance_rad_s = 110.0;
+        let err = p.validate().expect_err("ω1 below ω̃1");
+        assert!(
+            err.to_string().contains("modes[0].resonance_rad_s"),
+            "{err}"
+        );
+        let mut p = PlantModel::paper();
+        p.modes[0].resonance_damping = -0.2;
         assert!(p.validate().is_err());
         let mut p = PlantModel::paper();
         p.gain = -1.0;
@@ -239,5 +339,34 @@ mod tests {
                 .to_string()
                 .contains("gain")
         );
+    }
+
+    #[test]
+    fn drive_pair_may_lie_anywhere() {
+        for w0 in [20.0, 95.0, 120.0, 125.0, 500.0] {
+            let mut p = PlantModel::paper();
+            p.motor.freq_rad_s = w0;
+            p.validate().expect("drive pair anywhere");
+            assert_eq!(p.max_freq_rad_s(), f64::max(w0, 125.0));
+        }
+    }
+
+    #[test]
+    fn overdamped_factors_have_real_roots() {
+        let f = PolePair::from_real_roots(-1136.0, -12529.0);
+        assert!(f.is_overdamped());
+        let (slow, fast) = f.real_roots().expect("real");
+        assert!((slow + 1136.0).abs() < 1e-9 && (fast + 12529.0).abs() < 1e-8);
+        let mut p = PlantModel::paper();
+        p.modes.push(FlexMode {
+            antiresonance_rad_s: 3000.0,
+            antiresonance_damping: 1.8,
+            resonance_rad_s: 3500.0,
+            resonance_damping: 2.1,
+        });
+        p.validate().expect("over-damped mode");
+        assert!(p.modes[1].is_overdamped() && !p.modes[0].is_overdamped());
+        let s = Complex64::new(0.0, 800.0);
+        assert!((p.r0().eval(s) - p.r0_response(800.0)).norm() < 1e-10);
     }
 }
