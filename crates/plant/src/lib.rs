@@ -46,7 +46,7 @@ pub mod sensor;
 pub mod sim;
 
 pub use error::{Error, Result};
-pub use linear::{ChainMatrices, LinearModel, NominalModes};
+pub use linear::{ChainMatrices, LinearModel, NominalModes, SimulatedArm};
 pub use params::{
     ArmParams, BeamTargets, DelayParams, MotorParams, OneSegmentTargets, PlantParams,
     SegmentParams, SensorParams, SimParams,

@@ -24,6 +24,9 @@ use num_complex::Complex64;
 use crate::error::{Error, Result, check_non_negative};
 use crate::params::{ArmParams, DelayParams, MotorParams, PlantParams};
 
+mod simulated;
+pub use simulated::SimulatedArm;
+
 /// Mass, damping and stiffness matrices of the chain in relative joint coordinates
 /// `q = [θ_hub, φ_1 … φ_n]` (size `n + 1`).
 #[derive(Debug, Clone, PartialEq)]
@@ -625,6 +628,26 @@ mod tests {
                 "{r:?}"
             );
         }
+    }
+
+    /// The nominal model of a chain keeps every mode, over-damped ones as real pole/zero
+    /// pairs (damping ≥ 1), and is a valid model (interlaced).
+    #[test]
+    fn four_segment_nominal_keeps_overdamped_modes() {
+        let arm = ArmParams::from_beam_targets(&BeamTargets::paper_sized(4)).expect("valid");
+        let p = PlantParams { arm, ..paper() };
+        let pm = LinearModel::new(&p)
+            .expect("valid")
+            .nominal_model()
+            .expect("nominal");
+        assert_eq!(pm.modes.len(), 4, "{pm:?}");
+        pm.validate().expect("interlaced");
+        assert!(
+            pm.modes[2].is_overdamped() && pm.modes[3].is_overdamped(),
+            "{pm:?}"
+        );
+        let (slow, fast) = pm.modes[3].resonance().real_roots().expect("real");
+        assert!(slow < 0.0 && fast < slow, "{slow} {fast}");
     }
 
     #[test]
