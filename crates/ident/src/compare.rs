@@ -77,6 +77,31 @@ pub fn parameters(m: &PlantModel) -> Vec<(String, f64)> {
     v
 }
 
+/// One identified parameter with its standard error.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Estimate {
+    /// Parameter name, as in [`parameters`].
+    pub name: String,
+    /// Identified value.
+    pub value: f64,
+    /// Standard error (from the Jacobian at the optimum, scaled by the reduced χ²).
+    pub std_err: f64,
+}
+
+/// Every identified parameter with its standard error, in the order of [`parameters`].
+#[must_use]
+pub fn estimates(identified: &Identified) -> Vec<Estimate> {
+    parameters(&identified.model)
+        .into_iter()
+        .zip(std_values(&identified.std_err))
+        .map(|((name, value), std_err)| Estimate {
+            name,
+            value,
+            std_err,
+        })
+        .collect()
+}
+
 fn std_values(s: &StdErrors) -> Vec<f64> {
     let mut v = vec![s.gain, s.delay_s, s.motor.freq_rad_s, s.motor.damping];
     for f in &s.modes {

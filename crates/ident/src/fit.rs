@@ -41,6 +41,10 @@ pub struct FitOptions {
     pub starts: usize,
     /// Start from this model instead of the profile (its `modes.len()` must be `n_modes`).
     pub initial: Option<PlantModel>,
+    /// Which pole pair to call the drive when the data cannot tell (see [`canonical`]):
+    /// the choice closest to this frequency (rad/s). Only the labelling depends on it, never
+    /// the response. Default `None` (the optimiser's own labelling).
+    pub drive_hint_rad_s: Option<f64>,
     /// LM stopping rules.
     pub lm: LmOptions,
 }
@@ -54,6 +58,7 @@ impl Default for FitOptions {
             delay_grid_points: 61,
             starts: 3,
             initial: None,
+            drive_hint_rad_s: None,
             lm: LmOptions::default(),
         }
     }
@@ -196,8 +201,8 @@ impl Problem<'_> {
 /// # Errors
 /// [`Error::Inconsistent`]/[`Error::NonFinite`] for a malformed response or too few lines
 /// for the parameters; [`Error::InvalidParameter`] for bad options;
-/// [`Error::NotConverged`] when no start converges to a model satisfying
-/// `0 < ω0 < ω̃1 < ω1 < …` with dampings in (0, 1).
+/// [`Error::NotConverged`] when no start converges to a valid [`PlantModel`] (interlaced
+/// modes `ω̃1 < ω1 < ω̃2 < …`, the drive pair anywhere, dampings in (0, 1)).
 pub fn fit(frf: &Frf, options: &FitOptions) -> Result<Identified> {
     frf.validate()?;
     let n_modes = options.n_modes;
@@ -273,16 +278,21 @@ pub fn fit(frf: &Frf, options: &FitOptions) -> Result<Identified> {
             &options.lm,
         ) {
             Ok(rep) => {
-                let mut m = unpack(&rep.x, n_modes);
-                sort_modes(&mut m);
-                if m.validate().is_err() {
+                let raw = unpack(&rep.x, n_modes);
+                let Some(m) = canonical(&raw, options.drive_hint_rad_s) else {
+                    let why = raw
+                        .validate()
+                        .err()
+                        .map_or(String::new(), |e| e.to_string());
                     first_error.get_or_insert(Error::NotConverged {
                         iterations: rep.iterations,
                         cost: rep.cost,
-                        reason: format!("converged to a model outside the paper's form: {m:?}"),
+                        reason: format!(
+                            "converged to a model whose modes do not interlace for any choice of the drive pair ({why}): {raw:?}"
+                        ),
                     });
                     continue;
-                }
+                };
                 if best.as_ref().is_none_or(|(b, _)| rep.cost < b.cost) {
                     best = Some((rep, m));
                 }
@@ -362,12 +372,6 @@ fn jacobian_at(
         jac.set_column(j, &((&rp - &rm) / (2.0 * fd[j])));
     }
     Ok(jac)
-}
-
-/// Modes in increasing frequency (LM may swap two modes' roles).
-fn sort_modes(m: &mut PlantModel) {
-    m.modes
-        .sort_by(|a, b| a.resonance_rad_s.total_cmp(&b.resonance_rad_s));
 }
 
 fn std_errors(m: &PlantModel, jac: &DMatrix<f64>, s2: f64) -> StdErrors {
@@ -462,10 +466,12 @@ fn initial_candidates(problem: &mut Problem<'_>, options: &FitOptions) -> Result
         } else {
             lo + (hi - lo) * j as f64 / (npts - 1) as f64
         };
-        let cand = sk_candidate(problem, td, k0, options.n_modes).map(|mut m| {
-            m.delay_s = (td - half_sample).max(0.0);
-            m
-        });
+        let cand = sk_candidate(problem, td, k0, options.n_modes, options.drive_hint_rad_s).map(
+            |mut m| {
+                m.delay_s = (td - half_sample).max(0.0);
+                m
+            },
+        );
         let cost = cand.as_ref().map_or(f64::INFINITY, |m| problem.cost(m));
         profile.push((td - half_sample, cost));
         if let Some(m) = cand {
@@ -530,8 +536,15 @@ fn generic_start(frf: &Frf, k0: f64, td: f64, n_modes: usize) -> PlantModel {
     }
 }
 
-/// Sanathanan–Koerner fit of `jω·G·e^{jωTd} ≈ B/A` and its conversion to a model.
-fn sk_candidate(problem: &Problem<'_>, td: f64, k0: f64, n_modes: usize) -> Option<PlantModel> {
+/// Sanathanan–Koerner fit of `jω·G·e^{jωTd} ≈ B/A` and its conversion to a model (drive
+/// pair chosen by [`canonical`]).
+fn sk_candidate(
+    problem: &Problem<'_>,
+    td: f64,
+    k0: f64,
+    n_modes: usize,
+    drive_hint: Option<f64>,
+) -> Option<PlantModel> {
     let frf = problem.frf;
     let lines = frf.len();
     let na = 2 * n_modes + 2;
@@ -619,7 +632,7 @@ fn sk_candidate(problem: &Problem<'_>, td: f64, k0: f64, n_modes: usize) -> Opti
         k0
     };
     let k = if (k / k0).ln().abs() < 1.0 { k } else { k0 };
-    Some(PlantModel {
+    let raw = PlantModel {
         gain: k,
         delay_s: td,
         motor: PolePair {
@@ -634,7 +647,51 @@ fn sk_candidate(problem: &Problem<'_>, td: f64, k0: f64, n_modes: usize) -> Opti
                 resonance_damping: pole_pairs[m + 1].1,
             })
             .collect(),
-    })
+    };
+    Some(canonical(&raw, drive_hint).unwrap_or(raw))
+}
+
+/// The same response with the drive pair chosen among the poles so that the modes interlace
+/// (`ω̃1 < ω1 < ω̃2 < …`).
+///
+/// `R0` is a product of factors, so which pole pair is called the drive does not change the
+/// response: the drive pair (actuator dynamics) can sit below, between or above the modes.
+/// When more than one choice interlaces (the data cannot tell them apart), the one whose
+/// drive frequency is closest (in log) to `drive_hint_rad_s` is taken, or to the model's own
+/// drive without a hint. `None` when no choice gives a valid model.
+#[must_use]
+pub fn canonical(model: &PlantModel, drive_hint_rad_s: Option<f64>) -> Option<PlantModel> {
+    let mut zeros: Vec<PolePair> = model.modes.iter().map(FlexMode::antiresonance).collect();
+    let mut poles: Vec<PolePair> = model.modes.iter().map(FlexMode::resonance).collect();
+    poles.push(model.motor);
+    zeros.sort_by(|a, b| a.freq_rad_s.total_cmp(&b.freq_rad_s));
+    poles.sort_by(|a, b| a.freq_rad_s.total_cmp(&b.freq_rad_s));
+    let hint = drive_hint_rad_s.unwrap_or(model.motor.freq_rad_s);
+    (0..poles.len())
+        .filter_map(|drive| {
+            let mut rest = poles.clone();
+            let motor = rest.remove(drive);
+            let m = PlantModel {
+                gain: model.gain,
+                delay_s: model.delay_s,
+                motor,
+                modes: zeros
+                    .iter()
+                    .zip(&rest)
+                    .map(|(z, p)| FlexMode {
+                        antiresonance_rad_s: z.freq_rad_s,
+                        antiresonance_damping: z.damping,
+                        resonance_rad_s: p.freq_rad_s,
+                        resonance_damping: p.damping,
+                    })
+                    .collect(),
+            };
+            m.validate().is_ok().then_some(m)
+        })
+        .min_by(|a, b| {
+            let d = |m: &PlantModel| (m.motor.freq_rad_s / hint).ln().abs();
+            d(a).total_cmp(&d(b))
+        })
 }
 
 /// Groups the roots of a real polynomial into second-order factors `(ω, ζ)`, with ζ clamped

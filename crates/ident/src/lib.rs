@@ -35,10 +35,12 @@ pub mod fit;
 pub mod frf;
 pub mod lm;
 pub mod model;
+pub mod order;
 
-pub use compare::{Comparison, ParamRow};
+pub use compare::{Comparison, Estimate, ParamRow, estimates};
 pub use error::{Error, Result};
 pub use excitation::{DenseBand, Multisine, MultisineSpec, log_chirp};
 pub use experiment::{Record, run};
-pub use fit::{FitOptions, FitQuality, Identified, StdErrors, fit};
+pub use fit::{FitOptions, FitQuality, Identified, StdErrors, canonical, fit};
 pub use frf::{Frf, FrfOptions, estimate};
+pub use order::{ModelOrder, OrderRule, OrderSelection, OrderTrial, fit_order};

@@ -67,22 +67,32 @@ pub(crate) fn response_into(
     }
 }
 
-fn pole_of(freq_rad_s: f64, damping: f64) -> Complex64 {
-    let z = damping.clamp(-1.0 + 1e-12, 1.0 - 1e-12);
-    Complex64::new(-z * freq_rad_s, freq_rad_s * (1.0 - z * z).sqrt())
+/// The two roots of `s² + 2ζωs + ω²`: a conjugate pair for `ζ < 1`, two real roots for
+/// `ζ ≥ 1` (a critically damped factor is split by a relative 1e-7 so the residues stay
+/// finite; the response changes by about 1e-9 relative).
+fn roots_of(freq_rad_s: f64, damping: f64) -> [Complex64; 2] {
+    if damping < 1.0 - 1e-7 {
+        let z = damping.max(-1.0 + 1e-12);
+        let p = Complex64::new(-z * freq_rad_s, freq_rad_s * (1.0 - z * z).sqrt());
+        [p, p.conj()]
+    } else {
+        let z = damping.max(1.0 + 1e-7);
+        let r = (z * z - 1.0).sqrt();
+        let fast = -freq_rad_s * (z + r);
+        [
+            Complex64::new(freq_rad_s * freq_rad_s / fast, 0.0),
+            Complex64::new(fast, 0.0),
+        ]
+    }
 }
 
 fn sampled_into(model: &PlantModel, freq_rad_s: &[f64], dt: f64, out: &mut [Complex64]) {
-    // Poles of K/s · R0: 0, the motor pair, each mode's resonance pair.
+    // Poles of K/s · R0: 0, the drive pair, each mode's resonance pair.
     let mut poles = Vec::with_capacity(3 + 2 * model.modes.len());
     poles.push(Complex64::new(0.0, 0.0));
-    let p0 = pole_of(model.motor.freq_rad_s, model.motor.damping);
-    poles.push(p0);
-    poles.push(p0.conj());
+    poles.extend(roots_of(model.motor.freq_rad_s, model.motor.damping));
     for m in &model.modes {
-        let p = pole_of(m.resonance_rad_s, m.resonance_damping);
-        poles.push(p);
-        poles.push(p.conj());
+        poles.extend(roots_of(m.resonance_rad_s, m.resonance_damping));
     }
     // Numerator of K/s · R0 over the monic denominator Π (s − p_i).
     let mut scale = model.gain * model.motor.freq_rad_s.powi(2);

@@ -1,6 +1,8 @@
 //! Test-only plants and excitations shared by the behaviour tests.
 #![allow(dead_code)]
 
+pub mod arms;
+
 use std::collections::VecDeque;
 
 use flexarm_control::{DiscreteSs, PlantModel, SplitMix64, StateSpace};

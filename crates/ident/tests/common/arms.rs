@@ -1,0 +1,131 @@
+//! Seeded random arms in the physical form (hub inertia, segments with mass, length,
+//! inertia, joint stiffness and damping) and a generic wide-band experiment.
+//!
+//! Documented ranges of [`random_arm`] (uniform in log unless noted):
+//! * segments: 1–4 (given);
+//! * hub inertia 0.005–0.05 kg·m²;
+//! * each segment a uniform rod: mass 0.05–0.5 kg, length 0.1–0.5 m;
+//! * joint stiffness: set so that the joint's own frequency `√(k/J_joint)` is 40–400 rad/s
+//!   (`J_joint` the rod's inertia about its proximal joint);
+//! * joint damping: `c = 2ζ√(k J_joint)` with ζ 0.01–0.08;
+//! * drive pair: ζ0 0.1–0.5 (uniform), ω0 below (0.4–0.8 × ω̃1), between two modes (the
+//!   geometric mean of ω1 and ω̃2; of ω̃1 and ω1 for one mode) or above (1.3–2 × the last
+//!   resonance) the modes, as asked;
+//! * delays 0.1 + 0.1 s.
+//!
+//! Draws are rejected until the nominal model is identifiable from the band: every mode
+//! under-damped (ζ ≤ 0.3), every frequency in 20–700 rad/s, the drive pair at least 8 %
+//! (in frequency) from every mode frequency, consecutive mode frequencies at least 4 % apart.
+#![allow(dead_code)]
+
+use flexarm_control::{PlantModel, SplitMix64};
+use flexarm_ident::{Multisine, MultisineSpec};
+use flexarm_plant::{ArmParams, DelayParams, LinearModel, MotorParams, PlantParams, SegmentParams};
+
+/// Where the drive pair sits relative to the modes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Drive {
+    Below,
+    Between,
+    Above,
+}
+
+fn log_uniform(rng: &mut SplitMix64, lo: f64, hi: f64) -> f64 {
+    (lo.ln() + (hi.ln() - lo.ln()) * rng.next_f64()).exp()
+}
+
+fn uniform(rng: &mut SplitMix64, lo: f64, hi: f64) -> f64 {
+    lo + (hi - lo) * rng.next_f64()
+}
+
+/// The mode frequencies of a model, in order: ω̃1, ω1, ω̃2, …
+fn mode_freqs(m: &PlantModel) -> Vec<f64> {
+    m.modes
+        .iter()
+        .flat_map(|f| [f.antiresonance_rad_s, f.resonance_rad_s])
+        .collect()
+}
+
+/// A random arm of `segments` segments with the drive pair `drive`, and its nominal model.
+pub fn random_arm(seed: u64, segments: usize, drive: Drive) -> (PlantParams, PlantModel) {
+    let mut rng = SplitMix64::new(seed);
+    for _ in 0..10_000 {
+        let arm = ArmParams {
+            hub_inertia_kg_m2: log_uniform(&mut rng, 0.005, 0.05),
+            hub_radius_m: 0.0,
+            hub_friction_nms_per_rad: 0.0,
+            segments: (0..segments)
+                .map(|_| {
+                    let mass = log_uniform(&mut rng, 0.05, 0.5);
+                    let len = log_uniform(&mut rng, 0.1, 0.5);
+                    let j = mass * len * len / 3.0;
+                    let w = log_uniform(&mut rng, 40.0, 400.0);
+                    let k = j * w * w;
+                    let zeta = log_uniform(&mut rng, 0.01, 0.08);
+                    SegmentParams::uniform_rod(mass, len, k, 2.0 * zeta * (k * j).sqrt())
+                })
+                .collect(),
+        };
+        let zeta0 = uniform(&mut rng, 0.1, 0.5);
+        let pick = rng.next_f64();
+        let params = PlantParams {
+            arm,
+            motor: MotorParams {
+                freq_rad_s: 100.0,
+                damping: zeta0,
+                torque_limit_nm: None,
+            },
+            delay: DelayParams::default(),
+            ..PlantParams::default()
+        };
+        let Ok(nominal) = LinearModel::new(&params).and_then(|m| m.nominal_model()) else {
+            continue;
+        };
+        let f = mode_freqs(&nominal);
+        let ok_modes = nominal
+            .modes
+            .iter()
+            .all(|m| m.antiresonance_damping <= 0.3 && m.resonance_damping <= 0.3)
+            && f.iter().all(|w| (20.0..=700.0).contains(w))
+            && f.windows(2).all(|p| p[1] > 1.04 * p[0]);
+        if !ok_modes {
+            continue;
+        }
+        let w0 = match drive {
+            Drive::Below => f[0] * (0.4 + 0.4 * pick),
+            Drive::Between if f.len() >= 4 => (f[1] * f[2]).sqrt(),
+            Drive::Between => (f[0] * f[1]).sqrt(),
+            Drive::Above => f[f.len() - 1] * (1.3 + 0.7 * pick),
+        };
+        if w0 > 700.0 || f.iter().any(|w| (w0 / w).ln().abs() < 0.08f64.ln_1p()) {
+            continue;
+        }
+        let mut params = params;
+        params.motor.freq_rad_s = w0;
+        let mut nominal = nominal;
+        nominal.motor.freq_rad_s = w0;
+        nominal
+            .validate()
+            .expect("nominal model of a chain is valid");
+        return (params, nominal);
+    }
+    panic!("no admissible arm for seed {seed}");
+}
+
+/// A generic experiment without knowledge of the arm: 12.567 s periods (0.5 rad/s lines),
+/// 400 log-spaced lines over [0.5, 1000] rad/s, one transient + `periods` measured periods.
+pub fn wide_band(periods: usize, seed: u64) -> Multisine {
+    Multisine::new(MultisineSpec {
+        dt_s: 1e-3,
+        period_s: 12.567, // 0.49998 rad/s fundamental
+        band_lo_rad_s: 0.5,
+        band_hi_rad_s: 1000.0,
+        n_lines: 400,
+        dense: Vec::new(),
+        periods,
+        transient_periods: 1,
+        seed,
+        ..MultisineSpec::default()
+    })
+    .expect("valid excitation")
+}
