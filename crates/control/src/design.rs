@@ -57,7 +57,8 @@ impl R0Hat {
         }
     }
 
-    /// Checks the rules of [`PlantModel::validate`] (`0 < ω0 < ω̃k < ωk`, dampings in (0, 1)).
+    /// Checks the rules of [`PlantModel::validate`] (interlaced modes, the drive pair anywhere,
+    /// dampings > 0).
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] naming the offending field (prefixed `r0_hat.`).

@@ -64,12 +64,18 @@ fn invalid_r0_hat_follows_the_plant_model_rules() {
     assert_eq!(field_of(&err), "r0_hat.modes[0].resonance_rad_s");
     let mut p = DesignParams::paper();
     if let Some(r0) = p.r0_hat.as_mut() {
-        r0.motor.damping = 1.5;
+        r0.motor.damping = 0.0;
     }
     assert_eq!(
-        field_of(&SmithDesign::new(&p).expect_err("ζ0 > 1")),
+        field_of(&SmithDesign::new(&p).expect_err("ζ0 = 0")),
         "r0_hat.motor.damping"
     );
+    // An over-damped drive pair (two real poles) is a valid model.
+    let mut p = DesignParams::paper();
+    if let Some(r0) = p.r0_hat.as_mut() {
+        r0.motor.damping = 1.5;
+    }
+    SmithDesign::new(&p).expect("over-damped drive pair");
 }
 
 #[test]
