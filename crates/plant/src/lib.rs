@@ -47,7 +47,7 @@ pub mod sim;
 pub mod sizing;
 
 pub use error::{Error, Result};
-pub use linear::{ChainMatrices, LinearModel, NominalModes};
+pub use linear::{ChainMatrices, LinearModel, NominalModes, SimulatedArm};
 pub use params::{
     ArmParams, DelayParams, MotorParams, PlantParams, SegmentParams, SensorParams, SimParams,
 };
