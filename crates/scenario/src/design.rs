@@ -9,13 +9,19 @@
 //!                          OpenLoop::from_plant(nominal, C) ◀────┘ ─▶ Margins, Stability
 //! ```
 
-use flexarm_control::analysis::{FreqGrid, Margins, OpenLoop, Stability};
+use flexarm_control::analysis::{FreqGrid, Margins, OpenLoop, Stability, check_admissible};
 use flexarm_control::design::{DesignParams, R0Hat, SmithDesign};
+use flexarm_control::reduction::{OmittedMode, design_modes};
 use flexarm_control::realtime::{DiscreteBaseline, DiscreteSmith, RealTimeController, SmithSpec};
 use flexarm_control::{BaselineTuning, DelayTf, PlantModel};
 
 use crate::error::{Error, Result};
 use crate::plan::{ControllerPlan, Tuning};
+
+/// The band over which an omitted (over-damped) mode's effect on `R0` is reported (rad/s):
+/// well above every loop crossover of the shipped designs (a few rad/s) and below the arm's
+/// first flexible mode of the paper (115 rad/s).
+pub const DESIGN_BAND_RAD_S: f64 = 100.0;
 
 /// What a controller was designed as.
 #[derive(Debug, Clone)]
@@ -35,6 +41,11 @@ pub struct ControllerDesign {
     pub model: PlantModel,
     /// Whether the design ignores the motor pair and the flexible modes (`R̂ = 1`).
     pub ignores_flexible_modes: bool,
+    /// Indices (in `model.modes`) of the modes `R̂0` models.
+    pub design_modes: Vec<usize>,
+    /// The modes `R̂0` leaves out (over-damped), each with its effect on `R0` below
+    /// [`DESIGN_BAND_RAD_S`].
+    pub omitted_modes: Vec<OmittedMode>,
     /// The design.
     pub kind: DesignKind,
     /// Controller torque limit (N·m).
@@ -102,6 +113,9 @@ pub fn design_controller(
         cause: e,
     };
     let model = c.design_model(nominal, identified);
+    let reduced = design_modes(&model, DESIGN_BAND_RAD_S).map_err(|e| fail(": model", e))?;
+    // Only the proposed design models R0 (and only when it does not ignore the modes).
+    let models_r0 = matches!(c.tuning, Tuning::Proposed(_)) && !c.ignore_flexible_modes;
     let (kind, feedback) = match c.tuning {
         Tuning::Proposed(p) => {
             let params = DesignParams {
@@ -111,10 +125,12 @@ pub fn design_controller(
                 disturbance_freq_rad_s: p.disturbance_freq_rad_s,
                 gain_hat: model.gain,
                 delay_hat_s: model.delay_s,
-                r0_hat: (!c.ignore_flexible_modes).then(|| R0Hat::from_model(&model)),
+                r0_hat: (!c.ignore_flexible_modes).then(|| R0Hat::from_model(&reduced.model)),
                 epsilon_s: p.epsilon_s,
                 prefilter: p.prefilter,
             };
+            // Refuse what the exact-delay analysis cannot bound (named parameter and limit).
+            check_admissible(&params, nominal).map_err(|e| fail("", e))?;
             let design = SmithDesign::new(&params).map_err(|e| fail("", e))?;
             let c1 = design.c1();
             (DesignKind::Proposed(Box::new(design)), c1)
@@ -140,8 +156,8 @@ pub fn design_controller(
     };
     let open_loop = OpenLoop::from_plant(nominal, &feedback)
         .map_err(|e| fail(": open loop on the nominal model", e))?;
-    let margins = open_loop
-        .margins(&FreqGrid::default())
+    let (margins, _evaluations) = open_loop
+        .margins_adaptive(&FreqGrid::adaptive())
         .map_err(|e| fail(": margins", e))?;
     let stability = open_loop
         .stability()
@@ -150,6 +166,12 @@ pub fn design_controller(
         name: c.name.clone(),
         model,
         ignores_flexible_modes: c.ignore_flexible_modes,
+        design_modes: if models_r0 { reduced.kept } else { Vec::new() },
+        omitted_modes: if models_r0 {
+            reduced.omitted
+        } else {
+            Vec::new()
+        },
         kind,
         torque_limit_nm: c.torque_limit_nm,
         open_loop,

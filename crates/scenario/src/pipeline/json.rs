@@ -87,6 +87,11 @@ pub fn design_json(d: &ControllerDesign) -> Value {
         "design": specific,
         "model": model_json(&d.model),
         "ignore_flexible_modes": d.ignores_flexible_modes,
+        "design_modes": d.design_modes,
+        "omitted_modes": d.omitted_modes.iter().map(|m| json!({
+            "index": m.index,
+            "reason": m.to_string(),
+        })).collect::<Vec<_>>(),
         "torque_limit_nm": num(d.torque_limit_nm),
         "margins": {
             "gain": num(m.gm()),

@@ -286,7 +286,9 @@ pub(super) fn plans(scene: &Scene, nominal: &PlantModel) -> Result<Vec<Controlle
         opt(c.motor_freq_rad_s, p("motor_freq_rad_s"), positive)?;
         opt(c.motor_damping, p("motor_damping"), open_unit)?;
         if let Some(modes) = &c.flexible_modes {
-            let mut previous = c.motor_freq_rad_s.unwrap_or(0.0);
+            // Anti-resonances and resonances interlace, ω̃1 < ω1 < ω̃2 < ω2 < … (a collocated
+            // chain's property); the drive pair may sit anywhere.
+            let mut previous = 0.0;
             for (k, md) in modes.iter().enumerate() {
                 let q = |f: &str| {
                     FieldPath::key("controller")
@@ -299,7 +301,7 @@ pub(super) fn plans(scene: &Scene, nominal: &PlantModel) -> Result<Vec<Controlle
                     return Err(Issue::new(
                         q("antiresonance_rad_s"),
                         format!(
-                            "is {}; must be > {previous} (the previous frequency)",
+                            "is {}; must be > {previous} (the previous mode's resonance: modes interlace)",
                             md.antiresonance_rad_s
                         ),
                     ));
@@ -314,8 +316,9 @@ pub(super) fn plans(scene: &Scene, nominal: &PlantModel) -> Result<Vec<Controlle
                         ),
                     ));
                 }
-                open_unit(md.antiresonance_damping, q("antiresonance_damping"))?;
-                open_unit(md.resonance_damping, q("resonance_damping"))?;
+                // ζ ≥ 1 is an over-damped pair (two real roots), which the model represents.
+                positive(md.antiresonance_damping, q("antiresonance_damping"))?;
+                positive(md.resonance_damping, q("resonance_damping"))?;
                 previous = md.resonance_rad_s;
             }
         }

@@ -90,8 +90,8 @@ pub struct ScenePlan {
     pub sim: SimPlan,
     /// The plant (arm, motor, delays, sensor seeded with `sim.seed`, sim).
     pub plant: PlantParams,
-    /// The plant's nominal model: the analytic modes of the arm below the first over-damped
-    /// one (those sit far above the loop's bandwidth).
+    /// The plant's nominal model: every analytic mode of the arm (over-damped ones as real
+    /// pole/zero pairs).
     pub nominal: PlantModel,
     /// The identification experiment, when the scene asks for one.
     pub ident: Option<IdentPlan>,
@@ -338,7 +338,7 @@ fn plant_field(message: &str) -> FieldPath {
 }
 
 fn nominal_model(plant: &PlantParams) -> Result<PlantModel, Issue> {
-    let mut nominal = LinearModel::new(plant)
+    let nominal = LinearModel::new(plant)
         .and_then(|m| m.nominal_model())
         .map_err(|e| {
             Issue::new(
@@ -346,16 +346,8 @@ fn nominal_model(plant: &PlantParams) -> Result<PlantModel, Issue> {
                 format!("the arm has no valid nominal model: {e}"),
             )
         })?;
-    // Stiffness-proportional joint damping over-damps the highest modes of a long chain
-    // (ζ ≥ 1: real poles, not a pole pair the model type accepts); they sit far above the
-    // loop's bandwidth, so the nominal model keeps the modes below the first over-damped one.
-    if let Some(k) = nominal
-        .modes
-        .iter()
-        .position(|m| m.antiresonance_damping >= 1.0 || m.resonance_damping >= 1.0)
-    {
-        nominal.modes.truncate(k);
-    }
+    // Every mode is kept, over-damped ones (real pole/zero pairs of a long chain's stiffness-
+    // proportional damping) included; the design states which it models (`design::ControllerDesign`).
     nominal.validate().map_err(|e| {
         Issue::new(
             FieldPath::key("arm"),
