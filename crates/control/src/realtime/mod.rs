@@ -16,6 +16,7 @@
 //! see the torque that was actually applied. `step` never allocates.
 
 pub mod baseline;
+pub mod internal_model;
 pub mod sections;
 pub mod smith;
 pub mod window;

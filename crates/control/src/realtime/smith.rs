@@ -27,13 +27,16 @@
 //! Because `W` is strictly causal there is **no algebraic loop** through C0's feed-through.
 //!
 //! **Internal model of ωd, exact in discrete time.** The continuous design puts poles of
-//! `C1` at `±jωd` (condition (4)); the discretised blocks move the discrete poles slightly
-//! off `z = e^{±jωd dt}` (a phase error of `O(ωd dt)`), which would leave a small persistent
-//! residual of a sinusoidal disturbance at ωd. With [`SmithSpec::disturbance_freq_rad_s`]
-//! set (as [`SmithSpec::from_design`] does), the window output `W` is passed through
-//! `1 + α(1 − z⁻¹) + β(1 − z⁻ᴸ)` (an FIR correction) with `α, β` solved so that
-//! `1 + C0_d·W·(1 + κ) = 0` exactly at `e^{jωd dt}`. Since `κ = 0` at `z = 1`, the type-1
-//! pole is untouched, and the whole inner filter stays FIR.
+//! `C1` at `0` and `±jωd` (conditions (3)–(4)); a ZOH of `C0` would move the discrete poles
+//! slightly off `z = e^{±jωd dt}` (a phase error of `O(ωd dt)`), which would leave a small
+//! persistent residual of a sinusoidal disturbance at ωd. With
+//! [`SmithSpec::disturbance_freq_rad_s`] set (as [`SmithSpec::from_design`] does), `C0` is
+//! instead **designed in discrete time** ([`super::internal_model`]): the discrete `C0_d`
+//! (same order as `C0`) makes the nominal discrete loop's poles exactly the design's
+//! closed-loop poles mapped by `z = e^{p dt}`, and meets `1 + C0_d·W = 0` exactly at `z = 1`
+//! (type 1) and at `z = e^{jωd dt}` — for every `ωd` below the Nyquist frequency and every
+//! window length. The inner filter stays the plain FIR window; the step costs the same as a
+//! ZOH `C0`.
 //!
 //! **Torque limit.** When `u_pre` is clipped, the controller is *conditioned* (Hanus): the
 //! value `v_eff` that would have produced the applied `u` through `R̂ε⁻¹/K̂` is solved from
@@ -43,14 +46,13 @@
 //! cannot wind up: in saturation its state follows its (stable) zeros. A block without
 //! feed-through cannot be conditioned and is advanced with its unclipped input.
 
-use num_complex::Complex64;
-
 use crate::design::SmithDesign;
 use crate::error::{Error, Result, check_positive};
 use crate::poly::Poly;
 use crate::ss::DiscreteSs;
 use crate::tf::Tf;
 
+use super::internal_model::discrete_c0;
 use super::sections::realise_series;
 use super::window::MovingWindowIntegral;
 use super::{RealTimeController, check_limit, copy_signals, saturate};
@@ -71,9 +73,10 @@ pub struct SmithSpec {
     pub prefilter: Option<Tf>,
     /// Optional symmetric torque limit (N·m, > 0; default none).
     pub torque_limit_nm: Option<f64>,
-    /// The disturbance frequency `ωd` (rad/s) whose internal model (poles of `C1` at
-    /// `±jωd`, condition (4)) is restored exactly in discrete time; `None` leaves the
-    /// discretised loop as it is.
+    /// The disturbance frequency `ωd` (rad/s, in `(0, π/dt)`) whose internal model (poles of
+    /// `C1` at `±jωd`, condition (4)) is kept exactly in discrete time by designing `C0_d`
+    /// in discrete time (`C0` must then have order ≥ 3, as eq. 13 has); `None` uses the
+    /// zero-order hold of `C0`.
     pub disturbance_freq_rad_s: Option<f64>,
 }
 
@@ -147,12 +150,6 @@ pub struct DiscreteSmith {
     r_inv: DiscreteSs,
     prefilter: Option<DiscreteSs>,
     window: MovingWindowIntegral,
-    /// The window correction `1 + α(1 − z⁻¹) + β(1 − z⁻ᴸ)` (internal model of ωd).
-    correction: Correction,
-    /// Ring buffer of the last `L` raw window values (empty without a correction).
-    window_past: Vec<f64>,
-    /// Index of the oldest value in `window_past`.
-    past_head: usize,
     k_hat: f64,
     torque_limit_nm: Option<f64>,
     dt_s: f64,
@@ -165,13 +162,27 @@ impl DiscreteSmith {
     /// # Errors
     /// [`Error::InvalidParameter`] for a non-positive `dt_s`, `k_hat`, `td_hat_s` or torque
     /// limit; [`Error::Improper`] when `C0`, `R̂ε⁻¹` (use `ε > 0`) or `H` is improper;
-    /// [`Error::Infeasible`] when `R̂ε⁻¹` or `H` is not stable.
+    /// [`Error::Infeasible`] when `R̂ε⁻¹` or `H` is not stable; with a disturbance frequency,
+    /// [`Error::InvalidParameter`] for `ωd` outside `(0, π/dt)` or a `C0` of order below 3.
     pub fn new(spec: &SmithSpec, dt_s: f64) -> Result<Self> {
         check_positive("dt_s", dt_s)?;
         check_positive("k_hat", spec.k_hat)?;
         check_positive("td_hat_s", spec.td_hat_s)?;
         check_limit(spec.torque_limit_nm)?;
-        let c0 = discretise(&spec.c0, "C0", false, Method::Zoh, dt_s)?;
+        let window = MovingWindowIntegral::new(spec.td_hat_s, dt_s)?;
+        let c0 = match spec.disturbance_freq_rad_s {
+            Some(wd) => {
+                if !spec.c0.is_proper() {
+                    return Err(Error::Improper {
+                        what: "C0".into(),
+                        num_degree: spec.c0.num.degree(),
+                        den_degree: spec.c0.den.degree(),
+                    });
+                }
+                discrete_c0(&spec.c0, &window, spec.td_hat_s, wd, dt_s)?
+            }
+            None => discretise(&spec.c0, "C0", false, Method::Zoh, dt_s)?,
+        };
         let r_inv = discretise(
             &spec.r_eps_inv,
             "R̂ε⁻¹ (choose ε > 0 so that R̂0⁻¹/(1 + εs)² is proper)",
@@ -183,19 +194,11 @@ impl DiscreteSmith {
             Some(h) => Some(discretise(h, "prefilter H", true, Method::Zoh, dt_s)?),
             None => None,
         };
-        let window = MovingWindowIntegral::new(spec.td_hat_s, dt_s)?;
-        let correction = match spec.disturbance_freq_rad_s {
-            Some(wd) => internal_model_correction(&c0, &window, wd, dt_s)?,
-            None => Correction::NONE,
-        };
         Ok(Self {
             c0,
             r_inv,
             prefilter,
             window,
-            window_past: vec![0.0; correction.lag],
-            past_head: 0,
-            correction,
             k_hat: spec.k_hat,
             torque_limit_nm: spec.torque_limit_nm,
             dt_s,
@@ -230,100 +233,12 @@ impl DiscreteSmith {
         self.torque_limit_nm
     }
 
-    /// The window correction `1 + α(1 − z⁻¹) + β(1 − z⁻ᴸ)` that restores the internal model
-    /// of `ωd` exactly: `(α, β, L)`, `(0, 0, 0)` without one.
+    /// The discrete `C0_d` (δ-domain design with a disturbance frequency, else the ZOH of
+    /// `C0`).
     #[must_use]
-    pub fn internal_model_correction(&self) -> (f64, f64, usize) {
-        (
-            self.correction.alpha,
-            self.correction.beta,
-            self.correction.lag,
-        )
+    pub fn c0_discrete(&self) -> &DiscreteSs {
+        &self.c0
     }
-}
-
-/// `1 + α(1 − z⁻¹) + β(1 − z⁻ᴸ)` applied to the window output.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Correction {
-    alpha: f64,
-    beta: f64,
-    lag: usize,
-}
-
-impl Correction {
-    const NONE: Self = Self {
-        alpha: 0.0,
-        beta: 0.0,
-        lag: 0,
-    };
-}
-
-/// Solves the window correction `κ(z) = α(1 − z⁻¹) + β(1 − z⁻ᴸ)` so that the discrete inner
-/// loop has its poles exactly at `z = e^{±jωd dt}`: `1 + C0_d(z)·W(z)·(1 + κ(z)) = 0` there.
-///
-/// `κ(1) = 0`, so the pole at `z = 1` (type 1) is untouched. The discretisation error at ωd
-/// is a phase of `O(ωd dt)` (about 1.5 samples: the strictly causal window and C0's hold) and
-/// a gain of the same order (C0's feed-through is not delayed, its dynamic part is). Near
-/// `z = 1` every FIR `κ` with `κ(1) = 0` is imaginary to first order, so the gain part needs a
-/// long lag: `L ≈ π/(4 ωd dt)` puts `ωd L dt` near 45°, which keeps `α, β` small (|α| ≲ 1.5,
-/// |β| ≲ 0.01 for the paper at 1 ms) and the correction's gain at every frequency near 1.
-fn internal_model_correction(
-    c0: &DiscreteSs,
-    window: &MovingWindowIntegral,
-    wd: f64,
-    dt_s: f64,
-) -> Result<Correction> {
-    let nyquist = std::f64::consts::PI / dt_s;
-    if !(wd.is_finite() && wd > 0.0 && wd < nyquist / 4.0) {
-        return Err(Error::invalid(
-            "disturbance_freq_rad_s",
-            wd,
-            format!(
-                "in (0, {}) (below a quarter of the Nyquist frequency)",
-                nyquist / 4.0
-            ),
-        ));
-    }
-    let x = wd * dt_s;
-    let z = Complex64::from_polar(1.0, x);
-    let zinv = z.inv();
-    // W(z) = dt (Σ_{i=1..N} z^{-i} + α z^{-N-1}).
-    let mut w = Complex64::new(0.0, 0.0);
-    let mut zk = Complex64::new(1.0, 0.0);
-    for _ in 0..window.full_taps() {
-        zk *= zinv;
-        w += zk;
-    }
-    w += zk * zinv * window.fraction();
-    w *= dt_s;
-    let loop_gain = c0.eval_z(z)? * w;
-    if loop_gain.norm() == 0.0 {
-        return Err(Error::Singular {
-            what: "C0·W vanishes at the disturbance frequency".into(),
-        });
-    }
-    let target = -loop_gain.inv() - 1.0; // κ(e^{jωd dt})
-    // Cast: a positive integer well below 1e9 (x ≥ 1e-9 for any sensible dt and ωd).
-    let lag = ((std::f64::consts::FRAC_PI_4 / x).round() as usize).clamp(2, 1 << 24);
-    let p = Complex64::new(1.0, 0.0) - zinv;
-    let q = Complex64::new(1.0, 0.0) - Complex64::from_polar(1.0, -(lag as f64) * x);
-    let det = p.re * q.im - q.re * p.im;
-    if det.abs() < 1e3 * f64::EPSILON * p.norm() * q.norm() {
-        return Err(Error::Singular {
-            what: "internal-model correction at the disturbance frequency".into(),
-        });
-    }
-    let alpha = (target.re * q.im - q.re * target.im) / det;
-    let beta = (p.re * target.im - target.re * p.im) / det;
-    if !(alpha.is_finite() && beta.is_finite() && alpha.abs() < 10.0 && beta.abs() < 1.0) {
-        return Err(Error::Infeasible {
-            reason: format!(
-                "the discretised loop is too far from condition (4) at ωd = {wd} rad/s \
-                 (window correction α = {alpha}, β = {beta}); use a smaller dt_s"
-            ),
-        });
-    }
-    Ok(Correction { alpha, beta, lag })
 }
 
 /// Discretisation method of one block.
@@ -370,17 +285,7 @@ impl RealTimeController for DiscreteSmith {
             None => r,
         };
         let error = r_filtered - y;
-        let raw = self.window.value();
-        let window = match self.correction.lag {
-            0 => raw,
-            lag => {
-                let newest = self.window_past[(self.past_head + lag - 1) % lag];
-                let oldest = self.window_past[self.past_head];
-                self.window_past[self.past_head] = raw;
-                self.past_head = (self.past_head + 1) % lag;
-                raw + self.correction.alpha * (raw - newest) + self.correction.beta * (raw - oldest)
-            }
-        };
+        let window = self.window.value();
         let x = error - window;
         let v = self.c0.output(x);
         let u_pre = self.r_inv.output(v) / self.k_hat;
@@ -414,8 +319,6 @@ impl RealTimeController for DiscreteSmith {
             h.reset();
         }
         self.window.reset();
-        self.window_past.iter_mut().for_each(|v| *v = 0.0);
-        self.past_head = 0;
         self.last = [0.0; 7];
     }
 
