@@ -12,7 +12,19 @@
 //!   ├─ C1(s) = R̂ε⁻¹(s)/K̂ · C0 / (1 + C0 (1 − e^{-T̂d s})/s)                          (2)
 //!   ├─ T0(s) = N_T(s) / ((s²+es+f)(s+a)²) · e^{-T̂d s},  N_T = a(s+a)(s²+es+f) + s(bs²+cs+d)  (14)–(15)
 //!   └─ H(s) = 1/(1 + τs), τ = 1/|fastest negative real zero of N_T| (auto) or given        (16)
+//!        (auto without a negative real zero of N_T: H = 1, see [`PrefilterRule`])
 //! ```
+//!
+//! **Every design the mathematics allows.** The interpolation system (10)–(11) in
+//! `(b, c, d)` has determinant `−ωd³`, so it has a unique solution for every `ωd > 0`, every
+//! `T̂d > 0` and every `a, e, f > 0`: [`SmithDesign::new`] refuses only parameters outside
+//! their domain (non-positive or non-finite, `ε ≥ 1/ω_max(R̂0)`, invalid `R̂0`) and never a
+//! valid one. The automatic prefilter always exists ([`PrefilterRule`]). The documented
+//! ranges over which this is tested (with a plant mismatch, the discrete controller and the
+//! exact-delay analysis) are [`A_RANGE`], [`E_RANGE`], [`F_RANGE`],
+//! [`DISTURBANCE_FREQ_RANGE_RAD_S`], [`GAIN_HAT_RANGE`], [`DELAY_HAT_RANGE_S`],
+//! [`PLANT_GAIN_RATIO_RANGE`] and [`PLANT_DELAY_RATIO_RANGE`]; outside them the design is
+//! still produced, they only bound what the coverage test draws.
 //!
 //! `R̂ε⁻¹(s) = R̂0⁻¹(s)/(1 + εs)²`. With `r0_hat = None` the flexible modes are ignored and
 //! `R̂ε⁻¹ = 1`. With `ε = 0` and a model `R̂0` the inverse is exact but **improper**: that is
@@ -89,12 +101,32 @@ impl R0Hat {
     }
 }
 
+/// Documented range of `a` (closed-loop double pole at `−a`; paper: 1).
+pub const A_RANGE: [f64; 2] = [0.1, 5.0];
+/// Documented range of `e` of the closed-loop pair `s² + es + f` (paper: 2).
+pub const E_RANGE: [f64; 2] = [0.2, 10.0];
+/// Documented range of `f` of the closed-loop pair `s² + es + f` (paper: 2).
+pub const F_RANGE: [f64; 2] = [0.05, 25.0];
+/// Documented range of the rejected disturbance frequency `ωd` (rad/s; paper: 1.5). The
+/// discrete controller additionally needs `ωd < π/dt` (the Nyquist frequency).
+pub const DISTURBANCE_FREQ_RANGE_RAD_S: [f64; 2] = [0.05, 20.0];
+/// Documented range of the model gain `K̂` (paper: 20).
+pub const GAIN_HAT_RANGE: [f64; 2] = [1.0, 100.0];
+/// Documented range of the model delay `T̂d` (s; paper: 0.2). The discrete controller and
+/// the linear simulator take it as a whole number of samples of `dt`.
+pub const DELAY_HAT_RANGE_S: [f64; 2] = [0.01, 2.0];
+/// Documented range of the plant mismatch `K/K̂` used in the analysis (paper, Fig. 7: 0.05–3).
+pub const PLANT_GAIN_RATIO_RANGE: [f64; 2] = [0.5, 2.0];
+/// Documented range of the plant mismatch `Td/T̂d` used in the analysis (paper, Fig. 11: 1.25).
+pub const PLANT_DELAY_RATIO_RANGE: [f64; 2] = [0.5, 2.0];
+
 /// The two-degree-of-freedom prefilter `H(s)` of eq. (16).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum Prefilter {
     /// `H = 1`.
     None,
-    /// `H = 1/(1 + τs)` with `τ = 1/|z|`, `z` the fastest negative real zero of `N_T`.
+    /// `H = 1/(1 + τs)` with `τ = 1/|z|`, `z` the fastest negative real zero of `N_T`; when
+    /// `N_T` has none, `H = 1` (see [`PrefilterRule::UnityNoNegativeRealZero`]).
     #[default]
     Auto,
     /// `H = 1/(1 + τs)` with the given time constant.
@@ -102,6 +134,71 @@ pub enum Prefilter {
         /// τ (s, > 0).
         tau_s: f64,
     },
+}
+
+/// How the prefilter `H(s)` of a design was chosen (reported as `prefilter.rule`).
+///
+/// [`Self::as_str`] gives the snake_case name used in JSON output.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum PrefilterRule {
+    /// [`Prefilter::None`] was requested: `H = 1`.
+    Unity,
+    /// [`Prefilter::TimeConstant`] was requested: `H = 1/(1 + τs)` with the given τ.
+    GivenTimeConstant,
+    /// [`Prefilter::Auto`]: `H = 1/(1 + τs)` cancels the fastest negative real zero of `N_T`
+    /// (the paper's choice, eq. 16).
+    CancelFastestNegativeRealZero,
+    /// [`Prefilter::Auto`] fallback: `N_T` has no negative real zero (its real zero is in the
+    /// right half-plane and the other two form a complex pair), so there is no real zero a
+    /// first-order `H` can cancel, and cancelling a complex pair is what the paper warns
+    /// against (its location is very sensitive to the plant parameters). `H = 1`: the
+    /// set-point response is `T0` itself, which keeps `H(0) = 1` and changes nothing in the
+    /// feedback loop.
+    UnityNoNegativeRealZero,
+}
+
+impl PrefilterRule {
+    /// Every rule, in declaration order.
+    pub const ALL: [Self; 4] = [
+        Self::Unity,
+        Self::GivenTimeConstant,
+        Self::CancelFastestNegativeRealZero,
+        Self::UnityNoNegativeRealZero,
+    ];
+
+    /// The snake_case name (`unity`, `given_time_constant`,
+    /// `cancel_fastest_negative_real_zero`, `unity_no_negative_real_zero`).
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Unity => "unity",
+            Self::GivenTimeConstant => "given_time_constant",
+            Self::CancelFastestNegativeRealZero => "cancel_fastest_negative_real_zero",
+            Self::UnityNoNegativeRealZero => "unity_no_negative_real_zero",
+        }
+    }
+
+    /// The reason for the choice, in words.
+    #[must_use]
+    pub fn reason(self) -> &'static str {
+        match self {
+            Self::Unity => "no prefilter requested (H = 1)",
+            Self::GivenTimeConstant => "time constant given (H = 1/(1 + τs))",
+            Self::CancelFastestNegativeRealZero => {
+                "automatic: H = 1/(1 + τs) cancels the fastest negative real zero of N_T"
+            }
+            Self::UnityNoNegativeRealZero => {
+                "automatic: N_T has no negative real zero to cancel, so H = 1 \
+                 (a complex zero pair is not cancelled: it is too sensitive to the model)"
+            }
+        }
+    }
+}
+
+impl std::fmt::Display for PrefilterRule {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
 }
 
 /// Inputs of the design (the paper's notation in brackets).
@@ -201,6 +298,7 @@ pub struct SmithDesign {
     c0: Tf,
     r_eps_inv: Tf,
     prefilter_tau_s: Option<f64>,
+    prefilter_rule: PrefilterRule,
 }
 
 impl SmithDesign {
@@ -208,8 +306,10 @@ impl SmithDesign {
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] for parameters out of range (see [`DesignParams::validate`]),
-    /// [`Error::Singular`] when the interpolation system is singular,
-    /// [`Error::Infeasible`] for [`Prefilter::Auto`] when `N_T` has no negative real zero.
+    /// [`Error::Singular`] when the interpolation system is numerically singular (its
+    /// determinant is `−ωd³`, so never for a valid `ωd`), [`Error::Numerical`] when its
+    /// solution overflows. [`Prefilter::Auto`] never fails: without a negative real zero of
+    /// `N_T` it falls back to `H = 1` ([`PrefilterRule::UnityNoNegativeRealZero`]).
     pub fn new(params: &DesignParams) -> Result<Self> {
         params.validate()?;
         let (a, e, f) = (params.a, params.e, params.f);
@@ -273,11 +373,18 @@ impl SmithDesign {
             c0,
             r_eps_inv,
             prefilter_tau_s: None,
+            prefilter_rule: PrefilterRule::Unity,
         };
-        design.prefilter_tau_s = match params.prefilter {
-            Prefilter::None => None,
-            Prefilter::TimeConstant { tau_s } => Some(tau_s),
-            Prefilter::Auto => Some(1.0 / design.fastest_negative_real_zero()?.abs()),
+        (design.prefilter_tau_s, design.prefilter_rule) = match params.prefilter {
+            Prefilter::None => (None, PrefilterRule::Unity),
+            Prefilter::TimeConstant { tau_s } => (Some(tau_s), PrefilterRule::GivenTimeConstant),
+            Prefilter::Auto => match design.negative_real_zeros()?.first() {
+                Some(z) => (
+                    Some(1.0 / z.abs()),
+                    PrefilterRule::CancelFastestNegativeRealZero,
+                ),
+                None => (None, PrefilterRule::UnityNoNegativeRealZero),
+            },
         };
         Ok(design)
     }
@@ -294,16 +401,38 @@ impl SmithDesign {
     ///
     /// # Errors
     /// [`Error::Infeasible`] when `N_T` has no negative real zero.
+    /// (The automatic prefilter then falls back to `H = 1`, see [`PrefilterRule`].)
     pub fn fastest_negative_real_zero(&self) -> Result<f64> {
-        self.n_t()
+        self.negative_real_zeros()?
+            .first()
+            .copied()
+            .ok_or_else(|| Error::Infeasible {
+                reason: "N_T(s) has no negative real zero (its real zero is in the right \
+                         half-plane)"
+                    .into(),
+            })
+    }
+
+    /// The negative real zeros of `N_T`, fastest (most negative) first.
+    ///
+    /// # Errors
+    /// Root-finding failures.
+    pub fn negative_real_zeros(&self) -> Result<Vec<f64>> {
+        let mut zeros: Vec<f64> = self
+            .n_t()
             .roots()?
             .into_iter()
             .filter(|z| z.re < 0.0 && z.im.abs() <= 1e-9 * z.norm())
             .map(|z| z.re)
-            .min_by(f64::total_cmp)
-            .ok_or_else(|| Error::Infeasible {
-                reason: "automatic prefilter: N_T(s) has no negative real zero to cancel".into(),
-            })
+            .collect();
+        zeros.sort_by(f64::total_cmp);
+        Ok(zeros)
+    }
+
+    /// How the prefilter was chosen.
+    #[must_use]
+    pub fn prefilter_rule(&self) -> PrefilterRule {
+        self.prefilter_rule
     }
 
     /// The parameters the design was built from.

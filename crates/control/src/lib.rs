@@ -35,7 +35,7 @@ pub mod tf;
 
 pub use analysis::{FreqGrid, Margins, OpenLoop, Stability};
 pub use baseline::BaselineTuning;
-pub use design::{DesignParams, Prefilter, R0Hat, SmithDesign};
+pub use design::{DesignParams, Prefilter, PrefilterRule, R0Hat, SmithDesign};
 pub use error::{Error, Result};
 pub use plant_model::{FlexMode, PlantModel, PolePair, RigidModel};
 pub use poly::Poly;

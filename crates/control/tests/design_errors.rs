@@ -1,7 +1,7 @@
 //! Invalid design inputs are typed errors naming the field and its range, never panics.
 
 use flexarm_control::Error;
-use flexarm_control::design::{DesignParams, Prefilter, SmithDesign};
+use flexarm_control::design::{DesignParams, Prefilter, PrefilterRule, SmithDesign};
 
 fn field_of(err: &Error) -> String {
     match err {
@@ -83,13 +83,14 @@ fn prefilter_errors() {
 }
 
 #[test]
-fn auto_prefilter_without_a_negative_real_zero_is_infeasible() {
+fn auto_prefilter_without_a_negative_real_zero_falls_back_to_unity() {
     // a = e = f = 1, ωd = 4 rad/s, T̂d = 0.8 s: the real zero of the cubic N_T is positive.
     let mut p = DesignParams::paper();
     (p.a, p.e, p.f, p.disturbance_freq_rad_s, p.delay_hat_s) = (1.0, 1.0, 1.0, 4.0, 0.8);
     p.r0_hat = None;
     p.prefilter = Prefilter::None;
     let d = SmithDesign::new(&p).expect("valid without a prefilter");
+    assert_eq!(d.prefilter_rule(), PrefilterRule::Unity);
     let roots = d.n_t().roots().expect("roots");
     assert!(
         !roots
@@ -97,7 +98,45 @@ fn auto_prefilter_without_a_negative_real_zero_is_infeasible() {
             .any(|z| z.re < 0.0 && z.im.abs() <= 1e-9 * z.norm()),
         "{roots:?}"
     );
+    assert!(roots.iter().any(|z| z.re > 0.0 && z.im == 0.0), "{roots:?}");
+    // Asked directly for the zero to cancel: a typed error that says which condition fails.
+    let err = d.fastest_negative_real_zero().expect_err("no negative real zero");
+    assert!(matches!(err, Error::Infeasible { .. }), "{err}");
+    assert!(err.to_string().contains("no negative real zero"), "{err}");
+    // The automatic prefilter still yields the design, with H = 1 and the reason.
     p.prefilter = Prefilter::Auto;
-    let auto = SmithDesign::new(&p);
-    assert!(matches!(auto, Err(Error::Infeasible { .. })), "{auto:?}");
+    let auto = SmithDesign::new(&p).expect("auto prefilter always yields a design");
+    assert_eq!(auto.prefilter_rule(), PrefilterRule::UnityNoNegativeRealZero);
+    assert_eq!(auto.prefilter_rule().as_str(), "unity_no_negative_real_zero");
+    assert!(auto.prefilter_rule().reason().contains("no negative real zero"));
+    assert_eq!(auto.prefilter_tau_s(), None);
+    assert_eq!(auto.prefilter(), flexarm_control::Tf::constant(1.0));
+    assert_eq!((auto.b(), auto.c(), auto.d()), (d.b(), d.c(), d.d()));
+}
+
+#[test]
+fn prefilter_rules_of_the_paper_and_of_a_given_time_constant() {
+    let paper = SmithDesign::paper().expect("paper");
+    assert_eq!(
+        paper.prefilter_rule(),
+        PrefilterRule::CancelFastestNegativeRealZero
+    );
+    let tau = paper.prefilter_tau_s().expect("τ");
+    // The paper rounds the zero to 0.355 (it is 0.3572).
+    assert!((tau - 1.0 / 0.355).abs() < 0.03, "τ = {tau}");
+    let mut p = DesignParams::paper();
+    p.prefilter = Prefilter::TimeConstant { tau_s: 0.5 };
+    let given = SmithDesign::new(&p).expect("given τ");
+    assert_eq!(given.prefilter_rule(), PrefilterRule::GivenTimeConstant);
+    assert_eq!(given.prefilter_tau_s(), Some(0.5));
+    let names: Vec<&str> = PrefilterRule::ALL.iter().map(|r| r.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "unity",
+            "given_time_constant",
+            "cancel_fastest_negative_real_zero",
+            "unity_no_negative_real_zero"
+        ]
+    );
 }
