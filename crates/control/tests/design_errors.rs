@@ -100,15 +100,27 @@ fn auto_prefilter_without_a_negative_real_zero_falls_back_to_unity() {
     );
     assert!(roots.iter().any(|z| z.re > 0.0 && z.im == 0.0), "{roots:?}");
     // Asked directly for the zero to cancel: a typed error that says which condition fails.
-    let err = d.fastest_negative_real_zero().expect_err("no negative real zero");
+    let err = d
+        .fastest_negative_real_zero()
+        .expect_err("no negative real zero");
     assert!(matches!(err, Error::Infeasible { .. }), "{err}");
     assert!(err.to_string().contains("no negative real zero"), "{err}");
     // The automatic prefilter still yields the design, with H = 1 and the reason.
     p.prefilter = Prefilter::Auto;
     let auto = SmithDesign::new(&p).expect("auto prefilter always yields a design");
-    assert_eq!(auto.prefilter_rule(), PrefilterRule::UnityNoNegativeRealZero);
-    assert_eq!(auto.prefilter_rule().as_str(), "unity_no_negative_real_zero");
-    assert!(auto.prefilter_rule().reason().contains("no negative real zero"));
+    assert_eq!(
+        auto.prefilter_rule(),
+        PrefilterRule::UnityNoNegativeRealZero
+    );
+    assert_eq!(
+        auto.prefilter_rule().as_str(),
+        "unity_no_negative_real_zero"
+    );
+    assert!(
+        auto.prefilter_rule()
+            .reason()
+            .contains("no negative real zero")
+    );
     assert_eq!(auto.prefilter_tau_s(), None);
     assert_eq!(auto.prefilter(), flexarm_control::Tf::constant(1.0));
     assert_eq!((auto.b(), auto.c(), auto.d()), (d.b(), d.c(), d.d()));

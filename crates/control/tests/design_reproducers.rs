@@ -3,12 +3,12 @@
 //! defaults: the paper's `R̂0` in the controller and `R0` in the plant, `ε = 0.1 ms`,
 //! `dt = 1 ms`.
 
+use flexarm_control::PlantModel;
 use flexarm_control::analysis::{FreqGrid, OpenLoop};
 use flexarm_control::design::{DesignParams, Prefilter, PrefilterRule, R0Hat, SmithDesign};
 use flexarm_control::metrics::residual_max_abs;
 use flexarm_control::realtime::DiscreteSmith;
 use flexarm_control::sim::{LinearLoop, Scenario};
-use flexarm_control::PlantModel;
 
 const DT_S: f64 = 1e-3;
 
@@ -34,7 +34,10 @@ fn sine_residual(design: &SmithDesign, plant: &PlantModel, settle_s: f64) -> f64
     let mut c = DiscreteSmith::from_design(design, DT_S, None).expect("discrete controller");
     let mut lp = LinearLoop::new(plant, DT_S).expect("whole-sample delay");
     let r = lp
-        .run(&mut c, &Scenario::input_sine(settle_s + 2.0 * period, 1.0, wd))
+        .run(
+            &mut c,
+            &Scenario::input_sine(settle_s + 2.0 * period, 1.0, wd),
+        )
         .expect("valid scenario");
     assert!(!r.diverged(), "{:?}", r.outcome);
     residual_max_abs(&r.t_s, &r.y, 0.0, 2.0 * period).expect("valid")

@@ -7,7 +7,7 @@
 //!                      section (catches a pair of crossings between two samples), bisection
 //!   → phase crossings: sign changes of Im G with Re G < 0, bisection; a flip at an
 //!                      imaginary-axis pole (|G| → ∞, Im G does not tend to 0) is skipped
-//!   → VM: min |1 + G| over the samples, every near-minimal local minimum refined
+//!   → VM: min |1 + G| over the samples, every local minimum that may hide a deeper dip refined
 //! ```
 //! Definitions (`paper-reference.md`, "Margins: definitions"): PM at a crossing is
 //! `180° + ∠G` wrapped to `(−180°, 180°]`, the summary PM is the one smallest in magnitude;
@@ -179,7 +179,11 @@ pub(super) fn margins(ol: &OpenLoop, grid: &FreqGrid) -> Result<Margins> {
     }
     let grid_min = vm;
     for i in 1..freqs.len() - 1 {
-        if dist[i] <= dist[i - 1] && dist[i] <= dist[i + 1] && dist[i] <= 1.5 * grid_min {
+        // A sampled local minimum can hide a much deeper, narrow dip (a closed-loop pole near
+        // the axis makes |1 + G| V-shaped): refine it unless even the Lipschitz estimate from
+        // its neighbours (value minus the larger adjacent rise) stays above the best value.
+        let rise = (dist[i - 1] - dist[i]).max(dist[i + 1] - dist[i]);
+        if dist[i] <= dist[i - 1] && dist[i] <= dist[i + 1] && dist[i] - rise <= 1.5 * grid_min {
             let (w, v) = golden_min(|w| (1.0 + g(w)).norm(), freqs[i - 1], freqs[i + 1]);
             if v < vm {
                 vm = v;

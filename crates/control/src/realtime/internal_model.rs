@@ -162,7 +162,12 @@ pub fn discrete_c0_delta(
     let m = &m_ref + &Poly::new(vec![delta0, delta1, delta2]);
     let den = &q + &m;
     let num = &Poly::constant(r0) - &(&Poly::s() * &m);
-    if !(den.coeffs().iter().chain(num.coeffs()).all(|c| c.is_finite())) {
+    if !(den
+        .coeffs()
+        .iter()
+        .chain(num.coeffs())
+        .all(|c| c.is_finite()))
+    {
         return Err(Error::Numerical {
             what: format!("discrete internal model at ωd = {wd} rad/s is not finite"),
         });
@@ -200,14 +205,21 @@ mod tests {
         for dt in [1e-2, 1e-4, 1e-7] {
             let want = ((p * dt).exp() - 1.0) / dt;
             let got = delta_image(p, dt);
-            assert!((got - want).norm() <= 1e-6 * want.norm() + 1e-12, "{got} {want}");
+            assert!(
+                (got - want).norm() <= 1e-6 * want.norm() + 1e-12,
+                "{got} {want}"
+            );
         }
         assert!((delta_image(p, 1e-9) - p).norm() < 1e-8);
     }
 
     #[test]
     fn window_closed_form_matches_the_sum() {
-        for (t, dt, wd) in [(0.2, 1e-3, 1.5), (0.2005, 1e-3, 40.0), (0.772, 1e-3, 0.3259)] {
+        for (t, dt, wd) in [
+            (0.2, 1e-3, 1.5),
+            (0.2005, 1e-3, 40.0),
+            (0.772, 1e-3, 0.3259),
+        ] {
             let w = MovingWindowIntegral::new(t, dt).expect("window");
             let x = wd * dt;
             let z = Complex64::from_polar(1.0, x);
@@ -218,7 +230,10 @@ mod tests {
             want += z.powi(-(w.full_taps() as i32) - 1) * w.fraction();
             want *= dt;
             let got = window_at(&w, x, dt);
-            assert!((got - want).norm() < 1e-12 * want.norm().max(dt), "{got} {want}");
+            assert!(
+                (got - want).norm() < 1e-12 * want.norm().max(dt),
+                "{got} {want}"
+            );
         }
     }
 
