@@ -1,6 +1,6 @@
 //! Coverage: every design the mathematics allows is produced, over the documented ranges.
 //!
-//! 10 000 seeded random designs draw `a`, `e`, `f`, `ωd`, `K̂`, `T̂d` log-uniformly over the
+//! 10 000 seeded random designs (four chunks of 2 500, seeds `SEED + k`) draw `a`, `e`, `f`, `ωd`, `K̂`, `T̂d` log-uniformly over the
 //! documented ranges of `flexarm_control::design` (`T̂d` a whole number of 1 ms samples), the
 //! controller's model of the flexible modes (the paper's `R̂0` with `ε ∈ [0.1, 1] ms`, or
 //! none) and a plant mismatch `K/K̂`, `Td/T̂d` over the documented ranges (plant: the
@@ -13,7 +13,7 @@
 //!   `e^{−jωT}`, `C0` of eq. 13 from this test's `b, c, d`, the paper's `R0` of eq. 18, and
 //!   the argument principle on `Φ(s)/(s + 1)⁴`, see [`unstable_count`]) to 1e-6 relative.
 //!
-//! **Discrete residual.** On a seeded subset (every 25th design: 400) the discrete closed
+//! **Discrete residual.** On a seeded subset (every 25th design of each chunk: 400) the discrete closed
 //! loop on the nominal plant (`K = K̂`, `Td = T̂d`, the paper's `R0`) is simulated at 1 ms
 //! with a unit sinusoidal input disturbance at ωd; whenever that loop is stable the largest
 //! `|y|` over the last two periods is at most 1e-9. The simulation lasts `40/σ` plus two
@@ -34,7 +34,8 @@ use flexarm_control::realtime::DiscreteSmith;
 use flexarm_control::sim::{LinearLoop, Scenario};
 use flexarm_control::{PlantModel, SplitMix64};
 
-const DESIGNS: usize = 500;
+/// Designs per test function (four functions, run in parallel by the test harness).
+const DESIGNS: usize = 2_500;
 const RESIDUAL_EVERY: usize = 25;
 const DT_S: f64 = 1e-3;
 const SEED: u64 = 0x5EED_C0DE;
@@ -388,8 +389,29 @@ fn check_option(name: &str, i: usize, ours: Option<f64>, crate_value: Option<f64
 // ---------------------------------------------------------------- the test
 
 #[test]
-fn every_design_in_the_documented_ranges_is_produced_and_agrees_with_an_independent_evaluation() {
-    let mut rng = SplitMix64::new(SEED);
+fn coverage_chunk_0() {
+    coverage_chunk(0);
+}
+
+#[test]
+fn coverage_chunk_1() {
+    coverage_chunk(1);
+}
+
+#[test]
+fn coverage_chunk_2() {
+    coverage_chunk(2);
+}
+
+#[test]
+fn coverage_chunk_3() {
+    coverage_chunk(3);
+}
+
+/// Every design of chunk `k` (seed `SEED + k`) is produced and agrees with the independent
+/// evaluation; see the module docs.
+fn coverage_chunk(k: u64) {
+    let mut rng = SplitMix64::new(SEED + k);
     let (mut stable, mut residual_checked, mut residual_skipped_slow) = (0, 0, 0);
     let mut worst_residual: f64 = 0.0;
     for i in 0..DESIGNS {
@@ -483,5 +505,5 @@ fn every_design_in_the_documented_ranges_is_produced_and_agrees_with_an_independ
         "{DESIGNS} designs, {stable} stable on their plant; residual checked on \
          {residual_checked} (worst {worst_residual:.2e}), {residual_skipped_slow} skipped (σ < 0.1)"
     );
-    assert!(residual_checked >= 200, "{residual_checked}");
+    assert!(residual_checked >= 50, "{residual_checked}");
 }

@@ -10,7 +10,9 @@
 //! ```
 //!
 //! Both use [`MovingWindowIntegral`] for the finite-impulse-response part
-//! `(1 − e^{−T̂d s})/s` (the ZOH-exact window sum `W`), exact-ZOH (or, for the
+//! `(1 − e^{−T̂d s})/s` (the ZOH-exact window sum `W`), the proposed controller's `C0`
+//! designed in discrete time ([`internal_model`]: conditions (3)–(4) exact at `z = 1`,
+//! `e^{jωd dt}`), exact-ZOH (or, for the
 //! baseline's `M(s)`, Tustin) discretisations of the rational parts realised in series form
 //! ([`sections`]), and an optional symmetric torque limit handled so that the internal models
 //! see the torque that was actually applied. `step` never allocates.

@@ -10,7 +10,8 @@
 //!
 //! **Discretisation.** All rational blocks are realised in series form
 //! ([`super::sections`]) and discretised as a whole:
-//! - `C0` and `H`: exact zero-order hold. The inner loop `(1 − e^{−T̂d s})/s` is the
+//! - `H`, and `C0` without a disturbance frequency: exact zero-order hold (with one, `C0` is
+//!   designed in discrete time, see below). The inner loop `(1 − e^{−T̂d s})/s` is the
 //!   [`MovingWindowIntegral`] of the past samples of `v`, which is the *exact* ZOH equivalent
 //!   of that block (a strictly causal FIR, with a fractional last tap when `T̂d/dt` is not
 //!   whole). With `R̂ = R0 = 1`, `K̂ = K`, `T̂d = Td` the discrete loop then reduces exactly to
