@@ -13,12 +13,16 @@
 //!   `e^{−jωT}`, `C0` of eq. 13 from this test's `b, c, d`, the paper's `R0` of eq. 18, and
 //!   the argument principle on `Φ(s)/(s + 1)⁴`, see [`unstable_count`]) to 1e-6 relative.
 //!
-//! **Discrete residual.** On a seeded subset (every 25th design of each chunk: 400) the discrete closed
-//! loop on the nominal plant (`K = K̂`, `Td = T̂d`, the paper's `R0`) is simulated at 1 ms
-//! with a unit sinusoidal input disturbance at ωd; whenever that loop is stable the largest
-//! `|y|` over the last two periods is at most 1e-9. The simulation lasts `40/σ` plus two
-//! periods, `σ` the slowest designed closed-loop decay rate; designs with `σ < 0.1 rad/s`
-//! (more than 400 s of transient) are left out of the residual check and counted.
+//! **Discrete residual.** On a seeded subset (every 25th design of each chunk: 400) the
+//! discrete closed loop on the nominal plant (`K = K̂`, `Td = T̂d`, the paper's `R0`) is
+//! simulated at 1 ms with a unit sinusoidal input disturbance at ωd; whenever that loop is
+//! stable (crate verdict, confirmed independently) `|y|` is at most 1e-9 over the final
+//! stretch of the run. The nominal discrete loop is not exactly the designed one (the
+//! unmodelled roll-off `(1 + εs)⁻²`, or the ignored flexible modes, move its poles; its
+//! slowest pole can decay several times slower than the slowest designed one), so the run
+//! length is measured, not predicted: the run goes on in blocks of two periods until the
+//! response has converged or its envelope stops decreasing (see [`sine_run`]). No design
+//! with a stable nominal loop is left out.
 
 use std::f64::consts::PI;
 
@@ -29,8 +33,7 @@ use flexarm_control::design::{
     A_RANGE, DELAY_HAT_RANGE_S, DISTURBANCE_FREQ_RANGE_RAD_S, DesignParams, E_RANGE, F_RANGE,
     GAIN_HAT_RANGE, PLANT_DELAY_RATIO_RANGE, PLANT_GAIN_RATIO_RANGE, Prefilter, R0Hat, SmithDesign,
 };
-use flexarm_control::metrics::residual_max_abs;
-use flexarm_control::realtime::DiscreteSmith;
+use flexarm_control::realtime::{DiscreteSmith, RealTimeController};
 use flexarm_control::sim::{LinearLoop, Scenario};
 use flexarm_control::{PlantModel, SplitMix64};
 
@@ -412,8 +415,7 @@ fn coverage_chunk_3() {
 /// evaluation; see the module docs.
 fn coverage_chunk(k: u64) {
     let mut rng = SplitMix64::new(SEED + k);
-    let (mut stable, mut residual_checked, mut residual_skipped_slow) = (0, 0, 0);
-    let mut worst_residual: f64 = 0.0;
+    let mut stable = 0;
     for i in 0..DESIGNS {
         let dr = draw(&mut rng);
         let p = params(&dr);
@@ -462,48 +464,177 @@ fn coverage_chunk(k: u64) {
             "design {i} {dr:?}: unstable poles"
         );
         stable += usize::from(z == 0);
+    }
+    eprintln!("chunk {k}: {DESIGNS} designs, {stable} stable on their plant");
+}
 
-        if i % RESIDUAL_EVERY == 0 {
-            let sigma = dr.a.min(if dr.e * dr.e >= 4.0 * dr.f {
-                (dr.e - (dr.e * dr.e - 4.0 * dr.f).sqrt()) / 2.0
-            } else {
-                dr.e / 2.0
-            });
-            if sigma < 0.1 {
-                residual_skipped_slow += 1;
-                continue;
-            }
-            let nominal = PlantModel {
-                gain: dr.k_hat,
-                delay_s: dr.td_hat,
-                ..PlantModel::paper()
+// ---------------------------------------------------------------- discrete residual
+
+/// Largest `|y|` allowed over the final stretch of the sinusoid run.
+const RESIDUAL_BOUND: f64 = 1e-9;
+/// The final stretch (fraction of the run) over which `|y| ≤ RESIDUAL_BOUND` must hold.
+const FINAL_FRACTION: f64 = 0.2;
+/// No run is longer than this (s); reaching it fails the test.
+const RUN_CAP_S: f64 = 20_000.0;
+
+/// How the sinusoid run on the nominal plant ended.
+#[derive(Debug)]
+struct SineRun {
+    /// `max |y|` over the final stretch (the last `FINAL_FRACTION` of the run, at least two
+    /// periods).
+    final_max: f64,
+    /// Simulated time (s).
+    duration_s: f64,
+    /// `max |y|` of each block of two periods, in order.
+    blocks: Vec<f64>,
+    /// Why the run stopped.
+    stop: &'static str,
+}
+
+fn max_of(v: &[f64]) -> f64 {
+    v.iter().copied().fold(0.0, f64::max)
+}
+
+/// Runs the discrete loop (1 ms `DiscreteSmith` on the exact-ZOH nominal plant) with a unit
+/// sinusoidal input disturbance at ωd, in blocks of two periods, **until the measured
+/// response has converged**: the transient decays at the rate of the slowest pole of the
+/// *actual* discrete closed loop (the unmodelled roll-off `(1 + εs)⁻²` or the ignored flexible
+/// modes move it away from the designed poles, and it can be several times slower), so the
+/// length is read off the response instead of being sized from the design. Stops when
+/// - `|y| ≤ RESIDUAL_BOUND` over the final stretch (the last `FINAL_FRACTION` of the run, at
+///   least two periods) after at least `T̂d` plus two periods: converged;
+/// - after `40/σ` (σ the slowest designed decay rate) the largest `|y|` over the last quarter
+///   of the run is at least 0.9 × that of the quarter before: the envelope has stopped
+///   decreasing (a persistent residual);
+/// - `RUN_CAP_S` is reached.
+fn sine_run(design: &SmithDesign, nominal: &PlantModel, dr: &Draw, sigma: f64) -> SineRun {
+    let mut ctrl = DiscreteSmith::from_design(design, DT_S, None).expect("controller");
+    let mut lin = LinearLoop::new(nominal, DT_S).expect("linear plant");
+    let disturbance = Scenario::input_sine(0.0, 1.0, dr.wd).disturbance;
+    let period = 2.0 * PI / dr.wd;
+    let block = ((2.0 * period / DT_S).ceil()) as usize;
+    let settle_s = dr.td_hat + 2.0 * period;
+    let mut blocks = Vec::new();
+    let mut k = 0usize;
+    loop {
+        let mut peak: f64 = 0.0;
+        for _ in 0..block {
+            let y = lin.output();
+            let u = ctrl.step(0.0, y);
+            assert!(y.is_finite() && u.is_finite(), "design {dr:?}: not finite");
+            peak = peak.max(y.abs());
+            lin.advance(u + disturbance.eval(k as f64 * DT_S));
+            k += 1;
+        }
+        blocks.push(peak);
+        let duration_s = k as f64 * DT_S;
+        let n = blocks.len();
+        let tail = ((FINAL_FRACTION * n as f64).ceil() as usize).max(1);
+        let final_max = max_of(&blocks[n - tail..]);
+        let stop = if duration_s >= settle_s && final_max <= RESIDUAL_BOUND {
+            Some("converged")
+        } else if duration_s >= 40.0 / sigma
+            && n >= 8
+            && max_of(&blocks[n - n / 4..]) >= 0.9 * max_of(&blocks[n / 2..n - n / 4])
+        {
+            Some("envelope stopped decreasing")
+        } else if duration_s >= RUN_CAP_S {
+            Some("run cap reached")
+        } else {
+            None
+        };
+        if let Some(stop) = stop {
+            return SineRun {
+                final_max,
+                duration_s,
+                blocks,
+                stop,
             };
-            let nominal_stable = OpenLoop::from_plant(&nominal, &design.c1())
-                .and_then(|o| o.stability())
-                .expect("verdict")
-                .is_stable();
-            if !nominal_stable {
-                continue;
-            }
-            let period = 2.0 * PI / dr.wd;
-            let mut ctrl = DiscreteSmith::from_design(&design, DT_S, None).expect("controller");
-            let mut lin = LinearLoop::new(&nominal, DT_S).expect("linear plant");
-            let run = lin
-                .run(
-                    &mut ctrl,
-                    &Scenario::input_sine(40.0 / sigma + 2.0 * period, 1.0, dr.wd),
-                )
-                .expect("simulation");
-            assert!(!run.diverged(), "design {i} {dr:?}: {:?}", run.outcome);
-            let res = residual_max_abs(&run.t_s, &run.y, 0.0, 2.0 * period).expect("residual");
-            assert!(res <= 1e-9, "design {i} {dr:?}: residual {res}");
-            worst_residual = worst_residual.max(res);
-            residual_checked += 1;
         }
     }
+}
+
+/// The slowest decay rate of the designed closed-loop poles `−a` (double) and the roots of
+/// `s² + es + f`.
+fn designed_decay_rate(dr: &Draw) -> f64 {
+    dr.a.min(if dr.e * dr.e >= 4.0 * dr.f {
+        (dr.e - (dr.e * dr.e - 4.0 * dr.f).sqrt()) / 2.0
+    } else {
+        dr.e / 2.0
+    })
+}
+
+#[test]
+fn residual_chunk_0() {
+    residual_chunk(0);
+}
+
+#[test]
+fn residual_chunk_1() {
+    residual_chunk(1);
+}
+
+#[test]
+fn residual_chunk_2() {
+    residual_chunk(2);
+}
+
+#[test]
+fn residual_chunk_3() {
+    residual_chunk(3);
+}
+
+/// Every `RESIDUAL_EVERY`-th design of chunk `k`: when its discrete loop on the nominal plant
+/// (`K = K̂`, `Td = T̂d`, the paper's `R0`) is stable (crate verdict, confirmed by
+/// [`unstable_count`]), the sinusoid at ωd is rejected to `RESIDUAL_BOUND` once the measured
+/// transient has died out (see [`sine_run`]). None is left out.
+fn residual_chunk(k: u64) {
+    let mut rng = SplitMix64::new(SEED + k);
+    let (mut checked, mut unstable) = (0, 0);
+    let (mut longest_s, mut worst): (f64, f64) = (0.0, 0.0);
+    for i in 0..DESIGNS {
+        let dr = draw(&mut rng);
+        if i % RESIDUAL_EVERY != 0 {
+            continue;
+        }
+        let design = SmithDesign::new(&params(&dr)).unwrap_or_else(|e| panic!("design {i}: {e}"));
+        let nominal = PlantModel {
+            gain: dr.k_hat,
+            delay_s: dr.td_hat,
+            ..PlantModel::paper()
+        };
+        let verdict = OpenLoop::from_plant(&nominal, &design.c1())
+            .and_then(|o| o.stability())
+            .expect("verdict");
+        let nominal_draw = Draw {
+            k: dr.k_hat,
+            td: dr.td_hat,
+            ..dr
+        };
+        let ours = unstable_count(&Loop::new(&nominal_draw, interpolation(&dr)));
+        assert_eq!(ours, verdict.unstable_poles as i64, "design {i} {dr:?}");
+        if !verdict.is_stable() {
+            unstable += 1;
+            continue;
+        }
+        let run = sine_run(&design, &nominal, &dr, designed_decay_rate(&dr));
+        let n = run.blocks.len();
+        assert!(
+            run.final_max <= RESIDUAL_BOUND,
+            "design {i} {dr:?}: {} after {} s, residual {:.3e}; block maxima from {:.3e} to {:.3e}",
+            run.stop,
+            run.duration_s,
+            run.final_max,
+            run.blocks[0],
+            run.blocks[n - 1]
+        );
+        longest_s = longest_s.max(run.duration_s);
+        worst = worst.max(run.final_max);
+        checked += 1;
+    }
     eprintln!(
-        "{DESIGNS} designs, {stable} stable on their plant; residual checked on \
-         {residual_checked} (worst {worst_residual:.2e}), {residual_skipped_slow} skipped (σ < 0.1)"
+        "chunk {k}: residual checked on {checked} designs with a stable nominal loop (worst \
+         {worst:.2e}, longest run {longest_s:.0} s), {unstable} nominal loops unstable"
     );
-    assert!(residual_checked >= 50, "{residual_checked}");
+    assert!(checked >= 50, "{checked}");
 }
