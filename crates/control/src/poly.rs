@@ -142,6 +142,23 @@ impl Poly {
             .fold(Complex64::new(0.0, 0.0), |acc, &c| acc * s + c)
     }
 
+    /// Value on the imaginary axis, `p(jω)`: the even and the odd coefficients are evaluated
+    /// as real polynomials in `−ω²`, `p(jω) = E(−ω²) + jω·O(−ω²)` (a real Horner step each
+    /// instead of a complex one; same result as [`Self::eval`] at `s = jω` up to rounding).
+    #[must_use]
+    pub fn eval_imag_axis(&self, freq_rad_s: f64) -> Complex64 {
+        let x = -freq_rad_s * freq_rad_s;
+        let (mut even, mut odd) = (0.0, 0.0);
+        for (k, &c) in self.coeffs.iter().enumerate().rev() {
+            if k % 2 == 0 {
+                even = even * x + c;
+            } else {
+                odd = odd * x + c;
+            }
+        }
+        Complex64::new(even, freq_rad_s * odd)
+    }
+
     /// The derivative `dp/ds`.
     #[must_use]
     pub fn derivative(&self) -> Self {
@@ -316,6 +333,23 @@ mod tests {
         assert_eq!(p.eval_real(1.0), 6.0);
         let z = p.eval(Complex64::new(0.0, 1.0));
         assert!((z - Complex64::new(1.0, 3.0)).norm() < 1e-15);
+    }
+
+    #[test]
+    fn imaginary_axis_evaluation_matches_horner() {
+        let p = Poly::new(vec![0.3, -2.0, 5.0, 1.5, -0.25, 4.0, 1e-3]);
+        for w in [0.0, 1e-4, 0.7, 3.0, 125.0, 3e3] {
+            let want = p.eval(Complex64::new(0.0, w));
+            let got = p.eval_imag_axis(w);
+            assert!(
+                (got - want).norm() <= 1e-14 * want.norm().max(1.0),
+                "{w}: {got} {want}"
+            );
+        }
+        assert_eq!(
+            Poly::constant(2.5).eval_imag_axis(7.0),
+            Complex64::new(2.5, 0.0)
+        );
     }
 
     #[test]

@@ -48,6 +48,18 @@ impl DelayTerm {
             p * (-s * self.delay_s).exp()
         }
     }
+
+    /// `p(jω) e^{−jωτ}` (the delay as `cos ωτ − j sin ωτ`, exact).
+    #[must_use]
+    pub fn freq_response(&self, freq_rad_s: f64) -> Complex64 {
+        let p = self.poly.eval_imag_axis(freq_rad_s);
+        if self.delay_s == 0.0 {
+            p
+        } else {
+            let (sin, cos) = (freq_rad_s * self.delay_s).sin_cos();
+            p * Complex64::new(cos, -sin)
+        }
+    }
 }
 
 /// A quasi-polynomial `Σ_k p_k(s) e^{-τ_k s}` with real polynomial terms and delays `τ_k ≥ 0`.
@@ -178,7 +190,9 @@ impl QuasiPoly {
     /// Value at `s = jω`.
     #[must_use]
     pub fn freq_response(&self, freq_rad_s: f64) -> Complex64 {
-        self.eval(Complex64::new(0.0, freq_rad_s))
+        self.terms.iter().fold(Complex64::new(0.0, 0.0), |acc, t| {
+            acc + t.freq_response(freq_rad_s)
+        })
     }
 
     /// Multiplies every term by `k`.
@@ -366,7 +380,7 @@ impl DelayTf {
     /// Frequency response `G(jω)` with every delay evaluated as `e^{-jωτ}`.
     #[must_use]
     pub fn freq_response(&self, freq_rad_s: f64) -> Complex64 {
-        self.eval(Complex64::new(0.0, freq_rad_s))
+        self.num.freq_response(freq_rad_s) / self.den.freq_response(freq_rad_s)
     }
 
     /// Multiplies by a constant.
