@@ -3,9 +3,10 @@
 //! ```text
 //! log grid (+ linear refinement so that no step rotates a delay by more than 0.25 rad)
 //!   → G(jω) samples
-//!   → gain crossings:  sign changes of ln|G|, plus local extrema of ln|G| refined by golden
-//!                      section (catches a pair of crossings between two samples), bisection
-//!   → phase crossings: sign changes of Im G with Re G < 0, bisection; a flip at an
+//!   → gain crossings:  sign changes of ln|G|, plus local extrema of ln|G| that can reach
+//!                      0 dB refined by golden section (a pair of crossings between two
+//!                      samples), Brent
+//!   → phase crossings: sign changes of Im G with Re G < 0, Brent; a flip at an
 //!                      imaginary-axis pole (|G| → ∞, Im G does not tend to 0) is skipped
 //!   → VM: min |1 + G| over the samples, every local minimum that may hide a deeper dip refined
 //! ```
@@ -104,7 +105,7 @@ pub(super) fn margins(ol: &OpenLoop, grid: &FreqGrid) -> Result<Margins> {
     for i in 0..freqs.len() - 1 {
         let (a, b) = (lm[i], lm[i + 1]);
         if a.is_finite() && b.is_finite() && (a >= 0.0) != (b >= 0.0) {
-            gain_freqs.push(bisect(&log_mag, freqs[i], freqs[i + 1], a));
+            gain_freqs.push(find_crossing(&log_mag, freqs[i], freqs[i + 1], a, b));
         }
     }
     // A pair of crossings hidden between two samples (narrow peak or notch).
@@ -112,15 +113,19 @@ pub(super) fn margins(ol: &OpenLoop, grid: &FreqGrid) -> Result<Margins> {
         let (l, m, r) = (lm[i - 1], lm[i], lm[i + 1]);
         let peak = m > l && m > r && l < 0.0 && m < 0.0 && r < 0.0;
         let notch = m < l && m < r && l > 0.0 && m > 0.0 && r > 0.0;
-        if !(peak || notch) {
+        // Only an extremum that can reach 0 dB between the samples: the apex of a sampled
+        // parabola is within a quarter of the larger change to a neighbour, a V's within one;
+        // twice that is allowed.
+        let reach = 2.0 * (m - l).abs().max((m - r).abs());
+        if !((peak && m + reach >= 0.0) || (notch && m - reach <= 0.0)) {
             continue;
         }
         let sign = if peak { 1.0 } else { -1.0 };
         let (w_ext, v_ext) = golden_min(|w| -sign * log_mag(w), freqs[i - 1], freqs[i + 1]);
         let ext_value = -sign * v_ext; // ln|G| at the extremum
         if (peak && ext_value > 0.0) || (notch && ext_value < 0.0) {
-            gain_freqs.push(bisect(&log_mag, freqs[i - 1], w_ext, l));
-            gain_freqs.push(bisect(&log_mag, w_ext, freqs[i + 1], ext_value));
+            gain_freqs.push(find_crossing(&log_mag, freqs[i - 1], w_ext, l, ext_value));
+            gain_freqs.push(find_crossing(&log_mag, w_ext, freqs[i + 1], ext_value, r));
         }
     }
     gain_freqs.sort_by(f64::total_cmp);
@@ -155,7 +160,7 @@ pub(super) fn margins(ol: &OpenLoop, grid: &FreqGrid) -> Result<Margins> {
         if za.re >= 0.0 && zb.re >= 0.0 {
             continue;
         }
-        let w = bisect(&im, freqs[i], freqs[i + 1], za.im);
+        let w = find_crossing(&im, freqs[i], freqs[i + 1], za.im, zb.im);
         let z = g(w);
         let mag = z.norm();
         // A genuine crossing: G finite, on the negative real axis. A flip at a pole has
@@ -240,22 +245,83 @@ pub(super) fn refined_grid(freqs: &[f64], tau_max_s: f64) -> Vec<f64> {
     out
 }
 
-/// Bisection for a sign change of `f` on `[lo, hi]`; `f_lo` is `f(lo)`.
-fn bisect(f: &impl Fn(f64) -> f64, mut lo: f64, mut hi: f64, f_lo: f64) -> f64 {
-    let lo_positive = f_lo >= 0.0;
+/// The sign change of `f` on `[lo, hi]` (`f_lo = f(lo)`, `f_hi = f(hi)` of opposite signs;
+/// otherwise an endpoint where `f` is zero, or the midpoint), to [`FREQ_REL_TOL`] relative: Brent's method (inverse quadratic
+/// interpolation and secant steps inside the bracket, a bisection step whenever they do not
+/// shrink it fast enough), so a smooth crossing takes a handful of evaluations instead of the
+/// ~45 of plain bisection, and a jump (a pole of `G`) is still bracketed to the tolerance.
+fn find_crossing(f: &impl Fn(f64) -> f64, lo: f64, hi: f64, f_lo: f64, f_hi: f64) -> f64 {
+    let (mut a, mut b) = (lo, hi);
+    let (mut fa, mut fb) = (f_lo, f_hi);
+    if fa == 0.0 {
+        return lo;
+    }
+    if fb == 0.0 {
+        return hi;
+    }
+    let positive = |v: f64| v > 0.0;
+    if positive(fa) == positive(fb) {
+        return 0.5 * (lo + hi);
+    }
+    let (mut c, mut fc) = (a, fa);
+    let mut d = b - a;
+    let mut e = d;
     for _ in 0..200 {
-        if hi - lo <= FREQ_REL_TOL * hi {
+        if positive(fb) == positive(fc) {
+            (c, fc) = (a, fa);
+            d = b - a;
+            e = d;
+        }
+        if fc.abs() < fb.abs() {
+            (a, fa) = (b, fb);
+            (b, fb) = (c, fc);
+            (c, fc) = (a, fa);
+        }
+        let tol = 0.5 * FREQ_REL_TOL * b.abs();
+        let m = 0.5 * (c - b);
+        if m.abs() <= tol || fb == 0.0 {
             break;
         }
-        let mid = 0.5 * (lo + hi);
-        let fm = f(mid);
-        if (fm >= 0.0) == lo_positive {
-            lo = mid;
+        if e.abs() >= tol && fa.abs() > fb.abs() {
+            let s = fb / fa;
+            let (mut p, mut q) = if a == c {
+                (2.0 * m * s, 1.0 - s)
+            } else {
+                let (q0, r) = (fa / fc, fb / fc);
+                (
+                    s * (2.0 * m * q0 * (q0 - r) - (b - a) * (r - 1.0)),
+                    (q0 - 1.0) * (r - 1.0) * (s - 1.0),
+                )
+            };
+            if p > 0.0 {
+                q = -q;
+            } else {
+                p = -p;
+            }
+            if 2.0 * p < (3.0 * m * q - (tol * q).abs()).min((e * q).abs()) {
+                e = d;
+                d = p / q;
+            } else {
+                d = m;
+                e = m;
+            }
         } else {
-            hi = mid;
+            d = m;
+            e = m;
+        }
+        (a, fa) = (b, fb);
+        b += if d.abs() > tol { d } else { tol.copysign(m) };
+        fb = f(b);
+        if !fb.is_finite() {
+            // Outside the domain of the interpolation (a pole): fall back to the midpoint
+            // of the bracket.
+            b = a + m;
+            fb = f(b);
+            d = m;
+            e = m;
         }
     }
-    0.5 * (lo + hi)
+    b
 }
 
 /// Golden-section minimisation of `f` on `[lo, hi]`: `(argmin, min)`.
@@ -309,6 +375,20 @@ mod tests {
         let gm = m.gm().expect("phase crossing");
         assert!((gm - PI / (2.0 * k * t)).abs() < 1e-8, "gm = {gm}");
         assert!((m.gain_margin.expect("pc").freq_rad_s - PI / (2.0 * t)).abs() < 1e-8);
+    }
+
+    #[test]
+    fn brent_finds_smooth_roots_and_brackets_a_jump() {
+        let f = |x: f64| x.powi(3) - 2.0;
+        let r = find_crossing(&f, 0.5, 3.0, f(0.5), f(3.0));
+        assert!((r - 2f64.cbrt()).abs() < 1e-12, "{r}");
+        // A sign change through a pole: the bracket closes on the pole.
+        let g = |x: f64| 1.0 / (x - 1.25);
+        let r = find_crossing(&g, 1.0, 2.0, g(1.0), g(2.0));
+        assert!((r - 1.25).abs() < 1e-12, "{r}");
+        // Not a sign change: the midpoint.
+        assert_eq!(find_crossing(&f, 2.0, 3.0, f(2.0), f(3.0)), 2.5);
+        assert_eq!(find_crossing(&f, 0.0, 2f64.cbrt(), -2.0, 0.0), 2f64.cbrt());
     }
 
     #[test]
