@@ -9,7 +9,8 @@
 //!   │
 //!   ▼
 //! Δarg χ(jω) on [0, W]: adaptive steps (each accepted step changes χ by < 30 % at its
-//!                       midpoint and end, so the phase increment is unambiguous)
+//!                       midpoint and end, so the phase increment is unambiguous, and
+//!                       rotates the delayed terms by ≤ 0.3 rad relative to p_0)
 //!   + tail [W, ∞): Σ_i (π/2 − arg(jW − r_0,i)) − arg(χ(jW)/p_0(jW))
 //!   ▼
 //! unstable poles Z = n/2 − Δarg_{0→∞} χ(jω) / π
@@ -95,10 +96,19 @@ impl Retarded {
 
     /// The value at `jω` (of the shifted function).
     pub(super) fn eval(&self, freq_rad_s: f64) -> Complex64 {
-        let s = Complex64::new(0.0, freq_rad_s);
-        self.rest
-            .iter()
-            .fold(self.principal.eval(s), |acc, t| acc + t.eval(s))
+        self.eval_with_share(freq_rad_s).0
+    }
+
+    /// The value at `jω` and the delayed terms' share `Σ_k |p_k(jω)| / |p_0(jω)|`.
+    fn eval_with_share(&self, freq_rad_s: f64) -> (Complex64, f64) {
+        let p0 = self.principal.eval_imag_axis(freq_rad_s);
+        let (mut sum, mut abs) = (p0, 0.0);
+        for t in &self.rest {
+            let v = t.freq_response(freq_rad_s);
+            sum += v;
+            abs += v.norm();
+        }
+        (sum, abs / p0.norm())
     }
 
     /// The largest delay of the shifted function.
@@ -169,12 +179,7 @@ pub fn rhp_zeros(chi: &QuasiPoly) -> Result<Stability> {
     let n = rt.principal.degree();
     let w_end = rt.dominance_freq(&[], 0.0)?;
     let tau = rt.max_delay_s();
-    let h_max = if tau > 0.0 {
-        (0.3 / tau).min(w_end / 50.0)
-    } else {
-        w_end / 50.0
-    };
-    let delta = sweep(|w| rt.eval(w), w_end, h_max)?;
+    let delta = sweep(|w| rt.eval_with_share(w), w_end, tau)?;
     let z_end = rt.eval(w_end);
     let tail =
         rt.principal_tail(w_end) - (z_end / rt.principal.eval(Complex64::new(0.0, w_end))).arg();
@@ -192,40 +197,69 @@ pub fn rhp_zeros(chi: &QuasiPoly) -> Result<Stability> {
     })
 }
 
-/// Unwrapped phase change of `f(jω)` over `[0, w_end]` by adaptive steps.
-fn sweep(f: impl Fn(f64) -> Complex64, w_end: f64, h_max: f64) -> Result<f64> {
+/// Unwrapped phase change of `χ(jω)` over `[0, w_end]` by adaptive steps; `f(ω)` returns
+/// `χ(jω)` and the share `ρ(ω)` of the delayed terms (largest delay `tau_s`).
+///
+/// A step is accepted when `χ` changes by less than 30 % between its ends and midpoint and
+/// the delayed terms rotate by at most 0.3 rad relative to `p_0` (`τ·h·ρ ≤ 0.3` with `ρ`
+/// the largest of the three sampled shares, and never a step over `0.3/τ` where `ρ ≥ 1`):
+/// where the delayed terms are a small share of `χ` (high frequency), their rotation cannot
+/// wind `χ` around 0, so the step grows with `1/ρ`, up to 2 % of ω (and `w_end/50`).
+fn sweep(f: impl Fn(f64) -> (Complex64, f64), w_end: f64, tau_s: f64) -> Result<f64> {
     const REL: f64 = 0.3;
-    let mut w = 0.0;
-    let mut z0 = f(0.0);
+    const ROTATION: f64 = 0.3;
+    let (mut z0, mut rho0) = f(0.0);
     if z0.norm() == 0.0 || !z0.norm().is_finite() {
         return Err(Error::Numerical {
             what: "characteristic function vanishes at s = 0: closed-loop pole at the origin"
                 .into(),
         });
     }
-    let mut h = h_max / 16.0;
+    let cap = w_end / 50.0;
+    let rotation_cap = if tau_s > 0.0 { ROTATION / tau_s } else { cap };
+    // The largest step allowed at `w` for a delayed share `rho`.
+    let h_max = |w: f64, rho: f64| -> f64 {
+        if tau_s <= 0.0 {
+            return cap;
+        }
+        let by_share = if rho < 1.0 {
+            (ROTATION / (tau_s * rho)).min(0.02 * w)
+        } else {
+            0.0
+        };
+        rotation_cap.max(by_share).min(cap)
+    };
+    let mut w = 0.0;
+    let mut h = h_max(0.0, rho0) / 16.0;
     let mut total = 0.0;
     while w < w_end {
         let step = h.min(w_end - w);
         let w1 = if w + step >= w_end { w_end } else { w + step };
-        let z1 = f(w1);
-        let zm = f(0.5 * (w + w1));
+        let (z1, rho1) = f(w1);
+        let (zm, rhom) = f(0.5 * (w + w1));
         let close = |a: Complex64, b: Complex64| (a - b).norm() <= REL * a.norm().min(b.norm());
-        if close(z0, zm) && close(zm, z1) && close(z0, z1) {
+        let rho = rho0.max(rhom).max(rho1);
+        let rotation_ok = w1 - w <= h_max(w, rho) * (1.0 + 1e-12);
+        if rotation_ok && close(z0, zm) && close(zm, z1) && close(z0, z1) {
             total += (z1 / z0).arg();
             let change = (z1 - z0).norm() / z0.norm();
             w = w1;
             z0 = z1;
+            rho0 = rho1;
             if change < 0.05 {
-                h = (2.0 * h).min(h_max);
+                h *= 2.0;
             }
+            h = h.min(h_max(w, rho0));
         } else {
-            h *= 0.5;
+            h = if rotation_ok {
+                0.5 * h
+            } else {
+                (0.5 * h).min(h_max(w, rho))
+            };
             if h < 1e-13 * (1.0 + w) {
                 return Err(Error::Numerical {
                     what: format!(
-                        "characteristic function vanishes on the imaginary axis near ω = {w} \
-                         rad/s: closed-loop pole on the stability boundary"
+                        "characteristic function vanishes on the imaginary axis near ω = {w}                          rad/s: closed-loop pole on the stability boundary"
                     ),
                 });
             }
