@@ -195,17 +195,53 @@ fn sweep(lo: f64, hi: f64, tau: f64) -> Vec<f64> {
     out
 }
 
-fn bisect(f: &dyn Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> f64 {
+/// The sign change of `f` between `lo` and `hi` (`f(lo)`, `f(hi)` of opposite signs) by the
+/// Illinois variant of regula falsi, to 1e-14 relative.
+fn bisect(f: &dyn Fn(f64) -> f64, lo: f64, hi: f64) -> f64 {
+    let (mut a, mut b) = (lo, hi);
+    let (mut fa, mut fb) = (f(a), f(b));
+    let mut side = 0;
+    for _ in 0..300 {
+        if (b - a).abs() <= 1e-14 * b.abs() {
+            break;
+        }
+        let mut x = (a * fb - b * fa) / (fb - fa);
+        if !(x > a && x < b) {
+            x = 0.5 * (a + b);
+        }
+        let fx = f(x);
+        if fx == 0.0 {
+            return x;
+        }
+        if (fx >= 0.0) == (fa >= 0.0) {
+            (a, fa) = (x, fx);
+            if side == -1 {
+                fb *= 0.5;
+            }
+            side = -1;
+        } else {
+            (b, fb) = (x, fx);
+            if side == 1 {
+                fa *= 0.5;
+            }
+            side = 1;
+        }
+        if !(fa.is_finite() && fb.is_finite()) {
+            // Across a pole: plain bisection from here on.
+            return bisect_plain(f, a, b);
+        }
+    }
+    0.5 * (a + b)
+}
+
+fn bisect_plain(f: &dyn Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> f64 {
     let flo = f(lo) >= 0.0;
-    for _ in 0..200 {
+    while hi - lo > 1e-14 * hi {
         let mid = 0.5 * (lo + hi);
         if (f(mid) >= 0.0) == flo {
             lo = mid;
         } else {
             hi = mid;
-        }
-        if hi - lo <= 1e-15 * hi {
-            break;
         }
     }
     0.5 * (lo + hi)
@@ -247,39 +283,32 @@ struct Summary {
 fn margins(lp: &Loop) -> Summary {
     let freqs = sweep(BAND[0], BAND[1], lp.td + lp.td_hat);
     let gs: Vec<Complex64> = freqs.iter().map(|&w| lp.g(w)).collect();
+    let lms: Vec<f64> = gs.iter().map(|g| g.norm().ln()).collect();
     let lm = |w: f64| lp.g(w).norm().ln();
     let im = |w: f64| lp.g(w).im;
     let mut gain_w = Vec::new();
-    let mut phase_w = Vec::new();
-    let mut vm = f64::INFINITY;
+    // Phase-crossing brackets with a lower estimate of |ln GM| over the bracket (the smaller
+    // end value minus twice the change across it).
+    let mut phase_brackets = Vec::new();
     for i in 0..freqs.len() - 1 {
         let (g0, g1) = (gs[i], gs[i + 1]);
-        if (g0.norm() >= 1.0) != (g1.norm() >= 1.0) {
+        if (lms[i] >= 0.0) != (lms[i + 1] >= 0.0) {
             gain_w.push(bisect(&lm, freqs[i], freqs[i + 1]));
         }
         if (g0.im >= 0.0) != (g1.im >= 0.0) && (g0.re < 0.0 || g1.re < 0.0) {
-            let w = bisect(&im, freqs[i], freqs[i + 1]);
-            let g = lp.g(w);
-            // A sign flip through an imaginary-axis pole is not a crossing.
-            if g.re < 0.0 && g.im.abs() <= 1e-6 * g.norm() {
-                phase_w.push(w);
-            }
+            let low = lms[i].abs().min(lms[i + 1].abs()) - 2.0 * (lms[i + 1] - lms[i]).abs();
+            phase_brackets.push((low, i));
         }
         if i > 0 {
-            let (l, m, r) = (
-                (gs[i - 1] + 1.0).norm(),
-                (g0 + 1.0).norm(),
-                (g1 + 1.0).norm(),
-            );
-            if m <= l && m <= r {
-                let (_, v) = golden_min(&|w| (lp.g(w) + 1.0).norm(), freqs[i - 1], freqs[i + 1]);
-                vm = vm.min(v).min(m);
-            }
             // A pair of gain crossings between two samples.
-            let (ln_l, ln_m, ln_r) = (gs[i - 1].norm().ln(), g0.norm().ln(), g1.norm().ln());
+            let (ln_l, ln_m, ln_r) = (lms[i - 1], lms[i], lms[i + 1]);
+            // Refined only if the extremum can reach 0 dB: within twice the larger change to
+            // a neighbour (a sampled parabola's apex is within a quarter of it, a V's within
+            // one).
+            let reach = 2.0 * (ln_m - ln_l).abs().max((ln_m - ln_r).abs());
             let peak = ln_m > ln_l && ln_m > ln_r && ln_l < 0.0 && ln_m < 0.0 && ln_r < 0.0;
             let notch = ln_m < ln_l && ln_m < ln_r && ln_l > 0.0 && ln_m > 0.0 && ln_r > 0.0;
-            if peak || notch {
+            if (peak && ln_m + reach >= 0.0) || (notch && ln_m - reach <= 0.0) {
                 let sign = if peak { 1.0 } else { -1.0 };
                 let (we, ve) = golden_min(&|w| -sign * lm(w), freqs[i - 1], freqs[i + 1]);
                 let ext = -sign * ve;
@@ -290,9 +319,37 @@ fn margins(lp: &Loop) -> Summary {
             }
         }
     }
-    vm = vm
-        .min((gs[0] + 1.0).norm())
-        .min((gs[gs.len() - 1] + 1.0).norm());
+    // GM: the phase crossing with the smallest |ln GM|; brackets in increasing order of their
+    // lower estimate, until no remaining one can beat the best.
+    phase_brackets.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let mut gm: Option<f64> = None;
+    for &(low, i) in &phase_brackets {
+        if gm.is_some_and(|g| low > g.ln().abs()) {
+            break;
+        }
+        let w = bisect(&im, freqs[i], freqs[i + 1]);
+        let g = lp.g(w);
+        // A sign flip through an imaginary-axis pole is not a crossing.
+        if g.re < 0.0 && g.im.abs() <= 1e-6 * g.norm() {
+            let margin = 1.0 / g.norm();
+            if gm.is_none_or(|b| margin.ln().abs() < b.ln().abs()) {
+                gm = Some(margin);
+            }
+        }
+    }
+    // VM: the sampled minimum, and every sampled local minimum that could hide a deeper dip
+    // (its value minus twice the larger change of G to a neighbour) refined.
+    let dist: Vec<f64> = gs.iter().map(|g| (g + 1.0).norm()).collect();
+    let grid_min = dist.iter().copied().fold(f64::INFINITY, f64::min);
+    let mut vm = grid_min;
+    for i in 1..freqs.len() - 1 {
+        let (l, m, r) = (dist[i - 1], dist[i], dist[i + 1]);
+        let change = (gs[i] - gs[i - 1]).norm().max((gs[i + 1] - gs[i]).norm());
+        if m <= l && m <= r && m - 2.0 * change <= grid_min {
+            let (_, v) = golden_min(&|w| (lp.g(w) + 1.0).norm(), freqs[i - 1], freqs[i + 1]);
+            vm = vm.min(v);
+        }
+    }
     let mut pm: Option<f64> = None;
     let mut dm: Option<f64> = None;
     for &w in &gain_w {
@@ -307,10 +364,6 @@ fn margins(lp: &Loop) -> Summary {
         }
         dm = Some(dm.map_or(lag, |d| d.min(lag)));
     }
-    let gm = phase_w
-        .iter()
-        .map(|&w| 1.0 / lp.g(w).norm())
-        .min_by(|x, y| x.ln().abs().total_cmp(&y.ln().abs()));
     Summary {
         gm,
         pm_deg: pm.map(f64::to_degrees),
