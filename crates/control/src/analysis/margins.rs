@@ -11,7 +11,7 @@
 //!                      section (catches a pair of crossings between two samples), Illinois
 //!   → phase crossings: sign changes of Im G with Re G < 0, Illinois; a flip at an
 //!                      imaginary-axis pole (|G| → ∞, Im G does not tend to 0) is skipped
-//!   → VM: min |1 + G| over the samples, every near-minimal local minimum refined
+//!   → VM: min |1 + G| over the samples, every local minimum that may hide a deeper dip refined
 //! ```
 //! The adaptive samples are no proof that nothing is missed; the test
 //! `analysis_adaptive_margins` checks that they find every crossing of the dense grid with
@@ -365,7 +365,11 @@ fn from_samples(ol: &OpenLoop, freqs: &[f64], samples: &[Complex64]) -> (Margins
     }
     let grid_min = vm;
     for i in 1..freqs.len() - 1 {
-        if dist[i] <= dist[i - 1] && dist[i] <= dist[i + 1] && dist[i] <= 1.5 * grid_min {
+        // A sampled local minimum can hide a much deeper, narrow dip (a closed-loop pole near
+        // the axis makes |1 + G| V-shaped): refine it unless even the Lipschitz estimate from
+        // its neighbours (value minus the larger adjacent rise) stays above the best value.
+        let rise = (dist[i - 1] - dist[i]).max(dist[i + 1] - dist[i]);
+        if dist[i] <= dist[i - 1] && dist[i] <= dist[i + 1] && dist[i] - rise <= 1.5 * grid_min {
             let (w, v) = golden_min(|w| (1.0 + g(w)).norm(), freqs[i - 1], freqs[i + 1]);
             if v < vm {
                 vm = v;
