@@ -55,7 +55,7 @@ pub fn index_html(
     let _ = writeln!(
         s,
         "<p>Backend {}, dt {} s, seed {}. {}</p>",
-        flexarm_scenario::backend_name(report.backend),
+        report.backend.as_str(),
         plan.sim.dt_s,
         plan.sim.seed,
         if report.all_ok() {

@@ -11,8 +11,8 @@
 
 use flexarm_control::analysis::{FreqGrid, Margins, OpenLoop, Stability, check_admissible};
 use flexarm_control::design::{DesignParams, R0Hat, SmithDesign};
-use flexarm_control::reduction::{OmittedMode, design_modes};
 use flexarm_control::realtime::{DiscreteBaseline, DiscreteSmith, RealTimeController, SmithSpec};
+use flexarm_control::reduction::{OmittedMode, design_modes};
 use flexarm_control::{BaselineTuning, DelayTf, PlantModel};
 
 use crate::error::{Error, Result};

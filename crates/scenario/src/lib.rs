@@ -25,12 +25,3 @@ pub mod scene;
 
 pub use error::{Error, Result};
 pub use plan::{LoadedScene, ScenePlan};
-
-/// The public name of a backend (`"rapier"`, `"linear"`), as scenes and JSON spell it.
-#[must_use]
-pub fn backend_name(b: flexarm_plant::Backend) -> &'static str {
-    match b {
-        flexarm_plant::Backend::Rapier => "rapier",
-        flexarm_plant::Backend::Linear => "linear",
-    }
-}

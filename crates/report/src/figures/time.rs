@@ -108,7 +108,7 @@ pub fn case_figures(plan: &ScenePlan, report: &SceneRun) -> Result<Vec<Figure>> 
             section: section.clone(),
             caption: format!(
                 "Output y(t) of every controller on the {} backend, reference dashed. {}.",
-                flexarm_scenario::backend_name(report.backend),
+                report.backend.as_str(),
                 metrics.join("; ")
             ),
             svg: y_plot.to_svg()?,

@@ -12,9 +12,8 @@ use anyhow::{Result, bail};
 use clap::Args;
 
 use flexarm_plant::Backend;
-use flexarm_scenario::{LoadedScene, backend_name, pipeline};
+use flexarm_scenario::{LoadedScene, pipeline};
 
-use super::parse_backend;
 use crate::exit::EXIT_OK;
 
 /// Flags of `flexarm identify`.
@@ -24,7 +23,7 @@ pub struct IdentifyArgs {
     #[arg(value_name = "SCENE")]
     pub scene: PathBuf,
     /// Simulation backend (default: the scene's `sim.backend`).
-    #[arg(long, value_parser = parse_backend, value_name = "rapier|linear")]
+    #[arg(long, value_name = "rapier|linear")]
     pub backend: Option<Backend>,
     /// Print one JSON object instead of a table.
     #[arg(long)]
@@ -56,7 +55,7 @@ pub fn run(args: &IdentifyArgs) -> Result<u8> {
     crate::outln!(
         "Identification of {} ({} backend)",
         args.scene.display(),
-        backend_name(backend)
+        backend.as_str()
     );
     if let Some(cmp) = &ident.comparison {
         crate::out!("{cmp}");

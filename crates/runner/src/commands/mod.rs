@@ -14,22 +14,9 @@ use std::sync::OnceLock;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::{Context, Result};
-use flexarm_plant::Backend;
 
 /// Worker threads of the closed-loop runs (the machine has two cores).
 pub const THREADS: usize = 2;
-
-/// Parses `--backend rapier|linear`.
-///
-/// # Errors
-/// Any other name, with the allowed ones.
-pub fn parse_backend(name: &str) -> Result<Backend, String> {
-    match name {
-        "rapier" => Ok(Backend::Rapier),
-        "linear" => Ok(Backend::Linear),
-        other => Err(format!("unknown backend `{other}`; one of: rapier, linear")),
-    }
-}
 
 /// The flag raised by SIGINT, SIGTERM or SIGHUP (the handler is installed once per process):
 /// every long loop polls it, and an interrupted command exits 2.

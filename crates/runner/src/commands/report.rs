@@ -27,12 +27,12 @@ use serde_json::{Value, json};
 
 use flexarm_plant::Backend;
 use flexarm_report::{figures, html::index_html};
+use flexarm_scenario::LoadedScene;
 use flexarm_scenario::pipeline::{self, RunOptions};
-use flexarm_scenario::{LoadedScene, backend_name};
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use super::{OutDir, THREADS, parse_backend, stop_flag};
+use super::{OutDir, THREADS, stop_flag};
 use crate::exit::{EXIT_EXPECTATION_FAILED, EXIT_OK};
 
 /// Flags of `flexarm report`.
@@ -45,7 +45,7 @@ pub struct ReportArgs {
     #[arg(long = "out", value_name = "DIR")]
     pub out_dir: PathBuf,
     /// Simulation backend (default: the scene's `sim.backend`).
-    #[arg(long, value_parser = parse_backend, value_name = "rapier|linear")]
+    #[arg(long, value_name = "rapier|linear")]
     pub backend: Option<Backend>,
     /// Also write the MCAP log of the runs as `DIR/<scene stem>.mcap`.
     #[arg(long)]
@@ -127,7 +127,7 @@ fn report(
     let index = write(&args.out_dir, "index.html", &html)?;
     let doc = json!({
         "scene": args.scene.display().to_string(),
-        "backend": backend_name(report.backend),
+        "backend": report.backend.as_str(),
         "identification": pipeline::identification_json(&report.ident),
         "designs": report.designs.iter().map(pipeline::design_json).collect::<Vec<_>>(),
         "runs": report.runs.iter().map(pipeline::run_json).collect::<Vec<_>>(),

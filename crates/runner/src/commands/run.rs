@@ -21,14 +21,14 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde_json::{Value, json};
 
 use flexarm_plant::Backend;
+use flexarm_scenario::LoadedScene;
 use flexarm_scenario::design::DesignKind;
 use flexarm_scenario::pipeline::{self, RunOptions, SceneRun};
 use flexarm_scenario::scene::CaseKind;
-use flexarm_scenario::{LoadedScene, backend_name};
 
 use flexarm_scenario::log::clean_stale_temps;
 
-use super::{OutDir, THREADS, parse_backend, stop_flag};
+use super::{OutDir, THREADS, stop_flag};
 use crate::exit::{EXIT_EXPECTATION_FAILED, EXIT_OK};
 
 /// Flags of `flexarm run`.
@@ -44,7 +44,7 @@ pub struct RunArgs {
     #[arg(long)]
     pub json: bool,
     /// Simulation backend for every scene (default: each scene's `sim.backend`).
-    #[arg(long, value_parser = parse_backend, value_name = "rapier|linear")]
+    #[arg(long, value_name = "rapier|linear")]
     pub backend: Option<Backend>,
 }
 
@@ -179,7 +179,7 @@ fn print_json(outputs: &[Value]) -> Result<()> {
 pub fn to_json(scene_path: &Path, report: &SceneRun, mcap: &Path) -> Value {
     json!({
         "scene": scene_path.display().to_string(),
-        "backend": backend_name(report.backend),
+        "backend": report.backend.as_str(),
         "identification": pipeline::identification_json(&report.ident),
         "designs": report.designs.iter().map(pipeline::design_json).collect::<Vec<_>>(),
         "runs": report.runs.iter().map(pipeline::run_json).collect::<Vec<_>>(),
@@ -214,7 +214,7 @@ fn print_tables(loaded: &LoadedScene, r: &SceneRun) {
     }
     crate::outln!(
         "  backend {}, dt {} s, {} substeps, seed {}",
-        backend_name(r.backend),
+        r.backend.as_str(),
         plan.sim.dt_s,
         plan.sim.substeps,
         plan.sim.seed

@@ -47,7 +47,6 @@ use flexarm_scenario::pipeline::{self, RunOptions};
 use flexarm_scenario::scene::{CaseKind, SceneError};
 use flexarm_scenario::{LoadedScene, ScenePlan};
 
-use super::parse_backend;
 use crate::exit::EXIT_OK;
 
 pub use summary::{SweepSummaryArgs, run as summary};
@@ -78,7 +77,7 @@ pub struct SweepArgs {
     #[arg(long)]
     pub threads: Option<usize>,
     /// Simulation backend for every point (default: the scene's `sim.backend`).
-    #[arg(long, value_parser = parse_backend, value_name = "rapier|linear")]
+    #[arg(long, value_name = "rapier|linear")]
     pub backend: Option<Backend>,
     /// Duration of every case (s): sets `sim.duration_s` and every case's `duration_s`.
     #[arg(long, value_name = "S")]

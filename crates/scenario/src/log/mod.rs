@@ -234,10 +234,7 @@ pub fn write(
     if let Some(d) = &plan.description {
         scene_meta.insert("description".into(), d.clone());
     }
-    scene_meta.insert(
-        "backend".into(),
-        crate::backend_name(report.backend).to_string(),
-    );
+    scene_meta.insert("backend".into(), report.backend.as_str().to_string());
     scene_meta.insert("dt_s".into(), dt.to_string());
     scene_meta.insert("seed".into(), plan.sim.seed.to_string());
     interrupted |= stopped();

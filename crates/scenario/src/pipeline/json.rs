@@ -3,6 +3,7 @@
 use serde_json::{Value, json};
 
 use flexarm_control::PlantModel;
+use flexarm_ident::RelativeErrors;
 
 use super::{Expectation, IdentOutcome, RunResult};
 use crate::design::{ControllerDesign, DesignKind};
@@ -15,41 +16,23 @@ fn num(x: Option<f64>) -> Value {
     }
 }
 
-/// A model as the JSON object of `identify --json`: `gain`, `delay_s`, `motor`, `modes[]`.
+/// The JSON of any domain type that serialises itself (`null` if it cannot be represented).
+fn value_of<T: serde::Serialize>(x: &T) -> Value {
+    serde_json::to_value(x).unwrap_or(Value::Null)
+}
+
+/// A model as the JSON object of `identify --json`: `gain`, `delay_s`, `motor`, `modes[]`
+/// (the model type's own serde form).
 #[must_use]
 pub fn model_json(m: &PlantModel) -> Value {
-    json!({
-        "gain": m.gain,
-        "delay_s": m.delay_s,
-        "motor": {"freq_rad_s": m.motor.freq_rad_s, "damping": m.motor.damping},
-        "modes": m.modes.iter().map(|f| json!({
-            "antiresonance_rad_s": f.antiresonance_rad_s,
-            "antiresonance_damping": f.antiresonance_damping,
-            "resonance_rad_s": f.resonance_rad_s,
-            "resonance_damping": f.resonance_damping,
-        })).collect::<Vec<_>>(),
-    })
+    value_of(m)
 }
 
 /// `(identified − nominal)/|nominal|` in the shape of [`model_json`] (the first
-/// `min(len)` modes; a zero nominal value gives `null`).
+/// `min(len)` modes; a zero nominal value gives `null`): [`RelativeErrors`]'s serde form.
 #[must_use]
 pub fn relative_error_json(identified: &PlantModel, nominal: &PlantModel) -> Value {
-    let rel = |a: f64, b: f64| num(Some((a - b) / b.abs()).filter(|_| b != 0.0));
-    json!({
-        "gain": rel(identified.gain, nominal.gain),
-        "delay_s": rel(identified.delay_s, nominal.delay_s),
-        "motor": {
-            "freq_rad_s": rel(identified.motor.freq_rad_s, nominal.motor.freq_rad_s),
-            "damping": rel(identified.motor.damping, nominal.motor.damping),
-        },
-        "modes": identified.modes.iter().zip(&nominal.modes).map(|(a, b)| json!({
-            "antiresonance_rad_s": rel(a.antiresonance_rad_s, b.antiresonance_rad_s),
-            "antiresonance_damping": rel(a.antiresonance_damping, b.antiresonance_damping),
-            "resonance_rad_s": rel(a.resonance_rad_s, b.resonance_rad_s),
-            "resonance_damping": rel(a.resonance_damping, b.resonance_damping),
-        })).collect::<Vec<_>>(),
-    })
+    value_of(&RelativeErrors::new(identified, nominal))
 }
 
 /// `nominal`, `identified` (the nominal model when no experiment ran) and `relative_error`.
@@ -64,23 +47,31 @@ pub fn identification_json(ident: &IdentOutcome) -> Value {
     })
 }
 
+/// `{"kind": kind, …fields of v}`.
+fn with_kind(kind: &str, v: Value) -> Value {
+    let mut map = serde_json::Map::new();
+    map.insert("kind".into(), json!(kind));
+    if let Value::Object(fields) = v {
+        map.extend(fields);
+    }
+    Value::Object(map)
+}
+
 /// A design as JSON: the model, `b`, `c`, `d`, prefilter / tuning, margins, stability.
 #[must_use]
 pub fn design_json(d: &ControllerDesign) -> Value {
     let m = &d.margins;
     let specific = match &d.kind {
-        DesignKind::Proposed(s) => json!({
-            "kind": "proposed",
-            "a": s.params().a, "e": s.params().e, "f": s.params().f,
-            "disturbance_freq_rad_s": s.disturbance_freq_rad_s(),
-            "epsilon_s": s.epsilon_s(),
-            "b": s.b(), "c": s.c(), "d": s.d(),
-            "prefilter_tau_s": num(s.prefilter_tau_s()),
-        }),
-        DesignKind::Baseline(t) => json!({
-            "kind": "baseline",
-            "kv": t.kv, "theta_s": t.theta_s, "tr_s": t.tr_s, "k0": t.k0, "td_s": t.td_s, "n": t.n,
-        }),
+        DesignKind::Proposed(s) => {
+            let mut v = with_kind("proposed", value_of(&s.summary()));
+            v["prefilter"] = json!({
+                "tau_s": num(s.prefilter_tau_s()),
+                "rule": s.prefilter_rule().as_str(),
+                "reason": s.prefilter_rule().reason(),
+            });
+            v
+        }
+        DesignKind::Baseline(t) => with_kind("baseline", value_of(t)),
     };
     json!({
         "name": d.name,
@@ -93,13 +84,7 @@ pub fn design_json(d: &ControllerDesign) -> Value {
             "reason": m.to_string(),
         })).collect::<Vec<_>>(),
         "torque_limit_nm": num(d.torque_limit_nm),
-        "margins": {
-            "gain": num(m.gm()),
-            "gain_db": num(m.gm_db()),
-            "phase_deg": num(m.pm_deg()),
-            "delay_s": num(m.dm_s()),
-            "vector": num(Some(m.vector_margin)),
-        },
+        "margins": value_of(&m.summary()),
         "stable": d.stability.is_stable(),
         "unstable_poles": d.stability.unstable_poles,
     })

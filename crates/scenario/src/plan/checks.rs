@@ -59,20 +59,12 @@ pub(crate) fn opt(
     value.map_or(Ok(()), |v| check(v, field))
 }
 
-/// A delay must be ≥ 0 and a whole number of samples of `dt_s` (to 1e-9 relative).
+/// A delay must be ≥ 0 and a whole number of samples of `dt_s`: the workspace's one rule,
+/// [`flexarm_control::samples::whole_samples`].
 pub(crate) fn whole_samples(value: f64, dt_s: f64, field: FieldPath) -> Result<(), Issue> {
-    non_negative(value, field.clone())?;
-    let samples = value / dt_s;
-    if (samples - samples.round()).abs() > 1e-9 * samples.max(1.0) {
-        return Err(Issue::new(
-            field,
-            format!(
-                "is {value} s = {samples:.4} samples of dt_s = {dt_s}; must be a whole number of samples (e.g. {} s)",
-                samples.round() * dt_s
-            ),
-        ));
-    }
-    Ok(())
+    flexarm_control::samples::whole_samples(value, dt_s)
+        .map(|_| ())
+        .map_err(|e| Issue::new(field, e.to_string()))
 }
 
 #[cfg(test)]

@@ -173,11 +173,7 @@ fn plan_of(c: &Controller, index: usize, nominal: &PlantModel) -> ControllerPlan
                 .disturbance_freq_rad_s
                 .unwrap_or(DEFAULT_DISTURBANCE_FREQ_RAD_S),
             epsilon_s: c.epsilon_s.unwrap_or(DEFAULT_EPSILON_S),
-            prefilter: match c.prefilter {
-                Prefilter::Auto => DesignPrefilter::Auto,
-                Prefilter::None => DesignPrefilter::None,
-                Prefilter::TauS(tau_s) => DesignPrefilter::TimeConstant { tau_s },
-            },
+            prefilter: c.prefilter,
         }),
         ControllerKind::Baseline => Tuning::Baseline(BaselineOverrides {
             tr_s: c.tr_s,
@@ -356,8 +352,8 @@ pub(super) fn plans(scene: &Scene, nominal: &PlantModel) -> Result<Vec<Controlle
                 opt(*value, p(field), positive)?;
             }
         }
-        if let Prefilter::TauS(tau) = c.prefilter {
-            positive(tau, p("prefilter"))?;
+        if let Prefilter::TimeConstant { tau_s } = c.prefilter {
+            positive(tau_s, p("prefilter"))?;
         }
         out.push(plan_of(c, i, nominal));
     }

@@ -64,7 +64,7 @@ pub struct SimPlan {
     /// Seed of every random source.
     pub seed: u64,
     /// The scene's backend (`--backend` may override it at run time).
-    pub backend: flexarm_plant::Backend,
+    pub backend: Backend,
     /// Work budget: closed-loop samples over every run.
     pub max_samples: u64,
 }
@@ -257,10 +257,7 @@ fn sim_plan(scene: &Scene) -> Result<SimPlan, Issue> {
         dt_s: s.dt_s,
         substeps: s.substeps as usize,
         seed: s.seed,
-        backend: match s.backend {
-            Backend::Rapier => flexarm_plant::Backend::Rapier,
-            Backend::Linear => flexarm_plant::Backend::Linear,
-        },
+        backend: s.backend,
         max_samples,
     })
 }

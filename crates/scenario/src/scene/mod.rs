@@ -40,11 +40,9 @@
 
 pub mod location;
 
-use std::fmt;
 use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
-use serde::de::{self, Visitor};
 
 use location::toml_error;
 pub use location::{FieldPath, Issue, PathStep};
@@ -77,16 +75,8 @@ pub enum SceneError {
     },
 }
 
-/// Simulation back end.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum Backend {
-    /// The rapier3d multibody arm (default).
-    #[default]
-    Rapier,
-    /// The exact discretised linear model.
-    Linear,
-}
+/// Simulation back end: the plant crate's one enum (`"rapier"`, `"linear"`).
+pub use flexarm_plant::Backend;
 
 /// `[sim]`: time step, sub-steps, duration, seed and back end.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -256,46 +246,9 @@ pub enum ModelSource {
     Explicit,
 }
 
-/// The prefilter `H(s)` of the proposed design.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub enum Prefilter {
-    /// `H = 1/(1 + τ s)` with τ cancelling the fastest real zero of `T0` (default).
-    #[default]
-    Auto,
-    /// `H = 1`.
-    None,
-    /// `H = 1/(1 + τ s)` with this τ (s).
-    TauS(f64),
-}
-
-impl<'de> Deserialize<'de> for Prefilter {
-    fn deserialize<D: de::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        struct V;
-        impl Visitor<'_> for V {
-            type Value = Prefilter;
-            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-                f.write_str("\"auto\", \"none\" or a time constant tau_s > 0 (a number)")
-            }
-            fn visit_str<E: de::Error>(self, v: &str) -> Result<Prefilter, E> {
-                match v {
-                    "auto" => Ok(Prefilter::Auto),
-                    "none" => Ok(Prefilter::None),
-                    _ => Err(E::invalid_value(de::Unexpected::Str(v), &self)),
-                }
-            }
-            fn visit_f64<E: de::Error>(self, v: f64) -> Result<Prefilter, E> {
-                Ok(Prefilter::TauS(v))
-            }
-            fn visit_i64<E: de::Error>(self, v: i64) -> Result<Prefilter, E> {
-                Ok(Prefilter::TauS(v as f64))
-            }
-            fn visit_u64<E: de::Error>(self, v: u64) -> Result<Prefilter, E> {
-                Ok(Prefilter::TauS(v as f64))
-            }
-        }
-        d.deserialize_any(V)
-    }
-}
+/// The prefilter `H(s)` of the proposed design: the control crate's own type, written in a
+/// scene as `"auto"` (default), `"none"` or a time constant τ (s, a number).
+pub use flexarm_control::design::Prefilter;
 
 /// One flexible mode of an explicit model.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
