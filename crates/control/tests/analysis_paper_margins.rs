@@ -1,4 +1,4 @@
-//! Margins of the paper's loops against `paper-reference.md` (exact delays, dense grid).
+//! Margins of the paper's loops against `docs/paper-reference.md` (exact delays, dense grid).
 //! A mismatch means a crossing was missed, refined badly or a margin definition is wrong.
 
 use flexarm_control::analysis::{FreqGrid, Margins, OpenLoop, plant_tf, rigid_plant_tf};

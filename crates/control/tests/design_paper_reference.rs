@@ -1,4 +1,4 @@
-//! The paper's nominal design (§III) against `paper-reference.md`: Q's coefficients, C0's
+//! The paper's nominal design (§III) against `docs/paper-reference.md`: Q's coefficients, C0's
 //! zeros and poles, the interpolation conditions (3)–(4), T0 of eq. (19) and the prefilter.
 //! A mismatch means the interpolation (10)–(11) or eq. (13) is wrong.
 

@@ -1,5 +1,5 @@
 //! The paper's time-domain figures on the linear simulator at dt = 1 ms, against the
-//! recomputed values of `shared/notes/paper-reference.md`.
+//! recomputed values of `docs/paper-reference.md`.
 //!
 //! Proposed controller: the paper's design (`DesignParams::paper()`: a = 1, e = f = 2,
 //! ωd = 1.5 rad/s, K̂ = 20, T̂d = 0.2 s) with

@@ -1,6 +1,6 @@
 //! `flexarm analyze vm-map` run as a real binary: the nominal point carries the VM of
 //! `flexarm design --json` (exactly by the margins, to the map's frequency resolution on its
-//! own grid), the detuned K̂ = 28.5 design gives 0.716 (`paper-reference.md`), every point
+//! own grid), the detuned K̂ = 28.5 design gives 0.716 (`docs/paper-reference.md`), every point
 //! next to the stability boundary agrees with the adaptive verdict, the CSV and SVG are
 //! complete, and bad flags exit 2 naming the flag.
 

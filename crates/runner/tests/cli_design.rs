@@ -1,5 +1,5 @@
 //! `flexarm design` run as a real binary: the paper's design prints the recomputed reference
-//! values (`paper-reference.md`) in its JSON, the Fig. 11 mismatch stays stable, and bad flags
+//! values (`docs/paper-reference.md`) in its JSON, the Fig. 11 mismatch stays stable, and bad flags
 //! give one clear message with exit code 2.
 
 use serde_json::Value;

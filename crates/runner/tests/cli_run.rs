@@ -97,7 +97,7 @@ fn json_has_the_issue_keys_and_the_log_reads_back() {
             .and_then(|r| r["settling_time_s"].as_f64())
             .expect("settles")
     };
-    // Linear plant, paper design: 7.19 s and 13.11 s (paper-reference.md, ±0.15 s).
+    // Linear plant, paper design: 7.19 s and 13.11 s (docs/paper-reference.md, ±0.15 s).
     assert!((ts("proposed") - 7.19).abs() < 0.15, "{}", ts("proposed"));
     assert!((ts("baseline") - 13.11).abs() < 0.15, "{}", ts("baseline"));
     let ex = v["expectations"].as_array().expect("expectations[]");

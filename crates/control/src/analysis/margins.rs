@@ -19,7 +19,7 @@
 //! (where the two differ, the adaptive grid found a feature narrower than the dense grid,
 //! checked to be genuine: 2 of the 1,000). Both are capped ([`MAX_GRID_POINTS`],
 //! [`MAX_ADAPTIVE_EVALUATIONS`]; the size is estimated before anything is allocated).
-//! Definitions (`paper-reference.md`, "Margins: definitions"): PM at a crossing is
+//! Definitions (`docs/paper-reference.md`, "Margins: definitions"): PM at a crossing is
 //! `180° + ∠G` wrapped to `(−180°, 180°]`, the summary PM is the one smallest in magnitude;
 //! GM at a phase crossing is `1/|G|`, the summary GM is the one with the smallest `|ln GM|`;
 //! DM is the minimum over gain crossings of (extra lag in `[0, 360°)` reaching −1)/ω;

@@ -1,5 +1,5 @@
 //! The baseline: the Mataušek–Micić modified Smith predictor **as reconstructed** in
-//! `paper-reference.md` (see [`crate::baseline`]), at a fixed sample time.
+//! `docs/paper-reference.md` (see [`crate::baseline`]), at a fixed sample time.
 //!
 //! ```text
 //! model:             ym0 = (Kv/s) · ur                    accumulator, ZOH-exact

@@ -62,6 +62,8 @@ fn mcap_path(out_dir: &Path, scene_path: &Path) -> PathBuf {
 /// pipeline step or log, or an interruption by SIGINT, SIGTERM or SIGHUP (after the partial
 /// log has been finished under its own name).
 pub fn run(args: &RunArgs) -> Result<u8> {
+    // Installed first: a signal during planning already takes the graceful path.
+    let stop = stop_flag();
     let scenes = args
         .scenes
         .iter()
@@ -84,7 +86,10 @@ pub fn run(args: &RunArgs) -> Result<u8> {
     // The folder is checked for writing before any simulation; a run that fails leaves no
     // folder it created behind.
     let out_dir = OutDir::prepare(&args.out_dir)?;
-    let stop = stop_flag();
+    if stop.load(Ordering::SeqCst) {
+        out_dir.discard_if_empty();
+        bail!("interrupted before any simulation");
+    }
     let result = run_all(args, &scenes, &paths, stop);
     if result.is_err() {
         out_dir.discard_if_empty();

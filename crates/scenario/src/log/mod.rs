@@ -14,6 +14,7 @@
 //! ```
 //! Every run starts at `t = 0` on its own topics, so the runs overlay on one time axis.
 
+pub mod flat;
 pub mod foxglove;
 pub mod writer;
 
@@ -23,13 +24,14 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use serde_json::Value;
 
+pub use flat::{FlatRecordError, FlatSchema};
 pub use foxglove::{
     FRAME_TRANSFORMS, FRAME_TRANSFORMS_SCHEMA, FramePose, LinkShape, SCENE_UPDATE,
     arm_scene_update, frame_transforms, scene_update_schema, timestamp,
 };
 pub use writer::{
-    ChannelId, FinishedLog, FlatRecordError, FlatSchema, MESSAGE_ENCODING, McapLog, McapLogError,
-    SCHEMA_ENCODING, clean_stale_temps, interrupted_path, temp_path_for,
+    ChannelId, FinishedLog, MESSAGE_ENCODING, McapLog, McapLogError, SCHEMA_ENCODING,
+    clean_stale_temps, interrupted_path, temp_path_for,
 };
 
 use crate::design::DesignKind;

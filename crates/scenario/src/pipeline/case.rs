@@ -1,14 +1,16 @@
-//! One (controller, case) run on a fresh plant: the closed loop at `dt`, arm poses at
-//! [`POSE_RATE_HZ`](super::POSE_RATE_HZ), progress and the stop flag every
-//! [`TICK_SAMPLES`](super::TICK_SAMPLES) samples, then the metrics.
+//! One (controller, case) run on a fresh plant: the workspace's one closed loop
+//! ([`flexarm_control::sim::run_closed_loop`], whose divergence convention keeps finite
+//! samples only), arm poses at [`POSE_RATE_HZ`](super::POSE_RATE_HZ), progress and the stop
+//! flag every [`TICK_SAMPLES`](super::TICK_SAMPLES) samples, then the metrics.
 
+use std::ops::ControlFlow;
 use std::sync::atomic::Ordering;
 
-use flexarm_control::sim::{Outcome, SimResult};
-use flexarm_plant::{AnyPlant, Backend, Plant, PlantParams};
+use flexarm_control::sim::{Outcome, SimResult, run_closed_loop};
+use flexarm_plant::{AnyPlant, Backend, PlantParams};
 
 use super::metrics::{Metrics, compute_metrics};
-use super::{DIVERGENCE_BOUND, POSE_RATE_HZ, RunOptions, TICK_SAMPLES};
+use super::{POSE_RATE_HZ, RunOptions, TICK_SAMPLES};
 use crate::design::ControllerDesign;
 use crate::error::{Error, Result};
 use crate::plan::CasePlan;
@@ -76,90 +78,35 @@ pub fn run_case(
     let dt = params.sim.dt_s;
     let mut plant = AnyPlant::new(params, backend).map_err(|e| Error::plant("plant", e))?;
     let mut controller = designed.controller(dt)?;
-    plant.reset();
-    controller.reset();
     let samples = case.samples;
-    let names = controller.signal_names().to_vec();
-    let mut sim = SimResult {
-        t_s: Vec::with_capacity(samples),
-        r: Vec::with_capacity(samples),
-        y: Vec::with_capacity(samples),
-        u: Vec::with_capacity(samples),
-        d: Vec::with_capacity(samples),
-        signal_names: names.clone(),
-        signals: vec![Vec::with_capacity(samples); names.len()],
-        outcome: Outcome::Completed,
-    };
     let mut poses = Vec::new();
     let pose_stride = ((1.0 / (POSE_RATE_HZ * dt)).round() as usize).max(1);
-    let mut scratch = vec![0.0; names.len()];
-    let mut y = 0.0;
-    let mut since_tick = 0usize;
     let mut reported = 0usize;
-    let mut interrupted = false;
-    let scenario = &case.scenario;
-    for k in 0..samples {
-        let t = k as f64 * dt;
+    let stopped = || options.stop.is_some_and(|s| s.load(Ordering::Relaxed));
+    let sim = run_closed_loop(&mut plant, controller.as_mut(), &case.scenario, |p, k| {
         if k % pose_stride == 0 {
-            poses.push((
-                t,
-                plant
-                    .world_from_bodies()
-                    .iter()
-                    .map(pose7)
-                    .collect::<Vec<_>>(),
-            ));
-        }
-        let r = scenario.reference.eval(t);
-        let d = scenario.disturbance.eval(t);
-        let u = controller.step(r, y);
-        controller.signals(&mut scratch);
-        let bad = |v: f64| !v.is_finite() || v.abs() > DIVERGENCE_BOUND;
-        if bad(y) || bad(u) || scratch.iter().any(|&v| !v.is_finite()) {
-            // Finite values only are kept (and ever logged): the run ends before this sample.
-            let (signal, value) = if bad(y) {
-                ("y", y)
-            } else if bad(u) {
-                ("u", u)
-            } else {
-                ("controller signal", f64::NAN)
-            };
-            sim.outcome = Outcome::Diverged {
-                time_s: t,
-                signal,
-                value,
-            };
-            break;
-        }
-        sim.t_s.push(t);
-        sim.r.push(r);
-        sim.y.push(y);
-        sim.u.push(u);
-        sim.d.push(d);
-        for (s, v) in sim.signals.iter_mut().zip(&scratch) {
-            s.push(*v);
-        }
-        y = plant.step(u + d);
-        since_tick += 1;
-        if since_tick == TICK_SAMPLES {
-            if let Some(p) = options.progress {
-                p(since_tick as u64);
-            }
-            reported += since_tick;
-            since_tick = 0;
-            if options.stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
-                interrupted = true;
-                break;
+            let pose: Vec<[f64; 7]> = p.world_from_bodies().iter().map(pose7).collect();
+            if pose.iter().flatten().all(|v| v.is_finite()) {
+                poses.push((k as f64 * dt, pose));
             }
         }
-    }
-    if let Some(p) = options.progress {
+        if (k + 1) % TICK_SAMPLES == 0 {
+            if let Some(progress) = options.progress {
+                progress(TICK_SAMPLES as u64);
+            }
+            reported += TICK_SAMPLES;
+            if stopped() {
+                return ControlFlow::Break(());
+            }
+        }
+        ControlFlow::Continue(())
+    })
+    .map_err(|e| Error::control(format!("closed loop of `{}`", designed.name), e))?;
+    if let Some(progress) = options.progress {
         // Report the rest (also what a diverged or interrupted run skips).
-        p(samples.saturating_sub(reported) as u64);
+        progress(samples.saturating_sub(reported) as u64);
     }
-    // Poses only for the samples kept.
-    let t_last = sim.t_s.last().copied().unwrap_or(-1.0);
-    poses.retain(|(t, p)| *t <= t_last && p.iter().flatten().all(|v| v.is_finite()));
+    let interrupted = sim.stopped();
     let mut out = RunResult {
         controller: designed.name.clone(),
         case: case.name.clone(),

@@ -49,8 +49,9 @@ use crate::design::{ControllerDesign, design_controller};
 use crate::error::{Error, Result};
 use crate::plan::ScenePlan;
 
-/// A run ends as diverged when `|y|` or `|u|` exceeds this bound (or is not finite).
-pub const DIVERGENCE_BOUND: f64 = 1e6;
+/// A run ends as diverged when `|y|` or `|u|` exceeds this bound (or is not finite): the
+/// closed loop's default, [`flexarm_control::sim::Scenario::DEFAULT_BOUND`].
+pub const DIVERGENCE_BOUND: f64 = flexarm_control::sim::Scenario::DEFAULT_BOUND;
 
 /// A run is "growing" when its deviation over the last window exceeds this factor times the
 /// deviation over the window before (and [`GROWTH_FLOOR`] times the case amplitude).

@@ -11,6 +11,7 @@
 //! | controllers, cases, runs | [`MAX_CONTROLLERS`], [`MAX_CASES`], [`MAX_RUNS`] | one closed loop per pair |
 //! | closed-loop samples over every run | `sim.max_samples` (default [`DEFAULT_MAX_SAMPLES`]) | every sample of every run is kept and logged |
 //! | identification record | [`MAX_IDENT_SAMPLES`] samples, [`MAX_LINES`] lines | the record and the FRF are kept |
+//! | identification | [`MAX_FIT_MODES`] modes, [`MAX_EXCITATION_NM`] N·m | the fit's parameters, a linear arm |
 //!
 //! `sim.max_samples` is the one limit a user may legitimately want higher (a long study):
 //! raise it in the scene; the others bound inputs that no experiment needs.
@@ -40,6 +41,10 @@ pub const DEFAULT_MAX_SAMPLES: u64 = 10_000_000;
 pub const MAX_IDENT_SAMPLES: u64 = 10_000_000;
 /// Most excited lines.
 pub const MAX_LINES: u32 = 10_000;
+/// Largest excitation peak torque (N·m): beyond it no arm stays linear (and numbers overflow).
+pub const MAX_EXCITATION_NM: f64 = 1e6;
+/// Most flexible modes a fit may ask for.
+pub const MAX_FIT_MODES: usize = 8;
 /// Bytes kept per closed-loop sample (t, r, y, u, d and about eight controller signals).
 pub const BYTES_PER_SAMPLE: f64 = 104.0;
 
@@ -50,8 +55,17 @@ pub(crate) fn at_most(n: f64, max: f64, field: FieldPath, what: &str) -> Result<
     } else {
         Err(Issue::new(
             field,
-            format!("{what} is {n:.4e}; the limit is {max:.4e}"),
+            format!("{what} is {}; the limit is {}", count(n), count(max)),
         ))
+    }
+}
+
+/// A count as an integer when it is one (and not huge), else in scientific notation.
+fn count(x: f64) -> String {
+    if x.fract() == 0.0 && x.abs() < 1e15 {
+        format!("{x:.0}")
+    } else {
+        format!("{x:.4e}")
     }
 }
 

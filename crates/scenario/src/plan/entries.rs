@@ -83,6 +83,12 @@ pub(super) fn cases(scene: &Scene, sim: &SimPlan) -> Result<Vec<CasePlan>, Issue
             }
             (_, None) => {}
         }
+        let Some(samples) = super::budget::samples_of(duration, sim.dt_s) else {
+            return Err(Issue::new(
+                p("duration_s"),
+                format!("is {duration} s: too many samples of dt_s = {}", sim.dt_s),
+            ));
+        };
         let mut scenario =
             case_scenario(c.kind, c.amplitude, c.start_s, c.freq_rad_s.unwrap_or(0.0));
         scenario.duration_s = duration;
@@ -93,8 +99,9 @@ pub(super) fn cases(scene: &Scene, sim: &SimPlan) -> Result<Vec<CasePlan>, Issue
             start_s: c.start_s,
             freq_rad_s: c.freq_rad_s,
             duration_s: duration,
-            // The sample count of control::sim::run_closed_loop: floor(duration/dt) + 1.
-            samples: (duration / sim.dt_s + 1e-9).floor() as usize + 1,
+            // The sample count of the closed loop, floor(duration/dt) + 1 (bounded by the
+            // budget checked once every case is planned).
+            samples: usize::try_from(samples).unwrap_or(usize::MAX),
             scenario,
         });
     }

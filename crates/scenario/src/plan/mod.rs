@@ -17,9 +17,9 @@
 //! ```
 //!
 //! Defaults live in the crate that owns the concept: design defaults in
-//! [`flexarm_control::design`], the excitation and fit defaults in [`flexarm_ident`]; the
-//! scene-level ones (the excitation's band, lines and periods when a scene leaves them out)
-//! are the constants below.
+//! [`flexarm_control::design`] and [`flexarm_control::baseline`], the excitation's and the
+//! fit's in [`flexarm_ident`] (`MultisineSpec::default`, `FitOptions::default`); an
+//! experiment's band, lines, periods, amplitude and modes are required (no silent default).
 
 mod arm;
 pub mod budget;
@@ -43,14 +43,6 @@ use crate::scene::{
 };
 use checks::{non_negative, open_unit, opt, positive, required, whole_samples};
 
-/// Default excited band when `[identification]` gives none (rad/s).
-pub const DEFAULT_BAND_RAD_S: [f64; 2] = [1.0, 400.0];
-/// Default number of excited lines.
-pub const DEFAULT_LINES: u32 = 120;
-/// Default number of periods, the first one dropped as transient.
-pub const DEFAULT_PERIODS: u32 = 5;
-/// Default peak torque of the excitation (N·m).
-pub const DEFAULT_AMPLITUDE_NM: f64 = 1.0;
 /// Shortest excitation period (s).
 pub const MIN_PERIOD_S: f64 = 10.0;
 
@@ -424,7 +416,30 @@ fn ident_plan(
     }
     let amplitude_nm = required(id.amplitude_nm, p("amplitude_nm"))?;
     positive(amplitude_nm, p("amplitude_nm"))?;
+    budget::at_most(
+        amplitude_nm,
+        budget::MAX_EXCITATION_NM,
+        p("amplitude_nm"),
+        "the excitation's peak torque (N·m)",
+    )?;
     let n_modes = required(id.modes, p("modes"))?;
+    budget::at_most(
+        f64::from(n_modes),
+        budget::MAX_FIT_MODES as f64,
+        p("modes"),
+        "the number of flexible modes to fit",
+    )?;
+    // Each mode has four parameters, K, Td and the drive pair four more: every one needs a
+    // line of the excitation (the fit refuses fewer).
+    if 4 * n_modes as usize + 4 > lines as usize {
+        return Err(Issue::new(
+            p("modes"),
+            format!(
+                "{n_modes} mode(s) need at least {} excited lines to be identified; lines = {lines}",
+                4 * n_modes + 4
+            ),
+        ));
+    }
     let seed = id.seed.unwrap_or(sim.seed);
     let excitation = excitation_spec(
         band,

@@ -1,0 +1,123 @@
+//! An interrupted `flexarm run` never loses a log: SIGINT (and SIGTERM, SIGHUP) at any time
+//! of `run scenes/paper.toml` into a folder that holds a complete log leaves that log
+//! byte-identical and exits 2 (a run that finished before the signal exits 0 and rewrites the
+//! same bytes: the log is deterministic); the partial log goes to `paper.interrupted.mcap`;
+//! no temporary file survives the next run. Signals are sent with `kill`.
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+fn flexarm_run(out: &Path) -> std::process::Child {
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/paper.toml");
+    Command::new(env!("CARGO_BIN_EXE_flexarm"))
+        .args([
+            "run",
+            scene.to_str().expect("utf-8"),
+            "--backend",
+            "linear",
+            "--out",
+            out.to_str().expect("utf-8"),
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn flexarm")
+}
+
+fn no_temporary_files(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .expect("dir")
+        .filter_map(Result::ok)
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".tmp"))
+        .collect()
+}
+
+#[test]
+fn a_signal_at_any_time_leaves_the_complete_log_untouched_and_exits_2() {
+    if !Path::new("/bin/kill").exists() && !Path::new("/usr/bin/kill").exists() {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("out");
+    let first = flexarm_run(&out).wait_with_output().expect("first run");
+    assert_eq!(
+        first.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&first.stderr)
+    );
+    let log = out.join("paper.mcap");
+    let complete = std::fs::read(&log).expect("the complete log");
+    let mut interrupted = 0;
+    for (delay_ms, signal) in [(150, "-INT"), (400, "-TERM"), (700, "-HUP"), (250, "-INT")] {
+        let child = flexarm_run(&out);
+        std::thread::sleep(Duration::from_millis(delay_ms));
+        let _ = Command::new("kill")
+            .args([signal, &child.id().to_string()])
+            .status();
+        let done = child.wait_with_output().expect("wait");
+        let code = done.status.code();
+        assert!(
+            code == Some(2) || code == Some(0),
+            "{signal} after {delay_ms} ms: exit {code:?}: {}",
+            String::from_utf8_lossy(&done.stderr)
+        );
+        if code == Some(2) {
+            interrupted += 1;
+            assert!(String::from_utf8_lossy(&done.stderr).contains("interrupted"));
+        }
+        assert_eq!(
+            std::fs::read(&log).expect("log"),
+            complete,
+            "{signal} after {delay_ms} ms changed the complete log"
+        );
+    }
+    assert!(
+        interrupted > 0,
+        "no run was interrupted: the scene finished too fast"
+    );
+    let again = flexarm_run(&out).wait_with_output().expect("clean run");
+    assert_eq!(again.status.code(), Some(0));
+    assert_eq!(no_temporary_files(&out), Vec::<String>::new());
+}
+
+#[test]
+fn a_stale_temporary_file_of_a_killed_run_is_removed_by_the_next_run() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("out");
+    std::fs::create_dir_all(&out).expect("mkdir");
+    // A pid above the kernel's limit cannot be running.
+    std::fs::write(out.join("paper.mcap.4294967295.tmp"), b"partial").expect("write");
+    std::fs::write(out.join("paper.mcap.tmp"), b"legacy").expect("write");
+    let run = flexarm_run(&out).wait_with_output().expect("run");
+    assert_eq!(
+        run.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert_eq!(no_temporary_files(&out), Vec::<String>::new());
+}
+
+#[test]
+fn a_failed_run_leaves_no_new_folder() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let scene = dir.path().join("bad.toml");
+    // Valid, but the design is refused only at run time if check missed it: here check
+    // refuses it first, so nothing is created.
+    std::fs::write(&scene, "[sim]\ndt_s = 0.001\nduration_s = 1.0\n").expect("write");
+    let out = dir.path().join("never");
+    let p = Command::new(env!("CARGO_BIN_EXE_flexarm"))
+        .args([
+            "run",
+            scene.to_str().expect("utf-8"),
+            "--out",
+            out.to_str().expect("utf-8"),
+        ])
+        .output()
+        .expect("run");
+    assert_eq!(p.status.code(), Some(2));
+    assert!(!out.exists());
+}

@@ -1,0 +1,161 @@
+//! The reliability corpus (`tests/corpus/reliability/`): malformed, extreme and hostile
+//! scenes — the reproducers of every crash, hang and unbounded allocation found so far and
+//! more of the same kind — each with the exit code and a fragment of the message that
+//! `flexarm` must give (`EXPECTED`: `file | command | exit | fragment`). No panic (101), no
+//! abort (134), no exit outside {0, 1, 2}; scenes `check` refuses are refused with
+//! `file:line:col` before any work. Inputs that are not files of the corpus (a file larger
+//! than the limit, `/dev/zero`, a full stdout) are made here.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+use common::flexarm;
+
+struct Case {
+    file: PathBuf,
+    command: String,
+    exit: i32,
+    fragment: String,
+}
+
+fn corpus() -> Vec<Case> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/corpus/reliability");
+    let listing = std::fs::read_to_string(dir.join("EXPECTED")).expect("EXPECTED");
+    listing
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
+        .map(|l| {
+            let parts: Vec<&str> = l.splitn(4, '|').map(str::trim).collect();
+            assert_eq!(parts.len(), 4, "bad EXPECTED line: {l}");
+            Case {
+                file: dir.join(parts[0]),
+                command: parts[1].to_string(),
+                exit: parts[2].parse().expect("exit code"),
+                fragment: parts[3].to_string(),
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn the_corpus_has_at_least_sixty_files() {
+    let cases = corpus();
+    assert!(cases.len() >= 60, "{} cases", cases.len());
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/corpus/reliability");
+    let files = std::fs::read_dir(dir)
+        .expect("dir")
+        .filter_map(Result::ok)
+        .filter(|e| e.path().extension().is_some_and(|x| x == "toml"))
+        .count();
+    assert_eq!(
+        files,
+        cases.len(),
+        "every corpus file is listed once in EXPECTED"
+    );
+}
+
+#[test]
+fn every_corpus_case_ends_with_its_exit_code_and_message() {
+    let out = tempfile::tempdir().expect("tempdir");
+    for c in corpus() {
+        let f = c.file.to_string_lossy().into_owned();
+        let o = out.path().join("out").to_string_lossy().into_owned();
+        let args: Vec<&str> = match c.command.as_str() {
+            "check" => vec!["check", &f],
+            "run" => vec!["run", &f, "--backend", "linear", "--out", &o, "--json"],
+            other => panic!("unknown command {other}"),
+        };
+        let p = flexarm(&args);
+        let stderr = String::from_utf8_lossy(&p.stderr);
+        let stdout = String::from_utf8_lossy(&p.stdout);
+        assert_eq!(
+            p.status.code(),
+            Some(c.exit),
+            "{} {}: stderr {stderr}",
+            c.command,
+            c.file.display()
+        );
+        assert!(
+            stderr.contains(&c.fragment) || stdout.contains(&c.fragment),
+            "{} {}: expected `{}` in {stderr}{stdout}",
+            c.command,
+            c.file.display(),
+            c.fragment
+        );
+        if c.exit == 2 && c.command == "check" && stderr.contains(".toml:") {
+            // A located error names the file, a line and a column.
+            let name = c.file.display().to_string();
+            assert!(stderr.contains(&format!("{name}:")), "{stderr}");
+        }
+    }
+}
+
+#[test]
+fn a_scene_larger_than_the_limit_is_refused() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let big = dir.path().join("big.toml");
+    std::fs::write(&big, format!("# {}\n", "x".repeat(1 << 20))).expect("write");
+    let p = flexarm(&["check", big.to_str().expect("utf-8")]);
+    assert_eq!(p.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&p.stderr).contains("larger than"));
+}
+
+#[test]
+fn an_endless_input_is_refused() {
+    if !Path::new("/dev/zero").exists() {
+        return;
+    }
+    let p = flexarm(&["check", "/dev/zero"]);
+    assert_eq!(p.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&p.stderr).contains("larger than"));
+}
+
+#[test]
+fn a_full_stdout_is_exit_2_and_a_closed_one_exit_0() {
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/paper.toml");
+    let s = scene.to_str().expect("utf-8");
+    if Path::new("/dev/full").exists() {
+        let full = std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .expect("/dev/full");
+        let p = Command::new(env!("CARGO_BIN_EXE_flexarm"))
+            .args(["check", s])
+            .stdout(full)
+            .output()
+            .expect("runs");
+        assert_eq!(
+            p.status.code(),
+            Some(2),
+            "{}",
+            String::from_utf8_lossy(&p.stderr)
+        );
+        assert!(String::from_utf8_lossy(&p.stderr).contains("standard output"));
+    }
+    // A reader that closes at once (`| head -c 0`): the design table finds a broken pipe.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_flexarm"))
+        .args([
+            "design",
+            "--gain",
+            "20",
+            "--delay",
+            "0.2",
+            "--a",
+            "1",
+            "--e",
+            "2",
+            "--f",
+            "2",
+            "--disturbance-frequency",
+            "1.5",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    drop(child.stdout.take());
+    let status = child.wait().expect("wait");
+    assert_eq!(status.code(), Some(0));
+}

@@ -1,0 +1,247 @@
+//! Seeded mutations of the shipped scenes (byte flips, token swaps, extreme numbers, deleted
+//! lines): planning never panics and always answers with a plan inside its work budget or a
+//! located error; every mutated scene the plan accepts runs on the linear backend to a
+//! result or a clean error, with no non-finite number in its JSON.
+//!
+//! The time bound is asserted through the budget (no wall clock): an accepted plan simulates
+//! at most `sim.max_samples` closed-loop samples and bounded identification records.
+
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::path::{Path, PathBuf};
+
+use flexarm_control::SplitMix64;
+use flexarm_plant::Backend;
+use flexarm_scenario::LoadedScene;
+use flexarm_scenario::pipeline::{RunOptions, design_json, run_json, run_scene};
+use flexarm_scenario::plan::budget;
+use flexarm_scenario::scene::SceneError;
+
+/// Mutations per shipped scene (7 scenes: 2,100 cases).
+const PER_SCENE: usize = 300;
+
+fn shipped() -> Vec<(PathBuf, String)> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes");
+    let mut v: Vec<(PathBuf, String)> = std::fs::read_dir(&dir)
+        .expect("scenes/")
+        .filter_map(Result::ok)
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .map(|p| {
+            let t = std::fs::read_to_string(&p).expect("read");
+            (p, t)
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+const EXTREMES: [&str; 14] = [
+    "0",
+    "-0.0",
+    "-1",
+    "1e-300",
+    "1e300",
+    "4294967295",
+    "4294967296",
+    "1e9",
+    "nan",
+    "inf",
+    "-inf",
+    "2.5e-7",
+    "18446744073709551615",
+    "0.5",
+];
+
+/// One mutation of `text`, chosen and placed by `rng`.
+fn mutate(text: &str, rng: &mut SplitMix64) -> String {
+    let lines: Vec<&str> = text.lines().collect();
+    let pick = |rng: &mut SplitMix64, n: usize| (rng.next_u64() % n.max(1) as u64) as usize;
+    match pick(rng, 4) {
+        // A byte flip (kept as text: flipped to another printable ASCII byte).
+        0 => {
+            let mut bytes = text.as_bytes().to_vec();
+            let i = pick(rng, bytes.len());
+            bytes[i] = b' ' + (rng.next_u64() % 95) as u8;
+            String::from_utf8_lossy(&bytes).into_owned()
+        }
+        // Two tokens swapped between lines.
+        1 => {
+            let tokens: Vec<&str> = text.split_whitespace().collect();
+            let (a, b) = (
+                tokens[pick(rng, tokens.len())],
+                tokens[pick(rng, tokens.len())],
+            );
+            text.replacen(a, "\u{1}", 1)
+                .replacen(b, a, 1)
+                .replacen('\u{1}', b, 1)
+        }
+        // A number replaced by an extreme one.
+        2 => {
+            let numeric: Vec<usize> = lines
+                .iter()
+                .enumerate()
+                .filter(|(_, l)| {
+                    l.split_once('=').is_some_and(|(_, v)| {
+                        v.trim()
+                            .starts_with(|c: char| c.is_ascii_digit() || c == '-')
+                    })
+                })
+                .map(|(i, _)| i)
+                .collect();
+            let Some(&i) = numeric.get(pick(rng, numeric.len())) else {
+                return text.to_string();
+            };
+            let (key, _) = lines[i].split_once('=').unwrap_or((lines[i], ""));
+            let mut out: Vec<String> = lines.iter().map(|l| (*l).to_string()).collect();
+            out[i] = format!("{key}= {}", EXTREMES[pick(rng, EXTREMES.len())]);
+            out.join("\n")
+        }
+        // A line deleted.
+        _ => {
+            let i = pick(rng, lines.len());
+            lines
+                .iter()
+                .enumerate()
+                .filter(|(k, _)| *k != i)
+                .map(|(_, l)| *l)
+                .collect::<Vec<_>>()
+                .join("\n")
+        }
+    }
+}
+
+fn all_finite(v: &serde_json::Value) -> bool {
+    match v {
+        serde_json::Value::Number(n) => n.as_f64().is_some_and(f64::is_finite),
+        serde_json::Value::Array(a) => a.iter().all(all_finite),
+        serde_json::Value::Object(m) => m.values().all(all_finite),
+        _ => true,
+    }
+}
+
+/// Runs one accepted mutation: `(finished, message)`; a panic or a non-finite JSON number
+/// fails the test.
+fn run_one(name: &Path, mutated: &str, loaded: &LoadedScene) -> (bool, String) {
+    let outcome = catch_unwind(AssertUnwindSafe(|| {
+        run_scene(
+            &loaded.plan,
+            &RunOptions {
+                backend: Some(Backend::Linear),
+                threads: 1,
+                ..RunOptions::default()
+            },
+        )
+    }));
+    let Ok(outcome) = outcome else {
+        panic!("the run panicked on {}:\n{mutated}", name.display());
+    };
+    match outcome {
+        Ok(report) => {
+            for d in &report.designs {
+                assert!(
+                    all_finite(&design_json(d)),
+                    "{}: non-finite JSON",
+                    name.display()
+                );
+            }
+            for r in &report.runs {
+                assert!(
+                    all_finite(&run_json(r)),
+                    "{}: non-finite JSON",
+                    name.display()
+                );
+            }
+            (true, String::new())
+        }
+        Err(e) => (false, e.to_string()),
+    }
+}
+
+#[test]
+fn mutated_scenes_never_panic_and_accepted_ones_run() {
+    let mut rng = SplitMix64::new(20261215);
+    let (mut refused, mut accepted, mut ran, mut run_errors) = (0usize, 0usize, 0usize, 0usize);
+    let mut to_run = Vec::new();
+    for (path, text) in shipped() {
+        for n in 0..PER_SCENE {
+            let mutated = mutate(&text, &mut rng);
+            let name = PathBuf::from(format!("{}#{n}", path.display()));
+            let planned = catch_unwind(AssertUnwindSafe(|| {
+                LoadedScene::from_text(mutated.clone(), &name)
+            }));
+            let Ok(planned) = planned else {
+                panic!(
+                    "planning panicked on mutation {n} of {}:\n{mutated}",
+                    path.display()
+                );
+            };
+            let loaded = match planned {
+                Ok(l) => l,
+                Err(SceneError::Invalid { line, column, .. }) => {
+                    assert!(
+                        line >= 1 && column >= 1,
+                        "{}: unlocated error",
+                        name.display()
+                    );
+                    refused += 1;
+                    continue;
+                }
+                Err(e) => panic!("{}: not a located error: {e}", name.display()),
+            };
+            accepted += 1;
+            // The budget holds for every accepted plan.
+            let plan = &loaded.plan;
+            assert!(
+                plan.total_samples() <= plan.sim.max_samples,
+                "{}",
+                name.display()
+            );
+            assert!(plan.sim.substeps <= budget::MAX_SUBSTEPS as usize);
+            assert!(plan.plant.arm.segments.len() <= budget::MAX_SEGMENTS);
+            to_run.push((name, mutated, loaded));
+        }
+    }
+    // Every accepted mutation runs on the linear backend (two workers).
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let results: Vec<(bool, String)> = std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..2)
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut out = Vec::new();
+                    loop {
+                        let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        let Some((name, mutated, loaded)) = to_run.get(i) else {
+                            break;
+                        };
+                        out.push(run_one(name, mutated, loaded));
+                    }
+                    out
+                })
+            })
+            .collect();
+        workers
+            .into_iter()
+            .flat_map(|w| {
+                w.join()
+                    .unwrap_or_else(|_| vec![(false, "panicked".into())])
+            })
+            .collect()
+    });
+    for (ok, message) in &results {
+        if *ok {
+            ran += 1;
+        } else if message == "panicked" {
+            panic!("a run panicked");
+        } else {
+            run_errors += 1;
+        }
+    }
+    println!(
+        "{} mutations: {refused} refused with a location, {accepted} accepted; \
+         {ran} of their runs finished, {run_errors} ended in a clean error",
+        refused + accepted
+    );
+    assert_eq!(ran + run_errors, accepted);
+    assert!(refused + accepted >= 2000);
+    assert!(refused > 0 && accepted > 0);
+}
