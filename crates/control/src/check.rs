@@ -55,6 +55,38 @@ pub fn check_non_negative(name: &str, value: f64) -> Result<(), InvalidParameter
     }
 }
 
+/// Gives a crate's error enum (with an `InvalidParameter { name, value, allowed }` variant)
+/// the shorthand `Error::invalid(name, value, allowed)` and `From<InvalidParameter>`, so the
+/// shared checks of this module work with `?` in every crate: one definition for the
+/// workspace.
+#[macro_export]
+macro_rules! impl_invalid_parameter {
+    ($error:ident) => {
+        impl $error {
+            /// Shorthand for the `InvalidParameter` variant.
+            pub fn invalid(
+                name: impl Into<String>,
+                value: f64,
+                allowed: impl Into<String>,
+            ) -> Self {
+                $crate::check::InvalidParameter::new(name, value, allowed).into()
+            }
+        }
+
+        /// The shared parameter error becomes the `InvalidParameter` variant (same fields,
+        /// same message).
+        impl From<$crate::check::InvalidParameter> for $error {
+            fn from(e: $crate::check::InvalidParameter) -> Self {
+                Self::InvalidParameter {
+                    name: e.name,
+                    value: e.value,
+                    allowed: e.allowed,
+                }
+            }
+        }
+    };
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -64,21 +64,4 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 pub(crate) use crate::check::{check_non_negative, check_positive};
 
-impl Error {
-    /// Shorthand for [`Error::InvalidParameter`].
-    pub fn invalid(name: impl Into<String>, value: f64, allowed: impl Into<String>) -> Self {
-        crate::check::InvalidParameter::new(name, value, allowed).into()
-    }
-}
-
-/// The shared parameter error becomes [`Error::InvalidParameter`] (same fields, same
-/// message), so the checks of [`crate::check`] work with `?` here.
-impl From<crate::check::InvalidParameter> for Error {
-    fn from(e: crate::check::InvalidParameter) -> Self {
-        Self::InvalidParameter {
-            name: e.name,
-            value: e.value,
-            allowed: e.allowed,
-        }
-    }
-}
+crate::impl_invalid_parameter!(Error);

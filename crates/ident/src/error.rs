@@ -79,24 +79,7 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 pub(crate) use flexarm_control::check::check_positive;
 
-impl Error {
-    /// Shorthand for [`Error::InvalidParameter`].
-    pub fn invalid(name: impl Into<String>, value: f64, allowed: impl Into<String>) -> Self {
-        flexarm_control::check::InvalidParameter::new(name, value, allowed).into()
-    }
-}
-
-/// The shared parameter error becomes [`Error::InvalidParameter`] (same fields, same
-/// message), so the checks of [`flexarm_control::check`] work with `?` here.
-impl From<flexarm_control::check::InvalidParameter> for Error {
-    fn from(e: flexarm_control::check::InvalidParameter) -> Self {
-        Self::InvalidParameter {
-            name: e.name,
-            value: e.value,
-            allowed: e.allowed,
-        }
-    }
-}
+flexarm_control::impl_invalid_parameter!(Error);
 
 /// Index of the first non-finite sample, as an error.
 pub(crate) fn check_finite(signal: &str, data: &[f64]) -> Result<()> {

@@ -40,21 +40,4 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 pub(crate) use flexarm_control::check::{check_non_negative, check_positive};
 
-impl Error {
-    /// Shorthand for [`Error::InvalidParameter`].
-    pub fn invalid(name: impl Into<String>, value: f64, allowed: impl Into<String>) -> Self {
-        flexarm_control::check::InvalidParameter::new(name, value, allowed).into()
-    }
-}
-
-/// The shared parameter error becomes [`Error::InvalidParameter`] (same fields, same
-/// message), so the checks of [`flexarm_control::check`] work with `?` here.
-impl From<flexarm_control::check::InvalidParameter> for Error {
-    fn from(e: flexarm_control::check::InvalidParameter) -> Self {
-        Self::InvalidParameter {
-            name: e.name,
-            value: e.value,
-            allowed: e.allowed,
-        }
-    }
-}
+flexarm_control::impl_invalid_parameter!(Error);

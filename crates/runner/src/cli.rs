@@ -57,7 +57,11 @@ pub fn main() -> ExitCode {
             return ExitCode::from(code);
         }
     };
+    // Every command takes SIGINT, SIGTERM and SIGHUP through the graceful path: long loops
+    // poll the flag, and a command that finishes after a signal still exits 2.
+    let stop = commands::stop_flag();
     let outcome = run(cli);
+    let interrupted = stop.load(std::sync::atomic::Ordering::SeqCst);
     // A closed stdout (`| head`) is a normal end; any other write failure is an error.
     if let Some(e) = crate::output::take_error() {
         if e.kind() == std::io::ErrorKind::BrokenPipe {
@@ -67,6 +71,10 @@ pub fn main() -> ExitCode {
         return ExitCode::from(EXIT_ERROR);
     }
     match outcome {
+        Ok(_) if interrupted => {
+            crate::errln!("error: interrupted");
+            ExitCode::from(EXIT_ERROR)
+        }
         Ok(code) => ExitCode::from(code),
         Err(err) => {
             crate::errln!("error: {}", message(&err));

@@ -10,9 +10,7 @@
 //!   └ boundary points (a 4-neighbour of the other verdict): OpenLoop::stability must agree
 //! ```
 
-use std::num::NonZeroUsize;
-
-use flexarm_control::analysis::{FreqGrid, OpenLoop, VmMap, VmMapSpec, vm_map};
+use flexarm_control::analysis::{FreqGrid, OpenLoop, VmMap, VmMapSpec, vm_map, vm_map_checked};
 use flexarm_control::{DelayTf, Error as ControlError, PlantModel};
 
 use crate::error::{Error, Result};
@@ -43,19 +41,9 @@ pub struct VmMapStudy {
     pub label: String,
 }
 
-/// A map point next to the stability boundary whose verdict was re-checked.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BoundaryCheck {
-    /// Plant gain K.
-    pub gain: f64,
-    /// Plant delay Td (s).
-    pub delay_s: f64,
-    /// Unstable poles according to the map.
-    pub map_unstable_poles: u32,
-    /// Unstable poles according to [`OpenLoop::stability`]; `None` when the point is on the
-    /// boundary itself (a closed-loop pole numerically on the imaginary axis).
-    pub verdict_unstable_poles: Option<u32>,
-}
+/// A map cell next to the stability boundary whose verdict was re-checked (the control
+/// crate's type: gain and delay, their indices, the map's and the verdict's unstable poles).
+pub use flexarm_control::analysis::BoundaryCheck;
 
 /// Everything `vm-map` computes.
 #[derive(Debug)]
@@ -88,10 +76,7 @@ impl VmMapReport {
     pub fn disagreements(&self) -> Vec<BoundaryCheck> {
         self.boundary
             .iter()
-            .filter(|b| {
-                b.verdict_unstable_poles
-                    .is_some_and(|v| v != b.map_unstable_poles)
-            })
+            .filter(|b| b.disagrees())
             .copied()
             .collect()
     }
@@ -119,9 +104,11 @@ pub fn compute(study: &VmMapStudy) -> Result<VmMapReport> {
     study.nominal.validate().map_err(ctl("nominal plant"))?;
     let c = &study.controller;
     let mut spec = study.spec;
-    let map = loop {
-        match vm_map(&study.family, c, &spec) {
-            Ok(map) => break map,
+    // The map and the re-check of every boundary cell by the full verdict, in one pass that
+    // shares the roots of χ's terms.
+    let checked = loop {
+        match vm_map_checked(&study.family, c, &spec) {
+            Ok(checked) => break checked,
             Err(ControlError::Infeasible { .. })
                 if study.auto_freq_max && spec.freqs.max_rad_s < MAX_AUTO_FREQ_RAD_S =>
             {
@@ -151,11 +138,11 @@ pub fn compute(study: &VmMapStudy) -> Result<VmMapReport> {
         .ok()
         .and_then(|m| m.vm(0, 0))
         .unwrap_or(f64::NAN);
+    let (map, boundary) = (checked.map, checked.boundary);
     let nearest = (
         nearest_index(map.gains(), study.nominal.gain),
         nearest_index(map.delays_s(), study.nominal.delay_s),
     );
-    let boundary = check_boundary(&map, &study.family, c)?;
     Ok(VmMapReport {
         spec,
         map,
@@ -176,79 +163,6 @@ fn nearest_index(values: &[f64], x: f64) -> usize {
         .enumerate()
         .min_by(|a, b| (a.1 - x).abs().total_cmp(&(b.1 - x).abs()))
         .map_or(0, |(k, _)| k)
-}
-
-/// Re-checks every point that has a 4-neighbour of the other verdict with the adaptive
-/// argument-principle verdict (spread over the available threads).
-fn check_boundary(map: &VmMap, family: &PlantModel, c1: &DelayTf) -> Result<Vec<BoundaryCheck>> {
-    let (ng, nd) = (map.gains().len(), map.delays_s().len());
-    let stable = |i: usize, j: usize| map.is_stable(i, j) == Some(true);
-    let mut points = Vec::new();
-    for j in 0..nd {
-        for i in 0..ng {
-            let s = stable(i, j);
-            let differs = (i > 0 && stable(i - 1, j) != s)
-                || (i + 1 < ng && stable(i + 1, j) != s)
-                || (j > 0 && stable(i, j - 1) != s)
-                || (j + 1 < nd && stable(i, j + 1) != s);
-            if differs {
-                points.push((i, j));
-            }
-        }
-    }
-    let threads = std::thread::available_parallelism()
-        .map_or(1, NonZeroUsize::get)
-        .clamp(1, 8);
-    let chunk = points.len().div_ceil(threads).max(1);
-    let results: Vec<Result<Vec<BoundaryCheck>>> = std::thread::scope(|scope| {
-        let handles: Vec<_> = points
-            .chunks(chunk)
-            .map(|part| {
-                scope.spawn(move || {
-                    part.iter()
-                        .map(|&(i, j)| {
-                            let (gain, delay_s) = (map.gains()[i], map.delays_s()[j]);
-                            let plant = PlantModel {
-                                gain,
-                                delay_s,
-                                ..family.clone()
-                            };
-                            let ol = OpenLoop::from_plant(&plant, c1)
-                                .map_err(|e| Error::control("boundary loop", e))?;
-                            let verdict = match ol.stability() {
-                                Ok(v) => Some(u32::try_from(v.unstable_poles).unwrap_or(u32::MAX)),
-                                Err(ControlError::Numerical { .. }) => None,
-                                Err(e) => {
-                                    return Err(Error::control(
-                                        "stability verdict at the boundary",
-                                        e,
-                                    ));
-                                }
-                            };
-                            Ok(BoundaryCheck {
-                                gain,
-                                delay_s,
-                                map_unstable_poles: map.unstable_poles(i, j).unwrap_or(0),
-                                verdict_unstable_poles: verdict,
-                            })
-                        })
-                        .collect()
-                })
-            })
-            .collect();
-        handles
-            .into_iter()
-            .map(|h| {
-                h.join()
-                    .unwrap_or_else(|_| Err(Error::ThreadPanicked("boundary check")))
-            })
-            .collect()
-    });
-    let mut out = Vec::with_capacity(points.len());
-    for r in results {
-        out.extend(r?);
-    }
-    Ok(out)
 }
 
 /// The map as CSV: one line per grid point, delay-major.

@@ -51,6 +51,11 @@ use crate::exit::EXIT_OK;
 
 pub use summary::{SweepSummaryArgs, run as summary};
 
+/// Most points of one sweep process (a larger study is split with `--shard`).
+pub const MAX_POINTS: usize = 1_000_000;
+/// Most worker threads per core.
+pub const MAX_THREADS_PER_CORE: usize = 8;
+
 /// Points per grid axis when `--vary` gives no `:N`.
 pub const DEFAULT_GRID_POINTS: usize = 5;
 
@@ -498,6 +503,16 @@ pub fn run(args: &SweepArgs) -> Result<u8> {
     if args.threads == Some(0) {
         bail!("--threads is 0; must be ≥ 1");
     }
+    let cores = std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get);
+    if let Some(t) = args.threads
+        && t > MAX_THREADS_PER_CORE * cores
+    {
+        bail!(
+            "--threads {t}: at most {} on this machine ({MAX_THREADS_PER_CORE} per core, {cores} cores)",
+            MAX_THREADS_PER_CORE * cores
+        );
+    }
+    let stop = super::stop_flag();
     // The file itself must be a valid scene (its own file:line:col messages).
     let text = LoadedScene::load(&args.scene)?.text;
     let mut base: toml::Table = text
@@ -517,6 +532,12 @@ pub fn run(args: &SweepArgs) -> Result<u8> {
         }
     }
     let total = point_count(&axes, design)?;
+    if total > MAX_POINTS {
+        bail!(
+            "the sweep has {total} points; the limit is {MAX_POINTS} (split it with --shard I/N \
+             or use fewer points per axis)"
+        );
+    }
     let indices: Vec<usize> = (0..total)
         .filter(|&i| shard.is_none_or(|s| s.contains(i)))
         .collect();
@@ -540,6 +561,9 @@ pub fn run(args: &SweepArgs) -> Result<u8> {
         indices
             .par_iter()
             .map(|&i| {
+                if stop.load(std::sync::atomic::Ordering::Relaxed) {
+                    return Err(anyhow!("interrupted"));
+                }
                 let line = run_point(&base, &axes, design, i, &args.scene, backend)
                     .and_then(|v| serde_json::to_string(&v).map_err(Into::into));
                 bar.inc(1);
@@ -548,17 +572,27 @@ pub fn run(args: &SweepArgs) -> Result<u8> {
             .collect()
     });
     bar.finish_and_clear();
+    if stop.load(std::sync::atomic::Ordering::SeqCst) {
+        bail!("interrupted: no line was written");
+    }
     let stdout = std::io::stdout();
     let mut out = std::io::BufWriter::new(stdout.lock());
     let mut errors = 0usize;
+    let closed = |e: &std::io::Error| e.kind() == std::io::ErrorKind::BrokenPipe;
     for line in lines {
         let line = line?;
         if line.contains("\"error\":") {
             errors += 1;
         }
-        writeln!(out, "{line}")?;
+        match writeln!(out, "{line}") {
+            Err(e) if closed(&e) => return Ok(EXIT_OK),
+            r => r.context("cannot write to standard output")?,
+        }
     }
-    out.flush()?;
+    match out.flush() {
+        Err(e) if closed(&e) => return Ok(EXIT_OK),
+        r => r.context("cannot write to standard output")?,
+    }
     if errors > 0 {
         crate::errln!("warning: {errors} point(s) failed; their lines carry an `error` field");
     }

@@ -1,5 +1,5 @@
-//! Range checks that name the field: each returns an [`Issue`] with the value and what is
-//! allowed.
+//! Range checks that name the scene field: each returns an [`Issue`] with the value and what
+//! is allowed (the positive and non-negative checks are the workspace's shared ones).
 
 use crate::scene::{FieldPath, Issue};
 
@@ -7,26 +7,22 @@ pub(crate) fn required<T>(value: Option<T>, field: FieldPath) -> Result<T, Issue
     value.ok_or_else(|| Issue::new(field, "is required here"))
 }
 
+/// The shared check ([`flexarm_control::check`]) as an issue naming the scene field.
+fn shared(
+    check: fn(&str, f64) -> Result<(), flexarm_control::check::InvalidParameter>,
+    value: f64,
+    field: FieldPath,
+) -> Result<(), Issue> {
+    check("value", value)
+        .map_err(|e| Issue::new(field, format!("is {}; must be {}", e.value, e.allowed)))
+}
+
 pub(crate) fn positive(value: f64, field: FieldPath) -> Result<(), Issue> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(Issue::new(
-            field,
-            format!("is {value}; must be finite and > 0"),
-        ))
-    }
+    shared(flexarm_control::check::check_positive, value, field)
 }
 
 pub(crate) fn non_negative(value: f64, field: FieldPath) -> Result<(), Issue> {
-    if value.is_finite() && value >= 0.0 {
-        Ok(())
-    } else {
-        Err(Issue::new(
-            field,
-            format!("is {value}; must be finite and ≥ 0"),
-        ))
-    }
+    shared(flexarm_control::check::check_non_negative, value, field)
 }
 
 pub(crate) fn open_unit(value: f64, field: FieldPath) -> Result<(), Issue> {
