@@ -29,6 +29,9 @@ pub enum Error {
     /// A study parameter out of range.
     #[error("{0}")]
     Invalid(String),
+    /// A study was stopped by a signal.
+    #[error("interrupted")]
+    Interrupted,
     /// A worker thread panicked (a bug).
     #[error("a {0} thread panicked")]
     ThreadPanicked(&'static str),

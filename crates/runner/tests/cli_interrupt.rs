@@ -121,3 +121,34 @@ fn a_failed_run_leaves_no_new_folder() {
     assert_eq!(p.status.code(), Some(2));
     assert!(!out.exists());
 }
+
+/// A sweep stops its points in flight and exits 2, writing no line.
+#[test]
+fn an_interrupted_sweep_exits_2_without_output() {
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/corpus/reliability/mini.toml");
+    let child = Command::new(env!("CARGO_BIN_EXE_flexarm"))
+        .args([
+            "sweep",
+            scene.to_str().expect("utf-8"),
+            "--vary",
+            "arm.gain=15:25:400",
+            "--threads",
+            "2",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    std::thread::sleep(Duration::from_millis(300));
+    let _ = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status();
+    let done = child.wait_with_output().expect("wait");
+    assert_eq!(
+        done.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&done.stderr)
+    );
+    assert!(done.stdout.is_empty());
+}

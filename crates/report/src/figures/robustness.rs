@@ -77,6 +77,7 @@ pub fn robustness_figures(report: &SceneRun) -> Result<(Vec<Figure>, Value)> {
             ("proposed".to_string(), rigid.c1()),
             ("baseline".to_string(), baseline),
         ],
+        stop: None,
     })?;
     let section = format!(
         "Robustness of `{}` (paper's R0 as the plant family)",

@@ -17,6 +17,8 @@ use flexarm_control::analysis::{
     robust_stability_with,
 };
 use flexarm_control::{DelayTf, PlantModel, SplitMix64};
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use num_complex::Complex64;
 
 use crate::error::{Error, Result};
@@ -44,6 +46,8 @@ pub struct UncertaintyStudy {
     pub grid: FreqGrid,
     /// The Fig. 12 controllers, designed for the rigid model `K̂/s · e^{-T̂d s}` (name, C).
     pub rigid_controllers: Vec<(String, DelayTf)>,
+    /// Polled before every test (23); when raised the study ends with [`Error::Interrupted`].
+    pub stop: Option<&'static AtomicBool>,
 }
 
 /// The 8 plant parameters: (key, symbol for figures).
@@ -180,6 +184,9 @@ pub fn compute(study: &UncertaintyStudy) -> Result<UncertaintyReport> {
     }
     let mut perturbations = Vec::with_capacity(cases.len());
     for (name, parameter, factors) in cases {
+        if study.stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
+            return Err(Error::Interrupted);
+        }
         let plant = perturbed(&nominal, &factors);
         let test = robust_stability_with(
             &open_loop,

@@ -104,6 +104,10 @@ fn report(
         anyhow::bail!("interrupted: no report was written");
     }
     let (figs, robustness) = figures(&loaded.plan, &report)?;
+    // The studies take a fraction of a second; a signal during them writes no report.
+    if stop.load(Ordering::SeqCst) {
+        anyhow::bail!("interrupted: no report was written");
+    }
     for f in &figs {
         write(&args.out_dir, &f.file, &f.svg)?;
     }

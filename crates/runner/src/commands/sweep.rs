@@ -439,7 +439,8 @@ pub fn run_point(
     let options = RunOptions {
         backend,
         threads: 1,
-        stop: None,
+        // A signal stops the points in flight too (their loops poll it).
+        stop: Some(super::stop_flag()),
         progress: None,
     };
     let report = match pipeline::run_scene(&scene, &options) {

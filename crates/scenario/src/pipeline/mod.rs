@@ -144,7 +144,32 @@ pub fn design_all(plan: &ScenePlan, ident: &IdentOutcome) -> Result<Vec<Controll
 pub fn run_scene(plan: &ScenePlan, options: &RunOptions<'_>) -> Result<SceneRun> {
     let backend = options.backend.unwrap_or(plan.sim.backend);
     let ident = identify(plan, backend)?;
-    let designs = design_all(plan, &ident)?;
+    let stopped_now = || options.stop.is_some_and(|s| s.load(Ordering::Relaxed));
+    let mut designs = Vec::with_capacity(plan.controllers.len());
+    for (c, pre) in plan.controllers.iter().zip(&plan.preflight) {
+        // The design stage polls the stop flag between controllers (each takes milliseconds).
+        if stopped_now() {
+            break;
+        }
+        designs.push(match pre {
+            Some(d) => d.clone(),
+            None => design_controller(
+                c,
+                &ident.nominal,
+                ident.identified.as_ref().map(|i| &i.model),
+            )?,
+        });
+    }
+    if designs.len() < plan.controllers.len() {
+        return Ok(SceneRun {
+            ident,
+            designs,
+            runs: Vec::new(),
+            expectations: Vec::new(),
+            backend,
+            interrupted: true,
+        });
+    }
     let params = &plan.plant;
     let jobs: Vec<(usize, usize)> = (0..designs.len())
         .flat_map(|c| (0..plan.cases.len()).map(move |k| (c, k)))

@@ -125,6 +125,7 @@ pub fn study(args: &UncertaintyArgs) -> Result<UncertaintyStudy> {
             ("proposed".to_string(), rigid.c1()),
             ("baseline".to_string(), baseline),
         ],
+        stop: Some(crate::commands::stop_flag()),
     })
 }
 
