@@ -114,6 +114,22 @@ impl Record {
 /// [`Error::Inconsistent`] when the plant's sample time differs from the excitation's;
 /// [`Error::NonFinite`] when the plant returns NaN/∞ (the run stops there).
 pub fn run<P: Plant + ?Sized>(plant: &mut P, excitation: &Multisine) -> Result<Record> {
+    // The predicate never stops, so `None` cannot come back; it is still an error, not a panic.
+    run_until(plant, excitation, |_| false)?.ok_or_else(|| Error::Inconsistent {
+        what: "the experiment stopped without a stop request".into(),
+    })
+}
+
+/// [`run`], asking `stop(k)` every [`STOP_POLL_SAMPLES`] samples whether to end the
+/// experiment early (e.g. on a signal): then `Ok(None)`, and the partial data is dropped.
+///
+/// # Errors
+/// As [`run`].
+pub fn run_until<P: Plant + ?Sized>(
+    plant: &mut P,
+    excitation: &Multisine,
+    mut stop: impl FnMut(usize) -> bool,
+) -> Result<Option<Record>> {
     let dt = plant.dt_s();
     if !(dt.is_finite() && (dt - excitation.dt_s()).abs() <= 1e-9 * excitation.dt_s()) {
         return Err(Error::Inconsistent {
@@ -127,6 +143,9 @@ pub fn run<P: Plant + ?Sized>(plant: &mut P, excitation: &Multisine) -> Result<R
     let torque_nm = excitation.signal();
     let mut rate_rad_s = Vec::with_capacity(torque_nm.len());
     for (k, &u) in torque_nm.iter().enumerate() {
+        if k % STOP_POLL_SAMPLES == 0 && k > 0 && stop(k) {
+            return Ok(None);
+        }
         let y = plant.step(u);
         if !y.is_finite() {
             return Err(Error::NonFinite {
@@ -144,4 +163,8 @@ pub fn run<P: Plant + ?Sized>(plant: &mut P, excitation: &Multisine) -> Result<R
         excitation.spec().transient_periods,
         excitation.harmonics().to_vec(),
     )
+    .map(Some)
 }
+
+/// How often (in samples) [`run_until`] asks whether to stop.
+pub const STOP_POLL_SAMPLES: usize = 1000;

@@ -40,7 +40,7 @@ pub mod order;
 pub use compare::{Comparison, Estimate, ParamRow, RelativeErrors, estimates};
 pub use error::{Error, Result};
 pub use excitation::{DenseBand, Multisine, MultisineSpec, log_chirp};
-pub use experiment::{Record, run};
+pub use experiment::{Record, STOP_POLL_SAMPLES, run, run_until};
 pub use fit::{FitOptions, FitQuality, Identified, StdErrors, canonical, fit};
 pub use frf::{Frf, FrfOptions, estimate};
 pub use order::{ModelOrder, OrderRule, OrderSelection, OrderTrial, fit_order};

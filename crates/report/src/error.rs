@@ -5,7 +5,7 @@
 #[non_exhaustive]
 pub enum Error {
     /// A figure cannot be drawn from its data.
-    #[error("figure: {0}")]
+    #[error(transparent)]
     Plot(#[from] crate::plot::PlotError),
     /// A control-crate computation failed.
     #[error("{context}: {cause}")]
@@ -32,9 +32,6 @@ pub enum Error {
     /// A study was stopped by a signal.
     #[error("interrupted")]
     Interrupted,
-    /// A worker thread panicked (a bug).
-    #[error("a {0} thread panicked")]
-    ThreadPanicked(&'static str),
 }
 
 impl Error {

@@ -32,13 +32,13 @@ fn main() -> anyhow::Result<()> {
     };
 
     // 2. Identify K, Td and R0 on a fresh simulated arm (or take the nominal model).
-    let ident = identify(plan, backend)?;
+    let ident = identify(plan, backend, None)?.ok_or_else(|| anyhow::anyhow!("stopped"))?;
     if let Some(cmp) = &ident.comparison {
         print!("{cmp}");
     }
 
     // 3. Design every controller from its model; margins on the nominal model.
-    let designs = design_all(plan, &ident)?;
+    let designs = design_all(plan, &ident, None)?.ok_or_else(|| anyhow::anyhow!("stopped"))?;
     for d in &designs {
         println!(
             "{}: GM {:?}, PM {:?}°, VM {:.4}, stable {}",

@@ -77,28 +77,12 @@ pub fn main() -> ExitCode {
         }
         Ok(code) => ExitCode::from(code),
         Err(err) => {
-            crate::errln!("error: {}", message(&err));
+            // Library errors print their cause in their own message and do not chain it again,
+            // so `{:#}` shows each cause once.
+            crate::errln!("error: {err:#}");
             ExitCode::from(EXIT_ERROR)
         }
     }
-}
-
-/// The error and its causes on one line, each cause once: a cause whose text its parent
-/// already shows (the library errors print their cause) is not repeated.
-#[must_use]
-pub fn message(err: &anyhow::Error) -> String {
-    let mut out = String::new();
-    for cause in err.chain() {
-        let text = cause.to_string();
-        if out.contains(&text) {
-            continue;
-        }
-        if !out.is_empty() {
-            out.push_str(": ");
-        }
-        out.push_str(&text);
-    }
-    out
 }
 
 /// Runs a parsed command line; returns the exit code on success.

@@ -30,22 +30,7 @@ fn vm_map(extra: &[&str]) -> Value {
 
 #[test]
 fn nominal_vm_equals_the_design_vm() {
-    let design = success_json(&[
-        "design",
-        "--gain",
-        "20",
-        "--delay",
-        "0.2",
-        "--a",
-        "1",
-        "--e",
-        "2",
-        "--f",
-        "2",
-        "--disturbance-frequency",
-        "1.5",
-        "--json",
-    ]);
+    let design = success_json(&common::paper_design_args(&["--json"]));
     let want = num(&design, "margins.vector");
     let map = vm_map(&[]);
     assert!((num(&map, "nominal.vm") - want).abs() < 1e-9, "{map}");

@@ -102,11 +102,11 @@ fn a_stale_temporary_file_of_a_killed_run_is_removed_by_the_next_run() {
 }
 
 #[test]
-fn a_failed_run_leaves_no_new_folder() {
+fn a_refused_scene_creates_no_output_folder() {
     let dir = tempfile::tempdir().expect("tempdir");
     let scene = dir.path().join("bad.toml");
-    // Valid, but the design is refused only at run time if check missed it: here check
-    // refuses it first, so nothing is created.
+    // Refused while planning, before the output folder is prepared. (A failure after it is
+    // prepared removes the folder it created: `OutDir`'s unit tests.)
     std::fs::write(&scene, "[sim]\ndt_s = 0.001\nduration_s = 1.0\n").expect("write");
     let out = dir.path().join("never");
     let p = Command::new(env!("CARGO_BIN_EXE_flexarm"))

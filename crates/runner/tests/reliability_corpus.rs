@@ -134,28 +134,40 @@ fn a_full_stdout_is_exit_2_and_a_closed_one_exit_0() {
         );
         assert!(String::from_utf8_lossy(&p.stderr).contains("standard output"));
     }
-    // A reader that closes at once (`| head -c 0`): the design table finds a broken pipe.
+    // A reader that closes at once (`| head -c 0`). The output (2,000 random perturbations as
+    // JSON, several hundred kB) is far larger than a pipe's buffer, so writing it must meet
+    // the closed pipe whatever the timing.
     let mut child = Command::new(env!("CARGO_BIN_EXE_flexarm"))
         .args([
-            "design",
-            "--gain",
-            "20",
-            "--delay",
-            "0.2",
-            "--a",
-            "1",
-            "--e",
-            "2",
-            "--f",
-            "2",
-            "--disturbance-frequency",
-            "1.5",
+            "analyze",
+            "uncertainty",
+            "--random",
+            "2000",
+            "--freq-points",
+            "1000",
+            "--json",
         ])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .expect("spawn");
     drop(child.stdout.take());
-    let status = child.wait().expect("wait");
+    let done = child.wait_with_output().expect("wait");
+    assert!(
+        done.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&done.stderr)
+    );
+    let status = done.status;
     assert_eq!(status.code(), Some(0));
+}
+
+/// Each cause is printed once (the library errors carry their cause in their own message).
+#[test]
+fn a_missing_scene_names_its_cause_once() {
+    let p = flexarm(&["run", "no/such/scene.toml"]);
+    assert_eq!(p.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&p.stderr);
+    assert_eq!(stderr.matches("(os error 2)").count(), 1, "{stderr}");
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
 }

@@ -113,9 +113,13 @@ pub fn design_controller(
         cause: e,
     };
     let model = c.design_model(nominal, identified);
-    let reduced = design_modes(&model, DESIGN_BAND_RAD_S).map_err(|e| fail(": model", e))?;
-    // Only the proposed design models R0 (and only when it does not ignore the modes).
+    // Only the proposed design models R0, and only when it does not ignore the modes.
     let models_r0 = matches!(c.tuning, Tuning::Proposed(_)) && !c.ignore_flexible_modes;
+    let reduced = if models_r0 {
+        Some(design_modes(&model, DESIGN_BAND_RAD_S).map_err(|e| fail(": model", e))?)
+    } else {
+        None
+    };
     let (kind, feedback) = match c.tuning {
         Tuning::Proposed(p) => {
             let params = DesignParams {
@@ -125,7 +129,7 @@ pub fn design_controller(
                 disturbance_freq_rad_s: p.disturbance_freq_rad_s,
                 gain_hat: model.gain,
                 delay_hat_s: model.delay_s,
-                r0_hat: (!c.ignore_flexible_modes).then(|| R0Hat::from_model(&reduced.model)),
+                r0_hat: reduced.as_ref().map(|r| R0Hat::from_model(&r.model)),
                 epsilon_s: p.epsilon_s,
                 prefilter: p.prefilter,
             };
@@ -166,12 +170,8 @@ pub fn design_controller(
         name: c.name.clone(),
         model,
         ignores_flexible_modes: c.ignore_flexible_modes,
-        design_modes: if models_r0 { reduced.kept } else { Vec::new() },
-        omitted_modes: if models_r0 {
-            reduced.omitted
-        } else {
-            Vec::new()
-        },
+        design_modes: reduced.as_ref().map_or_else(Vec::new, |r| r.kept.clone()),
+        omitted_modes: reduced.map_or_else(Vec::new, |r| r.omitted),
         kind,
         torque_limit_nm: c.torque_limit_nm,
         open_loop,

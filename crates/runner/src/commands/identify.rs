@@ -44,7 +44,10 @@ pub fn run(args: &IdentifyArgs) -> Result<u8> {
         );
     }
     let backend = args.backend.unwrap_or(loaded.plan.sim.backend);
-    let ident = pipeline::identify(&loaded.plan, backend)?;
+    let stop = super::stop_flag();
+    let Some(ident) = pipeline::identify(&loaded.plan, backend, Some(stop))? else {
+        bail!("interrupted: the experiment was stopped");
+    };
     if args.json {
         crate::outln!(
             "{}",

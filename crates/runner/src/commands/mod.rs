@@ -69,3 +69,37 @@ impl OutDir {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_created_folder_is_discarded_only_while_empty_and_an_existing_one_never() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let new = dir.path().join("new");
+        OutDir::prepare(&new).expect("prepare").discard_if_empty();
+        assert!(!new.exists(), "a created, empty folder is removed");
+
+        let kept = OutDir::prepare(&new).expect("prepare");
+        std::fs::write(new.join("paper.mcap"), b"x").expect("write");
+        kept.discard_if_empty();
+        assert!(
+            new.join("paper.mcap").exists(),
+            "a folder with files is kept"
+        );
+
+        let existing = OutDir::prepare(dir.path()).expect("prepare");
+        std::fs::remove_dir_all(&new).expect("clean");
+        existing.discard_if_empty();
+        assert!(
+            dir.path().exists(),
+            "a folder that existed before is never removed"
+        );
+        assert_eq!(
+            std::fs::read_dir(dir.path()).expect("dir").count(),
+            0,
+            "the write probe is removed"
+        );
+    }
+}

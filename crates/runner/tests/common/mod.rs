@@ -84,3 +84,25 @@ pub fn both_controllers(model: &str) -> String {
          [[controller]]\nkind = \"baseline\"\nname = \"baseline\"\nmodel = \"{model}\"\n"
     )
 }
+
+/// `flexarm design` with the paper's design (K̂ = 20, T̂d = 0.2 s, a = 1, e = 2, f = 2,
+/// ωd = 1.5 rad/s), followed by `extra` flags.
+pub fn paper_design_args<'a>(extra: &[&'a str]) -> Vec<&'a str> {
+    let mut args = vec![
+        "design",
+        "--gain",
+        "20",
+        "--delay",
+        "0.2",
+        "--a",
+        "1",
+        "--e",
+        "2",
+        "--f",
+        "2",
+        "--disturbance-frequency",
+        "1.5",
+    ];
+    args.extend_from_slice(extra);
+    args
+}

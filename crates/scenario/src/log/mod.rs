@@ -239,6 +239,7 @@ pub fn write(
     scene_meta.insert("backend".into(), report.backend.as_str().to_string());
     scene_meta.insert("dt_s".into(), dt.to_string());
     scene_meta.insert("seed".into(), plan.sim.seed.to_string());
+    // Decided once: a stop raised from here on only ends the command (the runs are all in).
     interrupted |= stopped();
     scene_meta.insert("interrupted".into(), interrupted.to_string());
     log.metadata("scene", scene_meta)?;
@@ -273,7 +274,7 @@ pub fn write(
         .file_name()
         .map_or_else(|| "scene.toml".into(), |n| n.to_string_lossy().into_owned());
     log.attach(&name, "application/toml", loaded.text.as_bytes())?;
-    if interrupted || stopped() {
+    if interrupted {
         log.set_final_path(interrupted_path(path));
     }
     log.finish()

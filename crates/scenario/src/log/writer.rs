@@ -53,24 +53,24 @@ pub const MESSAGE_ENCODING: &str = "json";
 #[non_exhaustive]
 pub enum McapLogError {
     /// A file-system operation failed.
-    #[error("MCAP log {}: {what}: {source}", path.display())]
+    #[error("MCAP log {}: {what}: {cause}", path.display())]
     Io {
         /// The file concerned (the temporary or the final path).
         path: PathBuf,
         /// What was being done.
         what: &'static str,
         /// The underlying error.
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     /// The MCAP writer failed.
-    #[error("MCAP log {}: {what}: {source}", path.display())]
+    #[error("MCAP log {}: {what}: {cause}", path.display())]
     Mcap {
         /// The temporary file being written.
         path: PathBuf,
         /// What was being done.
         what: String,
         /// The underlying error.
-        source: mcap::McapError,
+        cause: mcap::McapError,
     },
     /// A message holds a non-finite number (or a `null`, which is how NaN/inf arrive).
     #[error(
@@ -107,12 +107,12 @@ pub enum McapLogError {
         reason: String,
     },
     /// A JSON schema is not valid JSON, or a message cannot be serialised.
-    #[error("{what}: {source}")]
+    #[error("{what}: {cause}")]
     Json {
         /// What was being converted.
         what: String,
         /// The underlying error.
-        source: serde_json::Error,
+        cause: serde_json::Error,
     },
     /// A [`ChannelId`] that this log did not hand out, or a record of the wrong shape.
     #[error("invalid argument `{name}`: {reason}")]
@@ -273,7 +273,7 @@ impl McapLog {
         let file = File::create(&tmp_path).map_err(|source| McapLogError::Io {
             path: tmp_path.clone(),
             what: "cannot create the temporary file",
-            source,
+            cause: source,
         })?;
         let options = WriteOptions::new()
             .compression(Some(Compression::Zstd))
@@ -296,7 +296,7 @@ impl McapLog {
                 Err(McapLogError::Mcap {
                     path: tmp_path,
                     what: "cannot write the MCAP header".into(),
-                    source,
+                    cause: source,
                 })
             }
         }
@@ -339,7 +339,11 @@ impl McapLog {
     fn mcap_err(&self, what: String) -> impl FnOnce(mcap::McapError) -> McapLogError + use<> {
         let path = self.tmp_path.clone();
 
-        move |source| McapLogError::Mcap { path, what, source }
+        move |source| McapLogError::Mcap {
+            path,
+            what,
+            cause: source,
+        }
     }
 
     /// Registers (once) the channel `topic` with the JSON schema `json_schema` named
@@ -371,7 +375,7 @@ impl McapLog {
         }
         serde_json::from_str::<Value>(json_schema).map_err(|source| McapLogError::Json {
             what: format!("JSON schema `{schema_name}` is not valid JSON"),
-            source,
+            cause: source,
         })?;
         let schema_id = match self.schemas.get(schema_name) {
             Some((id, data)) if data == json_schema => *id,
@@ -457,7 +461,7 @@ impl McapLog {
         let topic = || self.channels[channel.0].topic.clone();
         let value = serde_json::to_value(message).map_err(|source| McapLogError::Json {
             what: format!("cannot serialise a message on `{}`", topic()),
-            source,
+            cause: source,
         })?;
         if let Some(field) = first_non_finite(&value, &mut String::new()) {
             return Err(McapLogError::NonFinite {
@@ -468,7 +472,7 @@ impl McapLog {
         }
         let data = serde_json::to_vec(&value).map_err(|source| McapLogError::Json {
             what: format!("cannot serialise a message on `{}`", topic()),
-            source,
+            cause: source,
         })?;
         self.push(channel, time_ns, data);
         Ok(())
@@ -504,7 +508,7 @@ impl McapLog {
         })?;
         let data = serde_json::to_vec(&value).map_err(|source| McapLogError::Json {
             what: format!("cannot serialise a `{}` record", schema.name),
-            source,
+            cause: source,
         })?;
         self.push(channel, time_ns, data);
         Ok(())
@@ -540,7 +544,7 @@ impl McapLog {
                 return Err(McapLogError::Mcap {
                     path: self.tmp_path.clone(),
                     what: format!("cannot write a message on `{}`", info.topic),
-                    source,
+                    cause: source,
                 });
             }
             self.message_count += 1;
@@ -597,7 +601,11 @@ impl McapLog {
         };
         let io = |what: &'static str, path: &Path| {
             let path = path.to_path_buf();
-            move |source| McapLogError::Io { path, what, source }
+            move |source| McapLogError::Io {
+                path,
+                what,
+                cause: source,
+            }
         };
         let file = writer
             .into_inner()

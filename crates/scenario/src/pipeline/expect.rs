@@ -4,6 +4,7 @@
 use serde_json::{Value, json};
 
 use super::RunResult;
+use super::json::num;
 use crate::plan::ScenePlan;
 use crate::scene::CaseKind;
 
@@ -18,13 +19,6 @@ pub struct Expectation {
     pub value: Value,
     /// Whether it holds.
     pub ok: bool,
-}
-
-fn num(x: Option<f64>) -> Value {
-    match x {
-        Some(v) if v.is_finite() => json!(v),
-        _ => Value::Null,
-    }
 }
 
 /// Checks every `[[expect]]` rule against the runs.

@@ -2,6 +2,8 @@
 //! with the identification seed) is driven by the planned multisine, its FRF estimated and
 //! `K/s · R0 · e^{-Td s}` fitted; the result is compared with the nominal model.
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use flexarm_control::PlantModel;
 use flexarm_ident::{Comparison, FrfOptions, Identified, Multisine, Record};
 use flexarm_plant::{AnyPlant, Backend};
@@ -23,6 +25,17 @@ pub struct IdentOutcome {
 }
 
 impl IdentOutcome {
+    /// The outcome without an experiment: the nominal model alone.
+    #[must_use]
+    pub fn nominal_only(nominal: PlantModel) -> Self {
+        Self {
+            nominal,
+            identified: None,
+            comparison: None,
+            record: None,
+        }
+    }
+
     /// The model `model = "identified"` controllers use (the nominal one without experiment).
     #[must_use]
     pub fn identified_model(&self) -> &PlantModel {
@@ -31,36 +44,41 @@ impl IdentOutcome {
 }
 
 /// Runs the planned identification experiment on `backend` (or returns the nominal model
-/// alone when the plan has none).
+/// alone when the plan has none). `stop` is polled during the experiment
+/// ([`flexarm_ident::run_until`]); `Ok(None)` when it was raised.
 ///
 /// # Errors
 /// [`Error::Plant`] or [`Error::Ident`]: the plant, the experiment or the fit failed.
-pub fn identify(plan: &ScenePlan, backend: Backend) -> Result<IdentOutcome> {
+pub fn identify(
+    plan: &ScenePlan,
+    backend: Backend,
+    stop: Option<&AtomicBool>,
+) -> Result<Option<IdentOutcome>> {
     let nominal = plan.nominal.clone();
     let Some(id) = &plan.ident else {
-        return Ok(IdentOutcome {
-            nominal,
-            identified: None,
-            comparison: None,
-            record: None,
-        });
+        return Ok(Some(IdentOutcome::nominal_only(nominal)));
     };
-    let ms = Multisine::new(id.excitation.clone())
+    // One excitation per distinct spec in the process (the plan's check built it already).
+    let ms = Multisine::shared(id.excitation.clone())
         .map_err(|e| Error::ident("identification excitation", e))?;
     let mut params = plan.plant.clone();
     params.sensor.seed = id.seed;
     let mut plant =
         AnyPlant::new(&params, backend).map_err(|e| Error::plant("identification plant", e))?;
-    let record = flexarm_ident::run(&mut plant, &ms)
-        .map_err(|e| Error::ident("identification experiment", e))?;
+    let stopped = |_| stop.is_some_and(|s| s.load(Ordering::Relaxed));
+    let Some(record) = flexarm_ident::run_until(&mut plant, &ms, stopped)
+        .map_err(|e| Error::ident("identification experiment", e))?
+    else {
+        return Ok(None);
+    };
     let frf = flexarm_ident::estimate(&record, &FrfOptions::default())
         .map_err(|e| Error::ident("FRF estimate", e))?;
     let identified = flexarm_ident::fit(&frf, &id.fit).map_err(|e| Error::ident("model fit", e))?;
     let comparison = Comparison::new(&identified, &nominal);
-    Ok(IdentOutcome {
+    Ok(Some(IdentOutcome {
         nominal,
         identified: Some(identified),
         comparison: Some(comparison),
         record: Some(record),
-    })
+    }))
 }

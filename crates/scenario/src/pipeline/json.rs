@@ -9,7 +9,8 @@ use super::{Expectation, IdentOutcome, RunResult};
 use crate::design::{ControllerDesign, DesignKind};
 use crate::scene::CaseKind;
 
-fn num(x: Option<f64>) -> Value {
+/// A finite number, else JSON `null` (a metric that does not apply or was not reached).
+pub(crate) fn num(x: Option<f64>) -> Value {
     match x {
         Some(v) if v.is_finite() => json!(v),
         _ => Value::Null,

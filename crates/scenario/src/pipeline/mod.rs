@@ -20,7 +20,7 @@
 //!
 //! **Stability** of a run: the exact-delay verdict of the loop on the nominal model
 //! ([`ControllerDesign::stability`]) and no divergence (every value finite and below
-//! [`DIVERGENCE_BOUND`]) and no growing oscillation (the deviation over the last window is
+//! [`flexarm_control::sim::Scenario::DEFAULT_BOUND`]) and no growing oscillation (the deviation over the last window is
 //! not more than [`GROWTH_FACTOR`] times the one over the window before).
 //!
 //! **Determinism.** Every random source is seeded from the scene; each run has its own plant
@@ -48,10 +48,6 @@ pub use metrics::Metrics;
 use crate::design::{ControllerDesign, design_controller};
 use crate::error::{Error, Result};
 use crate::plan::ScenePlan;
-
-/// A run ends as diverged when `|y|` or `|u|` exceeds this bound (or is not finite): the
-/// closed loop's default, [`flexarm_control::sim::Scenario::DEFAULT_BOUND`].
-pub const DIVERGENCE_BOUND: f64 = flexarm_control::sim::Scenario::DEFAULT_BOUND;
 
 /// A run is "growing" when its deviation over the last window exceeds this factor times the
 /// deviation over the window before (and [`GROWTH_FLOOR`] times the case amplitude).
@@ -117,39 +113,20 @@ impl SceneRun {
 }
 
 /// Designs every controller of a plan from an identification outcome (the designs made by
-/// the plan's checks are reused).
+/// the plan's checks are reused). `stop` is polled between controllers (each takes
+/// milliseconds): `Ok(None)` when it was raised.
 ///
 /// # Errors
 /// As [`design_controller`].
-pub fn design_all(plan: &ScenePlan, ident: &IdentOutcome) -> Result<Vec<ControllerDesign>> {
-    plan.controllers
-        .iter()
-        .zip(&plan.preflight)
-        .map(|(c, pre)| match pre {
-            Some(d) => Ok(d.clone()),
-            None => design_controller(
-                c,
-                &ident.nominal,
-                ident.identified.as_ref().map(|i| &i.model),
-            ),
-        })
-        .collect()
-}
-
-/// Runs a whole scene: identify, design, every (controller, case) in closed loop, metrics,
-/// expectations. Writing the log is [`crate::log::write`].
-///
-/// # Errors
-/// Plant, identification, design or construction failures (a diverging loop is a result).
-pub fn run_scene(plan: &ScenePlan, options: &RunOptions<'_>) -> Result<SceneRun> {
-    let backend = options.backend.unwrap_or(plan.sim.backend);
-    let ident = identify(plan, backend)?;
-    let stopped_now = || options.stop.is_some_and(|s| s.load(Ordering::Relaxed));
+pub fn design_all(
+    plan: &ScenePlan,
+    ident: &IdentOutcome,
+    stop: Option<&AtomicBool>,
+) -> Result<Option<Vec<ControllerDesign>>> {
     let mut designs = Vec::with_capacity(plan.controllers.len());
     for (c, pre) in plan.controllers.iter().zip(&plan.preflight) {
-        // The design stage polls the stop flag between controllers (each takes milliseconds).
-        if stopped_now() {
-            break;
+        if stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
+            return Ok(None);
         }
         designs.push(match pre {
             Some(d) => d.clone(),
@@ -160,16 +137,33 @@ pub fn run_scene(plan: &ScenePlan, options: &RunOptions<'_>) -> Result<SceneRun>
             )?,
         });
     }
-    if designs.len() < plan.controllers.len() {
-        return Ok(SceneRun {
-            ident,
-            designs,
-            runs: Vec::new(),
-            expectations: Vec::new(),
-            backend,
-            interrupted: true,
-        });
-    }
+    Ok(Some(designs))
+}
+
+/// Runs a whole scene: identify, design, every (controller, case) in closed loop, metrics,
+/// expectations. Writing the log is [`crate::log::write`]. A raised `options.stop` ends the
+/// stage in progress (experiment, design, loops) and returns an interrupted run.
+///
+/// # Errors
+/// Plant, identification, design or construction failures (a diverging loop is a result).
+pub fn run_scene(plan: &ScenePlan, options: &RunOptions<'_>) -> Result<SceneRun> {
+    let backend = options.backend.unwrap_or(plan.sim.backend);
+    let interrupted = |ident: IdentOutcome| SceneRun {
+        ident,
+        designs: Vec::new(),
+        runs: Vec::new(),
+        expectations: Vec::new(),
+        backend,
+        interrupted: true,
+    };
+    let Some(ident) = identify(plan, backend, options.stop)? else {
+        return Ok(interrupted(IdentOutcome::nominal_only(
+            plan.nominal.clone(),
+        )));
+    };
+    let Some(designs) = design_all(plan, &ident, options.stop)? else {
+        return Ok(interrupted(ident));
+    };
     let params = &plan.plant;
     let jobs: Vec<(usize, usize)> = (0..designs.len())
         .flat_map(|c| (0..plan.cases.len()).map(move |k| (c, k)))

@@ -89,9 +89,13 @@ pub(super) fn cases(scene: &Scene, sim: &SimPlan) -> Result<Vec<CasePlan>, Issue
                 format!("is {duration} s: too many samples of dt_s = {}", sim.dt_s),
             ));
         };
-        let mut scenario =
-            case_scenario(c.kind, c.amplitude, c.start_s, c.freq_rad_s.unwrap_or(0.0));
-        scenario.duration_s = duration;
+        let scenario = case_scenario(
+            c.kind,
+            c.amplitude,
+            c.start_s,
+            c.freq_rad_s.unwrap_or(0.0),
+            duration,
+        );
         out.push(CasePlan {
             name: c.name.clone(),
             kind: c.kind,

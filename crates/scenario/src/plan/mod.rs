@@ -175,12 +175,6 @@ impl ScenePlan {
         })
     }
 
-    /// The plant parameters for `backend` (the sensor seeded as the scene says).
-    #[must_use]
-    pub fn plant_params(&self) -> &PlantParams {
-        &self.plant
-    }
-
     /// Delays in whole samples: `(input, output)`.
     #[must_use]
     pub fn delay_samples(&self) -> (usize, usize) {
@@ -451,8 +445,9 @@ fn ident_plan(
         nominal,
     );
     // The excitation refuses what it cannot build (e.g. a band too narrow for one line):
-    // found here, named with the section.
-    flexarm_ident::Multisine::new(excitation.clone()).map_err(|e| {
+    // found here, named with the section. Built through the process-wide cache, so the
+    // run's identification reuses this very design.
+    flexarm_ident::Multisine::shared(excitation.clone()).map_err(|e| {
         Issue::new(
             FieldPath::key("identification"),
             format!("the excitation cannot be built: {e}"),
@@ -512,7 +507,13 @@ fn excitation_spec(
 
 /// The scenario of a case: a reference step, or a constant or sinusoidal input disturbance,
 /// switched on at `start_s`.
-pub(crate) fn case_scenario(kind: CaseKind, amplitude: f64, start_s: f64, freq: f64) -> Scenario {
+pub(crate) fn case_scenario(
+    kind: CaseKind,
+    amplitude: f64,
+    start_s: f64,
+    freq: f64,
+    duration_s: f64,
+) -> Scenario {
     let (reference, disturbance) = match kind {
         CaseKind::Step => (Signal::Step { start_s, amplitude }, Signal::Zero),
         CaseKind::ConstantDisturbance => (Signal::Zero, Signal::Step { start_s, amplitude }),
@@ -526,7 +527,7 @@ pub(crate) fn case_scenario(kind: CaseKind, amplitude: f64, start_s: f64, freq: 
         ),
     };
     Scenario {
-        duration_s: 0.0,
+        duration_s,
         reference,
         disturbance,
         divergence_bound: Scenario::DEFAULT_BOUND,

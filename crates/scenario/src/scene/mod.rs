@@ -52,12 +52,12 @@ pub use location::{FieldPath, Issue, PathStep};
 #[non_exhaustive]
 pub enum SceneError {
     /// The file could not be read.
-    #[error("{}: cannot read the scene file: {source}", path.display())]
+    #[error("{}: cannot read the scene file: {cause}", path.display())]
     Io {
         /// The scene file.
         path: PathBuf,
         /// The underlying error.
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     /// The file is not a valid scene: one line with file:line:col, the field and the reason.
     #[error("{}:{line}:{column}: `{field}`: {message}", file.display())]
@@ -439,9 +439,9 @@ impl Scene {
 pub fn read_scene_text(path: &Path) -> Result<String, SceneError> {
     use std::io::Read as _;
     let limit = crate::plan::budget::MAX_SCENE_BYTES;
-    let io = |source| SceneError::Io {
+    let io = |cause| SceneError::Io {
         path: path.to_path_buf(),
-        source,
+        cause,
     };
     let file = std::fs::File::open(path).map_err(io)?;
     let mut bytes = Vec::new();
