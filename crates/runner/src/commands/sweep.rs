@@ -1,17 +1,22 @@
-//! `flexarm sweep SCENE --vary PARAM=LO:HI[:N] … [--samples N --seed S] [--shard I/N]
-//! [--threads T] [--backend rapier|linear] [--duration S]`: a grid or Monte Carlo study over
-//! scene parameters, one full closed-loop run of the scene per point, one JSON line per point.
-//! `flexarm sweep-summary FILE…` ([`summary::run`]) reads such lines back.
+//! `flexarm sweep SCENE --vary PARAM=LO:HI[:N] … [--samples N --seed S] [--freeze-controllers]
+//! [--shard I/N | --shard auto [--shards N]] [--output FILE [--resume]] [--threads T]
+//! [--backend rapier|linear] [--duration S]`: a grid or Monte Carlo study over scene
+//! parameters, one full closed-loop run of the scene per point, one JSON line per point.
+//! `flexarm sweep-summary FILE|GLOB…` ([`summary::run`]) checks and merges such lines.
 //!
 //! ```text
 //! SCENE ─ read ─ toml::Table (the scene's own value tree) ─ Scene::parse (base check)
+//! --freeze-controllers: identify + design once on the base scene, controllers made explicit
+//!   ([`freeze`]); otherwise every point designs its controllers from its own plant
 //! --vary axes ─ parse + check (LO ≤ HI, N ≥ 1, the path exists, LO and HI give valid scenes)
 //! points: grid = Cartesian product (first axis slowest, N each, default 5)
 //!         Monte Carlo = --samples N, uniform per axis from SplitMix64 keyed by (seed, index)
-//! --shard I/N keeps index % N == I-1 ─ rayon pool (--threads) ─ per point:
+//! --shard I/N (or auto: Slurm / Kubernetes, [`shard`]) keeps index % N == I-1
+//! --resume: points already in FILE / FILE.partial are skipped ([`output`])
+//! rayon pool (--threads) ─ per point:
 //!     edit the tree (set every PARAM) ─ Scene::parse (the scene's own errors) ─
 //!     pipeline::run_scene (identify → design → runs; no MCAP) ─ JSON line
-//! stdout: the lines in index order · stderr: a progress bar when it is a terminal
+//! stdout (or FILE, atomically): the lines in index order · stderr: a progress bar on a terminal
 //! ```
 //!
 //! A parameter path is dotted: `arm.gain`, `delay.input_s`, `motor.damping`; the arrays of
@@ -27,17 +32,25 @@
 //!
 //! One line: `{"index", "params": {path: value}, "stable" (every run), "runs": [{"controller",
 //! "case", "stable", "settling_time_s", "overshoot_pct", "disturbance_peak",
-//! "disturbance_residual"}]}` (a metric that does not apply or was not reached is `null`).
-//! A point whose scene is invalid or whose pipeline fails has `"error"` and no runs.
+//! "disturbance_residual"}], "controllers": "frozen" | "redesigned", "frozen": {name: {"model",
+//! "design"}} (frozen only), "points" (of the whole study), "study" (fingerprint of the scene
+//! and the flags that define the points)}` (a metric that does not apply or was not reached
+//! is `null`). A point whose scene is invalid or whose pipeline fails has `"error"` and no runs.
 
+pub mod freeze;
+pub mod glob;
+pub mod output;
+pub mod params;
+pub mod points;
+pub mod shard;
 pub mod summary;
 
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
+use std::sync::atomic::Ordering;
 
 use anyhow::{Context, Result, anyhow, bail};
 use clap::Args;
-use flexarm_control::SplitMix64;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 use serde_json::{Map, Value, json};
@@ -49,15 +62,15 @@ use flexarm_scenario::{LoadedScene, ScenePlan};
 
 use crate::exit::EXIT_OK;
 
+pub use params::{set_duration, set_param};
+pub use points::{DEFAULT_GRID_POINTS, Sampling, SweepAxis, point_count, point_values};
+pub use shard::Shard;
 pub use summary::{SweepSummaryArgs, run as summary};
 
 /// Most points of one sweep process (a larger study is split with `--shard`).
 pub const MAX_POINTS: usize = 1_000_000;
 /// Most worker threads per core.
 pub const MAX_THREADS_PER_CORE: usize = 8;
-
-/// Points per grid axis when `--vary` gives no `:N`.
-pub const DEFAULT_GRID_POINTS: usize = 5;
 
 /// Flags of `flexarm sweep`.
 #[derive(Debug, Args)]
@@ -75,9 +88,27 @@ pub struct SweepArgs {
     /// Seed of the Monte Carlo points (needs `--samples`; default 0).
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Run only the points with index % N == I-1 (1 ≤ I ≤ N), e.g. `2/3`.
-    #[arg(long, value_name = "I/N")]
+    /// Design every controller once from the base scene (identified or nominal, as the scene
+    /// says) and hold it fixed while the plant varies (robustness of one design). Without
+    /// it, every point redesigns its controllers from its own plant.
+    #[arg(long)]
+    pub freeze_controllers: bool,
+    /// Run only the points with index % N == I-1 (1 ≤ I ≤ N), e.g. `2/3`; `auto` reads I and
+    /// N from a Slurm job array or a Kubernetes Indexed Job (see docs/cluster.md).
+    #[arg(long, value_name = "I/N|auto")]
     pub shard: Option<String>,
+    /// The number of shards of `--shard auto` on Kubernetes (default: $FLEXARM_SHARDS); on
+    /// Slurm it must agree with SLURM_ARRAY_TASK_COUNT.
+    #[arg(long, value_name = "N")]
+    pub shards: Option<usize>,
+    /// Write the lines to FILE (atomically, when every point is done) instead of stdout;
+    /// finished lines are kept in FILE.partial meanwhile.
+    #[arg(long, value_name = "FILE")]
+    pub output: Option<PathBuf>,
+    /// Skip the points already in FILE or FILE.partial (of the same study): a preempted job
+    /// restarts without redoing work. Needs `--output`.
+    #[arg(long)]
+    pub resume: bool,
     /// Worker threads (default: every core).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -87,271 +118,6 @@ pub struct SweepArgs {
     /// Duration of every case (s): sets `sim.duration_s` and every case's `duration_s`.
     #[arg(long, value_name = "S")]
     pub duration: Option<f64>,
-}
-
-/// One `--vary` axis.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SweepAxis {
-    /// Dotted scene path.
-    pub path: String,
-    /// Lower end of the range.
-    pub lo: f64,
-    /// Upper end of the range (≥ `lo`).
-    pub hi: f64,
-    /// Grid points (≥ 1).
-    pub points: usize,
-}
-
-impl SweepAxis {
-    /// Parses `PARAM=LO:HI[:N]`.
-    ///
-    /// # Errors
-    /// A missing `=`, an empty path, numbers that do not parse or are not finite, LO > HI,
-    /// N = 0 or more than three `:` fields.
-    pub fn parse(spec: &str) -> Result<Self> {
-        let bad = |why: String| anyhow!("--vary `{spec}`: {why}; expected PARAM=LO:HI[:N]");
-        let (path, range) = spec.split_once('=').ok_or_else(|| bad("no `=`".into()))?;
-        let path = path.trim();
-        if path.is_empty() || path.split('.').any(str::is_empty) {
-            return Err(bad(format!("`{path}` is not a dotted scene path")));
-        }
-        let fields: Vec<&str> = range.split(':').map(str::trim).collect();
-        if !(2..=3).contains(&fields.len()) {
-            return Err(bad(format!("`{range}` has {} `:` fields", fields.len())));
-        }
-        let num = |name: &str, s: &str| -> Result<f64> {
-            match s.parse::<f64>() {
-                Ok(v) if v.is_finite() => Ok(v),
-                _ => Err(bad(format!("{name} `{s}` is not a finite number"))),
-            }
-        };
-        let lo = num("LO", fields[0])?;
-        let hi = num("HI", fields[1])?;
-        if lo > hi {
-            return Err(bad(format!("LO {lo} > HI {hi}; must be LO ≤ HI")));
-        }
-        let points = match fields.get(2) {
-            None => DEFAULT_GRID_POINTS,
-            Some(s) => match s.parse::<usize>() {
-                Ok(0) => return Err(bad("N is 0; must be ≥ 1".into())),
-                Ok(n) => n,
-                Err(_) => return Err(bad(format!("N `{s}` is not a whole number ≥ 1"))),
-            },
-        };
-        Ok(Self {
-            path: path.to_string(),
-            lo,
-            hi,
-            points,
-        })
-    }
-
-    /// The `j`-th of the axis's grid points (`lo` when it has one point).
-    #[must_use]
-    pub fn grid_value(&self, j: usize) -> f64 {
-        if self.points <= 1 {
-            self.lo
-        } else {
-            self.lo + (self.hi - self.lo) * j as f64 / (self.points - 1) as f64
-        }
-    }
-}
-
-/// A shard `I/N` (1-based `index` ≤ `count`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Shard {
-    /// 1-based shard number.
-    pub index: usize,
-    /// Number of shards.
-    pub count: usize,
-}
-
-impl Shard {
-    /// Parses `I/N` with 1 ≤ I ≤ N.
-    ///
-    /// # Errors
-    /// Anything else, with the allowed form in the message.
-    pub fn parse(spec: &str) -> Result<Self> {
-        let bad = |why: &str| anyhow!("--shard `{spec}`: {why}; expected I/N with 1 ≤ I ≤ N");
-        let (i, n) = spec.split_once('/').ok_or_else(|| bad("no `/`"))?;
-        let i: usize = i
-            .trim()
-            .parse()
-            .map_err(|_| bad("I is not a whole number"))?;
-        let n: usize = n
-            .trim()
-            .parse()
-            .map_err(|_| bad("N is not a whole number"))?;
-        if n == 0 {
-            return Err(bad("N is 0"));
-        }
-        if i == 0 || i > n {
-            return Err(bad("I is out of range"));
-        }
-        Ok(Self { index: i, count: n })
-    }
-
-    /// Whether point `index` belongs to this shard.
-    #[must_use]
-    pub fn contains(&self, index: usize) -> bool {
-        index % self.count == self.index - 1
-    }
-}
-
-/// How the points are drawn.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Sampling {
-    /// The Cartesian product of the axes' grids.
-    Grid,
-    /// `samples` uniform points from `seed`.
-    MonteCarlo {
-        /// Number of points.
-        samples: usize,
-        /// Seed.
-        seed: u64,
-    },
-}
-
-/// Number of points of a study.
-///
-/// # Errors
-/// A grid whose size overflows.
-pub fn point_count(axes: &[SweepAxis], design: Sampling) -> Result<usize> {
-    match design {
-        Sampling::MonteCarlo { samples, .. } => Ok(samples),
-        Sampling::Grid => axes.iter().try_fold(1usize, |acc, a| {
-            acc.checked_mul(a.points)
-                .ok_or_else(|| anyhow!("the grid has too many points"))
-        }),
-    }
-}
-
-/// The parameter values of point `index` (one per axis, in axis order). Grid: the last axis
-/// varies fastest. Monte Carlo: a SplitMix64 seeded from `seed` and `index` only.
-#[must_use]
-pub fn point_values(axes: &[SweepAxis], design: Sampling, index: usize) -> Vec<f64> {
-    match design {
-        Sampling::Grid => {
-            let mut rest = index;
-            let mut v = vec![0.0; axes.len()];
-            for (k, a) in axes.iter().enumerate().rev() {
-                v[k] = a.grid_value(rest % a.points.max(1));
-                rest /= a.points.max(1);
-            }
-            v
-        }
-        Sampling::MonteCarlo { seed, .. } => {
-            // Key the generator by the point: mix the index into the seed, then decorrelate.
-            let mut key =
-                SplitMix64::new(seed ^ (index as u64).wrapping_mul(0xD1B5_4A32_D192_ED03));
-            let mut rng = SplitMix64::new(key.next_u64());
-            axes.iter()
-                .map(|a| a.lo + (a.hi - a.lo) * rng.next_f64())
-                .collect()
-        }
-    }
-}
-
-/// Sets `path` (dotted; names for `controller`/`case`, indices for other arrays) in a scene
-/// value tree; returns the value written (rounded for an integer field).
-///
-/// # Errors
-/// A key before the last that does not exist (naming what exists), or one that is not a table
-/// or an array, or a last key whose present value is not a number.
-pub fn set_param(root: &mut toml::Table, path: &str, value: f64) -> Result<f64> {
-    let keys: Vec<&str> = path.split('.').collect();
-    let Some((last, parents)) = keys.split_last() else {
-        bail!("`{path}`: empty parameter path");
-    };
-    let mut table: &mut toml::Table = root;
-    let mut k = 0;
-    while k < parents.len() {
-        let key = parents[k];
-        let here = keys[..k].join(".");
-        let known = |t: &toml::Table| t.keys().cloned().collect::<Vec<_>>().join(", ");
-        if !table.contains_key(key) {
-            let at = if here.is_empty() {
-                "the scene".into()
-            } else {
-                format!("`{here}`")
-            };
-            bail!("`{path}`: {at} has no `{key}` (it has: {})", known(table));
-        }
-        let Some(next) = table.get_mut(key) else {
-            bail!("`{path}`: no `{key}`");
-        };
-        match next {
-            toml::Value::Table(t) => {
-                table = t;
-                k += 1;
-            }
-            toml::Value::Array(items) => {
-                let Some(sel) = keys.get(k + 1) else {
-                    bail!("`{path}`: `{key}` is an array; name an element");
-                };
-                let is_tables = items.iter().all(toml::Value::is_table);
-                let pos = if is_tables && !items.is_empty() {
-                    items
-                        .iter()
-                        .position(|v| v.get("name").and_then(toml::Value::as_str) == Some(*sel))
-                } else {
-                    sel.parse::<usize>().ok().filter(|&i| i < items.len())
-                };
-                let Some(pos) = pos else {
-                    let names: Vec<String> = items
-                        .iter()
-                        .enumerate()
-                        .map(|(i, v)| {
-                            v.get("name")
-                                .and_then(toml::Value::as_str)
-                                .map_or_else(|| i.to_string(), str::to_string)
-                        })
-                        .collect();
-                    bail!(
-                        "`{path}`: `{key}` has no element `{sel}` (it has: {})",
-                        names.join(", ")
-                    );
-                };
-                if k + 1 == parents.len() {
-                    // The element itself is the value (an array of numbers).
-                    return set_leaf(&mut items[pos], path, value);
-                }
-                match &mut items[pos] {
-                    toml::Value::Table(t) => {
-                        table = t;
-                        k += 2;
-                    }
-                    _ => bail!("`{path}`: `{key}.{sel}` is not a table"),
-                }
-            }
-            _ => bail!("`{path}`: `{key}` is a value, not a table"),
-        }
-    }
-    match table.get_mut(*last) {
-        Some(v) => set_leaf(v, path, value),
-        None => {
-            table.insert((*last).to_string(), toml::Value::Float(value));
-            Ok(value)
-        }
-    }
-}
-
-fn set_leaf(slot: &mut toml::Value, path: &str, value: f64) -> Result<f64> {
-    match slot {
-        toml::Value::Integer(_) => {
-            let r = value.round();
-            *slot = toml::Value::Integer(r as i64);
-            Ok(r)
-        }
-        toml::Value::Float(_) => {
-            *slot = toml::Value::Float(value);
-            Ok(value)
-        }
-        other => bail!(
-            "`{path}`: is a {} in the scene, not a number",
-            other.type_str()
-        ),
-    }
 }
 
 /// The plan of one point: the tree with every axis set, through the scene parser and the
@@ -381,20 +147,6 @@ pub fn point_scene(
     Ok((loaded.plan, used))
 }
 
-fn set_duration(tree: &mut toml::Table, duration_s: f64) -> Result<()> {
-    set_param(tree, "sim.duration_s", duration_s)?;
-    if let Some(toml::Value::Array(cases)) = tree.get_mut("case") {
-        for c in cases.iter_mut() {
-            if let toml::Value::Table(t) = c
-                && t.contains_key("duration_s")
-            {
-                t.insert("duration_s".into(), toml::Value::Float(duration_s));
-            }
-        }
-    }
-    Ok(())
-}
-
 fn number(x: Option<f64>) -> Value {
     x.filter(|v| v.is_finite()).map_or(Value::Null, Value::from)
 }
@@ -402,6 +154,9 @@ fn number(x: Option<f64>) -> Value {
 /// Runs one point and returns its JSON line (as a value). A point that is not a valid scene
 /// or whose pipeline fails (e.g. a design error) is a line with `"error"` (the message),
 /// `"stable": false` and no runs, so one bad point does not end a long study.
+///
+/// `common` holds the fields every line of the study carries (`study`, `points`,
+/// `controllers`, `frozen`).
 ///
 /// # Errors
 /// None at present (kept for future I/O); failures are reported in the line.
@@ -412,17 +167,24 @@ pub fn run_point(
     index: usize,
     scene_path: &std::path::Path,
     backend: Option<Backend>,
+    common: &Map<String, Value>,
 ) -> Result<Value> {
     let values = point_values(axes, design, index);
     let mut params = Map::new();
+    let with_common = |mut v: Value| {
+        if let Value::Object(m) = &mut v {
+            m.extend(common.clone());
+        }
+        v
+    };
     let failed = |params: Map<String, Value>, err: anyhow::Error| {
-        json!({
+        with_common(json!({
             "index": index,
             "params": params,
             "stable": false,
             "error": format!("{err:#}"),
             "runs": [],
-        })
+        }))
     };
     let (scene, used) = match point_scene(base, axes, &values, scene_path) {
         Ok(x) => x,
@@ -467,19 +229,75 @@ pub fn run_point(
             })
         })
         .collect();
-    Ok(json!({
+    Ok(with_common(json!({
         "index": index,
         "params": params,
         "stable": report.runs.iter().all(|r| r.stable),
         "runs": runs,
-    }))
+    })))
+}
+
+/// The shard of `--shard I/N` or `--shard auto` (with `--shards`).
+///
+/// # Errors
+/// A bad `--shard`, `--shards` without `--shard auto`, or an `auto` environment that does
+/// not give a shard ([`shard::from_env`]).
+pub fn shard_of(args: &SweepArgs) -> Result<Option<Shard>> {
+    match args.shard.as_deref().map(str::trim) {
+        None if args.shards.is_some() => bail!("--shards needs --shard auto"),
+        None => Ok(None),
+        Some("auto") => {
+            let (s, engine) = shard::from_env(|k| std::env::var(k).ok(), args.shards)?;
+            crate::errln!(
+                "sweep: shard {}/{} from the {} environment",
+                s.index,
+                s.count,
+                engine.name()
+            );
+            Ok(Some(s))
+        }
+        Some(_) if args.shards.is_some() => {
+            bail!("--shards applies to --shard auto only (--shard I/N gives N)")
+        }
+        Some(spec) => Shard::parse(spec).map(Some),
+    }
+}
+
+/// The study fingerprint of every line: FNV-1a of the base scene's value tree (after
+/// `--duration`) and of the flags that define the points and their runs (axes, sampling,
+/// backend, frozen or not), as 16 hex digits. Shards and resumed runs of one study share
+/// it; `sweep-summary` and `--resume` refuse lines of another.
+///
+/// # Errors
+/// The tree cannot be written as TOML.
+pub fn study_id(
+    base: &toml::Table,
+    axes: &[SweepAxis],
+    design: Sampling,
+    backend: Option<Backend>,
+    frozen: bool,
+) -> Result<String> {
+    let mut s = toml::to_string(base).context("cannot write the scene's value tree")?;
+    for a in axes {
+        let n = if design == Sampling::Grid {
+            a.points
+        } else {
+            0
+        };
+        s.push_str(&format!("\nvary {} {:?} {:?} {n}", a.path, a.lo, a.hi));
+    }
+    s.push_str(&format!(
+        "\nsampling {design:?}\nbackend {backend:?}\nfrozen {frozen}"
+    ));
+    Ok(format!("{:016x}", output::fnv1a64(&s)))
 }
 
 /// Runs `flexarm sweep`.
 ///
 /// # Errors
 /// Bad flags (`--vary`, `--shard`, `--seed` without `--samples`, `--threads 0`, a bad
-/// `--duration`), an invalid scene or point, or a failed run.
+/// `--duration`, `--resume` without `--output`), an invalid scene or point, a failed frozen
+/// design, an output file that cannot be written, or a failed run.
 pub fn run(args: &SweepArgs) -> Result<u8> {
     let axes = args
         .vary
@@ -491,7 +309,10 @@ pub fn run(args: &SweepArgs) -> Result<u8> {
             bail!("--vary `{}` is given twice", a.path);
         }
     }
-    let shard = args.shard.as_deref().map(Shard::parse).transpose()?;
+    let shard = shard_of(args)?;
+    if args.resume && args.output.is_none() {
+        bail!("--resume needs --output FILE (the file whose points are skipped)");
+    }
     let design = match (args.samples, args.seed) {
         (Some(0), _) => bail!("--samples is 0; must be ≥ 1"),
         (Some(samples), seed) => Sampling::MonteCarlo {
@@ -513,6 +334,9 @@ pub fn run(args: &SweepArgs) -> Result<u8> {
             MAX_THREADS_PER_CORE * cores
         );
     }
+    if args.freeze_controllers {
+        freeze::check_axes(&axes)?;
+    }
     let stop = super::stop_flag();
     // The file itself must be a valid scene (its own file:line:col messages).
     let text = LoadedScene::load(&args.scene)?.text;
@@ -525,13 +349,6 @@ pub fn run(args: &SweepArgs) -> Result<u8> {
         }
         set_duration(&mut base, d)?;
     }
-    // Every axis path must exist, and both ends of its range must give valid scenes.
-    for a in &axes {
-        for v in [a.lo, a.hi] {
-            point_scene(&base, std::slice::from_ref(a), &[v], &args.scene)
-                .with_context(|| format!("--vary {} = {v}", a.path))?;
-        }
-    }
     let total = point_count(&axes, design)?;
     if total > MAX_POINTS {
         bail!(
@@ -539,9 +356,58 @@ pub fn run(args: &SweepArgs) -> Result<u8> {
              or use fewer points per axis)"
         );
     }
+    let study = study_id(&base, &axes, design, args.backend, args.freeze_controllers)?;
+    let belongs = |i: usize| shard.is_none_or(|s| s.contains(i));
+    // The output file is checked (and a resumed one read) before any work.
+    let out = args
+        .output
+        .as_deref()
+        .map(|f| output::Output::open(f, args.resume, &study, belongs))
+        .transpose()?;
+    let frozen = if args.freeze_controllers {
+        let Some(f) = freeze::freeze(&base, &args.scene, args.backend, stop)
+            .context("--freeze-controllers: the base scene's design")?
+        else {
+            bail!("interrupted: no line was written");
+        };
+        Some(f)
+    } else {
+        None
+    };
+    let tree = frozen.as_ref().map_or(&base, |f| &f.tree);
+    // Every axis path must exist, and both ends of its range must give valid scenes.
+    for a in &axes {
+        for v in [a.lo, a.hi] {
+            point_scene(tree, std::slice::from_ref(a), &[v], &args.scene)
+                .with_context(|| format!("--vary {} = {v}", a.path))?;
+        }
+    }
+    let mut common = Map::new();
+    common.insert(
+        "controllers".into(),
+        json!(if frozen.is_some() {
+            "frozen"
+        } else {
+            "redesigned"
+        }),
+    );
+    if let Some(f) = &frozen {
+        common.insert("frozen".into(), f.json.clone());
+    }
+    common.insert("points".into(), json!(total));
+    common.insert("study".into(), json!(study));
     let indices: Vec<usize> = (0..total)
-        .filter(|&i| shard.is_none_or(|s| s.contains(i)))
+        .filter(|&i| belongs(i) && !out.as_ref().is_some_and(|o| o.has(i)))
         .collect();
+    if let Some(o) = &out
+        && o.kept() > 0
+    {
+        crate::errln!(
+            "sweep: resuming: {} point(s) already done, {} to run",
+            o.kept(),
+            indices.len()
+        );
+    }
     let backend = args.backend;
     let bar = if std::io::stderr().is_terminal() {
         ProgressBar::with_draw_target(Some(indices.len() as u64), ProgressDrawTarget::stderr())
@@ -558,161 +424,64 @@ pub fn run(args: &SweepArgs) -> Result<u8> {
         builder = builder.num_threads(t);
     }
     let pool = builder.build().context("cannot start the worker threads")?;
-    let lines: Vec<Result<String>> = pool.install(|| {
+    let lines: Vec<Result<(usize, String)>> = pool.install(|| {
         indices
             .par_iter()
             .map(|&i| {
-                if stop.load(std::sync::atomic::Ordering::Relaxed) {
+                if stop.load(Ordering::Relaxed) {
                     return Err(anyhow!("interrupted"));
                 }
-                let line = run_point(&base, &axes, design, i, &args.scene, backend)
-                    .and_then(|v| serde_json::to_string(&v).map_err(Into::into));
+                let line = run_point(tree, &axes, design, i, &args.scene, backend, &common)
+                    .and_then(|v| serde_json::to_string(&v).map_err(Into::into))?;
+                // A point counts as done once it is in the partial file.
+                if !stop.load(Ordering::Relaxed)
+                    && let Some(o) = &out
+                {
+                    o.append(&line)?;
+                }
                 bar.inc(1);
-                line
+                Ok((i, line))
             })
             .collect()
     });
     bar.finish_and_clear();
-    if stop.load(std::sync::atomic::Ordering::SeqCst) {
+    if stop.load(Ordering::SeqCst) {
+        if let Some(o) = &out {
+            bail!(
+                "interrupted: {} not written; the finished points are in {} (rerun with --resume)",
+                args.output
+                    .as_deref()
+                    .map_or_else(String::new, |p| p.display().to_string()),
+                o.partial().display()
+            );
+        }
         bail!("interrupted: no line was written");
     }
+    let lines = lines.into_iter().collect::<Result<Vec<_>>>()?;
+    let errors = lines
+        .iter()
+        .filter(|(_, l)| l.contains("\"error\":"))
+        .count();
+    if errors > 0 {
+        crate::errln!("warning: {errors} point(s) failed; their lines carry an `error` field");
+    }
+    if let Some(o) = out {
+        o.finish(lines)?;
+        return Ok(EXIT_OK);
+    }
     let stdout = std::io::stdout();
-    let mut out = std::io::BufWriter::new(stdout.lock());
-    let mut errors = 0usize;
+    let mut w = std::io::BufWriter::new(stdout.lock());
     let closed = |e: &std::io::Error| e.kind() == std::io::ErrorKind::BrokenPipe;
-    for line in lines {
-        let line = line?;
-        if line.contains("\"error\":") {
-            errors += 1;
-        }
-        match writeln!(out, "{line}") {
+    for (_, line) in lines {
+        match writeln!(w, "{line}") {
             Err(e) if closed(&e) => return Ok(EXIT_OK),
             r => r.context("cannot write to standard output")?,
         }
     }
-    match out.flush() {
-        Err(e) if closed(&e) => return Ok(EXIT_OK),
-        r => r.context("cannot write to standard output")?,
-    }
-    if errors > 0 {
-        crate::errln!("warning: {errors} point(s) failed; their lines carry an `error` field");
-    }
-    Ok(EXIT_OK)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn axis_parses_ranges_and_rejects_bad_ones() {
-        let a = SweepAxis::parse("arm.gain=10:30:3").expect("axis");
-        assert_eq!((a.lo, a.hi, a.points), (10.0, 30.0, 3));
-        assert_eq!(
-            [a.grid_value(0), a.grid_value(1), a.grid_value(2)],
-            [10.0, 20.0, 30.0]
-        );
-        assert_eq!(
-            SweepAxis::parse("motor.damping=0.1:0.2")
-                .expect("axis")
-                .points,
-            5
-        );
-        for bad in [
-            "arm.gain",
-            "arm.gain=3:1",
-            "arm.gain=1:2:0",
-            "=1:2",
-            "a..b=1:2",
-            "x=1",
-            "x=1:nan",
-        ] {
-            assert!(SweepAxis::parse(bad).is_err(), "{bad}");
-        }
-    }
-
-    #[test]
-    fn shard_parses_and_partitions() {
-        let s = Shard::parse("2/3").expect("shard");
-        assert!(s.contains(1) && s.contains(4) && !s.contains(0));
-        for bad in ["0/3", "4/3", "1/0", "1", "a/b"] {
-            assert!(Shard::parse(bad).is_err(), "{bad}");
-        }
-    }
-
-    #[test]
-    fn grid_is_the_cartesian_product_last_axis_fastest() {
-        let axes = [
-            SweepAxis::parse("a=0:1:2").expect("a"),
-            SweepAxis::parse("b=0:2:3").expect("b"),
-        ];
-        assert_eq!(point_count(&axes, Sampling::Grid).expect("n"), 6);
-        assert_eq!(point_values(&axes, Sampling::Grid, 0), vec![0.0, 0.0]);
-        assert_eq!(point_values(&axes, Sampling::Grid, 2), vec![0.0, 2.0]);
-        assert_eq!(point_values(&axes, Sampling::Grid, 4), vec![1.0, 1.0]);
-    }
-
-    #[test]
-    fn monte_carlo_points_depend_on_seed_and_index_only() {
-        let axes = [
-            SweepAxis::parse("a=2:3").expect("a"),
-            SweepAxis::parse("b=-1:1").expect("b"),
-        ];
-        let d = Sampling::MonteCarlo {
-            samples: 10,
-            seed: 4,
-        };
-        let p = point_values(&axes, d, 7);
-        assert_eq!(p, point_values(&axes, d, 7));
-        assert_ne!(p, point_values(&axes, d, 6));
-        assert_ne!(
-            p,
-            point_values(
-                &axes,
-                Sampling::MonteCarlo {
-                    samples: 10,
-                    seed: 5
-                },
-                7
-            )
-        );
-        for i in 0..100 {
-            let v = point_values(&axes, d, i);
-            assert!((2.0..3.0).contains(&v[0]) && (-1.0..1.0).contains(&v[1]));
-        }
-    }
-
-    #[test]
-    fn set_param_walks_tables_named_elements_and_indices() {
-        let mut t: toml::Table = r#"
-[arm]
-gain = 20.0
-segments = 1
-[identification]
-band_rad_s = [0.5, 400.0]
-[[controller]]
-name = "p"
-a = 1.0
-[[controller]]
-name = "b"
-"#
-        .parse()
-        .expect("toml");
-        assert_eq!(set_param(&mut t, "arm.gain", 12.5).expect("gain"), 12.5);
-        assert_eq!(
-            set_param(&mut t, "arm.segments", 2.6).expect("segments"),
-            3.0
-        );
-        set_param(&mut t, "controller.b.gain_hat", 7.0).expect("new key");
-        set_param(&mut t, "identification.band_rad_s.1", 300.0).expect("index");
-        assert_eq!(t["arm"]["gain"].as_float(), Some(12.5));
-        assert_eq!(t["arm"]["segments"].as_integer(), Some(3));
-        assert_eq!(t["controller"][1]["gain_hat"].as_float(), Some(7.0));
-        assert_eq!(t["identification"]["band_rad_s"][1].as_float(), Some(300.0));
-        let e = set_param(&mut t, "controller.x.a", 1.0).expect_err("no element");
-        assert!(e.to_string().contains("no element `x`"), "{e}");
-        let e = set_param(&mut t, "motor.damping", 1.0).expect_err("no table");
-        assert!(e.to_string().contains("no `motor`"), "{e}");
-        assert!(set_param(&mut t, "controller.p.name", 1.0).is_err());
+    match w.flush() {
+        Err(e) if closed(&e) => Ok(EXIT_OK),
+        r => r
+            .context("cannot write to standard output")
+            .map(|()| EXIT_OK),
     }
 }

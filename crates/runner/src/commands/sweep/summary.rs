@@ -1,13 +1,19 @@
-//! `flexarm sweep-summary FILE… [--json]`: the stability fraction per (controller, case) and
-//! the distribution (count, min, median, mean, max) of each metric over sweep JSON lines.
+//! `flexarm sweep-summary FILE|GLOB… [--json] [--merge OUT] [--partial]`: checks that the
+//! shards of a study cover every point exactly once, merges them, and prints the stability
+//! fraction per (controller, case) and the distribution (count, min, median, mean, max) of
+//! each metric.
 //!
 //! ```text
-//! FILE… (or `-` for stdin) ─ one JSON object per non-blank line ─ each index once
+//! FILE… / GLOB… (`*`, `?`; `-` for stdin) ─ one JSON object per non-blank line
+//!   ├─ one study: every line's `study`, `points` and `controllers` agree
+//!   ├─ coverage: each index once (a duplicate is an error), every index of 0..points present
+//!   │  (missing ones are an error unless --partial; without `points`, 0..max index)
+//!   ├─ --merge OUT: the lines by index, written atomically (= the one-process sweep's output)
 //!   └─ per (controller, case), in order of first appearance: runs, stable, fraction,
 //!      metric → {n, min, median, mean, max} over the points where it is a finite number
 //! ```
 
-use std::collections::BTreeSet;
+use std::collections::BTreeMap;
 use std::io::Read;
 use std::path::PathBuf;
 
@@ -28,13 +34,23 @@ pub const METRICS: [&str; 4] = [
 /// Flags of `flexarm sweep-summary`.
 #[derive(Debug, Args)]
 pub struct SweepSummaryArgs {
-    /// Files of `flexarm sweep` lines (`-` reads stdin), e.g. the shards of one study.
-    #[arg(required = true, value_name = "FILE")]
+    /// Files of `flexarm sweep` lines (`-` reads stdin), e.g. the shards of one study, or
+    /// quoted patterns (`'out/shard-*.jsonl'`).
+    #[arg(required = true, value_name = "FILE|GLOB")]
     pub files: Vec<PathBuf>,
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Also write the merged lines, by index, to this file (atomically).
+    #[arg(long, value_name = "OUT")]
+    pub merge: Option<PathBuf>,
+    /// Summarise even when points are missing (they are still listed on stderr).
+    #[arg(long)]
+    pub partial: bool,
 }
+
+/// Most missing indices an error message lists.
+pub const MISSING_SHOWN: usize = 10;
 
 /// Distribution of one metric.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -115,6 +131,16 @@ impl Group {
 pub struct Summary {
     /// Number of points (lines).
     pub points: usize,
+    /// The study's number of points (the lines' `points`; without it, the largest index + 1).
+    pub total: usize,
+    /// The indices of `0..total` that no line has.
+    pub missing: Vec<u64>,
+    /// The lines' `controllers` (`"frozen"` or `"redesigned"`), when they say.
+    pub controllers: Option<String>,
+    /// The lines' `study` fingerprint, when they carry one.
+    pub study: Option<String>,
+    /// The lines by index (trimmed), for `--merge`.
+    pub lines: BTreeMap<u64, String>,
     /// Points whose line has an `error` (no runs).
     pub errors: usize,
     /// Per (controller, case), in order of first appearance.
@@ -124,11 +150,16 @@ pub struct Summary {
 /// Summarises sweep lines given as `(source, line number, text)`.
 ///
 /// # Errors
-/// A line that is not a sweep object (naming the source and line), or an index given twice.
+/// A line that is not a sweep object (naming the source and line), an index given twice, a
+/// line of another study (other `study`, `points` or `controllers` than the first line), or
+/// an index outside `0..points`. Missing points are not an error here (see
+/// [`Summary::missing`] and [`check_coverage`]).
 pub fn summarize<'a>(
     lines: impl IntoIterator<Item = (&'a str, usize, &'a str)>,
 ) -> Result<Summary> {
-    let mut seen = BTreeSet::new();
+    let mut seen: BTreeMap<u64, String> = BTreeMap::new();
+    // (study, points, controllers) of the first line, and where it came from.
+    let mut first: Option<(String, [Option<Value>; 3])> = None;
     let mut keys: Vec<(String, String)> = Vec::new();
     let mut runs: Vec<(usize, usize, Vec<Vec<f64>>)> = Vec::new();
     let mut points = 0;
@@ -144,7 +175,28 @@ pub fn summarize<'a>(
             .get("index")
             .and_then(Value::as_u64)
             .ok_or_else(|| anyhow!("{}: no `index` (not a `flexarm sweep` line)", at()))?;
-        if !seen.insert(index) {
+        let identity = ["study", "points", "controllers"].map(|k| v.get(k).cloned());
+        match &first {
+            None => first = Some((at(), identity)),
+            Some((where_, want)) => {
+                for (k, (a, b)) in ["study", "points", "controllers"]
+                    .iter()
+                    .zip(want.iter().zip(&identity))
+                {
+                    if a != b {
+                        let show =
+                            |x: &Option<Value>| x.as_ref().map_or("none".into(), Value::to_string);
+                        bail!(
+                            "{}: `{k}` is {} but {where_} has {}: the files are not one study",
+                            at(),
+                            show(b),
+                            show(a)
+                        );
+                    }
+                }
+            }
+        }
+        if seen.insert(index, text.trim().to_string()).is_some() {
             bail!(
                 "{}: index {index} appears twice (the same shard given twice?)",
                 at()
@@ -199,19 +251,74 @@ pub fn summarize<'a>(
             metrics: values.iter().map(|v| Stats::of(v)).collect(),
         })
         .collect();
+    let ident = first.map(|(_, id)| id);
+    let field = |k: usize| ident.as_ref().and_then(|id| id[k].clone());
+    let total = match field(1) {
+        Some(n) => n
+            .as_u64()
+            .ok_or_else(|| anyhow!("`points` is {n}, not a whole number"))?,
+        None => seen.keys().next_back().map_or(0, |m| m + 1),
+    };
+    if let Some((&max, _)) = seen.iter().next_back()
+        && max >= total
+    {
+        bail!("index {max} is outside the study's {total} points");
+    }
+    let missing = (0..total).filter(|i| !seen.contains_key(i)).collect();
     Ok(Summary {
         points,
+        total: usize::try_from(total).unwrap_or(usize::MAX),
+        missing,
+        controllers: field(2).and_then(|v| v.as_str().map(str::to_string)),
+        study: field(0).and_then(|v| v.as_str().map(str::to_string)),
+        lines: seen,
         errors,
         groups,
     })
 }
 
-/// The summary as a JSON object: `points`, `groups[]` with `controller`, `case`, `runs`,
+/// Refuses a summary with missing points, listing the first [`MISSING_SHOWN`].
+///
+/// # Errors
+/// Some index of `0..total` has no line.
+pub fn check_coverage(s: &Summary) -> Result<()> {
+    if s.missing.is_empty() {
+        return Ok(());
+    }
+    bail!("{}", missing_message(s))
+}
+
+fn missing_message(s: &Summary) -> String {
+    let shown: Vec<String> = s
+        .missing
+        .iter()
+        .take(MISSING_SHOWN)
+        .map(u64::to_string)
+        .collect();
+    let more = if s.missing.len() > MISSING_SHOWN {
+        ", …"
+    } else {
+        ""
+    };
+    format!(
+        "{} of the study's {} points are missing: {}{more} (a shard not given, or not finished?)",
+        s.missing.len(),
+        s.total,
+        shown.join(", ")
+    )
+}
+
+/// The summary as a JSON object: `points`, `total`, `missing` (a count), `controllers`,
+/// `study`, `errors`, `groups[]` with `controller`, `case`, `runs`,
 /// `stable`, `stable_fraction` and `metrics` {name: {n, min, median, mean, max} | null}.
 #[must_use]
 pub fn to_json(s: &Summary) -> Value {
     json!({
         "points": s.points,
+        "total": s.total,
+        "missing": s.missing.len(),
+        "controllers": s.controllers,
+        "study": s.study,
         "errors": s.errors,
         "groups": s.groups.iter().map(|g| {
             let metrics: serde_json::Map<String, Value> = METRICS
@@ -253,19 +360,44 @@ fn read_all(files: &[PathBuf]) -> Result<Vec<(String, String)>> {
 /// Runs `flexarm sweep-summary`.
 ///
 /// # Errors
-/// A file that cannot be read or a line that is not a sweep line.
+/// A pattern that matches nothing, a file that cannot be read, a line that is not a sweep
+/// line, lines of several studies, a duplicate or (without `--partial`) a missing point.
 pub fn run(args: &SweepSummaryArgs) -> Result<u8> {
-    let texts = read_all(&args.files)?;
+    let files = super::glob::expand_all(&args.files)?;
+    let texts = read_all(&files)?;
     let summary = summarize(texts.iter().flat_map(|(name, text)| {
         text.lines()
             .enumerate()
             .map(move |(i, l)| (name.as_str(), i + 1, l))
     }))?;
+    if args.partial {
+        if !summary.missing.is_empty() {
+            crate::errln!("warning: {}", missing_message(&summary));
+        }
+    } else {
+        check_coverage(&summary)?;
+    }
+    if let Some(out) = &args.merge {
+        let mut text = String::new();
+        for line in summary.lines.values() {
+            text.push_str(line);
+            text.push('\n');
+        }
+        super::output::write_atomic(out, &text)?;
+    }
     if args.json {
         crate::outln!("{}", serde_json::to_string_pretty(&to_json(&summary))?);
         return Ok(EXIT_OK);
     }
-    crate::outln!("{} points ({} failed)", summary.points, summary.errors);
+    let mode = summary
+        .controllers
+        .as_deref()
+        .map_or_else(String::new, |c| format!(", controllers {c}"));
+    crate::outln!(
+        "{} points ({} failed{mode})",
+        summary.points,
+        summary.errors
+    );
     for g in &summary.groups {
         crate::outln!();
         crate::outln!(
@@ -324,5 +456,35 @@ mod tests {
         let line = r#"{"index":0,"params":{},"stable":true,"runs":[]}"#;
         let e = summarize([("a", 1, line), ("b", 1, line)]).expect_err("twice");
         assert!(e.to_string().contains("index 0 appears twice"), "{e}");
+    }
+
+    fn line(index: u64, study: &str) -> String {
+        format!(
+            r#"{{"index":{index},"points":4,"study":"{study}","controllers":"frozen","params":{{}},"stable":true,"runs":[]}}"#
+        )
+    }
+
+    #[test]
+    fn missing_points_and_other_studies_are_reported() {
+        let (a, b, c) = (line(0, "s"), line(3, "s"), line(1, "s"));
+        let s = summarize([
+            ("a", 1, a.as_str()),
+            ("b", 1, b.as_str()),
+            ("c", 1, c.as_str()),
+        ])
+        .expect("summary");
+        assert_eq!((s.total, s.missing.clone()), (4, vec![2]));
+        assert_eq!(s.controllers.as_deref(), Some("frozen"));
+        let e = check_coverage(&s).expect_err("missing");
+        assert!(
+            e.to_string()
+                .contains("1 of the study's 4 points are missing: 2"),
+            "{e}"
+        );
+        let other = line(2, "t");
+        let e = summarize([("a", 1, a.as_str()), ("x", 7, other.as_str())]).expect_err("study");
+        assert!(e.to_string().contains("x:7: `study`"), "{e}");
+        let outside = line(9, "s");
+        assert!(summarize([("a", 1, outside.as_str())]).is_err());
     }
 }
