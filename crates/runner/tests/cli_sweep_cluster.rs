@@ -70,7 +70,8 @@ fn scene(dir: &Path) -> PathBuf {
     )
 }
 
-/// The Monte Carlo study of these tests: 7 points over K and ω0, 4 s runs on the linear twin.
+/// The Monte Carlo study of these tests: 7 points over K and ω0 (seed 3 unless `extra` has
+/// `--seed`), 4 s runs on the linear twin.
 fn study(scene: &Path, extra: &[&str]) -> Vec<String> {
     let mut a: Vec<String> = [
         "sweep",
@@ -85,13 +86,15 @@ fn study(scene: &Path, extra: &[&str]) -> Vec<String> {
         "motor.freq_rad_s=85:105",
         "--samples",
         "7",
-        "--seed",
-        "3",
         "--threads",
         "1",
     ]
     .map(String::from)
     .to_vec();
+    // Seed 3 unless `extra` gives another.
+    if !extra.contains(&"--seed") {
+        a.extend(["--seed".to_string(), "3".to_string()]);
+    }
     a.extend(extra.iter().map(|s| (*s).to_string()));
     a
 }

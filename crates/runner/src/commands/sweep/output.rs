@@ -235,14 +235,14 @@ mod tests {
         let again = read_lines(&partial_path(&file)).expect("read");
         assert_eq!(again.keys().copied().collect::<Vec<_>>(), vec![0, 2, 4]);
         assert_eq!(
-            out.finish(vec![(6, "{\"index\":6}".into())])
+            out.finish(vec![(6, "{\"index\":6,\"study\":\"x\"}".into())])
                 .expect("finish"),
             3
         );
         let text = std::fs::read_to_string(&file).expect("file");
         assert_eq!(
             text,
-            "{\"index\":0,\"study\":\"x\"}\n{\"index\":2,\"study\":\"x\"}\n{\"index\":6}\n"
+            "{\"index\":0,\"study\":\"x\"}\n{\"index\":2,\"study\":\"x\"}\n{\"index\":6,\"study\":\"x\"}\n"
         );
         assert!(!partial_path(&file).exists());
 
