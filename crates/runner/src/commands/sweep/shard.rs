@@ -267,7 +267,7 @@ mod tests {
         );
         assert!(
             from_env(
-                &env(&[("JOB_COMPLETION_INDEX", "3"), (SHARDS_ENV, "3")]),
+                env(&[("JOB_COMPLETION_INDEX", "3"), (SHARDS_ENV, "3")]),
                 None
             )
             .is_err()
