@@ -70,8 +70,8 @@ fn scene(dir: &Path) -> PathBuf {
     )
 }
 
-/// The Monte Carlo study of these tests: 7 points over K and ω0 (seed 3 unless `extra` has
-/// `--seed`), 4 s runs on the linear twin.
+/// The Monte Carlo study of these tests: 7 points over K and ω0 of seed 3 (unless `extra`
+/// gives `--samples` or `--seed`), 4 s runs on the linear twin.
 fn study(scene: &Path, extra: &[&str]) -> Vec<String> {
     let mut a: Vec<String> = [
         "sweep",
@@ -84,16 +84,16 @@ fn study(scene: &Path, extra: &[&str]) -> Vec<String> {
         "arm.gain=15:25",
         "--vary",
         "motor.freq_rad_s=85:105",
-        "--samples",
-        "7",
         "--threads",
         "1",
     ]
     .map(String::from)
     .to_vec();
-    // Seed 3 unless `extra` gives another.
-    if !extra.contains(&"--seed") {
-        a.extend(["--seed".to_string(), "3".to_string()]);
+    // 7 points of seed 3 unless `extra` says otherwise.
+    for (flag, default) in [("--samples", "7"), ("--seed", "3")] {
+        if !extra.contains(&flag) {
+            a.extend([flag.to_string(), default.to_string()]);
+        }
     }
     a.extend(extra.iter().map(|s| (*s).to_string()));
     a
@@ -391,4 +391,52 @@ fn a_resumed_sweep_equals_an_uninterrupted_one_and_skips_finished_points() {
     let args = study(&p, &["--resume"]);
     let refs: Vec<&str> = args.iter().map(String::as_str).collect();
     fails(&flexarm_env(&refs, &[]), "--resume needs --output");
+}
+
+#[test]
+fn a_sweep_stopped_by_a_signal_resumes_to_the_uninterrupted_lines() {
+    if !Path::new("/bin/kill").exists() && !Path::new("/usr/bin/kill").exists() {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tmp");
+    let p = scene(dir.path());
+    let extra = ["--samples", "40"];
+    let full = dir.path().join("full.jsonl");
+    let mut a = extra.to_vec();
+    a.extend_from_slice(&["--output", full.to_str().expect("f")]);
+    run_study(&p, &a, &[]);
+    let whole = std::fs::read_to_string(&full).expect("full");
+
+    let out = dir.path().join("stopped.jsonl");
+    let partial = dir.path().join("stopped.jsonl.partial");
+    let mut args = study(&p, &extra);
+    args.extend(["--output".to_string(), out.to_str().expect("o").to_string()]);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_flexarm"))
+        .args(&args)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("spawn");
+    // Stop it once a few points are in the partial file (or let it finish on a fast machine).
+    let start = std::time::Instant::now();
+    while start.elapsed() < std::time::Duration::from_secs(20) {
+        let done = std::fs::read_to_string(&partial).map_or(0, |t| t.lines().count());
+        if done >= 3 || child.try_wait().expect("wait").is_some() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    let _ = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status();
+    let status = child.wait().expect("wait");
+    if status.code() == Some(2) {
+        assert!(!out.exists(), "an interrupted sweep does not write FILE");
+        let kept = std::fs::read_to_string(&partial).expect("partial");
+        assert!(kept.lines().count() < 40, "interrupted before the end");
+    }
+    let mut resumed = extra.to_vec();
+    resumed.extend_from_slice(&["--output", out.to_str().expect("o"), "--resume"]);
+    run_study(&p, &resumed, &[]);
+    assert_eq!(std::fs::read_to_string(&out).expect("resumed"), whole);
 }
