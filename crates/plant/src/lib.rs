@@ -37,6 +37,7 @@
 //! ```
 
 pub mod arm;
+pub mod beam;
 pub mod delay;
 pub mod error;
 pub mod linear;
@@ -46,6 +47,7 @@ pub mod sensor;
 pub mod sim;
 pub mod sizing;
 
+pub use beam::{BeamParams, ContinuumModes};
 pub use error::{Error, Result};
 pub use linear::{ChainMatrices, LinearModel, NominalModes, SimulatedArm};
 pub use params::{
