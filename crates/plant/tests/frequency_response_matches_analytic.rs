@@ -11,26 +11,39 @@ mod common;
 use common::{Multisine, measure};
 use flexarm_plant::linear::discrete_freq_response;
 use flexarm_plant::{
-    ArmParams, BeamTargets, DelayParams, LinearModel, LinearTwin, PlantParams, RapierPlant,
+    ArmParams, BeamParams, BeamTargets, DelayParams, LinearModel, LinearTwin, PlantParams,
+    RapierPlant, SimParams,
 };
 use num_complex::Complex64;
 
 fn check(params: &PlantParams, label: &str) {
+    check_up_to(params, label, 400.0, 0.04);
+}
+
+fn check_up_to(params: &PlantParams, label: &str, w_max: f64, rate_amp: f64) {
     let dt = params.sim.dt_s;
     let lm = LinearModel::new(params).expect("valid");
     let modes = lm.nominal_modes().expect("modes");
     let mut extra: Vec<f64> = vec![params.motor.freq_rad_s];
     for (a, r) in modes.antiresonances.iter().zip(&modes.resonances) {
-        if r.freq_rad_s < 400.0 {
+        if r.freq_rad_s < w_max {
             extra.extend([a.freq_rad_s, r.freq_rad_s]);
         }
     }
-    let ms = Multisine::new(dt, 12_566, 28, 0.5, 400.0, &extra, 0.04, lm.gain());
+    let ms = Multisine::new(dt, 12_566, 28, 0.5, w_max, &extra, rate_amp, lm.gain());
     assert!(ms.lines.len() >= 20);
+    // Enough transient periods for the slowest pole (decay e^{-ζωt}) to fall below 1e-8.
+    let slowest = modes
+        .resonances
+        .iter()
+        .map(|p| p.damping * p.freq_rad_s)
+        .fold(params.motor.damping * params.motor.freq_rad_s, f64::min);
+    let period_s = ms.period as f64 * dt;
+    let transient = ((18.5 / (slowest * period_s)).ceil() as usize).max(1);
     let mut rapier = RapierPlant::new(params).expect("valid");
-    let measured = measure(&mut rapier, &ms, 1, 1);
+    let measured = measure(&mut rapier, &ms, transient, 1);
     let mut twin = LinearTwin::new(params).expect("valid");
-    let twin_measured = measure(&mut twin, &ms, 1, 1);
+    let twin_measured = measure(&mut twin, &ms, transient, 1);
     let d = twin.system().clone();
     let (mut worst_mag, mut worst_deg) = (0.0f64, 0.0f64);
     for (i, h) in measured.iter().enumerate() {
@@ -93,4 +106,37 @@ fn four_segment_beam_matches_within_2_percent_and_1_degree() {
         ..PlantParams::default()
     };
     check(&params, "n=4");
+}
+
+/// The shipped `scenes/aluminium_link.toml` arm: a 0.6 m × 30 mm × 2 mm aluminium strip
+/// (E = 69 GPa, ρ = 2700 kg/m³: EI = 1.38 N·m², ρA = 0.162 kg/m) on a 0.01 kg·m² hub at
+/// 20 mm, a 20 g tip mass, ζ1 = 0.02, in 10 bars, 4 substeps; up to 1.2 × its third mode
+/// (≈ 500 rad/s). The excitation is 0.01 rad/s of hub rate per line: on so sharp a first
+/// resonance (|H| ≈ 49) the 0.04 of the other arms bends the link far enough for the rapier
+/// arm's geometric nonlinearity to show (1.4° at the peak, falling as the amplitude squared:
+/// 0.32° at 0.01).
+#[test]
+fn aluminium_link_matches_up_to_its_third_mode() {
+    let beam = BeamParams {
+        length_m: 0.6,
+        flexural_rigidity_nm2: 69e9 * 0.03 * 0.002_f64.powi(3) / 12.0,
+        mass_per_length_kg_m: 2700.0 * 0.03 * 0.002,
+        segments: 10,
+        tip_mass_kg: 0.02,
+        tip_inertia_kg_m2: 2e-6,
+        hub_inertia_kg_m2: 0.01,
+        hub_radius_m: 0.02,
+        damping_ratio: 0.02,
+    };
+    let params = PlantParams {
+        arm: beam.bar_chain().expect("valid"),
+        delay: DelayParams::none(),
+        sim: SimParams {
+            dt_s: 1e-3,
+            substeps: 4,
+        },
+        ..PlantParams::default()
+    };
+    let third = beam.continuum_modes(3).expect("modes").resonances_rad_s[2];
+    check_up_to(&params, "aluminium link n=10", 1.2 * third, 0.01);
 }
