@@ -110,7 +110,7 @@ fn four_segment_beam_matches_within_2_percent_and_1_degree() {
 
 /// The shipped `scenes/aluminium_link.toml` arm: a 0.6 m × 30 mm × 2 mm aluminium strip
 /// (E = 69 GPa, ρ = 2700 kg/m³: EI = 1.38 N·m², ρA = 0.162 kg/m) on a 0.01 kg·m² hub at
-/// 20 mm, a 20 g tip mass, ζ1 = 0.02, in 10 bars, 4 substeps; up to 1.2 × its third mode
+/// 20 mm, a 20 g tip mass, ζ1 = 0.02, in 6 bars, 4 substeps; up to 1.2 × its third mode
 /// (≈ 500 rad/s). The excitation is 0.01 rad/s of hub rate per line: on so sharp a first
 /// resonance (|H| ≈ 49) the 0.04 of the other arms bends the link far enough for the rapier
 /// arm's geometric nonlinearity to show (1.4° at the peak, falling as the amplitude squared:
@@ -121,7 +121,7 @@ fn aluminium_link_matches_up_to_its_third_mode() {
         length_m: 0.6,
         flexural_rigidity_nm2: 69e9 * 0.03 * 0.002_f64.powi(3) / 12.0,
         mass_per_length_kg_m: 2700.0 * 0.03 * 0.002,
-        segments: 10,
+        segments: 6,
         tip_mass_kg: 0.02,
         tip_inertia_kg_m2: 2e-6,
         hub_inertia_kg_m2: 0.01,
@@ -138,5 +138,5 @@ fn aluminium_link_matches_up_to_its_third_mode() {
         ..PlantParams::default()
     };
     let third = beam.continuum_modes(3).expect("modes").resonances_rad_s[2];
-    check_up_to(&params, "aluminium link n=10", 1.2 * third, 0.01);
+    check_up_to(&params, "aluminium link n=6", 1.2 * third, 0.01);
 }

@@ -2,11 +2,13 @@
 //! forms are sized by the plant crate (one segment exactly; several as a uniform beam whose
 //! first free resonance is `resonance_rad_s`).
 
-use flexarm_plant::{ArmParams, BeamTargets, OneSegmentTargets, SegmentParams};
+use flexarm_plant::{
+    ArmParams, BeamParams, BeamTargets, ContinuumModes, OneSegmentTargets, SegmentParams,
+};
 
 use super::budget::at_most;
 use super::checks::{in_range, non_negative, positive, required};
-use crate::scene::{Arm, FieldPath, Issue};
+use crate::scene::{Arm, BeamSpec, FieldPath, Issue};
 
 const PHYSICAL_FIELDS: &str =
     "hub_inertia_kg_m2, hub_radius_m, hub_friction_nms_per_rad, [[arm.segment]]";
@@ -21,6 +23,11 @@ const TARGET_FIELDS: &str =
 /// out of range, or targets the plant crate cannot realise.
 pub(crate) fn arm_params(arm: &Arm, max_segments: usize) -> Result<ArmParams, Issue> {
     let this = arm;
+    if let Some(spec) = &this.beam {
+        return beam_params(this, spec, max_segments)?
+            .bar_chain()
+            .map_err(beam_issue);
+    }
     {
         let physical = this.hub_inertia_kg_m2.is_some()
             || this.hub_radius_m.is_some()
@@ -166,5 +173,113 @@ pub(crate) fn arm_params(arm: &Arm, max_segments: usize) -> Result<ArmParams, Is
                 })
             }
         }
+    }
+}
+
+/// Modes of the continuum link listed beside the chain's (the beam form only).
+const CONTINUUM_MODES: usize = 4;
+
+/// The `[arm.beam]` link's own modes (the frequency equation), `None` for the other forms.
+///
+/// # Errors
+/// As [`arm_params`] for the beam's fields.
+pub(crate) fn continuum_modes(
+    arm: &Arm,
+    max_segments: usize,
+) -> Result<Option<ContinuumModes>, Issue> {
+    let Some(spec) = &arm.beam else {
+        return Ok(None);
+    };
+    let beam = beam_params(arm, spec, max_segments)?;
+    let count = CONTINUUM_MODES.min(beam.segments);
+    beam.continuum_modes(count).map(Some).map_err(beam_issue)
+}
+
+/// `[arm.beam]` → [`BeamParams`]: the form alone in `[arm]`, ranges checked by field.
+fn beam_params(arm: &Arm, spec: &BeamSpec, max_segments: usize) -> Result<BeamParams, Issue> {
+    let other = [
+        ("hub_inertia_kg_m2", arm.hub_inertia_kg_m2.is_some()),
+        ("hub_radius_m", arm.hub_radius_m.is_some()),
+        (
+            "hub_friction_nms_per_rad",
+            arm.hub_friction_nms_per_rad.is_some(),
+        ),
+        ("segment", !arm.segment.is_empty()),
+        ("gain", arm.gain.is_some()),
+        ("antiresonance_rad_s", arm.antiresonance_rad_s.is_some()),
+        ("resonance_rad_s", arm.resonance_rad_s.is_some()),
+        ("resonance_damping", arm.resonance_damping.is_some()),
+        ("segments", arm.segments.is_some()),
+        ("length_m", arm.length_m.is_some()),
+    ];
+    if let Some((field, _)) = other.iter().find(|(_, set)| *set) {
+        return Err(Issue::new(
+            FieldPath::key("arm").then(field),
+            "[arm.beam] describes the whole arm (its hub included): remove the other [arm] fields or the [arm.beam] table",
+        ));
+    }
+    let p = |f: &str| FieldPath::key("arm").then("beam").then(f);
+    positive(spec.length_m, p("length_m"))?;
+    positive(spec.flexural_rigidity_nm2, p("flexural_rigidity_nm2"))?;
+    positive(spec.mass_per_length_kg_m, p("mass_per_length_kg_m"))?;
+    if spec.segments < 1 {
+        return Err(Issue::new(p("segments"), "is 0; must be ≥ 1"));
+    }
+    at_most(
+        f64::from(spec.segments),
+        max_segments as f64,
+        p("segments"),
+        "the number of bars (on this backend)",
+    )?;
+    let tip_mass_kg = spec.tip_mass_kg.unwrap_or(0.0);
+    non_negative(tip_mass_kg, p("tip_mass_kg"))?;
+    let tip_inertia_kg_m2 = spec.tip_inertia_kg_m2.unwrap_or(0.0);
+    non_negative(tip_inertia_kg_m2, p("tip_inertia_kg_m2"))?;
+    if tip_inertia_kg_m2 > 0.0 && tip_mass_kg == 0.0 {
+        return Err(Issue::new(
+            p("tip_inertia_kg_m2"),
+            format!(
+                "is {tip_inertia_kg_m2}; a tip inertia needs a tip mass: set tip_mass_kg > 0 (or the inertia to 0)"
+            ),
+        ));
+    }
+    positive(spec.hub_inertia_kg_m2, p("hub_inertia_kg_m2"))?;
+    let hub_radius_m = spec.hub_radius_m.unwrap_or(0.0);
+    non_negative(hub_radius_m, p("hub_radius_m"))?;
+    let damping_ratio = spec.damping_ratio.unwrap_or(0.0);
+    in_range(
+        damping_ratio,
+        0.0,
+        0.999_999,
+        p("damping_ratio"),
+        "in [0, 1)",
+    )?;
+    Ok(BeamParams {
+        length_m: spec.length_m,
+        flexural_rigidity_nm2: spec.flexural_rigidity_nm2,
+        mass_per_length_kg_m: spec.mass_per_length_kg_m,
+        segments: spec.segments as usize,
+        tip_mass_kg,
+        tip_inertia_kg_m2,
+        hub_inertia_kg_m2: spec.hub_inertia_kg_m2,
+        hub_radius_m,
+        damping_ratio,
+    })
+}
+
+/// A plant-crate error on checked beam data (the field named in it, under `arm.beam`).
+fn beam_issue(e: flexarm_plant::Error) -> Issue {
+    match &e {
+        flexarm_plant::Error::InvalidParameter { name, .. } if name.starts_with("beam.") => {
+            let field = name.trim_start_matches("beam.");
+            Issue::new(
+                FieldPath::key("arm").then("beam").then(field),
+                format!("the plant refuses it: {e}"),
+            )
+        }
+        _ => Issue::new(
+            FieldPath::key("arm").then("beam"),
+            format!("the plant cannot realise this link: {e}"),
+        ),
     }
 }

@@ -85,6 +85,9 @@ pub struct ScenePlan {
     /// The plant's nominal model: every analytic mode of the arm (over-damped ones as real
     /// pole/zero pairs).
     pub nominal: PlantModel,
+    /// The `[arm.beam]` link's own (continuum) modes, beside the chain's nominal ones; `None`
+    /// for the other arm forms.
+    pub continuum: Option<flexarm_plant::ContinuumModes>,
     /// The identification experiment, when the scene asks for one.
     pub ident: Option<IdentPlan>,
     /// The controllers, in scene order.
@@ -151,6 +154,7 @@ impl ScenePlan {
         count_limits(scene)?;
         let plant = plant_params(scene, &sim)?;
         let nominal = nominal_model(&plant)?;
+        let continuum = arm::continuum_modes(&scene.arm, budget::max_segments(sim.backend))?;
         let ident = ident_plan(scene, &sim, &nominal)?;
         let controllers = controllers::plans(scene, &nominal)?;
         let cases = entries::cases(scene, &sim)?;
@@ -167,6 +171,7 @@ impl ScenePlan {
             sim,
             plant,
             nominal,
+            continuum,
             ident,
             controllers,
             cases,

@@ -122,6 +122,33 @@ pub struct SegmentSpec {
     pub joint_damping_nms_per_rad: f64,
 }
 
+/// `[arm.beam]`: a uniform flexible link from material data (Euler–Bernoulli beam), cut into
+/// a bar chain by the plant crate (`flexarm_plant::beam`: masses at the bar centres, springs
+/// `EI/a` and `2EI/a` at the clamp, material damping). Used alone: no other `[arm]` field.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BeamSpec {
+    /// Length L (m), > 0.
+    pub length_m: f64,
+    /// Flexural rigidity EI (N·m²), > 0 (a strip of width b, thickness h: `E b h³/12`).
+    pub flexural_rigidity_nm2: f64,
+    /// Mass per length ρA (kg/m), > 0.
+    pub mass_per_length_kg_m: f64,
+    /// Number of rigid bars n of the chain, ≥ 1 (at most the backend's segment budget).
+    pub segments: u32,
+    /// Payload mass at the tip (kg), ≥ 0 (default 0).
+    pub tip_mass_kg: Option<f64>,
+    /// Payload rotary inertia at the tip (kg·m²), ≥ 0 (default 0); needs `tip_mass_kg`.
+    pub tip_inertia_kg_m2: Option<f64>,
+    /// Hub inertia (kg·m²), > 0.
+    pub hub_inertia_kg_m2: f64,
+    /// Hub axis to link root (m), ≥ 0 (default 0).
+    pub hub_radius_m: Option<f64>,
+    /// The link's first-resonance damping ratio ζ1, in [0, 1) (default 0), applied as
+    /// stiffness-proportional damping: every mode has `ζ = ζ1 ω/ω1`.
+    pub damping_ratio: Option<f64>,
+}
+
 /// `[arm]` as written: the fields of both forms; the plan tells which one is used and sizes the arm.
 #[derive(Debug, Clone, PartialEq, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
@@ -148,6 +175,8 @@ pub struct Arm {
     pub segments: Option<u32>,
     /// Target form: total length (m), > 0 (default 0.5; only the drawing depends on it).
     pub length_m: Option<f64>,
+    /// Material form: `[arm.beam]` (alone in `[arm]`).
+    pub beam: Option<BeamSpec>,
 }
 
 /// `[motor]`: the drive's pole pair (the paper's ω0, ζ0) and torque limit.
