@@ -9,7 +9,9 @@
 //!                          OpenLoop::from_plant(nominal, C) ◀────┘ ─▶ Margins, Stability
 //! ```
 
-use flexarm_control::analysis::{FreqGrid, Margins, OpenLoop, Stability, check_admissible};
+use flexarm_control::analysis::{
+    FreqGrid, Margins, OpenLoop, Stability, check_admissible, plant_verdict,
+};
 use flexarm_control::design::{DesignParams, R0Hat, SmithDesign};
 use flexarm_control::realtime::{DiscreteBaseline, DiscreteSmith, RealTimeController, SmithSpec};
 use flexarm_control::reduction::{OmittedMode, design_modes};
@@ -57,6 +59,11 @@ pub struct ControllerDesign {
     pub margins: Margins,
     /// Closed-loop stability verdict of that loop.
     pub stability: Stability,
+    /// Modes of the nominal model replaced by 1 for the verdict (plants with many modes;
+    /// `flexarm_control::analysis::plant_verdict`), empty when it saw the full plant.
+    pub verdict_replaced_modes: Vec<usize>,
+    /// The small-gain certificate `max |T_r|·|F − 1|` (< 1) of that replacement.
+    pub verdict_certificate: Option<f64>,
 }
 
 impl ControllerDesign {
@@ -163,9 +170,10 @@ pub fn design_controller(
     let (margins, _evaluations) = open_loop
         .margins_adaptive(&FreqGrid::adaptive())
         .map_err(|e| fail(": margins", e))?;
-    let stability = open_loop
-        .stability()
-        .map_err(|e| fail(": stability verdict", e))?;
+    // Many modes: the verdict on the plant with its high modes replaced by 1, certified for
+    // the full plant by small gain (an expanded χ of a long chain is ill-conditioned).
+    let verdict = plant_verdict(nominal, &feedback).map_err(|e| fail(": stability verdict", e))?;
+    let stability = verdict.stability;
     Ok(ControllerDesign {
         name: c.name.clone(),
         model,
@@ -177,5 +185,7 @@ pub fn design_controller(
         open_loop,
         margins,
         stability,
+        verdict_replaced_modes: verdict.replaced_modes,
+        verdict_certificate: verdict.certificate,
     })
 }

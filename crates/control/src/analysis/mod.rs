@@ -50,6 +50,7 @@
 mod jw;
 mod limits;
 mod margins;
+mod reduced;
 mod robust;
 mod stability;
 mod vm_check;
@@ -61,6 +62,7 @@ pub use limits::{
 pub use margins::{
     GainCrossing, MAX_ADAPTIVE_EVALUATIONS, MAX_GRID_POINTS, MarginSummary, Margins, PhaseCrossing,
 };
+pub use reduced::{PlantVerdict, VERDICT_MAX_MODES, plant_verdict};
 pub use robust::{RobustStability, robust_stability, robust_stability_with};
 pub use stability::{MAX_VERDICT_EVALUATIONS, Stability, rhp_zeros, rhp_zeros_capped};
 pub use vm_check::{BoundaryCheck, CheckedVmMap, vm_map_checked};
