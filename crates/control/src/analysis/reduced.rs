@@ -66,7 +66,7 @@ pub fn plant_verdict(plant: &PlantModel, controller: &DelayTf) -> Result<PlantVe
     };
     let reduced_loop = OpenLoop::from_plant(&reduced, controller)?;
     let certificate = small_gain(&reduced_loop, &plant.modes[VERDICT_MAX_MODES..], plant);
-    if !(certificate < 1.0) {
+    if certificate.is_nan() || certificate >= 1.0 {
         return full();
     }
     Ok(PlantVerdict {
