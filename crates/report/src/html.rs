@@ -139,8 +139,8 @@ pub fn index_html(
                 if e.ok { "ok" } else { "fail" },
                 if e.ok { "ok" } else { "FAIL" },
                 escape(&e.name),
-                escape(&e.value.to_string()),
-                escape(&e.limit.to_string())
+                escape(&e.value_text()),
+                escape(&e.limit_text())
             );
         }
         s.push_str("</ul>\n");

@@ -38,6 +38,15 @@ pub enum Command {
     Sweep(commands::sweep::SweepArgs),
     /// Stability fraction and metric distributions of sweep JSON lines.
     SweepSummary(commands::sweep::SweepSummaryArgs),
+    /// Compare the `run --json` output of two runs: every metric, its change, flipped
+    /// expectations; exit 1 when one got worse beyond the tolerance.
+    Diff(commands::diff::DiffArgs),
+    /// Print the JSON Schema of scene files (for editors), or the scene reference (Markdown).
+    Schema(commands::schema::SchemaArgs),
+    /// Print a shell completion script (bash, zsh, fish, powershell, elvish).
+    Completions(commands::completions::CompletionsArgs),
+    /// Print the man page, or write one page per subcommand to a folder.
+    Man(commands::completions::ManArgs),
 }
 
 /// Entry point of the binary: parses the command line, runs it, prints an error once
@@ -99,5 +108,9 @@ pub fn run(cli: Cli) -> anyhow::Result<u8> {
         Command::Report(args) => commands::report::run(&args),
         Command::Sweep(args) => commands::sweep::run(&args),
         Command::SweepSummary(args) => commands::sweep::summary(&args),
+        Command::Diff(args) => commands::diff::run(&args),
+        Command::Schema(args) => commands::schema::run(&args),
+        Command::Completions(args) => commands::completions::completions(&args),
+        Command::Man(args) => commands::completions::man(&args),
     }
 }

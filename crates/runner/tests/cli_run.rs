@@ -42,6 +42,83 @@ fn run_json(scene: &Path, out: &Path, extra: &[&str]) -> (Output, Value) {
     (o, v)
 }
 
+/// An expectation entry of `run --json`: every key present; `limit` and `value` numbers (or
+/// `null`: no number), `expected` and `actual` booleans (or `null`: not a boolean check).
+fn assert_typed_expectation(e: &Value) {
+    for k in [
+        "name",
+        "controller",
+        "case",
+        "metric",
+        "op",
+        "limit",
+        "value",
+        "expected",
+        "actual",
+        "ok",
+    ] {
+        assert!(e.get(k).is_some(), "expectations[].{k} in {e}");
+    }
+    for k in ["limit", "value"] {
+        assert!(
+            e[k].is_number() || e[k].is_null(),
+            "{k} must be a number: {e}"
+        );
+    }
+    for k in ["expected", "actual"] {
+        assert!(
+            e[k].is_boolean() || e[k].is_null(),
+            "{k} must be a boolean: {e}"
+        );
+    }
+    assert!(e["ok"].is_boolean(), "{e}");
+    let boolean = e["op"] == "==";
+    assert_eq!(e["expected"].is_boolean(), boolean, "{e}");
+    assert_eq!(e["actual"].is_boolean(), boolean, "{e}");
+    if boolean {
+        assert!(e["limit"].is_null() && e["value"].is_null(), "{e}");
+    }
+}
+
+#[test]
+fn json_lines_print_one_compact_object_per_scene_for_one_or_many() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let short = scene("")
+        .replace("duration_s = 20.0", "duration_s = 2.0")
+        .replace(
+            "[[expect]]\ncontroller = \"proposed\"\nsettling_time_max_s = 7.7\nfaster_than = \"baseline\"\n",
+            "",
+        );
+    let a = write(dir.path(), "a.toml", &short);
+    let b = write(dir.path(), "b.toml", &short.replace("seed = 3", "seed = 4"));
+    let out = dir.path().join("out");
+    let path = |p: &Path| p.to_str().expect("utf-8 path").to_owned();
+    for scenes in [vec![path(&a)], vec![path(&a), path(&b)]] {
+        let mut args = vec!["run".to_owned()];
+        args.extend(scenes.iter().cloned());
+        args.extend(["--out".into(), path(&out), "--json".into()]);
+        let o = flexarm(&args.iter().map(String::as_str).collect::<Vec<_>>());
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let text = String::from_utf8(o.stdout).expect("utf-8");
+        assert!(text.ends_with('\n'), "each line ends with a newline");
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines.len(), scenes.len(), "{text}");
+        for (line, scene) in lines.iter().zip(&scenes) {
+            let v: Value = serde_json::from_str(line).expect("each line parses");
+            assert!(v.is_object(), "one object per line, never an array");
+            assert_eq!(v["scene"].as_str(), Some(scene.as_str()));
+            for e in v["expectations"].as_array().expect("expectations[]") {
+                assert_typed_expectation(e);
+            }
+        }
+    }
+}
+
 #[test]
 fn json_has_the_issue_keys_and_the_log_reads_back() {
     let dir = tempfile::tempdir().expect("tempdir");
@@ -103,11 +180,26 @@ fn json_has_the_issue_keys_and_the_log_reads_back() {
     let ex = v["expectations"].as_array().expect("expectations[]");
     assert_eq!(ex.len(), 4);
     for e in ex {
-        for k in ["name", "limit", "value", "ok"] {
-            assert!(e.get(k).is_some(), "expectations[].{k}");
-        }
+        assert_typed_expectation(e);
         assert_eq!(e["ok"], Value::Bool(true), "{e}");
     }
+    // `stable = true` is a boolean check: its booleans in their own fields, no numbers.
+    let stable = ex
+        .iter()
+        .find(|e| e["metric"] == "stable")
+        .expect("a stable check");
+    assert_eq!(stable["expected"], Value::Bool(true));
+    assert_eq!(stable["actual"], Value::Bool(true));
+    assert_eq!(stable["op"], "==");
+    let settle = ex
+        .iter()
+        .find(|e| e["metric"] == "settling_time_s" && e["op"] == "<=")
+        .expect("a settling-time bound");
+    assert_eq!(settle["limit"].as_f64(), Some(7.7));
+    assert!(
+        settle["value"].as_f64().is_some_and(|v| v < 7.7),
+        "{settle}"
+    );
 
     // The log.
     let mcap_path = PathBuf::from(v["mcap"].as_str().expect("mcap"));

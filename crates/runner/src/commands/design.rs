@@ -113,7 +113,7 @@ pub struct DesignReport {
 pub fn run(args: &DesignArgs) -> Result<u8> {
     let report = compute(args)?;
     if args.json {
-        crate::outln!("{}", serde_json::to_string_pretty(&to_json(&report)?)?);
+        crate::outln!("{}", serde_json::to_string(&to_json(&report)?)?);
     } else {
         print_table(&report)?;
     }

@@ -51,7 +51,7 @@ pub fn run(args: &IdentifyArgs) -> Result<u8> {
     if args.json {
         crate::outln!(
             "{}",
-            serde_json::to_string_pretty(&pipeline::identification_json(&ident))?
+            serde_json::to_string(&pipeline::identification_json(&ident))?
         );
         return Ok(EXIT_OK);
     }

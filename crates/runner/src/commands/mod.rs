@@ -3,10 +3,14 @@
 
 pub mod analyze;
 pub mod check;
+pub mod completions;
 pub mod design;
+pub mod diff;
 pub mod identify;
+pub mod progress;
 pub mod report;
 pub mod run;
+pub mod schema;
 pub mod sweep;
 
 use std::path::{Path, PathBuf};

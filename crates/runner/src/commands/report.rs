@@ -83,7 +83,7 @@ pub fn run(args: &ReportArgs) -> Result<u8> {
         backend: args.backend,
         threads: THREADS,
         stop: Some(stop),
-        progress: None,
+        ..RunOptions::default()
     };
     let result = report(args, &loaded, &options, stop);
     if result.is_err() {

@@ -9,25 +9,25 @@
 //! exit 0: every expectation holds · 1: one failed · 2: error or Ctrl-C (the log is still
 //! finished and readable, with the runs cut where they stopped)
 //! ```
-//! With one scene `--json` prints one object; with several, an array of them.
+//! `--json` prints JSON Lines: one compact object per scene, one line each, in scene order (an
+//! interrupted run still prints the scene it stopped in, with `"interrupted": true`).
 
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde_json::{Value, json};
 
 use flexarm_plant::Backend;
 use flexarm_scenario::LoadedScene;
 use flexarm_scenario::design::DesignKind;
-use flexarm_scenario::pipeline::{self, RunOptions, SceneRun};
+use flexarm_scenario::pipeline::{self, Phase, RunOptions, SceneRun};
 use flexarm_scenario::scene::CaseKind;
 
 use flexarm_scenario::log::clean_stale_temps;
 
+use super::progress::SceneProgress;
 use super::{OutDir, THREADS, stop_flag};
 use crate::exit::{EXIT_EXPECTATION_FAILED, EXIT_OK};
 
@@ -103,42 +103,33 @@ fn run_all(
     paths: &[PathBuf],
     stop: &'static AtomicBool,
 ) -> Result<u8> {
-    let mut outputs = Vec::new();
     let mut code = EXIT_OK;
     for (loaded, mcap) in scenes.iter().zip(paths) {
         clean_stale_temps(mcap);
         let scene_path = &loaded.path;
         let plan = &loaded.plan;
-        let bar = if std::io::stderr().is_terminal() {
-            ProgressBar::with_draw_target(Some(plan.total_samples()), ProgressDrawTarget::stderr())
-        } else {
-            ProgressBar::hidden()
-        };
-        if let Ok(style) = ProgressStyle::with_template(
-            "{prefix} [{bar:30}] {percent:>3}% {msg} ({elapsed}, eta {eta})",
-        ) {
-            bar.set_style(style.progress_chars("=> "));
-        }
-        bar.set_prefix(scene_path.display().to_string());
-        bar.set_message("identify + design");
-        let tick = |n: u64| {
-            bar.set_message("closed loop");
-            bar.inc(n);
-        };
+        let bar = SceneProgress::new(scene_path.display().to_string(), plan.total_samples());
+        let tick = |n: u64| bar.tick(n);
+        let phase = |p: Phase<'_>| bar.phase(p);
         let options = RunOptions {
             backend: args.backend,
             threads: THREADS,
             stop: Some(stop),
             progress: Some(&tick),
+            phase: Some(&phase),
         };
         let report = pipeline::run_scene(plan, &options)
             .with_context(|| format!("{}: run failed", scene_path.display()))?;
-        bar.set_message("writing the log");
+        bar.message("log");
         let log = flexarm_scenario::log::write(mcap, loaded, &report, Some(stop))
             .with_context(|| format!("{}: cannot write the log", scene_path.display()))?;
-        bar.finish_and_clear();
+        bar.finish();
         if args.json {
-            outputs.push(to_json(scene_path, &report, &log.path));
+            // JSON Lines: one compact object per scene, printed as soon as it is done.
+            crate::outln!(
+                "{}",
+                serde_json::to_string(&to_json(scene_path, &report, &log.path))?
+            );
         } else {
             print_tables(loaded, &report);
             crate::outln!(
@@ -151,9 +142,6 @@ fn run_all(
             crate::outln!();
         }
         if report.interrupted || stop.load(Ordering::SeqCst) {
-            if args.json {
-                print_json(&outputs)?;
-            }
             bail!(
                 "interrupted: the runs were cut short; the partial log is {} ({} untouched)",
                 log.path.display(),
@@ -164,19 +152,7 @@ fn run_all(
             code = EXIT_EXPECTATION_FAILED;
         }
     }
-    if args.json {
-        print_json(&outputs)?;
-    }
     Ok(code)
-}
-
-fn print_json(outputs: &[Value]) -> Result<()> {
-    let v = match outputs {
-        [one] => one.clone(),
-        many => Value::Array(many.to_vec()),
-    };
-    crate::outln!("{}", serde_json::to_string_pretty(&v)?);
-    Ok(())
 }
 
 /// The JSON object of one scene's run.
@@ -198,16 +174,6 @@ fn fmt(x: Option<f64>, prec: usize) -> String {
     match x {
         Some(v) if v.is_finite() => format!("{v:.prec$}"),
         _ => "—".into(),
-    }
-}
-
-fn fmt_value(v: &Value) -> String {
-    match v {
-        Value::Number(n) => n
-            .as_f64()
-            .map_or_else(|| n.to_string(), |x| format!("{x:.6}")),
-        Value::Null => "—".into(),
-        other => other.to_string(),
     }
 }
 
@@ -372,8 +338,8 @@ fn print_tables(loaded: &LoadedScene, r: &SceneRun) {
                 "  {:<4} {}  (value {}, limit {})",
                 if e.ok { "ok" } else { "FAIL" },
                 e.name,
-                fmt_value(&e.value),
-                fmt_value(&e.limit)
+                e.value_text(),
+                e.limit_text()
             );
         }
     }

@@ -441,7 +441,7 @@ pub fn run_point(
         threads: 1,
         // A signal stops the points in flight too (their loops poll it).
         stop: Some(super::stop_flag()),
-        progress: None,
+        ..RunOptions::default()
     };
     let report = match pipeline::run_scene(&scene, &options) {
         Ok(r) => r,

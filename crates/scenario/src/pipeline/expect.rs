@@ -1,10 +1,7 @@
 //! Checking `[[expect]]` rules against the runs: one [`Expectation`] per (rule, selected run,
 //! limit); a rule that selects no applicable run is itself a failed expectation.
 
-use serde_json::{Value, json};
-
 use super::RunResult;
-use super::json::num;
 use crate::plan::ScenePlan;
 use crate::scene::CaseKind;
 
@@ -13,12 +10,90 @@ use crate::scene::CaseKind;
 pub struct Expectation {
     /// What was checked, e.g. `proposed/step: settling_time_s ≤ 7.7`.
     pub name: String,
-    /// The limit (a number, or a boolean for `stable`).
-    pub limit: Value,
-    /// The measured value (`null` when there is none, e.g. a run that never settled).
-    pub value: Value,
+    /// The controller of the run (`None` for a rule that selected no run).
+    pub controller: Option<String>,
+    /// The case of the run (`None` for a rule that selected no run).
+    pub case: Option<String>,
+    /// The metric compared: a key of `runs[]` in `run --json` (`stable`, `settling_time_s`,
+    /// `overshoot_pct`, `disturbance_peak`, `residual`), or `residual_ratio` or
+    /// `selected_runs`.
+    pub metric: &'static str,
+    /// The comparison, typed: a number against a numeric limit, or a boolean.
+    pub check: Check,
     /// Whether it holds.
     pub ok: bool,
+}
+
+/// The comparison of an [`Expectation`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Check {
+    /// `value op limit`; `None` where there is no number (a run that never settled, a
+    /// comparison run without one).
+    Bound {
+        /// The comparison that must hold.
+        op: Op,
+        /// The limit.
+        limit: Option<f64>,
+        /// The measured value.
+        value: Option<f64>,
+    },
+    /// A boolean property (`stable`) must equal `expected`.
+    Flag {
+        /// The required value.
+        expected: bool,
+        /// The measured value.
+        actual: bool,
+    },
+}
+
+/// The comparison operator of a [`Check::Bound`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Op {
+    /// `value ≤ limit`.
+    AtMost,
+    /// `value < limit`.
+    Below,
+    /// `value ≥ limit`.
+    AtLeast,
+}
+
+impl Op {
+    /// The ASCII operator of the JSON output: `<=`, `<` or `>=`.
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::AtMost => "<=",
+            Self::Below => "<",
+            Self::AtLeast => ">=",
+        }
+    }
+}
+
+impl Expectation {
+    /// The measured value as text (`—` when there is none).
+    #[must_use]
+    pub fn value_text(&self) -> String {
+        match self.check {
+            Check::Bound { value, .. } => number_text(value),
+            Check::Flag { actual, .. } => actual.to_string(),
+        }
+    }
+
+    /// The limit as text (`—` when there is none).
+    #[must_use]
+    pub fn limit_text(&self) -> String {
+        match self.check {
+            Check::Bound { op, limit, .. } => format!("{} {}", op.as_str(), number_text(limit)),
+            Check::Flag { expected, .. } => format!("== {expected}"),
+        }
+    }
+}
+
+fn number_text(x: Option<f64>) -> String {
+    match x {
+        Some(v) if v.is_finite() => format!("{v:.6}"),
+        _ => "—".into(),
+    }
 }
 
 /// Checks every `[[expect]]` rule against the runs.
@@ -36,21 +111,31 @@ pub fn check_expectations(plan: &ScenePlan, runs: &[RunResult]) -> Vec<Expectati
             |name: &str, case: &str| runs.iter().find(|o| o.controller == name && o.case == case);
         for r in &selected {
             let id = format!("{}/{}", r.controller, r.case);
-            let mut push = |what: String, limit: Value, value: Value, ok: bool| {
+            let mut push = |what: String, metric: &'static str, check: Check, ok: bool| {
                 out.push(Expectation {
                     name: format!("{id}: {what}"),
-                    limit,
-                    value,
+                    controller: Some(r.controller.clone()),
+                    case: Some(r.case.clone()),
+                    metric,
+                    check,
                     ok,
                 });
+            };
+            let at_most = |limit: f64, value: Option<f64>| Check::Bound {
+                op: Op::AtMost,
+                limit: Some(limit),
+                value,
             };
             let m = &r.metrics;
             let is_step = r.kind == CaseKind::Step;
             if let Some(want) = rule.stable {
                 push(
                     format!("stable = {want}"),
-                    json!(want),
-                    json!(r.stable),
+                    "stable",
+                    Check::Flag {
+                        expected: want,
+                        actual: r.stable,
+                    },
                     r.stable == want,
                 );
             }
@@ -60,8 +145,8 @@ pub fn check_expectations(plan: &ScenePlan, runs: &[RunResult]) -> Vec<Expectati
                 let v = m.settling_time_s;
                 push(
                     format!("settling_time_s ≤ {lim}"),
-                    json!(lim),
-                    num(v),
+                    "settling_time_s",
+                    at_most(lim, v),
                     v.is_some_and(|v| v <= lim),
                 );
             }
@@ -71,8 +156,8 @@ pub fn check_expectations(plan: &ScenePlan, runs: &[RunResult]) -> Vec<Expectati
                 let v = m.overshoot_pct;
                 push(
                     format!("overshoot_pct ≤ {lim}"),
-                    json!(lim),
-                    num(v),
+                    "overshoot_pct",
+                    at_most(lim, v),
                     v.is_some_and(|v| v <= lim) && !r.sim.diverged(),
                 );
             }
@@ -82,8 +167,8 @@ pub fn check_expectations(plan: &ScenePlan, runs: &[RunResult]) -> Vec<Expectati
                 let v = m.disturbance_peak;
                 push(
                     format!("disturbance_peak ≤ {lim}"),
-                    json!(lim),
-                    num(v),
+                    "disturbance_peak",
+                    at_most(lim, v),
                     v.is_some_and(|v| v <= lim) && !r.sim.diverged(),
                 );
             }
@@ -91,8 +176,8 @@ pub fn check_expectations(plan: &ScenePlan, runs: &[RunResult]) -> Vec<Expectati
                 let v = m.residual;
                 push(
                     format!("residual ≤ {lim}"),
-                    json!(lim),
-                    num(v),
+                    "residual",
+                    at_most(lim, v),
                     v.is_some_and(|v| v <= lim),
                 );
             }
@@ -106,8 +191,8 @@ pub fn check_expectations(plan: &ScenePlan, runs: &[RunResult]) -> Vec<Expectati
                 };
                 push(
                     format!("residual / residual of {rel} ≤ {lim}"),
-                    json!(lim),
-                    num(ratio),
+                    "residual_ratio",
+                    at_most(lim, ratio),
                     ratio.is_some_and(|v| v <= lim),
                 );
             }
@@ -130,8 +215,12 @@ pub fn check_expectations(plan: &ScenePlan, runs: &[RunResult]) -> Vec<Expectati
                 };
                 push(
                     format!("settling_time_s < settling_time_s of {rel}"),
-                    num(theirs),
-                    num(mine),
+                    "settling_time_s",
+                    Check::Bound {
+                        op: Op::Below,
+                        limit: theirs,
+                        value: mine,
+                    },
                     ok,
                 );
             }
@@ -139,8 +228,14 @@ pub fn check_expectations(plan: &ScenePlan, runs: &[RunResult]) -> Vec<Expectati
         if out.len() == before {
             out.push(Expectation {
                 name: format!("expect[{i}]: selects at least one applicable run"),
-                limit: json!(1),
-                value: json!(0),
+                controller: None,
+                case: None,
+                metric: "selected_runs",
+                check: Check::Bound {
+                    op: Op::AtLeast,
+                    limit: Some(1.0),
+                    value: Some(0.0),
+                },
                 ok: false,
             });
         }

@@ -5,7 +5,7 @@ use serde_json::{Value, json};
 use flexarm_control::PlantModel;
 use flexarm_ident::RelativeErrors;
 
-use super::{Expectation, IdentOutcome, RunResult};
+use super::{Check, Expectation, IdentOutcome, RunResult};
 use crate::design::{ControllerDesign, DesignKind};
 use crate::scene::CaseKind;
 
@@ -115,8 +115,37 @@ pub fn run_json(r: &RunResult) -> Value {
     })
 }
 
-/// An expectation as JSON (`name`, `limit`, `value`, `ok`).
+/// An expectation as JSON, typed: `name`, `controller`, `case`, `metric`, `op` (`<=`, `<`,
+/// `>=` or `==`), `limit` and `value` (numbers, `null` where there is no number; `null` for a
+/// boolean check), `expected` and `actual` (booleans of a boolean check, else `null`), `ok`.
 #[must_use]
 pub fn expectation_json(e: &Expectation) -> Value {
-    json!({"name": e.name, "limit": e.limit, "value": e.value, "ok": e.ok})
+    let (op, limit, value, expected, actual) = match e.check {
+        Check::Bound { op, limit, value } => (
+            op.as_str(),
+            num(limit),
+            num(value),
+            Value::Null,
+            Value::Null,
+        ),
+        Check::Flag { expected, actual } => (
+            "==",
+            Value::Null,
+            Value::Null,
+            json!(expected),
+            json!(actual),
+        ),
+    };
+    json!({
+        "name": e.name,
+        "controller": e.controller,
+        "case": e.case,
+        "metric": e.metric,
+        "op": op,
+        "limit": limit,
+        "value": value,
+        "expected": expected,
+        "actual": actual,
+        "ok": e.ok,
+    })
 }

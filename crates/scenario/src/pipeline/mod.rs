@@ -10,7 +10,7 @@
 //!   ├─ cases × controllers ─ fresh plant, closed loop at dt (2 threads, ordered):
 //!   │        y ─▶ controller.step(r, y) ─▶ u ─(+ d)─▶ plant.step ─▶ y   (divergence guard)
 //!   │        ─▶ Metrics (settling, overshoot, rise, IAE | peak, recovery, residual; stability)
-//!   └─ expectations ─▶ Expectation { name, limit, value, ok }
+//!   └─ expectations ─▶ Expectation { name, metric, check (typed), ok }
 //! ```
 //!
 //! **Timing.** At `t_k = k·dt` the controller gets `r(t_k)` and the measurement `y_k` (the
@@ -38,7 +38,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use flexarm_plant::Backend;
 
 pub use case::{RunResult, run_case};
-pub use expect::{Expectation, check_expectations};
+pub use expect::{Check, Expectation, Op, check_expectations};
 pub use identify::{IdentOutcome, identify};
 pub use json::{
     design_json, expectation_json, identification_json, model_json, relative_error_json, run_json,
@@ -76,6 +76,44 @@ pub struct RunOptions<'a> {
     pub stop: Option<&'a AtomicBool>,
     /// Called with the number of samples just simulated (progress bar).
     pub progress: Option<&'a (dyn Fn(u64) + Sync)>,
+    /// Called when a stage starts (progress bar); runs are announced from the worker thread
+    /// that starts them.
+    pub phase: Option<&'a (dyn Fn(Phase<'_>) + Sync)>,
+}
+
+/// A stage of [`run_scene`], announced through [`RunOptions::phase`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase<'a> {
+    /// The identification experiment and fit (only when the scene has one).
+    Identification,
+    /// Designing every controller.
+    Design,
+    /// One closed-loop run started: `index` of `total` (0-based, controller-major).
+    Run {
+        /// The controller's name.
+        controller: &'a str,
+        /// The case's name.
+        case: &'a str,
+        /// Index of the run.
+        index: usize,
+        /// Number of runs.
+        total: usize,
+    },
+}
+
+impl std::fmt::Display for Phase<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Identification => f.write_str("identification"),
+            Self::Design => f.write_str("design"),
+            Self::Run {
+                controller,
+                case,
+                index,
+                total,
+            } => write!(f, "run {}/{total}: {controller} × {case}", index + 1),
+        }
+    }
 }
 
 impl std::fmt::Debug for RunOptions<'_> {
@@ -156,11 +194,20 @@ pub fn run_scene(plan: &ScenePlan, options: &RunOptions<'_>) -> Result<SceneRun>
         backend,
         interrupted: true,
     };
+    let announce = |p: Phase<'_>| {
+        if let Some(phase) = options.phase {
+            phase(p);
+        }
+    };
+    if plan.ident.is_some() {
+        announce(Phase::Identification);
+    }
     let Some(ident) = identify(plan, backend, options.stop)? else {
         return Ok(interrupted(IdentOutcome::nominal_only(
             plan.nominal.clone(),
         )));
     };
+    announce(Phase::Design);
     let Some(designs) = design_all(plan, &ident, options.stop)? else {
         return Ok(interrupted(ident));
     };
@@ -179,6 +226,12 @@ pub fn run_scene(plan: &ScenePlan, options: &RunOptions<'_>) -> Result<SceneRun>
             if stopped() {
                 break;
             }
+            announce(Phase::Run {
+                controller: &designs[c].name,
+                case: &plan.cases[k].name,
+                index: j,
+                total: jobs.len(),
+            });
             let r = run_case(params, backend, &designs[c], &plan.cases[k], options);
             if let Ok(mut slot) = results[j].lock() {
                 *slot = Some(r);

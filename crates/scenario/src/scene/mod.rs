@@ -42,6 +42,7 @@ pub mod location;
 
 use std::path::{Path, PathBuf};
 
+use schemars::JsonSchema;
 use serde::Deserialize;
 
 use location::toml_error;
@@ -79,7 +80,7 @@ pub enum SceneError {
 pub use flexarm_plant::Backend;
 
 /// `[sim]`: time step, sub-steps, duration, seed and back end.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Sim {
     /// Control/sample period (s), > 0.
@@ -94,6 +95,7 @@ pub struct Sim {
     pub seed: u64,
     /// `"rapier"` (default) or `"linear"`.
     #[serde(default)]
+    #[schemars(schema_with = "crate::schema::backend_schema")]
     pub backend: Backend,
     /// Work budget: closed-loop samples over every (controller, case) run, ≥ 1 (default
     /// 1e7, about 1 GB of kept signals); raise it for a longer study.
@@ -105,7 +107,7 @@ fn default_substeps() -> u32 {
 }
 
 /// One `[[arm.segment]]` of the physical arm form (field names as in the plant crate).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SegmentSpec {
     /// Mass (kg), > 0.
@@ -123,7 +125,7 @@ pub struct SegmentSpec {
 }
 
 /// `[arm]` as written: the fields of both forms; the plan tells which one is used and sizes the arm.
-#[derive(Debug, Clone, PartialEq, Deserialize, Default)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Default, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Arm {
     /// Physical form: hub inertia (kg·m²), > 0.
@@ -151,7 +153,7 @@ pub struct Arm {
 }
 
 /// `[motor]`: the drive's pole pair (the paper's ω0, ζ0) and torque limit.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Motor {
     /// ω0 (rad/s), > 0.
@@ -163,7 +165,7 @@ pub struct Motor {
 }
 
 /// `[delay]`: input (actuation) and output (measurement) delays; each a whole number of samples.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Delay {
     /// Input delay (s), ≥ 0.
@@ -181,7 +183,7 @@ impl Delay {
 }
 
 /// `[sensor]`: measurement noise and quantisation of the hub rate.
-#[derive(Debug, Clone, PartialEq, Deserialize, Default)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Default, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Sensor {
     /// White-noise standard deviation (rad/s), ≥ 0 (default 0).
@@ -192,7 +194,7 @@ pub struct Sensor {
 }
 
 /// How the model used by `model = "identified"` controllers is obtained.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum IdentMode {
     /// Run the multisine experiment on the plant and fit the model.
@@ -203,7 +205,7 @@ pub enum IdentMode {
 }
 
 /// `[identification]`: the experiment (multisine) and fit.
-#[derive(Debug, Clone, PartialEq, Deserialize, Default)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Default, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Identification {
     /// `"experiment"` or `"nominal"` (default).
@@ -224,7 +226,7 @@ pub struct Identification {
 }
 
 /// Controller kind.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum ControllerKind {
     /// The paper's Smith-predictor design.
@@ -234,7 +236,7 @@ pub enum ControllerKind {
 }
 
 /// Which model a controller is designed from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum ModelSource {
     /// The identified model (needs `[identification] mode = "experiment"`).
@@ -251,7 +253,7 @@ pub enum ModelSource {
 pub use flexarm_control::design::Prefilter;
 
 /// One flexible mode of an explicit model.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ModeSpec {
     /// ω̃ (rad/s).
@@ -265,7 +267,7 @@ pub struct ModeSpec {
 }
 
 /// One `[[controller]]`: kind, name, model source, overrides and tuning.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Controller {
     /// `"proposed"` or `"baseline"`.
@@ -300,6 +302,7 @@ pub struct Controller {
     pub epsilon_s: Option<f64>,
     /// Proposed: `"auto"` (default), `"none"` or τ (s) > 0.
     #[serde(default)]
+    #[schemars(schema_with = "crate::schema::prefilter_schema")]
     pub prefilter: Prefilter,
     /// Torque limit applied by the controller (N·m), > 0.
     pub torque_limit_nm: Option<f64>,
@@ -314,7 +317,7 @@ pub struct Controller {
 }
 
 /// Test-case kind.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum CaseKind {
     /// Reference step of `amplitude` (rad/s) at `start_s`.
@@ -326,7 +329,7 @@ pub enum CaseKind {
 }
 
 /// One `[[case]]`.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Case {
     /// Unique name.
@@ -351,7 +354,7 @@ fn one() -> f64 {
 
 /// One `[[expect]]` rule: limits for the runs it selects (every controller and/or case when
 /// the selector is absent).
-#[derive(Debug, Clone, PartialEq, Deserialize, Default)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Default, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Expect {
     /// Select this controller (by name); all when absent.
@@ -377,7 +380,7 @@ pub struct Expect {
 }
 
 /// A scene file, parsed and validated.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Scene {
     /// Optional description.

@@ -80,7 +80,7 @@ pub fn run(args: &UncertaintyArgs) -> Result<u8> {
     }
     if args.json {
         let v = to_json(args, &report, args.svg.as_deref(), mismatch_svg.as_deref());
-        crate::outln!("{}", serde_json::to_string_pretty(&v)?);
+        crate::outln!("{}", serde_json::to_string(&v)?);
     } else {
         print_table(args, &report);
     }

@@ -96,7 +96,7 @@ pub fn run(args: &VmMapArgs) -> Result<u8> {
         write_file("--svg", path, &to_svg(&report)?)?;
     }
     if args.json {
-        crate::outln!("{}", serde_json::to_string_pretty(&to_json(args, &report))?);
+        crate::outln!("{}", serde_json::to_string(&to_json(args, &report))?);
     } else {
         print_table(args, &report);
     }

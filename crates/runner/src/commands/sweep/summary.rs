@@ -262,7 +262,7 @@ pub fn run(args: &SweepSummaryArgs) -> Result<u8> {
             .map(move |(i, l)| (name.as_str(), i + 1, l))
     }))?;
     if args.json {
-        crate::outln!("{}", serde_json::to_string_pretty(&to_json(&summary))?);
+        crate::outln!("{}", serde_json::to_string(&to_json(&summary))?);
         return Ok(EXIT_OK);
     }
     crate::outln!("{} points ({} failed)", summary.points, summary.errors);
