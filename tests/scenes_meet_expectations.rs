@@ -36,7 +36,14 @@ fn assert_meets(path: &Path, backend: Backend) {
         .expectations
         .iter()
         .filter(|e| !e.ok)
-        .map(|e| format!("{} (value {}, limit {})", e.name, e.value, e.limit))
+        .map(|e| {
+            format!(
+                "{} (value {}, limit {})",
+                e.name,
+                e.value_text(),
+                e.limit_text()
+            )
+        })
         .collect();
     assert!(
         failed.is_empty(),

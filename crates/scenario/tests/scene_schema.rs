@@ -14,7 +14,7 @@ use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
 use flexarm_scenario::LoadedScene;
-use flexarm_scenario::pipeline::{RunOptions, run_scene};
+use flexarm_scenario::pipeline::{Phase, RunOptions, run_scene};
 use flexarm_scenario::scene::SceneError;
 use flexarm_scenario::schema::{self, fields};
 use serde_json::Value;
@@ -49,9 +49,7 @@ fn toml_to_json(text: &str) -> Value {
 }
 
 fn errors(v: &jsonschema::Validator, instance: &Value) -> Vec<String> {
-    v.iter_errors(instance)
-        .map(|e| format!("{}: {e}", e.instance_path()))
-        .collect()
+    v.iter_errors(instance).map(|e| e.to_string()).collect()
 }
 
 /// Compares a generated file with the shipped one (or writes it when regenerating).
@@ -432,20 +430,37 @@ fn the_tutorials_final_scene_validates_plans_and_runs() {
     );
     let loaded = LoadedScene::from_text(text, Path::new("my_arm.toml"))
         .unwrap_or_else(|e| panic!("the tutorial's scene plans: {e}"));
-    // Physical form: the arm the tutorial computes by hand (K ≈ 26.3, ω̃ = 60, ω ≈ 82.7 rad/s).
+    // Physical form: the arm the tutorial computes by hand (K ≈ 26.3, ω̃ = 120, ω ≈ 165.4 rad/s).
     let m = &loaded.plan.nominal;
     assert!((m.gain - 1.0 / 0.038).abs() < 1e-6, "K = {}", m.gain);
     let mode = m.modes.first().expect("one flexible mode");
-    assert!((mode.antiresonance_rad_s - 60.0).abs() < 0.5, "{mode:?}");
-    assert!((mode.resonance_rad_s - 82.7).abs() < 1.0, "{mode:?}");
+    assert!((mode.antiresonance_rad_s - 120.0).abs() < 0.5, "{mode:?}");
+    assert!((mode.resonance_rad_s - 165.4).abs() < 1.0, "{mode:?}");
+    let phases = std::sync::Mutex::new(Vec::new());
+    let record = |p: Phase<'_>| phases.lock().expect("lock").push(p.to_string());
     let run = run_scene(
         &loaded.plan,
         &RunOptions {
             threads: 2,
+            phase: Some(&record),
             ..RunOptions::default()
         },
     )
     .expect("the tutorial's scene runs");
+    // The progress phases: no identification (none in the scene), the design, each run once.
+    let mut phases = phases.into_inner().expect("phases");
+    assert_eq!(phases.first().map(String::as_str), Some("design"));
+    phases.sort();
+    assert_eq!(
+        phases,
+        [
+            "design",
+            "run 1/4: proposed × step",
+            "run 2/4: proposed × load",
+            "run 3/4: baseline × step",
+            "run 4/4: baseline × load",
+        ]
+    );
     assert!(!run.expectations.is_empty());
     for e in &run.expectations {
         assert!(

@@ -28,10 +28,11 @@ use serde_json::{Value, json};
 use flexarm_plant::Backend;
 use flexarm_report::{figures, html::index_html};
 use flexarm_scenario::LoadedScene;
-use flexarm_scenario::pipeline::{self, RunOptions};
+use flexarm_scenario::pipeline::{self, Phase, RunOptions};
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use super::progress::SceneProgress;
 use super::{OutDir, THREADS, stop_flag};
 use crate::exit::{EXIT_EXPECTATION_FAILED, EXIT_OK};
 
@@ -79,13 +80,21 @@ pub fn run(args: &ReportArgs) -> Result<u8> {
     let loaded = LoadedScene::load(&args.scene)?;
     let stop = stop_flag();
     let out_dir = OutDir::prepare(&args.out_dir)?;
+    let bar = SceneProgress::new(
+        args.scene.display().to_string(),
+        loaded.plan.total_samples(),
+    );
+    let tick = |n: u64| bar.tick(n);
+    let phase = |p: Phase<'_>| bar.phase(p);
     let options = RunOptions {
         backend: args.backend,
         threads: THREADS,
         stop: Some(stop),
-        ..RunOptions::default()
+        progress: Some(&tick),
+        phase: Some(&phase),
     };
-    let result = report(args, &loaded, &options, stop);
+    let result = report(args, &loaded, &options, stop, &bar);
+    bar.finish();
     if result.is_err() {
         out_dir.discard_if_empty();
     }
@@ -97,9 +106,11 @@ fn report(
     loaded: &LoadedScene,
     options: &RunOptions<'_>,
     stop: &AtomicBool,
+    bar: &SceneProgress,
 ) -> Result<u8> {
     let report = pipeline::run_scene(&loaded.plan, options)
         .with_context(|| format!("{}: run failed", args.scene.display()))?;
+    bar.message("figures and studies");
     if report.interrupted || stop.load(Ordering::SeqCst) {
         anyhow::bail!("interrupted: no report was written");
     }
@@ -111,6 +122,7 @@ fn report(
     for f in &figs {
         write(&args.out_dir, &f.file, &f.svg)?;
     }
+    bar.message("writing");
     let mcap = if args.mcap {
         let stem = args
             .scene
