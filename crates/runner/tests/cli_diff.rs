@@ -13,7 +13,7 @@ use common::{flexarm, write};
 fn scene(tr_s: f64) -> String {
     common::paper_scene(
         "linear",
-        20.0,
+        40.0,
         3,
         None,
         &format!(

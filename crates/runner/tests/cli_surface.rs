@@ -77,7 +77,8 @@ fn completions_for_every_shell_and_bash_parses_them() {
 
 #[test]
 fn the_man_page_lists_every_subcommand_and_man_out_writes_one_page_each() {
-    let page = stdout(&["man"]);
+    // roff writes `-` as `\-`.
+    let page = stdout(&["man"]).replace("\\-", "-");
     assert!(
         page.starts_with(".ie") || page.contains(".TH flexarm"),
         "roff"
