@@ -386,7 +386,7 @@ pub fn run(args: &SweepSummaryArgs) -> Result<u8> {
         super::output::write_atomic(out, &text)?;
     }
     if args.json {
-        crate::outln!("{}", serde_json::to_string_pretty(&to_json(&summary))?);
+        crate::outln!("{}", serde_json::to_string(&to_json(&summary))?);
         return Ok(EXIT_OK);
     }
     let mode = summary
