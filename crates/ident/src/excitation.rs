@@ -35,7 +35,8 @@ mod cache;
 mod synth;
 
 pub use cache::SHARED_CAPACITY;
-pub(crate) use synth::Twiddles;
+#[cfg(test)]
+use synth::Twiddles;
 use synth::{DirectSum, FftSynth, Synth, crest_factor, crest_passes, peak};
 
 /// Extra lines around an expected resonance or anti-resonance.

@@ -1,7 +1,8 @@
 //! Non-parametric estimate: the frequency response at the excited lines, with its noise.
 //!
 //! ```text
-//! Record ─ drop transient periods ─▶ per period p: U_p(k), Y_p(k) (DFT at the lines only)
+//! Record ─ drop transient periods ─▶ per period p: U_p(k), Y_p(k) (one FFT per period and
+//!          signal, rustfft; the excited lines picked out)
 //!        ─▶ G_p = Y_p/U_p ─▶ Ĝ = mean_p G_p,  σ̂² = Σ|G_p − Ĝ|² / (P (P−1))
 //!        ─▶ σ̂² smoothed over neighbouring lines (noise spectra are smooth)
 //! ```
@@ -16,9 +17,9 @@ use flexarm_control::PlantModel;
 use num_complex::Complex64;
 
 use crate::error::{Error, Result};
-use crate::excitation::Twiddles;
 use crate::experiment::Record;
 use crate::model;
+use rustfft::FftPlanner;
 
 /// A measured (or computed) frequency response at discrete lines.
 #[derive(Debug, Clone, PartialEq)]
@@ -161,20 +162,27 @@ pub fn estimate(record: &Record, options: &FrfOptions) -> Result<Frf> {
             needed: 2,
         });
     }
-    let tw = Twiddles::new(n);
     let lines = record.harmonics.len();
     let mut per_period = vec![Vec::with_capacity(periods); lines];
     let mut u_mean = vec![Complex64::new(0.0, 0.0); lines];
+    // One FFT per period and signal: O(N log N) instead of O(lines · N) for per-line DFTs.
+    let fft = FftPlanner::<f64>::new().plan_fft_forward(n);
+    let mut scratch = vec![Complex64::new(0.0, 0.0); fft.get_inplace_scratch_len()];
+    let mut ub = vec![Complex64::new(0.0, 0.0); n];
+    let mut yb = vec![Complex64::new(0.0, 0.0); n];
     for p in 0..periods {
         let start = (record.transient_periods + p) * n;
         let u = &record.torque_nm[start..start + n];
         let y = &record.rate_rad_s[start..start + n];
+        for ((bu, by), (&uu, &yy)) in ub.iter_mut().zip(yb.iter_mut()).zip(u.iter().zip(y)) {
+            *bu = Complex64::new(uu, 0.0);
+            *by = Complex64::new(yy, 0.0);
+        }
+        fft.process_with_scratch(&mut ub, &mut scratch);
+        fft.process_with_scratch(&mut yb, &mut scratch);
         for (i, &k) in record.harmonics.iter().enumerate() {
-            let (ur, ui) = tw.dft_line(u, k);
-            let (yr, yi) = tw.dft_line(y, k);
-            let uk = Complex64::new(ur, ui);
-            u_mean[i] += uk;
-            per_period[i].push((uk, Complex64::new(yr, yi)));
+            u_mean[i] += ub[k];
+            per_period[i].push((ub[k], yb[k]));
         }
     }
     let u_peak = u_mean.iter().fold(0.0f64, |m, z| m.max(z.norm()));

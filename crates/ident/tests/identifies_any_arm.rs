@@ -86,34 +86,47 @@ fn assert_design_stable(identified: &PlantModel, nominal: &PlantModel, what: &st
     assert!(v.is_stable(), "{what}: {v:?}");
 }
 
-fn check_random_arms(seeds: std::ops::Range<u64>) {
+/// Segments cycle 1–4 with the seed, the drive pair below, between and above the modes in
+/// turn (every combination within 12 seeds).
+fn arm_for(seed: u64) -> (usize, Drive) {
     let drives = [Drive::Below, Drive::Between, Drive::Above];
+    (1 + (seed % 4) as usize, drives[(seed / 4 % 3) as usize])
+}
+
+fn check_random_arms(seeds: std::ops::Range<u64>) {
+    let mut worst = [0.0f64; 4]; // frequency, damping, gain (relative), delay (s)
     for seed in seeds {
-        let segments = 1 + (seed % 3) as usize;
-        let drive = drives[(seed / 3 % 3) as usize];
+        let (segments, drive) = arm_for(seed);
         let (params, nominal) = random_arm(1000 + seed, segments, drive);
         let id = identify_twin(&params, nominal.modes.len());
         let cmp = Comparison::new(&id, &nominal);
         let what = format!("seed {seed}, {segments} segments, {drive:?}");
         println!("{what}\n{cmp}");
+        track_worst(&cmp, &mut worst);
         assert_within(&cmp, &what);
         assert_design_stable(&id.model, &nominal, &what);
     }
+    println!(
+        "worst: frequency {:.2e}, damping {:.2e}, gain {:.2e} (relative), delay {:.2e} s",
+        worst[0], worst[1], worst[2], worst[3]
+    );
 }
 
-/// Seeded random arms of 1–3 segments (ranges in `common::arms`), the drive pair below,
-/// between and above the modes in turn: seeds 0–10 pass.
-#[test]
-fn random_arms_on_the_twin() {
-    check_random_arms(0..11);
+fn track_worst(cmp: &Comparison, worst: &mut [f64; 4]) {
+    for row in &cmp.rows {
+        let (k, e) = match row.name.as_str() {
+            "delay_s" => (3, row.abs_err.abs()),
+            "gain" => (2, row.rel_err.abs()),
+            n if n.ends_with("damping") => (1, row.rel_err.abs()),
+            _ => (0, row.rel_err.abs()),
+        };
+        worst[k] = worst[k].max(e);
+    }
 }
 
-/// The acceptance's 20 arms. Seed 11 (three segments, drive below, modes 36/49, 125/317,
-/// 388/… rad/s) ends in a local minimum (a damping driven to 0, singular Jacobian); four
-/// segments (seed 3 of a 1–4 cycle) did not converge either: the start points of the fit
-/// need work before this passes.
+/// The acceptance's arms: 20 seeded random arms of 1–4 segments (ranges in `common::arms`),
+/// every drive position, on the linear twin.
 #[test]
-#[ignore = "known failure: local minimum at seed 11 (start points of the fit)"]
 fn twenty_random_arms_on_the_twin() {
     check_random_arms(0..20);
 }
