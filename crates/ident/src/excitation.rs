@@ -4,7 +4,8 @@
 //! MultisineSpec (dt, period, band, lines, dense bands, amplitude shape, peak torque, seed)
 //!     │ validate
 //!     ├─ lines: log-spaced harmonics of ω_P = 2π/period  ∪  dense harmonics around resonances
-//!     ├─ amplitudes  ∝ (ω/ω_lo)^slope  (slope 1 flattens the integrator's output spectrum)
+//!     ├─ amplitudes  ∝ (ω/ω_lo)^slope  (slope 1 flattens the integrator's output spectrum),
+//!     │              or ∝ 1/|P(jω)| of a prior model (a flat output spectrum)
 //!     ├─ phases: seeded random start → clipping iterations that lower the crest factor
 //!     │          (each pass: clip, one forward FFT for the line phases, one inverse FFT)
 //!     └─ one period, scaled so that max |u| = peak_torque_nm
@@ -68,6 +69,11 @@ pub struct MultisineSpec {
     pub dense: Vec<DenseBand>,
     /// Line amplitude ∝ `(ω/band_lo)^amplitude_slope`. Default `1.0`.
     pub amplitude_slope: f64,
+    /// A prior model whose output spectrum the excitation flattens: line amplitudes
+    /// ∝ `1/|P(jω)|` instead of the slope (every line then has the same output amplitude, so
+    /// the same signal-to-noise ratio; notches get more torque, resonances less). Default
+    /// `None`.
+    pub flatten_output_of: Option<flexarm_control::PlantModel>,
     /// Peak of the torque signal (N·m), the torque limit. Default `1.0`.
     pub peak_torque_nm: f64,
     /// Measured periods (at least 2, for the noise estimate). Default `5`.
@@ -90,6 +96,7 @@ impl Default for MultisineSpec {
             n_lines: 120,
             dense: Vec::new(),
             amplitude_slope: 1.0,
+            flatten_output_of: None,
             peak_torque_nm: 1.0,
             periods: 5,
             transient_periods: 1,
@@ -160,6 +167,9 @@ impl MultisineSpec {
                 self.amplitude_slope,
                 "finite",
             ));
+        }
+        if let Some(m) = &self.flatten_output_of {
+            m.validate()?;
         }
         if self.periods < 2 {
             return Err(Error::invalid(
@@ -389,7 +399,13 @@ impl Lines {
 
         let amplitudes: Vec<f64> = harmonics
             .iter()
-            .map(|&k| (k as f64 * w_p / spec.band_lo_rad_s).powf(spec.amplitude_slope))
+            .map(|&k| {
+                let w = k as f64 * w_p;
+                match &spec.flatten_output_of {
+                    Some(m) => 1.0 / m.freq_response(w).norm().max(1e-300),
+                    None => (w / spec.band_lo_rad_s).powf(spec.amplitude_slope),
+                }
+            })
             .collect();
         let mut rng = SplitMix64::new(spec.seed);
         let phases: Vec<f64> = harmonics

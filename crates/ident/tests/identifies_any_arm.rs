@@ -4,13 +4,14 @@
 
 mod common;
 
-use common::arms::{Drive, random_arm, wide_band};
+use common::arms::{Drive, designed_for, random_arm, wide_band};
 use flexarm_control::PlantModel;
 use flexarm_control::analysis::OpenLoop;
 use flexarm_control::design::{DesignParams, SmithDesign};
 use flexarm_ident::{Comparison, FitOptions, FrfOptions, Identified, estimate, fit, run};
 use flexarm_plant::{
-    ArmParams, DelayParams, LinearModel, LinearTwin, MotorParams, PlantParams, SegmentParams,
+    ArmParams, DelayParams, LinearModel, LinearTwin, MotorParams, PlantParams, RapierPlant,
+    SegmentParams,
 };
 
 fn identify_twin(params: &PlantParams, n_modes: usize) -> Identified {
@@ -29,16 +30,24 @@ fn identify_twin(params: &PlantParams, n_modes: usize) -> Identified {
     .expect("fit")
 }
 
+/// What is outside the acceptance's tolerances: frequencies 1 %, dampings 10 %, K 0.5 %,
+/// delay 1 ms.
+fn outside(cmp: &Comparison, what: &str) -> Vec<String> {
+    cmp.rows
+        .iter()
+        .filter(|row| match row.name.as_str() {
+            "delay_s" => row.abs_err.abs() >= 1e-3,
+            "gain" => row.rel_err.abs() >= 5e-3,
+            n if n.ends_with("damping") => row.rel_err.abs() >= 0.10,
+            _ => row.rel_err.abs() >= 0.01,
+        })
+        .map(|row| format!("{what}: {} off by {:e}", row.name, row.rel_err))
+        .collect()
+}
+
 fn assert_within(cmp: &Comparison, what: &str) {
-    for row in &cmp.rows {
-        let ok = match row.name.as_str() {
-            "delay_s" => row.abs_err.abs() < 1e-3,
-            "gain" => row.rel_err.abs() < 5e-3,
-            n if n.ends_with("damping") => row.rel_err.abs() < 0.10,
-            _ => row.rel_err.abs() < 0.01,
-        };
-        assert!(ok, "{what}: {} off by {:e}\n{cmp}", row.name, row.rel_err);
-    }
+    let bad = outside(cmp, what);
+    assert!(bad.is_empty(), "{bad:?}\n{cmp}");
 }
 
 /// The reproducer: a two-segment physical arm whose first anti-resonance lies below
@@ -129,4 +138,120 @@ fn track_worst(cmp: &Comparison, worst: &mut [f64; 4]) {
 #[test]
 fn twenty_random_arms_on_the_twin() {
     check_random_arms(0..20);
+}
+
+/// Four random arms (1–4 segments, drive below, between, above, between) on the rapier
+/// backend, same experiment: within the tolerances of the continuous nominal, and compared
+/// with the modes the simulated arm itself has at its dt/substeps
+/// ([`LinearModel::simulated_model`]).
+#[test]
+fn four_random_arms_on_rapier() {
+    let arms = [
+        (1, Drive::Below),
+        (2, Drive::Between),
+        (3, Drive::Above),
+        (4, Drive::Between),
+    ];
+    let mut worst = [0.0f64; 4];
+    for (i, &(segments, drive)) in arms.iter().enumerate() {
+        let seed = 2000 + i as u64;
+        let (params, nominal) = random_arm(seed, segments, drive);
+        let simulated = LinearModel::new(&params)
+            .expect("linear model")
+            .simulated_model(&params.sim)
+            .expect("simulated model");
+        let ms = wide_band(3, 1);
+        let mut arm = RapierPlant::new(&params).expect("rapier arm");
+        let record = run(&mut arm, &ms).expect("experiment");
+        let frf = estimate(&record, &FrfOptions::default()).expect("estimate");
+        let id = fit(
+            &frf,
+            &FitOptions {
+                n_modes: nominal.modes.len(),
+                drive_hint_rad_s: Some(params.motor.freq_rad_s),
+                ..FitOptions::default()
+            },
+        )
+        .expect("fit");
+        let cmp = Comparison::new(&id, &nominal);
+        let what = format!("rapier seed {seed}, {segments} segments, {drive:?}");
+        println!(
+            "{what}\n{cmp}\nagainst the simulated arm:\n{}\n{:?}",
+            Comparison::new(&id, &simulated),
+            id.quality
+        );
+        track_worst(&cmp, &mut worst);
+        assert_within(&cmp, &what);
+        assert_design_stable(&id.model, &nominal, &what);
+    }
+    println!(
+        "worst: frequency {:.2e}, damping {:.2e}, gain {:.2e} (relative), delay {:.2e} s",
+        worst[0], worst[1], worst[2], worst[3]
+    );
+}
+
+/// The sensor noise for `snr_db` on the twin of `params`: `σ = rms(y)/10^(snr/20)`, with
+/// `y` the noise-free hub-rate response to the excitation over the measured periods (the
+/// transient period excluded).
+fn noise_for_snr(params: &PlantParams, ms: &flexarm_ident::Multisine, snr_db: f64) -> f64 {
+    let mut clean = LinearTwin::new(params).expect("twin");
+    let rec = run(&mut clean, ms).expect("clean experiment");
+    let skip = ms.spec().transient_periods * ms.period_samples();
+    common::rms(&rec.rate_rad_s, skip) / 10f64.powf(snr_db / 20.0)
+}
+
+/// 30 dB SNR (see [`noise_for_snr`]) on ten random arms of 1–4 segments on the twin: the
+/// same tolerances hold, and `|err|/σ` against the twin's own modes (the exact ZOH of the
+/// continuous nominal, so the nominal itself) is below 3 for at least 95 % of the
+/// parameters.
+#[test]
+fn thirty_db_snr_on_ten_random_arms() {
+    let (mut within, mut total) = (0usize, 0usize);
+    let mut worst = [0.0f64; 4];
+    let mut failures = Vec::new();
+    for seed in 0..10u64 {
+        let (segments, drive) = arm_for(seed);
+        let (mut params, nominal) = random_arm(3000 + seed, segments, drive);
+        let ms = designed_for(&nominal, 8, 1 + seed);
+        params.sensor.noise_std_rad_s = noise_for_snr(&params, &ms, 30.0);
+        params.sensor.seed = 100 + seed;
+        let mut twin = LinearTwin::new(&params).expect("twin");
+        let record = run(&mut twin, &ms).expect("experiment");
+        let frf = estimate(&record, &FrfOptions::default()).expect("estimate");
+        let id = fit(
+            &frf,
+            &FitOptions {
+                n_modes: nominal.modes.len(),
+                drive_hint_rad_s: Some(params.motor.freq_rad_s),
+                ..FitOptions::default()
+            },
+        )
+        .expect("fit");
+        let cmp = Comparison::new(&id, &nominal);
+        let what = format!(
+            "30 dB, seed {seed}, {segments} segments, {drive:?}, period {:.1} s",
+            ms.period_samples() as f64 * ms.dt_s()
+        );
+        println!("{what}\n{cmp}\n{:?}", id.quality);
+        track_worst(&cmp, &mut worst);
+        failures.extend(outside(&cmp, &what));
+        assert_design_stable(&id.model, &nominal, &what);
+        total += cmp.rows.len();
+        within += cmp.rows.iter().filter(|r| r.sigmas() < 3.0).count();
+    }
+    let fraction = within as f64 / total as f64;
+    println!(
+        "|err|/σ < 3 for {within} of {total} parameters ({:.1} %)",
+        100.0 * fraction
+    );
+    println!(
+        "worst: frequency {:.2e}, damping {:.2e}, gain {:.2e} (relative), delay {:.2e} s",
+        worst[0], worst[1], worst[2], worst[3]
+    );
+    assert!(failures.is_empty(), "{failures:#?}");
+    assert!(
+        fraction >= 0.95,
+        "only {:.1} % within 3 σ",
+        100.0 * fraction
+    );
 }

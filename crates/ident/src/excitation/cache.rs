@@ -43,6 +43,26 @@ impl Key {
             s.crest_iterations as u64,
             s.dense.len() as u64,
         ];
+        if let Some(m) = &s.flatten_output_of {
+            k.extend([
+                1,
+                m.gain.to_bits(),
+                m.delay_s.to_bits(),
+                m.motor.freq_rad_s.to_bits(),
+                m.motor.damping.to_bits(),
+            ]);
+            for f in &m.modes {
+                k.extend([
+                    f.antiresonance_rad_s.to_bits(),
+                    f.antiresonance_damping.to_bits(),
+                    f.resonance_rad_s.to_bits(),
+                    f.resonance_damping.to_bits(),
+                ]);
+            }
+            k.push(m.modes.len() as u64);
+        } else {
+            k.push(0);
+        }
         for d in &s.dense {
             k.extend([
                 d.center_rad_s.to_bits(),

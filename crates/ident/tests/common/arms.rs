@@ -19,7 +19,7 @@
 #![allow(dead_code)]
 
 use flexarm_control::{PlantModel, SplitMix64};
-use flexarm_ident::{Multisine, MultisineSpec};
+use flexarm_ident::{DenseBand, Multisine, MultisineSpec};
 use flexarm_plant::{ArmParams, DelayParams, LinearModel, MotorParams, PlantParams, SegmentParams};
 
 /// Where the drive pair sits relative to the modes.
@@ -122,6 +122,54 @@ pub fn wide_band(periods: usize, seed: u64) -> Multisine {
         band_hi_rad_s: 1000.0,
         n_lines: 400,
         dense: Vec::new(),
+        periods,
+        transient_periods: 1,
+        seed,
+        ..MultisineSpec::default()
+    })
+    .expect("valid excitation")
+}
+
+/// A wide-band experiment (200 log-spaced lines over [0.5, 1000] rad/s, one transient +
+/// `periods` measured periods) designed with the knowledge of the arm an experimenter has
+/// (its nominal model): the output spectrum is flattened with the nominal model
+/// ([`MultisineSpec::flatten_output_of`], the same SNR on every line); the period is long enough that the harmonic spacing `2π/period` is
+/// at most the half-power half-width `ζω` of the sharpest resonance or anti-resonance (so
+/// lines fall inside every notch and peak, and the transient period lets the slowest mode
+/// decay by `e^{-2π}`), capped at 100 s; 16 extra lines within ±3ζ̃ (clamped to ±2–30 %) of
+/// every anti-resonance, where the response is smallest, and 4 within ±2ζ (at least ±1 %)
+/// of every resonance (few: a resonance's lines carry much of the output power, so of the
+/// noise at a given SNR).
+pub fn designed_for(nominal: &PlantModel, periods: usize, seed: u64) -> Multisine {
+    let mut pairs = vec![nominal.motor];
+    let mut dense = Vec::new();
+    for m in &nominal.modes {
+        pairs.push(m.antiresonance());
+        pairs.push(m.resonance());
+        dense.push(DenseBand {
+            center_rad_s: m.antiresonance_rad_s,
+            half_width_rel: (3.0 * m.antiresonance_damping).clamp(0.02, 0.3),
+            n_lines: 16,
+        });
+        dense.push(DenseBand {
+            center_rad_s: m.resonance_rad_s,
+            half_width_rel: (2.0 * m.resonance_damping).clamp(0.01, 0.3),
+            n_lines: 4,
+        });
+    }
+    let sharpest = pairs
+        .iter()
+        .map(|p| p.damping * p.freq_rad_s)
+        .fold(f64::INFINITY, f64::min);
+    let period_s = (2.0 * std::f64::consts::PI / sharpest).clamp(12.567, 100.0);
+    Multisine::new(MultisineSpec {
+        dt_s: 1e-3,
+        period_s,
+        band_lo_rad_s: 0.5,
+        band_hi_rad_s: 1000.0,
+        n_lines: 200,
+        dense,
+        flatten_output_of: Some(nominal.clone()),
         periods,
         transient_periods: 1,
         seed,
