@@ -222,3 +222,33 @@ pub fn estimate(record: &Record, options: &FrfOptions) -> Result<Frf> {
         periods,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::excitation::Twiddles;
+
+    /// The FFT picks out the same line values as a direct DFT at each line.
+    #[test]
+    fn fft_lines_match_the_direct_dft() {
+        let n = 97; // prime: rustfft's Bluestein/Rader path
+        let harmonics = vec![1, 5, 17, 48];
+        let u: Vec<f64> = (0..3 * n).map(|i| ((i * 7919) % 13) as f64 - 6.0).collect();
+        let y: Vec<f64> = (0..3 * n)
+            .map(|i| ((i * 104_729) % 11) as f64 - 5.0)
+            .collect();
+        let rec = Record::new(1e-3, u.clone(), y.clone(), n, 1, harmonics.clone()).expect("rec");
+        let frf = estimate(&rec, &FrfOptions::default()).expect("frf");
+        let tw = Twiddles::new(n);
+        for (i, &k) in harmonics.iter().enumerate() {
+            let mut g = Complex64::new(0.0, 0.0);
+            for p in 1..3 {
+                let (ur, ui) = tw.dft_line(&u[p * n..(p + 1) * n], k);
+                let (yr, yi) = tw.dft_line(&y[p * n..(p + 1) * n], k);
+                g += Complex64::new(yr, yi) / Complex64::new(ur, ui);
+            }
+            g /= 2.0;
+            assert!((frf.response[i] - g).norm() < 1e-10 * g.norm(), "line {k}");
+        }
+    }
+}

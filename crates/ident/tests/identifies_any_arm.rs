@@ -1,6 +1,31 @@
 //! Any arm in the physical form, with the drive pair below, between or above its modes, is
-//! identified on the linear twin: frequencies within 1 %, dampings within 10 %, K within
-//! 0.5 %, the delay within 1 ms of the nominal model.
+//! identified: frequencies within 1 %, dampings within 10 %, K within 0.5 %, the delay
+//! within 1 ms of the nominal model, and the proposed controller designed from the
+//! identified model is stable in closed loop with the nominal plant. Twenty seeded random
+//! arms on the linear twin (segments cycling 1–4, the drive below, between and above in
+//! turn), four on the rapier arm (also compared with the modes the simulated arm has at its
+//! dt/substeps), and ten at 30 dB SNR on the twin.
+//!
+//! Random arms (`common::arms::random_arm`; uniform in log unless noted):
+//! * hub inertia 0.005–0.05 kg·m², no hub friction;
+//! * each segment a uniform rod: mass 0.05–0.5 kg, length 0.1–0.5 m (inertia about its
+//!   joint `mL²/3`);
+//! * joint stiffness `k = J_joint·ω_j²` with the joint's own frequency ω_j 40–400 rad/s;
+//! * joint damping `c = 2ζ√(k·J_joint)` with ζ 0.01–0.08;
+//! * drive pair: ζ0 0.1–0.5 (uniform); ω0 0.4–0.8 × ω̃1 (below), the geometric mean of ω1
+//!   and ω̃2 (between; of ω̃1 and ω1 for one mode), or 1.3–2 × the last resonance (above);
+//! * delays 0.1 + 0.1 s, dt 1 ms, rapier at 4 substeps;
+//! * draws rejected unless every modal damping ≤ 0.3, every frequency in 20–700 rad/s, the
+//!   drive ≥ 8 % from every mode frequency and ≤ 700 rad/s, consecutive frequencies ≥ 4 %
+//!   apart.
+//!
+//! Noise-free experiment (`wide_band`): 400 log-spaced lines over [0.5, 1000] rad/s,
+//! 12.567 s periods, one transient + three measured. Noisy experiment (`designed_for`): the
+//! output spectrum flattened with the nominal model, 200 log lines plus dense lines at every
+//! mode, a period long enough to resolve the sharpest mode, eight measured periods.
+//!
+//! SNR: `20·log10(rms(y)/σ)` with `y` the noise-free hub-rate response to the excitation over
+//! the measured periods and `σ` the sensor's white-noise standard deviation.
 
 mod common;
 

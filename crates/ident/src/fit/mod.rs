@@ -1,17 +1,22 @@
 //! Parametric fit of `K/s · R0(s) · e^{-Td s}` to a frequency response.
 //!
 //! ```text
-//! Frf ─▶ K₀ from the lowest lines (R0 ≈ 1) ─▶ Td₀ from the phase slope of jω·G
-//!     ─▶ delay profile: for each Td on a grid around Td₀, a linear Sanathanan–Koerner fit
-//!        of jω·G·e^{jωTd} ≈ B(s)/A(s) (deg A = 2n+2, deg B = 2n) gives K, the motor pair
-//!        and n modes; the candidate is scored by the nonlinear weighted cost
-//!     ─▶ Levenberg–Marquardt from the best few profile minima on
+//! Frf ─▶ K₀ from the lowest lines (R0 ≈ 1)
+//!     ─▶ shape-based starts (features.rs): peaks and notches of |jω·G| give the poles and
+//!        zeros (interlacing ω̃1 < ω1 < ω̃2 < …, the drive pair anywhere), the drive also
+//!        from the magnitude left after the modes; LM on the log-magnitude alone; Td from
+//!        the unwrapped phase of G/model
+//!     ─▶ Levenberg–Marquardt from each start on
 //!        r_i = (M(jω_i; θ) − G_i) / max(σ_i, floor·|G_i|)   (real and imaginary parts)
-//!        θ = [ln K, Td, ln ω0, logit ζ0, (ln ω̃k, logit ζ̃k, ln ωk, logit ζk)…]
+//!        θ = [ln K, Td, ln ω0, s(ζ0), (ln ω̃k, s(ζ̃k), ln ωk, s(ζk))…]
+//!     ─▶ only if no start reached the noise floor (χ²/dof, see crate::order): the linear
+//!        stage (sk.rs: a delay profile of Sanathanan–Koerner fits) as further starts
 //!     ─▶ lowest valid optimum: PlantModel, standard errors s²(JᵀJ)⁻¹, fit quality
 //! ```
-//! The integrator is fixed in the structure, so `K` comes out directly. Log and logit
-//! parameters keep frequencies positive and dampings in (0, 1). For sampled data
+//! The integrator is fixed in the structure, so `K` comes out directly. Log parameters keep
+//! frequencies positive; `s(x) = ζmin + (ζmax − ζmin)/(1 + e^{−x})` keeps dampings in
+//! `(5e-4, 0.999)`, bounded away from 0 so that a damping cannot run off to a singular
+//! Jacobian. For sampled data
 //! (`Frf::dt_s = Some(T)`) the model `M` is the exact ZOH-sampled response of
 //! [`crate::model`], so `Td` is the continuous delay between the held command and the sampled
 //! measurement in the plant crate's timing, without the half-sample of the hold.
@@ -103,7 +108,8 @@ pub struct Identified {
     pub std_err: StdErrors,
     /// Fit quality.
     pub quality: FitQuality,
-    /// The delay profile: `(Td, cost of the linear-stage candidate)` per grid point.
+    /// The delay profile: `(Td, cost of the linear-stage candidate)` per grid point (empty
+    /// when the shape-based starts reached the noise floor and the linear stage did not run).
     pub delay_profile: Vec<(f64, f64)>,
     /// Whether the model is the exact sampled one (`Frf::dt_s` was `Some`).
     pub sampled: bool,
