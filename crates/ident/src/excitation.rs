@@ -37,7 +37,7 @@ mod synth;
 
 pub use cache::SHARED_CAPACITY;
 #[cfg(test)]
-use synth::Twiddles;
+pub(crate) use synth::Twiddles;
 use synth::{DirectSum, FftSynth, Synth, crest_factor, crest_passes, peak};
 
 /// Extra lines around an expected resonance or anti-resonance.
