@@ -1,16 +1,42 @@
 //! Any arm in the physical form, with the drive pair below, between or above its modes, is
-//! identified on the linear twin: frequencies within 1 %, dampings within 10 %, K within
-//! 0.5 %, the delay within 1 ms of the nominal model.
+//! identified: frequencies within 1 %, dampings within 10 %, K within 0.5 %, the delay
+//! within 1 ms of the nominal model, and the proposed controller designed from the
+//! identified model is stable in closed loop with the nominal plant. Twenty seeded random
+//! arms on the linear twin (segments cycling 1–4, the drive below, between and above in
+//! turn), four on the rapier arm (also compared with the modes the simulated arm has at its
+//! dt/substeps), and ten at 30 dB SNR on the twin.
+//!
+//! Random arms (`common::arms::random_arm`; uniform in log unless noted):
+//! * hub inertia 0.005–0.05 kg·m², no hub friction;
+//! * each segment a uniform rod: mass 0.05–0.5 kg, length 0.1–0.5 m (inertia about its
+//!   joint `mL²/3`);
+//! * joint stiffness `k = J_joint·ω_j²` with the joint's own frequency ω_j 40–400 rad/s;
+//! * joint damping `c = 2ζ√(k·J_joint)` with ζ 0.01–0.08;
+//! * drive pair: ζ0 0.1–0.5 (uniform); ω0 0.4–0.8 × ω̃1 (below), the geometric mean of ω1
+//!   and ω̃2 (between; of ω̃1 and ω1 for one mode), or 1.3–2 × the last resonance (above);
+//! * delays 0.1 + 0.1 s, dt 1 ms, rapier at 4 substeps;
+//! * draws rejected unless every modal damping ≤ 0.3, every frequency in 20–700 rad/s, the
+//!   drive ≥ 8 % from every mode frequency and ≤ 700 rad/s, consecutive frequencies ≥ 4 %
+//!   apart.
+//!
+//! Noise-free experiment (`wide_band`): 400 log-spaced lines over [0.5, 1000] rad/s,
+//! 12.567 s periods, one transient + three measured. Noisy experiment (`designed_for`): the
+//! output spectrum flattened with the nominal model, 200 log lines plus dense lines at every
+//! mode, a period long enough to resolve the sharpest mode, eight measured periods.
+//!
+//! SNR: `20·log10(rms(y)/σ)` with `y` the noise-free hub-rate response to the excitation over
+//! the measured periods and `σ` the sensor's white-noise standard deviation.
 
 mod common;
 
-use common::arms::{Drive, random_arm, wide_band};
+use common::arms::{Drive, designed_for, random_arm, wide_band};
 use flexarm_control::PlantModel;
 use flexarm_control::analysis::OpenLoop;
 use flexarm_control::design::{DesignParams, SmithDesign};
 use flexarm_ident::{Comparison, FitOptions, FrfOptions, Identified, estimate, fit, run};
 use flexarm_plant::{
-    ArmParams, DelayParams, LinearModel, LinearTwin, MotorParams, PlantParams, SegmentParams,
+    ArmParams, DelayParams, LinearModel, LinearTwin, MotorParams, PlantParams, RapierPlant,
+    SegmentParams,
 };
 
 fn identify_twin(params: &PlantParams, n_modes: usize) -> Identified {
@@ -29,16 +55,24 @@ fn identify_twin(params: &PlantParams, n_modes: usize) -> Identified {
     .expect("fit")
 }
 
+/// What is outside the acceptance's tolerances: frequencies 1 %, dampings 10 %, K 0.5 %,
+/// delay 1 ms.
+fn outside(cmp: &Comparison, what: &str) -> Vec<String> {
+    cmp.rows
+        .iter()
+        .filter(|row| match row.name.as_str() {
+            "delay_s" => row.abs_err.abs() >= 1e-3,
+            "gain" => row.rel_err.abs() >= 5e-3,
+            n if n.ends_with("damping") => row.rel_err.abs() >= 0.10,
+            _ => row.rel_err.abs() >= 0.01,
+        })
+        .map(|row| format!("{what}: {} off by {:e}", row.name, row.rel_err))
+        .collect()
+}
+
 fn assert_within(cmp: &Comparison, what: &str) {
-    for row in &cmp.rows {
-        let ok = match row.name.as_str() {
-            "delay_s" => row.abs_err.abs() < 1e-3,
-            "gain" => row.rel_err.abs() < 5e-3,
-            n if n.ends_with("damping") => row.rel_err.abs() < 0.10,
-            _ => row.rel_err.abs() < 0.01,
-        };
-        assert!(ok, "{what}: {} off by {:e}\n{cmp}", row.name, row.rel_err);
-    }
+    let bad = outside(cmp, what);
+    assert!(bad.is_empty(), "{bad:?}\n{cmp}");
 }
 
 /// The reproducer: a two-segment physical arm whose first anti-resonance lies below
@@ -86,34 +120,163 @@ fn assert_design_stable(identified: &PlantModel, nominal: &PlantModel, what: &st
     assert!(v.is_stable(), "{what}: {v:?}");
 }
 
-fn check_random_arms(seeds: std::ops::Range<u64>) {
+/// Segments cycle 1–4 with the seed, the drive pair below, between and above the modes in
+/// turn (every combination within 12 seeds).
+fn arm_for(seed: u64) -> (usize, Drive) {
     let drives = [Drive::Below, Drive::Between, Drive::Above];
+    (1 + (seed % 4) as usize, drives[(seed / 4 % 3) as usize])
+}
+
+fn check_random_arms(seeds: std::ops::Range<u64>) {
+    let mut worst = [0.0f64; 4]; // frequency, damping, gain (relative), delay (s)
     for seed in seeds {
-        let segments = 1 + (seed % 3) as usize;
-        let drive = drives[(seed / 3 % 3) as usize];
+        let (segments, drive) = arm_for(seed);
         let (params, nominal) = random_arm(1000 + seed, segments, drive);
         let id = identify_twin(&params, nominal.modes.len());
         let cmp = Comparison::new(&id, &nominal);
         let what = format!("seed {seed}, {segments} segments, {drive:?}");
         println!("{what}\n{cmp}");
+        track_worst(&cmp, &mut worst);
         assert_within(&cmp, &what);
         assert_design_stable(&id.model, &nominal, &what);
     }
+    println!(
+        "worst: frequency {:.2e}, damping {:.2e}, gain {:.2e} (relative), delay {:.2e} s",
+        worst[0], worst[1], worst[2], worst[3]
+    );
 }
 
-/// Seeded random arms of 1–3 segments (ranges in `common::arms`), the drive pair below,
-/// between and above the modes in turn: seeds 0–10 pass.
-#[test]
-fn random_arms_on_the_twin() {
-    check_random_arms(0..11);
+fn track_worst(cmp: &Comparison, worst: &mut [f64; 4]) {
+    for row in &cmp.rows {
+        let (k, e) = match row.name.as_str() {
+            "delay_s" => (3, row.abs_err.abs()),
+            "gain" => (2, row.rel_err.abs()),
+            n if n.ends_with("damping") => (1, row.rel_err.abs()),
+            _ => (0, row.rel_err.abs()),
+        };
+        worst[k] = worst[k].max(e);
+    }
 }
 
-/// The acceptance's 20 arms. Seed 11 (three segments, drive below, modes 36/49, 125/317,
-/// 388/… rad/s) ends in a local minimum (a damping driven to 0, singular Jacobian); four
-/// segments (seed 3 of a 1–4 cycle) did not converge either: the start points of the fit
-/// need work before this passes.
+/// The acceptance's arms: 20 seeded random arms of 1–4 segments (ranges in `common::arms`),
+/// every drive position, on the linear twin.
 #[test]
-#[ignore = "known failure: local minimum at seed 11 (start points of the fit)"]
 fn twenty_random_arms_on_the_twin() {
     check_random_arms(0..20);
+}
+
+/// Four random arms (1–4 segments, drive below, between, above, between) on the rapier
+/// backend, same experiment: within the tolerances of the continuous nominal, and compared
+/// with the modes the simulated arm itself has at its dt/substeps
+/// ([`LinearModel::simulated_model`]).
+#[test]
+fn four_random_arms_on_rapier() {
+    let arms = [
+        (1, Drive::Below),
+        (2, Drive::Between),
+        (3, Drive::Above),
+        (4, Drive::Between),
+    ];
+    let mut worst = [0.0f64; 4];
+    for (i, &(segments, drive)) in arms.iter().enumerate() {
+        let seed = 2000 + i as u64;
+        let (params, nominal) = random_arm(seed, segments, drive);
+        let simulated = LinearModel::new(&params)
+            .expect("linear model")
+            .simulated_model(&params.sim)
+            .expect("simulated model");
+        let ms = wide_band(3, 1);
+        let mut arm = RapierPlant::new(&params).expect("rapier arm");
+        let record = run(&mut arm, &ms).expect("experiment");
+        let frf = estimate(&record, &FrfOptions::default()).expect("estimate");
+        let id = fit(
+            &frf,
+            &FitOptions {
+                n_modes: nominal.modes.len(),
+                drive_hint_rad_s: Some(params.motor.freq_rad_s),
+                ..FitOptions::default()
+            },
+        )
+        .expect("fit");
+        let cmp = Comparison::new(&id, &nominal);
+        let what = format!("rapier seed {seed}, {segments} segments, {drive:?}");
+        println!(
+            "{what}\n{cmp}\nagainst the simulated arm:\n{}\n{:?}",
+            Comparison::new(&id, &simulated),
+            id.quality
+        );
+        track_worst(&cmp, &mut worst);
+        assert_within(&cmp, &what);
+        assert_design_stable(&id.model, &nominal, &what);
+    }
+    println!(
+        "worst: frequency {:.2e}, damping {:.2e}, gain {:.2e} (relative), delay {:.2e} s",
+        worst[0], worst[1], worst[2], worst[3]
+    );
+}
+
+/// The sensor noise for `snr_db` on the twin of `params`: `σ = rms(y)/10^(snr/20)`, with
+/// `y` the noise-free hub-rate response to the excitation over the measured periods (the
+/// transient period excluded).
+fn noise_for_snr(params: &PlantParams, ms: &flexarm_ident::Multisine, snr_db: f64) -> f64 {
+    let mut clean = LinearTwin::new(params).expect("twin");
+    let rec = run(&mut clean, ms).expect("clean experiment");
+    let skip = ms.spec().transient_periods * ms.period_samples();
+    common::rms(&rec.rate_rad_s, skip) / 10f64.powf(snr_db / 20.0)
+}
+
+/// 30 dB SNR (see [`noise_for_snr`]) on ten random arms of 1–4 segments on the twin: the
+/// same tolerances hold, and `|err|/σ` against the twin's own modes (the exact ZOH of the
+/// continuous nominal, so the nominal itself) is below 3 for at least 95 % of the
+/// parameters.
+#[test]
+fn thirty_db_snr_on_ten_random_arms() {
+    let (mut within, mut total) = (0usize, 0usize);
+    let mut worst = [0.0f64; 4];
+    let mut failures = Vec::new();
+    for seed in 0..10u64 {
+        let (segments, drive) = arm_for(seed);
+        let (mut params, nominal) = random_arm(3000 + seed, segments, drive);
+        let ms = designed_for(&nominal, 8, 1 + seed);
+        params.sensor.noise_std_rad_s = noise_for_snr(&params, &ms, 30.0);
+        params.sensor.seed = 100 + seed;
+        let mut twin = LinearTwin::new(&params).expect("twin");
+        let record = run(&mut twin, &ms).expect("experiment");
+        let frf = estimate(&record, &FrfOptions::default()).expect("estimate");
+        let id = fit(
+            &frf,
+            &FitOptions {
+                n_modes: nominal.modes.len(),
+                drive_hint_rad_s: Some(params.motor.freq_rad_s),
+                ..FitOptions::default()
+            },
+        )
+        .expect("fit");
+        let cmp = Comparison::new(&id, &nominal);
+        let what = format!(
+            "30 dB, seed {seed}, {segments} segments, {drive:?}, period {:.1} s",
+            ms.period_samples() as f64 * ms.dt_s()
+        );
+        println!("{what}\n{cmp}\n{:?}", id.quality);
+        track_worst(&cmp, &mut worst);
+        failures.extend(outside(&cmp, &what));
+        assert_design_stable(&id.model, &nominal, &what);
+        total += cmp.rows.len();
+        within += cmp.rows.iter().filter(|r| r.sigmas() < 3.0).count();
+    }
+    let fraction = within as f64 / total as f64;
+    println!(
+        "|err|/σ < 3 for {within} of {total} parameters ({:.1} %)",
+        100.0 * fraction
+    );
+    println!(
+        "worst: frequency {:.2e}, damping {:.2e}, gain {:.2e} (relative), delay {:.2e} s",
+        worst[0], worst[1], worst[2], worst[3]
+    );
+    assert!(failures.is_empty(), "{failures:#?}");
+    assert!(
+        fraction >= 0.95,
+        "only {:.1} % within 3 σ",
+        100.0 * fraction
+    );
 }
