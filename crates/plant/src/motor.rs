@@ -92,6 +92,28 @@ impl Motor {
         self.sys.output_free()
     }
 
+    /// Frequency response (command → mean torque over the sample) at `freq_rad_s`: the
+    /// discrete transfer function of [`Self::step`], `mean_row (zI − Ad)⁻¹ Bd + mean_input`.
+    #[must_use]
+    pub fn mean_torque_response(&self, freq_rad_s: f64) -> num_complex::Complex64 {
+        use nalgebra::Matrix2;
+        use num_complex::Complex64 as C;
+        let z = C::from_polar(1.0, freq_rad_s * self.sys.dt_s());
+        let ad = self.sys.ad();
+        let bd = self.sys.bd();
+        let m = Matrix2::new(
+            z - ad[(0, 0)],
+            C::from(-ad[(0, 1)]),
+            C::from(-ad[(1, 0)]),
+            z - ad[(1, 1)],
+        );
+        let x = m
+            .lu()
+            .solve(&nalgebra::Vector2::new(C::from(bd[0]), C::from(bd[1])))
+            .unwrap_or_else(|| nalgebra::Vector2::new(C::from(f64::INFINITY), C::from(0.0)));
+        x[0] * self.mean_row[0] + x[1] * self.mean_row[1] + self.mean_input
+    }
+
     /// Back to rest.
     pub fn reset(&mut self) {
         self.sys.reset();

@@ -16,7 +16,9 @@
 //!
 //! * [`RapierPlant`]: motor discretised exactly (its mean torque over each sample goes to the
 //!   rapier multibody, see [`crate::motor`]).
-//! * [`LinearTwin`]: motor + linear chain as one exact-ZOH [`flexarm_control::DiscreteSs`].
+//! * [`LinearTwin`]: motor + linear chain as one exact-ZOH [`flexarm_control::DiscreteSs`];
+//!   or ([`LinearTwin::from_model`]) a state-space realisation of a given `K/s · R0(s)` (the
+//!   paper's transfer function, no physical arm behind it) with the same delay lines.
 //!
 //! Both are deterministic: the same parameters and seed give bit-identical trajectories.
 
@@ -181,7 +183,8 @@ impl Plant for RapierPlant {
 pub struct LinearTwin {
     params: PlantParams,
     sys: DiscreteSs,
-    layout: StateLayout,
+    /// `None` for a twin of a transfer function (no arm coordinates in its state).
+    layout: Option<StateLayout>,
     limit_nm: Option<f64>,
     io: Io,
 }
@@ -198,7 +201,31 @@ impl LinearTwin {
         Ok(Self {
             params: params.clone(),
             sys,
-            layout: lm.state_layout(),
+            layout: Some(lm.state_layout()),
+            limit_nm: params.motor.torque_limit_nm,
+            io,
+        })
+    }
+
+    /// The twin of a given transfer function `K/s · R0(s)` (`model`'s gain, drive pair and
+    /// modes; its delay is ignored): a controllable-canonical realisation of
+    /// `model.delay_free()`, exact ZOH at `params.sim.dt_s`, with the delay lines, torque
+    /// limit and sensor of `params` (whose arm and drive are not used). There is no arm
+    /// behind it: [`Self::true_state`] has the hub rate only and
+    /// [`Self::world_from_bodies`] is empty.
+    ///
+    /// # Errors
+    /// [`crate::Error::InvalidParameter`] for invalid `params` or `model`;
+    /// [`crate::Error::Control`] if the realisation or its discretisation fails.
+    pub fn from_model(model: &flexarm_control::PlantModel, params: &PlantParams) -> Result<Self> {
+        let io = Io::new(params)?;
+        model.validate()?;
+        let sys = flexarm_control::StateSpace::realise(&model.delay_free())?
+            .zoh(params.sim.dt_s)?;
+        Ok(Self {
+            params: params.clone(),
+            sys,
+            layout: None,
             limit_nm: params.motor.torque_limit_nm,
             io,
         })
@@ -214,7 +241,15 @@ impl LinearTwin {
     #[must_use]
     pub fn true_state(&self) -> ArmState {
         let x = self.sys.state();
-        let l = self.layout;
+        let Some(l) = self.layout else {
+            return ArmState {
+                hub_angle_rad: 0.0,
+                hub_rate_rad_s: self.sys.output_free(),
+                joint_angles_rad: Vec::new(),
+                joint_rates_rad_s: Vec::new(),
+                applied_torque_nm: 0.0,
+            };
+        };
         ArmState {
             hub_angle_rad: x[l.coord(0)],
             hub_rate_rad_s: x[l.rate(0)],
@@ -228,9 +263,10 @@ impl LinearTwin {
     #[must_use]
     pub fn world_from_bodies(&self) -> Vec<Isometry3<f64>> {
         let x = self.sys.state();
-        let q: Vec<f64> = (0..self.layout.dofs)
-            .map(|i| x[self.layout.coord(i)])
-            .collect();
+        let Some(l) = self.layout else {
+            return Vec::new();
+        };
+        let q: Vec<f64> = (0..l.dofs).map(|i| x[l.coord(i)]).collect();
         planar_poses(&self.params.arm, &q)
     }
 }
@@ -349,6 +385,14 @@ impl AnyPlant {
             Backend::Rapier => Self::Rapier(Box::new(RapierPlant::new(params)?)),
             Backend::Linear => Self::Twin(Box::new(LinearTwin::new(params)?)),
         })
+    }
+
+    /// The linear twin of a given transfer function (see [`LinearTwin::from_model`]).
+    ///
+    /// # Errors
+    /// As [`LinearTwin::from_model`].
+    pub fn from_model(model: &flexarm_control::PlantModel, params: &PlantParams) -> Result<Self> {
+        Ok(Self::Twin(Box::new(LinearTwin::from_model(model, params)?)))
     }
 
     /// The true state.

@@ -55,7 +55,7 @@ fn main() -> anyhow::Result<()> {
     let mut runs = Vec::new();
     for d in &designs {
         for case in &plan.cases {
-            let run = run_case(&plan.plant, backend, d, case, &options)?;
+            let run = run_case(plan, backend, d, case, &options)?;
             println!(
                 "{}/{}: stable {}, settling {:?} s, residual {:?}",
                 run.controller,

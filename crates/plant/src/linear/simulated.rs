@@ -208,6 +208,56 @@ impl LinearModel {
         })
     }
 
+    /// The exact sampled frequency response of the rapier plant at the excitation
+    /// frequencies `freq_rad_s` (each below π/dt): the drive's mean-torque hand-over
+    /// ([`crate::motor`]) times the arm as its integrator steps it (`substeps` substep maps
+    /// per sample, the hub rate at the end of the step), times the delay lines
+    /// `z^{-(d_in + d_out)}`: what a noise-free experiment on the rapier backend measures,
+    /// computed from the matrices, without simulation. In the timing of
+    /// [`flexarm_control::Plant::step`] (`y[k]` at the end of the step).
+    ///
+    /// # Errors
+    /// As [`Self::simulated_arm`]; [`Error::InvalidParameter`] for delays that are not whole
+    /// samples.
+    pub fn simulated_response(
+        &self,
+        sim: &SimParams,
+        freq_rad_s: &[f64],
+    ) -> Result<Vec<Complex64>> {
+        check_positive("sim.dt_s", sim.dt_s)?;
+        if sim.substeps == 0 {
+            return Err(Error::invalid("sim.substeps", 0.0, ">= 1"));
+        }
+        let dt = sim.dt_s;
+        let h = dt / sim.substeps as f64;
+        let (phi, gamma) = substep_map(self, h)?;
+        let dim = phi.nrows();
+        let mut phi_dt = DMatrix::<f64>::identity(dim, dim);
+        let mut gamma_dt = DVector::<f64>::zeros(dim);
+        for _ in 0..sim.substeps {
+            gamma_dt = &phi * gamma_dt + &gamma;
+            phi_dt = &phi * phi_dt;
+        }
+        let out = (dim - 1) / 2;
+        let motor = crate::motor::Motor::new(&self.motor, dt)?;
+        let (d_in, d_out) = self.delay.samples(dt)?;
+        let delay = (d_in + d_out) as f64;
+        let phi_c = phi_dt.map(Complex64::from);
+        let gamma_c = gamma_dt.map(Complex64::from);
+        Ok(freq_rad_s
+            .iter()
+            .map(|&w| {
+                let z = Complex64::from_polar(1.0, w * dt);
+                let m = DMatrix::<Complex64>::identity(dim, dim) * z - &phi_c;
+                let arm = m
+                    .lu()
+                    .solve(&gamma_c)
+                    .map_or(Complex64::new(f64::INFINITY, 0.0), |x| x[out] * z);
+                arm * motor.mean_torque_response(w) * Complex64::from_polar(1.0, -w * dt * delay)
+            })
+            .collect())
+    }
+
     /// The modes the simulated rapier arm has at `dt_s` / `substeps` (see
     /// [`Self::simulated_arm`]): resonances and anti-resonances as equivalent continuous
     /// `(ω, ζ)`.

@@ -44,6 +44,7 @@ pub fn run(args: &IdentifyArgs) -> Result<u8> {
         );
     }
     let backend = args.backend.unwrap_or(loaded.plan.sim.backend);
+    loaded.check_backend(backend)?;
     let stop = super::stop_flag();
     let Some(ident) = pipeline::identify(&loaded.plan, backend, Some(stop))? else {
         bail!("interrupted: the experiment was stopped");
@@ -60,8 +61,34 @@ pub fn run(args: &IdentifyArgs) -> Result<u8> {
         args.scene.display(),
         backend.as_str()
     );
-    if let Some(cmp) = &ident.comparison {
-        crate::out!("{cmp}");
+    print_identification(&ident);
+    Ok(EXIT_OK)
+}
+
+/// The identification table (nominal, simulated plant, shift, identified, σ, err/σ against
+/// the simulated plant), every mode, the order chosen with the alternatives tried, the fit's
+/// quality and which modes a design uses.
+pub(crate) fn print_identification(ident: &pipeline::IdentOutcome) {
+    crate::out!("{}", ident.table);
+    if let Some(o) = &ident.order {
+        let rule = match o.rule {
+            flexarm_ident::OrderRule::Fixed => "fixed by the scene",
+            flexarm_ident::OrderRule::NoiseFloor => "the smallest order at the noise floor",
+            flexarm_ident::OrderRule::Bic => "no order at the noise floor: the smallest BIC",
+        };
+        crate::outln!("order: {} flexible mode(s), {rule}", o.n_modes);
+        for t in &o.tried {
+            let f = |x: Option<f64>| x.map_or_else(|| "—".to_string(), |v| format!("{v:.4e}"));
+            crate::outln!(
+                "  {} mode(s): χ² {}, χ²/dof {}, BIC {}{}{}",
+                t.n_modes,
+                f(t.chi2),
+                f(t.reduced_chi2),
+                f(t.bic),
+                if t.at_noise_floor { ", at the noise floor" } else { "" },
+                t.error.as_ref().map_or_else(String::new, |e| format!(", failed: {e}"))
+            );
+        }
     }
     if let Some(id) = &ident.identified {
         crate::outln!(
@@ -71,5 +98,7 @@ pub fn run(args: &IdentifyArgs) -> Result<u8> {
             id.quality.iterations
         );
     }
-    Ok(EXIT_OK)
+    if let Some(summary) = pipeline::design_modes_json(&ident.nominal)["summary"].as_str() {
+        crate::outln!("design model: {summary}");
+    }
 }

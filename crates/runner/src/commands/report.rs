@@ -77,6 +77,9 @@ fn write(dir: &Path, name: &str, text: &str) -> Result<PathBuf> {
 /// that cannot be written.
 pub fn run(args: &ReportArgs) -> Result<u8> {
     let loaded = LoadedScene::load(&args.scene)?;
+    if let Some(b) = args.backend {
+        loaded.check_backend(b)?;
+    }
     let stop = stop_flag();
     let out_dir = OutDir::prepare(&args.out_dir)?;
     let options = RunOptions {

@@ -69,6 +69,11 @@ pub fn run(args: &RunArgs) -> Result<u8> {
         .iter()
         .map(|p| LoadedScene::load(p))
         .collect::<Result<Vec<_>, _>>()?;
+    if let Some(b) = args.backend {
+        for s in &scenes {
+            s.check_backend(b)?;
+        }
+    }
     let paths: Vec<PathBuf> = args
         .scenes
         .iter()
@@ -226,9 +231,9 @@ fn print_tables(loaded: &LoadedScene, r: &SceneRun) {
     );
     crate::outln!();
     match &r.ident.comparison {
-        Some(cmp) => {
-            crate::outln!("Identified vs nominal");
-            crate::out!("{cmp}");
+        Some(_) => {
+            crate::outln!("Identified vs nominal and the simulated plant");
+            super::identify::print_identification(&r.ident);
         }
         None => {
             let m = &r.ident.nominal;

@@ -7,13 +7,13 @@ use std::ops::ControlFlow;
 use std::sync::atomic::Ordering;
 
 use flexarm_control::sim::{Outcome, SimResult, run_closed_loop};
-use flexarm_plant::{AnyPlant, Backend, PlantParams};
+use flexarm_plant::Backend;
 
 use super::metrics::{Metrics, compute_metrics};
 use super::{POSE_RATE_HZ, RunOptions, TICK_SAMPLES};
 use crate::design::ControllerDesign;
 use crate::error::{Error, Result};
-use crate::plan::CasePlan;
+use crate::plan::{CasePlan, ScenePlan};
 use crate::scene::CaseKind;
 
 /// One (controller, case) run: the samples and what came out of them.
@@ -69,14 +69,14 @@ fn pose7(iso: &nalgebra::Isometry3<f64>) -> [f64; 7] {
 /// # Errors
 /// Plant or controller construction failures (never a divergence: that is a result).
 pub fn run_case(
-    params: &PlantParams,
+    plan: &ScenePlan,
     backend: Backend,
     designed: &ControllerDesign,
     case: &CasePlan,
     options: &RunOptions<'_>,
 ) -> Result<RunResult> {
-    let dt = params.sim.dt_s;
-    let mut plant = AnyPlant::new(params, backend).map_err(|e| Error::plant("plant", e))?;
+    let dt = plan.plant.sim.dt_s;
+    let mut plant = plan.new_plant(&plan.plant, backend)?;
     let mut controller = designed.controller(dt)?;
     let samples = case.samples;
     let mut poses = Vec::new();

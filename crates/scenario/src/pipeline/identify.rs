@@ -1,15 +1,19 @@
 //! The identification stage: with an experiment planned, a fresh plant (its sensor seeded
 //! with the identification seed) is driven by the planned multisine, its FRF estimated and
-//! `K/s · R0 · e^{-Td s}` fitted; the result is compared with the nominal model.
+//! `K/s · R0 · e^{-Td s}` fitted at the planned order (fixed, or chosen from the data with
+//! [`flexarm_ident::fit_order`]); the result is compared with the nominal model and with the
+//! model the simulated plant itself has ([`IdentTable`]).
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use flexarm_control::PlantModel;
-use flexarm_ident::{Comparison, FrfOptions, Identified, Multisine, Record};
-use flexarm_plant::{AnyPlant, Backend};
+use flexarm_ident::{Comparison, FrfOptions, Identified, Multisine, OrderSelection, Record};
+use flexarm_plant::Backend;
 
 use crate::error::{Error, Result};
 use crate::plan::ScenePlan;
+
+use super::ident_table::{IdentTable, reference_model, simulated_arm};
 
 /// The nominal model and, with `[identification] mode = "experiment"`, the identified one.
 #[derive(Debug, Clone)]
@@ -22,17 +26,31 @@ pub struct IdentOutcome {
     pub comparison: Option<Comparison>,
     /// The experiment's torque and rate, when one was run.
     pub record: Option<Record>,
+    /// The model order chosen and every order tried, when an experiment was run.
+    pub order: Option<OrderSelection>,
+    /// Nominal, simulated plant's own and identified values, per parameter and per mode.
+    pub table: IdentTable,
 }
 
 impl IdentOutcome {
-    /// The outcome without an experiment: the nominal model alone.
+    /// The outcome without an experiment: the nominal model alone (its table's simulated
+    /// column is the nominal model).
     #[must_use]
     pub fn nominal_only(nominal: PlantModel) -> Self {
+        let table = IdentTable::new(
+            &nominal,
+            &nominal,
+            &nominal,
+            "continuous nominal".into(),
+            None,
+        );
         Self {
             nominal,
             identified: None,
             comparison: None,
             record: None,
+            order: None,
+            table,
         }
     }
 
@@ -55,16 +73,26 @@ pub fn identify(
     stop: Option<&AtomicBool>,
 ) -> Result<Option<IdentOutcome>> {
     let nominal = plan.nominal.clone();
+    let (simulated, arm_text) = simulated_arm(plan, backend);
     let Some(id) = &plan.ident else {
-        return Ok(Some(IdentOutcome::nominal_only(nominal)));
+        let table = IdentTable::new(
+            &nominal,
+            &simulated,
+            &simulated,
+            format!("simulated: {arm_text}"),
+            None,
+        );
+        return Ok(Some(IdentOutcome {
+            table,
+            ..IdentOutcome::nominal_only(nominal)
+        }));
     };
     // One excitation per distinct spec in the process (the plan's check built it already).
     let ms = Multisine::shared(id.excitation.clone())
         .map_err(|e| Error::ident("identification excitation", e))?;
     let mut params = plan.plant.clone();
     params.sensor.seed = id.seed;
-    let mut plant =
-        AnyPlant::new(&params, backend).map_err(|e| Error::plant("identification plant", e))?;
+    let mut plant = plan.new_plant(&params, backend)?;
     let stopped = |_| stop.is_some_and(|s| s.load(Ordering::Relaxed));
     let Some(record) = flexarm_ident::run_until(&mut plant, &ms, stopped)
         .map_err(|e| Error::ident("identification experiment", e))?
@@ -73,12 +101,25 @@ pub fn identify(
     };
     let frf = flexarm_ident::estimate(&record, &FrfOptions::default())
         .map_err(|e| Error::ident("FRF estimate", e))?;
-    let identified = flexarm_ident::fit(&frf, &id.fit).map_err(|e| Error::ident("model fit", e))?;
+    let order = flexarm_ident::fit_order(&frf, &id.fit, id.order)
+        .map_err(|e| Error::ident("model fit", e))?;
+    let identified = order.identified.clone();
     let comparison = Comparison::new(&identified, &nominal);
+    let (reference, ref_text) =
+        reference_model(plan, backend, &simulated, &id.fit, identified.model.modes.len());
+    let table = IdentTable::new(
+        &nominal,
+        &simulated,
+        &reference,
+        format!("simulated: {arm_text}\nreference (err/σ): {ref_text}"),
+        Some(&identified),
+    );
     Ok(Some(IdentOutcome {
         nominal,
         identified: Some(identified),
         comparison: Some(comparison),
         record: Some(record),
+        order: Some(order),
+        table,
     }))
 }

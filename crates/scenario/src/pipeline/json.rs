@@ -3,10 +3,11 @@
 use serde_json::{Value, json};
 
 use flexarm_control::PlantModel;
-use flexarm_ident::RelativeErrors;
+use flexarm_ident::{OrderRule, RelativeErrors};
 
+use super::ident_table::{IdentTable, ModeRow};
 use super::{Expectation, IdentOutcome, RunResult};
-use crate::design::{ControllerDesign, DesignKind};
+use crate::design::{ControllerDesign, DESIGN_BAND_RAD_S, DesignKind};
 use crate::scene::CaseKind;
 
 /// A finite number, else JSON `null` (a metric that does not apply or was not reached).
@@ -36,16 +37,151 @@ pub fn relative_error_json(identified: &PlantModel, nominal: &PlantModel) -> Val
     value_of(&RelativeErrors::new(identified, nominal))
 }
 
-/// `nominal`, `identified` (the nominal model when no experiment ran) and `relative_error`.
+/// `nominal`, `identified` (the nominal model when no experiment ran), `relative_error`
+/// (against the nominal), `experiment`; `simulated` (the simulated plant's own model) with
+/// `simulated_reference`; `parameters[]` (per parameter: nominal, simulated, shift,
+/// identified, `std_err`, err and `err_sigmas` against the simulated plant); `modes[]` (every
+/// nominal mode, over-damped ones with their real roots, and the fitted mode matched with
+/// it); `order` (the chosen number of modes, the rule and every order tried); `design_modes`
+/// (which nominal modes a design's `R̂0` keeps and why the others are omitted).
 #[must_use]
 pub fn identification_json(ident: &IdentOutcome) -> Value {
     let identified = ident.identified_model();
+    let t = &ident.table;
     json!({
         "nominal": model_json(&ident.nominal),
         "identified": model_json(identified),
         "relative_error": relative_error_json(identified, &ident.nominal),
         "experiment": ident.identified.is_some(),
+        "simulated": model_json(&t.simulated),
+        "reference": model_json(&t.reference),
+        "simulated_reference": t.reference_text,
+        "parameters": parameters_json(t),
+        "modes": t.modes.iter().map(mode_json).collect::<Vec<_>>(),
+        "order": ident.order.as_ref().map_or(Value::Null, |o| json!({
+            "n_modes": o.n_modes,
+            "rule": match o.rule {
+                OrderRule::Fixed => "fixed",
+                OrderRule::NoiseFloor => "noise_floor",
+                OrderRule::Bic => "bic",
+            },
+            "tried": o.tried.iter().map(|t| json!({
+                "n_modes": t.n_modes,
+                "parameters": t.parameters,
+                "chi2": num(t.chi2),
+                "reduced_chi2": num(t.reduced_chi2),
+                "bic": num(t.bic),
+                "at_noise_floor": t.at_noise_floor,
+                "error": t.error,
+            })).collect::<Vec<_>>(),
+        })),
+        "design_modes": design_modes_json(&ident.nominal),
     })
+}
+
+fn parameters_json(t: &IdentTable) -> Value {
+    t.rows
+        .iter()
+        .map(|r| {
+            json!({
+                "name": r.name,
+                "nominal": num(Some(r.nominal)),
+                "simulated": num(Some(r.simulated)),
+                "shift_rel": num(r.shift_rel),
+                "reference": num(Some(r.reference)),
+                "identified": num(r.identified),
+                "std_err": num(r.std_err),
+                "err": num(r.err),
+                "err_rel": num(r.err_rel),
+                "err_sigmas": num(r.err_sigmas),
+            })
+        })
+        .collect()
+}
+
+fn pair_json(p: flexarm_control::PolePair) -> Value {
+    match p.real_roots() {
+        Some((a, b)) => json!({
+            "freq_rad_s": p.freq_rad_s, "damping": p.damping, "real_roots_rad_s": [a, b],
+        }),
+        None => json!({"freq_rad_s": p.freq_rad_s, "damping": p.damping}),
+    }
+}
+
+fn mode_json(m: &ModeRow) -> Value {
+    json!({
+        "index": m.index,
+        "kind": if m.overdamped { "over_damped" } else { "resonant" },
+        "zeros": pair_json(m.nominal.antiresonance()),
+        "poles": pair_json(m.nominal.resonance()),
+        "simulated": m.simulated.map_or(Value::Null, |s| json!({
+            "zeros": pair_json(s.antiresonance()),
+            "poles": pair_json(s.resonance()),
+        })),
+        "identified_index": m.identified_index,
+    })
+}
+
+/// Which modes of `nominal` a design's `R̂0` keeps, the omitted ones each with its reason,
+/// and one sentence for all of them (see [`design_modes_summary`]).
+#[must_use]
+pub fn design_modes_json(nominal: &PlantModel) -> Value {
+    match flexarm_control::reduction::design_modes(nominal, DESIGN_BAND_RAD_S) {
+        Ok(d) => json!({
+            "kept": d.kept,
+            "omitted": d.omitted.iter().map(|m| json!({
+                "index": m.index,
+                "reason": m.to_string(),
+            })).collect::<Vec<_>>(),
+            "summary": design_modes_summary(nominal, &d),
+        }),
+        Err(e) => json!({"error": e.to_string()}),
+    }
+}
+
+/// One sentence on the design model: every mode kept, or e.g. "modes 3–4 over-damped (real
+/// poles and zeros at 1136 rad/s and above): omitted from R̂0; their effect on |R0| below
+/// 100 rad/s is < 0.18 % (phase < 8.1°)", the effect being that of all omitted factors
+/// together, `max |(|R0/R̂0| − 1)|` on 400 log-spaced points of `(band·1e-4, band]`.
+#[must_use]
+pub fn design_modes_summary(
+    nominal: &PlantModel,
+    d: &flexarm_control::reduction::DesignModes,
+) -> String {
+    if d.omitted.is_empty() {
+        return format!(
+            "every mode ({}) is used for design",
+            nominal.modes.len()
+        );
+    }
+    let idx: Vec<usize> = d.omitted.iter().map(|m| m.index + 1).collect();
+    let names = match (idx.first(), idx.last()) {
+        (Some(a), Some(b)) if idx.len() > 1 && b - a + 1 == idx.len() => format!("modes {a}–{b}"),
+        (Some(a), _) if idx.len() == 1 => format!("mode {a}"),
+        _ => format!(
+            "modes {}",
+            idx.iter().map(ToString::to_string).collect::<Vec<_>>().join(", ")
+        ),
+    };
+    let slowest = d
+        .omitted
+        .iter()
+        .flat_map(|m| [m.mode.antiresonance(), m.mode.resonance()])
+        .map(|p| p.real_roots().map_or(p.freq_rad_s, |(a, _)| a.abs()))
+        .fold(f64::INFINITY, f64::min);
+    let (mut mag, mut phase) = (0.0f64, 0.0f64);
+    for i in 0..400 {
+        let w = DESIGN_BAND_RAD_S * 10f64.powf(-4.0 + 4.0 * f64::from(i) / 399.0);
+        let ratio = nominal.r0_response(w) / d.model.r0_response(w);
+        mag = mag.max((ratio.norm() - 1.0).abs());
+        phase = phase.max(ratio.arg().to_degrees().abs());
+    }
+    format!(
+        "{names} over-damped (real poles and zeros at {slowest:.0} rad/s and above): omitted \
+         from R̂0; their effect on |R0| below {DESIGN_BAND_RAD_S} rad/s is < {:.3} % (phase < \
+         {phase:.2}°)",
+        100.0 * mag
+    )
 }
 
 /// `{"kind": kind, …fields of v}`.

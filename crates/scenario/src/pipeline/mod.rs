@@ -28,6 +28,7 @@
 
 mod case;
 mod expect;
+mod ident_table;
 mod identify;
 mod json;
 mod metrics;
@@ -39,9 +40,12 @@ use flexarm_plant::Backend;
 
 pub use case::{RunResult, run_case};
 pub use expect::{Expectation, check_expectations};
+pub use ident_table::{
+    IdentTable, ModeRow, ParameterRow, describe_pair, reference_model, simulated_arm,
+};
 pub use identify::{IdentOutcome, identify};
 pub use json::{
-    design_json, expectation_json, identification_json, model_json, relative_error_json, run_json,
+    design_json, design_modes_json, design_modes_summary, expectation_json, identification_json, model_json, relative_error_json, run_json,
 };
 pub use metrics::Metrics;
 
@@ -164,7 +168,6 @@ pub fn run_scene(plan: &ScenePlan, options: &RunOptions<'_>) -> Result<SceneRun>
     let Some(designs) = design_all(plan, &ident, options.stop)? else {
         return Ok(interrupted(ident));
     };
-    let params = &plan.plant;
     let jobs: Vec<(usize, usize)> = (0..designs.len())
         .flat_map(|c| (0..plan.cases.len()).map(move |k| (c, k)))
         .collect();
@@ -179,7 +182,7 @@ pub fn run_scene(plan: &ScenePlan, options: &RunOptions<'_>) -> Result<SceneRun>
             if stopped() {
                 break;
             }
-            let r = run_case(params, backend, &designs[c], &plan.cases[k], options);
+            let r = run_case(plan, backend, &designs[c], &plan.cases[k], options);
             if let Ok(mut slot) = results[j].lock() {
                 *slot = Some(r);
             }

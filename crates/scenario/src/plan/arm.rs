@@ -1,7 +1,10 @@
 //! `[arm]` → [`ArmParams`]: the physical form is copied (with `com_m` defaulted), the target
 //! forms are sized by the plant crate (one segment exactly; several as a uniform beam whose
-//! first free resonance is `resonance_rad_s`).
+//! first free resonance is `resonance_rad_s`). The transfer-function form (`gain` and
+//! `[[arm.mode]]`) has no arm: [`transfer_function`] gives its modes, and [`arm_params`] a
+//! one-segment stand-in of the same gain and first mode that nothing simulates.
 
+use flexarm_control::FlexMode;
 use flexarm_plant::{ArmParams, BeamTargets, OneSegmentTargets, SegmentParams};
 
 use super::budget::at_most;
@@ -12,6 +15,56 @@ const PHYSICAL_FIELDS: &str =
     "hub_inertia_kg_m2, hub_radius_m, hub_friction_nms_per_rad, [[arm.segment]]";
 const TARGET_FIELDS: &str =
     "gain, antiresonance_rad_s, resonance_rad_s, resonance_damping, segments, length_m";
+const TF_FIELDS: &str = "gain, [[arm.mode]]";
+
+/// The transfer-function form's `(K, modes)`, `None` for the other forms.
+///
+/// # Errors
+/// An [`Issue`] naming the field: a field of another form mixed in, a missing gain, a
+/// frequency that is not positive or a damping that is not positive.
+pub(crate) fn transfer_function(arm: &Arm) -> Result<Option<(f64, Vec<FlexMode>)>, Issue> {
+    if arm.mode.is_empty() {
+        return Ok(None);
+    }
+    let p = |f: &str| FieldPath::key("arm").then(f);
+    let other = [
+        ("hub_inertia_kg_m2", arm.hub_inertia_kg_m2.is_some()),
+        ("hub_radius_m", arm.hub_radius_m.is_some()),
+        ("hub_friction_nms_per_rad", arm.hub_friction_nms_per_rad.is_some()),
+        ("segment", !arm.segment.is_empty()),
+        ("antiresonance_rad_s", arm.antiresonance_rad_s.is_some()),
+        ("resonance_rad_s", arm.resonance_rad_s.is_some()),
+        ("resonance_damping", arm.resonance_damping.is_some()),
+        ("segments", arm.segments.is_some()),
+        ("length_m", arm.length_m.is_some()),
+    ];
+    if let Some((field, _)) = other.iter().find(|(_, set)| *set) {
+        return Err(Issue::new(
+            p(field),
+            format!(
+                "the transfer-function form ({TF_FIELDS}) takes no field of the physical \
+                 ({PHYSICAL_FIELDS}) or target form; use one"
+            ),
+        ));
+    }
+    let gain = required(arm.gain, p("gain"))?;
+    positive(gain, p("gain"))?;
+    let mut modes = Vec::with_capacity(arm.mode.len());
+    for (i, m) in arm.mode.iter().enumerate() {
+        let q = |f: &str| FieldPath::key("arm").then("mode").index(i).then(f);
+        positive(m.antiresonance_rad_s, q("antiresonance_rad_s"))?;
+        positive(m.antiresonance_damping, q("antiresonance_damping"))?;
+        positive(m.resonance_rad_s, q("resonance_rad_s"))?;
+        positive(m.resonance_damping, q("resonance_damping"))?;
+        modes.push(FlexMode {
+            antiresonance_rad_s: m.antiresonance_rad_s,
+            antiresonance_damping: m.antiresonance_damping,
+            resonance_rad_s: m.resonance_rad_s,
+            resonance_damping: m.resonance_damping,
+        });
+    }
+    Ok(Some((gain, modes)))
+}
 
 /// The arm's parameters from whichever form `[arm]` uses, with defaults filled in and ranges
 /// checked; the target forms are sized by the plant crate.
@@ -21,6 +74,19 @@ const TARGET_FIELDS: &str =
 /// out of range, or targets the plant crate cannot realise.
 pub(crate) fn arm_params(arm: &Arm, max_segments: usize) -> Result<ArmParams, Issue> {
     let this = arm;
+    if let Some((gain, modes)) = transfer_function(arm)? {
+        // A stand-in only (the drawing code's type): the plan simulates the transfer
+        // function itself, on the linear backend.
+        let first = modes[0];
+        return Ok(ArmParams::from_one_segment_targets(&OneSegmentTargets {
+            gain,
+            antiresonance_rad_s: first.antiresonance_rad_s,
+            resonance_rad_s: first.resonance_rad_s,
+            resonance_damping: first.resonance_damping.min(0.99),
+            length_m: 0.5,
+        })
+        .unwrap_or_default());
+    }
     {
         let physical = this.hub_inertia_kg_m2.is_some()
             || this.hub_radius_m.is_some()

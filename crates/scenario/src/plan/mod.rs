@@ -30,8 +30,8 @@ mod entries;
 use std::path::{Path, PathBuf};
 
 use flexarm_control::sim::Scenario;
-use flexarm_control::{PlantModel, sim::Signal};
-use flexarm_ident::{DenseBand, FitOptions, MultisineSpec};
+use flexarm_control::{PlantModel, PolePair, sim::Signal};
+use flexarm_ident::{DenseBand, FitOptions, ModelOrder, MultisineSpec};
 use flexarm_plant::{DelayParams, LinearModel, MotorParams, PlantParams, SensorParams, SimParams};
 
 pub use controllers::{BaselineOverrides, ControllerPlan, ModelPlan, ProposedTuning, Tuning};
@@ -39,7 +39,8 @@ pub use entries::CasePlan;
 
 use crate::design::ControllerDesign;
 use crate::scene::{
-    Backend, CaseKind, Expect, FieldPath, IdentMode, Issue, Scene, SceneError, read_scene_text,
+    Backend, CaseKind, Expect, FieldPath, FitModes, IdentMode, Issue, Scene, SceneError,
+    read_scene_text,
 };
 use checks::{non_negative, open_unit, opt, positive, required, whole_samples};
 
@@ -61,14 +62,20 @@ pub struct SimPlan {
     pub max_samples: u64,
 }
 
+/// The highest order `[identification] modes = "auto"` tries (the search stops one order
+/// after the first that reaches the noise floor, so it is only reached when none does).
+pub const AUTO_MAX_MODES: usize = 4;
+
 /// `[identification] mode = "experiment"`, checked and converted.
 #[derive(Debug, Clone, PartialEq)]
 pub struct IdentPlan {
     /// The multisine (band, lines with the dense bands around the nominal motor pair and
     /// first mode, periods, peak torque, seed).
     pub excitation: MultisineSpec,
-    /// Fit options (number of modes).
+    /// Fit options (`n_modes` is the fixed order, 1 for `"auto"`; the order is [`Self::order`]).
     pub fit: FitOptions,
+    /// The model order: fixed by the scene or chosen from the data.
+    pub order: ModelOrder,
     /// Seed of the experiment's sensor noise.
     pub seed: u64,
 }
@@ -83,8 +90,12 @@ pub struct ScenePlan {
     /// The plant (arm, motor, delays, sensor seeded with `sim.seed`, sim).
     pub plant: PlantParams,
     /// The plant's nominal model: every analytic mode of the arm (over-damped ones as real
-    /// pole/zero pairs).
+    /// pole/zero pairs), or the transfer function of the transfer-function form.
     pub nominal: PlantModel,
+    /// The transfer-function form (`[arm] gain` with `[[arm.mode]]`): the plant *is* this
+    /// model (equal to `nominal`), simulated by [`flexarm_plant::LinearTwin::from_model`] on
+    /// the linear backend only; `plant.arm` is then a stand-in that nothing simulates.
+    pub transfer_function: Option<PlantModel>,
     /// The identification experiment, when the scene asks for one.
     pub ident: Option<IdentPlan>,
     /// The controllers, in scene order.
@@ -127,6 +138,22 @@ impl LoadedScene {
     /// # Errors
     /// As [`LoadedScene::load`].
     pub fn from_text(text: String, path: &Path) -> Result<Self, SceneError> {
+        Self::from_text_inner(text, path)
+    }
+
+    /// Checks that the scene can run on `backend` (a `--backend` override): the
+    /// transfer-function form refuses rapier, located at its `[[arm.mode]]`.
+    ///
+    /// # Errors
+    /// [`SceneError::Invalid`] with `file:line:col` and the field.
+    pub fn check_backend(&self, backend: Backend) -> Result<(), SceneError> {
+        match self.plan.backend_issue(backend, "--backend rapier") {
+            Some(issue) => Err(issue.locate(&self.text, &self.path)),
+            None => Ok(()),
+        }
+    }
+
+    fn from_text_inner(text: String, path: &Path) -> Result<Self, SceneError> {
         let scene = Scene::parse(&text, path)?;
         let plan = ScenePlan::new(&scene).map_err(|issue| issue.locate(&text, path))?;
         Ok(Self {
@@ -150,7 +177,34 @@ impl ScenePlan {
         let sim = sim_plan(scene)?;
         count_limits(scene)?;
         let plant = plant_params(scene, &sim)?;
-        let nominal = nominal_model(&plant)?;
+        let transfer_function = match arm::transfer_function(&scene.arm)? {
+            Some((gain, modes)) => {
+                if let Some(issue) = backend_issue(true, sim.backend, "sim.backend") {
+                    return Err(issue);
+                }
+                let model = PlantModel {
+                    gain,
+                    delay_s: plant.delay.total_s(),
+                    motor: PolePair {
+                        freq_rad_s: plant.motor.freq_rad_s,
+                        damping: plant.motor.damping,
+                    },
+                    modes,
+                };
+                model.validate().map_err(|e| {
+                    Issue::new(
+                        FieldPath::key("arm").then("mode"),
+                        format!("the transfer function is outside the model form: {e}"),
+                    )
+                })?;
+                Some(model)
+            }
+            None => None,
+        };
+        let nominal = match &transfer_function {
+            Some(m) => m.clone(),
+            None => nominal_model(&plant)?,
+        };
         let ident = ident_plan(scene, &sim, &nominal)?;
         let controllers = controllers::plans(scene, &nominal)?;
         let cases = entries::cases(scene, &sim)?;
@@ -167,12 +221,49 @@ impl ScenePlan {
             sim,
             plant,
             nominal,
+            transfer_function,
             ident,
             controllers,
             cases,
             expectations,
             preflight,
         })
+    }
+
+    /// Why this plan cannot run on `backend` (the transfer-function form on rapier), as an
+    /// issue naming the field; `given_by` says where the backend came from.
+    #[must_use]
+    pub fn backend_issue(&self, backend: Backend, given_by: &str) -> Option<Issue> {
+        backend_issue(self.transfer_function.is_some(), backend, given_by)
+    }
+
+    /// A fresh plant of this plan on `backend` with `params` (the plan's, possibly with
+    /// another sensor seed): the rapier arm or linear twin of the arm, or the linear twin of
+    /// the transfer function.
+    ///
+    /// # Errors
+    /// [`crate::Error::Plant`] when the plant cannot be built, or for the transfer-function
+    /// form on rapier.
+    pub fn new_plant(
+        &self,
+        params: &PlantParams,
+        backend: Backend,
+    ) -> crate::Result<flexarm_plant::AnyPlant> {
+        let what = "plant";
+        match &self.transfer_function {
+            None => flexarm_plant::AnyPlant::new(params, backend)
+                .map_err(|e| crate::Error::plant(what, e)),
+            Some(_) if backend == Backend::Rapier => Err(crate::Error::plant(
+                what,
+                flexarm_plant::Error::NotRepresentable {
+                    what: "the transfer-function form ([[arm.mode]]) on the rapier backend: \
+                           it has no physical arm; use the linear backend"
+                        .into(),
+                },
+            )),
+            Some(m) => flexarm_plant::AnyPlant::from_model(m, params)
+                .map_err(|e| crate::Error::plant(what, e)),
+        }
     }
 
     /// Delays in whole samples: `(input, output)`.
@@ -191,6 +282,20 @@ impl ScenePlan {
         let per_controller: u64 = self.cases.iter().map(|c| c.samples as u64).sum();
         per_controller * self.controllers.len() as u64
     }
+}
+
+/// The transfer-function form runs on the linear backend only: an issue at `arm.mode`.
+fn backend_issue(transfer_function: bool, backend: Backend, given_by: &str) -> Option<Issue> {
+    (transfer_function && backend == Backend::Rapier).then(|| {
+        Issue::new(
+            FieldPath::key("arm").then("mode"),
+            format!(
+                "the transfer-function form (gain with [[arm.mode]]) has no physical arm: the \
+                 rapier backend ({given_by}) cannot simulate it; use the linear backend \
+                 (sim.backend = \"linear\")"
+            ),
+        )
+    })
 }
 
 /// The counts that size everything else, checked first (before any allocation they drive).
@@ -416,24 +521,35 @@ fn ident_plan(
         p("amplitude_nm"),
         "the excitation's peak torque (N·m)",
     )?;
-    let n_modes = required(id.modes, p("modes"))?;
-    budget::at_most(
-        f64::from(n_modes),
-        budget::MAX_FIT_MODES as f64,
-        p("modes"),
-        "the number of flexible modes to fit",
-    )?;
     // Each mode has four parameters, K, Td and the drive pair four more: every one needs a
     // line of the excitation (the fit refuses fewer).
-    if 4 * n_modes as usize + 4 > lines as usize {
-        return Err(Issue::new(
-            p("modes"),
-            format!(
-                "{n_modes} mode(s) need at least {} excited lines to be identified; lines = {lines}",
-                4 * n_modes + 4
-            ),
-        ));
-    }
+    let order = match id.modes {
+        FitModes::Count(n_modes) => {
+            budget::at_most(
+                f64::from(n_modes),
+                budget::MAX_FIT_MODES as f64,
+                p("modes"),
+                "the number of flexible modes to fit",
+            )?;
+            if 4 * n_modes as usize + 4 > lines as usize {
+                return Err(Issue::new(
+                    p("modes"),
+                    format!(
+                        "{n_modes} mode(s) need at least {} excited lines to be identified; lines = {lines}",
+                        4 * n_modes + 4
+                    ),
+                ));
+            }
+            ModelOrder::Fixed(n_modes as usize)
+        }
+        FitModes::Auto => ModelOrder::Auto {
+            max_modes: auto_max_modes(lines as usize),
+        },
+    };
+    let n_modes = match order {
+        ModelOrder::Fixed(n) => n,
+        ModelOrder::Auto { .. } => 1,
+    };
     let seed = id.seed.unwrap_or(sim.seed);
     let excitation = excitation_spec(
         band,
@@ -456,11 +572,23 @@ fn ident_plan(
     Ok(Some(IdentPlan {
         excitation,
         fit: FitOptions {
-            n_modes: n_modes as usize,
+            n_modes,
+            // Which pole pair is the drive when the data cannot tell: the one nearest the
+            // nominal drive (prior knowledge, as the dense lines; only the labels depend on it).
+            drive_hint_rad_s: Some(nominal.motor.freq_rad_s),
             ..FitOptions::default()
         },
+        order,
         seed,
     }))
+}
+
+/// The highest order `modes = "auto"` tries: [`budget::MAX_FIT_MODES`], [`AUTO_MAX_MODES`]
+/// and what `lines` can identify (four parameters per mode, four more for K, Td and the drive).
+fn auto_max_modes(lines: usize) -> usize {
+    budget::MAX_FIT_MODES
+        .min(AUTO_MAX_MODES)
+        .min(lines.saturating_sub(4) / 4)
 }
 
 /// The multisine of an experiment: the band, lines and periods (the first dropped), peak

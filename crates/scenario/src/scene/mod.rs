@@ -148,6 +148,10 @@ pub struct Arm {
     pub segments: Option<u32>,
     /// Target form: total length (m), > 0 (default 0.5; only the drawing depends on it).
     pub length_m: Option<f64>,
+    /// Transfer-function form (linear backend only): the flexible modes of `R0` as given,
+    /// `[[arm.mode]]` tables, with `gain` (the drive pair is `[motor]`, the delay `[delay]`).
+    #[serde(default)]
+    pub mode: Vec<ModeSpec>,
 }
 
 /// `[motor]`: the drive's pole pair (the paper's ω0, ζ0) and torque limit.
@@ -217,10 +221,55 @@ pub struct Identification {
     pub periods: Option<u32>,
     /// Torque amplitude (N·m), > 0.
     pub amplitude_nm: Option<f64>,
-    /// Number of flexible modes to fit, ≥ 0.
-    pub modes: Option<u32>,
+    /// Number of flexible modes to fit, ≥ 0, or `"auto"` (the default): chosen from the
+    /// measured response (see [`FitModes`]).
+    #[serde(default)]
+    pub modes: FitModes,
     /// Seed of the phases and the noise (default: `sim.seed`).
     pub seed: Option<u64>,
+}
+
+/// `[identification] modes`: a number of flexible modes, or `"auto"` (the default): the
+/// number of modes the excited band shows, chosen from the measured frequency response
+/// (the smallest order whose fit reaches the noise floor, else the smallest BIC).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum FitModes {
+    /// Chosen from the data.
+    #[default]
+    Auto,
+    /// Exactly this many.
+    Count(u32),
+}
+
+impl<'de> Deserialize<'de> for FitModes {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de;
+        struct V;
+        impl de::Visitor<'_> for V {
+            type Value = FitModes;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a number of flexible modes (an integer ≥ 0) or \"auto\"")
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<FitModes, E> {
+                if v == "auto" {
+                    Ok(FitModes::Auto)
+                } else {
+                    Err(E::invalid_value(de::Unexpected::Str(v), &self))
+                }
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<FitModes, E> {
+                u32::try_from(v)
+                    .map(FitModes::Count)
+                    .map_err(|_| E::invalid_value(de::Unexpected::Signed(v), &self))
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<FitModes, E> {
+                u32::try_from(v)
+                    .map(FitModes::Count)
+                    .map_err(|_| E::invalid_value(de::Unexpected::Unsigned(v), &self))
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 /// Controller kind.

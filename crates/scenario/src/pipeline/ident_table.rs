@@ -1,0 +1,448 @@
+//! The identification table: per parameter the continuous nominal value, the value the
+//! *simulated* arm itself has at the scene's `dt_s`/`substeps` (computed from its
+//! integrator, not fitted), their shift, the identified value, its standard error σ and
+//! `err/σ` measured against the simulated plant; per mode its kind (a resonant pair, or an
+//! over-damped real pole/zero pair) and which fitted mode it was matched with.
+//!
+//! ```text
+//! nominal PlantModel (continuous, every mode) ───────────────┐
+//! simulated arm: LinearModel::simulated_model (integrator) ──┼─▶ IdentTable { rows[], modes[] }
+//! reference: the simulated plant's exact sampled response ───┤
+//!            in the model form (rapier: see below)           │
+//! Identified (model ± σ), if an experiment ran ──────────────┘
+//! ```
+//! On the linear backend the plant is the exact-ZOH twin of the continuous model: the
+//! simulated arm and the reference are the nominal model (shift 0). On rapier the arm's
+//! modes are those of its integrator ([`flexarm_plant::LinearModel::simulated_model`]:
+//! resonances lower by about `ζωh/2` relative); the plant a noise-free experiment measures
+//! also has the drive's mean-torque hand-over ([`flexarm_plant::LinearModel::simulated_response`],
+//! a factor of order `(ω dt)²` that is not of the model form). So `err/σ` is measured
+//! against the *reference*: that exact sampled response, computed from the matrices (no
+//! simulation, no noise) at the excited lines, put in the model form by the same fit at the
+//! same order. The difference between reference and simulated arm is the hand-over's
+//! imprint on the parameters. A fitted mode is matched with the nominal mode of nearest
+//! resonance (each nominal mode at most once).
+
+use std::fmt;
+
+use flexarm_control::{FlexMode, PlantModel, PolePair};
+use flexarm_ident::{FitOptions, Frf, Identified, Multisine, StdErrors};
+use flexarm_plant::{Backend, LinearModel};
+
+use crate::plan::ScenePlan;
+
+/// One parameter of the table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParameterRow {
+    /// `gain`, `delay_s`, `motor.freq_rad_s`, `modes[k].resonance_damping`, … (`k` the
+    /// nominal mode's index).
+    pub name: String,
+    /// The continuous nominal value.
+    pub nominal: f64,
+    /// The simulated arm's own value at `dt_s`/`substeps` (from its integrator).
+    pub simulated: f64,
+    /// `simulated/nominal − 1` (`None` for a zero nominal value).
+    pub shift_rel: Option<f64>,
+    /// The reference the identification is measured against: the simulated plant's exact
+    /// sampled response in the model form (see the module doc).
+    pub reference: f64,
+    /// The identified value (`None`: no experiment, or the mode was not fitted).
+    pub identified: Option<f64>,
+    /// Its standard error σ.
+    pub std_err: Option<f64>,
+    /// `identified − reference`.
+    pub err: Option<f64>,
+    /// `(identified − reference)/|reference|`.
+    pub err_rel: Option<f64>,
+    /// `|identified − reference|/σ`.
+    pub err_sigmas: Option<f64>,
+}
+
+/// How a mode's factors look: resonant pairs, or over-damped real pairs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModeRow {
+    /// Index in the nominal model.
+    pub index: usize,
+    /// Whether either factor is over-damped (a real pole and/or zero pair).
+    pub overdamped: bool,
+    /// The nominal mode.
+    pub nominal: FlexMode,
+    /// The simulated plant's mode (same index).
+    pub simulated: Option<FlexMode>,
+    /// Index of the fitted mode matched with it (`None`: not fitted).
+    pub identified_index: Option<usize>,
+}
+
+/// The identification table (see the module doc).
+#[derive(Debug, Clone, PartialEq)]
+pub struct IdentTable {
+    /// What the simulated and reference columns are.
+    pub reference_text: String,
+    /// The simulated arm's model (integrator modes; the nominal drive and delay).
+    pub simulated: PlantModel,
+    /// The reference model (`err/σ` is measured against it).
+    pub reference: PlantModel,
+    /// One row per nominal parameter.
+    pub rows: Vec<ParameterRow>,
+    /// One row per nominal mode.
+    pub modes: Vec<ModeRow>,
+}
+
+/// The simulated arm's model on `backend` (integrator modes on rapier, the nominal model
+/// on the linear twin) and a sentence saying what it is. When the integrator's model cannot
+/// be formed (hub friction, a step too long for a mode), the nominal one with the reason.
+#[must_use]
+pub fn simulated_arm(plan: &ScenePlan, backend: Backend) -> (PlantModel, String) {
+    let nominal = &plan.nominal;
+    let params = &plan.plant;
+    if backend == Backend::Linear || plan.transfer_function.is_some() {
+        return (
+            nominal.clone(),
+            "linear twin: the exact zero-order hold of the continuous model (no shift)".into(),
+        );
+    }
+    match LinearModel::new(params).and_then(|m| m.simulated_model(&params.sim)) {
+        Ok(m) if m.modes.len() == nominal.modes.len() => (
+            PlantModel {
+                delay_s: nominal.delay_s,
+                ..m
+            },
+            format!(
+                "rapier arm as its integrator steps it (dt_s = {}, {} substeps), computed from \
+                 the integrator's discrete map",
+                params.sim.dt_s, params.sim.substeps
+            ),
+        ),
+        Ok(_) => (
+            nominal.clone(),
+            "continuous nominal (the integrator's model has another number of modes)".into(),
+        ),
+        Err(e) => (
+            nominal.clone(),
+            format!("continuous nominal (the integrator's model cannot be formed: {e})"),
+        ),
+    }
+}
+
+/// The reference of an identification at `n_modes` on `backend`: on rapier the exact
+/// sampled response of the plant ([`LinearModel::simulated_response`]) at the plan's
+/// excited lines, fitted in the model form (started from the simulated arm's model);
+/// otherwise, or when that cannot be formed, `simulated` itself. Returns the model and
+/// a sentence.
+#[must_use]
+pub fn reference_model(
+    plan: &ScenePlan,
+    backend: Backend,
+    simulated: &PlantModel,
+    fit: &FitOptions,
+    n_modes: usize,
+) -> (PlantModel, String) {
+    let fallback = |why: String| (simulated.clone(), why);
+    if backend == Backend::Linear || plan.transfer_function.is_some() {
+        return fallback("the simulated arm".into());
+    }
+    let Some(id) = &plan.ident else {
+        return fallback("the simulated arm (no experiment)".into());
+    };
+    let lines = match Multisine::shared(id.excitation.clone()) {
+        Ok(ms) => ms.freq_rad_s(),
+        Err(e) => return fallback(format!("the simulated arm (no excitation: {e})")),
+    };
+    let exact = LinearModel::new(&plan.plant)
+        .and_then(|m| m.simulated_response(&plan.plant.sim, &lines));
+    let response = match exact {
+        Ok(r) => r,
+        Err(e) => return fallback(format!("the simulated arm (no exact response: {e})")),
+    };
+    let mut frf = match Frf::from_model(simulated, &lines, Some(plan.sim.dt_s)) {
+        Ok(f) => f,
+        Err(e) => return fallback(format!("the simulated arm ({e})")),
+    };
+    frf.response = response;
+    let mut start = simulated.clone();
+    start.modes.truncate(n_modes);
+    let options = FitOptions {
+        n_modes,
+        initial: (start.modes.len() == n_modes).then_some(start),
+        ..fit.clone()
+    };
+    match flexarm_ident::fit(&frf, &options) {
+        Ok(r) => (
+            r.model,
+            "the rapier plant's exact sampled response (integrator arm, the drive's mean-torque \
+             hand-over, delay lines; computed from the matrices, no simulation) at the excited \
+             lines, in the model form"
+                .into(),
+        ),
+        Err(e) => fallback(format!("the simulated arm (the reference fit failed: {e})")),
+    }
+}
+
+/// For each fitted mode, the nominal mode of nearest resonance (log distance), each nominal
+/// mode used once.
+fn match_modes(identified: &[FlexMode], nominal: &[FlexMode]) -> Vec<Option<usize>> {
+    let mut used = vec![false; nominal.len()];
+    let mut out = vec![None; nominal.len()];
+    for (i, m) in identified.iter().enumerate() {
+        let best = nominal
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| !used[*k])
+            .min_by(|a, b| {
+                let d = |n: &FlexMode| (m.resonance_rad_s / n.resonance_rad_s).ln().abs();
+                d(a.1).total_cmp(&d(b.1))
+            });
+        if let Some((k, _)) = best {
+            used[k] = true;
+            out[k] = Some(i);
+        }
+    }
+    out
+}
+
+fn mode_values(m: &FlexMode) -> [f64; 4] {
+    [
+        m.antiresonance_rad_s,
+        m.antiresonance_damping,
+        m.resonance_rad_s,
+        m.resonance_damping,
+    ]
+}
+
+const MODE_FIELDS: [&str; 4] = [
+    "antiresonance_rad_s",
+    "antiresonance_damping",
+    "resonance_rad_s",
+    "resonance_damping",
+];
+
+impl IdentTable {
+    /// The table of `nominal` against `simulated` and, if given, the fit.
+    #[must_use]
+    pub fn new(
+        nominal: &PlantModel,
+        simulated: &PlantModel,
+        reference: &PlantModel,
+        reference_text: String,
+        identified: Option<&Identified>,
+    ) -> Self {
+        let matched = identified.map_or_else(
+            || vec![None; nominal.modes.len()],
+            |id| match_modes(&id.model.modes, &nominal.modes),
+        );
+        let ref_matched = match_modes(&reference.modes, &nominal.modes);
+        let mut rows = Vec::new();
+        let mut push = |name: String, n: f64, s: f64, r: f64, fit: Option<(f64, f64)>| {
+            let err = fit.map(|(v, _)| v - r);
+            rows.push(ParameterRow {
+                name,
+                nominal: n,
+                simulated: s,
+                shift_rel: (n != 0.0).then(|| s / n - 1.0),
+                reference: r,
+                identified: fit.map(|(v, _)| v),
+                std_err: fit.map(|(_, e)| e),
+                err,
+                err_rel: err.filter(|_| r != 0.0).map(|e| e / r.abs()),
+                err_sigmas: fit.map(|(v, e)| sigmas(v - r, e)),
+            });
+        };
+        let fit = |f: fn(&PlantModel, &StdErrors) -> (f64, f64)| {
+            identified.map(|id| f(&id.model, &id.std_err))
+        };
+        push(
+            "gain".into(),
+            nominal.gain,
+            simulated.gain,
+            reference.gain,
+            fit(|m, s| (m.gain, s.gain)),
+        );
+        push(
+            "delay_s".into(),
+            nominal.delay_s,
+            simulated.delay_s,
+            reference.delay_s,
+            fit(|m, s| (m.delay_s, s.delay_s)),
+        );
+        push(
+            "motor.freq_rad_s".into(),
+            nominal.motor.freq_rad_s,
+            simulated.motor.freq_rad_s,
+            reference.motor.freq_rad_s,
+            fit(|m, s| (m.motor.freq_rad_s, s.motor.freq_rad_s)),
+        );
+        push(
+            "motor.damping".into(),
+            nominal.motor.damping,
+            simulated.motor.damping,
+            reference.motor.damping,
+            fit(|m, s| (m.motor.damping, s.motor.damping)),
+        );
+        let mut modes = Vec::new();
+        for (k, n) in nominal.modes.iter().enumerate() {
+            let s = simulated.modes.get(k).copied().unwrap_or(*n);
+            let r = ref_matched[k]
+                .and_then(|i| reference.modes.get(i).copied())
+                .unwrap_or(s);
+            let fitted = matched[k].and_then(|i| {
+                let id = identified?;
+                let m = id.model.modes.get(i)?;
+                let e = id.std_err.modes.get(i)?;
+                Some((mode_values(m), mode_values(e)))
+            });
+            for (j, field) in MODE_FIELDS.iter().enumerate() {
+                push(
+                    format!("modes[{k}].{field}"),
+                    mode_values(n)[j],
+                    mode_values(&s)[j],
+                    mode_values(&r)[j],
+                    fitted.map(|(v, e)| (v[j], e[j])),
+                );
+            }
+            modes.push(ModeRow {
+                index: k,
+                overdamped: n.is_overdamped(),
+                nominal: *n,
+                simulated: simulated.modes.get(k).copied(),
+                identified_index: matched[k],
+            });
+        }
+        Self {
+            reference_text,
+            simulated: simulated.clone(),
+            reference: reference.clone(),
+            rows,
+            modes,
+        }
+    }
+
+    /// The row of parameter `name`.
+    #[must_use]
+    pub fn row(&self, name: &str) -> Option<&ParameterRow> {
+        self.rows.iter().find(|r| r.name == name)
+    }
+
+    /// Largest `err/σ` over the identified rows (`None` without an experiment).
+    #[must_use]
+    pub fn max_err_sigmas(&self) -> Option<f64> {
+        self.rows
+            .iter()
+            .filter_map(|r| r.err_sigmas)
+            .reduce(f64::max)
+    }
+}
+
+/// `|err|/σ` (0 for no error, ∞ for σ = 0 and an error).
+fn sigmas(err: f64, std_err: f64) -> f64 {
+    if err == 0.0 {
+        0.0
+    } else {
+        err.abs() / std_err
+    }
+}
+
+/// A factor as text: `ω …, ζ …` or `real −a, −b rad/s`.
+#[must_use]
+pub fn describe_pair(p: PolePair) -> String {
+    match p.real_roots() {
+        Some((a, b)) => format!("real {a:.1}, {b:.1} rad/s"),
+        None => format!("ω {:.3} rad/s, ζ {:.4}", p.freq_rad_s, p.damping),
+    }
+}
+
+impl fmt::Display for IdentTable {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(f, "{}", self.reference_text)?;
+        writeln!(
+            f,
+            "{:<32} {:>12} {:>12} {:>10} {:>12} {:>12} {:>10} {:>10} {:>8}",
+            "parameter",
+            "nominal",
+            "simulated",
+            "shift",
+            "reference",
+            "identified",
+            "σ",
+            "err",
+            "err/σ"
+        )?;
+        let opt = |x: Option<f64>, w: usize, p: usize, e: bool| match x {
+            Some(v) if e => format!("{v:>w$.p$e}"),
+            Some(v) => format!("{v:>w$.p$}"),
+            None => format!("{:>w$}", "—"),
+        };
+        for r in &self.rows {
+            writeln!(
+                f,
+                "{:<32} {:>12.6} {:>12.6} {} {:>12.6} {} {} {} {}",
+                r.name,
+                r.nominal,
+                r.simulated,
+                match r.shift_rel {
+                    Some(s) => format!("{:>9.4}%", 100.0 * s),
+                    None => format!("{:>10}", "—"),
+                },
+                r.reference,
+                opt(r.identified, 12, 6, false),
+                opt(r.std_err, 10, 2, true),
+                opt(r.err, 10, 2, true),
+                opt(r.err_sigmas, 8, 2, false),
+            )?;
+        }
+        for m in &self.modes {
+            writeln!(
+                f,
+                "mode {}: {}; zeros {}; poles {}; {}",
+                m.index + 1,
+                if m.overdamped {
+                    "over-damped (real pole/zero pairs)"
+                } else {
+                    "resonant"
+                },
+                describe_pair(m.nominal.antiresonance()),
+                describe_pair(m.nominal.resonance()),
+                match m.identified_index {
+                    Some(i) => format!("fitted as mode {}", i + 1),
+                    None => "not fitted".into(),
+                }
+            )?;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fitted_modes_are_matched_by_nearest_resonance() {
+        let mut nominal = PlantModel::paper();
+        let second = FlexMode {
+            antiresonance_rad_s: 600.0,
+            antiresonance_damping: 0.05,
+            resonance_rad_s: 700.0,
+            resonance_damping: 0.05,
+        };
+        nominal.modes.push(second);
+        let fitted = vec![FlexMode {
+            resonance_rad_s: 690.0,
+            ..second
+        }];
+        assert_eq!(match_modes(&fitted, &nominal.modes), vec![None, Some(0)]);
+    }
+
+    #[test]
+    fn rows_without_experiment_have_no_errors() {
+        let nominal = PlantModel::paper();
+        let mut sim = nominal.clone();
+        sim.modes[0].resonance_rad_s *= 1.0 - 1e-3;
+        let t = IdentTable::new(&nominal, &sim, &sim, "test".into(), None);
+        assert_eq!(t.rows.len(), 8);
+        let r = t.row("modes[0].resonance_rad_s").expect("row");
+        assert!((r.shift_rel.expect("shift") + 1e-3).abs() < 1e-12);
+        assert!(r.identified.is_none() && r.err_sigmas.is_none());
+        assert_eq!(t.max_err_sigmas(), None);
+        assert!(t.to_string().contains("resonant"));
+    }
+}
