@@ -141,7 +141,7 @@ pub fn design_modes_json(nominal: &PlantModel) -> Value {
 
 /// One sentence on the design model: every mode kept, or e.g. "modes 3–4 over-damped (real
 /// poles and zeros at 1136 rad/s and above): omitted from R̂0; their effect on |R0| below
-/// 100 rad/s is < 0.18 % (phase < 8.1°)", the effect being that of all omitted factors
+/// 100 rad/s is < 1.2e-4 % (phase < 8.1e-3°)", the effect being that of all omitted factors
 /// together, `max |(|R0/R̂0| − 1)|` on 400 log-spaced points of `(band·1e-4, band]`.
 #[must_use]
 pub fn design_modes_summary(
@@ -178,8 +178,8 @@ pub fn design_modes_summary(
     }
     format!(
         "{names} over-damped (real poles and zeros at {slowest:.0} rad/s and above): omitted \
-         from R̂0; their effect on |R0| below {DESIGN_BAND_RAD_S} rad/s is < {:.3} % (phase < \
-         {phase:.2}°)",
+         from R̂0; their effect on |R0| below {DESIGN_BAND_RAD_S} rad/s is < {:.3e} % (phase < \
+         {phase:.3e}°)",
         100.0 * mag
     )
 }
