@@ -108,3 +108,16 @@ fn the_paper_scene_meets_its_expectations_on_the_rapier_arm() {
         .expect("scenes/paper.toml");
     assert_meets(&p, Backend::Rapier);
 }
+
+/// The physical example arms (drive pair above the first mode, identified by experiment)
+/// meet their expectations on the rapier arm too (20 s cases, a 30 s experiment each).
+#[test]
+fn the_physical_example_arms_meet_their_expectations_on_the_rapier_arm() {
+    for name in ["two_segments.toml", "three_segments.toml"] {
+        let p = scenes()
+            .into_iter()
+            .find(|p| p.ends_with(name))
+            .unwrap_or_else(|| panic!("scenes/{name}"));
+        assert_meets(&p, Backend::Rapier);
+    }
+}

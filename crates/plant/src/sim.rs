@@ -220,8 +220,8 @@ impl LinearTwin {
     pub fn from_model(model: &flexarm_control::PlantModel, params: &PlantParams) -> Result<Self> {
         let io = Io::new(params)?;
         model.validate()?;
-        let sys = flexarm_control::StateSpace::realise(&model.delay_free())?
-            .zoh(params.sim.dt_s)?;
+        let sys =
+            flexarm_control::StateSpace::realise(&model.delay_free())?.zoh(params.sim.dt_s)?;
         Ok(Self {
             params: params.clone(),
             sys,
@@ -447,6 +447,28 @@ impl Plant for AnyPlant {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The twin of the paper arm's transfer function steps like the twin of the arm itself
+    /// (same delays, same output), and has no bodies to draw.
+    #[test]
+    fn twin_of_the_transfer_function_matches_the_arm_twin() {
+        let params = PlantParams::default();
+        let model = LinearModel::new(&params)
+            .and_then(|m| m.nominal_model())
+            .expect("model");
+        let mut arm = LinearTwin::new(&params).expect("twin");
+        let mut tf = AnyPlant::from_model(&model, &params).expect("tf twin");
+        let mut worst = 0.0f64;
+        let mut peak = 0.0f64;
+        for k in 0..3000 {
+            let u = (0.013 * k as f64).sin() + if k > 500 { 0.5 } else { 0.0 };
+            let (a, b) = (arm.step(u), tf.step(u));
+            worst = worst.max((a - b).abs());
+            peak = peak.max(a.abs());
+        }
+        assert!(peak > 1.0 && worst < 1e-9 * peak, "{worst:e} of {peak}");
+        assert!(tf.world_from_bodies().is_empty());
+    }
 
     #[test]
     fn backend_names_round_trip() {

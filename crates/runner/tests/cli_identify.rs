@@ -1,6 +1,8 @@
 //! `flexarm identify` as a real binary: on the linear twin without noise the fit recovers the
 //! nominal model (relative errors below 1e-3), the JSON has `nominal`, `identified` and
-//! `relative_error` of the same shape; a scene without an experiment exits 2.
+//! `relative_error` of the same shape, and per parameter the simulated plant's value, σ and
+//! err/σ; a scene without an experiment exits 2; the transfer-function form refuses
+//! `--backend rapier` with the located field.
 
 use serde_json::Value;
 
@@ -68,9 +70,15 @@ fn identify_table_shows_identified_vs_nominal() {
     let text = String::from_utf8_lossy(&o.stdout);
     for w in [
         "nominal",
+        "simulated",
+        "shift",
+        "reference",
         "identified",
-        "rel err",
+        "err/σ",
         "modes[0].resonance_rad_s",
+        "mode 1: resonant",
+        "order: 1 flexible mode(s)",
+        "design model:",
     ] {
         assert!(text.contains(w), "{w} missing in {text}");
     }
@@ -87,4 +95,42 @@ fn a_scene_without_experiment_exits_2() {
     let o = flexarm(&["identify", p.to_str().expect("utf-8"), "--json"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("identification.mode"));
+}
+
+#[test]
+fn identify_json_carries_every_standard_error_and_the_order() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = dir.path().join("id.toml");
+    std::fs::write(&p, scene()).expect("write");
+    let v = common::success_json(&["identify", p.to_str().expect("utf-8"), "--json"]);
+    let rows = v["parameters"].as_array().expect("parameters[]");
+    assert_eq!(rows.len(), 8, "{v}");
+    for r in rows {
+        assert!(r["std_err"].as_f64().is_some_and(|s| s > 0.0), "{r}");
+        assert!(
+            r["simulated"].is_number() && r["err_sigmas"].is_number(),
+            "{r}"
+        );
+    }
+    assert_eq!(v["order"]["n_modes"], 1);
+    assert!(v["simulated"]["modes"][0]["resonance_rad_s"].is_number());
+    assert!(v["design_modes"]["summary"].is_string());
+}
+
+#[test]
+fn the_transfer_function_form_refuses_rapier_with_the_field() {
+    let scene =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/paper_exact.toml");
+    let scene = scene.to_str().expect("utf-8");
+    for cmd in ["run", "identify"] {
+        let o = flexarm(&[cmd, scene, "--backend", "rapier"]);
+        assert_eq!(o.status.code(), Some(2), "{cmd}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains("paper_exact.toml:15:")
+                && err.contains("`arm.mode`")
+                && err.contains("linear"),
+            "{cmd}: {err}"
+        );
+    }
 }

@@ -162,6 +162,7 @@ fn json_has_the_issue_keys_and_the_log_reads_back() {
     for name in [
         "scene",
         "nominal_model",
+        "identification",
         "design/proposed",
         "metrics/baseline/step",
         "expectations",

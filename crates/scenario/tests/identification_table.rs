@@ -30,10 +30,7 @@ fn identify(loaded: &LoadedScene, backend: Backend) -> IdentOutcome {
 fn assert_consistent(name: &str, ident: &IdentOutcome, limit: f64) -> f64 {
     let t = &ident.table;
     let worst = t.max_err_sigmas().expect("an experiment ran");
-    assert!(
-        worst < limit,
-        "{name}: max err/σ {worst:.3} ≥ {limit}\n{t}"
-    );
+    assert!(worst < limit, "{name}: max err/σ {worst:.3} ≥ {limit}\n{t}");
     let v = identification_json(ident);
     let rows = v["parameters"].as_array().expect("parameters[]");
     assert_eq!(rows.len(), t.rows.len());
@@ -123,7 +120,10 @@ fn paper_exact_plant_runs_on_the_linear_backend_and_refuses_rapier() {
         .check_backend(Backend::Rapier)
         .expect_err("rapier refused")
         .to_string();
-    assert!(err.contains("paper_exact.toml:") && err.contains("`arm.mode`"), "{err}");
+    assert!(
+        err.contains("paper_exact.toml:") && err.contains("`arm.mode`"),
+        "{err}"
+    );
     assert!(
         pipeline::identify(&loaded.plan, Backend::Rapier, None).is_err(),
         "the pipeline refuses it too"
@@ -207,7 +207,11 @@ fn physical_example_arms_identify_on_both_backends() {
         for backend in [Backend::Linear, Backend::Rapier] {
             let ident = identify(&loaded, backend);
             let t = &ident.table;
-            let fitted = t.modes.iter().filter(|m| m.identified_index.is_some()).count();
+            let fitted = t
+                .modes
+                .iter()
+                .filter(|m| m.identified_index.is_some())
+                .count();
             assert!(fitted >= 1, "{name} {backend:?}:\n{t}");
             for r in t.rows.iter().filter(|r| r.identified.is_some()) {
                 let rel = r.err_rel.unwrap_or(0.0).abs();

@@ -36,6 +36,7 @@ pub struct IdentifyArgs {
 /// An invalid scene (file:line:col), a scene without experiment, or a failed experiment/fit.
 pub fn run(args: &IdentifyArgs) -> Result<u8> {
     let loaded = LoadedScene::load(&args.scene)?;
+    loaded.check_backend(args.backend.unwrap_or(loaded.plan.sim.backend))?;
     if loaded.plan.ident.is_none() {
         bail!(
             "{}: `identification.mode` is \"nominal\": nothing to identify; set \
@@ -44,7 +45,6 @@ pub fn run(args: &IdentifyArgs) -> Result<u8> {
         );
     }
     let backend = args.backend.unwrap_or(loaded.plan.sim.backend);
-    loaded.check_backend(backend)?;
     let stop = super::stop_flag();
     let Some(ident) = pipeline::identify(&loaded.plan, backend, Some(stop))? else {
         bail!("interrupted: the experiment was stopped");
@@ -85,8 +85,14 @@ pub(crate) fn print_identification(ident: &pipeline::IdentOutcome) {
                 f(t.chi2),
                 f(t.reduced_chi2),
                 f(t.bic),
-                if t.at_noise_floor { ", at the noise floor" } else { "" },
-                t.error.as_ref().map_or_else(String::new, |e| format!(", failed: {e}"))
+                if t.at_noise_floor {
+                    ", at the noise floor"
+                } else {
+                    ""
+                },
+                t.error
+                    .as_ref()
+                    .map_or_else(String::new, |e| format!(", failed: {e}"))
             );
         }
     }

@@ -8,7 +8,8 @@
 //! /arm/<controller>/<case>/tf         foxglove.FrameTransforms  world → <controller>/<case>/{hub, segment<i>}
 //!                                     at POSE_RATE_HZ (each run's arm offset along y)
 //! /arm/<controller>/<case>/links      foxglove.SceneUpdate (t = 0): the hub and links, frame-locked
-//! metadata  scene, nominal_model, identified_model, design/<name>, metrics/<controller>/<case>,
+//! metadata  scene, nominal_model, identified_model, identification (the table of
+//!           `identify --json`), design/<name>, metrics/<controller>/<case>,
 //!           expectations
 //! attachment  the scene file (application/toml)
 //! ```
@@ -256,6 +257,12 @@ pub fn write(
         );
         log.metadata("identified_model", m)?;
     }
+    // The identification table (simulated arm, reference, σ, err/σ per parameter; every
+    // mode; the order tried; the design modes), as `run --json`'s `identification`.
+    log.metadata(
+        "identification",
+        flat(&crate::pipeline::identification_json(&report.ident)),
+    )?;
     for d in &report.designs {
         log.metadata(&format!("design/{}", d.name), flat(&design_json(d)))?;
     }

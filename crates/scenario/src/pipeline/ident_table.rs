@@ -148,8 +148,8 @@ pub fn reference_model(
         Ok(ms) => ms.freq_rad_s(),
         Err(e) => return fallback(format!("the simulated arm (no excitation: {e})")),
     };
-    let exact = LinearModel::new(&plan.plant)
-        .and_then(|m| m.simulated_response(&plan.plant.sim, &lines));
+    let exact =
+        LinearModel::new(&plan.plant).and_then(|m| m.simulated_response(&plan.plant.sim, &lines));
     let response = match exact {
         Ok(r) => r,
         Err(e) => return fallback(format!("the simulated arm (no exact response: {e})")),
@@ -334,11 +334,7 @@ impl IdentTable {
 
 /// `|err|/σ` (0 for no error, ∞ for σ = 0 and an error).
 fn sigmas(err: f64, std_err: f64) -> f64 {
-    if err == 0.0 {
-        0.0
-    } else {
-        err.abs() / std_err
-    }
+    if err == 0.0 { 0.0 } else { err.abs() / std_err }
 }
 
 /// A factor as text: `ω …, ζ …` or `real −a, −b rad/s`.

@@ -105,8 +105,13 @@ pub fn identify(
         .map_err(|e| Error::ident("model fit", e))?;
     let identified = order.identified.clone();
     let comparison = Comparison::new(&identified, &nominal);
-    let (reference, ref_text) =
-        reference_model(plan, backend, &simulated, &id.fit, identified.model.modes.len());
+    let (reference, ref_text) = reference_model(
+        plan,
+        backend,
+        &simulated,
+        &id.fit,
+        identified.model.modes.len(),
+    );
     let table = IdentTable::new(
         &nominal,
         &simulated,

@@ -149,10 +149,7 @@ pub fn design_modes_summary(
     d: &flexarm_control::reduction::DesignModes,
 ) -> String {
     if d.omitted.is_empty() {
-        return format!(
-            "every mode ({}) is used for design",
-            nominal.modes.len()
-        );
+        return format!("every mode ({}) is used for design", nominal.modes.len());
     }
     let idx: Vec<usize> = d.omitted.iter().map(|m| m.index + 1).collect();
     let names = match (idx.first(), idx.last()) {
@@ -160,7 +157,10 @@ pub fn design_modes_summary(
         (Some(a), _) if idx.len() == 1 => format!("mode {a}"),
         _ => format!(
             "modes {}",
-            idx.iter().map(ToString::to_string).collect::<Vec<_>>().join(", ")
+            idx.iter()
+                .map(ToString::to_string)
+                .collect::<Vec<_>>()
+                .join(", ")
         ),
     };
     let slowest = d

@@ -45,7 +45,8 @@ pub use ident_table::{
 };
 pub use identify::{IdentOutcome, identify};
 pub use json::{
-    design_json, design_modes_json, design_modes_summary, expectation_json, identification_json, model_json, relative_error_json, run_json,
+    design_json, design_modes_json, design_modes_summary, expectation_json, identification_json,
+    model_json, relative_error_json, run_json,
 };
 pub use metrics::Metrics;
 

@@ -30,7 +30,10 @@ pub(crate) fn transfer_function(arm: &Arm) -> Result<Option<(f64, Vec<FlexMode>)
     let other = [
         ("hub_inertia_kg_m2", arm.hub_inertia_kg_m2.is_some()),
         ("hub_radius_m", arm.hub_radius_m.is_some()),
-        ("hub_friction_nms_per_rad", arm.hub_friction_nms_per_rad.is_some()),
+        (
+            "hub_friction_nms_per_rad",
+            arm.hub_friction_nms_per_rad.is_some(),
+        ),
         ("segment", !arm.segment.is_empty()),
         ("antiresonance_rad_s", arm.antiresonance_rad_s.is_some()),
         ("resonance_rad_s", arm.resonance_rad_s.is_some()),
