@@ -31,6 +31,12 @@ use flexarm_plant::{Backend, LinearModel};
 
 use crate::plan::ScenePlan;
 
+/// The relative round-off of the reference (its ZOH, eigen- and fit computations): `err/σ`
+/// divides by at least this fraction of the reference value. A noise-free fit on the exact
+/// linear twin has σ ≈ 1e-16 relative, below what the reference itself is computed to, so
+/// without the floor `err/σ` would measure round-off.
+pub const ROUND_OFF_REL: f64 = 1e-10;
+
 /// One parameter of the table.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ParameterRow {
@@ -54,7 +60,7 @@ pub struct ParameterRow {
     pub err: Option<f64>,
     /// `(identified − reference)/|reference|`.
     pub err_rel: Option<f64>,
-    /// `|identified − reference|/σ`.
+    /// `|identified − reference|/σ`, σ floored at [`ROUND_OFF_REL`]`·|reference|`.
     pub err_sigmas: Option<f64>,
 }
 
@@ -244,7 +250,7 @@ impl IdentTable {
                 std_err: fit.map(|(_, e)| e),
                 err,
                 err_rel: err.filter(|_| r != 0.0).map(|e| e / r.abs()),
-                err_sigmas: fit.map(|(v, e)| sigmas(v - r, e)),
+                err_sigmas: fit.map(|(v, e)| sigmas(v - r, e.max(ROUND_OFF_REL * r.abs()))),
             });
         };
         let fit = |f: fn(&PlantModel, &StdErrors) -> (f64, f64)| {

@@ -72,6 +72,7 @@ pub fn identify(
     backend: Backend,
     stop: Option<&AtomicBool>,
 ) -> Result<Option<IdentOutcome>> {
+    plan.require_backend(backend)?;
     let nominal = plan.nominal.clone();
     let (simulated, arm_text) = simulated_arm(plan, backend);
     let Some(id) = &plan.ident else {

@@ -41,7 +41,7 @@ use flexarm_plant::Backend;
 pub use case::{RunResult, run_case};
 pub use expect::{Expectation, check_expectations};
 pub use ident_table::{
-    IdentTable, ModeRow, ParameterRow, describe_pair, reference_model, simulated_arm,
+    IdentTable, ModeRow, ParameterRow, ROUND_OFF_REL, describe_pair, reference_model, simulated_arm,
 };
 pub use identify::{IdentOutcome, identify};
 pub use json::{

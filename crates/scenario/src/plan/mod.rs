@@ -250,20 +250,31 @@ impl ScenePlan {
         backend: Backend,
     ) -> crate::Result<flexarm_plant::AnyPlant> {
         let what = "plant";
+        self.require_backend(backend)?;
         match &self.transfer_function {
             None => flexarm_plant::AnyPlant::new(params, backend)
                 .map_err(|e| crate::Error::plant(what, e)),
-            Some(_) if backend == Backend::Rapier => Err(crate::Error::plant(
-                what,
+            Some(m) => flexarm_plant::AnyPlant::from_model(m, params)
+                .map_err(|e| crate::Error::plant(what, e)),
+        }
+    }
+
+    /// `Ok` when this plan can run on `backend`.
+    ///
+    /// # Errors
+    /// [`crate::Error::Plant`] for the transfer-function form on rapier.
+    pub fn require_backend(&self, backend: Backend) -> crate::Result<()> {
+        if self.transfer_function.is_some() && backend == Backend::Rapier {
+            return Err(crate::Error::plant(
+                "plant",
                 flexarm_plant::Error::NotRepresentable {
                     what: "the transfer-function form ([[arm.mode]]) on the rapier backend: \
                            it has no physical arm; use the linear backend"
                         .into(),
                 },
-            )),
-            Some(m) => flexarm_plant::AnyPlant::from_model(m, params)
-                .map_err(|e| crate::Error::plant(what, e)),
+            ));
         }
+        Ok(())
     }
 
     /// Delays in whole samples: `(input, output)`.
