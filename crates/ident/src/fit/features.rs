@@ -326,13 +326,12 @@ pub(super) fn starts(problem: &mut Problem<'_>, options: &FitOptions, k0: f64) -
     }
     // (b) the n most prominent peaks are the modes, the drive from the residual magnitude.
     let mode_poles: Vec<PolePair> = most_prominent(peaks, n).iter().map(pair).collect();
-    if let Some((z, mut p)) = complete(zeros.clone(), mode_poles, n, w_hi) {
-        if p.len() == n
-            && let Some(d) = drive_from_residual(w, &mag, k0, &z, &p)
-        {
-            p.push(d);
-            sets.push((z, p));
-        }
+    if let Some((z, mut p)) = complete(zeros.clone(), mode_poles, n, w_hi)
+        && p.len() == n
+        && let Some(d) = drive_from_residual(w, &mag, k0, &z, &p)
+    {
+        p.push(d);
+        sets.push((z, p));
     }
     let mut out = Vec::new();
     for (z, mut p) in sets {

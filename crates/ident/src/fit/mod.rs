@@ -306,7 +306,7 @@ pub fn fit(frf: &Frf, options: &FitOptions) -> Result<Identified> {
             init.validate()?;
             refine_all(
                 &mut problem,
-                &[init.clone()],
+                std::slice::from_ref(init),
                 &fd,
                 options,
                 &mut best,

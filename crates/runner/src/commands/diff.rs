@@ -254,7 +254,7 @@ fn name_of(v: &Value, key: &str) -> String {
     v[key].as_str().unwrap_or("?").to_owned()
 }
 
-fn find<'a>(items: &'a [Value], pred: impl Fn(&Value) -> bool) -> Option<&'a Value> {
+fn find(items: &[Value], pred: impl Fn(&Value) -> bool) -> Option<&Value> {
     items.iter().find(|v| pred(v))
 }
 

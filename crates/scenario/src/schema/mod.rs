@@ -49,6 +49,18 @@ pub fn prefilter_schema(_: &mut SchemaGenerator) -> Schema {
     })
 }
 
+/// The schema of `identification.modes`: a number of flexible modes (≥ 0) or `"auto"`.
+#[must_use]
+pub fn fit_modes_schema(_: &mut SchemaGenerator) -> Schema {
+    json_schema!({
+        "anyOf": [
+            { "type": "string", "enum": ["auto"] },
+            { "type": "integer", "minimum": 0 },
+        ],
+        "default": "auto",
+    })
+}
+
 /// The unit a field name carries (the workspace names fields with their unit: `dt_s`,
 /// `freq_rad_s`, `torque_limit_nm`, …), or `None`.
 #[must_use]
