@@ -425,6 +425,39 @@ pub fn run_closed_loop<P: Plant + ?Sized, C: RealTimeController + ?Sized>(
     scenario: &Scenario,
     mut on_sample: impl FnMut(&P, usize) -> ControlFlow<()>,
 ) -> Result<SimResult> {
+    run_closed_loop_observed(plant, controller, scenario, |p, s| on_sample(p, s.k))
+}
+
+/// One kept sample of [`run_closed_loop_observed`], as stored in the [`SimResult`].
+#[derive(Debug, Clone, Copy)]
+pub struct Sample<'a> {
+    /// Sample index.
+    pub k: usize,
+    /// Time `t_k = k·dt` (s).
+    pub t_s: f64,
+    /// Reference `r(t_k)`.
+    pub r: f64,
+    /// Measurement `y_k`.
+    pub y: f64,
+    /// Controller output `u_k` (after its limit).
+    pub u: f64,
+    /// Input disturbance `d(t_k)`.
+    pub d: f64,
+    /// The controller's internal signals (same order as [`SimResult::signal_names`]).
+    pub signals: &'a [f64],
+}
+
+/// [`run_closed_loop`] whose callback also sees the values of the sample just kept (e.g. to
+/// stream them to a log while the loop runs).
+///
+/// # Errors
+/// As [`run_closed_loop`].
+pub fn run_closed_loop_observed<P: Plant + ?Sized, C: RealTimeController + ?Sized>(
+    plant: &mut P,
+    controller: &mut C,
+    scenario: &Scenario,
+    mut on_sample: impl FnMut(&P, &Sample<'_>) -> ControlFlow<()>,
+) -> Result<SimResult> {
     let dt = plant.dt_s();
     if !(dt.is_finite() && (controller.dt_s() - dt).abs() <= 1e-12 * dt) {
         return Err(Error::invalid(
@@ -487,7 +520,16 @@ pub fn run_closed_loop<P: Plant + ?Sized, C: RealTimeController + ?Sized>(
         for (s, v) in out.signals.iter_mut().zip(&scratch) {
             s.push(*v);
         }
-        if on_sample(plant, k).is_break() {
+        let sample = Sample {
+            k,
+            t_s: t,
+            r,
+            y,
+            u,
+            d,
+            signals: &scratch,
+        };
+        if on_sample(plant, &sample).is_break() {
             out.outcome = Outcome::Stopped { time_s: t };
             break;
         }

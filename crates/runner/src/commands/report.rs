@@ -84,6 +84,7 @@ pub fn run(args: &ReportArgs) -> Result<u8> {
         threads: THREADS,
         stop: Some(stop),
         progress: None,
+        log: None,
     };
     let result = report(args, &loaded, &options, stop);
     if result.is_err() {

@@ -26,7 +26,7 @@ use flexarm_scenario::design::DesignKind;
 use flexarm_scenario::pipeline::{self, RunOptions, SceneRun};
 use flexarm_scenario::scene::CaseKind;
 
-use flexarm_scenario::log::clean_stale_temps;
+use flexarm_scenario::log::{McapLog, SignalEncoding, clean_stale_temps};
 
 use super::{OutDir, THREADS, stop_flag};
 use crate::exit::{EXIT_EXPECTATION_FAILED, EXIT_OK};
@@ -46,6 +46,18 @@ pub struct RunArgs {
     /// Simulation backend for every scene (default: each scene's `sim.backend`).
     #[arg(long, value_name = "rapier|linear")]
     pub backend: Option<Backend>,
+    /// Loop-signal log rate (Hz), overriding each scene's `[log] signal_rate_hz`.
+    #[arg(long, value_name = "HZ")]
+    pub log_rate_hz: Option<f64>,
+    /// Arm-pose log rate (Hz), overriding each scene's `[log] pose_rate_hz`.
+    #[arg(long, value_name = "HZ")]
+    pub pose_rate_hz: Option<f64>,
+    /// Encoding of the loop signals in the log, overriding `[log] encoding`.
+    #[arg(long, value_name = "json|protobuf")]
+    pub log_encoding: Option<SignalEncoding>,
+    /// Write no MCAP log (for timing the simulation alone).
+    #[arg(long, hide = true)]
+    pub no_log: bool,
 }
 
 fn mcap_path(out_dir: &Path, scene_path: &Path) -> PathBuf {
@@ -64,11 +76,14 @@ fn mcap_path(out_dir: &Path, scene_path: &Path) -> PathBuf {
 pub fn run(args: &RunArgs) -> Result<u8> {
     // Installed first: a signal during planning already takes the graceful path.
     let stop = stop_flag();
-    let scenes = args
+    let mut scenes = args
         .scenes
         .iter()
         .map(|p| LoadedScene::load(p))
         .collect::<Result<Vec<_>, _>>()?;
+    for loaded in &mut scenes {
+        apply_log_flags(args, loaded)?;
+    }
     let paths: Vec<PathBuf> = args
         .scenes
         .iter()
@@ -95,6 +110,33 @@ pub fn run(args: &RunArgs) -> Result<u8> {
         out_dir.discard_if_empty();
     }
     result
+}
+
+/// The `--log-rate-hz`, `--pose-rate-hz` and `--log-encoding` overrides, checked like the
+/// scene's `[log]` fields.
+fn apply_log_flags(args: &RunArgs, loaded: &mut LoadedScene) -> Result<()> {
+    let log = &mut loaded.plan.log;
+    if let Some(hz) = args.log_rate_hz {
+        log.signal_rate_hz = hz;
+    }
+    if let Some(hz) = args.pose_rate_hz {
+        log.pose_rate_hz = hz;
+    }
+    if let Some(e) = args.log_encoding {
+        log.encoding = e;
+    }
+    if let Err((field, msg)) = log.check(loaded.plan.sim.dt_s) {
+        let flag = if field == "signal_rate_hz" {
+            "--log-rate-hz"
+        } else {
+            "--pose-rate-hz"
+        };
+        bail!(
+            "{flag} (or [log] {field} of {}): {msg}",
+            loaded.path.display()
+        );
+    }
+    Ok(())
 }
 
 fn run_all(
@@ -125,17 +167,41 @@ fn run_all(
             bar.set_message("closed loop");
             bar.inc(n);
         };
+        // The log is streamed while the runs are simulated, then finished (metadata, rename).
+        let sink = if args.no_log {
+            None
+        } else {
+            Some(std::sync::Mutex::new(McapLog::create(mcap).with_context(
+                || format!("{}: cannot write the log", scene_path.display()),
+            )?))
+        };
         let options = RunOptions {
             backend: args.backend,
             threads: THREADS,
             stop: Some(stop),
             progress: Some(&tick),
+            log: sink
+                .as_ref()
+                .map(|s| s as &std::sync::Mutex<dyn flexarm_scenario::log::LogSink>),
         };
         let report = pipeline::run_scene(plan, &options)
             .with_context(|| format!("{}: run failed", scene_path.display()))?;
         bar.set_message("writing the log");
-        let log = flexarm_scenario::log::write(mcap, loaded, &report, Some(stop))
-            .with_context(|| format!("{}: cannot write the log", scene_path.display()))?;
+        let log = match sink {
+            Some(sink) => {
+                let log = sink
+                    .into_inner()
+                    .map_err(|_| anyhow::anyhow!("the log writer panicked"))?;
+                flexarm_scenario::log::finish(log, mcap, loaded, &report, Some(stop))
+                    .with_context(|| format!("{}: cannot write the log", scene_path.display()))?
+            }
+            None => flexarm_scenario::log::FinishedLog {
+                path: PathBuf::from("(no log)"),
+                size_bytes: 0,
+                message_count: 0,
+                channel_count: 0,
+            },
+        };
         bar.finish_and_clear();
         if args.json {
             outputs.push(to_json(scene_path, &report, &log.path));

@@ -442,6 +442,7 @@ pub fn run_point(
         // A signal stops the points in flight too (their loops poll it).
         stop: Some(super::stop_flag()),
         progress: None,
+        log: None,
     };
     let report = match pipeline::run_scene(&scene, &options) {
         Ok(r) => r,

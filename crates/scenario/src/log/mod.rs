@@ -1,21 +1,35 @@
-//! The MCAP log of a scene run: what goes into it. The writer is [`writer`], the Foxglove
-//! schemas and messages are [`foxglove`].
+//! The MCAP log of a scene run: what goes into it, and how it is streamed. The writer is
+//! [`writer`], the streaming machinery [`sink`] (the [`LogSink`] trait) and [`stream`] (the
+//! producers' bounded channels and the log-time merge), the producers [`producer`], the
+//! encodings [`encode`], the Foxglove schemas and messages [`foxglove`].
 //!
 //! ```text
 //! /identification                     flexarm.IdentificationSample {t, torque_nm, rate_rad_s}, every sample
 //! /loop/<controller>/<case>           flexarm.LoopSignals.<Kind> {t, r, r_filtered, y, u, d, e, c_<internal>…}
-//!                                     at LOOP_RATE_HZ
-//! /arm/<controller>/<case>/tf         foxglove.FrameTransforms  world → <controller>/<case>/{hub, segment<i>}
-//!                                     at POSE_RATE_HZ (each run's arm offset along y)
-//! /arm/<controller>/<case>/links      foxglove.SceneUpdate (t = 0): the hub and links, frame-locked
+//!                                     at [log] signal_rate_hz (default 200 Hz)
+//! /arm/<controller>/<case>/tf         foxglove.FrameTransforms: the chain world → <run>/hub → <run>/segment1 → …
+//!                                     → <run>/tip, each relative to its parent, at [log] pose_rate_hz (50 Hz)
+//! /arm/<controller>/<case>/links      foxglove.SceneUpdate (t = 0): the hub and links, each on its own frame
 //! metadata  scene, nominal_model, identified_model, design/<name>, metrics/<controller>/<case>,
 //!           expectations
 //! attachment  the scene file (application/toml)
 //! ```
 //! Every run starts at `t = 0` on its own topics, so the runs overlay on one time axis.
+//!
+//! ## Streaming
+//! `flexarm run` passes a [`McapLog`] (or a [`Tee`] of it and other sinks) to
+//! [`crate::pipeline::run_scene`] through `RunOptions::log`: each run encodes its messages in
+//! its own thread and sends them through a bounded channel; one merge writes them in log-time
+//! order ([`stream`]), so memory does not grow with the duration and the writing overlaps the
+//! simulation. [`finish`] then writes the metadata and the attachment and renames the file.
+//! [`write`] does the same from a finished [`SceneRun`] (replaying its stored samples).
 
+pub mod encode;
 pub mod flat;
 pub mod foxglove;
+pub mod producer;
+pub mod sink;
+pub mod stream;
 pub mod writer;
 
 use std::collections::BTreeMap;
@@ -29,24 +43,31 @@ pub use foxglove::{
     FRAME_TRANSFORMS, FRAME_TRANSFORMS_SCHEMA, FramePose, LinkShape, SCENE_UPDATE,
     arm_scene_update, frame_transforms, scene_update_schema, timestamp,
 };
+pub use encode::{FlatEncoder, SignalEncoding};
+pub use producer::{
+    DEFAULT_POSE_RATE_HZ, DEFAULT_SIGNAL_RATE_HZ, LogSettings, RUN_SPACING_M, RunInfo, RunLogger,
+    chain_transforms, log_identification, run_frames,
+};
+pub use sink::{ChannelSpec, LogSink, MemorySink, SinkChannel, Tee};
+pub use stream::{MergeStats, SourceReader, SourceWriter, merge, source};
 pub use writer::{
     ChannelId, FinishedLog, MESSAGE_ENCODING, McapLog, McapLogError, SCHEMA_ENCODING,
     clean_stale_temps, interrupted_path, temp_path_for,
 };
 
-use crate::design::DesignKind;
-use crate::pipeline::{RunResult, SceneRun, design_json, expectation_json, model_json, run_json};
-use crate::plan::LoadedScene;
+use flexarm_control::sim::Sample;
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 
-/// Rate at which the loop signals are logged (Hz); the simulation runs at `1/dt`.
-pub const LOOP_RATE_HZ: f64 = 200.0;
+use crate::design::{ControllerDesign, DesignKind};
+use crate::pipeline::{IdentOutcome, RunResult, SceneRun, design_json, expectation_json, model_json, run_json};
+use crate::plan::{LoadedScene, ScenePlan};
 
-/// Distance between the arms of consecutive runs in the 3D view (m).
-const RUN_SPACING_M: f64 = 1.0;
+/// JSON schema of the `/expectations` message (one at the end of the log).
+pub const EXPECTATIONS_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","title":"flexarm.Expectations","type":"object","properties":{"interrupted":{"type":"boolean"},"expectations":{"type":"array","items":{"type":"object","description":"one checked expectation: name, ok, value, limit","properties":{"name":{"type":"string"},"ok":{"type":"boolean"}},"required":["name","ok"]}}},"required":["interrupted","expectations"]}"#;
 
-fn ns(t_s: f64) -> u64 {
-    (t_s * 1e9).round().max(0.0) as u64
-}
+/// Default rate at which the loop signals are logged (Hz); the plan's
+/// [`LogSettings::signal_rate_hz`] decides.
+pub const LOOP_RATE_HZ: f64 = DEFAULT_SIGNAL_RATE_HZ;
 
 /// Flattens a JSON value into `prefix.key` → string (numbers as JSON text).
 fn flatten(prefix: &str, v: &Value, out: &mut BTreeMap<String, String>) {
@@ -81,20 +102,54 @@ fn flat(v: &Value) -> BTreeMap<String, String> {
     out
 }
 
-/// The frame ids of one run's bodies: hub, then one per segment.
-fn frames(run: &RunResult, bodies: usize) -> Vec<String> {
-    (0..bodies)
-        .map(|i| {
-            if i == 0 {
-                format!("{}/{}/hub", run.controller, run.case)
-            } else {
-                format!("{}/{}/segment{i}", run.controller, run.case)
-            }
-        })
-        .collect()
+fn iso(p: &[f64; 7]) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::new(p[0], p[1], p[2]),
+        UnitQuaternion::from_quaternion(Quaternion::new(p[6], p[3], p[4], p[5])),
+    )
 }
 
-/// Writes the log of `report` to `path` (through a temporary file renamed by `finish()`).
+/// Replays one finished run's stored samples and poses into its source.
+fn replay_run(out: SourceWriter, run: &RunResult, kind: &str, index: usize, plan: &ScenePlan) {
+    let info = RunInfo {
+        controller: &run.controller,
+        case: &run.case,
+        kind,
+        signal_names: &run.sim.signal_names,
+        index,
+    };
+    let mut log = match RunLogger::new(out, &info, &plan.plant, &plan.log) {
+        Ok(l) => l,
+        Err(_) => return,
+    };
+    let sim = &run.sim;
+    let mut scratch = vec![0.0; sim.signals.len()];
+    let mut poses = run.poses.iter().peekable();
+    for k in 0..sim.t_s.len() {
+        let t = sim.t_s[k];
+        for (v, s) in scratch.iter_mut().zip(&sim.signals) {
+            *v = s[k];
+        }
+        log.sample(&Sample {
+            k,
+            t_s: t,
+            r: sim.r[k],
+            y: sim.y[k],
+            u: sim.u[k],
+            d: sim.d[k],
+            signals: &scratch,
+        });
+        while let Some((tp, pose)) = poses.next_if(|(tp, _)| *tp <= t + 1e-12) {
+            let world: Vec<Isometry3<f64>> = pose.iter().map(iso).collect();
+            log.pose(*tp, &world);
+        }
+    }
+    log.finish();
+}
+
+/// Writes the log of a finished `report` to `path` (through a temporary file renamed at the
+/// end), replaying its stored samples through the same producers and merge as the streaming
+/// path (so the file is the same as the one `flexarm run` streams).
 ///
 /// An interrupted run (or a `stop` raised while the log is written: the remaining runs are
 /// then left out) goes to [`interrupted_path`]`(path)` instead, so a complete log at `path`
@@ -108,128 +163,141 @@ pub fn write(
     report: &SceneRun,
     stop: Option<&AtomicBool>,
 ) -> Result<FinishedLog, McapLogError> {
+    let mut log = McapLog::create(path)?;
+    replay(
+        &loaded.plan,
+        &report.ident,
+        &report.designs,
+        &report.runs,
+        &mut log,
+        stop,
+    )?;
     let stopped = || stop.is_some_and(|s| s.load(Ordering::Relaxed));
-    let mut interrupted = report.interrupted;
-    let target = if interrupted {
+    // The runs left out by a stop make the log partial.
+    let partial = report.runs.len() > 0 && stopped();
+    finish_inner(log, path, loaded, report, stop, partial)
+}
+
+/// Replays finished runs (their stored samples and poses) and the identification record
+/// into `sink` through the producers and the merge of the streaming path. A raised `stop`
+/// leaves out the runs not started yet.
+///
+/// # Errors
+/// What the merge or the sink reports.
+pub fn replay(
+    plan: &ScenePlan,
+    ident: &IdentOutcome,
+    designs: &[ControllerDesign],
+    runs: &[RunResult],
+    sink: &mut dyn LogSink,
+    stop: Option<&AtomicBool>,
+) -> Result<MergeStats, McapLogError> {
+    let encoding = plan.log.encoding;
+    let stopped = || stop.is_some_and(|s| s.load(Ordering::Relaxed));
+    std::thread::scope(|s| {
+        let mut readers = Vec::new();
+        if let Some(rec) = &ident.record {
+            let (w, r) = source();
+            readers.push(r);
+            s.spawn(move || log_identification(w, rec, encoding));
+        }
+        for (index, run) in runs.iter().enumerate() {
+            if stopped() {
+                break;
+            }
+            let (w, r) = source();
+            readers.push(r);
+            let kind = designs
+                .iter()
+                .find(|d| d.name == run.controller)
+                .map_or("Controller", |d| match d.kind {
+                    DesignKind::Proposed(_) => "Proposed",
+                    DesignKind::Baseline(_) => "Baseline",
+                });
+            s.spawn(move || replay_run(w, run, kind, index, plan));
+        }
+        merge(readers, sink)
+    })
+}
+
+/// Finishes a log that was streamed during [`crate::pipeline::run_scene`] (through
+/// `RunOptions::log`): the metadata and the attachment ([`write_records`]), then the summary
+/// and the rename to `path`, or to [`interrupted_path`]`(path)` when the run was interrupted
+/// (or `stop` is raised now).
+///
+/// # Errors
+/// Any MCAP or I/O failure; the temporary file is then removed and nothing is left at `path`.
+pub fn finish(
+    log: McapLog,
+    path: &Path,
+    loaded: &LoadedScene,
+    report: &SceneRun,
+    stop: Option<&AtomicBool>,
+) -> Result<FinishedLog, McapLogError> {
+    finish_inner(log, path, loaded, report, stop, false)
+}
+
+fn finish_inner(
+    mut log: McapLog,
+    path: &Path,
+    loaded: &LoadedScene,
+    report: &SceneRun,
+    stop: Option<&AtomicBool>,
+    partial: bool,
+) -> Result<FinishedLog, McapLogError> {
+    // Decided once: a stop raised from here on only ends the command (the runs are all in).
+    let interrupted =
+        report.interrupted || partial || stop.is_some_and(|s| s.load(Ordering::Relaxed));
+    let (next, end_ns) = (log.next_sink_channel(), log.last_time_ns());
+    write_records(&mut log, next, end_ns, loaded, report, interrupted)?;
+    log.set_final_path(if interrupted {
         interrupted_path(path)
     } else {
         path.to_path_buf()
-    };
-    let mut log = McapLog::create(&target)?;
+    });
+    log.finish()
+}
+
+/// Writes what follows the streamed messages into `sink` (a live sink gets it too): the
+/// expectations as one message on `/expectations` (channel `next`, at `end_ns`, the last
+/// log time written, so the time order holds), the metadata records and the scene file
+/// attachment.
+///
+/// # Errors
+/// What the sink reports.
+pub fn write_records(
+    sink: &mut dyn LogSink,
+    next: SinkChannel,
+    end_ns: u64,
+    loaded: &LoadedScene,
+    report: &SceneRun,
+    interrupted: bool,
+) -> Result<(), McapLogError> {
+    sink.add_channel(
+        next,
+        &ChannelSpec::json("/expectations", "flexarm.Expectations", EXPECTATIONS_SCHEMA),
+    )?;
+    // JSON null (a metric that does not exist) is left out: logs never hold null.
+    let items: Vec<serde_json::Value> = report
+        .expectations
+        .iter()
+        .map(|e| match expectation_json(e) {
+            serde_json::Value::Object(mut m) => {
+                m.retain(|_, v| !v.is_null());
+                serde_json::Value::Object(m)
+            }
+            other => other,
+        })
+        .collect();
+    let msg = serde_json::json!({ "interrupted": interrupted, "expectations": items });
+    let data = serde_json::to_vec(&msg).map_err(|e| McapLogError::Json {
+        what: "cannot serialise the expectations".into(),
+        cause: e,
+    })?;
+    sink.message(next, end_ns, &data)?;
     let plan = &loaded.plan;
-    let params = &plan.plant;
     let scene_path = loaded.path.as_path();
     let dt = plan.sim.dt_s;
-
-    // The identification experiment.
-    if let Some(rec) = &report.ident.record {
-        let schema = FlatSchema::new(
-            "flexarm.IdentificationSample",
-            &["t", "torque_nm", "rate_rad_s"],
-        )?
-        .with_descriptions(&[
-            "time (s)",
-            "excitation torque command (N·m)",
-            "measured hub rate (rad/s)",
-        ])?;
-        let ch = log.channel("/identification", &schema.name, &schema.json_schema())?;
-        for (k, (u, y)) in rec.torque_nm.iter().zip(&rec.rate_rad_s).enumerate() {
-            let t = k as f64 * rec.dt_s;
-            log.log_flat(ch, ns(t), &schema, &[t, *u, *y])?;
-        }
-    }
-
-    // The loop signals and poses of every run.
-    let stride = ((1.0 / (LOOP_RATE_HZ * dt)).round() as usize).max(1);
-    let tf_schema = FRAME_TRANSFORMS_SCHEMA;
-    let su_schema = scene_update_schema();
-    for (index, run) in report.runs.iter().enumerate() {
-        if stopped() {
-            interrupted = true;
-            break;
-        }
-        let kind = report
-            .designs
-            .iter()
-            .find(|d| d.name == run.controller)
-            .map_or("Controller", |d| match d.kind {
-                DesignKind::Proposed(_) => "Proposed",
-                DesignKind::Baseline(_) => "Baseline",
-            });
-        let internal: Vec<String> = run
-            .sim
-            .signal_names
-            .iter()
-            .map(|n| format!("c_{n}"))
-            .collect();
-        let mut fields: Vec<&str> = vec!["t", "r", "r_filtered", "y", "u", "d", "e"];
-        fields.extend(internal.iter().map(String::as_str));
-        let schema = FlatSchema::new(&format!("flexarm.LoopSignals.{kind}"), &fields)?;
-        let topic = format!("/loop/{}/{}", run.controller, run.case);
-        let ch = log.channel(&topic, &schema.name, &schema.json_schema())?;
-        let rf = run.r_filtered();
-        let mut values = vec![0.0; fields.len()];
-        let sim = &run.sim;
-        for k in (0..sim.t_s.len()).step_by(stride) {
-            values[0] = sim.t_s[k];
-            values[1] = sim.r[k];
-            values[2] = rf[k];
-            values[3] = sim.y[k];
-            values[4] = sim.u[k];
-            values[5] = sim.d[k];
-            values[6] = rf[k] - sim.y[k];
-            for (v, s) in values[7..].iter_mut().zip(&sim.signals) {
-                *v = s[k];
-            }
-            log.log_flat(ch, ns(sim.t_s[k]), &schema, &values)?;
-        }
-
-        let bodies = run.poses.first().map_or(0, |(_, p)| p.len());
-        if bodies == 0 {
-            continue;
-        }
-        let ids = frames(run, bodies);
-        let offset_y = RUN_SPACING_M * index as f64;
-        let tf_ch = log.channel(
-            &format!("/arm/{}/{}/tf", run.controller, run.case),
-            FRAME_TRANSFORMS,
-            tf_schema,
-        )?;
-        for (t, pose) in &run.poses {
-            let poses: Vec<FramePose<'_>> = ids
-                .iter()
-                .zip(pose)
-                .map(|(id, p)| {
-                    (
-                        "world",
-                        id.as_str(),
-                        [p[0], p[1] + offset_y, p[2]],
-                        [p[3], p[4], p[5], p[6]],
-                    )
-                })
-                .collect();
-            log.log(tf_ch, ns(*t), &frame_transforms(ns(*t), &poses))?;
-        }
-        let links: Vec<LinkShape<'_>> = ids
-            .iter()
-            .enumerate()
-            .map(|(i, id)| {
-                if i == 0 {
-                    (id.as_str(), 0.04, 0.05)
-                } else {
-                    let len = params.arm.segments.get(i - 1).map_or(0.1, |s| s.length_m);
-                    (id.as_str(), len, 0.01)
-                }
-            })
-            .collect();
-        let su_ch = log.channel(
-            &format!("/arm/{}/{}/links", run.controller, run.case),
-            SCENE_UPDATE,
-            su_schema,
-        )?;
-        log.log(su_ch, 0, &arm_scene_update(0, &links))?;
-    }
-
     // Metadata and the scene file.
     let mut scene_meta = BTreeMap::new();
     scene_meta.insert("path".into(), scene_path.display().to_string());
@@ -239,11 +307,12 @@ pub fn write(
     scene_meta.insert("backend".into(), report.backend.as_str().to_string());
     scene_meta.insert("dt_s".into(), dt.to_string());
     scene_meta.insert("seed".into(), plan.sim.seed.to_string());
-    // Decided once: a stop raised from here on only ends the command (the runs are all in).
-    interrupted |= stopped();
     scene_meta.insert("interrupted".into(), interrupted.to_string());
-    log.metadata("scene", scene_meta)?;
-    log.metadata("nominal_model", flat(&model_json(&report.ident.nominal)))?;
+    scene_meta.insert("log.signal_rate_hz".into(), plan.log.signal_rate_hz.to_string());
+    scene_meta.insert("log.pose_rate_hz".into(), plan.log.pose_rate_hz.to_string());
+    scene_meta.insert("log.encoding".into(), plan.log.encoding.as_str().to_string());
+    sink.metadata("scene", &scene_meta)?;
+    sink.metadata("nominal_model", &flat(&model_json(&report.ident.nominal)))?;
     if let Some(id) = &report.ident.identified {
         let mut m = flat(&model_json(&id.model));
         m.insert(
@@ -254,28 +323,25 @@ pub fn write(
             "quality.max_rel_error".into(),
             id.quality.max_rel_error.to_string(),
         );
-        log.metadata("identified_model", m)?;
+        sink.metadata("identified_model", &m)?;
     }
     for d in &report.designs {
-        log.metadata(&format!("design/{}", d.name), flat(&design_json(d)))?;
+        sink.metadata(&format!("design/{}", d.name), &flat(&design_json(d)))?;
     }
     for r in &report.runs {
-        log.metadata(
+        sink.metadata(
             &format!("metrics/{}/{}", r.controller, r.case),
-            flat(&run_json(r)),
+            &flat(&run_json(r)),
         )?;
     }
     let mut ex = BTreeMap::new();
     for (i, e) in report.expectations.iter().enumerate() {
         ex.insert(format!("{i:03}"), expectation_json(e).to_string());
     }
-    log.metadata("expectations", ex)?;
+    sink.metadata("expectations", &ex)?;
     let name = scene_path
         .file_name()
         .map_or_else(|| "scene.toml".into(), |n| n.to_string_lossy().into_owned());
-    log.attach(&name, "application/toml", loaded.text.as_bytes())?;
-    if interrupted {
-        log.set_final_path(interrupted_path(path));
-    }
-    log.finish()
+    sink.attachment(&name, "application/toml", loaded.text.as_bytes())?;
+    Ok(())
 }

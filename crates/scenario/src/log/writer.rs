@@ -42,6 +42,7 @@ use serde::Serialize;
 use serde_json::Value;
 
 use super::flat::{FlatRecordError, FlatSchema};
+use super::sink::{ChannelSpec, SinkChannel};
 
 /// Schema encoding of every channel written here.
 pub const SCHEMA_ENCODING: &str = "jsonschema";
@@ -106,6 +107,14 @@ pub enum McapLogError {
         /// What differs.
         reason: String,
     },
+    /// A consumer of the log stream (e.g. a live viewer connection) failed.
+    #[error("log sink `{sink}`: {cause}")]
+    Sink {
+        /// Which sink.
+        sink: String,
+        /// The underlying error.
+        cause: Box<dyn std::error::Error + Send + Sync>,
+    },
     /// A JSON schema is not valid JSON, or a message cannot be serialised.
     #[error("{what}: {cause}")]
     Json {
@@ -166,7 +175,8 @@ pub struct McapLog {
     writer: Option<Writer<BufWriter<File>>>,
     channels: Vec<ChannelInfo>,
     by_topic: BTreeMap<String, usize>,
-    schemas: BTreeMap<String, (u16, String)>,
+    schemas: BTreeMap<String, (u16, &'static str, Vec<u8>)>,
+    sink_channels: Vec<usize>,
     pending: Vec<Pending>,
     pending_bytes: usize,
     flushed_ns: Option<u64>,
@@ -286,6 +296,7 @@ impl McapLog {
                 channels: Vec::new(),
                 by_topic: BTreeMap::new(),
                 schemas: BTreeMap::new(),
+                sink_channels: Vec::new(),
                 pending: Vec::new(),
                 pending_bytes: 0,
                 flushed_ns: None,
@@ -359,6 +370,22 @@ impl McapLog {
         schema_name: &str,
         json_schema: &str,
     ) -> Result<ChannelId> {
+        serde_json::from_str::<Value>(json_schema).map_err(|source| McapLogError::Json {
+            what: format!("JSON schema `{schema_name}` is not valid JSON"),
+            cause: source,
+        })?;
+        self.channel_spec(&ChannelSpec::json(topic, schema_name, json_schema))
+    }
+
+    /// Registers (once) a channel of any encoding (e.g. `protobuf` with a binary
+    /// `FileDescriptorSet` schema); a second call with the same topic and schema name
+    /// returns the same id.
+    ///
+    /// # Errors
+    /// [`McapLogError::Conflict`] if the topic exists with another schema or the schema name
+    /// with other contents, [`McapLogError::Mcap`] if the records cannot be written.
+    pub fn channel_spec(&mut self, spec: &ChannelSpec) -> Result<ChannelId> {
+        let (topic, schema_name) = (spec.topic.as_str(), spec.schema_name.as_str());
         if let Some(&index) = self.by_topic.get(topic) {
             let existing = &self.channels[index];
             if existing.schema_name != schema_name {
@@ -373,34 +400,34 @@ impl McapLog {
             }
             return Ok(ChannelId(index));
         }
-        serde_json::from_str::<Value>(json_schema).map_err(|source| McapLogError::Json {
-            what: format!("JSON schema `{schema_name}` is not valid JSON"),
-            cause: source,
-        })?;
         let schema_id = match self.schemas.get(schema_name) {
-            Some((id, data)) if data == json_schema => *id,
+            Some((id, enc, data)) if *enc == spec.schema_encoding && **data == *spec.schema => {
+                *id
+            }
             Some(_) => {
                 return Err(McapLogError::Conflict {
                     what: "schema",
                     name: schema_name.into(),
-                    reason: "already registered with a different JSON schema".into(),
+                    reason: "already registered with a different schema".into(),
                 });
             }
             None => {
                 let err = self.mcap_err(format!("cannot add schema `{schema_name}`"));
                 let id = self
                     .writer()?
-                    .add_schema(schema_name, SCHEMA_ENCODING, json_schema.as_bytes())
+                    .add_schema(schema_name, spec.schema_encoding, &spec.schema)
                     .map_err(err)?;
-                self.schemas
-                    .insert(schema_name.into(), (id, json_schema.into()));
+                self.schemas.insert(
+                    schema_name.into(),
+                    (id, spec.schema_encoding, spec.schema.to_vec()),
+                );
                 id
             }
         };
         let err = self.mcap_err(format!("cannot add channel `{topic}`"));
         let mcap_id = self
             .writer()?
-            .add_channel(schema_id, topic, MESSAGE_ENCODING, &BTreeMap::new())
+            .add_channel(schema_id, topic, spec.message_encoding, &BTreeMap::new())
             .map_err(err)?;
         let index = self.channels.len();
         self.channels.push(ChannelInfo {
@@ -411,6 +438,83 @@ impl McapLog {
         });
         self.by_topic.insert(topic.into(), index);
         Ok(ChannelId(index))
+    }
+
+    /// The [`SinkChannel`] a channel added next through the [`LogSink`](super::LogSink)
+    /// interface gets (the number of stream channels so far).
+    #[must_use]
+    pub fn next_sink_channel(&self) -> SinkChannel {
+        SinkChannel(u32::try_from(self.sink_channels.len()).unwrap_or(u32::MAX))
+    }
+
+    /// The latest log time written or flushed so far (0 before any message).
+    #[must_use]
+    pub fn last_time_ns(&self) -> u64 {
+        self.flushed_ns.unwrap_or(0)
+    }
+
+    pub(crate) fn map_sink_channel(&mut self, channel: SinkChannel, id: ChannelId) -> Result<()> {
+        if channel.0 as usize != self.sink_channels.len() {
+            return Err(McapLogError::Invalid {
+                name: "channel",
+                reason: format!(
+                    "stream channel #{} registered after {} channels (ids must be dense)",
+                    channel.0,
+                    self.sink_channels.len()
+                ),
+            });
+        }
+        self.sink_channels.push(id.0);
+        Ok(())
+    }
+
+    pub(crate) fn sink_channel(&self, channel: SinkChannel) -> Result<ChannelId> {
+        self.sink_channels
+            .get(channel.0 as usize)
+            .map(|&i| ChannelId(i))
+            .ok_or_else(|| McapLogError::Invalid {
+                name: "channel",
+                reason: format!("stream channel #{} was not registered", channel.0),
+            })
+    }
+
+    /// Writes one already-encoded message at once (the streaming path: the caller delivers
+    /// messages in non-decreasing log time). Buffered messages up to `time_ns` are written
+    /// first, so mixing with [`log`](Self::log) keeps the time order.
+    ///
+    /// # Errors
+    /// [`McapLogError::OutOfOrder`] for a time before one already written,
+    /// [`McapLogError::Invalid`] for a foreign channel, [`McapLogError::Mcap`] on write
+    /// failure.
+    pub fn write_now(&mut self, channel: ChannelId, time_ns: u64, data: &[u8]) -> Result<()> {
+        self.check_time(channel, time_ns)?;
+        if !self.pending.is_empty() {
+            self.flush_until(time_ns)?;
+        }
+        self.flushed_ns = Some(time_ns);
+        let info = &mut self.channels[channel.0];
+        let header = MessageHeader {
+            channel_id: info.mcap_id,
+            sequence: info.sequence,
+            log_time: time_ns,
+            publish_time: time_ns,
+        };
+        info.sequence = info.sequence.wrapping_add(1);
+        let Some(writer) = self.writer.as_mut() else {
+            return Err(McapLogError::Invalid {
+                name: "self",
+                reason: "the log has already been finished or abandoned".into(),
+            });
+        };
+        if let Err(source) = writer.write_to_known_channel(&header, data) {
+            return Err(McapLogError::Mcap {
+                path: self.tmp_path.clone(),
+                what: format!("cannot write a message on `{}`", info.topic),
+                cause: source,
+            });
+        }
+        self.message_count += 1;
+        Ok(())
     }
 
     fn channel_info(&self, channel: ChannelId) -> Result<&ChannelInfo> {

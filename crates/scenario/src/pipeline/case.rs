@@ -1,16 +1,20 @@
 //! One (controller, case) run on a fresh plant: the workspace's one closed loop
 //! ([`flexarm_control::sim::run_closed_loop`], whose divergence convention keeps finite
-//! samples only), arm poses at [`POSE_RATE_HZ`](super::POSE_RATE_HZ), progress and the stop
-//! flag every [`TICK_SAMPLES`](super::TICK_SAMPLES) samples, then the metrics.
+//! samples only), arm poses at the plan's log pose rate, progress and the stop flag every
+//! [`TICK_SAMPLES`](super::TICK_SAMPLES) samples, then the metrics. With a
+//! [`RunLogger`] the loop signals and poses go to the log as they are produced (and the
+//! poses are not kept in the result).
 
 use std::ops::ControlFlow;
 use std::sync::atomic::Ordering;
 
-use flexarm_control::sim::{Outcome, SimResult, run_closed_loop};
+use flexarm_control::sim::{Outcome, SimResult, run_closed_loop_observed};
 use flexarm_plant::{AnyPlant, Backend, PlantParams};
 
 use super::metrics::{Metrics, compute_metrics};
-use super::{POSE_RATE_HZ, RunOptions, TICK_SAMPLES};
+use super::{RunOptions, TICK_SAMPLES};
+use crate::design::DesignKind;
+use crate::log::{LogSettings, RunInfo, RunLogger, SourceWriter};
 use crate::design::ControllerDesign;
 use crate::error::{Error, Result};
 use crate::plan::CasePlan;
@@ -37,7 +41,9 @@ pub struct RunResult {
     pub metrics: Metrics,
     /// The sampled signals and how the loop ended (every kept sample is finite).
     pub sim: SimResult,
-    /// Arm poses at [`POSE_RATE_HZ`]: `(t_s, [x, y, z, qx, qy, qz, qw] per body)`.
+    /// World poses of the bodies (hub first) at the log's pose rate:
+    /// `(t_s, [x, y, z, qx, qy, qz, qw] per body)`; empty when the run streamed them to a
+    /// log ([`run_case_logged`]).
     pub poses: Vec<(f64, Vec<[f64; 7]>)>,
 }
 
@@ -64,7 +70,8 @@ fn pose7(iso: &nalgebra::Isometry3<f64>) -> [f64; 7] {
     [t[0], t[1], t[2], q[0], q[1], q[2], q[3]]
 }
 
-/// Runs one case with one controller on a fresh plant.
+/// Runs one case with one controller on a fresh plant (poses kept at the default log pose
+/// rate; see [`run_case_logged`]).
 ///
 /// # Errors
 /// Plant or controller construction failures (never a divergence: that is a result).
@@ -75,16 +82,70 @@ pub fn run_case(
     case: &CasePlan,
     options: &RunOptions<'_>,
 ) -> Result<RunResult> {
+    run_case_logged(
+        params,
+        backend,
+        designed,
+        case,
+        options,
+        &LogSettings::default(),
+        None,
+    )
+}
+
+/// [`run_case`] that streams the run's loop signals and poses into `log = (source, run
+/// index)` while it runs, at the rates of `settings` (the poses are then not kept); without
+/// a log the poses are kept at `settings.pose_rate_hz`.
+///
+/// # Errors
+/// Plant or controller construction failures (never a divergence: that is a result).
+pub fn run_case_logged(
+    params: &PlantParams,
+    backend: Backend,
+    designed: &ControllerDesign,
+    case: &CasePlan,
+    options: &RunOptions<'_>,
+    settings: &LogSettings,
+    log: Option<(SourceWriter, usize)>,
+) -> Result<RunResult> {
     let dt = params.sim.dt_s;
     let mut plant = AnyPlant::new(params, backend).map_err(|e| Error::plant("plant", e))?;
     let mut controller = designed.controller(dt)?;
+    let pose_rate_hz = settings.pose_rate_hz;
+    let mut log = match log {
+        Some((writer, index)) => {
+            let info = RunInfo {
+                controller: &designed.name,
+                case: &case.name,
+                kind: match designed.kind {
+                    DesignKind::Proposed(_) => "Proposed",
+                    DesignKind::Baseline(_) => "Baseline",
+                },
+                signal_names: controller.signal_names(),
+                index,
+            };
+            Some(
+                RunLogger::new(writer, &info, params, settings).map_err(|cause| Error::Log {
+                    path: "(log stream)".into(),
+                    cause,
+                })?,
+            )
+        }
+        None => None,
+    };
     let samples = case.samples;
     let mut poses = Vec::new();
-    let pose_stride = ((1.0 / (POSE_RATE_HZ * dt)).round() as usize).max(1);
+    let pose_stride = LogSettings::stride(pose_rate_hz, dt);
     let mut reported = 0usize;
     let stopped = || options.stop.is_some_and(|s| s.load(Ordering::Relaxed));
-    let sim = run_closed_loop(&mut plant, controller.as_mut(), &case.scenario, |p, k| {
-        if k % pose_stride == 0 {
+    let sim = run_closed_loop_observed(&mut plant, controller.as_mut(), &case.scenario, |p, s| {
+        let k = s.k;
+        if let Some(log) = log.as_mut() {
+            log.sample(s);
+            if log.wants_pose(k) {
+                log.pose(s.t_s, &p.world_from_bodies());
+            }
+        } else if k % pose_stride == 0 {
             let pose: Vec<[f64; 7]> = p.world_from_bodies().iter().map(pose7).collect();
             if pose.iter().flatten().all(|v| v.is_finite()) {
                 poses.push((k as f64 * dt, pose));
@@ -102,6 +163,9 @@ pub fn run_case(
         ControlFlow::Continue(())
     })
     .map_err(|e| Error::control(format!("closed loop of `{}`", designed.name), e))?;
+    if let Some(log) = log {
+        log.finish();
+    }
     if let Some(progress) = options.progress {
         // Report the rest (also what a diverged or interrupted run skips).
         progress(samples.saturating_sub(reported) as u64);

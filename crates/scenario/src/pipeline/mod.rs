@@ -33,11 +33,13 @@ mod json;
 mod metrics;
 
 use std::sync::Mutex;
+
+use crate::log::{LogSink, log_identification, merge, source};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use flexarm_plant::Backend;
 
-pub use case::{RunResult, run_case};
+pub use case::{RunResult, run_case, run_case_logged};
 pub use expect::{Expectation, check_expectations};
 pub use identify::{IdentOutcome, identify};
 pub use json::{
@@ -59,8 +61,14 @@ pub const GROWTH_FLOOR: f64 = 1e-3;
 /// Length of the "last window" of residual and growth metrics (s), at most a quarter of the run.
 pub const RESIDUAL_WINDOW_S: f64 = 10.0;
 
-/// Rate at which arm poses are kept for the log (Hz).
-pub const POSE_RATE_HZ: f64 = 50.0;
+/// Default rate at which arm poses are kept for the log (Hz); the plan's
+/// [`LogSettings::pose_rate_hz`](crate::log::LogSettings) decides.
+pub const POSE_RATE_HZ: f64 = crate::log::DEFAULT_POSE_RATE_HZ;
+
+/// At most this many (controller, case) runs are streamed to a log, each in its own thread;
+/// a scene with more runs simulates them on the worker pool, keeps their samples and
+/// replays them into the log afterwards (memory then grows with the duration).
+pub const MAX_STREAMED_RUNS: usize = 64;
 
 /// How often (in samples) a run looks at the stop flag and reports progress.
 pub(crate) const TICK_SAMPLES: usize = 1000;
@@ -76,6 +84,14 @@ pub struct RunOptions<'a> {
     pub stop: Option<&'a AtomicBool>,
     /// Called with the number of samples just simulated (progress bar).
     pub progress: Option<&'a (dyn Fn(u64) + Sync)>,
+    /// Stream the log into this sink while the runs are simulated (the identification
+    /// samples, every run's loop signals and poses, in log-time order; see
+    /// [`crate::log::stream`]). Every (controller, case) run then has its own thread
+    /// (`threads` is ignored) and the runs' poses are not kept in the results (beyond
+    /// [`MAX_STREAMED_RUNS`] runs: the pool, then a replay into the sink). The metadata
+    /// and attachments are written afterwards by [`crate::log::finish`] /
+    /// [`crate::log::write_records`].
+    pub log: Option<&'a Mutex<dyn LogSink + 'a>>,
 }
 
 impl std::fmt::Debug for RunOptions<'_> {
@@ -83,6 +99,7 @@ impl std::fmt::Debug for RunOptions<'_> {
         f.debug_struct("RunOptions")
             .field("backend", &self.backend)
             .field("threads", &self.threads)
+            .field("log", &self.log.is_some())
             .finish_non_exhaustive()
     }
 }
@@ -186,7 +203,10 @@ pub fn run_scene(plan: &ScenePlan, options: &RunOptions<'_>) -> Result<SceneRun>
         }
     };
     let threads = options.threads.clamp(1, jobs.len().max(1));
-    if threads == 1 {
+    let streaming = options.log.filter(|_| jobs.len() <= MAX_STREAMED_RUNS);
+    if let Some(sink) = streaming {
+        stream_runs(plan, backend, &ident, &designs, &jobs, &results, options, sink)?;
+    } else if threads == 1 {
         worker();
     } else {
         std::thread::scope(|s| {
@@ -211,6 +231,15 @@ pub fn run_scene(plan: &ScenePlan, options: &RunOptions<'_>) -> Result<SceneRun>
     if interrupted && !stopped() {
         return Err(Error::Incomplete);
     }
+    if let (Some(sink), None) = (options.log, streaming) {
+        let mut guard = sink.lock().map_err(|_| Error::ThreadPanicked)?;
+        crate::log::replay(plan, &ident, &designs, &runs, &mut *guard, options.stop).map_err(
+            |cause| Error::Log {
+                path: "(log stream)".into(),
+                cause,
+            },
+        )?;
+    }
     let expectations = check_expectations(plan, &runs);
     Ok(SceneRun {
         ident,
@@ -219,5 +248,57 @@ pub fn run_scene(plan: &ScenePlan, options: &RunOptions<'_>) -> Result<SceneRun>
         expectations,
         backend,
         interrupted,
+    })
+}
+
+/// The streaming schedule: one source per producer (the identification record, each run),
+/// every run in its own thread, the merge into `sink` in this thread.
+#[allow(clippy::too_many_arguments)]
+fn stream_runs(
+    plan: &ScenePlan,
+    backend: Backend,
+    ident: &IdentOutcome,
+    designs: &[ControllerDesign],
+    jobs: &[(usize, usize)],
+    results: &[Mutex<Option<Result<RunResult>>>],
+    options: &RunOptions<'_>,
+    sink: &Mutex<dyn LogSink + '_>,
+) -> Result<()> {
+    let settings = plan.log;
+    let mut guard = sink.lock().map_err(|_| Error::ThreadPanicked)?;
+    let merged = std::thread::scope(|s| {
+        let mut readers = Vec::with_capacity(jobs.len() + 1);
+        if let Some(rec) = &ident.record {
+            let (w, r) = source();
+            readers.push(r);
+            s.spawn(move || log_identification(w, rec, settings.encoding));
+        }
+        for (j, &(c, k)) in jobs.iter().enumerate() {
+            let (w, r) = source();
+            readers.push(r);
+            let (design, case, slot) = (&designs[c], &plan.cases[k], &results[j]);
+            s.spawn(move || {
+                if options.stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
+                    return;
+                }
+                let r = run_case_logged(
+                    &plan.plant,
+                    backend,
+                    design,
+                    case,
+                    options,
+                    &settings,
+                    Some((w, j)),
+                );
+                if let Ok(mut slot) = slot.lock() {
+                    *slot = Some(r);
+                }
+            });
+        }
+        merge(readers, &mut *guard)
+    });
+    merged.map(|_| ()).map_err(|cause| Error::Log {
+        path: "(log stream)".into(),
+        cause,
     })
 }

@@ -38,6 +38,7 @@ pub use controllers::{BaselineOverrides, ControllerPlan, ModelPlan, ProposedTuni
 pub use entries::CasePlan;
 
 use crate::design::ControllerDesign;
+use crate::log::LogSettings;
 use crate::scene::{
     Backend, CaseKind, Expect, FieldPath, IdentMode, Issue, Scene, SceneError, read_scene_text,
 };
@@ -93,6 +94,8 @@ pub struct ScenePlan {
     pub cases: Vec<CasePlan>,
     /// The expectation rules, in scene order (names checked).
     pub expectations: Vec<Expect>,
+    /// What the log records: rates and encoding (`[log]`).
+    pub log: LogSettings,
     /// Designs that do not depend on the identification (model `nominal` or `explicit`),
     /// made while checking; `None` for `identified` ones.
     pub(crate) preflight: Vec<Option<ControllerDesign>>,
@@ -162,6 +165,7 @@ impl ScenePlan {
         )?;
         let expectations = entries::expectations(scene)?;
         let preflight = controllers::preflight(&controllers, &nominal, sim.dt_s)?;
+        let log = log_settings(&scene.log, sim.dt_s)?;
         Ok(Self {
             description: scene.description.clone(),
             sim,
@@ -171,6 +175,7 @@ impl ScenePlan {
             controllers,
             cases,
             expectations,
+            log,
             preflight,
         })
     }
@@ -532,4 +537,18 @@ pub(crate) fn case_scenario(
         disturbance,
         divergence_bound: Scenario::DEFAULT_BOUND,
     }
+}
+
+/// `[log]`: each rate in (0, 1/dt] (the loop runs at 1/dt; a stride of whole samples).
+fn log_settings(section: &crate::scene::LogSection, dt_s: f64) -> Result<LogSettings, Issue> {
+    let d = LogSettings::default();
+    let settings = LogSettings {
+        signal_rate_hz: section.signal_rate_hz.unwrap_or(d.signal_rate_hz),
+        pose_rate_hz: section.pose_rate_hz.unwrap_or(d.pose_rate_hz),
+        encoding: section.encoding.unwrap_or(d.encoding),
+    };
+    settings
+        .check(dt_s)
+        .map_err(|(field, msg)| Issue::new(FieldPath::key("log").then(field), msg))?;
+    Ok(settings)
 }

@@ -405,6 +405,22 @@ pub struct Scene {
     /// `[[expect]]` rules.
     #[serde(default)]
     pub expect: Vec<Expect>,
+    /// `[log]` (default: loop signals at 200 Hz, poses at 50 Hz, JSON).
+    #[serde(default)]
+    pub log: LogSection,
+}
+
+/// `[log]`: what the MCAP log records.
+#[derive(Debug, Clone, PartialEq, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct LogSection {
+    /// Loop-signal rate (Hz), in (0, 1/dt_s] (default 200).
+    pub signal_rate_hz: Option<f64>,
+    /// Arm-pose rate (Hz), in (0, 1/dt_s] (default 50).
+    pub pose_rate_hz: Option<f64>,
+    /// Encoding of the loop signals and identification samples: `json` (default) or
+    /// `protobuf`.
+    pub encoding: Option<crate::log::SignalEncoding>,
 }
 
 impl Scene {

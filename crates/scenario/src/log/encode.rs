@@ -1,0 +1,232 @@
+//! Encodings of the flat numeric records (loop signals, identification samples): JSON
+//! (`jsonschema`/`json`, the default) or protobuf (`protobuf`, a binary
+//! `FileDescriptorSet` with one message of `double` fields, which Foxglove decodes natively).
+//! See the performance section of [`crate::log`] for the comparison.
+
+use std::sync::Arc;
+
+use serde::{Deserialize, Serialize};
+
+use super::flat::FlatSchema;
+use super::sink::ChannelSpec;
+
+/// How flat numeric records are encoded.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SignalEncoding {
+    /// One JSON object per record (`{"t":0.005,"r":1.0,…}`), schema `jsonschema`.
+    #[default]
+    Json,
+    /// One protobuf message of `double` fields per record, schema a `FileDescriptorSet`.
+    Protobuf,
+}
+
+impl SignalEncoding {
+    /// `json` or `protobuf`.
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Json => "json",
+            Self::Protobuf => "protobuf",
+        }
+    }
+}
+
+impl std::str::FromStr for SignalEncoding {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "json" => Ok(Self::Json),
+            "protobuf" => Ok(Self::Protobuf),
+            other => Err(format!(
+                "unknown log encoding `{other}` (expected json or protobuf)"
+            )),
+        }
+    }
+}
+
+/// A [`FlatSchema`] with its encoding: builds the channel and encodes records fast (no
+/// intermediate JSON value). Values must be finite (the caller guarantees it: kept samples
+/// are finite by the closed loop's divergence convention).
+#[derive(Debug, Clone)]
+pub struct FlatEncoder {
+    schema: FlatSchema,
+    encoding: SignalEncoding,
+    /// JSON: `{"t":`, `,"r":`, … ; protobuf: the tag bytes of each field.
+    prefixes: Vec<Vec<u8>>,
+}
+
+impl FlatEncoder {
+    /// An encoder for `schema` in `encoding`.
+    #[must_use]
+    pub fn new(schema: FlatSchema, encoding: SignalEncoding) -> Self {
+        let prefixes = schema
+            .fields
+            .iter()
+            .enumerate()
+            .map(|(i, f)| match encoding {
+                SignalEncoding::Json => {
+                    let sep = if i == 0 { "{" } else { "," };
+                    let key = serde_json::to_string(f).unwrap_or_else(|_| format!("\"{f}\""));
+                    format!("{sep}{key}:").into_bytes()
+                }
+                SignalEncoding::Protobuf => {
+                    let mut tag = Vec::new();
+                    varint(&mut tag, ((i as u64 + 1) << 3) | 1);
+                    tag
+                }
+            })
+            .collect();
+        Self {
+            schema,
+            encoding,
+            prefixes,
+        }
+    }
+
+    /// The schema.
+    #[must_use]
+    pub fn schema(&self) -> &FlatSchema {
+        &self.schema
+    }
+
+    /// The channel `topic` carrying these records.
+    #[must_use]
+    pub fn channel(&self, topic: &str) -> ChannelSpec {
+        match self.encoding {
+            SignalEncoding::Json => {
+                ChannelSpec::json(topic, &self.schema.name, &self.schema.json_schema())
+            }
+            SignalEncoding::Protobuf => ChannelSpec {
+                topic: topic.into(),
+                schema_name: self.schema.name.clone(),
+                schema_encoding: "protobuf",
+                message_encoding: "protobuf",
+                schema: Arc::from(file_descriptor_set(&self.schema)),
+            },
+        }
+    }
+
+    /// One record (`values` in the schema's field order; extra values are ignored, missing
+    /// ones left out).
+    #[must_use]
+    pub fn encode(&self, values: &[f64]) -> Vec<u8> {
+        let mut out = Vec::with_capacity(match self.encoding {
+            SignalEncoding::Json => 24 * values.len() + 2,
+            SignalEncoding::Protobuf => 10 * values.len(),
+        });
+        for (prefix, v) in self.prefixes.iter().zip(values) {
+            out.extend_from_slice(prefix);
+            match self.encoding {
+                SignalEncoding::Json => {
+                    // serde_json's float format (ryu), as the JSON value path writes it.
+                    let _ = serde_json::to_writer(&mut out, v);
+                }
+                SignalEncoding::Protobuf => out.extend_from_slice(&v.to_le_bytes()),
+            }
+        }
+        if self.encoding == SignalEncoding::Json {
+            out.push(b'}');
+        }
+        out
+    }
+}
+
+fn varint(out: &mut Vec<u8>, mut v: u64) {
+    while v >= 0x80 {
+        out.push((v as u8) | 0x80);
+        v >>= 7;
+    }
+    out.push(v as u8);
+}
+
+fn len_delimited(out: &mut Vec<u8>, field: u64, bytes: &[u8]) {
+    varint(out, (field << 3) | 2);
+    varint(out, bytes.len() as u64);
+    out.extend_from_slice(bytes);
+}
+
+fn varint_field(out: &mut Vec<u8>, field: u64, v: u64) {
+    varint(out, field << 3);
+    varint(out, v);
+}
+
+/// The binary `google.protobuf.FileDescriptorSet` of one proto3 message named after the
+/// schema (`a.b.C`: package `a.b`, message `C`) whose fields are `double`s numbered from 1.
+#[must_use]
+pub fn file_descriptor_set(schema: &FlatSchema) -> Vec<u8> {
+    let (package, message) = schema
+        .name
+        .rsplit_once('.')
+        .unwrap_or(("", schema.name.as_str()));
+    let mut descriptor = Vec::new(); // DescriptorProto
+    len_delimited(&mut descriptor, 1, message.as_bytes());
+    for (i, f) in schema.fields.iter().enumerate() {
+        let mut field = Vec::new(); // FieldDescriptorProto
+        len_delimited(&mut field, 1, f.as_bytes()); // name
+        varint_field(&mut field, 3, i as u64 + 1); // number
+        varint_field(&mut field, 4, 1); // label: LABEL_OPTIONAL
+        varint_field(&mut field, 5, 1); // type: TYPE_DOUBLE
+        len_delimited(&mut field, 10, f.as_bytes()); // json_name (kept as written)
+        len_delimited(&mut descriptor, 2, &field);
+    }
+    let mut file = Vec::new(); // FileDescriptorProto
+    let file_name = format!("{}.proto", schema.name.replace('.', "/"));
+    len_delimited(&mut file, 1, file_name.as_bytes());
+    if !package.is_empty() {
+        len_delimited(&mut file, 2, package.as_bytes());
+    }
+    len_delimited(&mut file, 4, &descriptor);
+    len_delimited(&mut file, 12, b"proto3");
+    let mut set = Vec::new();
+    len_delimited(&mut set, 1, &file);
+    set
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn schema() -> FlatSchema {
+        FlatSchema::new("flexarm.Loop", &["t", "y"]).expect("schema")
+    }
+
+    #[test]
+    fn json_records_equal_the_value_path() {
+        let s = schema();
+        let enc = FlatEncoder::new(s.clone(), SignalEncoding::Json);
+        for values in [[0.005, 1.0], [-1.5e-12, 123_456.789], [0.0, -0.0]] {
+            let fast = enc.encode(&values);
+            let slow = serde_json::to_vec(&s.record(&values).expect("record")).expect("json");
+            assert_eq!(
+                String::from_utf8_lossy(&fast),
+                String::from_utf8_lossy(&slow)
+            );
+        }
+    }
+
+    #[test]
+    fn protobuf_records_are_tagged_doubles() {
+        let enc = FlatEncoder::new(schema(), SignalEncoding::Protobuf);
+        let bytes = enc.encode(&[0.5, -2.0]);
+        assert_eq!(bytes.len(), 18);
+        assert_eq!(bytes[0], 0x09); // field 1, wire type 1 (64-bit)
+        assert_eq!(&bytes[1..9], &0.5f64.to_le_bytes());
+        assert_eq!(bytes[9], 0x11); // field 2, wire type 1
+        assert_eq!(&bytes[10..18], &(-2.0f64).to_le_bytes());
+        let ch = enc.channel("/loop");
+        assert_eq!((ch.schema_encoding, ch.message_encoding), ("protobuf", "protobuf"));
+        // FileDescriptorSet { file: FileDescriptorProto { name: "flexarm/Loop.proto", … } }
+        assert_eq!(ch.schema[0], 0x0a);
+        let text = String::from_utf8_lossy(&ch.schema);
+        assert!(text.contains("flexarm/Loop.proto") && text.contains("proto3"));
+    }
+
+    #[test]
+    fn varints_are_little_endian_base_128() {
+        let mut v = Vec::new();
+        varint(&mut v, 300);
+        assert_eq!(v, [0xac, 0x02]);
+    }
+}

@@ -1,0 +1,359 @@
+//! The producers of the scene log: [`RunLogger`] turns one (controller, case) run's samples
+//! and poses into messages while the loop runs, [`log_identification`] the identification
+//! record; both write to a [`SourceWriter`]. [`LogSettings`] are the rates and the encoding.
+//!
+//! **Frame tree** of a run (`<run>` = `<controller>/<case>`), each transform relative to its
+//! parent, so Foxglove shows the arm as one kinematic chain:
+//!
+//! ```text
+//! world ─▶ <run>/hub ─▶ <run>/segment1 ─▶ … ─▶ <run>/segment<n> ─▶ <run>/tip
+//!   (the run's offset along y;           (segment i in segment i−1:   (length of the last
+//!    the hub's world pose)                the joint angle and link)     segment along +x)
+//! ```
+//! Composed from `world` along the chain, the frames equal the bodies' world poses
+//! ([`chain_transforms`]).
+
+use flexarm_control::sim::Sample;
+use flexarm_ident::Record;
+use flexarm_plant::PlantParams;
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+
+use super::encode::{FlatEncoder, SignalEncoding};
+use super::flat::FlatSchema;
+use super::foxglove::{
+    FRAME_TRANSFORMS, FRAME_TRANSFORMS_SCHEMA, FramePose, LinkShape, SCENE_UPDATE,
+    arm_scene_update, frame_transforms, scene_update_schema,
+};
+use super::sink::ChannelSpec;
+use super::stream::{SourceChannel, SourceWriter};
+use super::writer::{McapLogError, Result};
+
+/// Default rate of the loop signals in the log (Hz).
+pub const DEFAULT_SIGNAL_RATE_HZ: f64 = 200.0;
+/// Default rate of the arm poses in the log (Hz).
+pub const DEFAULT_POSE_RATE_HZ: f64 = 50.0;
+
+/// Distance between the arms of consecutive runs in the 3D view (m).
+pub const RUN_SPACING_M: f64 = 1.0;
+
+/// What the log records and how (scene `[log]`, overridden by command-line flags).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LogSettings {
+    /// Loop-signal rate (Hz); logged every `round(1/(rate·dt))` samples.
+    pub signal_rate_hz: f64,
+    /// Arm-pose rate (Hz).
+    pub pose_rate_hz: f64,
+    /// Encoding of the loop signals and the identification samples.
+    pub encoding: SignalEncoding,
+}
+
+impl Default for LogSettings {
+    fn default() -> Self {
+        Self {
+            signal_rate_hz: DEFAULT_SIGNAL_RATE_HZ,
+            pose_rate_hz: DEFAULT_POSE_RATE_HZ,
+            encoding: SignalEncoding::Json,
+        }
+    }
+}
+
+impl LogSettings {
+    /// Checks the rates against the loop's sample time: each in `(0, 1/dt_s]` Hz. Returns
+    /// the offending field (`signal_rate_hz` or `pose_rate_hz`) and why.
+    ///
+    /// # Errors
+    /// `(field, message)` for a rate out of range.
+    pub fn check(&self, dt_s: f64) -> Result<(), (&'static str, String)> {
+        let max = 1.0 / dt_s;
+        for (field, v) in [
+            ("signal_rate_hz", self.signal_rate_hz),
+            ("pose_rate_hz", self.pose_rate_hz),
+        ] {
+            if !(v.is_finite() && v > 0.0 && v <= max * (1.0 + 1e-9)) {
+                return Err((
+                    field,
+                    format!(
+                        "is {v} Hz; must be in (0, {max}] Hz (at most the loop's sample rate 1/dt_s)"
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Samples between two logged values at `rate_hz` with sample time `dt_s` (at least 1).
+    #[must_use]
+    pub fn stride(rate_hz: f64, dt_s: f64) -> usize {
+        let s = (1.0 / (rate_hz * dt_s)).round();
+        if s.is_finite() && s >= 1.0 {
+            s as usize
+        } else {
+            1
+        }
+    }
+}
+
+pub(crate) fn ns(t_s: f64) -> u64 {
+    (t_s * 1e9).round().max(0.0) as u64
+}
+
+/// The frame ids of one run: hub, `segment1` … `segment<n>`, tip.
+#[must_use]
+pub fn run_frames(controller: &str, case: &str, segments: usize) -> Vec<String> {
+    let mut ids = vec![format!("{controller}/{case}/hub")];
+    ids.extend((1..=segments).map(|i| format!("{controller}/{case}/segment{i}")));
+    ids.push(format!("{controller}/{case}/tip"));
+    ids
+}
+
+/// The chained transforms of one pose sample: `world → frames[0]` (the hub's world pose,
+/// shifted by `offset_y` m), `frames[i-1] → frames[i]` (body `i` in body `i − 1`), and the
+/// last body → tip (`tip_length_m` along its +x). `world` holds the bodies' world poses
+/// (hub first), `frames` one more id than bodies. Returns `(parent, child, pose in parent)`.
+#[must_use]
+pub fn chain_transforms<'a>(
+    frames: &'a [String],
+    world: &[Isometry3<f64>],
+    offset_y: f64,
+    tip_length_m: f64,
+) -> Vec<(&'a str, &'a str, Isometry3<f64>)> {
+    let mut out = Vec::with_capacity(world.len() + 1);
+    let shift = Isometry3::from_parts(
+        Translation3::new(0.0, offset_y, 0.0),
+        UnitQuaternion::identity(),
+    );
+    for (i, pose) in world.iter().enumerate() {
+        let Some(child) = frames.get(i) else { break };
+        if i == 0 {
+            out.push(("world", child.as_str(), shift * pose));
+        } else {
+            out.push((frames[i - 1].as_str(), child.as_str(), world[i - 1].inverse() * pose));
+        }
+    }
+    if let (Some(last), Some(tip)) = (world.len().checked_sub(1), frames.get(world.len())) {
+        out.push((
+            frames[last].as_str(),
+            tip.as_str(),
+            Isometry3::from_parts(
+                Translation3::from(Vector3::new(tip_length_m, 0.0, 0.0)),
+                UnitQuaternion::identity(),
+            ),
+        ));
+    }
+    out
+}
+
+fn frame_pose<'a>((parent, child, iso): &(&'a str, &'a str, Isometry3<f64>)) -> FramePose<'a> {
+    let t = iso.translation.vector;
+    let q = iso.rotation.coords; // [i, j, k, w]
+    (parent, child, [t[0], t[1], t[2]], [q[0], q[1], q[2], q[3]])
+}
+
+/// What a [`RunLogger`] needs to know about its run.
+#[derive(Debug, Clone, Copy)]
+pub struct RunInfo<'a> {
+    /// Controller name.
+    pub controller: &'a str,
+    /// Case name.
+    pub case: &'a str,
+    /// `Proposed` or `Baseline` (schema `flexarm.LoopSignals.<kind>`).
+    pub kind: &'a str,
+    /// Names of the controller's internal signals (logged as `c_<name>`).
+    pub signal_names: &'a [&'a str],
+    /// Index of the run (its arm is drawn `index × RUN_SPACING_M` along y).
+    pub index: usize,
+}
+
+/// Streams one run's loop signals and arm poses into its [`SourceWriter`].
+#[derive(Debug)]
+pub struct RunLogger {
+    out: SourceWriter,
+    signals: FlatEncoder,
+    loop_ch: SourceChannel,
+    tf_ch: SourceChannel,
+    frames: Vec<String>,
+    offset_y: f64,
+    tip_length_m: f64,
+    signal_stride: usize,
+    pose_stride: usize,
+    r_filtered: Option<usize>,
+    values: Vec<f64>,
+}
+
+impl RunLogger {
+    /// Registers the run's channels (`/loop/<run>`, `/arm/<run>/tf`, `/arm/<run>/links`) and
+    /// writes the arm's links (`SceneUpdate` at t = 0).
+    ///
+    /// # Errors
+    /// [`McapLogError::Invalid`] for repeated signal names.
+    pub fn new(
+        mut out: SourceWriter,
+        run: &RunInfo<'_>,
+        params: &PlantParams,
+        settings: &LogSettings,
+    ) -> Result<Self> {
+        let dt = params.sim.dt_s;
+        let internal: Vec<String> = run.signal_names.iter().map(|n| format!("c_{n}")).collect();
+        let mut fields: Vec<&str> = vec!["t", "r", "r_filtered", "y", "u", "d", "e"];
+        fields.extend(internal.iter().map(String::as_str));
+        let schema = FlatSchema::new(&format!("flexarm.LoopSignals.{}", run.kind), &fields)?;
+        let signals = FlatEncoder::new(schema, settings.encoding);
+        let loop_ch = out.channel(signals.channel(&format!("/loop/{}/{}", run.controller, run.case)));
+        let tf_ch = out.channel(ChannelSpec::json(
+            &format!("/arm/{}/{}/tf", run.controller, run.case),
+            FRAME_TRANSFORMS,
+            FRAME_TRANSFORMS_SCHEMA,
+        ));
+        let links_ch = out.channel(ChannelSpec::json(
+            &format!("/arm/{}/{}/links", run.controller, run.case),
+            SCENE_UPDATE,
+            scene_update_schema(),
+        ));
+        let segments = &params.arm.segments;
+        let frames = run_frames(run.controller, run.case, segments.len());
+        let links: Vec<LinkShape<'_>> = frames[..=segments.len()]
+            .iter()
+            .enumerate()
+            .map(|(i, id)| match i.checked_sub(1).and_then(|s| segments.get(s)) {
+                None => (id.as_str(), 0.04, 0.05),
+                Some(s) => (id.as_str(), s.length_m, 0.01),
+            })
+            .collect();
+        let links_msg = serde_json::to_vec(&arm_scene_update(0, &links)).map_err(|e| {
+            McapLogError::Json {
+                what: "cannot serialise the arm's SceneUpdate".into(),
+                cause: e,
+            }
+        })?;
+        out.message(links_ch, 0, links_msg);
+        let tip_length_m = segments.last().map_or(0.0, |s| s.length_m);
+        Ok(Self {
+            out,
+            loop_ch,
+            tf_ch,
+            frames,
+            offset_y: RUN_SPACING_M * run.index as f64,
+            tip_length_m,
+            signal_stride: LogSettings::stride(settings.signal_rate_hz, dt),
+            pose_stride: LogSettings::stride(settings.pose_rate_hz, dt),
+            r_filtered: run.signal_names.iter().position(|n| *n == "r_filtered"),
+            values: vec![0.0; fields.len()],
+            signals,
+        })
+    }
+
+    /// Logs the loop signals of sample `s` when it falls on the signal stride.
+    pub fn sample(&mut self, s: &Sample<'_>) {
+        if s.k % self.signal_stride != 0 {
+            return;
+        }
+        let rf = self.r_filtered.and_then(|i| s.signals.get(i)).copied().unwrap_or(s.r);
+        let v = &mut self.values;
+        v[..7].copy_from_slice(&[s.t_s, s.r, rf, s.y, s.u, s.d, rf - s.y]);
+        for (dst, src) in v[7..].iter_mut().zip(s.signals) {
+            *dst = *src;
+        }
+        let data = self.signals.encode(v);
+        self.out.message(self.loop_ch, ns(s.t_s), data);
+    }
+
+    /// Whether sample `k` falls on the pose stride.
+    #[must_use]
+    pub fn wants_pose(&self, k: usize) -> bool {
+        k % self.pose_stride == 0
+    }
+
+    /// Logs the chained frame transforms of the bodies' world poses at `t_s` (skipped when a
+    /// pose is not finite).
+    pub fn pose(&mut self, t_s: f64, world: &[Isometry3<f64>]) {
+        let chain = chain_transforms(&self.frames, world, self.offset_y, self.tip_length_m);
+        let poses: Vec<FramePose<'_>> = chain.iter().map(frame_pose).collect();
+        if !poses
+            .iter()
+            .all(|(_, _, t, q)| t.iter().chain(q).all(|v| v.is_finite()))
+        {
+            return;
+        }
+        let t = ns(t_s);
+        match serde_json::to_vec(&frame_transforms(t, &poses)) {
+            Ok(data) => self.out.message(self.tf_ch, t, data),
+            Err(e) => self.out.fail(McapLogError::Json {
+                what: "cannot serialise a FrameTransforms message".into(),
+                cause: e,
+            }),
+        }
+    }
+
+    /// Sends what is buffered and ends the run's source.
+    pub fn finish(mut self) {
+        self.out.flush();
+    }
+}
+
+/// Streams the identification record (`/identification`, every sample) into `out`.
+pub fn log_identification(mut out: SourceWriter, rec: &Record, encoding: SignalEncoding) {
+    let schema = FlatSchema::new(
+        "flexarm.IdentificationSample",
+        &["t", "torque_nm", "rate_rad_s"],
+    )
+    .and_then(|s| {
+        s.with_descriptions(&[
+            "time (s)",
+            "excitation torque command (N·m)",
+            "measured hub rate (rad/s)",
+        ])
+    });
+    let schema = match schema {
+        Ok(s) => s,
+        Err(e) => return out.fail(e),
+    };
+    let enc = FlatEncoder::new(schema, encoding);
+    let ch = out.channel(enc.channel("/identification"));
+    for (k, (u, y)) in rec.torque_nm.iter().zip(&rec.rate_rad_s).enumerate() {
+        if !out.is_open() {
+            break;
+        }
+        let t = k as f64 * rec.dt_s;
+        out.message(ch, ns(t), enc.encode(&[t, *u, *y]));
+    }
+    out.flush();
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn strides_round_and_never_reach_zero() {
+        assert_eq!(LogSettings::stride(200.0, 0.001), 5);
+        assert_eq!(LogSettings::stride(50.0, 0.001), 20);
+        assert_eq!(LogSettings::stride(5000.0, 0.001), 1);
+        assert_eq!(LogSettings::stride(0.0, 0.001), 1);
+    }
+
+    #[test]
+    fn the_chain_composes_back_to_the_world_poses() {
+        let frames = run_frames("c", "k", 2);
+        assert_eq!(frames, ["c/k/hub", "c/k/segment1", "c/k/segment2", "c/k/tip"]);
+        let rot = |a: f64| UnitQuaternion::from_axis_angle(&Vector3::z_axis(), a);
+        let world = [
+            Isometry3::from_parts(Translation3::new(0.0, 0.0, 0.1), rot(0.3)),
+            Isometry3::from_parts(Translation3::new(0.01, 0.02, 0.1), rot(0.5)),
+            Isometry3::from_parts(Translation3::new(0.3, 0.2, 0.1), rot(0.9)),
+        ];
+        let chain = chain_transforms(&frames, &world, 2.0, 0.25);
+        assert_eq!(chain.len(), 4);
+        assert_eq!(chain[0].0, "world");
+        let mut acc = Isometry3::identity();
+        let shift = Isometry3::translation(0.0, 2.0, 0.0);
+        for (i, (_, child, rel)) in chain.iter().enumerate() {
+            acc *= rel;
+            assert_eq!(*child, frames[i]);
+            let expect = match world.get(i) {
+                Some(w) => shift * w,
+                None => shift * world[2] * Isometry3::translation(0.25, 0.0, 0.0),
+            };
+            assert!((acc.to_homogeneous() - expect.to_homogeneous()).norm() < 1e-12);
+        }
+    }
+}
