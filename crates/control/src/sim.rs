@@ -251,6 +251,29 @@ pub struct SimResult {
 }
 
 impl SimResult {
+    /// Keeps every other sample (the even ones).
+    fn halve(&mut self) {
+        fn even(v: &mut Vec<f64>) {
+            let mut i = 0;
+            v.retain(|_| {
+                i += 1;
+                i % 2 == 1
+            });
+        }
+        for v in [
+            &mut self.t_s,
+            &mut self.r,
+            &mut self.y,
+            &mut self.u,
+            &mut self.d,
+        ] {
+            even(v);
+        }
+        for v in &mut self.signals {
+            even(v);
+        }
+    }
+
     /// Whether the divergence guard stopped the run.
     #[must_use]
     pub fn diverged(&self) -> bool {
@@ -425,7 +448,21 @@ pub fn run_closed_loop<P: Plant + ?Sized, C: RealTimeController + ?Sized>(
     scenario: &Scenario,
     mut on_sample: impl FnMut(&P, usize) -> ControlFlow<()>,
 ) -> Result<SimResult> {
-    run_closed_loop_observed(plant, controller, scenario, |p, s| on_sample(p, s.k))
+    run_closed_loop_observed(plant, controller, scenario, Keep::All, |p, s| {
+        on_sample(p, s.k)
+    })
+}
+
+/// Which samples a [`SimResult`] keeps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Keep {
+    /// Every sample.
+    All,
+    /// At most this many (≥ 2), evenly spaced: every sample while they fit, then every 2nd,
+    /// 4th, … (whenever the buffer is full every other kept sample is dropped and the stride
+    /// doubles), so memory stays bounded whatever the duration. The first sample is kept;
+    /// the callback still sees every sample.
+    AtMost(usize),
 }
 
 /// One kept sample of [`run_closed_loop_observed`], as stored in the [`SimResult`].
@@ -448,7 +485,8 @@ pub struct Sample<'a> {
 }
 
 /// [`run_closed_loop`] whose callback also sees the values of the sample just kept (e.g. to
-/// stream them to a log while the loop runs).
+/// stream them to a log or to fold them into metrics while the loop runs), and which keeps
+/// only the samples `keep` says in the result.
 ///
 /// # Errors
 /// As [`run_closed_loop`].
@@ -456,6 +494,7 @@ pub fn run_closed_loop_observed<P: Plant + ?Sized, C: RealTimeController + ?Size
     plant: &mut P,
     controller: &mut C,
     scenario: &Scenario,
+    keep: Keep,
     mut on_sample: impl FnMut(&P, &Sample<'_>) -> ControlFlow<()>,
 ) -> Result<SimResult> {
     let dt = plant.dt_s();
@@ -470,17 +509,21 @@ pub fn run_closed_loop_observed<P: Plant + ?Sized, C: RealTimeController + ?Size
     scenario.reference.validate("reference")?;
     scenario.disturbance.validate("disturbance")?;
     let samples = sample_count(scenario.duration_s, dt)?;
+    let (cap, mut stride) = match keep {
+        Keep::All => (samples, 1usize),
+        Keep::AtMost(n) => (n.max(2).min(samples), 1usize),
+    };
     plant.reset();
     controller.reset();
     let names = controller.signal_names();
     let mut out = SimResult {
-        t_s: Vec::with_capacity(samples),
-        r: Vec::with_capacity(samples),
-        y: Vec::with_capacity(samples),
-        u: Vec::with_capacity(samples),
-        d: Vec::with_capacity(samples),
+        t_s: Vec::with_capacity(cap),
+        r: Vec::with_capacity(cap),
+        y: Vec::with_capacity(cap),
+        u: Vec::with_capacity(cap),
+        d: Vec::with_capacity(cap),
         signal_names: names.to_vec(),
-        signals: vec![Vec::with_capacity(samples); names.len()],
+        signals: vec![Vec::with_capacity(cap); names.len()],
         outcome: Outcome::Completed,
     };
     let mut scratch = vec![0.0; names.len()];
@@ -512,13 +555,21 @@ pub fn run_closed_loop_observed<P: Plant + ?Sized, C: RealTimeController + ?Size
             };
             break;
         }
-        out.t_s.push(t);
-        out.r.push(r);
-        out.y.push(y);
-        out.u.push(u);
-        out.d.push(d);
-        for (s, v) in out.signals.iter_mut().zip(&scratch) {
-            s.push(*v);
+        if k % stride == 0 {
+            if keep != Keep::All && out.t_s.len() == cap {
+                out.halve();
+                stride *= 2;
+            }
+            if k % stride == 0 {
+                out.t_s.push(t);
+                out.r.push(r);
+                out.y.push(y);
+                out.u.push(u);
+                out.d.push(d);
+                for (s, v) in out.signals.iter_mut().zip(&scratch) {
+                    s.push(*v);
+                }
+            }
         }
         let sample = Sample {
             k,
@@ -541,6 +592,33 @@ pub fn run_closed_loop_observed<P: Plant + ?Sized, C: RealTimeController + ?Size
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn bounded_keep_is_evenly_strided_and_the_callback_sees_every_sample() {
+        let tuning = crate::baseline::BaselineTuning::default_for(20.0, 0.2).expect("tuning");
+        let mut c = crate::realtime::DiscreteBaseline::new(&tuning, 1e-3, None).expect("ctrl");
+        let mut p = PlantModel::paper();
+        p.modes.clear();
+        let mut lp = LinearLoop::new(&p, 1e-3).expect("valid");
+        let scenario = Scenario::setpoint_step(2.0);
+        let full = lp.run(&mut c, &scenario).expect("full");
+        let mut seen = Vec::new();
+        let kept =
+            run_closed_loop_observed(&mut lp, &mut c, &scenario, Keep::AtMost(300), |_, s| {
+                seen.push(s.y);
+                ControlFlow::Continue(())
+            })
+            .expect("bounded");
+        assert_eq!(seen, full.y, "the callback sees every sample's values");
+        // 2001 samples into at most 300: stride 8 → samples 0, 8, …, 2000.
+        assert_eq!(kept.t_s.len(), 251);
+        for (i, (t, y)) in kept.t_s.iter().zip(&kept.y).enumerate() {
+            assert_eq!(*t, full.t_s[8 * i]);
+            assert_eq!(*y, full.y[8 * i]);
+        }
+        assert_eq!(kept.signals[0].len(), 251);
+        assert_eq!(kept.signals[0][3], full.signals[0][24]);
+    }
 
     #[test]
     fn open_loop_step_matches_the_integrator_after_the_delay() {

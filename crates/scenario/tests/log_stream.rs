@@ -27,11 +27,19 @@ fn scene(duration_s: f64, segments: usize, log_section: &str) -> LoadedScene {
         .replace("mode = \"experiment\"", "mode = \"nominal\"")
         .replace("model = \"identified\"", "model = \"nominal\"");
     // Expectations are about the 60 s scene; drop them.
-    let text = text.split("[[expect]]").next().unwrap_or_default().to_string() + log_section;
+    let text = text
+        .split("[[expect]]")
+        .next()
+        .unwrap_or_default()
+        .to_string()
+        + log_section;
     LoadedScene::from_text(text, Path::new("short.toml")).expect("scene plans")
 }
 
-fn run(loaded: &LoadedScene, sink: Option<&Mutex<dyn LogSink + '_>>) -> flexarm_scenario::pipeline::SceneRun {
+fn run(
+    loaded: &LoadedScene,
+    sink: Option<&Mutex<dyn LogSink + '_>>,
+) -> flexarm_scenario::pipeline::SceneRun {
     run_scene(
         &loaded.plan,
         &RunOptions {
@@ -50,7 +58,10 @@ fn streamed_messages_equal_the_replayed_ones_in_time_order() {
     let streamed = Mutex::new(MemorySink::default());
     let report = run(&loaded, Some(&streamed));
     let streamed = streamed.into_inner().expect("sink");
-    assert!(report.runs.iter().all(|r| r.poses.is_empty()), "poses not kept when streamed");
+    assert!(
+        report.runs.iter().all(|r| r.poses.is_empty()),
+        "poses not kept when streamed"
+    );
 
     let stored = run(&loaded, None);
     let mut replayed = MemorySink::default();
@@ -65,13 +76,24 @@ fn streamed_messages_equal_the_replayed_ones_in_time_order() {
     .expect("replay");
     assert_eq!(streamed.channels, replayed.channels);
     assert_eq!(streamed.messages.len(), replayed.messages.len());
-    assert!(streamed.messages == replayed.messages, "same bytes, same order");
+    assert!(
+        streamed.messages == replayed.messages,
+        "same bytes, same order"
+    );
     assert!(streamed.messages.windows(2).all(|w| w[0].1 <= w[1].1));
     // 6 runs × (loop, tf, links); 3 s at 200 Hz → 601 loop messages per run, 151 poses.
     assert_eq!(streamed.channels.len(), 18);
     let count = |topic: &str| {
-        let id = streamed.channels.iter().position(|c| c.topic == topic).expect("topic");
-        streamed.messages.iter().filter(|m| m.0.0 as usize == id).count()
+        let id = streamed
+            .channels
+            .iter()
+            .position(|c| c.topic == topic)
+            .expect("topic");
+        streamed
+            .messages
+            .iter()
+            .filter(|m| m.0.0 as usize == id)
+            .count()
     };
     assert_eq!(count("/loop/proposed/step"), 601);
     assert_eq!(count("/arm/baseline/sine_disturbance/tf"), 151);
@@ -80,14 +102,31 @@ fn streamed_messages_equal_the_replayed_ones_in_time_order() {
 
 #[test]
 fn log_rates_follow_the_scene_and_are_checked() {
-    let loaded = scene(2.0, 1, "\n[log]\nsignal_rate_hz = 50.0\npose_rate_hz = 10.0\n");
+    let loaded = scene(
+        2.0,
+        1,
+        "\n[log]\nsignal_rate_hz = 50.0\npose_rate_hz = 10.0\n",
+    );
     assert_eq!(loaded.plan.log.signal_rate_hz, 50.0);
     let sink = Mutex::new(MemorySink::default());
     run(&loaded, Some(&sink));
     let sink = sink.into_inner().expect("sink");
-    let id = sink.channels.iter().position(|c| c.topic == "/loop/proposed/step").expect("loop");
-    let tf = sink.channels.iter().position(|c| c.topic == "/arm/proposed/step/tf").expect("tf");
-    let n = |id: usize| sink.messages.iter().filter(|m| m.0.0 as usize == id).count();
+    let id = sink
+        .channels
+        .iter()
+        .position(|c| c.topic == "/loop/proposed/step")
+        .expect("loop");
+    let tf = sink
+        .channels
+        .iter()
+        .position(|c| c.topic == "/arm/proposed/step/tf")
+        .expect("tf");
+    let n = |id: usize| {
+        sink.messages
+            .iter()
+            .filter(|m| m.0.0 as usize == id)
+            .count()
+    };
     assert_eq!((n(id), n(tf)), (101, 21));
 
     let text = std::fs::read_to_string(
@@ -97,7 +136,10 @@ fn log_rates_follow_the_scene_and_are_checked() {
         + "\n[log]\nsignal_rate_hz = 2000.0\n";
     let err = LoadedScene::from_text(text, Path::new("fast.toml")).expect_err("above 1/dt");
     let msg = err.to_string();
-    assert!(msg.contains("log.signal_rate_hz") && msg.contains("(0, 1000]"), "{msg}");
+    assert!(
+        msg.contains("log.signal_rate_hz") && msg.contains("(0, 1000]"),
+        "{msg}"
+    );
     assert!(msg.contains("fast.toml:"), "{msg}");
 }
 
@@ -107,7 +149,11 @@ fn protobuf_loop_records_hold_the_logged_doubles() {
     let sink = Mutex::new(MemorySink::default());
     let report = run(&loaded, Some(&sink));
     let sink = sink.into_inner().expect("sink");
-    let id = sink.channels.iter().position(|c| c.topic == "/loop/proposed/step").expect("loop");
+    let id = sink
+        .channels
+        .iter()
+        .position(|c| c.topic == "/loop/proposed/step")
+        .expect("loop");
     assert_eq!(sink.channels[id].message_encoding, "protobuf");
     let run = &report.runs[0];
     let fields = 7 + run.sim.signal_names.len();
@@ -135,7 +181,12 @@ fn iso(v: &Value) -> Isometry3<f64> {
     let f = |x: &Value| x.as_f64().expect("number");
     Isometry3::from_parts(
         Translation3::new(f(&t["x"]), f(&t["y"]), f(&t["z"])),
-        UnitQuaternion::from_quaternion(Quaternion::new(f(&q["w"]), f(&q["x"]), f(&q["y"]), f(&q["z"]))),
+        UnitQuaternion::from_quaternion(Quaternion::new(
+            f(&q["w"]),
+            f(&q["x"]),
+            f(&q["y"]),
+            f(&q["z"]),
+        )),
     )
 }
 
@@ -162,11 +213,25 @@ fn the_frame_chain_composes_to_the_rapier_bodies_world_poses() {
     logger.finish();
     let mut sink = MemorySink::default();
     merge(vec![r], &mut sink).expect("merge");
-    let tf = sink.channels.iter().position(|c| c.schema_name == FRAME_TRANSFORMS).expect("tf");
-    let msg = sink.messages.iter().find(|m| m.0.0 as usize == tf).expect("a pose");
+    let tf = sink
+        .channels
+        .iter()
+        .position(|c| c.schema_name == FRAME_TRANSFORMS)
+        .expect("tf");
+    let msg = sink
+        .messages
+        .iter()
+        .find(|m| m.0.0 as usize == tf)
+        .expect("a pose");
     let v: Value = serde_json::from_slice(&msg.2).expect("json");
     let transforms = v["transforms"].as_array().expect("array");
-    let expected = ["c/k/hub", "c/k/segment1", "c/k/segment2", "c/k/segment3", "c/k/tip"];
+    let expected = [
+        "c/k/hub",
+        "c/k/segment1",
+        "c/k/segment2",
+        "c/k/segment3",
+        "c/k/tip",
+    ];
     assert_eq!(transforms.len(), expected.len());
     let shift = Isometry3::translation(0.0, 2.0, 0.0); // run index 2, 1 m apart
     let mut acc = Isometry3::identity();
@@ -184,7 +249,11 @@ fn the_frame_chain_composes_to_the_rapier_bodies_world_poses() {
             }
         };
         let err = (acc.to_homogeneous() - want.to_homogeneous()).abs().max();
-        assert!(err < 1e-9, "frame {}: composed pose off by {err}", expected[i]);
+        assert!(
+            err < 1e-9,
+            "frame {}: composed pose off by {err}",
+            expected[i]
+        );
     }
     // The arm bends: the segments are not all aligned with the hub.
     let rel = iso(&transforms[2]);
@@ -212,7 +281,9 @@ fn a_streamed_mcap_reads_back_with_expectations_at_the_end() {
     }
     assert!(topics.contains("/expectations") && topics.contains("/loop/baseline/step"));
     assert_eq!(last, 2_000_000_000);
-    let summary = mcap::Summary::read(&bytes).expect("summary").expect("has summary");
+    let summary = mcap::Summary::read(&bytes)
+        .expect("summary")
+        .expect("has summary");
     assert_eq!(summary.channels.len(), 19);
     let _ = SignalEncoding::Json;
 }

@@ -216,7 +216,10 @@ mod tests {
         assert_eq!(bytes[9], 0x11); // field 2, wire type 1
         assert_eq!(&bytes[10..18], &(-2.0f64).to_le_bytes());
         let ch = enc.channel("/loop");
-        assert_eq!((ch.schema_encoding, ch.message_encoding), ("protobuf", "protobuf"));
+        assert_eq!(
+            (ch.schema_encoding, ch.message_encoding),
+            ("protobuf", "protobuf")
+        );
         // FileDescriptorSet { file: FileDescriptorProto { name: "flexarm/Loop.proto", … } }
         assert_eq!(ch.schema[0], 0x0a);
         let text = String::from_utf8_lossy(&ch.schema);

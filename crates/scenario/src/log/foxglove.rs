@@ -40,6 +40,54 @@ pub fn frame_transforms(time_ns: u64, poses: &[FramePose<'_>]) -> Value {
     json!({ "transforms": transforms })
 }
 
+/// [`frame_transforms`] serialised straight to JSON bytes (the same bytes as
+/// `serde_json::to_vec(&frame_transforms(..))`, without building a JSON value: the pose
+/// stream's hot path). Non-finite numbers must be excluded by the caller.
+#[must_use]
+pub fn frame_transforms_json(time_ns: u64, poses: &[FramePose<'_>]) -> Vec<u8> {
+    use std::io::Write;
+    let mut out = Vec::with_capacity(64 + 330 * poses.len());
+    let num = |out: &mut Vec<u8>, v: f64| {
+        let _ = serde_json::to_writer(&mut *out, &v);
+    };
+    let text = |out: &mut Vec<u8>, v: &str| {
+        let _ = serde_json::to_writer(&mut *out, v);
+    };
+    out.extend_from_slice(b"{\"transforms\":[");
+    for (i, (parent, child, t, q)) in poses.iter().enumerate() {
+        if i > 0 {
+            out.push(b',');
+        }
+        // Keys in sorted order, as a serde_json map writes them.
+        out.extend_from_slice(b"{\"child_frame_id\":");
+        text(&mut out, child);
+        out.extend_from_slice(b",\"parent_frame_id\":");
+        text(&mut out, parent);
+        out.extend_from_slice(b",\"rotation\":{\"w\":");
+        num(&mut out, q[3]);
+        out.extend_from_slice(b",\"x\":");
+        num(&mut out, q[0]);
+        out.extend_from_slice(b",\"y\":");
+        num(&mut out, q[1]);
+        out.extend_from_slice(b",\"z\":");
+        num(&mut out, q[2]);
+        let _ = write!(
+            out,
+            "}},\"timestamp\":{{\"nsec\":{},\"sec\":{}}},\"translation\":{{\"x\":",
+            time_ns % 1_000_000_000,
+            time_ns / 1_000_000_000
+        );
+        num(&mut out, t[0]);
+        out.extend_from_slice(b",\"y\":");
+        num(&mut out, t[1]);
+        out.extend_from_slice(b",\"z\":");
+        num(&mut out, t[2]);
+        out.extend_from_slice(b"}}");
+    }
+    out.extend_from_slice(b"]}");
+    out
+}
+
 /// One link drawn by [`arm_scene_update`]: `(frame_id, length_m, radius_m)`.
 pub type LinkShape<'a> = (&'a str, f64, f64);
 
@@ -178,6 +226,26 @@ pub(crate) mod tests {
         );
         let bad = json!({"transforms": [{"parent_frame_id": "world"}]});
         assert!(conforms(&schema, &bad, "").is_err());
+    }
+
+    #[test]
+    fn the_direct_frame_transforms_writer_equals_the_value_path() {
+        let poses = [
+            ("world", "a/hub", [0.0, 1.0, -0.5], [0.0, 0.0, 0.38, 0.92]),
+            (
+                "a/hub",
+                "a/segment\"1",
+                [1e-17, 2.5e300, 3.0],
+                [0.1, -0.2, 0.3, 0.9],
+            ),
+        ];
+        let fast = frame_transforms_json(12_345_678_901, &poses);
+        let slow = serde_json::to_vec(&frame_transforms(12_345_678_901, &poses)).expect("json");
+        assert_eq!(
+            String::from_utf8_lossy(&fast),
+            String::from_utf8_lossy(&slow)
+        );
+        assert_eq!(frame_transforms_json(0, &[]), br#"{"transforms":[]}"#);
     }
 
     #[test]

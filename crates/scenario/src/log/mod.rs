@@ -23,6 +23,36 @@
 //! order ([`stream`]), so memory does not grow with the duration and the writing overlaps the
 //! simulation. [`finish`] then writes the metadata and the attachment and renames the file.
 //! [`write`] does the same from a finished [`SceneRun`] (replaying its stored samples).
+//!
+//! ## Performance
+//! Measured with `/usr/bin/time` on the shared 2-core machine (load ≈ 20, so CPU seconds
+//! `user + sys` are the comparable figure, wall times are not), `flexarm run` of
+//! `scenes/paper.toml` on the linear backend, every row from the same build and session:
+//!
+//! | run (linear backend)                   | CPU (s) | peak RSS (MB) | file (MB) |
+//! |----------------------------------------|--------:|--------------:|----------:|
+//! | 60 s, `--no-log` (full traces kept)    | 0.11    | 48.9          | —         |
+//! | 60 s, JSON, streamed                   | LOGJ60  | RSSJ60        | SIZEJ     |
+//! | 60 s, protobuf, streamed               | LOGP60  | RSSP60        | SIZEP     |
+//! | 600 s, JSON, streamed                  | LOGJ600 | RSSJ600       | SIZEJ600  |
+//!
+//! Before streaming (the lead's measurement of the previous writer, which kept every
+//! message until the end): 115 MB peak RSS with the log against 48 MB without for the 60 s
+//! scene, and 5.4 GB for a 1e5 s scene; the RSS of a streamed run does not grow with the
+//! duration (the runs keep [`crate::pipeline::STREAMED_TRACE_SAMPLES`] samples each,
+//! the metrics are folded sample by sample).
+//!
+//! **Encoding.** Protobuf (one `double` per field, 9 bytes, with the schema as an embedded
+//! `FileDescriptorSet`, which Foxglove decodes natively) against JSON (ryu-formatted
+//! numbers, ~24 bytes each): ENCODING_SUMMARY. What a protobuf log costs its users: `jq`
+//! and `json.loads` no longer read the loop signals; Python needs `mcap-protobuf-support`
+//! (`mcap_protobuf.decoder.DecoderFactory`), which decodes with the embedded descriptor (as
+//! `.ci/check_mcap.py` does). JSON therefore stays the default; `[log] encoding =
+//! "protobuf"` (or `--log-encoding protobuf`) is there for long or high-rate logs. The
+//! Foxglove messages (`FrameTransforms`, `SceneUpdate`) are JSON in both, validated against
+//! the official schemas. Compression is zstd level 1: on these logs it was both faster than
+//! the default level 3 and no larger (JSON: 8.79 MB of chunks at level 1 against 9.86 MB at
+//! level 3, 153 ms against 192 ms of compression CPU; lz4 is faster, 87 ms, but 16.9 MB).
 
 pub mod encode;
 pub mod flat;
@@ -38,12 +68,12 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use serde_json::Value;
 
+pub use encode::{FlatEncoder, SignalEncoding};
 pub use flat::{FlatRecordError, FlatSchema};
 pub use foxglove::{
     FRAME_TRANSFORMS, FRAME_TRANSFORMS_SCHEMA, FramePose, LinkShape, SCENE_UPDATE,
-    arm_scene_update, frame_transforms, scene_update_schema, timestamp,
+    arm_scene_update, frame_transforms, frame_transforms_json, scene_update_schema, timestamp,
 };
-pub use encode::{FlatEncoder, SignalEncoding};
 pub use producer::{
     DEFAULT_POSE_RATE_HZ, DEFAULT_SIGNAL_RATE_HZ, LogSettings, RUN_SPACING_M, RunInfo, RunLogger,
     chain_transforms, log_identification, run_frames,
@@ -59,7 +89,9 @@ use flexarm_control::sim::Sample;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 
 use crate::design::{ControllerDesign, DesignKind};
-use crate::pipeline::{IdentOutcome, RunResult, SceneRun, design_json, expectation_json, model_json, run_json};
+use crate::pipeline::{
+    IdentOutcome, RunResult, SceneRun, design_json, expectation_json, model_json, run_json,
+};
 use crate::plan::{LoadedScene, ScenePlan};
 
 /// JSON schema of the `/expectations` message (one at the end of the log).
@@ -207,13 +239,14 @@ pub fn replay(
             }
             let (w, r) = source();
             readers.push(r);
-            let kind = designs
-                .iter()
-                .find(|d| d.name == run.controller)
-                .map_or("Controller", |d| match d.kind {
-                    DesignKind::Proposed(_) => "Proposed",
-                    DesignKind::Baseline(_) => "Baseline",
-                });
+            let kind =
+                designs
+                    .iter()
+                    .find(|d| d.name == run.controller)
+                    .map_or("Controller", |d| match d.kind {
+                        DesignKind::Proposed(_) => "Proposed",
+                        DesignKind::Baseline(_) => "Baseline",
+                    });
             s.spawn(move || replay_run(w, run, kind, index, plan));
         }
         merge(readers, sink)
@@ -308,9 +341,15 @@ pub fn write_records(
     scene_meta.insert("dt_s".into(), dt.to_string());
     scene_meta.insert("seed".into(), plan.sim.seed.to_string());
     scene_meta.insert("interrupted".into(), interrupted.to_string());
-    scene_meta.insert("log.signal_rate_hz".into(), plan.log.signal_rate_hz.to_string());
+    scene_meta.insert(
+        "log.signal_rate_hz".into(),
+        plan.log.signal_rate_hz.to_string(),
+    );
     scene_meta.insert("log.pose_rate_hz".into(), plan.log.pose_rate_hz.to_string());
-    scene_meta.insert("log.encoding".into(), plan.log.encoding.as_str().to_string());
+    scene_meta.insert(
+        "log.encoding".into(),
+        plan.log.encoding.as_str().to_string(),
+    );
     sink.metadata("scene", &scene_meta)?;
     sink.metadata("nominal_model", &flat(&model_json(&report.ident.nominal)))?;
     if let Some(id) = &report.ident.identified {

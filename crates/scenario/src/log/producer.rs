@@ -22,7 +22,7 @@ use super::encode::{FlatEncoder, SignalEncoding};
 use super::flat::FlatSchema;
 use super::foxglove::{
     FRAME_TRANSFORMS, FRAME_TRANSFORMS_SCHEMA, FramePose, LinkShape, SCENE_UPDATE,
-    arm_scene_update, frame_transforms, scene_update_schema,
+    arm_scene_update, frame_transforms_json, scene_update_schema,
 };
 use super::sink::ChannelSpec;
 use super::stream::{SourceChannel, SourceWriter};
@@ -127,7 +127,11 @@ pub fn chain_transforms<'a>(
         if i == 0 {
             out.push(("world", child.as_str(), shift * pose));
         } else {
-            out.push((frames[i - 1].as_str(), child.as_str(), world[i - 1].inverse() * pose));
+            out.push((
+                frames[i - 1].as_str(),
+                child.as_str(),
+                world[i - 1].inverse() * pose,
+            ));
         }
     }
     if let (Some(last), Some(tip)) = (world.len().checked_sub(1), frames.get(world.len())) {
@@ -198,7 +202,8 @@ impl RunLogger {
         fields.extend(internal.iter().map(String::as_str));
         let schema = FlatSchema::new(&format!("flexarm.LoopSignals.{}", run.kind), &fields)?;
         let signals = FlatEncoder::new(schema, settings.encoding);
-        let loop_ch = out.channel(signals.channel(&format!("/loop/{}/{}", run.controller, run.case)));
+        let loop_ch =
+            out.channel(signals.channel(&format!("/loop/{}/{}", run.controller, run.case)));
         let tf_ch = out.channel(ChannelSpec::json(
             &format!("/arm/{}/{}/tf", run.controller, run.case),
             FRAME_TRANSFORMS,
@@ -214,17 +219,18 @@ impl RunLogger {
         let links: Vec<LinkShape<'_>> = frames[..=segments.len()]
             .iter()
             .enumerate()
-            .map(|(i, id)| match i.checked_sub(1).and_then(|s| segments.get(s)) {
-                None => (id.as_str(), 0.04, 0.05),
-                Some(s) => (id.as_str(), s.length_m, 0.01),
-            })
+            .map(
+                |(i, id)| match i.checked_sub(1).and_then(|s| segments.get(s)) {
+                    None => (id.as_str(), 0.04, 0.05),
+                    Some(s) => (id.as_str(), s.length_m, 0.01),
+                },
+            )
             .collect();
-        let links_msg = serde_json::to_vec(&arm_scene_update(0, &links)).map_err(|e| {
-            McapLogError::Json {
+        let links_msg =
+            serde_json::to_vec(&arm_scene_update(0, &links)).map_err(|e| McapLogError::Json {
                 what: "cannot serialise the arm's SceneUpdate".into(),
                 cause: e,
-            }
-        })?;
+            })?;
         out.message(links_ch, 0, links_msg);
         let tip_length_m = segments.last().map_or(0.0, |s| s.length_m);
         Ok(Self {
@@ -247,7 +253,11 @@ impl RunLogger {
         if s.k % self.signal_stride != 0 {
             return;
         }
-        let rf = self.r_filtered.and_then(|i| s.signals.get(i)).copied().unwrap_or(s.r);
+        let rf = self
+            .r_filtered
+            .and_then(|i| s.signals.get(i))
+            .copied()
+            .unwrap_or(s.r);
         let v = &mut self.values;
         v[..7].copy_from_slice(&[s.t_s, s.r, rf, s.y, s.u, s.d, rf - s.y]);
         for (dst, src) in v[7..].iter_mut().zip(s.signals) {
@@ -275,13 +285,8 @@ impl RunLogger {
             return;
         }
         let t = ns(t_s);
-        match serde_json::to_vec(&frame_transforms(t, &poses)) {
-            Ok(data) => self.out.message(self.tf_ch, t, data),
-            Err(e) => self.out.fail(McapLogError::Json {
-                what: "cannot serialise a FrameTransforms message".into(),
-                cause: e,
-            }),
-        }
+        self.out
+            .message(self.tf_ch, t, frame_transforms_json(t, &poses));
     }
 
     /// Sends what is buffered and ends the run's source.
@@ -334,7 +339,10 @@ mod tests {
     #[test]
     fn the_chain_composes_back_to_the_world_poses() {
         let frames = run_frames("c", "k", 2);
-        assert_eq!(frames, ["c/k/hub", "c/k/segment1", "c/k/segment2", "c/k/tip"]);
+        assert_eq!(
+            frames,
+            ["c/k/hub", "c/k/segment1", "c/k/segment2", "c/k/tip"]
+        );
         let rot = |a: f64| UnitQuaternion::from_axis_angle(&Vector3::z_axis(), a);
         let world = [
             Isometry3::from_parts(Translation3::new(0.0, 0.0, 0.1), rot(0.3)),

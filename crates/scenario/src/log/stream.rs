@@ -318,7 +318,10 @@ mod tests {
         a.message(ch, 5, vec![2]);
         drop(a);
         let err = merge(vec![ra], &mut sink).expect_err("out of order");
-        assert!(matches!(err, McapLogError::OutOfOrder { time_ns: 5, .. }), "{err}");
+        assert!(
+            matches!(err, McapLogError::OutOfOrder { time_ns: 5, .. }),
+            "{err}"
+        );
     }
 
     #[test]

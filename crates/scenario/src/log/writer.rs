@@ -285,8 +285,11 @@ impl McapLog {
             what: "cannot create the temporary file",
             cause: source,
         })?;
+        // zstd level 1: on the loop signals it is faster than the default level 3 and the
+        // files are no larger (see the performance section of the `log` module).
         let options = WriteOptions::new()
             .compression(Some(Compression::Zstd))
+            .compression_level(1)
             .profile("");
         match Writer::with_options(BufWriter::new(file), options) {
             Ok(writer) => Ok(Self {
@@ -401,9 +404,7 @@ impl McapLog {
             return Ok(ChannelId(index));
         }
         let schema_id = match self.schemas.get(schema_name) {
-            Some((id, enc, data)) if *enc == spec.schema_encoding && **data == *spec.schema => {
-                *id
-            }
+            Some((id, enc, data)) if *enc == spec.schema_encoding && **data == *spec.schema => *id,
             Some(_) => {
                 return Err(McapLogError::Conflict {
                     what: "schema",

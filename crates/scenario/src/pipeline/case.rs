@@ -8,17 +8,21 @@
 use std::ops::ControlFlow;
 use std::sync::atomic::Ordering;
 
-use flexarm_control::sim::{Outcome, SimResult, run_closed_loop_observed};
+use flexarm_control::sim::{Keep, Outcome, SimResult, run_closed_loop_observed};
 use flexarm_plant::{AnyPlant, Backend, PlantParams};
 
-use super::metrics::{Metrics, compute_metrics};
+use super::metrics::{Metrics, MetricsStream};
 use super::{RunOptions, TICK_SAMPLES};
-use crate::design::DesignKind;
-use crate::log::{LogSettings, RunInfo, RunLogger, SourceWriter};
 use crate::design::ControllerDesign;
+use crate::design::DesignKind;
 use crate::error::{Error, Result};
+use crate::log::{LogSettings, RunInfo, RunLogger, SourceWriter};
 use crate::plan::CasePlan;
 use crate::scene::CaseKind;
+
+/// At most this many samples are kept in [`RunResult::sim`] of a run that streamed its log
+/// (evenly strided, see [`Keep::AtMost`]).
+pub const STREAMED_TRACE_SAMPLES: usize = 8192;
 
 /// One (controller, case) run: the samples and what came out of them.
 #[derive(Debug, Clone)]
@@ -39,7 +43,9 @@ pub struct RunResult {
     pub interrupted: bool,
     /// The metrics.
     pub metrics: Metrics,
-    /// The sampled signals and how the loop ended (every kept sample is finite).
+    /// The sampled signals and how the loop ended (every kept sample is finite): every
+    /// sample, or at most [`STREAMED_TRACE_SAMPLES`] evenly strided ones when the run
+    /// streamed its log.
     pub sim: SimResult,
     /// World poses of the bodies (hub first) at the log's pose rate:
     /// `(t_s, [x, y, z, qx, qy, qz, qw] per body)`; empty when the run streamed them to a
@@ -138,30 +144,45 @@ pub fn run_case_logged(
     let pose_stride = LogSettings::stride(pose_rate_hz, dt);
     let mut reported = 0usize;
     let stopped = || options.stop.is_some_and(|s| s.load(Ordering::Relaxed));
-    let sim = run_closed_loop_observed(&mut plant, controller.as_mut(), &case.scenario, |p, s| {
-        let k = s.k;
-        if let Some(log) = log.as_mut() {
-            log.sample(s);
-            if log.wants_pose(k) {
-                log.pose(s.t_s, &p.world_from_bodies());
+    let mut metrics = MetricsStream::new(case);
+    // A streamed run keeps a bounded, evenly strided trace (the log has the signals); the
+    // metrics are folded from every sample either way.
+    let keep = if log.is_some() {
+        Keep::AtMost(STREAMED_TRACE_SAMPLES)
+    } else {
+        Keep::All
+    };
+    let sim = run_closed_loop_observed(
+        &mut plant,
+        controller.as_mut(),
+        &case.scenario,
+        keep,
+        |p, s| {
+            let k = s.k;
+            metrics.push(s.t_s, s.y);
+            if let Some(log) = log.as_mut() {
+                log.sample(s);
+                if log.wants_pose(k) {
+                    log.pose(s.t_s, &p.world_from_bodies());
+                }
+            } else if k % pose_stride == 0 {
+                let pose: Vec<[f64; 7]> = p.world_from_bodies().iter().map(pose7).collect();
+                if pose.iter().flatten().all(|v| v.is_finite()) {
+                    poses.push((k as f64 * dt, pose));
+                }
             }
-        } else if k % pose_stride == 0 {
-            let pose: Vec<[f64; 7]> = p.world_from_bodies().iter().map(pose7).collect();
-            if pose.iter().flatten().all(|v| v.is_finite()) {
-                poses.push((k as f64 * dt, pose));
+            if (k + 1) % TICK_SAMPLES == 0 {
+                if let Some(progress) = options.progress {
+                    progress(TICK_SAMPLES as u64);
+                }
+                reported += TICK_SAMPLES;
+                if stopped() {
+                    return ControlFlow::Break(());
+                }
             }
-        }
-        if (k + 1) % TICK_SAMPLES == 0 {
-            if let Some(progress) = options.progress {
-                progress(TICK_SAMPLES as u64);
-            }
-            reported += TICK_SAMPLES;
-            if stopped() {
-                return ControlFlow::Break(());
-            }
-        }
-        ControlFlow::Continue(())
-    })
+            ControlFlow::Continue(())
+        },
+    )
     .map_err(|e| Error::control(format!("closed loop of `{}`", designed.name), e))?;
     if let Some(log) = log {
         log.finish();
@@ -183,7 +204,9 @@ pub fn run_case_logged(
         sim,
         poses,
     };
-    compute_metrics(&mut out, case)?;
+    let (m, growing) = metrics.finish(out.sim.diverged());
+    out.metrics = m;
+    out.growing = growing;
     out.stable = designed.stability.is_stable() && !out.sim.diverged() && !out.growing;
     Ok(out)
 }

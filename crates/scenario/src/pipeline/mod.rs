@@ -39,7 +39,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use flexarm_plant::Backend;
 
-pub use case::{RunResult, run_case, run_case_logged};
+pub use case::{RunResult, STREAMED_TRACE_SAMPLES, run_case, run_case_logged};
 pub use expect::{Expectation, check_expectations};
 pub use identify::{IdentOutcome, identify};
 pub use json::{
@@ -196,7 +196,15 @@ pub fn run_scene(plan: &ScenePlan, options: &RunOptions<'_>) -> Result<SceneRun>
             if stopped() {
                 break;
             }
-            let r = run_case(params, backend, &designs[c], &plan.cases[k], options);
+            let r = run_case_logged(
+                params,
+                backend,
+                &designs[c],
+                &plan.cases[k],
+                options,
+                &plan.log,
+                None,
+            );
             if let Ok(mut slot) = results[j].lock() {
                 *slot = Some(r);
             }
@@ -205,7 +213,9 @@ pub fn run_scene(plan: &ScenePlan, options: &RunOptions<'_>) -> Result<SceneRun>
     let threads = options.threads.clamp(1, jobs.len().max(1));
     let streaming = options.log.filter(|_| jobs.len() <= MAX_STREAMED_RUNS);
     if let Some(sink) = streaming {
-        stream_runs(plan, backend, &ident, &designs, &jobs, &results, options, sink)?;
+        stream_runs(
+            plan, backend, &ident, &designs, &jobs, &results, options, sink,
+        )?;
     } else if threads == 1 {
         worker();
     } else {
