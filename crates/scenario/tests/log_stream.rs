@@ -36,9 +36,9 @@ fn scene(duration_s: f64, segments: usize, log_section: &str) -> LoadedScene {
     LoadedScene::from_text(text, Path::new("short.toml")).expect("scene plans")
 }
 
-fn run(
+fn run<'s>(
     loaded: &LoadedScene,
-    sink: Option<&Mutex<dyn LogSink + '_>>,
+    sink: Option<&'s Mutex<dyn LogSink + 's>>,
 ) -> flexarm_scenario::pipeline::SceneRun {
     run_scene(
         &loaded.plan,

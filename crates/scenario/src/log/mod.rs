@@ -137,7 +137,7 @@ fn flat(v: &Value) -> BTreeMap<String, String> {
 fn iso(p: &[f64; 7]) -> Isometry3<f64> {
     Isometry3::from_parts(
         Translation3::new(p[0], p[1], p[2]),
-        UnitQuaternion::from_quaternion(Quaternion::new(p[6], p[3], p[4], p[5])),
+        UnitQuaternion::new_unchecked(Quaternion::new(p[6], p[3], p[4], p[5])),
     )
 }
 
