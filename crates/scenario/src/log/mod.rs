@@ -31,10 +31,11 @@
 //!
 //! | run (linear backend)                   | CPU (s) | peak RSS (MB) | file (MB) |
 //! |----------------------------------------|--------:|--------------:|----------:|
-//! | 60 s, `--no-log` (full traces kept)    | 0.11    | 48.9          | —         |
-//! | 60 s, JSON, streamed                   | LOGJ60  | RSSJ60        | SIZEJ     |
-//! | 60 s, protobuf, streamed               | LOGP60  | RSSP60        | SIZEP     |
-//! | 600 s, JSON, streamed                  | LOGJ600 | RSSJ600       | SIZEJ600  |
+//! | 60 s, `--no-log` (full traces kept)    | 0.09    | 48.9          | —         |
+//! | 60 s, JSON, streamed                   | 0.34    | 29.2          | 11.1      |
+//! | 60 s, protobuf, streamed               | 0.27    | 26.2          | 10.3      |
+//! | 600 s, JSON, streamed                  | 2.30    | 29.4          | 68.0      |
+//! | 600 s, `--no-log` (full traces kept)   | 0.57    | 375.4         | —         |
 //!
 //! Before streaming (the lead's measurement of the previous writer, which kept every
 //! message until the end): 115 MB peak RSS with the log against 48 MB without for the 60 s
@@ -44,7 +45,7 @@
 //!
 //! **Encoding.** Protobuf (one `double` per field, 9 bytes, with the schema as an embedded
 //! `FileDescriptorSet`, which Foxglove decodes natively) against JSON (ryu-formatted
-//! numbers, ~24 bytes each): ENCODING_SUMMARY. What a protobuf log costs its users: `jq`
+//! numbers, ~24 bytes each): 7 % smaller files (10.3 against 11.1 MB for 60 s: zstd shrinks the JSON text well) and 0.07 s less CPU (0.27 against 0.34 s); writing the log costs 2.7× (protobuf) to 3.8× (JSON) the CPU of the linear simulation itself. What a protobuf log costs its users: `jq`
 //! and `json.loads` no longer read the loop signals; Python needs `mcap-protobuf-support`
 //! (`mcap_protobuf.decoder.DecoderFactory`), which decodes with the embedded descriptor (as
 //! `.ci/check_mcap.py` does). JSON therefore stays the default; `[log] encoding =
