@@ -95,6 +95,7 @@ pub fn run(args: &ReportArgs) -> Result<u8> {
         stop: Some(stop),
         progress: Some(&tick),
         phase: Some(&phase),
+        log: None,
     };
     let result = report(args, &loaded, &options, stop, &bar);
     bar.finish();

@@ -1,20 +1,28 @@
 //! One (controller, case) run on a fresh plant: the workspace's one closed loop
 //! ([`flexarm_control::sim::run_closed_loop`], whose divergence convention keeps finite
-//! samples only), arm poses at [`POSE_RATE_HZ`](super::POSE_RATE_HZ), progress and the stop
-//! flag every [`TICK_SAMPLES`](super::TICK_SAMPLES) samples, then the metrics.
+//! samples only), arm poses at the plan's log pose rate, progress and the stop flag every
+//! [`TICK_SAMPLES`](super::TICK_SAMPLES) samples, then the metrics. With a
+//! [`RunLogger`] the loop signals and poses go to the log as they are produced (and the
+//! poses are not kept in the result).
 
 use std::ops::ControlFlow;
 use std::sync::atomic::Ordering;
 
-use flexarm_control::sim::{Outcome, SimResult, run_closed_loop};
+use flexarm_control::sim::{Keep, Outcome, SimResult, run_closed_loop_observed};
 use flexarm_plant::Backend;
 
-use super::metrics::{Metrics, compute_metrics};
-use super::{POSE_RATE_HZ, RunOptions, TICK_SAMPLES};
+use super::metrics::{Metrics, MetricsStream};
+use super::{RunOptions, TICK_SAMPLES};
 use crate::design::ControllerDesign;
+use crate::design::DesignKind;
 use crate::error::{Error, Result};
+use crate::log::{LogSettings, RunInfo, RunLogger, SourceWriter};
 use crate::plan::{CasePlan, ScenePlan};
 use crate::scene::CaseKind;
+
+/// At most this many samples are kept in [`RunResult::sim`] of a run that streamed its log
+/// (evenly strided, see [`Keep::AtMost`]).
+pub const STREAMED_TRACE_SAMPLES: usize = 8192;
 
 /// One (controller, case) run: the samples and what came out of them.
 #[derive(Debug, Clone)]
@@ -35,9 +43,13 @@ pub struct RunResult {
     pub interrupted: bool,
     /// The metrics.
     pub metrics: Metrics,
-    /// The sampled signals and how the loop ended (every kept sample is finite).
+    /// The sampled signals and how the loop ended (every kept sample is finite): every
+    /// sample, or at most [`STREAMED_TRACE_SAMPLES`] evenly strided ones when the run
+    /// streamed its log.
     pub sim: SimResult,
-    /// Arm poses at [`POSE_RATE_HZ`]: `(t_s, [x, y, z, qx, qy, qz, qw] per body)`.
+    /// World poses of the bodies (hub first) at the log's pose rate:
+    /// `(t_s, [x, y, z, qx, qy, qz, qw] per body)`; empty when the run streamed them to a
+    /// log ([`run_case_logged`]).
     pub poses: Vec<(f64, Vec<[f64; 7]>)>,
 }
 
@@ -64,7 +76,8 @@ fn pose7(iso: &nalgebra::Isometry3<f64>) -> [f64; 7] {
     [t[0], t[1], t[2], q[0], q[1], q[2], q[3]]
 }
 
-/// Runs one case with one controller on a fresh plant.
+/// Runs one case with one controller on a fresh plant (poses kept at the default log pose
+/// rate; see [`run_case_logged`]).
 ///
 /// # Errors
 /// Plant or controller construction failures (never a divergence: that is a result).
@@ -75,33 +88,106 @@ pub fn run_case(
     case: &CasePlan,
     options: &RunOptions<'_>,
 ) -> Result<RunResult> {
-    let dt = plan.plant.sim.dt_s;
-    let mut plant = plan.new_plant(&plan.plant, backend)?;
+    run_case_logged(
+        plan,
+        backend,
+        designed,
+        case,
+        options,
+        &LogSettings::default(),
+        None,
+    )
+}
+
+/// [`run_case`] that streams the run's loop signals and poses into `log = (source, run
+/// index)` while it runs, at the rates of `settings` (the poses are then not kept); without
+/// a log the poses are kept at `settings.pose_rate_hz`.
+///
+/// # Errors
+/// Plant or controller construction failures (never a divergence: that is a result).
+pub fn run_case_logged(
+    plan: &ScenePlan,
+    backend: Backend,
+    designed: &ControllerDesign,
+    case: &CasePlan,
+    options: &RunOptions<'_>,
+    settings: &LogSettings,
+    log: Option<(SourceWriter, usize)>,
+) -> Result<RunResult> {
+    let params = &plan.plant;
+    let dt = params.sim.dt_s;
+    let mut plant = plan.new_plant(params, backend)?;
     let mut controller = designed.controller(dt)?;
+    let pose_rate_hz = settings.pose_rate_hz;
+    let mut log = match log {
+        Some((writer, index)) => {
+            let info = RunInfo {
+                controller: &designed.name,
+                case: &case.name,
+                kind: match designed.kind {
+                    DesignKind::Proposed(_) => "Proposed",
+                    DesignKind::Baseline(_) => "Baseline",
+                },
+                signal_names: controller.signal_names(),
+                index,
+            };
+            Some(
+                RunLogger::new(writer, &info, params, settings).map_err(|cause| Error::Log {
+                    path: "(log stream)".into(),
+                    cause,
+                })?,
+            )
+        }
+        None => None,
+    };
     let samples = case.samples;
     let mut poses = Vec::new();
-    let pose_stride = ((1.0 / (POSE_RATE_HZ * dt)).round() as usize).max(1);
+    let pose_stride = LogSettings::stride(pose_rate_hz, dt);
     let mut reported = 0usize;
     let stopped = || options.stop.is_some_and(|s| s.load(Ordering::Relaxed));
-    let sim = run_closed_loop(&mut plant, controller.as_mut(), &case.scenario, |p, k| {
-        if k % pose_stride == 0 {
-            let pose: Vec<[f64; 7]> = p.world_from_bodies().iter().map(pose7).collect();
-            if pose.iter().flatten().all(|v| v.is_finite()) {
-                poses.push((k as f64 * dt, pose));
+    let mut metrics = MetricsStream::new(case);
+    // A streamed run keeps a bounded, evenly strided trace (the log has the signals); the
+    // metrics are folded from every sample either way.
+    let keep = if log.is_some() {
+        Keep::AtMost(STREAMED_TRACE_SAMPLES)
+    } else {
+        Keep::All
+    };
+    let sim = run_closed_loop_observed(
+        &mut plant,
+        controller.as_mut(),
+        &case.scenario,
+        keep,
+        |p, s| {
+            let k = s.k;
+            metrics.push(s.t_s, s.y);
+            if let Some(log) = log.as_mut() {
+                log.sample(s);
+                if log.wants_pose(k) {
+                    log.pose(s.t_s, &p.world_from_bodies());
+                }
+            } else if k % pose_stride == 0 {
+                let pose: Vec<[f64; 7]> = p.world_from_bodies().iter().map(pose7).collect();
+                if pose.iter().flatten().all(|v| v.is_finite()) {
+                    poses.push((k as f64 * dt, pose));
+                }
             }
-        }
-        if (k + 1) % TICK_SAMPLES == 0 {
-            if let Some(progress) = options.progress {
-                progress(TICK_SAMPLES as u64);
+            if (k + 1) % TICK_SAMPLES == 0 {
+                if let Some(progress) = options.progress {
+                    progress(TICK_SAMPLES as u64);
+                }
+                reported += TICK_SAMPLES;
+                if stopped() {
+                    return ControlFlow::Break(());
+                }
             }
-            reported += TICK_SAMPLES;
-            if stopped() {
-                return ControlFlow::Break(());
-            }
-        }
-        ControlFlow::Continue(())
-    })
+            ControlFlow::Continue(())
+        },
+    )
     .map_err(|e| Error::control(format!("closed loop of `{}`", designed.name), e))?;
+    if let Some(log) = log {
+        log.finish();
+    }
     if let Some(progress) = options.progress {
         // Report the rest (also what a diverged or interrupted run skips).
         progress(samples.saturating_sub(reported) as u64);
@@ -119,7 +205,9 @@ pub fn run_case(
         sim,
         poses,
     };
-    compute_metrics(&mut out, case)?;
+    let (m, growing) = metrics.finish(out.sim.diverged());
+    out.metrics = m;
+    out.growing = growing;
     out.stable = designed.stability.is_stable() && !out.sim.diverged() && !out.growing;
     Ok(out)
 }

@@ -321,6 +321,34 @@ pub const FIELDS: &[FieldRef] = &[
         "the link's first-resonance damping, stiffness-proportional: every mode has ζ = ζ1·ω/ω1",
         "0.02",
     ),
+    // [log]
+    with_unit(
+        "Hz",
+        f(
+            "log.signal_rate_hz",
+            Positive,
+            Number(200.0),
+            "at most the sample rate 1/`sim.dt_s`",
+            "200.0",
+        ),
+    ),
+    with_unit(
+        "Hz",
+        f(
+            "log.pose_rate_hz",
+            Positive,
+            Number(50.0),
+            "at most the sample rate 1/`sim.dt_s`",
+            "50.0",
+        ),
+    ),
+    f(
+        "log.encoding",
+        Any,
+        Text("json"),
+        "`json` or `protobuf` (loop signals and identification samples)",
+        "\"json\"",
+    ),
     // [motor]
     f("motor.freq_rad_s", Positive, Serde, "", "95.0"),
     f("motor.damping", OpenUnit, Serde, "", "0.15"),

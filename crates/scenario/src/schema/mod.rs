@@ -202,6 +202,7 @@ fn declared_order(definition: &str) -> &'static [&'static str] {
         "Arm" => field_order::<s::Arm>(),
         "SegmentSpec" => field_order::<s::SegmentSpec>(),
         "BeamSpec" => field_order::<s::BeamSpec>(),
+        "LogSection" => field_order::<s::LogSection>(),
         "Motor" => field_order::<s::Motor>(),
         "Delay" => field_order::<s::Delay>(),
         "Sensor" => field_order::<s::Sensor>(),
