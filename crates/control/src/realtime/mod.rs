@@ -7,6 +7,10 @@
 //!              └─────────────────────────────────────────────────────────────┘
 //!   DiscreteSmith     u = R̂ε⁻¹/K̂ · C0/(1 + C0·W) · (H r − y)   (paper eq. 2, Fig. 2)
 //!   DiscreteBaseline  Mataušek–Micić modified Smith predictor (reconstruction)
+//!   DiscretePid       Åström–Hägglund PID: set-point weights, filtered derivative,
+//!                     back-calculation anti-windup (scene kind "pid")
+//!   DiscreteLti       u = sat(C z^{−d} (F r − y)), C and F state spaces or z⁻¹ transfer
+//!                     functions (kinds "transfer_function", "state_space")
 //! ```
 //!
 //! Both use [`MovingWindowIntegral`] for the finite-impulse-response part
@@ -19,11 +23,15 @@
 
 pub mod baseline;
 pub mod internal_model;
+pub mod lti;
+pub mod pid;
 pub mod sections;
 pub mod smith;
 pub mod window;
 
 pub use baseline::DiscreteBaseline;
+pub use lti::{ContinuousBlock, ContinuousLti, DiscreteBlock, DiscreteLti, Discretisation, LtiSpec};
+pub use pid::{DiscretePid, PidCoefficients, PidSpec};
 pub use smith::{DiscreteSmith, SmithSpec};
 pub use window::MovingWindowIntegral;
 
@@ -45,6 +53,12 @@ pub trait RealTimeController {
     /// Writes the internal signals of the last [`step`](Self::step) (in the order of
     /// [`signal_names`](Self::signal_names)) into `out`; writes at most `out.len()` values.
     fn signals(&self, out: &mut [f64]);
+    /// Why the controller stopped working, if it did (an external program that crashed or
+    /// misbehaved; its [`step`](Self::step) then returns NaN, which ends the closed loop).
+    /// Every controller of this crate always works: `None`.
+    fn failure(&self) -> Option<String> {
+        None
+    }
 }
 
 /// Checks an optional torque limit: `None`, or finite and `> 0`.
