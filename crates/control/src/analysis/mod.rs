@@ -11,6 +11,8 @@
 //!   ├─ margins(grid)       the same on a dense grid (the reference)
 //!   ├─ stability()         RHP zeros of χ = D + N by the argument principle (retarded χ only)
 //!   └─ robust_stability    test (23): |Δm(jω)| < 1/|T0(jω)|, T0 = G/(1 + G)
+//! discrete_loop(plant, C(q), dt)     a discrete controller: the sampled loop (exact ZOH of P),
+//!                      its margins below Nyquist and the argument-principle verdict
 //! vm_map(plant R0, C, K × Td grid)   Fig. 7: VM, with VM = 0 where the loop is unstable
 //! vm_map_checked                      … and every boundary cell re-checked by the verdict
 //! check_admissible(design, plant)     the parameter ranges the analysis resolves
@@ -47,6 +49,7 @@
 //! so the stability verdict sees every mode of the interconnection (including the ones a
 //! Smith predictor hides from `G`) and does not rely on the margins.
 
+pub mod discrete;
 mod jw;
 mod limits;
 mod margins;
@@ -55,6 +58,7 @@ mod stability;
 mod vm_check;
 mod vm_map;
 
+pub use discrete::{QTf, discrete_loop, plant_zoh};
 pub use limits::{
     MAX_DELAY_S, MAX_DYNAMICS_FREQ_RAD_S, MAX_FREQ_DELAY_PRODUCT_RAD, check_admissible,
 };

@@ -1,0 +1,290 @@
+//! The loop of a **discrete** controller on the plant's model, sampled: margins and the
+//! stability verdict of the sampled-data loop, exact at the sampling instants.
+//!
+//! ```text
+//! P(s) = K N_R0/(s D_R0) e^{−Td s}  ─ exact ZOH at dt ─▶  Pd(q) = q^{dp} Np(q)/Dp(q)   (q = z⁻¹)
+//! C(q) = q^{dc} Nc(q)/Dc(q)           (a z⁻¹ transfer function or a discrete state space)
+//! L(q) = q^{dp+dc} Np Nc / (Dp Dc)    as a DelayTf in s: q^i = e^{−i·dt·s} (exact)
+//! χ(q) = Dp Dc + q^{dp+dc} Np Nc      unstable poles = zeros of χ with |q| ≤ 1
+//! ```
+//!
+//! The plant's delay must be a whole number of samples (as the simulated plant's are), so
+//! `Pd` is the exact ZOH equivalent of `P`. `L(e^{jω dt})` is periodic in ω: the margins are
+//! searched below the Nyquist frequency `π/dt`. The verdict counts the zeros of `χ` inside
+//! the unit disc in `q` (|z| ≥ 1) by the argument principle on `q = e^{−jθ}`, `θ ∈ [0, π]`
+//! (the other half is the conjugate), with every step of the phase refined below π/4.
+
+use nalgebra::{DMatrix, DVector};
+use num_complex::Complex64;
+
+use super::{FreqGrid, OpenLoop, Stability};
+use crate::error::{Error, Result};
+use crate::plant_model::PlantModel;
+use crate::poly::Poly;
+use crate::quasi::{DelayTf, QuasiPoly};
+use crate::realtime::DiscreteBlock;
+use crate::realtime::sections::realise_series;
+use crate::tf::Tf;
+
+/// Cap on the evaluations of `χ` on the unit circle.
+pub const MAX_DISCRETE_EVALUATIONS: usize = 2_000_000;
+
+/// A discrete transfer function in `q = z⁻¹`: `q^delay · num(q)/den(q)` (ascending powers).
+#[derive(Debug, Clone, PartialEq)]
+pub struct QTf {
+    /// Numerator, ascending powers of `q`.
+    pub num: Vec<f64>,
+    /// Denominator, ascending powers of `q`, `den[0] ≠ 0`.
+    pub den: Vec<f64>,
+    /// Whole samples of delay.
+    pub delay_samples: usize,
+}
+
+impl QTf {
+    /// The `q`-form of a discrete block (a state space through its characteristic
+    /// polynomials, `C (zI − A)⁻¹ B + D = (det(zI − A + BC) − det(zI − A))/det(zI − A) + D`).
+    ///
+    /// # Errors
+    /// [`Error::Numerical`] when the eigenvalues do not converge.
+    pub fn from_block(block: &DiscreteBlock, delay_samples: usize) -> Result<Self> {
+        match block {
+            DiscreteBlock::TransferFunction { num, den } => Ok(Self {
+                num: num.clone(),
+                den: den.clone(),
+                delay_samples,
+            }),
+            DiscreteBlock::StateSpace { a, b, c, d } => {
+                let n = b.len();
+                let a = DMatrix::from_row_slice(n, n, a);
+                let bv = DVector::from_column_slice(b);
+                let cv = DVector::from_column_slice(c);
+                Self::from_ss(&a, &bv, &cv, *d, delay_samples)
+            }
+        }
+    }
+
+    fn from_ss(
+        a: &DMatrix<f64>,
+        b: &DVector<f64>,
+        c: &DVector<f64>,
+        d: f64,
+        delay_samples: usize,
+    ) -> Result<Self> {
+        let n = a.nrows();
+        let den = char_poly(a)?;
+        let closed = char_poly(&(a - b * c.transpose()))?;
+        let num = &(&closed - &den) + &den.scale(d);
+        // In z: degree n over degree n; in q multiply by q^n, i.e. reverse.
+        let rev = |p: &Poly| {
+            let mut v = p.coeffs().to_vec();
+            v.resize(n + 1, 0.0);
+            v.reverse();
+            v
+        };
+        Ok(Self {
+            num: rev(&num),
+            den: rev(&den),
+            delay_samples,
+        })
+    }
+
+    /// Value at `q = e^{−jω dt}`.
+    #[must_use]
+    pub fn freq_response(&self, freq_rad_s: f64, dt_s: f64) -> Complex64 {
+        let q = Complex64::from_polar(1.0, -freq_rad_s * dt_s);
+        horner(&self.num, q) / horner(&self.den, q) * q.powu(self.delay_samples as u32)
+    }
+}
+
+/// `det(xI − M)` from the eigenvalues of `M`.
+pub(crate) fn char_poly(m: &DMatrix<f64>) -> Result<Poly> {
+    if m.nrows() == 0 {
+        return Ok(Poly::one());
+    }
+    let eig = m
+        .clone()
+        .try_schur(1e-14, 100_000)
+        .ok_or_else(|| Error::Numerical {
+            what: "eigenvalues of a state matrix".into(),
+        })?
+        .complex_eigenvalues();
+    let roots: Vec<Complex64> = eig.iter().copied().collect();
+    Ok(Poly::from_roots(&roots))
+}
+
+fn horner(p: &[f64], q: Complex64) -> Complex64 {
+    p.iter()
+        .rev()
+        .fold(Complex64::new(0.0, 0.0), |acc, &c| acc * q + c)
+}
+
+fn convolve(a: &[f64], b: &[f64]) -> Vec<f64> {
+    if a.is_empty() || b.is_empty() {
+        return Vec::new();
+    }
+    let mut out = vec![0.0; a.len() + b.len() - 1];
+    for (i, x) in a.iter().enumerate() {
+        for (j, y) in b.iter().enumerate() {
+            out[i + j] += x * y;
+        }
+    }
+    out
+}
+
+/// The exact ZOH equivalent at `dt_s` of a plant model, in `q`.
+///
+/// # Errors
+/// [`Error::InvalidParameter`] (`delay_s`) when the model's delay is not a whole number of
+/// samples; the realisation's errors.
+pub fn plant_zoh(plant: &PlantModel, dt_s: f64) -> Result<QTf> {
+    plant.validate()?;
+    let dp = crate::samples::whole_samples(plant.delay_s, dt_s)
+        .map_err(|e| Error::from(e.invalid_parameter("delay_s")))?;
+    let r0 = plant.r0();
+    let rational = Tf {
+        num: r0.num.scale(plant.gain),
+        den: &Poly::s() * &r0.den,
+    };
+    let d = realise_series(&rational)?.zoh(dt_s)?;
+    QTf::from_ss(
+        &d.ad(),
+        &DVector::from_column_slice(d.bd()),
+        &DVector::from_column_slice(d.cd()),
+        d.feedthrough(),
+        dp,
+    )
+}
+
+/// A `q`-polynomial times `q^shift` as a quasi-polynomial in `s` (`q^i = e^{−i dt s}`).
+fn quasi_of(p: &[f64], shift: usize, dt_s: f64) -> Result<QuasiPoly> {
+    let terms: Vec<(Poly, f64)> = p
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| **c != 0.0)
+        .map(|(i, &c)| (Poly::constant(c), (i + shift) as f64 * dt_s))
+        .collect();
+    if terms.is_empty() {
+        return Ok(QuasiPoly::zero());
+    }
+    QuasiPoly::new(terms)
+}
+
+/// The sampled loop of a discrete controller on a plant model: the open loop (for the
+/// margins and the figures), the margin seeds below Nyquist, and the stability verdict.
+///
+/// # Errors
+/// As [`plant_zoh`]; [`Error::Singular`] for an identically zero loop; [`Error::Numerical`]
+/// when the closed loop has a pole on the unit circle; [`Error::NotConverged`] at
+/// [`MAX_DISCRETE_EVALUATIONS`].
+pub fn discrete_loop(
+    plant: &PlantModel,
+    controller: &QTf,
+    dt_s: f64,
+) -> Result<(OpenLoop, FreqGrid, Stability)> {
+    let p = plant_zoh(plant, dt_s)?;
+    let num = convolve(&p.num, &controller.num);
+    let den = convolve(&p.den, &controller.den);
+    let shift = p.delay_samples + controller.delay_samples;
+    let g = DelayTf::new(quasi_of(&num, shift, dt_s)?, quasi_of(&den, 0, dt_s)?)?;
+    let open_loop = OpenLoop::new(g)?;
+    let nyquist = std::f64::consts::PI / dt_s;
+    let grid = FreqGrid::log(1e-3, (0.999 * nyquist).min(3e3), 60)?;
+    let mut chi = vec![0.0; den.len().max(num.len() + shift)];
+    for (i, v) in den.iter().enumerate() {
+        chi[i] += v;
+    }
+    for (i, v) in num.iter().enumerate() {
+        chi[i + shift] += v;
+    }
+    while chi.len() > 1 && chi.last() == Some(&0.0) {
+        chi.pop();
+    }
+    let stability = unit_disc_zeros(&chi, nyquist)?;
+    Ok((open_loop, grid, stability))
+}
+
+/// Zeros of a real polynomial in `|q| < 1` by the argument principle on the unit circle.
+fn unit_disc_zeros(p: &[f64], nyquist_rad_s: f64) -> Result<Stability> {
+    let m = p.len().saturating_sub(1);
+    let scale: f64 = p.iter().map(|c| c.abs()).sum::<f64>().max(f64::MIN_POSITIVE);
+    let at = |theta: f64| horner(p, Complex64::from_polar(1.0, theta));
+    let mut evaluations = 0usize;
+    let mut check = |v: Complex64, theta: f64| -> Result<Complex64> {
+        evaluations += 1;
+        if evaluations > MAX_DISCRETE_EVALUATIONS {
+            return Err(Error::NotConverged {
+                what: "argument principle of the sampled loop".into(),
+                limit: MAX_DISCRETE_EVALUATIONS,
+            });
+        }
+        if !(v.norm() > 1e-12 * scale) {
+            return Err(Error::Numerical {
+                what: format!(
+                    "the sampled closed loop has a pole on (or numerically at) the unit circle near ω dt = {theta:.6}"
+                ),
+            });
+        }
+        Ok(v)
+    };
+    let n = (16 * m).max(64);
+    let mut total = 0.0;
+    let mut theta0 = 0.0;
+    let mut v0 = check(at(0.0), 0.0)?;
+    for k in 1..=n {
+        let theta1 = std::f64::consts::PI * k as f64 / n as f64;
+        let v1 = check(at(theta1), theta1)?;
+        // Refine the step until every phase increment is below π/4.
+        let mut stack = vec![(theta0, v0, theta1, v1)];
+        while let Some((ta, va, tb, vb)) = stack.pop() {
+            let d = (vb / va).arg();
+            if d.abs() < std::f64::consts::FRAC_PI_4 {
+                total += d;
+            } else {
+                let tm = 0.5 * (ta + tb);
+                let vm = check(at(tm), tm)?;
+                stack.push((tm, vm, tb, vb));
+                stack.push((ta, va, tm, vm));
+            }
+        }
+        theta0 = theta1;
+        v0 = v1;
+    }
+    let winding = (2.0 * total / std::f64::consts::TAU).round();
+    Ok(Stability {
+        unstable_poles: winding.max(0.0) as usize,
+        degree: m,
+        swept_to_rad_s: nyquist_rad_s,
+        evaluations,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn counts_zeros_inside_the_unit_disc() {
+        // (1 − 0.5 q)(1 − 2 q)(1 + 3 q): one zero inside (q = 0.5).
+        let p = convolve(&convolve(&[1.0, -0.5], &[1.0, -2.0]), &[1.0, 3.0]);
+        // Roots q = 2, 0.5, −1/3 → two inside.
+        let s = unit_disc_zeros(&p, 1.0).expect("no zero on the circle");
+        assert_eq!(s.unstable_poles, 2);
+        assert!(unit_disc_zeros(&[1.0, -1.0], 1.0).is_err());
+    }
+
+    #[test]
+    fn integrator_with_gain_sampled() {
+        // The paper's plant (K = 20, Td = 0.2 s), dt = 1 ms: a small gain is stable, a large
+        // one is not.
+        let plant = PlantModel::paper();
+        for (gain, stable) in [(0.05, true), (2.0, false)] {
+            let c = QTf {
+                num: vec![gain],
+                den: vec![1.0],
+                delay_samples: 0,
+            };
+            let (_, _, s) = discrete_loop(&plant, &c, 1e-3).expect("loop");
+            assert_eq!(s.is_stable(), stable, "gain {gain}: {s:?}");
+        }
+    }
+}
