@@ -1,6 +1,5 @@
 //! `index.html` of a report: every figure with its caption, and the metric tables.
 
-use flexarm_scenario::design::DesignKind;
 use flexarm_scenario::pipeline::SceneRun;
 use flexarm_scenario::plan::ScenePlan;
 
@@ -69,23 +68,21 @@ pub fn index_html(
         .designs
         .iter()
         .map(|d| {
-            let m = &d.margins;
+            let a = d.analysis.as_ref();
+            let m = a.map(|a| &a.margins);
             vec![
                 d.name.clone(),
-                match d.kind {
-                    DesignKind::Proposed(_) => "proposed".into(),
-                    DesignKind::Baseline(_) => "baseline".into(),
-                },
+                d.kind.name().into(),
                 format!("{:.4}", d.model.gain),
                 format!("{:.4}", d.model.delay_s),
-                fmt_opt(m.gm(), 3, ""),
-                fmt_opt(m.pm_deg(), 2, ""),
-                fmt_opt(m.dm_s(), 4, ""),
-                format!("{:.4}", m.vector_margin),
-                if d.stability.is_stable() {
-                    "stable".into()
-                } else {
-                    "UNSTABLE".into()
+                fmt_opt(m.and_then(|m| m.gm()), 3, ""),
+                fmt_opt(m.and_then(|m| m.pm_deg()), 2, ""),
+                fmt_opt(m.and_then(|m| m.dm_s()), 4, ""),
+                fmt_opt(m.map(|m| m.vector_margin), 4, ""),
+                match a {
+                    None => "not analysed".into(),
+                    Some(a) if a.stability.is_stable() => "stable".into(),
+                    Some(_) => "UNSTABLE".into(),
                 },
             ]
         })

@@ -40,14 +40,16 @@ fn main() -> anyhow::Result<()> {
     // 3. Design every controller from its model; margins on the nominal model.
     let designs = design_all(plan, &ident, None)?.ok_or_else(|| anyhow::anyhow!("stopped"))?;
     for d in &designs {
-        println!(
-            "{}: GM {:?}, PM {:?}°, VM {:.4}, stable {}",
-            d.name,
-            d.margins.gm(),
-            d.margins.pm_deg(),
-            d.margins.vector_margin,
-            d.stability.is_stable()
-        );
+        if let Some(a) = &d.analysis {
+            println!(
+                "{}: GM {:?}, PM {:?}°, VM {:.4}, stable {}",
+                d.name,
+                a.margins.gm(),
+                a.margins.pm_deg(),
+                a.margins.vector_margin,
+                a.stability.is_stable()
+            );
+        }
     }
 
     // 4. Close the loop for every (controller, case) on a fresh plant.

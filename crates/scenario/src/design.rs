@@ -7,16 +7,25 @@
 //!   ├ Tuning::Proposed ─ DesignParams ─▶ SmithDesign ─ c1() ─┐
 //!   └ Tuning::Baseline ─ BaselineTuning ─ feedback_controller() ─┤
 //!                          OpenLoop::from_plant(nominal, C) ◀────┘ ─▶ Margins, Stability
+//!   ├ Tuning::Pid ─ PidSpec ─ C(s) = kp + ki/s + kd s/(1 + tf s) ───────┘
+//!   ├ Tuning::Lti continuous ─ C(s) e^{−delay s} ───────────────────────┘
+//!   ├ Tuning::Lti discrete ─ C(q) ─ analysis::discrete_loop (sampled loop, exact ZOH)
+//!   └ Tuning::External ─ no model of the program: no analysis (runs only)
 //! ```
 
 use flexarm_control::analysis::{FreqGrid, Margins, OpenLoop, Stability, check_admissible};
+use flexarm_control::analysis::{QTf, discrete_loop};
 use flexarm_control::design::{DesignParams, R0Hat, SmithDesign};
-use flexarm_control::realtime::{DiscreteBaseline, DiscreteSmith, RealTimeController, SmithSpec};
+use flexarm_control::realtime::{
+    ContinuousLti, DiscreteBaseline, DiscreteLti, DiscretePid, DiscreteSmith, LtiSpec, PidSpec,
+    RealTimeController, SmithSpec,
+};
 use flexarm_control::reduction::{OmittedMode, design_modes};
 use flexarm_control::{BaselineTuning, DelayTf, PlantModel};
 
 use crate::error::{Error, Result};
-use crate::plan::{ControllerPlan, Tuning};
+use crate::external::{ExternalController, ExternalSpec};
+use crate::plan::{ControllerPlan, ExternalPlan, LtiPlan, Tuning};
 
 /// The band over which an omitted (over-damped) mode's effect on `R0` is reported (rad/s):
 /// well above every loop crossover of the shipped designs (a few rad/s) and below the arm's
@@ -30,6 +39,43 @@ pub enum DesignKind {
     Proposed(Box<SmithDesign>),
     /// The reconstructed baseline.
     Baseline(BaselineTuning),
+    /// A PID.
+    Pid(PidSpec),
+    /// A continuous transfer function or state space (discretised at the run's `dt`).
+    ContinuousLti(ContinuousLti),
+    /// A discrete transfer function or state space.
+    DiscreteLti(LtiSpec),
+    /// A program over a pipe.
+    External(ExternalPlan),
+}
+
+impl DesignKind {
+    /// The scene's name of the kind.
+    #[must_use]
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Proposed(_) => "proposed",
+            Self::Baseline(_) => "baseline",
+            Self::Pid(_) => "pid",
+            Self::ContinuousLti(_) | Self::DiscreteLti(_) => "lti",
+            Self::External(_) => "external",
+        }
+    }
+}
+
+/// The feedback loop of a controller on the plant's nominal model (exact delay).
+#[derive(Debug, Clone)]
+pub struct LoopAnalysis {
+    /// The loop: `P·C` for a continuous controller; for a discrete one, the sampled loop
+    /// `Pd(q)·C(q)` with `q = e^{−s dt}` (its frequency response is periodic beyond
+    /// Nyquist).
+    pub open_loop: OpenLoop,
+    /// Margins of that loop (for a discrete controller below the Nyquist frequency).
+    pub margins: Margins,
+    /// Closed-loop stability verdict of that loop.
+    pub stability: Stability,
+    /// Whether this is the sampled loop of a discrete controller.
+    pub sampled: bool,
 }
 
 /// One designed controller with its analysis on the nominal model.
@@ -51,12 +97,9 @@ pub struct ControllerDesign {
     /// Controller torque limit (N·m).
     pub torque_limit_nm: Option<f64>,
     /// The feedback controller's loop on the plant's nominal model (exact delay): what the
-    /// margins, the stability verdict and the report's figures are computed from.
-    pub open_loop: OpenLoop,
-    /// Margins of that loop.
-    pub margins: Margins,
-    /// Closed-loop stability verdict of that loop.
-    pub stability: Stability,
+    /// margins, the stability verdict and the report's figures are computed from. `None`
+    /// for an external controller (a program has no model to analyse).
+    pub analysis: Option<LoopAnalysis>,
 }
 
 impl ControllerDesign {
@@ -65,6 +108,28 @@ impl ControllerDesign {
     /// # Errors
     /// [`Error::Control`] for a design that cannot be realised at `dt_s`.
     pub fn controller(&self, dt_s: f64) -> Result<Box<dyn RealTimeController + Send>> {
+        self.controller_in(dt_s, None)
+    }
+
+    /// Whether the analysis says the nominal loop is stable (`true` without an analysis).
+    #[must_use]
+    pub fn nominally_stable(&self) -> bool {
+        self.analysis
+            .as_ref()
+            .is_none_or(|a| a.stability.is_stable())
+    }
+
+    /// A fresh discrete controller at `dt_s`; an external controller's program is started
+    /// (in `external_dir`) only when `external_dir` is given, i.e. the user allowed it.
+    ///
+    /// # Errors
+    /// As [`Self::controller`]; [`Error::ExternalNotAllowed`] for an external controller
+    /// without `external_dir`; [`Error::External`] when its program does not start.
+    pub fn controller_in(
+        &self,
+        dt_s: f64,
+        external_dir: Option<&std::path::Path>,
+    ) -> Result<Box<dyn RealTimeController + Send>> {
         let ctx = || format!("controller `{}` at dt_s = {dt_s}", self.name);
         Ok(match &self.kind {
             DesignKind::Proposed(d) => Box::new(
@@ -78,6 +143,68 @@ impl ControllerDesign {
                 DiscreteBaseline::new(t, dt_s, self.torque_limit_nm)
                     .map_err(|e| Error::control(ctx(), e))?,
             ),
+            DesignKind::Pid(p) => {
+                Box::new(DiscretePid::new(p, dt_s).map_err(|e| Error::control(ctx(), e))?)
+            }
+            DesignKind::ContinuousLti(c) => Box::new(
+                c.discretise(dt_s)
+                    .and_then(|s| DiscreteLti::new(&s))
+                    .map_err(|e| Error::control(ctx(), e))?,
+            ),
+            DesignKind::DiscreteLti(s) => {
+                if (s.dt_s - dt_s).abs() > 1e-12 * dt_s {
+                    return Err(Error::control(
+                        ctx(),
+                        flexarm_control::Error::invalid(
+                            "dt_s",
+                            dt_s,
+                            format!(
+                                "the dt_s = {} its discrete coefficients were given for",
+                                s.dt_s
+                            ),
+                        ),
+                    ));
+                }
+                Box::new(DiscreteLti::new(s).map_err(|e| Error::control(ctx(), e))?)
+            }
+            DesignKind::External(x) => {
+                let Some(dir) = external_dir else {
+                    return Err(Error::ExternalNotAllowed {
+                        controller: self.name.clone(),
+                        command: x.command.join(" "),
+                    });
+                };
+                let spec = ExternalSpec {
+                    command: x.command.clone(),
+                    timeout_s: x.timeout_s,
+                    dir: dir.to_path_buf(),
+                };
+                Box::new(
+                    ExternalController::start(&self.name, &spec, dt_s)
+                        .map_err(|message| Error::External { message })?,
+                )
+            }
+        })
+    }
+
+    /// The discrete controller's specification at `dt_s` when it is linear (a PID's as
+    /// its own type): what `flexarm export` writes. `None` for the built-in designs and an
+    /// external program.
+    ///
+    /// # Errors
+    /// As [`Self::controller`].
+    pub fn discrete_spec(&self, dt_s: f64) -> Result<Option<ExportSpec>> {
+        let ctx = || format!("controller `{}` at dt_s = {dt_s}", self.name);
+        Ok(match &self.kind {
+            DesignKind::Pid(p) => {
+                p.coefficients(dt_s).map_err(|e| Error::control(ctx(), e))?;
+                Some(ExportSpec::Pid(*p))
+            }
+            DesignKind::ContinuousLti(c) => Some(ExportSpec::Lti(
+                c.discretise(dt_s).map_err(|e| Error::control(ctx(), e))?,
+            )),
+            DesignKind::DiscreteLti(s) => Some(ExportSpec::Lti(s.clone())),
+            _ => None,
         })
     }
 
@@ -87,11 +214,18 @@ impl ControllerDesign {
     /// # Errors
     /// [`Error::Control`] when the baseline's feedback controller cannot be formed.
     pub fn feedback(&self) -> Result<DelayTf> {
+        let ctx = || format!("controller `{}`", self.name);
         match &self.kind {
             DesignKind::Proposed(d) => Ok(d.c1()),
-            DesignKind::Baseline(t) => t
-                .feedback_controller()
-                .map_err(|e| Error::control(format!("controller `{}`", self.name), e)),
+            DesignKind::Baseline(t) => t.feedback_controller().map_err(|e| Error::control(ctx(), e)),
+            DesignKind::Pid(p) => p.feedback().map_err(|e| Error::control(ctx(), e)),
+            DesignKind::ContinuousLti(c) => c.feedback().map_err(|e| Error::control(ctx(), e)),
+            DesignKind::DiscreteLti(_) | DesignKind::External(_) => Err(Error::control(
+                ctx(),
+                flexarm_control::Error::Infeasible {
+                    reason: "a discrete or external controller has no continuous feedback transfer function".into(),
+                },
+            )),
         }
     }
 }
@@ -120,8 +254,9 @@ pub fn design_controller(
     } else {
         None
     };
-    let (kind, feedback) = match c.tuning {
+    let (kind, feedback) = match &c.tuning {
         Tuning::Proposed(p) => {
+            let p = *p;
             let params = DesignParams {
                 a: p.a,
                 e: p.e,
@@ -137,9 +272,10 @@ pub fn design_controller(
             check_admissible(&params, nominal).map_err(|e| fail("", e))?;
             let design = SmithDesign::new(&params).map_err(|e| fail("", e))?;
             let c1 = design.c1();
-            (DesignKind::Proposed(Box::new(design)), c1)
+            (DesignKind::Proposed(Box::new(design)), Some(c1))
         }
         Tuning::Baseline(o) => {
+            let o = *o;
             let mut t =
                 BaselineTuning::default_for(model.gain, model.delay_s).map_err(|e| fail("", e))?;
             if let Some(v) = o.tr_s {
@@ -155,17 +291,53 @@ pub fn design_controller(
                 t.n = v;
             }
             let fb = t.feedback_controller().map_err(|e| fail("", e))?;
-            (DesignKind::Baseline(t), fb)
+            (DesignKind::Baseline(t), Some(fb))
         }
+        Tuning::Pid(p) => (
+            DesignKind::Pid(*p),
+            Some(p.feedback().map_err(|e| fail("", e))?),
+        ),
+        Tuning::Lti(LtiPlan::Continuous(l)) => (
+            DesignKind::ContinuousLti(l.clone()),
+            Some(l.feedback().map_err(|e| fail("", e))?),
+        ),
+        Tuning::Lti(LtiPlan::Discrete(s)) => (DesignKind::DiscreteLti(s.clone()), None),
+        Tuning::External(x) => (DesignKind::External(x.clone()), None),
     };
-    let open_loop = OpenLoop::from_plant(nominal, &feedback)
-        .map_err(|e| fail(": open loop on the nominal model", e))?;
-    let (margins, _evaluations) = open_loop
-        .margins_adaptive(&FreqGrid::adaptive())
-        .map_err(|e| fail(": margins", e))?;
-    let stability = open_loop
-        .stability()
-        .map_err(|e| fail(": stability verdict", e))?;
+    let analysis = match (&kind, feedback) {
+        (_, Some(feedback)) => {
+            let open_loop = OpenLoop::from_plant(nominal, &feedback)
+                .map_err(|e| fail(": open loop on the nominal model", e))?;
+            let (margins, _evaluations) = open_loop
+                .margins_adaptive(&FreqGrid::adaptive())
+                .map_err(|e| fail(": margins", e))?;
+            let stability = open_loop
+                .stability()
+                .map_err(|e| fail(": stability verdict", e))?;
+            Some(LoopAnalysis {
+                open_loop,
+                margins,
+                stability,
+                sampled: false,
+            })
+        }
+        (DesignKind::DiscreteLti(s), None) => {
+            let q = QTf::from_block(&s.feedback, s.delay_samples)
+                .map_err(|e| fail(": its transfer function", e))?;
+            let (open_loop, seeds, stability) = discrete_loop(nominal, &q, s.dt_s)
+                .map_err(|e| fail(": sampled loop on the nominal model", e))?;
+            let (margins, _evaluations) = open_loop
+                .margins_adaptive(&seeds)
+                .map_err(|e| fail(": margins", e))?;
+            Some(LoopAnalysis {
+                open_loop,
+                margins,
+                stability,
+                sampled: true,
+            })
+        }
+        _ => None,
+    };
     Ok(ControllerDesign {
         name: c.name.clone(),
         model,
@@ -174,8 +346,15 @@ pub fn design_controller(
         omitted_modes: reduced.map_or_else(Vec::new, |r| r.omitted),
         kind,
         torque_limit_nm: c.torque_limit_nm,
-        open_loop,
-        margins,
-        stability,
+        analysis,
     })
+}
+
+/// A linear discrete controller as `flexarm export` writes it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ExportSpec {
+    /// A PID (its discrete coefficients follow from the parameters and `dt`).
+    Pid(PidSpec),
+    /// A transfer function or state space, discretised.
+    Lti(LtiSpec),
 }

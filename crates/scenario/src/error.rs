@@ -63,6 +63,22 @@ pub enum Error {
     /// A simulation ended without completing or being interrupted.
     #[error("a simulation did not complete")]
     Incomplete,
+    /// A scene's external controller needs the user's permission to start a program.
+    #[error(
+        "controller `{controller}` is kind = \"external\": it starts the program `{command}`; a scene file never starts a program by itself, pass --allow-external to run it"
+    )]
+    ExternalNotAllowed {
+        /// The controller's name.
+        controller: String,
+        /// The command it would run.
+        command: String,
+    },
+    /// An external controller failed (message names the controller and the sample).
+    #[error("{message}")]
+    External {
+        /// What happened.
+        message: String,
+    },
 }
 
 impl Error {

@@ -18,6 +18,7 @@
 
 pub mod design;
 pub mod error;
+pub mod external;
 pub mod log;
 pub mod pipeline;
 pub mod plan;

@@ -206,7 +206,11 @@ pub fn discrete_loop(
 /// Zeros of a real polynomial in `|q| < 1` by the argument principle on the unit circle.
 fn unit_disc_zeros(p: &[f64], nyquist_rad_s: f64) -> Result<Stability> {
     let m = p.len().saturating_sub(1);
-    let scale: f64 = p.iter().map(|c| c.abs()).sum::<f64>().max(f64::MIN_POSITIVE);
+    let scale: f64 = p
+        .iter()
+        .map(|c| c.abs())
+        .sum::<f64>()
+        .max(f64::MIN_POSITIVE);
     let at = |theta: f64| horner(p, Complex64::from_polar(1.0, theta));
     let mut evaluations = 0usize;
     let mut check = |v: Complex64, theta: f64| -> Result<Complex64> {

@@ -188,7 +188,11 @@ impl DiscreteBlock {
         let q = Complex64::from_polar(1.0, -freq_rad_s * dt_s); // z⁻¹
         match self {
             Self::TransferFunction { num, den } => {
-                let h = |p: &[f64]| p.iter().rev().fold(Complex64::new(0.0, 0.0), |a, &c| a * q + c);
+                let h = |p: &[f64]| {
+                    p.iter()
+                        .rev()
+                        .fold(Complex64::new(0.0, 0.0), |a, &c| a * q + c)
+                };
                 h(num) / h(den)
             }
             Self::StateSpace { a, b, c, d } => {
@@ -246,8 +250,7 @@ impl Block {
                 }
                 y += d * u;
                 if n > 0 {
-                    for ((next, row), bi) in self.scratch.iter_mut().zip(a.chunks_exact(n)).zip(b)
-                    {
+                    for ((next, row), bi) in self.scratch.iter_mut().zip(a.chunks_exact(n)).zip(b) {
                         let mut acc = 0.0;
                         for (aij, xj) in row.iter().zip(&self.x) {
                             acc += aij * xj;
@@ -260,7 +263,11 @@ impl Block {
             }
             DiscreteBlock::TransferFunction { num, den } => {
                 let n = self.x.len();
-                let y = if n > 0 { num[0] * u + self.x[0] } else { num[0] * u };
+                let y = if n > 0 {
+                    num[0] * u + self.x[0]
+                } else {
+                    num[0] * u
+                };
                 for i in 0..n {
                     let next = if i + 1 < n { self.x[i + 1] } else { 0.0 };
                     self.x[i] = next + num[i + 1] * u - den[i + 1] * y;
@@ -544,7 +551,9 @@ mod tests {
         // (0.5 + 0.2 q)/(1 − 0.9 q): impulse response 0.5, 0.65, 0.585, …
         let b = DiscreteBlock::from_z_inverse(&[1.0, 0.4], &[2.0, -1.8]).expect("valid");
         let mut blk = Block::new(b.clone());
-        let h: Vec<f64> = (0..4).map(|k| blk.step(if k == 0 { 1.0 } else { 0.0 })).collect();
+        let h: Vec<f64> = (0..4)
+            .map(|k| blk.step(if k == 0 { 1.0 } else { 0.0 }))
+            .collect();
         let want = [0.5, 0.65, 0.585, 0.5265];
         for (g, w) in h.iter().zip(want) {
             assert!((g - w).abs() < 1e-12, "{h:?}");

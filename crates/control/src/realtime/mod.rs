@@ -30,7 +30,9 @@ pub mod smith;
 pub mod window;
 
 pub use baseline::DiscreteBaseline;
-pub use lti::{ContinuousBlock, ContinuousLti, DiscreteBlock, DiscreteLti, Discretisation, LtiSpec};
+pub use lti::{
+    ContinuousBlock, ContinuousLti, DiscreteBlock, DiscreteLti, Discretisation, LtiSpec,
+};
 pub use pid::{DiscretePid, PidCoefficients, PidSpec};
 pub use smith::{DiscreteSmith, SmithSpec};
 pub use window::MovingWindowIntegral;

@@ -22,10 +22,12 @@ fn loops(report: &SceneRun) -> Result<Vec<Loop<'_>>> {
     Ok(report
         .designs
         .iter()
-        .map(|d| Loop {
-            design: d,
-            open_loop: &d.open_loop,
-            margins: &d.margins,
+        .filter_map(|d| {
+            d.analysis.as_ref().map(|a| Loop {
+                design: d,
+                open_loop: &a.open_loop,
+                margins: &a.margins,
+            })
         })
         .collect())
 }

@@ -22,7 +22,7 @@ use crate::study::vm_map::{self, VmMapStudy};
 pub fn robustness_figures(report: &SceneRun) -> Result<(Vec<Figure>, Value)> {
     let Some((d, design)) = report.designs.iter().find_map(|d| match &d.kind {
         DesignKind::Proposed(s) => Some((d, s)),
-        DesignKind::Baseline(_) => None,
+        _ => None,
     }) else {
         return Ok((Vec::new(), Value::Null));
     };

@@ -34,13 +34,22 @@ pub fn run(args: &CheckArgs) -> Result<u8> {
     let mut code = EXIT_OK;
     for path in &args.scenes {
         match LoadedScene::load(path) {
-            Ok(loaded) => crate::outln!(
-                "ok  {}  ({} controller(s), {} case(s), {} expectation rule(s))",
-                path.display(),
-                loaded.plan.controllers.len(),
-                loaded.plan.cases.len(),
-                loaded.plan.expectations.len()
-            ),
+            Ok(loaded) => {
+                crate::outln!(
+                    "ok  {}  ({} controller(s), {} case(s), {} expectation rule(s))",
+                    path.display(),
+                    loaded.plan.controllers.len(),
+                    loaded.plan.cases.len(),
+                    loaded.plan.expectations.len()
+                );
+                // `check` never starts a program; say what `run` will need.
+                for (name, x) in loaded.plan.external_controllers() {
+                    crate::outln!(
+                        "    note: controller `{name}` is kind = \"external\" and starts `{}` (not started by check); `run` needs --allow-external",
+                        x.command.join(" ")
+                    );
+                }
+            }
             Err(err) => {
                 crate::errln!("error: {err}");
                 code = EXIT_ERROR;

@@ -47,6 +47,9 @@ pub struct ReportArgs {
     /// Simulation backend (default: the scene's `sim.backend`).
     #[arg(long, value_name = "rapier|linear")]
     pub backend: Option<Backend>,
+    /// Allow the scene's `kind = "external"` controllers to start their programs.
+    #[arg(long)]
+    pub allow_external: bool,
     /// Also write the MCAP log of the runs as `DIR/<scene stem>.mcap`.
     #[arg(long)]
     pub mcap: bool,
@@ -79,11 +82,13 @@ pub fn run(args: &ReportArgs) -> Result<u8> {
     let loaded = LoadedScene::load(&args.scene)?;
     let stop = stop_flag();
     let out_dir = OutDir::prepare(&args.out_dir)?;
+    let scene_dir = flexarm_scenario::external::scene_dir(&args.scene);
     let options = RunOptions {
         backend: args.backend,
         threads: THREADS,
         stop: Some(stop),
         progress: None,
+        external_dir: args.allow_external.then_some(scene_dir.as_path()),
     };
     let result = report(args, &loaded, &options, stop);
     if result.is_err() {

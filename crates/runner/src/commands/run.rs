@@ -46,6 +46,10 @@ pub struct RunArgs {
     /// Simulation backend for every scene (default: each scene's `sim.backend`).
     #[arg(long, value_name = "rapier|linear")]
     pub backend: Option<Backend>,
+    /// Allow the scenes' `kind = "external"` controllers to start their programs (in the
+    /// scene file's folder). Without it such a scene is refused before any work.
+    #[arg(long)]
+    pub allow_external: bool,
 }
 
 fn mcap_path(out_dir: &Path, scene_path: &Path) -> PathBuf {
@@ -125,11 +129,13 @@ fn run_all(
             bar.set_message("closed loop");
             bar.inc(n);
         };
+        let scene_dir = flexarm_scenario::external::scene_dir(scene_path);
         let options = RunOptions {
             backend: args.backend,
             threads: THREADS,
             stop: Some(stop),
             progress: Some(&tick),
+            external_dir: args.allow_external.then_some(scene_dir.as_path()),
         };
         let report = pipeline::run_scene(plan, &options)
             .with_context(|| format!("{}: run failed", scene_path.display()))?;
@@ -268,7 +274,6 @@ fn print_tables(loaded: &LoadedScene, r: &SceneRun) {
         "VM"
     );
     for d in &r.designs {
-        let m = &d.margins;
         let (kind, b, c, dd, extra) = match &d.kind {
             DesignKind::Proposed(s) => (
                 "proposed",
@@ -284,9 +289,45 @@ fn print_tables(loaded: &LoadedScene, r: &SceneRun) {
                 "—".into(),
                 format!("K0 = {:.4}, Td = {:.4} s, N = {}", t.k0, t.td_s, t.n),
             ),
+            DesignKind::Pid(p) => (
+                "pid",
+                "—".into(),
+                "—".into(),
+                "—".into(),
+                format!(
+                    "kp = {}, ki = {}, kd = {}, tf = {} s, b = {}, c = {}",
+                    p.kp, p.ki, p.kd, p.tf_s, p.b, p.c
+                ),
+            ),
+            DesignKind::ContinuousLti(l) => (
+                "lti",
+                "—".into(),
+                "—".into(),
+                "—".into(),
+                format!("continuous, delay {} s, {:?}", l.delay_s, l.method),
+            ),
+            DesignKind::DiscreteLti(l) => (
+                "lti",
+                "—".into(),
+                "—".into(),
+                "—".into(),
+                format!(
+                    "discrete, delay {} samples; margins of the sampled loop",
+                    l.delay_samples
+                ),
+            ),
+            DesignKind::External(x) => (
+                "external",
+                "—".into(),
+                "—".into(),
+                "—".into(),
+                format!("`{}`: no model, no margins", x.command.join(" ")),
+            ),
         };
+        let a = d.analysis.as_ref();
+        let m = a.map(|a| &a.margins);
         crate::outln!(
-            "  {:<18} {:<9} {:>8.4} {:>8.4} {:>8} {:>10} {:>7} {:>8} {:>8} {:>7.4}  {} (DM {} s; {}{})",
+            "  {:<18} {:<9} {:>8.4} {:>8.4} {:>8} {:>10} {:>7} {:>8} {:>8} {:>7}  {} (DM {} s; {}{})",
             d.name,
             kind,
             d.model.gain,
@@ -294,15 +335,15 @@ fn print_tables(loaded: &LoadedScene, r: &SceneRun) {
             b,
             c,
             dd,
-            fmt(m.gm(), 3),
-            fmt(m.pm_deg(), 2),
-            m.vector_margin,
-            if d.stability.is_stable() {
-                "stable"
-            } else {
-                "UNSTABLE"
+            fmt(m.and_then(|m| m.gm()), 3),
+            fmt(m.and_then(|m| m.pm_deg()), 2),
+            fmt(m.map(|m| m.vector_margin), 4),
+            match a {
+                None => "not analysed",
+                Some(a) if a.stability.is_stable() => "stable",
+                Some(_) => "UNSTABLE",
             },
-            fmt(m.dm_s(), 4),
+            fmt(m.and_then(|m| m.dm_s()), 4),
             extra,
             if d.ignores_flexible_modes {
                 "; flexible modes ignored"

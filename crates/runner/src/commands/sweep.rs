@@ -442,6 +442,8 @@ pub fn run_point(
         // A signal stops the points in flight too (their loops poll it).
         stop: Some(super::stop_flag()),
         progress: None,
+        // A sweep never starts a scene's external program.
+        external_dir: None,
     };
     let report = match pipeline::run_scene(&scene, &options) {
         Ok(r) => r,

@@ -155,6 +155,9 @@ pub fn write(
             .map_or("Controller", |d| match d.kind {
                 DesignKind::Proposed(_) => "Proposed",
                 DesignKind::Baseline(_) => "Baseline",
+                DesignKind::Pid(_) => "Pid",
+                DesignKind::ContinuousLti(_) | DesignKind::DiscreteLti(_) => "Lti",
+                DesignKind::External(_) => "External",
             });
         let internal: Vec<String> = run
             .sim

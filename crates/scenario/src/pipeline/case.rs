@@ -77,7 +77,7 @@ pub fn run_case(
 ) -> Result<RunResult> {
     let dt = params.sim.dt_s;
     let mut plant = AnyPlant::new(params, backend).map_err(|e| Error::plant("plant", e))?;
-    let mut controller = designed.controller(dt)?;
+    let mut controller = designed.controller_in(dt, options.external_dir)?;
     let samples = case.samples;
     let mut poses = Vec::new();
     let pose_stride = ((1.0 / (POSE_RATE_HZ * dt)).round() as usize).max(1);
@@ -102,6 +102,12 @@ pub fn run_case(
         ControlFlow::Continue(())
     })
     .map_err(|e| Error::control(format!("closed loop of `{}`", designed.name), e))?;
+    if let Some(message) = controller.failure() {
+        return Err(Error::External {
+            message: format!("case `{}`: {message}", case.name),
+        });
+    }
+    drop(controller);
     if let Some(progress) = options.progress {
         // Report the rest (also what a diverged or interrupted run skips).
         progress(samples.saturating_sub(reported) as u64);
@@ -120,6 +126,6 @@ pub fn run_case(
         poses,
     };
     compute_metrics(&mut out, case)?;
-    out.stable = designed.stability.is_stable() && !out.sim.diverged() && !out.growing;
+    out.stable = designed.nominally_stable() && !out.sim.diverged() && !out.growing;
     Ok(out)
 }

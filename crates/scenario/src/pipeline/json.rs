@@ -61,7 +61,7 @@ fn with_kind(kind: &str, v: Value) -> Value {
 /// A design as JSON: the model, `b`, `c`, `d`, prefilter / tuning, margins, stability.
 #[must_use]
 pub fn design_json(d: &ControllerDesign) -> Value {
-    let m = &d.margins;
+    let analysis = d.analysis.as_ref();
     let specific = match &d.kind {
         DesignKind::Proposed(s) => {
             let mut v = with_kind("proposed", value_of(&s.summary()));
@@ -73,6 +73,19 @@ pub fn design_json(d: &ControllerDesign) -> Value {
             v
         }
         DesignKind::Baseline(t) => with_kind("baseline", value_of(t)),
+        DesignKind::Pid(p) => with_kind("pid", value_of(p)),
+        DesignKind::ContinuousLti(c) => json!({
+            "kind": "continuous_lti",
+            "delay_s": c.delay_s,
+            "discretisation": value_of(&c.method),
+            "prefilter": c.prefilter.is_some(),
+        }),
+        DesignKind::DiscreteLti(l) => with_kind("discrete_lti", value_of(l)),
+        DesignKind::External(x) => json!({
+            "kind": "external",
+            "command": x.command,
+            "timeout_s": x.timeout_s,
+        }),
     };
     json!({
         "name": d.name,
@@ -85,9 +98,10 @@ pub fn design_json(d: &ControllerDesign) -> Value {
             "reason": m.to_string(),
         })).collect::<Vec<_>>(),
         "torque_limit_nm": num(d.torque_limit_nm),
-        "margins": value_of(&m.summary()),
-        "stable": d.stability.is_stable(),
-        "unstable_poles": d.stability.unstable_poles,
+        "margins": analysis.map(|a| value_of(&a.margins.summary())),
+        "sampled_loop": analysis.map(|a| a.sampled),
+        "stable": analysis.map(|a| a.stability.is_stable()),
+        "unstable_poles": analysis.map(|a| a.stability.unstable_poles),
     })
 }
 

@@ -76,6 +76,9 @@ pub struct RunOptions<'a> {
     pub stop: Option<&'a AtomicBool>,
     /// Called with the number of samples just simulated (progress bar).
     pub progress: Option<&'a (dyn Fn(u64) + Sync)>,
+    /// The user allowed external controllers (`--allow-external`): their programs run in
+    /// this folder (the scene file's). `None`: a scene with one is refused before any work.
+    pub external_dir: Option<&'a std::path::Path>,
 }
 
 impl std::fmt::Debug for RunOptions<'_> {
@@ -83,6 +86,7 @@ impl std::fmt::Debug for RunOptions<'_> {
         f.debug_struct("RunOptions")
             .field("backend", &self.backend)
             .field("threads", &self.threads)
+            .field("external_dir", &self.external_dir)
             .finish_non_exhaustive()
     }
 }
@@ -147,6 +151,14 @@ pub fn design_all(
 /// # Errors
 /// Plant, identification, design or construction failures (a diverging loop is a result).
 pub fn run_scene(plan: &ScenePlan, options: &RunOptions<'_>) -> Result<SceneRun> {
+    if options.external_dir.is_none() {
+        if let Some((c, x)) = plan.external_controllers().next() {
+            return Err(Error::ExternalNotAllowed {
+                controller: c.to_owned(),
+                command: x.command.join(" "),
+            });
+        }
+    }
     let backend = options.backend.unwrap_or(plan.sim.backend);
     let interrupted = |ident: IdentOutcome| SceneRun {
         ident,

@@ -6,7 +6,10 @@ use flexarm_control::design::{
     DEFAULT_A, DEFAULT_DISTURBANCE_FREQ_RAD_S, DEFAULT_E, DEFAULT_EPSILON_S, DEFAULT_F,
     Prefilter as DesignPrefilter,
 };
+use flexarm_control::realtime::{ContinuousLti, LtiSpec, PidSpec};
 use flexarm_control::{Error as ControlError, FlexMode, PlantModel, PolePair};
+
+pub use super::custom::ExternalPlan;
 
 use super::checks::{non_negative, open_unit, opt, positive, required};
 use crate::design::{ControllerDesign, design_controller};
@@ -55,13 +58,28 @@ pub struct BaselineOverrides {
     pub n: Option<f64>,
 }
 
+/// A user's linear controller (`transfer_function`, `state_space`).
+#[derive(Debug, Clone, PartialEq)]
+pub enum LtiPlan {
+    /// Continuous coefficients, discretised at the run's `dt`.
+    Continuous(ContinuousLti),
+    /// Discrete coefficients at `sim.dt_s`.
+    Discrete(LtiSpec),
+}
+
 /// What to design.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum Tuning {
     /// The paper's design.
     Proposed(ProposedTuning),
     /// The reconstructed Mataušek–Micić baseline.
     Baseline(BaselineOverrides),
+    /// A PID (`kind = "pid"`).
+    Pid(PidSpec),
+    /// A transfer function or a state space.
+    Lti(LtiPlan),
+    /// A program over a pipe (`kind = "external"`).
+    External(ExternalPlan),
 }
 
 /// One controller of the scene, checked.
@@ -125,7 +143,18 @@ impl ControllerPlan {
             | "k0"
             | "td_s"
             | "n"
-            | "torque_limit_nm" => name.as_str(),
+            | "torque_limit_nm"
+            | "kp"
+            | "ki"
+            | "kd"
+            | "tf_s"
+            | "tt_s"
+            | "num"
+            | "den"
+            | "delay_s"
+            | "b"
+            | "c"
+            | "d" => name.as_str(),
             // Not overridden: the model's value, i.e. the plant's (the arm's gain, the delays).
             "gain_hat" | "kv" if self.gain_hat.is_none() => return FieldPath::key("arm"),
             "delay_hat_s" | "theta_s" if self.delay_hat_s.is_none() => {
@@ -140,7 +169,12 @@ impl ControllerPlan {
     }
 }
 
-fn plan_of(c: &Controller, index: usize, nominal: &PlantModel) -> ControllerPlan {
+fn plan_of(
+    c: &Controller,
+    index: usize,
+    nominal: &PlantModel,
+    dt_s: f64,
+) -> Result<ControllerPlan, Issue> {
     let model = match c.model {
         ModelSource::Identified => ModelPlan::Identified,
         ModelSource::Nominal => ModelPlan::Nominal,
@@ -166,7 +200,7 @@ fn plan_of(c: &Controller, index: usize, nominal: &PlantModel) -> ControllerPlan
     };
     let tuning = match c.kind {
         ControllerKind::Proposed => Tuning::Proposed(ProposedTuning {
-            a: c.a.unwrap_or(DEFAULT_A),
+            a: super::custom::proposed_a(c, index)?.unwrap_or(DEFAULT_A),
             e: c.e.unwrap_or(DEFAULT_E),
             f: c.f.unwrap_or(DEFAULT_F),
             disturbance_freq_rad_s: c
@@ -181,8 +215,9 @@ fn plan_of(c: &Controller, index: usize, nominal: &PlantModel) -> ControllerPlan
             td_s: c.td_s,
             n: c.n,
         }),
+        _ => super::custom::tuning(c, index, dt_s)?,
     };
-    ControllerPlan {
+    Ok(ControllerPlan {
         index,
         name: c.name.clone(),
         model,
@@ -191,7 +226,7 @@ fn plan_of(c: &Controller, index: usize, nominal: &PlantModel) -> ControllerPlan
         ignore_flexible_modes: c.ignore_flexible_modes,
         torque_limit_nm: c.torque_limit_nm,
         tuning,
-    }
+    })
 }
 
 /// Designs every controller whose model is known before the identification, analyses it on
@@ -214,6 +249,10 @@ pub(super) fn preflight(
                     e.to_string(),
                 )
             })?;
+            // An external controller is a program: the plan never starts it.
+            if matches!(c.tuning, Tuning::External(_)) {
+                return Ok((c.model != ModelPlan::Identified).then_some(designed));
+            }
             designed.controller(dt_s).map_err(|e| {
                 Issue::new(
                     e.field()
@@ -319,8 +358,13 @@ pub(super) fn plans(scene: &Scene, nominal: &PlantModel) -> Result<Vec<Controlle
             }
         }
         opt(c.torque_limit_nm, p("torque_limit_nm"), positive)?;
+        super::custom::refuse_foreign_fields(c, i)?;
+        if !matches!(c.kind, ControllerKind::Proposed | ControllerKind::Baseline) {
+            out.push(plan_of(c, i, nominal, this.sim.dt_s)?);
+            continue;
+        }
         let proposed_only = [
-            ("a", c.a),
+            ("a", super::custom::proposed_a(c, i)?),
             ("e", c.e),
             ("f", c.f),
             ("disturbance_freq_rad_s", c.disturbance_freq_rad_s),
@@ -329,7 +373,7 @@ pub(super) fn plans(scene: &Scene, nominal: &PlantModel) -> Result<Vec<Controlle
         let baseline_only = [("tr_s", c.tr_s), ("k0", c.k0), ("td_s", c.td_s), ("n", c.n)];
         let (own, other, other_kind) = match c.kind {
             ControllerKind::Proposed => (&proposed_only[..], &baseline_only[..], "baseline"),
-            ControllerKind::Baseline => (&baseline_only[..], &proposed_only[..], "proposed"),
+            _ => (&baseline_only[..], &proposed_only[..], "proposed"),
         };
         for (field, value) in other {
             if value.is_some() {
@@ -355,7 +399,7 @@ pub(super) fn plans(scene: &Scene, nominal: &PlantModel) -> Result<Vec<Controlle
         if let Prefilter::TimeConstant { tau_s } = c.prefilter {
             positive(tau_s, p("prefilter"))?;
         }
-        out.push(plan_of(c, i, nominal));
+        out.push(plan_of(c, i, nominal, this.sim.dt_s)?);
     }
     Ok(out)
 }

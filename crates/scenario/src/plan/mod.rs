@@ -25,6 +25,7 @@ mod arm;
 pub mod budget;
 pub(crate) mod checks;
 mod controllers;
+mod custom;
 mod entries;
 
 use std::path::{Path, PathBuf};
@@ -34,7 +35,9 @@ use flexarm_control::{PlantModel, sim::Signal};
 use flexarm_ident::{DenseBand, FitOptions, MultisineSpec};
 use flexarm_plant::{DelayParams, LinearModel, MotorParams, PlantParams, SensorParams, SimParams};
 
-pub use controllers::{BaselineOverrides, ControllerPlan, ModelPlan, ProposedTuning, Tuning};
+pub use controllers::{
+    BaselineOverrides, ControllerPlan, ExternalPlan, LtiPlan, ModelPlan, ProposedTuning, Tuning,
+};
 pub use entries::CasePlan;
 
 use crate::design::ControllerDesign;
@@ -139,6 +142,14 @@ impl LoadedScene {
 }
 
 impl ScenePlan {
+    /// The external controllers (name, command): what `--allow-external` permits.
+    pub fn external_controllers(&self) -> impl Iterator<Item = (&str, &ExternalPlan)> {
+        self.controllers.iter().filter_map(|c| match &c.tuning {
+            Tuning::External(x) => Some((c.name.as_str(), x)),
+            _ => None,
+        })
+    }
+
     /// Checks a parsed scene and builds its plan, including the model-level checks: the
     /// plant crate's parameter validation, the nominal model, and every design (with its
     /// margins, stability verdict and discrete controller) that does not wait for the

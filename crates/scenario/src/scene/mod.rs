@@ -231,7 +231,43 @@ pub enum ControllerKind {
     Proposed,
     /// The reconstructed Mataušek–Micić baseline.
     Baseline,
+    /// A PID in the Åström–Hägglund form (`kp`, `ki`, `kd`, `tf_s`, `b`, `c`, `tt_s`).
+    Pid,
+    /// A transfer function `num`/`den` (continuous, or `discrete = true` in `z⁻¹`).
+    TransferFunction,
+    /// A state space `a`, `b`, `c`, `d` (continuous, or `discrete = true`).
+    StateSpace,
+    /// A program started by flexarm (`command`), one line per sample over a pipe; needs
+    /// `--allow-external`.
+    External,
 }
+
+/// A number, a vector or a matrix: `a`, `b` and `c` are numbers for the proposed design
+/// and the PID, matrices (`a = [[…], …]`, `b`, `c` vectors) for a state space.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum Numbers {
+    /// One number.
+    Scalar(f64),
+    /// A vector.
+    Vector(Vec<f64>),
+    /// A matrix, row by row.
+    Matrix(Vec<Vec<f64>>),
+}
+
+impl Numbers {
+    /// The number, when it is one.
+    #[must_use]
+    pub fn scalar(&self) -> Option<f64> {
+        match self {
+            Self::Scalar(v) => Some(*v),
+            _ => None,
+        }
+    }
+}
+
+/// How a continuous `transfer_function` or `state_space` controller is discretised.
+pub use flexarm_control::realtime::Discretisation;
 
 /// Which model a controller is designed from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
@@ -268,7 +304,8 @@ pub struct ModeSpec {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Controller {
-    /// `"proposed"` or `"baseline"`.
+    /// `"proposed"`, `"baseline"`, `"pid"`, `"transfer_function"`, `"state_space"` or
+    /// `"external"`.
     pub kind: ControllerKind,
     /// Unique name (used by `[[expect]]` and in logs).
     pub name: String,
@@ -288,8 +325,8 @@ pub struct Controller {
     pub motor_damping: Option<f64>,
     /// Explicit model: the flexible modes.
     pub flexible_modes: Option<Vec<ModeSpec>>,
-    /// Proposed: pole `a` > 0 (default 1).
-    pub a: Option<f64>,
+    /// Proposed: pole `a` > 0 (default 1). State space: the matrix `A` (rows).
+    pub a: Option<Numbers>,
     /// Proposed: `e` > 0 of `s² + e s + f` (default 2).
     pub e: Option<f64>,
     /// Proposed: `f` > 0 (default 2).
@@ -311,6 +348,43 @@ pub struct Controller {
     pub td_s: Option<f64>,
     /// Baseline: derivative filter ratio N, > 0 (default 10).
     pub n: Option<f64>,
+    /// PID: proportional gain, ≥ 0.
+    pub kp: Option<f64>,
+    /// PID: integral gain, ≥ 0.
+    pub ki: Option<f64>,
+    /// PID: derivative gain, ≥ 0.
+    pub kd: Option<f64>,
+    /// PID: derivative filter time constant (s), ≥ 0 (default `kd/(10 kp)`, 0 without kp).
+    pub tf_s: Option<f64>,
+    /// PID: proportional set-point weight (default 1). State space: the vector `B`.
+    pub b: Option<Numbers>,
+    /// PID: derivative set-point weight (default 0). State space: the vector `C`.
+    pub c: Option<Numbers>,
+    /// State space: the feed-through `D` (default 0).
+    pub d: Option<f64>,
+    /// PID: back-calculation time constant (s), > 0 (default √(Ti·Td), or Ti without kd).
+    pub tt_s: Option<f64>,
+    /// Transfer function: numerator, highest power first (of `s`; of `z⁰, z⁻¹, …` when
+    /// `discrete`, i.e. ascending powers of `z⁻¹`).
+    pub num: Option<Vec<f64>>,
+    /// Transfer function: denominator, same convention as `num`.
+    pub den: Option<Vec<f64>>,
+    /// Transfer function / state space: prefilter numerator on the reference (same form).
+    pub prefilter_num: Option<Vec<f64>>,
+    /// Transfer function / state space: prefilter denominator.
+    pub prefilter_den: Option<Vec<f64>>,
+    /// Transfer function / state space: delay in front of the controller (s), ≥ 0, a whole
+    /// number of samples.
+    pub delay_s: Option<f64>,
+    /// Transfer function / state space: the coefficients are discrete-time, at `sim.dt_s`.
+    #[serde(default)]
+    pub discrete: bool,
+    /// Continuous transfer function / state space: `"zoh"` (default) or `"tustin"`.
+    pub discretisation: Option<Discretisation>,
+    /// External: the program and its arguments, run in the scene file's folder.
+    pub command: Option<Vec<String>>,
+    /// External: time the program has to answer one sample (s), in (0, 4] (default 1).
+    pub timeout_s: Option<f64>,
 }
 
 /// Test-case kind.

@@ -1,0 +1,386 @@
+//! External controllers (software in the loop): a program that flexarm starts and talks to
+//! over its standard input and output, one line per sample (protocol version
+//! [`PROTOCOL_VERSION`], documented in `docs/external-controllers.md`).
+//!
+//! ```text
+//! flexarm → program   flexarm 1 dt_s=<dt> controller=<name> inputs=t_s,r,y outputs=u
+//! program → flexarm   flexarm-controller 1                       (within the start timeout)
+//! flexarm → program   <t_s> <r> <y>                              (one line per sample)
+//! program → flexarm   <u>                                        (within the sample timeout)
+//! flexarm → program   reset     program → flexarm   ok           (before a further run)
+//! flexarm → program   end       (stdin closed; the program exits; killed after 1 s)
+//! ```
+//!
+//! A scene file never starts a program by itself: [`crate::pipeline::RunOptions`]'s
+//! `allow_external` (the runner's `--allow-external`) must be set. Every failure — the
+//! program cannot start, does not answer within the timeout, exits, answers with a line
+//! that is not one finite number — stops the run with [`crate::Error::External`] naming the
+//! controller, the sample and the last lines the program wrote to its standard error. The
+//! process is always waited for (killed first if it does not end), so none is left behind.
+
+use std::collections::VecDeque;
+use std::io::{BufRead, BufReader, Read, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Child, ChildStdin, Command, Stdio};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use flexarm_control::realtime::RealTimeController;
+
+/// The protocol version flexarm speaks.
+pub const PROTOCOL_VERSION: u32 = 1;
+
+/// Time the program has to answer the hello line (s).
+pub const START_TIMEOUT_S: f64 = 3.0;
+
+/// Default time the program has to answer one sample (s).
+pub const DEFAULT_SAMPLE_TIMEOUT_S: f64 = 1.0;
+
+/// Largest allowed sample timeout (s): every failure is reported within 5 s.
+pub const MAX_SAMPLE_TIMEOUT_S: f64 = 4.0;
+
+/// Time a program has to exit after `end` before it is killed (s).
+pub const EXIT_GRACE_S: f64 = 1.0;
+
+/// Longest line accepted from the program (bytes).
+pub const MAX_LINE_BYTES: usize = 4096;
+
+/// Lines of the program's standard error kept for error messages.
+const STDERR_TAIL_LINES: usize = 8;
+
+/// What to start and how long to wait.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExternalSpec {
+    /// Program and arguments (`command[0]` is looked up on `PATH`).
+    pub command: Vec<String>,
+    /// Time the program has to answer one sample (s), in `(0, MAX_SAMPLE_TIMEOUT_S]`.
+    pub timeout_s: f64,
+    /// Working directory of the program (the scene file's folder).
+    pub dir: PathBuf,
+}
+
+enum Line {
+    Text(String),
+    TooLong,
+    Closed,
+    Failed(String),
+}
+
+/// A running external controller (see the module docs).
+pub struct ExternalController {
+    name: String,
+    spec: ExternalSpec,
+    dt_s: f64,
+    child: Option<Child>,
+    stdin: Option<ChildStdin>,
+    lines: Receiver<Line>,
+    stderr_tail: Arc<Mutex<VecDeque<String>>>,
+    sample: u64,
+    failure: Option<String>,
+    line: String,
+}
+
+impl std::fmt::Debug for ExternalController {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ExternalController")
+            .field("name", &self.name)
+            .field("command", &self.spec.command)
+            .field("sample", &self.sample)
+            .finish_non_exhaustive()
+    }
+}
+
+impl ExternalController {
+    /// Starts the program and exchanges the hello lines.
+    ///
+    /// # Errors
+    /// A message naming the controller: the program cannot start, or does not answer the
+    /// hello with `flexarm-controller 1` within [`START_TIMEOUT_S`].
+    pub fn start(name: &str, spec: &ExternalSpec, dt_s: f64) -> Result<Self, String> {
+        let Some((program, args)) = spec.command.split_first() else {
+            return Err(format!("external controller `{name}`: empty command"));
+        };
+        let mut child = Command::new(program)
+            .args(args)
+            .current_dir(&spec.dir)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .map_err(|e| {
+                format!(
+                    "external controller `{name}`: cannot start {:?} in {}: {e}",
+                    spec.command,
+                    spec.dir.display()
+                )
+            })?;
+        let stdin = child.stdin.take();
+        let (tx, lines) = channel();
+        if let Some(out) = child.stdout.take() {
+            std::thread::spawn(move || {
+                let mut reader = BufReader::new(out);
+                loop {
+                    let mut buf = Vec::new();
+                    let msg = match (&mut reader)
+                        .take(MAX_LINE_BYTES as u64 + 1)
+                        .read_until(b'\n', &mut buf)
+                    {
+                        Ok(0) => Line::Closed,
+                        Ok(_) if buf.last() != Some(&b'\n') && buf.len() > MAX_LINE_BYTES => {
+                            Line::TooLong
+                        }
+                        Ok(_) => Line::Text(String::from_utf8_lossy(&buf).into_owned()),
+                        Err(e) => Line::Failed(e.to_string()),
+                    };
+                    let stop = !matches!(msg, Line::Text(_));
+                    if tx.send(msg).is_err() || stop {
+                        break;
+                    }
+                }
+            });
+        }
+        let stderr_tail = Arc::new(Mutex::new(VecDeque::new()));
+        if let Some(err) = child.stderr.take() {
+            let tail = Arc::clone(&stderr_tail);
+            std::thread::spawn(move || {
+                let reader = BufReader::new(err.take(1 << 24));
+                for line in reader.lines() {
+                    let Ok(line) = line else { break };
+                    if let Ok(mut t) = tail.lock() {
+                        if t.len() == STDERR_TAIL_LINES {
+                            t.pop_front();
+                        }
+                        let mut line = line;
+                        line.truncate(300);
+                        t.push_back(line);
+                    }
+                }
+            });
+        }
+        let mut me = Self {
+            name: name.to_owned(),
+            spec: spec.clone(),
+            dt_s,
+            child: Some(child),
+            stdin,
+            lines,
+            stderr_tail,
+            sample: 0,
+            failure: None,
+            line: String::with_capacity(96),
+        };
+        let hello = format!(
+            "flexarm {PROTOCOL_VERSION} dt_s={dt_s:e} controller={} inputs=t_s,r,y outputs=u\n",
+            name.replace(char::is_whitespace, "_")
+        );
+        let answer = me
+            .send(&hello)
+            .and_then(|()| me.receive(Duration::from_secs_f64(START_TIMEOUT_S)));
+        match answer {
+            Ok(a) if a.trim() == format!("flexarm-controller {PROTOCOL_VERSION}") => Ok(me),
+            Ok(a) => Err(me.describe(
+                "at the hello",
+                &format!(
+                    "answered {:?}; expected \"flexarm-controller {PROTOCOL_VERSION}\"",
+                    short(&a)
+                ),
+            )),
+            Err(e) => Err(me.describe("at the hello", &e)),
+        }
+    }
+
+    fn send(&mut self, text: &str) -> Result<(), String> {
+        let Some(stdin) = self.stdin.as_mut() else {
+            return Err("its input is closed".into());
+        };
+        stdin
+            .write_all(text.as_bytes())
+            .and_then(|()| stdin.flush())
+            .map_err(|e| format!("cannot write to it ({e}); it has probably exited"))
+    }
+
+    fn receive(&mut self, timeout: Duration) -> Result<String, String> {
+        match self.lines.recv_timeout(timeout) {
+            Ok(Line::Text(t)) => Ok(t),
+            Ok(Line::TooLong) => Err(format!("wrote a line longer than {MAX_LINE_BYTES} bytes")),
+            Ok(Line::Closed) | Err(RecvTimeoutError::Disconnected) => {
+                Err(format!("exited ({})", self.exit_status()))
+            }
+            Ok(Line::Failed(e)) => Err(format!("cannot read its output: {e}")),
+            Err(RecvTimeoutError::Timeout) => {
+                Err(format!("did not answer within {} s", timeout.as_secs_f64()))
+            }
+        }
+    }
+
+    /// The exit status, waiting briefly for the process to finish closing.
+    fn exit_status(&mut self) -> String {
+        let Some(child) = self.child.as_mut() else {
+            return "already stopped".into();
+        };
+        let until = Instant::now() + Duration::from_millis(500);
+        loop {
+            match child.try_wait() {
+                Ok(Some(s)) => return s.to_string(),
+                Ok(None) if Instant::now() < until => {
+                    std::thread::sleep(Duration::from_millis(5));
+                }
+                Ok(None) => return "output closed, still running".into(),
+                Err(e) => return format!("status unknown: {e}"),
+            }
+        }
+    }
+
+    fn describe(&mut self, when: &str, what: &str) -> String {
+        let tail: Vec<String> = self
+            .stderr_tail
+            .lock()
+            .map(|t| t.iter().cloned().collect())
+            .unwrap_or_default();
+        let mut msg = format!(
+            "external controller `{}` ({}) {when}: {what}",
+            self.name,
+            self.spec.command.join(" ")
+        );
+        if !tail.is_empty() {
+            msg.push_str("; its last standard-error lines: ");
+            msg.push_str(&tail.join(" | "));
+        }
+        self.stop();
+        msg
+    }
+
+    fn fail(&mut self, what: &str) -> f64 {
+        let when = format!(
+            "at sample {} (t = {} s)",
+            self.sample,
+            self.sample as f64 * self.dt_s
+        );
+        self.failure = Some(self.describe(&when, what));
+        f64::NAN
+    }
+
+    /// Ends the program: `end`, stdin closed, killed after [`EXIT_GRACE_S`], always waited for.
+    fn stop(&mut self) {
+        if let Some(mut stdin) = self.stdin.take() {
+            let _ = stdin.write_all(b"end\n");
+            let _ = stdin.flush();
+        }
+        let Some(mut child) = self.child.take() else {
+            return;
+        };
+        let until = Instant::now() + Duration::from_secs_f64(EXIT_GRACE_S);
+        loop {
+            match child.try_wait() {
+                Ok(Some(_)) => return,
+                Ok(None) if Instant::now() < until => {
+                    std::thread::sleep(Duration::from_millis(2));
+                }
+                _ => break,
+            }
+        }
+        let _ = child.kill();
+        let _ = child.wait();
+    }
+
+    /// The process id (while running).
+    #[must_use]
+    pub fn pid(&self) -> Option<u32> {
+        self.child.as_ref().map(Child::id)
+    }
+}
+
+impl Drop for ExternalController {
+    fn drop(&mut self) {
+        self.stop();
+    }
+}
+
+fn short(s: &str) -> String {
+    let t = s.trim_end();
+    if t.chars().count() > 80 {
+        format!("{}…", t.chars().take(80).collect::<String>())
+    } else {
+        t.to_owned()
+    }
+}
+
+impl RealTimeController for ExternalController {
+    fn step(&mut self, r: f64, y: f64) -> f64 {
+        if self.failure.is_some() {
+            return f64::NAN;
+        }
+        use std::fmt::Write as _;
+        let t = self.sample as f64 * self.dt_s;
+        self.line.clear();
+        let _ = writeln!(self.line, "{t:e} {r:e} {y:e}");
+        let line = std::mem::take(&mut self.line);
+        let sent = self.send(&line);
+        self.line = line;
+        if let Err(e) = sent {
+            return self.fail(&e);
+        }
+        let timeout = Duration::from_secs_f64(self.spec.timeout_s);
+        let u = match self.receive(timeout) {
+            Ok(a) => match a.trim().parse::<f64>() {
+                Ok(u) if u.is_finite() => u,
+                Ok(u) => return self.fail(&format!("answered u = {u}; u must be finite")),
+                Err(_) => {
+                    return self.fail(&format!(
+                        "answered {:?}; expected one number (the torque u)",
+                        short(&a)
+                    ));
+                }
+            },
+            Err(e) => return self.fail(&e),
+        };
+        self.sample += 1;
+        u
+    }
+
+    fn reset(&mut self) {
+        if self.failure.is_some() || self.sample == 0 {
+            return;
+        }
+        let answer = self
+            .send("reset\n")
+            .and_then(|()| self.receive(Duration::from_secs_f64(self.spec.timeout_s)));
+        match answer {
+            Ok(a) if a.trim() == "ok" => self.sample = 0,
+            Ok(a) => {
+                self.fail(&format!(
+                    "answered {:?} to reset; expected \"ok\"",
+                    short(&a)
+                ));
+            }
+            Err(e) => {
+                self.fail(&format!("at reset: {e}"));
+            }
+        }
+    }
+
+    fn dt_s(&self) -> f64 {
+        self.dt_s
+    }
+
+    fn signal_names(&self) -> &'static [&'static str] {
+        &[]
+    }
+
+    fn signals(&self, _out: &mut [f64]) {}
+
+    fn failure(&self) -> Option<String> {
+        self.failure.clone()
+    }
+}
+
+/// The folder a scene's external commands run in: the scene file's folder (`.` for a bare
+/// file name).
+#[must_use]
+pub fn scene_dir(scene_path: &Path) -> PathBuf {
+    match scene_path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
