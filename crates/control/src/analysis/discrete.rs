@@ -4,9 +4,14 @@
 //! ```text
 //! P(s) = K N_R0/(s D_R0) e^{−Td s}  ─ exact ZOH at dt ─▶  Pd(q) = q^{dp} Np(q)/Dp(q)   (q = z⁻¹)
 //! C(q) = q^{dc} Nc(q)/Dc(q)           (a z⁻¹ transfer function or a discrete state space)
-//! L(q) = q^{dp+dc} Np Nc / (Dp Dc)    as a DelayTf in s: q^i = e^{−i·dt·s} (exact)
-//! χ(q) = Dp Dc + q^{dp+dc} Np Nc      unstable poles = zeros of χ with |q| ≤ 1
+//! χ(q) = Dp Dc + q^{dp+dc} Np Nc      unstable poles = zeros of χ with |q| ≤ 1 (exact for
+//!                                     the sampled loop)
+//! margins:  G(s) = P(s) · (1 − e^{−s dt})/(s dt) · C(e^{s dt})   (q^i = e^{−i·dt·s} exact)
 //! ```
+//!
+//! The margins are those of `G`, the plant with the hold and the discrete controller's
+//! frequency response: the fundamental term of the sampled loop's response (its aliases
+//! `P(j(ω + k·2π/dt))` are neglected, far below `|P(jω)|` for a plant that rolls off).
 //!
 //! The plant's delay must be a whole number of samples (as the simulated plant's are), so
 //! `Pd` is the exact ZOH equivalent of `P`. `L(e^{jω dt})` is periodic in ω: the margins are
@@ -185,35 +190,39 @@ pub fn discrete_loop(
     let num = convolve(&p.num, &controller.num);
     let den = convolve(&p.den, &controller.den);
     let shift = p.delay_samples + controller.delay_samples;
-    let g = DelayTf::new(quasi_of(&num, shift, dt_s)?, quasi_of(&den, 0, dt_s)?)?;
-    let open_loop = OpenLoop::new(g)?;
+    // The margins' loop: the continuous plant (exact delay), the hold and the controller's
+    // z⁻¹ polynomials in factored form (multiplying out Dp·Dc puts two poles at q = 1 in
+    // one polynomial, whose value near ω = 0 would drown in rounding).
+    let c = DelayTf::new(
+        quasi_of(&controller.num, controller.delay_samples, dt_s)?,
+        quasi_of(&controller.den, 0, dt_s)?,
+    )?;
+    let hold = DelayTf::fir_integral(dt_s)?.scale(1.0 / dt_s);
+    let open_loop = OpenLoop::new(&(&super::plant_tf(plant)? * &hold) * &c)?;
     let nyquist = std::f64::consts::PI / dt_s;
     let grid = FreqGrid::log(1e-3, (0.999 * nyquist).min(3e3), 60)?;
-    let mut chi = vec![0.0; den.len().max(num.len() + shift)];
-    for (i, v) in den.iter().enumerate() {
-        chi[i] += v;
-    }
-    for (i, v) in num.iter().enumerate() {
-        chi[i + shift] += v;
-    }
-    while chi.len() > 1 && chi.last() == Some(&0.0) {
-        chi.pop();
-    }
-    let stability = unit_disc_zeros(&chi, nyquist)?;
+    let mut shifted = vec![0.0; shift];
+    shifted.extend_from_slice(&num);
+    let stability = unit_disc_zeros(&den, &shifted, nyquist)?;
     Ok((open_loop, grid, stability))
 }
 
-/// Zeros of a real polynomial in `|q| < 1` by the argument principle on the unit circle.
-fn unit_disc_zeros(p: &[f64], nyquist_rad_s: f64) -> Result<Stability> {
-    let m = p.len().saturating_sub(1);
-    let scale: f64 = p
-        .iter()
-        .map(|c| c.abs())
-        .sum::<f64>()
-        .max(f64::MIN_POSITIVE);
-    let at = |theta: f64| horner(p, Complex64::from_polar(1.0, theta));
+/// Zeros of the real polynomial `a + b` in `|q| < 1` by the argument principle on the unit
+/// circle; `a + b` counts as zero on the circle where `|a + b| ≤ 1e-12 (|a| + |b|)` (the
+/// two parts are evaluated separately: at 1 kHz the flexible plant's coefficients span many
+/// decades, so a bound on the coefficients would be far too coarse).
+fn unit_disc_zeros(a: &[f64], b: &[f64], nyquist_rad_s: f64) -> Result<Stability> {
+    let mut m = a.len().max(b.len()).saturating_sub(1);
+    while m > 0 && a.get(m).copied().unwrap_or(0.0) + b.get(m).copied().unwrap_or(0.0) == 0.0 {
+        m -= 1;
+    }
+    let at = |theta: f64| {
+        let q = Complex64::from_polar(1.0, theta);
+        let (va, vb) = (horner(a, q), horner(b, q));
+        (va + vb, va.norm() + vb.norm())
+    };
     let mut evaluations = 0usize;
-    let mut check = |v: Complex64, theta: f64| -> Result<Complex64> {
+    let mut check = |(v, scale): (Complex64, f64), theta: f64| -> Result<Complex64> {
         evaluations += 1;
         if evaluations > MAX_DISCRETE_EVALUATIONS {
             return Err(Error::NotConverged {
@@ -221,7 +230,7 @@ fn unit_disc_zeros(p: &[f64], nyquist_rad_s: f64) -> Result<Stability> {
                 limit: MAX_DISCRETE_EVALUATIONS,
             });
         }
-        if !(v.norm() > 1e-12 * scale) {
+        if !(v.norm() > 1e-12 * scale.max(f64::MIN_POSITIVE)) {
             return Err(Error::Numerical {
                 what: format!(
                     "the sampled closed loop has a pole on (or numerically at) the unit circle near ω dt = {theta:.6}"
@@ -271,9 +280,9 @@ mod tests {
         // (1 − 0.5 q)(1 − 2 q)(1 + 3 q): one zero inside (q = 0.5).
         let p = convolve(&convolve(&[1.0, -0.5], &[1.0, -2.0]), &[1.0, 3.0]);
         // Roots q = 2, 0.5, −1/3 → two inside.
-        let s = unit_disc_zeros(&p, 1.0).expect("no zero on the circle");
+        let s = unit_disc_zeros(&p, &[], 1.0).expect("no zero on the circle");
         assert_eq!(s.unstable_poles, 2);
-        assert!(unit_disc_zeros(&[1.0, -1.0], 1.0).is_err());
+        assert!(unit_disc_zeros(&[1.0], &[0.0, -1.0], 1.0).is_err());
     }
 
     #[test]
