@@ -36,6 +36,8 @@ pub enum Command {
     Report(commands::report::ReportArgs),
     /// Grid or Monte Carlo sweep of scene parameters, one JSON line per point.
     Sweep(commands::sweep::SweepArgs),
+    /// Write a scene's discrete controller as JSON or as C99 source (init/step).
+    Export(commands::export::ExportArgs),
     /// Stability fraction and metric distributions of sweep JSON lines.
     SweepSummary(commands::sweep::SweepSummaryArgs),
 }
@@ -98,6 +100,7 @@ pub fn run(cli: Cli) -> anyhow::Result<u8> {
         Command::Analyze(args) => commands::analyze::run(&args),
         Command::Report(args) => commands::report::run(&args),
         Command::Sweep(args) => commands::sweep::run(&args),
+        Command::Export(args) => commands::export::run(&args),
         Command::SweepSummary(args) => commands::sweep::summary(&args),
     }
 }

@@ -73,6 +73,12 @@ pub enum Error {
         /// The command it would run.
         command: String,
     },
+    /// A controller that cannot be exported, or an export document that cannot be read.
+    #[error("export: {message}")]
+    Export {
+        /// What is wrong.
+        message: String,
+    },
     /// An external controller failed (message names the controller and the sample).
     #[error("{message}")]
     External {

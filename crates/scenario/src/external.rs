@@ -8,7 +8,7 @@
 //! flexarm → program   <t_s> <r> <y>                              (one line per sample)
 //! program → flexarm   <u>                                        (within the sample timeout)
 //! flexarm → program   reset     program → flexarm   ok           (before a further run)
-//! flexarm → program   end       (stdin closed; the program exits; killed after 1 s)
+//! flexarm → program   end       (stdin closed; the program exits; killed after 0.5 s)
 //! ```
 //!
 //! A scene file never starts a program by itself: [`crate::pipeline::RunOptions`]'s
@@ -41,7 +41,7 @@ pub const DEFAULT_SAMPLE_TIMEOUT_S: f64 = 1.0;
 pub const MAX_SAMPLE_TIMEOUT_S: f64 = 4.0;
 
 /// Time a program has to exit after `end` before it is killed (s).
-pub const EXIT_GRACE_S: f64 = 1.0;
+pub const EXIT_GRACE_S: f64 = 0.5;
 
 /// Longest line accepted from the program (bytes).
 pub const MAX_LINE_BYTES: usize = 4096;

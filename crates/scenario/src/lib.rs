@@ -18,6 +18,7 @@
 
 pub mod design;
 pub mod error;
+pub mod export;
 pub mod external;
 pub mod log;
 pub mod pipeline;

@@ -4,6 +4,7 @@
 pub mod analyze;
 pub mod check;
 pub mod design;
+pub mod export;
 pub mod identify;
 pub mod report;
 pub mod run;
