@@ -42,7 +42,7 @@ fn drive(c: &mut dyn RealTimeController, inputs: &[(f64, f64)]) -> Vec<f64> {
 }
 
 fn reference(scene_file: &str, name: &str) -> Box<dyn RealTimeController + Send> {
-    let loaded = LoadedScene::load(scene(scene_file)).expect("scene");
+    let loaded = LoadedScene::load(&scene(scene_file)).expect("scene");
     let c = loaded
         .plan
         .controllers

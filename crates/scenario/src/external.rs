@@ -32,7 +32,7 @@ use flexarm_control::realtime::RealTimeController;
 pub const PROTOCOL_VERSION: u32 = 1;
 
 /// Time the program has to answer the hello line (s).
-pub const START_TIMEOUT_S: f64 = 3.0;
+pub const START_TIMEOUT_S: f64 = 2.5;
 
 /// Default time the program has to answer one sample (s).
 pub const DEFAULT_SAMPLE_TIMEOUT_S: f64 = 1.0;

@@ -158,7 +158,7 @@ fn pid_is_stable_on_the_paper_arm_and_its_tf_has_the_same_margins() {
 
 #[test]
 fn the_discrete_transfer_function_gets_a_sampled_loop_verdict_and_margins() {
-    let loaded = LoadedScene::load(scene("baseline_tf.toml")).expect("valid");
+    let loaded = LoadedScene::load(&scene("baseline_tf.toml")).expect("valid");
     let r = run(&scene("baseline_tf.toml"), Backend::Linear, false).expect("runs");
     let d = r
         .designs

@@ -230,7 +230,10 @@ fn unit_disc_zeros(a: &[f64], b: &[f64], nyquist_rad_s: f64) -> Result<Stability
                 limit: MAX_DISCRETE_EVALUATIONS,
             });
         }
-        if !(v.norm() > 1e-12 * scale.max(f64::MIN_POSITIVE)) {
+        if v.norm()
+            .partial_cmp(&(1e-12 * scale.max(f64::MIN_POSITIVE)))
+            != Some(std::cmp::Ordering::Greater)
+        {
             return Err(Error::Numerical {
                 what: format!(
                     "the sampled closed loop has a pole on (or numerically at) the unit circle near ω dt = {theta:.6}"

@@ -151,13 +151,13 @@ pub fn design_all(
 /// # Errors
 /// Plant, identification, design or construction failures (a diverging loop is a result).
 pub fn run_scene(plan: &ScenePlan, options: &RunOptions<'_>) -> Result<SceneRun> {
-    if options.external_dir.is_none() {
-        if let Some((c, x)) = plan.external_controllers().next() {
-            return Err(Error::ExternalNotAllowed {
-                controller: c.to_owned(),
-                command: x.command.join(" "),
-            });
-        }
+    if options.external_dir.is_none()
+        && let Some((c, x)) = plan.external_controllers().next()
+    {
+        return Err(Error::ExternalNotAllowed {
+            controller: c.to_owned(),
+            command: x.command.join(" "),
+        });
     }
     let backend = options.backend.unwrap_or(plan.sim.backend);
     let interrupted = |ident: IdentOutcome| SceneRun {
@@ -183,15 +183,21 @@ pub fn run_scene(plan: &ScenePlan, options: &RunOptions<'_>) -> Result<SceneRun>
     let results: Vec<Mutex<Option<Result<RunResult>>>> =
         jobs.iter().map(|_| Mutex::new(None)).collect();
     let next = AtomicUsize::new(0);
+    // The first failed run (e.g. an external program that crashed) ends the scene: no new
+    // run starts, and its error is returned.
+    let failed = AtomicBool::new(false);
     let stopped = || options.stop.is_some_and(|s| s.load(Ordering::Relaxed));
     let worker = || {
         loop {
             let j = next.fetch_add(1, Ordering::Relaxed);
             let Some(&(c, k)) = jobs.get(j) else { break };
-            if stopped() {
+            if stopped() || failed.load(Ordering::Relaxed) {
                 break;
             }
             let r = run_case(params, backend, &designs[c], &plan.cases[k], options);
+            if r.is_err() {
+                failed.store(true, Ordering::Relaxed);
+            }
             if let Ok(mut slot) = results[j].lock() {
                 *slot = Some(r);
             }
