@@ -19,7 +19,7 @@
 //! [`flexarm_control::sim::LinearLoop`], so the linear twin reproduces it exactly.
 //!
 //! **Stability** of a run: the exact-delay verdict of the loop on the nominal model
-//! ([`ControllerDesign::stability`]) and no divergence (every value finite and below
+//! ([`ControllerDesign::analysis`]; an external controller has none) and no divergence (every value finite and below
 //! [`flexarm_control::sim::Scenario::DEFAULT_BOUND`]) and no growing oscillation (the deviation over the last window is
 //! not more than [`GROWTH_FACTOR`] times the one over the window before).
 //!
