@@ -94,7 +94,18 @@ fn the_json_round_trips_into_the_same_controller() {
         let mut back = flexarm_scenario::export::controller_from_json(&doc).expect("reads back");
         let want = drive(reference(file, name).as_mut(), &u_in);
         let got = drive(back.as_mut(), &u_in);
-        assert_eq!(want, got, "{name}: the JSON controller differs");
+        // serde_json's default float parser may round the last bit differently, so the
+        // read-back coefficients agree to an ulp, not always bit for bit.
+        let worst = want
+            .iter()
+            .zip(&got)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert_eq!(want.len(), got.len());
+        assert!(
+            worst <= 1e-12,
+            "{name}: the JSON controller differs by {worst:e}"
+        );
     }
 }
 
