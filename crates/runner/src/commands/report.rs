@@ -48,6 +48,9 @@ pub struct ReportArgs {
     /// Simulation backend (default: the scene's `sim.backend`).
     #[arg(long, value_name = "rapier|linear")]
     pub backend: Option<Backend>,
+    /// Allow the scene's `kind = "external"` controllers to start their programs.
+    #[arg(long)]
+    pub allow_external: bool,
     /// Also write the MCAP log of the runs as `DIR/<scene stem>.mcap`.
     #[arg(long)]
     pub mcap: bool,
@@ -89,6 +92,7 @@ pub fn run(args: &ReportArgs) -> Result<u8> {
     );
     let tick = |n: u64| bar.tick(n);
     let phase = |p: Phase<'_>| bar.phase(p);
+    let scene_dir = flexarm_scenario::external::scene_dir(&args.scene);
     let options = RunOptions {
         backend: args.backend,
         threads: THREADS,
@@ -96,6 +100,7 @@ pub fn run(args: &ReportArgs) -> Result<u8> {
         progress: Some(&tick),
         phase: Some(&phase),
         log: None,
+        external_dir: args.allow_external.then_some(scene_dir.as_path()),
     };
     let result = report(args, &loaded, &options, stop, &bar);
     bar.finish();

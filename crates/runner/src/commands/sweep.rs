@@ -203,6 +203,8 @@ pub fn run_point(
         threads: 1,
         // A signal stops the points in flight too (their loops poll it).
         stop: Some(super::stop_flag()),
+        // A sweep never starts a scene's external program.
+        external_dir: None,
         ..RunOptions::default()
     };
     let report = match pipeline::run_scene(&scene, &options) {

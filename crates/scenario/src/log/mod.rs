@@ -248,6 +248,9 @@ pub fn replay(
                     .map_or("Controller", |d| match d.kind {
                         DesignKind::Proposed(_) => "Proposed",
                         DesignKind::Baseline(_) => "Baseline",
+                        DesignKind::Pid(_) => "Pid",
+                        DesignKind::ContinuousLti(_) | DesignKind::DiscreteLti(_) => "Lti",
+                        DesignKind::External(_) => "External",
                     });
             s.spawn(move || replay_run(w, run, kind, index, plan));
         }

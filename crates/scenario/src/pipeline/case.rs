@@ -117,7 +117,7 @@ pub fn run_case_logged(
     let params = &plan.plant;
     let dt = params.sim.dt_s;
     let mut plant = plan.new_plant(params, backend)?;
-    let mut controller = designed.controller(dt)?;
+    let mut controller = designed.controller_in(dt, options.external_dir)?;
     let pose_rate_hz = settings.pose_rate_hz;
     let mut log = match log {
         Some((writer, index)) => {
@@ -127,6 +127,9 @@ pub fn run_case_logged(
                 kind: match designed.kind {
                     DesignKind::Proposed(_) => "Proposed",
                     DesignKind::Baseline(_) => "Baseline",
+                    DesignKind::Pid(_) => "Pid",
+                    DesignKind::ContinuousLti(_) | DesignKind::DiscreteLti(_) => "Lti",
+                    DesignKind::External(_) => "External",
                 },
                 signal_names: controller.signal_names(),
                 index,
@@ -185,9 +188,15 @@ pub fn run_case_logged(
         },
     )
     .map_err(|e| Error::control(format!("closed loop of `{}`", designed.name), e))?;
+    if let Some(message) = controller.failure() {
+        return Err(Error::External {
+            message: format!("case `{}`: {message}", case.name),
+        });
+    }
     if let Some(log) = log {
         log.finish();
     }
+    drop(controller);
     if let Some(progress) = options.progress {
         // Report the rest (also what a diverged or interrupted run skips).
         progress(samples.saturating_sub(reported) as u64);
@@ -208,6 +217,6 @@ pub fn run_case_logged(
     let (m, growing) = metrics.finish(out.sim.diverged());
     out.metrics = m;
     out.growing = growing;
-    out.stable = designed.stability.is_stable() && !out.sim.diverged() && !out.growing;
+    out.stable = designed.nominally_stable() && !out.sim.diverged() && !out.growing;
     Ok(out)
 }

@@ -19,7 +19,7 @@
 //! [`flexarm_control::sim::LinearLoop`], so the linear twin reproduces it exactly.
 //!
 //! **Stability** of a run: the exact-delay verdict of the loop on the nominal model
-//! ([`ControllerDesign::stability`]) and no divergence (every value finite and below
+//! ([`ControllerDesign::analysis`]; an external controller has none) and no divergence (every value finite and below
 //! [`flexarm_control::sim::Scenario::DEFAULT_BOUND`]) and no growing oscillation (the deviation over the last window is
 //! not more than [`GROWTH_FACTOR`] times the one over the window before).
 //!
@@ -100,6 +100,9 @@ pub struct RunOptions<'a> {
     /// and attachments are written afterwards by [`crate::log::finish`] /
     /// [`crate::log::write_records`].
     pub log: Option<&'a Mutex<dyn LogSink + 'a>>,
+    /// The user allowed external controllers (`--allow-external`): their programs run in
+    /// this folder (the scene file's). `None`: a scene with one is refused before any work.
+    pub external_dir: Option<&'a std::path::Path>,
 }
 
 /// A stage of [`run_scene`], announced through [`RunOptions::phase`].
@@ -143,6 +146,7 @@ impl std::fmt::Debug for RunOptions<'_> {
             .field("backend", &self.backend)
             .field("threads", &self.threads)
             .field("log", &self.log.is_some())
+            .field("external_dir", &self.external_dir)
             .finish_non_exhaustive()
     }
 }
@@ -207,6 +211,14 @@ pub fn design_all(
 /// # Errors
 /// Plant, identification, design or construction failures (a diverging loop is a result).
 pub fn run_scene(plan: &ScenePlan, options: &RunOptions<'_>) -> Result<SceneRun> {
+    if options.external_dir.is_none()
+        && let Some((c, x)) = plan.external_controllers().next()
+    {
+        return Err(Error::ExternalNotAllowed {
+            controller: c.to_owned(),
+            command: x.command.join(" "),
+        });
+    }
     let backend = options.backend.unwrap_or(plan.sim.backend);
     let interrupted = |ident: IdentOutcome| SceneRun {
         ident,
@@ -239,12 +251,15 @@ pub fn run_scene(plan: &ScenePlan, options: &RunOptions<'_>) -> Result<SceneRun>
     let results: Vec<Mutex<Option<Result<RunResult>>>> =
         jobs.iter().map(|_| Mutex::new(None)).collect();
     let next = AtomicUsize::new(0);
+    // The first failed run (e.g. an external program that crashed) ends the scene: no new
+    // run starts, and its error is returned.
+    let failed = AtomicBool::new(false);
     let stopped = || options.stop.is_some_and(|s| s.load(Ordering::Relaxed));
     let worker = || {
         loop {
             let j = next.fetch_add(1, Ordering::Relaxed);
             let Some(&(c, k)) = jobs.get(j) else { break };
-            if stopped() {
+            if stopped() || failed.load(Ordering::Relaxed) {
                 break;
             }
             announce(Phase::Run {
@@ -262,6 +277,9 @@ pub fn run_scene(plan: &ScenePlan, options: &RunOptions<'_>) -> Result<SceneRun>
                 &plan.log,
                 None,
             );
+            if r.is_err() {
+                failed.store(true, Ordering::Relaxed);
+            }
             if let Ok(mut slot) = results[j].lock() {
                 *slot = Some(r);
             }

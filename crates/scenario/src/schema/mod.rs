@@ -61,6 +61,16 @@ pub fn fit_modes_schema(_: &mut SchemaGenerator) -> Schema {
     })
 }
 
+/// The schema of `controller[].discretisation`: `"zoh"` or `"tustin"`.
+#[must_use]
+pub fn discretisation_schema(_: &mut SchemaGenerator) -> Schema {
+    json_schema!({
+        "type": "string",
+        "enum": ["zoh", "tustin"],
+        "default": "zoh",
+    })
+}
+
 /// The unit a field name carries (the workspace names fields with their unit: `dt_s`,
 /// `freq_rad_s`, `torque_limit_nm`, …), or `None`.
 #[must_use]
