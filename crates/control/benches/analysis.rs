@@ -1,14 +1,17 @@
 //! Benchmarks of the design and the exact-delay analysis: one full design + margins with the
 //! stability verdict, on the dense reference grid (20 000 log points, 1e-3…3e3 rad/s,
 //! refined for the delays) and on the adaptive grid (the same crossings); the verdict alone;
-//! and the paper's 200 × 200 VM map with 2000 frequencies, bare and with the re-check of the
+//! and the paper's 200 × 200 VM map with 2000 frequencies: the direct kernel (every cell ×
+//! frequency, the baseline), the pruned kernel, and with the re-check of the
 //! stability-boundary cells (ε = 0 and ε = 1e-4, as `flexarm analyze vm-map`).
 
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use flexarm_control::PlantModel;
-use flexarm_control::analysis::{FreqGrid, OpenLoop, VmMapSpec, vm_map, vm_map_checked};
+use flexarm_control::analysis::{
+    FreqGrid, OpenLoop, VmMapSpec, vm_map, vm_map_checked, vm_map_direct,
+};
 use flexarm_control::design::{DesignParams, SmithDesign};
 
 fn design_and_margins(c: &mut Criterion) {
@@ -74,6 +77,12 @@ fn vm_map_paper(c: &mut Criterion) {
         {
             spec.freqs.max_rad_s *= 2.0;
         }
+        group.bench_function(
+            format!("200 x 200 x 2000 (Fig. 7), direct kernel, eps = {eps}"),
+            |b| {
+                b.iter(|| black_box(vm_map_direct(&plant, &c1, black_box(&spec)).expect("map")));
+            },
+        );
         group.bench_function(format!("200 x 200 x 2000 (Fig. 7), eps = {eps}"), |b| {
             b.iter(|| black_box(vm_map(&plant, &c1, black_box(&spec)).expect("map")));
         });

@@ -158,3 +158,34 @@ fn checked_map_boundary_cells_agree_with_the_full_verdict() {
         assert_eq!(b.verdict_unstable_poles, full, "{b:?}");
     }
 }
+
+#[test]
+fn pruned_kernel_equals_the_direct_one() {
+    // The paper's grid (ε = 0, 3e3 rad/s is not enough: doubled as the command does) and
+    // ε = 1e-4 with its 4.8e4 rad/s, on a 60 × 50 grid over the paper's ranges.
+    for (eps, max_rad_s) in [(0.0, 6e3), (1e-4, 4.8e4)] {
+        let mut p = DesignParams::paper();
+        p.epsilon_s = eps;
+        let c1 = SmithDesign::new(&p).expect("design").c1();
+        let mut spec = VmMapSpec {
+            gain_points: 60,
+            delay_points: 50,
+            ..VmMapSpec::paper()
+        };
+        spec.freqs.max_rad_s = max_rad_s;
+        let fast = vm_map(&PlantModel::paper(), &c1, &spec).expect("map");
+        let direct = flexarm_control::analysis::vm_map_direct(&PlantModel::paper(), &c1, &spec)
+            .expect("map");
+        let (ng, nd) = (fast.gains().len(), fast.delays_s().len());
+        let mut unstable = 0;
+        for j in 0..nd {
+            for i in 0..ng {
+                assert_eq!(fast.unstable_poles(i, j), direct.unstable_poles(i, j));
+                let (a, b) = (fast.vm(i, j).expect("in"), direct.vm(i, j).expect("in"));
+                assert!((a - b).abs() <= 1e-12 * b.max(1e-300), "{i} {j}: {a} vs {b}");
+                unstable += usize::from(fast.is_stable(i, j) == Some(false));
+            }
+        }
+        assert!(unstable > 100 && unstable < ng * nd - 100, "{unstable}");
+    }
+}

@@ -38,6 +38,9 @@ pub enum Command {
     Sweep(commands::sweep::SweepArgs),
     /// Stability fraction and metric distributions of sweep JSON lines.
     SweepSummary(commands::sweep::SweepSummaryArgs),
+    /// Tune a, e, f (and τ) of a scene's proposed controller for the fastest response that
+    /// keeps the margins and robustness asked for.
+    Tune(commands::tune::TuneArgs),
 }
 
 /// Entry point of the binary: parses the command line, runs it, prints an error once
@@ -99,5 +102,6 @@ pub fn run(cli: Cli) -> anyhow::Result<u8> {
         Command::Report(args) => commands::report::run(&args),
         Command::Sweep(args) => commands::sweep::run(&args),
         Command::SweepSummary(args) => commands::sweep::summary(&args),
+        Command::Tune(args) => commands::tune::run(&args),
     }
 }

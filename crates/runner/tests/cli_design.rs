@@ -190,3 +190,79 @@ fn bad_flags_exit_2_with_a_clear_message() {
         assert!(out.stdout.is_empty(), "{args:?}: nothing on stdout");
     }
 }
+
+/// `design` uses the adaptive grid: every crossing and summary margin equals the dense
+/// reference grid's to 1e-6 relative (the paper's design, the detuned K̂ = 28.5, ε = 1e-3,
+/// the Fig. 11 mismatch).
+#[test]
+fn margins_equal_the_dense_grid() {
+    use flexarm_control::analysis::{FreqGrid, OpenLoop};
+    use flexarm_control::design::{DesignParams, Prefilter, R0Hat, SmithDesign};
+    use flexarm_control::PlantModel;
+    let rel = |a: f64, b: f64| (a - b).abs() <= 1e-6 * a.abs().max(b.abs()).max(1e-12);
+    let cases: [(&[&str], f64, f64, f64, bool, f64); 4] = [
+        (&[], 20.0, 20.0, 0.2, true, 1e-4),
+        (&["--plant-gain", "20"], 28.5, 20.0, 0.2, true, 1e-4),
+        (&["--epsilon", "1e-3"], 20.0, 20.0, 0.2, true, 1e-3),
+        (
+            &["--ignore-flexible-modes", "--plant-gain", "25", "--plant-delay", "0.25"],
+            20.0,
+            25.0,
+            0.25,
+            false,
+            1e-4,
+        ),
+    ];
+    for (extra, gain_hat, plant_gain, plant_delay, modes, eps) in cases {
+        let gain = gain_hat.to_string();
+        let mut args: Vec<&str> = PAPER.to_vec();
+        args[2] = &gain;
+        args.push("1.5");
+        args.extend_from_slice(extra);
+        args.push("--json");
+        let v = success_json(&args);
+        let plant = PlantModel {
+            gain: plant_gain,
+            delay_s: plant_delay,
+            ..PlantModel::paper()
+        };
+        let params = DesignParams {
+            gain_hat,
+            r0_hat: modes.then(|| R0Hat::from_model(&PlantModel::paper())),
+            epsilon_s: eps,
+            prefilter: Prefilter::Auto,
+            ..DesignParams::paper()
+        };
+        let d = SmithDesign::new(&params).expect("design");
+        let dense = OpenLoop::from_plant(&plant, &d.c1())
+            .expect("loop")
+            .margins(&FreqGrid::default())
+            .expect("dense");
+        assert!(rel(num(&v, "margins.vector"), dense.vector_margin), "{extra:?}");
+        assert!(rel(num(&v, "margins.gain"), dense.gm().expect("gm")), "{extra:?}");
+        assert!(rel(num(&v, "margins.phase_deg"), dense.pm_deg().expect("pm")), "{extra:?}");
+        assert!(rel(num(&v, "margins.delay_s"), dense.dm_s().expect("dm")), "{extra:?}");
+        let crossings = v["margins"]["crossings"].as_array().expect("crossings");
+        assert_eq!(
+            crossings.len(),
+            dense.gain_crossings.len() + dense.phase_crossings.len(),
+            "{extra:?}"
+        );
+        for g in &dense.gain_crossings {
+            assert!(
+                crossings.iter().any(|c| c["kind"] == "gain"
+                    && rel(c["freq_rad_s"].as_f64().unwrap_or(0.0), g.freq_rad_s)
+                    && rel(c["margin"].as_f64().unwrap_or(0.0), g.phase_margin_deg)),
+                "{extra:?}: {g:?}"
+            );
+        }
+        for p in &dense.phase_crossings {
+            assert!(
+                crossings.iter().any(|c| c["kind"] == "phase"
+                    && rel(c["freq_rad_s"].as_f64().unwrap_or(0.0), p.freq_rad_s)
+                    && rel(c["margin"].as_f64().unwrap_or(0.0), p.gain_margin)),
+                "{extra:?}: {p:?}"
+            );
+        }
+    }
+}

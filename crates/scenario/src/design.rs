@@ -57,6 +57,8 @@ pub struct ControllerDesign {
     pub margins: Margins,
     /// Closed-loop stability verdict of that loop.
     pub stability: Stability,
+    /// When the scene asked for tuning (`tune = { … }`): the search's result.
+    pub tuned: Option<Box<crate::tune::Tuned>>,
 }
 
 impl ControllerDesign {
@@ -177,5 +179,6 @@ pub fn design_controller(
         open_loop,
         margins,
         stability,
+        tuned: None,
     })
 }

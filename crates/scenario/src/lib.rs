@@ -22,6 +22,7 @@ pub mod log;
 pub mod pipeline;
 pub mod plan;
 pub mod scene;
+pub mod tune;
 
 pub use error::{Error, Result};
 pub use plan::{LoadedScene, ScenePlan};

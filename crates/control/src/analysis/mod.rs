@@ -52,8 +52,10 @@ mod limits;
 mod margins;
 mod robust;
 mod stability;
+mod vm_certify;
 mod vm_check;
 mod vm_map;
+mod vm_rows;
 
 pub use limits::{
     MAX_DELAY_S, MAX_DYNAMICS_FREQ_RAD_S, MAX_FREQ_DELAY_PRODUCT_RAD, check_admissible,
@@ -64,7 +66,7 @@ pub use margins::{
 pub use robust::{RobustStability, robust_stability, robust_stability_with};
 pub use stability::{MAX_VERDICT_EVALUATIONS, Stability, rhp_zeros, rhp_zeros_capped};
 pub use vm_check::{BoundaryCheck, CheckedVmMap, vm_map_checked};
-pub use vm_map::{VmMap, VmMapSpec, vm_map};
+pub use vm_map::{VmMap, VmMapSpec, vm_map, vm_map_direct};
 
 use num_complex::Complex64;
 
@@ -152,6 +154,18 @@ impl FreqGrid {
             .map(|i| (l0 + (l1 - l0) * i as f64 / (n - 1) as f64).exp())
             .collect()
     }
+}
+
+/// The frequencies of `grid`, refined (as the dense margins and test (23) refine them) so
+/// that a delay of `tau_max_s` turns by at most 0.25 rad per step; `tau_max_s = 0` keeps
+/// the grid.
+///
+/// # Errors
+/// [`Error::InvalidParameter`] for an invalid grid; [`Error::NotConverged`] beyond
+/// [`MAX_GRID_POINTS`].
+pub fn refined_frequencies(grid: &FreqGrid, tau_max_s: f64) -> Result<Vec<f64>> {
+    grid.validate()?;
+    margins::refined_grid(&grid.frequencies(), tau_max_s)
 }
 
 /// `P(s) = K/s · R0(s) · e^{-Td s}` of a validated plant model, as `K·N_R0 e^{-Td s}/(s·D_R0)`.

@@ -172,21 +172,21 @@ impl VmMap {
 }
 
 /// Per-frequency data shared by every map point.
-struct Precomputed {
+pub(super) struct Precomputed {
     /// `D(jω)` (index 0 is ω = 0).
-    d: Vec<Complex64>,
+    pub(super) d: Vec<Complex64>,
     /// `1/|D(jω)|²` (∞ where `D = 0`: `G` infinite there, not a VM minimum).
-    inv_d2: Vec<f64>,
+    pub(super) inv_d2: Vec<f64>,
     /// `N1(jω)`.
-    n1: Vec<Complex64>,
+    pub(super) n1: Vec<Complex64>,
     /// Frequencies, with 0 prepended.
-    w: Vec<f64>,
+    pub(super) w: Vec<f64>,
     /// Degree of the principal term of `χ`.
-    degree: usize,
+    pub(super) degree: usize,
     /// `Δarg p0` from the last frequency to ∞.
-    principal_tail: f64,
+    pub(super) principal_tail: f64,
     /// `p0(jω_end)`.
-    p0_end: Complex64,
+    pub(super) p0_end: Complex64,
 }
 
 /// The VM map of Fig. 7: the controller is fixed, the plant is `K/s · R0 · e^{-Td s}` with
@@ -197,6 +197,35 @@ struct Precomputed {
 /// non-retarded loop or when the highest frequency of the spec is below the frequency from
 /// which the delay-free term of `χ` provably dominates (extend `spec.freqs.max_rad_s`).
 pub fn vm_map(plant: &PlantModel, controller: &DelayTf, spec: &VmMapSpec) -> Result<VmMap> {
+    map_with(plant, controller, spec, Kernel::Pruned)
+}
+
+/// [`vm_map`] evaluated directly at every (K, Td, ω): the reference of the pruned kernel
+/// (same unstable-pole counts bit for bit, the same VM up to the pruning's 1e-6 relative
+/// slack, in practice identical) and the baseline of its benchmark.
+///
+/// # Errors
+/// As [`vm_map`].
+pub fn vm_map_direct(plant: &PlantModel, controller: &DelayTf, spec: &VmMapSpec) -> Result<VmMap> {
+    map_with(plant, controller, spec, Kernel::Direct)
+}
+
+/// Which per-row kernel fills the map.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kernel {
+    /// Every (K, ω) evaluated.
+    Direct,
+    /// Sign events by bisection over K, VM only for stable gains, frequencies skipped where
+    /// a lower bound over a block of gains cannot lower the block's minimum.
+    Pruned,
+}
+
+fn map_with(
+    plant: &PlantModel,
+    controller: &DelayTf,
+    spec: &VmMapSpec,
+    kernel: Kernel,
+) -> Result<VmMap> {
     spec.validate()?;
     let unit = PlantModel {
         gain: 1.0,
@@ -230,7 +259,12 @@ pub fn vm_map(plant: &PlantModel, controller: &DelayTf, spec: &VmMapSpec) -> Res
             } else {
                 0.0
             };
-            scope.spawn(move || fill_rows(pre, gains, rows, step_s, vm_chunk, un_chunk));
+            scope.spawn(move || match kernel {
+                Kernel::Direct => fill_rows(pre, gains, rows, step_s, vm_chunk, un_chunk),
+                Kernel::Pruned => {
+                    super::vm_rows::fill_rows_pruned(pre, gains, rows, step_s, vm_chunk, un_chunk);
+                }
+            });
         }
     });
     Ok(VmMap {
@@ -241,7 +275,7 @@ pub fn vm_map(plant: &PlantModel, controller: &DelayTf, spec: &VmMapSpec) -> Res
     })
 }
 
-fn precompute(a: &DelayTf, spec: &VmMapSpec) -> Result<Precomputed> {
+pub(super) fn precompute(a: &DelayTf, spec: &VmMapSpec) -> Result<Precomputed> {
     let rt = Retarded::new(&a.den)?;
     if a.den.min_delay_s() != 0.0 {
         return Err(Error::Infeasible {
@@ -319,8 +353,6 @@ fn fill_rows(
         .map(|&w| Complex64::from_polar(1.0, -w * step_s))
         .collect();
     let (mut br, mut bi) = (vec![0.0; m], vec![0.0; m]);
-    let (mut zr, mut zi) = ([0.0; 2], [0.0; 2]);
-    let half_n = pre.degree as f64 / 2.0;
     for r in 0..rows.len() {
         for k in 0..m {
             let b = pre.n1[k] * rot[k];
@@ -352,16 +384,7 @@ fn fill_rows(
                 xp = x;
                 yp = y;
             }
-            zr[0] = x0;
-            zi[0] = y0;
-            zr[1] = xp;
-            zi[1] = yp;
-            let z_first = Complex64::new(zr[0], zi[0]);
-            let z_last = Complex64::new(zr[1], zi[1]);
-            let delta =
-                z_last.arg() - z_first.arg() + 2.0 * PI * crossings as f64 + pre.principal_tail
-                    - (z_last / pre.p0_end).arg();
-            let count = (half_n - delta / PI).round().max(0.0) as u32;
+            let count = unstable_count(pre, (x0, y0), (xp, yp), crossings);
             let idx = r * gains.len() + k;
             unstable[idx] = count;
             vm[idx] = if count == 0 { min_d2.sqrt() } else { 0.0 };
@@ -370,4 +393,19 @@ fn fill_rows(
             *rot *= step;
         }
     }
+}
+
+/// Unstable poles from the first and last samples of `χ` and the signed crossings of the
+/// negative real axis between them: `n/2 − Δarg/π` with the analytic tail beyond `ω_end`.
+pub(super) fn unstable_count(
+    pre: &Precomputed,
+    first: (f64, f64),
+    last: (f64, f64),
+    crossings: i64,
+) -> u32 {
+    let z_first = Complex64::new(first.0, first.1);
+    let z_last = Complex64::new(last.0, last.1);
+    let delta = z_last.arg() - z_first.arg() + 2.0 * PI * crossings as f64 + pre.principal_tail
+        - (z_last / pre.p0_end).arg();
+    (pre.degree as f64 / 2.0 - delta / PI).round().max(0.0) as u32
 }

@@ -8,6 +8,7 @@ pub mod identify;
 pub mod report;
 pub mod run;
 pub mod sweep;
+pub mod tune;
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;

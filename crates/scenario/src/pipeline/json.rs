@@ -74,7 +74,7 @@ pub fn design_json(d: &ControllerDesign) -> Value {
         }
         DesignKind::Baseline(t) => with_kind("baseline", value_of(t)),
     };
-    json!({
+    let mut v = json!({
         "name": d.name,
         "design": specific,
         "model": model_json(&d.model),
@@ -88,7 +88,12 @@ pub fn design_json(d: &ControllerDesign) -> Value {
         "margins": value_of(&m.summary()),
         "stable": d.stability.is_stable(),
         "unstable_poles": d.stability.unstable_poles,
-    })
+    });
+    // Only for a controller the scene asked to tune (`tune = { … }`).
+    if let Some((t, p)) = d.tuned.as_ref().and_then(|t| t.plan.tune.as_ref().map(|p| (t, p))) {
+        v["tuned"] = crate::tune::tuned_json(&p.spec, &t.outcome, t.pareto.as_deref());
+    }
+    v
 }
 
 /// A run as the JSON object of `run --json` (`runs[]`).

@@ -128,13 +128,23 @@ pub fn design_all(
         if stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
             return Ok(None);
         }
-        designs.push(match pre {
-            Some(d) => d.clone(),
-            None => design_controller(
-                c,
-                &ident.nominal,
-                ident.identified.as_ref().map(|i| &i.model),
-            )?,
+        let identified = ident.identified.as_ref().map(|i| &i.model);
+        designs.push(match (&c.tune, pre) {
+            // `tune = { … }`: the tuned parameters, designed as any controller.
+            (Some(t), _) => {
+                let tuned = crate::tune::tune_controller(
+                    c,
+                    t,
+                    &ident.nominal,
+                    identified,
+                    plan.sim.dt_s,
+                )?;
+                let mut d = design_controller(&tuned.plan, &ident.nominal, identified)?;
+                d.tuned = Some(Box::new(tuned));
+                d
+            }
+            (None, Some(d)) => d.clone(),
+            (None, None) => design_controller(c, &ident.nominal, identified)?,
         });
     }
     Ok(Some(designs))

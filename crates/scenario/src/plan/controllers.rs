@@ -83,6 +83,8 @@ pub struct ControllerPlan {
     pub torque_limit_nm: Option<f64>,
     /// The kind and its parameters.
     pub tuning: Tuning,
+    /// `tune = { … }`: tune the proposed design before the run.
+    pub tune: Option<crate::tune::TunePlan>,
 }
 
 impl ControllerPlan {
@@ -191,6 +193,7 @@ fn plan_of(c: &Controller, index: usize, nominal: &PlantModel) -> ControllerPlan
         ignore_flexible_modes: c.ignore_flexible_modes,
         torque_limit_nm: c.torque_limit_nm,
         tuning,
+        tune: None,
     }
 }
 
@@ -355,7 +358,14 @@ pub(super) fn plans(scene: &Scene, nominal: &PlantModel) -> Result<Vec<Controlle
         if let Prefilter::TimeConstant { tau_s } = c.prefilter {
             positive(tau_s, p("prefilter"))?;
         }
-        out.push(plan_of(c, i, nominal));
+        let mut planned = plan_of(c, i, nominal);
+        if let Some(t) = &c.tune {
+            if c.kind != ControllerKind::Proposed {
+                return Err(Issue::new(p("tune"), "applies to kind = \"proposed\" only"));
+            }
+            planned.tune = Some(super::tune::tune_plan(t, &p("tune"))?);
+        }
+        out.push(planned);
     }
     Ok(out)
 }

@@ -26,6 +26,7 @@ pub mod budget;
 pub(crate) mod checks;
 mod controllers;
 mod entries;
+mod tune;
 
 use std::path::{Path, PathBuf};
 

@@ -39,6 +39,7 @@
 //! ```
 
 pub mod location;
+pub mod tune;
 
 use std::path::{Path, PathBuf};
 
@@ -303,6 +304,9 @@ pub struct Controller {
     pub prefilter: Prefilter,
     /// Torque limit applied by the controller (N·m), > 0.
     pub torque_limit_nm: Option<f64>,
+    /// Proposed: tune `a`, `e`, `f` (and τ) before the run (`tune = { objective = "settling",
+    /// vm_min = 0.6, … }`, the fields of `flexarm tune`'s flags).
+    pub tune: Option<tune::TuneScene>,
     /// Baseline: set-point time constant Tr (s), > 0 (default 3.3).
     pub tr_s: Option<f64>,
     /// Baseline: disturbance-loop gain K0, > 0 (default `0.5/(Kv θ)`).

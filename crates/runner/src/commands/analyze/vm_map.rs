@@ -88,7 +88,8 @@ pub struct VmMapArgs {
 /// # Errors
 /// See [`super::run`].
 pub fn run(args: &VmMapArgs) -> Result<u8> {
-    let report = compute(&study(args)?)?;
+    let study = study(args)?;
+    let report = compute(&study)?;
     if let Some(path) = &args.csv {
         write_file("--csv", path, &to_csv(&report.map))?;
     }
@@ -96,7 +97,9 @@ pub fn run(args: &VmMapArgs) -> Result<u8> {
         write_file("--svg", path, &to_svg(&report)?)?;
     }
     if args.json {
-        crate::outln!("{}", serde_json::to_string_pretty(&to_json(args, &report))?);
+        let mut v = to_json(args, &report);
+        v["loop"] = loop_json(&study)?;
+        crate::outln!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         print_table(args, &report);
     }
@@ -161,6 +164,29 @@ pub fn study(args: &VmMapArgs) -> Result<VmMapStudy> {
             }
         ),
     })
+}
+
+/// The loop `A = N1/D` of the unit plant (K = 1, Td = 0) with the controller, whose map
+/// `χ = D + K·N1·e^{-Td s}` is computed: each term's coefficients (ascending) and delay, so
+/// that a peer (`benches/peers/vm_map_numpy.py`) maps the same loop.
+///
+/// # Errors
+/// A loop that cannot be formed.
+pub fn loop_json(study: &VmMapStudy) -> Result<Value> {
+    let unit = PlantModel {
+        gain: 1.0,
+        delay_s: 0.0,
+        ..study.family.clone()
+    };
+    let a = flexarm_control::analysis::OpenLoop::from_plant(&unit, &study.controller)
+        .map_err(|e| flag_error(&e))?;
+    let terms = |q: &flexarm_control::QuasiPoly| -> Value {
+        q.terms()
+            .iter()
+            .map(|t| json!({"coeffs": t.poly.coeffs(), "delay_s": t.delay_s}))
+            .collect()
+    };
+    Ok(json!({"num": terms(&a.transfer().num), "den": terms(&a.transfer().den)}))
 }
 
 /// The JSON summary.

@@ -1,0 +1,64 @@
+//! `tune = { … }` in a `[[controller]]`: `run` tunes the proposed controller's `a`, `e`, `f`
+//! (and τ) before the closed loops (the fields of `flexarm tune`'s flags).
+
+use serde::Deserialize;
+
+/// What the tuning minimises (`objective`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum TuneObjective {
+    /// 2 % settling time of the set-point step (default).
+    #[default]
+    Settling,
+    /// IAE of the set-point step.
+    Iae,
+    /// Peak after a unit constant input disturbance.
+    DisturbancePeak,
+    /// Recovery time after that disturbance.
+    DisturbanceRecovery,
+}
+
+/// The search box (`bounds`): each `[lo, hi]`, searched on a log scale; `tau_s` tunes the
+/// prefilter (without it the controller's `prefilter` is kept).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct TuneBounds {
+    /// `a` (default [0.2, 5]).
+    pub a: Option<[f64; 2]>,
+    /// `e` (default [0.5, 10]).
+    pub e: Option<[f64; 2]>,
+    /// `f` (default [0.5, 20]).
+    pub f: Option<[f64; 2]>,
+    /// Prefilter τ (s).
+    pub tau_s: Option<[f64; 2]>,
+}
+
+/// `tune = { objective = "settling", vm_min = 0.6, … }`.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct TuneScene {
+    /// The objective (default `"settling"`).
+    #[serde(default)]
+    pub objective: TuneObjective,
+    /// Smallest vector margin, in [0, 1] (default 0.6).
+    pub vm_min: Option<f64>,
+    /// Smallest gain margin, ≥ 1 (default 2).
+    pub gm_min: Option<f64>,
+    /// Smallest phase margin (degrees), in [0, 180) (default 40).
+    pub pm_min_deg: Option<f64>,
+    /// Smallest delay margin (s), ≥ 0 (default 0).
+    pub dm_min_s: Option<f64>,
+    /// Relative variation v of test (23), in [0, 1) (default 0.2).
+    pub robust_variation: Option<f64>,
+    /// K/Td mismatch m of test (23), in [0, 10] (default 0.25).
+    pub mismatch: Option<f64>,
+    /// The search box.
+    #[serde(default)]
+    pub bounds: TuneBounds,
+    /// Seed of the search (default 1).
+    pub seed: Option<u64>,
+    /// Evaluation budget, in 20 ..= 100000 (default 600).
+    pub max_evaluations: Option<usize>,
+    /// Also the trade-off curve of this many designs (2 ..= 20), drawn by `flexarm report`.
+    pub pareto: Option<usize>,
+}

@@ -1,0 +1,252 @@
+//! Tuning a planned proposed controller: the scene's model (identified, nominal or explicit,
+//! as for `run`) and the plant's nominal model → [`flexarm_control::tune`] → the same
+//! controller plan with the tuned `a`, `e`, `f` (and τ).
+//!
+//! ```text
+//! ControllerPlan (kind proposed) ─ design_model ─ design_modes ─▶ DesignParams (template)
+//!   TuneProblem { base, plant: nominal, dt: scene's, duration: 40 s (as `flexarm design`) }
+//!   ─▶ tune / pareto ─▶ TuneOutcome ─▶ tuned ControllerPlan (a, e, f; prefilter τ if tuned)
+//! ```
+
+use flexarm_control::PlantModel;
+use flexarm_control::design::{DesignParams, Prefilter, R0Hat};
+use flexarm_control::reduction::design_modes;
+use flexarm_control::tune::{Evaluation, TuneOutcome, TuneProblem, TuneSpec, pareto, tune};
+
+use crate::design::DESIGN_BAND_RAD_S;
+use crate::error::{Error, Result};
+use crate::plan::{ControllerPlan, Tuning};
+
+/// Length of the simulated step of the objective (s): the default of `flexarm design`.
+pub const TUNE_DURATION_S: f64 = 40.0;
+
+/// What a scene's `tune = { … }` asks for.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TunePlan {
+    /// Objective, constraints, bounds, seed and budget.
+    pub spec: TuneSpec,
+    /// `pareto = N`: also the trade-off curve of N designs (for `flexarm report`).
+    pub pareto: Option<usize>,
+}
+
+/// The tuning problem of a proposed controller.
+///
+/// # Errors
+/// [`Error::Control`] naming the controller: not a proposed controller, or a model whose
+/// modes cannot be reduced.
+pub fn problem(
+    c: &ControllerPlan,
+    nominal: &PlantModel,
+    identified: Option<&PlantModel>,
+    dt_s: f64,
+) -> Result<TuneProblem> {
+    let fail = |e: flexarm_control::Error| Error::Control {
+        context: format!("controller[{}] `{}`: tuning", c.index, c.name),
+        field: Some(c.field_of(&e)),
+        cause: e,
+    };
+    let Tuning::Proposed(p) = c.tuning else {
+        return Err(fail(flexarm_control::Error::Infeasible {
+            reason: "only a proposed controller can be tuned".into(),
+        }));
+    };
+    let model = c.design_model(nominal, identified);
+    // As `design_controller`: R̂0 from the modes the design band keeps.
+    let r0_hat = if c.ignore_flexible_modes {
+        None
+    } else {
+        let reduced = design_modes(&model, DESIGN_BAND_RAD_S).map_err(fail)?;
+        Some(R0Hat::from_model(&reduced.model))
+    };
+    Ok(TuneProblem {
+        base: DesignParams {
+            a: p.a,
+            e: p.e,
+            f: p.f,
+            disturbance_freq_rad_s: p.disturbance_freq_rad_s,
+            gain_hat: model.gain,
+            delay_hat_s: model.delay_s,
+            r0_hat,
+            epsilon_s: p.epsilon_s,
+            prefilter: p.prefilter,
+        },
+        plant: nominal.clone(),
+        dt_s,
+        duration_s: TUNE_DURATION_S,
+    })
+}
+
+/// A tuned controller: the outcome and the plan with the tuned parameters.
+#[derive(Debug, Clone)]
+pub struct Tuned {
+    /// The search's result.
+    pub outcome: TuneOutcome,
+    /// The controller plan with `a`, `e`, `f` (and τ when tuned) replaced.
+    pub plan: ControllerPlan,
+    /// The trade-off curve, when asked for (most robust first).
+    pub pareto: Option<Vec<Evaluation>>,
+}
+
+/// The plan with the parameters of an evaluated design.
+#[must_use]
+pub fn with_design(c: &ControllerPlan, e: &Evaluation) -> ControllerPlan {
+    let mut out = c.clone();
+    if let Tuning::Proposed(p) = &mut out.tuning {
+        p.a = e.params.a;
+        p.e = e.params.e;
+        p.f = e.params.f;
+        if let Prefilter::TimeConstant { tau_s } = e.params.prefilter {
+            p.prefilter = Prefilter::TimeConstant { tau_s };
+        }
+    }
+    out
+}
+
+/// The message of an infeasible tuning: the constraint and the best value reached.
+#[must_use]
+pub fn infeasible_message(c: &ControllerPlan, spec: &TuneSpec, o: &TuneOutcome) -> String {
+    let limits = &spec.constraints;
+    match o.binding {
+        Some((k, best)) => {
+            let limit = match k.name() {
+                "vm_min" => format!(" = {}", limits.vm_min),
+                "gm_min" => format!(" = {}", limits.gm_min),
+                "pm_min_deg" => format!(" = {}", limits.pm_min_deg),
+                "dm_min_s" => format!(" = {}", limits.dm_min_s),
+                "robust_variation" => format!(" = {} (test (23) ratio > 1)", limits.robust_variation),
+                "mismatch" => format!(" = {} (test (23) ratio > 1)", limits.mismatch),
+                _ => String::new(),
+            };
+            format!(
+                "controller `{}`: tuning is infeasible: {}{limit} cannot be met; the best {} \
+                 found is {best:.4} ({} designs evaluated)",
+                c.name,
+                k.name(),
+                k.quantity(),
+                o.evaluations
+            )
+        }
+        None => format!(
+            "controller `{}`: tuning is infeasible ({} designs evaluated)",
+            c.name, o.evaluations
+        ),
+    }
+}
+
+/// Tunes one planned controller.
+///
+/// # Errors
+/// See [`problem`]; [`Error::Control`] for an invalid spec or an infeasible request (the
+/// message names the constraint and the best value reached).
+pub fn tune_controller(
+    c: &ControllerPlan,
+    plan: &TunePlan,
+    nominal: &PlantModel,
+    identified: Option<&PlantModel>,
+    dt_s: f64,
+) -> Result<Tuned> {
+    let fail = |e: flexarm_control::Error| Error::Control {
+        context: format!("controller[{}] `{}`: tuning", c.index, c.name),
+        field: Some(crate::scene::FieldPath::key("controller").index(c.index).then("tune")),
+        cause: e,
+    };
+    let pb = problem(c, nominal, identified, dt_s)?;
+    let outcome = tune(&pb, &plan.spec).map_err(fail)?;
+    if !outcome.feasible {
+        return Err(fail(flexarm_control::Error::Infeasible {
+            reason: infeasible_message(c, &plan.spec, &outcome),
+        }));
+    }
+    let curve = match plan.pareto {
+        Some(n) => Some(pareto(&pb, &plan.spec, n).map_err(fail)?),
+        None => None,
+    };
+    Ok(Tuned {
+        plan: with_design(c, &outcome.best),
+        outcome,
+        pareto: curve,
+    })
+}
+
+fn num(x: Option<f64>) -> serde_json::Value {
+    match x {
+        Some(v) if v.is_finite() => serde_json::json!(v),
+        _ => serde_json::Value::Null,
+    }
+}
+
+/// One evaluated design as JSON: parameters, margins, tests (23), metrics.
+#[must_use]
+pub fn evaluation_json(e: &Evaluation) -> serde_json::Value {
+    let tau = match e.params.prefilter {
+        Prefilter::TimeConstant { tau_s } => Some(tau_s),
+        _ => e.prefilter_tau_s,
+    };
+    serde_json::json!({
+        "a": e.params.a,
+        "e": e.params.e,
+        "f": e.params.f,
+        "prefilter_tau_s": num(tau),
+        "prefilter_tuned": matches!(e.params.prefilter, Prefilter::TimeConstant { .. }),
+        "feasible": e.feasible(),
+        "stable": e.unstable_poles == Some(0),
+        "unstable_poles": e.unstable_poles,
+        "margins": {
+            "vector": num(Some(e.vm)),
+            "gain": num(e.gm),
+            "phase_deg": num(e.pm_deg),
+            "delay_s": num(e.dm_s),
+        },
+        "robust_variation_min_ratio": num(Some(e.robust_min_ratio)),
+        "robust_variation_worst": e.robust_worst,
+        "mismatch_ratio": num(Some(e.mismatch_ratio)),
+        "settling_time_s": num(e.settling_time_s),
+        "overshoot_pct": num(e.overshoot_pct),
+        "iae": num(e.iae),
+        "disturbance_peak": num(e.disturbance_peak),
+        "disturbance_recovery_s": num(e.disturbance_recovery_s),
+        "objective": num(e.objective),
+        "violations": e.violations.iter().map(|v| serde_json::json!({
+            "constraint": v.constraint.name(), "value": num(Some(v.value)), "limit": v.limit,
+        })).collect::<Vec<_>>(),
+        "error": e.error,
+    })
+}
+
+/// The spec as JSON (objective, constraints, bounds, seed, budget).
+#[must_use]
+pub fn spec_json(s: &TuneSpec) -> serde_json::Value {
+    let c = &s.constraints;
+    let r = |r: flexarm_control::tune::Range| serde_json::json!([r.lo, r.hi]);
+    serde_json::json!({
+        "objective": s.objective.name(),
+        "constraints": {
+            "vm_min": c.vm_min, "gm_min": c.gm_min, "pm_min_deg": c.pm_min_deg,
+            "dm_min_s": c.dm_min_s, "robust_variation": c.robust_variation,
+            "mismatch": c.mismatch,
+        },
+        "bounds": {
+            "a": r(s.bounds.a), "e": r(s.bounds.e), "f": r(s.bounds.f),
+            "tau_s": s.bounds.tau_s.map(r),
+        },
+        "seed": s.seed,
+        "max_evaluations": s.max_evaluations,
+    })
+}
+
+/// A tuning result as JSON: the spec, the best design, the active constraints, the number
+/// of evaluations and the trade-off curve (when computed).
+#[must_use]
+pub fn tuned_json(spec: &TuneSpec, o: &TuneOutcome, curve: Option<&[Evaluation]>) -> serde_json::Value {
+    serde_json::json!({
+        "spec": spec_json(spec),
+        "feasible": o.feasible,
+        "best": evaluation_json(&o.best),
+        "active_constraints": o.active.iter().map(|c| c.name()).collect::<Vec<_>>(),
+        "binding": o.binding.map(|(c, v)| serde_json::json!({
+            "constraint": c.name(), "quantity": c.quantity(), "best_value": num(Some(v)),
+        })),
+        "evaluations": o.evaluations,
+        "pareto": curve.map(|c| c.iter().map(evaluation_json).collect::<Vec<_>>()),
+    })
+}
