@@ -11,7 +11,7 @@
 use flexarm_control::PlantModel;
 use flexarm_control::design::{DesignParams, Prefilter, R0Hat};
 use flexarm_control::reduction::design_modes;
-use flexarm_control::tune::{Evaluation, TuneOutcome, TuneProblem, TuneSpec, pareto, tune};
+use flexarm_control::tune::{Evaluation, TuneOutcome, TuneProblem, TuneSpec, pareto_from, tune};
 
 use crate::design::DESIGN_BAND_RAD_S;
 use crate::error::{Error, Result};
@@ -158,7 +158,7 @@ pub fn tune_controller(
         }));
     }
     let curve = match plan.pareto {
-        Some(n) => Some(pareto(&pb, &plan.spec, n).map_err(fail)?),
+        Some(n) => Some(pareto_from(&pb, &plan.spec, n, outcome.clone()).map_err(fail)?),
         None => None,
     };
     Ok(Tuned {

@@ -24,7 +24,7 @@ mod search;
 
 pub use evaluate::{Constraint, Evaluation, Violation};
 pub use evaluate::perturbations;
-pub use search::{TuneOutcome, evaluate_design, pareto, tune};
+pub use search::{TuneOutcome, evaluate_design, pareto, pareto_from, tune};
 
 use crate::design::DesignParams;
 use crate::error::{Error, Result};

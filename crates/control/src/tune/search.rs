@@ -411,6 +411,22 @@ pub fn pareto(problem: &TuneProblem, spec: &TuneSpec, n: usize) -> Result<Vec<Ev
         return Err(Error::invalid("pareto", n as f64, "in 2 ..= 20"));
     }
     let fastest = tune(problem, spec)?;
+    pareto_from(problem, spec, n, fastest)
+}
+
+/// [`pareto`] with the result of [`tune`] for `spec` already computed.
+///
+/// # Errors
+/// As [`pareto`].
+pub fn pareto_from(
+    problem: &TuneProblem,
+    spec: &TuneSpec,
+    n: usize,
+    fastest: TuneOutcome,
+) -> Result<Vec<Evaluation>> {
+    if !(2..=20).contains(&n) {
+        return Err(Error::invalid("pareto", n as f64, "in 2 ..= 20"));
+    }
     let robust = run(problem, spec, Goal::MaxVm)?;
     if !(fastest.feasible && robust.feasible) {
         let (c, v) = fastest.binding.or(robust.binding).unwrap_or((Constraint::Design, 0.0));

@@ -7,13 +7,15 @@
 //!              ├ frequency::nyquist_figure    G near −1, VM circle per design
 //!              ├ robustness_figures           VM map and uncertainty study of the first
 //!              │                              proposed design, on the run's design and model
-//!              └ ident::ident_figures         FRF estimate vs identified and nominal models
+//!              ├ ident::ident_figures         FRF estimate vs identified and nominal models
+//!              └ tuning::tuning_figures       VM vs objective of a `tune = { pareto = N }`
 //! ```
 
 mod frequency;
 mod ident;
 mod robustness;
 mod time;
+mod tuning;
 
 use num_complex::Complex64;
 use serde_json::Value;
@@ -26,6 +28,7 @@ pub use frequency::{bode_figures, nyquist_figure};
 pub use ident::ident_figures;
 pub use robustness::robustness_figures;
 pub use time::case_figures;
+pub use tuning::tuning_figures;
 
 use crate::error::Result;
 use crate::plot::Series;
@@ -197,6 +200,7 @@ pub fn figures(plan: &ScenePlan, report: &SceneRun) -> Result<(Vec<Figure>, Valu
     let (robust, numbers) = robustness_figures(report)?;
     all.extend(robust);
     all.extend(ident_figures(report)?);
+    all.extend(tuning_figures(report)?);
     Ok((all, numbers))
 }
 

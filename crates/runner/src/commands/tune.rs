@@ -18,7 +18,7 @@ use serde_json::json;
 
 use flexarm_control::design::Prefilter;
 use flexarm_control::tune::{
-    Bounds, Constraints, Evaluation, Objective, Range, TuneSpec, pareto, tune,
+    Bounds, Constraints, Evaluation, Objective, Range, TuneSpec, pareto_from, tune,
 };
 use flexarm_plant::Backend;
 use flexarm_scenario::plan::{ControllerPlan, Tuning};
@@ -204,7 +204,7 @@ pub fn run(args: &TuneArgs) -> Result<u8> {
         bail!("{}", infeasible_message(c, &spec, &outcome));
     }
     let curve: Option<Vec<Evaluation>> = match args.pareto {
-        Some(n) => Some(pareto(&pb, &spec, n)?),
+        Some(n) => Some(pareto_from(&pb, &spec, n, outcome.clone())?),
         None => None,
     };
     let elapsed_s = start.elapsed().as_secs_f64();
