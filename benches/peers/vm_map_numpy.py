@@ -45,7 +45,8 @@ def main():
     )
     d = quasi_response(loop["den"], w)
     n1 = quasi_response(loop["num"], w)
-    inv_d = 1.0 / np.abs(d)
+    with np.errstate(divide="ignore"):
+        inv_d = 1.0 / np.abs(d)  # D(0) = 0: G infinite there, never the minimum
     # The delay-free term of D and its argument change from w_end to infinity.
     p0 = np.asarray(next(t["coeffs"] for t in loop["den"] if t["delay_s"] == 0.0), dtype=float)
     n = len(p0) - 1

@@ -182,7 +182,10 @@ fn pruned_kernel_equals_the_direct_one() {
             for i in 0..ng {
                 assert_eq!(fast.unstable_poles(i, j), direct.unstable_poles(i, j));
                 let (a, b) = (fast.vm(i, j).expect("in"), direct.vm(i, j).expect("in"));
-                assert!((a - b).abs() <= 1e-12 * b.max(1e-300), "{i} {j}: {a} vs {b}");
+                assert!(
+                    (a - b).abs() <= 1e-12 * b.max(1e-300),
+                    "{i} {j}: {a} vs {b}"
+                );
                 unstable += usize::from(fast.is_stable(i, j) == Some(false));
             }
         }

@@ -5,9 +5,7 @@
 
 use flexarm_control::PlantModel;
 use flexarm_control::design::{DEFAULT_EPSILON_S, DesignParams};
-use flexarm_control::tune::{
-    Constraint, TuneProblem, TuneSpec, evaluate_design, tune,
-};
+use flexarm_control::tune::{Constraint, TuneProblem, TuneSpec, evaluate_design, tune};
 
 fn problem() -> TuneProblem {
     let plant = PlantModel::paper();

@@ -196,16 +196,22 @@ fn bad_flags_exit_2_with_a_clear_message() {
 /// the Fig. 11 mismatch).
 #[test]
 fn margins_equal_the_dense_grid() {
+    use flexarm_control::PlantModel;
     use flexarm_control::analysis::{FreqGrid, OpenLoop};
     use flexarm_control::design::{DesignParams, Prefilter, R0Hat, SmithDesign};
-    use flexarm_control::PlantModel;
     let rel = |a: f64, b: f64| (a - b).abs() <= 1e-6 * a.abs().max(b.abs()).max(1e-12);
     let cases: [(&[&str], f64, f64, f64, bool, f64); 4] = [
         (&[], 20.0, 20.0, 0.2, true, 1e-4),
         (&["--plant-gain", "20"], 28.5, 20.0, 0.2, true, 1e-4),
         (&["--epsilon", "1e-3"], 20.0, 20.0, 0.2, true, 1e-3),
         (
-            &["--ignore-flexible-modes", "--plant-gain", "25", "--plant-delay", "0.25"],
+            &[
+                "--ignore-flexible-modes",
+                "--plant-gain",
+                "25",
+                "--plant-delay",
+                "0.25",
+            ],
             20.0,
             25.0,
             0.25,
@@ -238,10 +244,22 @@ fn margins_equal_the_dense_grid() {
             .expect("loop")
             .margins(&FreqGrid::default())
             .expect("dense");
-        assert!(rel(num(&v, "margins.vector"), dense.vector_margin), "{extra:?}");
-        assert!(rel(num(&v, "margins.gain"), dense.gm().expect("gm")), "{extra:?}");
-        assert!(rel(num(&v, "margins.phase_deg"), dense.pm_deg().expect("pm")), "{extra:?}");
-        assert!(rel(num(&v, "margins.delay_s"), dense.dm_s().expect("dm")), "{extra:?}");
+        assert!(
+            rel(num(&v, "margins.vector"), dense.vector_margin),
+            "{extra:?}"
+        );
+        assert!(
+            rel(num(&v, "margins.gain"), dense.gm().expect("gm")),
+            "{extra:?}"
+        );
+        assert!(
+            rel(num(&v, "margins.phase_deg"), dense.pm_deg().expect("pm")),
+            "{extra:?}"
+        );
+        assert!(
+            rel(num(&v, "margins.delay_s"), dense.dm_s().expect("dm")),
+            "{extra:?}"
+        );
         let crossings = v["margins"]["crossings"].as_array().expect("crossings");
         assert_eq!(
             crossings.len(),

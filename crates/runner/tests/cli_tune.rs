@@ -26,15 +26,35 @@ fn tune_json(extra: &[&str]) -> Value {
 fn paper_tuned_is_faster_and_rechecked_by_design_and_uncertainty() {
     // The identification on the linear twin of the paper's arm (the same plant model).
     let paper = scene("paper.toml");
-    let v = tune_json(&[&paper, "--backend", "linear", "--pm-min-deg", "45", "--gm-min", "2.5"]);
+    let v = tune_json(&[
+        &paper,
+        "--backend",
+        "linear",
+        "--pm-min-deg",
+        "45",
+        "--gm-min",
+        "2.5",
+    ]);
     assert_eq!(v["feasible"], Value::Bool(true));
     let ts = num(&v, "best.settling_time_s");
     assert!(ts <= 4.98, "tuned settling {ts} s");
     let (a, e, f) = (num(&v, "best.a"), num(&v, "best.e"), num(&v, "best.f"));
     let (a, e, f) = (a.to_string(), e.to_string(), f.to_string());
     let d = success_json(&[
-        "design", "--gain", "20", "--delay", "0.2", "--a", &a, "--e", &e, "--f", &f,
-        "--disturbance-frequency", "1.5", "--json",
+        "design",
+        "--gain",
+        "20",
+        "--delay",
+        "0.2",
+        "--a",
+        &a,
+        "--e",
+        &e,
+        "--f",
+        &f,
+        "--disturbance-frequency",
+        "1.5",
+        "--json",
     ]);
     assert_eq!(d["stable"], Value::Bool(true));
     assert!(num(&d, "margins.vector") >= 0.6, "{d}");
@@ -42,7 +62,15 @@ fn paper_tuned_is_faster_and_rechecked_by_design_and_uncertainty() {
     assert!(num(&d, "margins.phase_deg") >= 45.0, "{d}");
     assert!(num(&d, "setpoint.settling_time_s") <= 4.98, "{d}");
     let u = success_json(&[
-        "analyze", "uncertainty", "--a", &a, "--e", &e, "--f", &f, "--json",
+        "analyze",
+        "uncertainty",
+        "--a",
+        &a,
+        "--e",
+        &e,
+        "--f",
+        &f,
+        "--json",
     ]);
     assert_eq!(u["all_single_passed"], Value::Bool(true), "{u}");
     assert!(num(&v, "best.mismatch_ratio") > 1.0);
@@ -58,13 +86,32 @@ fn fig11_tuned_is_stable_on_the_true_plant_passes_the_mismatch_test_and_is_deter
     assert!(num(&v, "best.mismatch_ratio") > 1.0);
     assert_eq!(v["model"]["gain"], 25.0);
     assert_eq!(v["design_model"]["gain"], 20.0);
-    assert_eq!(v["design_model"]["models_flexible_modes"], Value::Bool(false));
+    assert_eq!(
+        v["design_model"]["models_flexible_modes"],
+        Value::Bool(false)
+    );
     let (a, e, f) = (num(&v, "best.a"), num(&v, "best.e"), num(&v, "best.f"));
     let (a, e, f) = (a.to_string(), e.to_string(), f.to_string());
     let d = success_json(&[
-        "design", "--gain", "20", "--delay", "0.2", "--a", &a, "--e", &e, "--f", &f,
-        "--disturbance-frequency", "1.5", "--ignore-flexible-modes", "--plant-gain", "25",
-        "--plant-delay", "0.25", "--json",
+        "design",
+        "--gain",
+        "20",
+        "--delay",
+        "0.2",
+        "--a",
+        &a,
+        "--e",
+        &e,
+        "--f",
+        &f,
+        "--disturbance-frequency",
+        "1.5",
+        "--ignore-flexible-modes",
+        "--plant-gain",
+        "25",
+        "--plant-delay",
+        "0.25",
+        "--json",
     ]);
     assert_eq!(d["stable"], Value::Bool(true));
     let again = tune_json(&[&fig11, "--max-evaluations", "200", "--seed", "3"]);
@@ -106,7 +153,11 @@ fn write_scene_writes_a_scene_with_the_tuned_controller() {
     assert_eq!(c["a"].as_float(), v["best"]["a"].as_f64());
     assert_eq!(c["f"].as_float(), v["best"]["f"].as_f64());
     let check = flexarm(&["check", out_s]);
-    assert!(check.status.success(), "{}", String::from_utf8_lossy(&check.stderr));
+    assert!(
+        check.status.success(),
+        "{}",
+        String::from_utf8_lossy(&check.stderr)
+    );
 }
 
 #[test]

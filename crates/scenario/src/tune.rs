@@ -113,7 +113,9 @@ pub fn infeasible_message(c: &ControllerPlan, spec: &TuneSpec, o: &TuneOutcome) 
                 "gm_min" => format!(" = {}", limits.gm_min),
                 "pm_min_deg" => format!(" = {}", limits.pm_min_deg),
                 "dm_min_s" => format!(" = {}", limits.dm_min_s),
-                "robust_variation" => format!(" = {} (test (23) ratio > 1)", limits.robust_variation),
+                "robust_variation" => {
+                    format!(" = {} (test (23) ratio > 1)", limits.robust_variation)
+                }
                 "mismatch" => format!(" = {} (test (23) ratio > 1)", limits.mismatch),
                 _ => String::new(),
             };
@@ -147,7 +149,11 @@ pub fn tune_controller(
 ) -> Result<Tuned> {
     let fail = |e: flexarm_control::Error| Error::Control {
         context: format!("controller[{}] `{}`: tuning", c.index, c.name),
-        field: Some(crate::scene::FieldPath::key("controller").index(c.index).then("tune")),
+        field: Some(
+            crate::scene::FieldPath::key("controller")
+                .index(c.index)
+                .then("tune"),
+        ),
         cause: e,
     };
     let pb = problem(c, nominal, identified, dt_s)?;
@@ -237,7 +243,11 @@ pub fn spec_json(s: &TuneSpec) -> serde_json::Value {
 /// A tuning result as JSON: the spec, the best design, the active constraints, the number
 /// of evaluations and the trade-off curve (when computed).
 #[must_use]
-pub fn tuned_json(spec: &TuneSpec, o: &TuneOutcome, curve: Option<&[Evaluation]>) -> serde_json::Value {
+pub fn tuned_json(
+    spec: &TuneSpec,
+    o: &TuneOutcome,
+    curve: Option<&[Evaluation]>,
+) -> serde_json::Value {
     serde_json::json!({
         "spec": spec_json(spec),
         "feasible": o.feasible,

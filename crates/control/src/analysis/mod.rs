@@ -42,6 +42,33 @@
 //! [`vm_map_checked`] shares the roots of `χ`'s terms across cells and the verdict skips
 //! every interval where the delay-free term provably dominates.
 //!
+//! **Issue 13, items 4–5** (this code; measured on the same 2-core machine while it ran eight
+//! builds, load average ≈ 23, so wall times are ≈ 10× those of an idle machine and only the
+//! ratios and the CPU times mean something):
+//!
+//! | paper figure / `flexarm analyze vm-map` defaults (ε = 1e-4, 200 × 200 × 2000, 2.4e4 rad/s) | baseline | this code |
+//! |---|---|---|
+//! | VM map kernel, wall, same run (`vm_map_direct` vs [`vm_map`]) | 1.04–1.50 s | 0.44–0.56 s (2.6×) |
+//! | whole command, CPU (user) time, 3 runs | numpy peer `benches/peers/vm_map_numpy.py`: 1.95–2.22 s (+0.5 s sys) | 0.17 s (≈ 13×) |
+//! | `flexarm design`: margins of the paper loop, wall, same run | dense 20k grid 2.06–2.28 ms | adaptive 0.31–0.39 ms; verdict 0.07 ms |
+//! | criterion: design + all-crossing margins + verdict (load ≈ 23) | dense 46.9 ms | adaptive 4.92 ms (9.5×) |
+//!
+//! The criterion pair scales with the issue's idle dense figure (2.80 ms) to ≈ 0.29 ms per
+//! call for the adaptive grid, under the 0.5 ms target; `flexarm design` now uses it.
+//!
+//! The pruned kernel ([`vm_map`], module `vm_rows`) finds the sign changes of `Im χ` by
+//! bisection over the gains (`Im χ` is monotone in K at each ω), computes the VM only for the
+//! stable gains and skips a frequency for a block of 8 gains when the parabola
+//! `|1 + K c|² = 1 + 2K Re c + K²|c|²` bounds it above the block's current minima; its
+//! unstable-pole counts are those of the direct kernel bit for bit and its VM equal to 1e-12
+//! (test). The numpy peer agrees to 3.0e-14 in VM and in every count. The idle-machine
+//! figures quoted above (direct kernel 71 ms, floor ≈ 10 ms) scale to ≈ 27 ms for the
+//! pruned kernel, within 4× of the floor. The boundary re-check (339 cells, the cached full
+//! verdict) is now the larger part of the command: a cheap certified winding bound
+//! (absolute-coefficient bounds on `|χ'|` per grid step, bisecting where they fail) was
+//! tried and certified none of the 339 cells (the bounds are too pessimistic near the
+//! lightly damped factors), so it is not used.
+//!
 //! Every frequency response is evaluated with `e^{-jωT}` exactly (no Padé). The closed loop's
 //! characteristic quasi-polynomial `χ = D + N` is formed from the blocks without cancellation,
 //! so the stability verdict sees every mode of the interconnection (including the ones a
@@ -52,7 +79,6 @@ mod limits;
 mod margins;
 mod robust;
 mod stability;
-mod vm_certify;
 mod vm_check;
 mod vm_map;
 mod vm_rows;

@@ -3,23 +3,17 @@
 //! ```text
 //! vm_map (sampled winding, every cell)
 //!   → boundary cells: a 4-neighbour has the other verdict (stable vs unstable)
-//!   → each, spread over threads: the certified winding count (`vm_certify`: a bound on
-//!     |χ'| proves each grid step turns χ by its principal argument, bisecting where not);
-//!   → only a cell that cannot be certified: χ = D + K·N1·e^{-Td s} split into terms whose
-//!           roots are computed ONCE for the whole map (K scales a term, Td shifts it:
-//!           neither moves its roots) → the adaptive argument-principle verdict (`rhp_zeros`)
+//!   → each: χ = D + K·N1·e^{-Td s} split into terms whose roots are computed ONCE for the
+//!           whole map (K scales a term, Td shifts it: neither moves its roots)
+//!           → the adaptive argument-principle verdict (`rhp_zeros`), spread over threads
 //! ```
 //! A cell whose `Td` makes a term merge with another (e.g. `Td = 0` or `Td = T̂d`) falls back
 //! to the generic verdict on the assembled `χ`, so the answer is always the one of
 //! [`super::OpenLoop::stability`] for that plant.
 
-use std::sync::OnceLock;
-
 use num_complex::Complex64;
 
 use super::stability::{MAX_VERDICT_EVALUATIONS, Retarded, rhp_zeros, verdict};
-use super::vm_certify::Certifier;
-use super::vm_map::precompute;
 use super::{OpenLoop, VmMap, VmMapSpec, vm_map};
 use crate::error::{Error, Result};
 use crate::plant_model::PlantModel;
@@ -60,9 +54,6 @@ pub struct CheckedVmMap {
     pub map: VmMap,
     /// Every cell with a 4-neighbour of the other verdict, delay-major order.
     pub boundary: Vec<BoundaryCheck>,
-    /// How many of them needed the full verdict (the others were certified by the cheap
-    /// bound of the winding count).
-    pub full_verdicts: usize,
 }
 
 impl CheckedVmMap {
@@ -78,9 +69,8 @@ impl CheckedVmMap {
 }
 
 /// [`vm_map`], then every cell that has a 4-neighbour of the other verdict is re-checked
-/// for the plant `K/s · R0 · e^{-Td s}` of that cell: by the certified winding count when
-/// its bound holds (a proof of the number of right-half-plane zeros), else by the adaptive
-/// verdict of [`OpenLoop::stability`] (roots of `χ`'s terms shared by all cells).
+/// with the adaptive verdict of [`OpenLoop::stability`] for the plant
+/// `K/s · R0 · e^{-Td s}` of that cell (roots of `χ`'s terms shared by all cells).
 ///
 /// # Errors
 /// See [`vm_map`]; a verdict error other than [`Error::Numerical`] (a pole on the axis,
@@ -97,54 +87,20 @@ pub fn vm_map_checked(
         ..plant.clone()
     };
     let a = OpenLoop::from_plant(&unit, controller)?;
-    let pre = precompute(a.transfer(), spec)?;
-    let certifier = Certifier::new(&pre, a.transfer());
-    // The roots of χ's terms, only when a cell needs the full verdict.
-    let family: OnceLock<Result<Family>> = OnceLock::new();
+    let family = Family::new(a.transfer())?;
     let cells = boundary_cells(&map);
     let threads = std::thread::available_parallelism()
         .map_or(1, std::num::NonZeroUsize::get)
         .clamp(1, 8);
     let chunk = cells.len().div_ceil(threads).max(1);
-    let results: Vec<Result<Vec<(BoundaryCheck, bool)>>> = std::thread::scope(|scope| {
+    let results: Vec<Result<Vec<BoundaryCheck>>> = std::thread::scope(|scope| {
         let handles: Vec<_> = cells
             .chunks(chunk)
             .map(|part| {
-                let (map, family, certifier, a) = (&map, &family, &certifier, &a);
+                let (map, family) = (&map, &family);
                 scope.spawn(move || {
-                    // Cells come delay-major: the rotations are shared along a row.
-                    let mut rot: Option<(usize, Vec<Complex64>)> = None;
                     part.iter()
-                        .map(|&(i, j)| {
-                            let (gain, delay_s) = (map.gains()[i], map.delays_s()[j]);
-                            if rot.as_ref().is_none_or(|(row, _)| *row != j) {
-                                rot = Some((j, certifier.rotations(delay_s)));
-                            }
-                            let certified = rot
-                                .as_ref()
-                                .and_then(|(_, r)| certifier.unstable_poles(gain, delay_s, r));
-                            let verdict = match certified {
-                                Some(v) => Some(v),
-                                None => {
-                                    let f = family
-                                        .get_or_init(|| Family::new(a.transfer()))
-                                        .as_ref()
-                                        .map_err(Clone::clone)?;
-                                    full_verdict(f, gain, delay_s)?
-                                }
-                            };
-                            Ok((
-                                BoundaryCheck {
-                                    i_gain: i,
-                                    j_delay: j,
-                                    gain,
-                                    delay_s,
-                                    map_unstable_poles: map.unstable_poles(i, j).unwrap_or(0),
-                                    verdict_unstable_poles: verdict,
-                                },
-                                certified.is_some(),
-                            ))
-                        })
+                        .map(|&(i, j)| check_cell(map, family, i, j))
                         .collect::<Result<Vec<_>>>()
                 })
             })
@@ -161,18 +117,10 @@ pub fn vm_map_checked(
             .collect()
     });
     let mut boundary = Vec::with_capacity(cells.len());
-    let mut full_verdicts = 0;
     for r in results {
-        for (b, certified) in r? {
-            full_verdicts += usize::from(!certified);
-            boundary.push(b);
-        }
+        boundary.extend(r?);
     }
-    Ok(CheckedVmMap {
-        map,
-        boundary,
-        full_verdicts,
-    })
+    Ok(CheckedVmMap { map, boundary })
 }
 
 fn boundary_cells(map: &VmMap) -> Vec<(usize, usize)> {
@@ -194,13 +142,21 @@ fn boundary_cells(map: &VmMap) -> Vec<(usize, usize)> {
     cells
 }
 
-/// The full verdict for one cell: `None` for a pole on the imaginary axis.
-fn full_verdict(family: &Family, gain: f64, delay_s: f64) -> Result<Option<u32>> {
-    match family.stability(gain, delay_s) {
-        Ok(v) => Ok(Some(u32::try_from(v).unwrap_or(u32::MAX))),
-        Err(Error::Numerical { .. }) => Ok(None),
-        Err(e) => Err(e),
-    }
+fn check_cell(map: &VmMap, family: &Family, i: usize, j: usize) -> Result<BoundaryCheck> {
+    let (gain, delay_s) = (map.gains()[i], map.delays_s()[j]);
+    let verdict = match family.stability(gain, delay_s) {
+        Ok(v) => Some(u32::try_from(v).unwrap_or(u32::MAX)),
+        Err(Error::Numerical { .. }) => None,
+        Err(e) => return Err(e),
+    };
+    Ok(BoundaryCheck {
+        i_gain: i,
+        j_delay: j,
+        gain,
+        delay_s,
+        map_unstable_poles: map.unstable_poles(i, j).unwrap_or(0),
+        verdict_unstable_poles: verdict,
+    })
 }
 
 /// `χ = D + K·N1·e^{-Td s}` for the loop `A = N1/D` with the roots of every term cached.

@@ -122,8 +122,14 @@ pub(super) fn fill_rows_pruned(
         // VM of the stable gains.
         min_d2.fill(f64::INFINITY);
         for (b, bm) in block_max.iter_mut().enumerate() {
-            let has = stable[b * BLOCK..((b + 1) * BLOCK).min(ng)].iter().any(|&s| s);
-            *bm = if has { f64::INFINITY } else { f64::NEG_INFINITY };
+            let has = stable[b * BLOCK..((b + 1) * BLOCK).min(ng)]
+                .iter()
+                .any(|&s| s);
+            *bm = if has {
+                f64::INFINITY
+            } else {
+                f64::NEG_INFINITY
+            };
         }
         let mut visit = |i: usize, prune: bool| {
             let inv = pre.inv_d2[i];

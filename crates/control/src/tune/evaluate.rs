@@ -333,7 +333,8 @@ fn evaluate_inner(
         cost: 0.0,
     };
     let mut violate = |constraint, value: f64, limit: f64| {
-        if !(value >= limit) {
+        // NaN (not computed) fails too.
+        if value.is_nan() || value < limit {
             e.violations.push(Violation {
                 constraint,
                 value,
@@ -370,7 +371,10 @@ fn evaluate_inner(
     if c.robust_variation > 0.0 {
         let cases = perturbations(&problem.plant, c.robust_variation);
         let tau = if verify {
-            cases.iter().map(|p| p.1.delay_s).fold(problem.plant.delay_s, f64::max)
+            cases
+                .iter()
+                .map(|p| p.1.delay_s)
+                .fold(problem.plant.delay_s, f64::max)
                 + ol.transfer().num.max_delay_s()
                 + ol.transfer().den.max_delay_s()
         } else {
@@ -393,16 +397,12 @@ fn evaluate_inner(
                 }
             }
         }
-        if let Some((k, &worst)) = ratios
-            .iter()
-            .enumerate()
-            .min_by(|a, b| a.1.total_cmp(b.1))
-        {
+        if let Some((k, &worst)) = ratios.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1)) {
             e.robust_min_ratio = worst;
             e.robust_worst = Some(cases[k].0.clone());
         }
         let r = e.robust_min_ratio;
-        if !(r > 1.0) {
+        if r.is_nan() || r <= 1.0 {
             e.violations.push(Violation {
                 constraint: Constraint::RobustVariation,
                 value: r,

@@ -22,8 +22,8 @@
 mod evaluate;
 mod search;
 
-pub use evaluate::{Constraint, Evaluation, Violation};
 pub use evaluate::perturbations;
+pub use evaluate::{Constraint, Evaluation, Violation};
 pub use search::{TuneOutcome, evaluate_design, pareto, pareto_from, tune};
 
 use crate::design::DesignParams;
@@ -162,7 +162,11 @@ impl Range {
 
     fn validate(&self, name: &str) -> Result<()> {
         if !(self.lo.is_finite() && self.lo > 0.0) {
-            return Err(Error::invalid(format!("{name}.lo"), self.lo, "finite and > 0"));
+            return Err(Error::invalid(
+                format!("{name}.lo"),
+                self.lo,
+                "finite and > 0",
+            ));
         }
         if !(self.hi.is_finite() && self.hi >= self.lo) {
             return Err(Error::invalid(

@@ -262,7 +262,11 @@ fn run(problem: &TuneProblem, spec: &TuneSpec, goal: Goal) -> Result<TuneOutcome
     } else if let Some(r) = ctx.ranges.get(3) {
         x0.push((r.lo * r.hi).sqrt());
     }
-    let inside = ctx.ranges.iter().zip(&x0).all(|(r, &v)| v >= r.lo && v <= r.hi);
+    let inside = ctx
+        .ranges
+        .iter()
+        .zip(&x0)
+        .all(|(r, &v)| v >= r.lo && v <= r.hi);
     if inside {
         points.push(
             ctx.ranges
@@ -324,10 +328,10 @@ fn finish(ctx: &Ctx<'_>, history: Vec<Evaluation>) -> Result<TuneOutcome> {
     feasible.sort_by(|a, b| a.cost.total_cmp(&b.cost));
     let x_of = |e: &Evaluation| {
         let mut x = vec![e.params.a, e.params.e, e.params.f];
-        if ctx.ranges.len() > 3 {
-            if let crate::design::Prefilter::TimeConstant { tau_s } = e.params.prefilter {
-                x.push(tau_s);
-            }
+        if let (true, crate::design::Prefilter::TimeConstant { tau_s }) =
+            (ctx.ranges.len() > 3, e.params.prefilter)
+        {
+            x.push(tau_s);
         }
         x
     };
@@ -357,10 +361,11 @@ fn finish(ctx: &Ctx<'_>, history: Vec<Evaluation>) -> Result<TuneOutcome> {
         .iter()
         .max_by(|a, b| {
             let amount = |v: &super::Violation| {
-                (v.limit - v.value) / v.limit.abs().max(1e-9) + f64::from(u8::from(matches!(
-                    v.constraint,
-                    Constraint::Design | Constraint::Stability
-                ))) * 1e3
+                (v.limit - v.value) / v.limit.abs().max(1e-9)
+                    + f64::from(u8::from(matches!(
+                        v.constraint,
+                        Constraint::Design | Constraint::Stability
+                    ))) * 1e3
             };
             amount(a).total_cmp(&amount(b))
         })
@@ -429,7 +434,10 @@ pub fn pareto_from(
     }
     let robust = run(problem, spec, Goal::MaxVm)?;
     if !(fastest.feasible && robust.feasible) {
-        let (c, v) = fastest.binding.or(robust.binding).unwrap_or((Constraint::Design, 0.0));
+        let (c, v) = fastest
+            .binding
+            .or(robust.binding)
+            .unwrap_or((Constraint::Design, 0.0));
         return Err(Error::Infeasible {
             reason: format!(
                 "tuning: {} cannot be met (best {} found: {v})",

@@ -212,8 +212,12 @@ pub fn run(args: &TuneArgs) -> Result<u8> {
         let text = std::fs::read_to_string(&args.scene)
             .with_context(|| format!("cannot read {}", args.scene.display()))?;
         let tuned = tuned_scene(&text, c.index, &outcome.best)?;
-        std::fs::write(out, tuned)
-            .map_err(|e| anyhow!("--write-scene {}: cannot write the file: {e}", out.display()))?;
+        std::fs::write(out, tuned).map_err(|e| {
+            anyhow!(
+                "--write-scene {}: cannot write the file: {e}",
+                out.display()
+            )
+        })?;
     }
     if args.json {
         let mut v = tuned_json(&spec, &outcome, curve.as_deref());
@@ -236,7 +240,9 @@ pub fn run(args: &TuneArgs) -> Result<u8> {
 /// # Errors
 /// A scene text that is not TOML or has no such controller.
 pub fn tuned_scene(text: &str, index: usize, best: &Evaluation) -> Result<String> {
-    let mut doc: toml::Table = text.parse().context("--write-scene: the scene is not TOML")?;
+    let mut doc: toml::Table = text
+        .parse()
+        .context("--write-scene: the scene is not TOML")?;
     let ctl = doc
         .get_mut("controller")
         .and_then(toml::Value::as_array_mut)

@@ -90,7 +90,11 @@ pub fn design_json(d: &ControllerDesign) -> Value {
         "unstable_poles": d.stability.unstable_poles,
     });
     // Only for a controller the scene asked to tune (`tune = { … }`).
-    if let Some((t, p)) = d.tuned.as_ref().and_then(|t| t.plan.tune.as_ref().map(|p| (t, p))) {
+    if let Some((t, p)) = d
+        .tuned
+        .as_ref()
+        .and_then(|t| t.plan.tune.as_ref().map(|p| (t, p)))
+    {
         v["tuned"] = crate::tune::tuned_json(&p.spec, &t.outcome, t.pareto.as_deref());
     }
     v

@@ -132,13 +132,8 @@ pub fn design_all(
         designs.push(match (&c.tune, pre) {
             // `tune = { … }`: the tuned parameters, designed as any controller.
             (Some(t), _) => {
-                let tuned = crate::tune::tune_controller(
-                    c,
-                    t,
-                    &ident.nominal,
-                    identified,
-                    plan.sim.dt_s,
-                )?;
+                let tuned =
+                    crate::tune::tune_controller(c, t, &ident.nominal, identified, plan.sim.dt_s)?;
                 let mut d = design_controller(&tuned.plan, &ident.nominal, identified)?;
                 d.tuned = Some(Box::new(tuned));
                 d

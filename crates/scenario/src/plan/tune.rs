@@ -19,7 +19,8 @@ pub(super) fn tune_plan(t: &TuneScene, at: &FieldPath) -> Result<TunePlan, Issue
         mismatch: t.mismatch.unwrap_or(d.mismatch),
     };
     let b = Bounds::default();
-    let range = |v: Option<[f64; 2]>, default: Range| v.map_or(default, |[lo, hi]| Range::new(lo, hi));
+    let range =
+        |v: Option<[f64; 2]>, default: Range| v.map_or(default, |[lo, hi]| Range::new(lo, hi));
     let bounds = Bounds {
         a: range(t.bounds.a, b.a),
         e: range(t.bounds.e, b.e),
@@ -41,12 +42,10 @@ pub(super) fn tune_plan(t: &TuneScene, at: &FieldPath) -> Result<TunePlan, Issue
     };
     spec.validate().map_err(|e| {
         let field = match &e {
-            flexarm_control::Error::InvalidParameter { name, .. } => {
-                match name.split_once('.') {
-                    Some((range, _)) => at.clone().then("bounds").then(range),
-                    None => at.clone().then(name),
-                }
-            }
+            flexarm_control::Error::InvalidParameter { name, .. } => match name.split_once('.') {
+                Some((range, _)) => at.clone().then("bounds").then(range),
+                None => at.clone().then(name),
+            },
             _ => at.clone(),
         };
         Issue::new(field, e.to_string())
