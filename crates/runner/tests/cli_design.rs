@@ -200,7 +200,9 @@ fn margins_equal_the_dense_grid() {
     use flexarm_control::analysis::{FreqGrid, OpenLoop};
     use flexarm_control::design::{DesignParams, Prefilter, R0Hat, SmithDesign};
     let rel = |a: f64, b: f64| (a - b).abs() <= 1e-6 * a.abs().max(b.abs()).max(1e-12);
-    let cases: [(&[&str], f64, f64, f64, bool, f64); 4] = [
+    // (extra flags, K̂, plant K, plant Td, models the modes, ε)
+    type Case<'a> = (&'a [&'a str], f64, f64, f64, bool, f64);
+    let cases: [Case; 4] = [
         (&[], 20.0, 20.0, 0.2, true, 1e-4),
         (&["--plant-gain", "20"], 28.5, 20.0, 0.2, true, 1e-4),
         (&["--epsilon", "1e-3"], 20.0, 20.0, 0.2, true, 1e-3),

@@ -150,10 +150,10 @@ pub fn spec(args: &TuneArgs) -> Result<TuneSpec> {
         }
         _ => anyhow!("{e}"),
     })?;
-    if let Some(n) = args.pareto {
-        if !(2..=20).contains(&n) {
-            bail!("--pareto = {n}: must be in 2 ..= 20");
-        }
+    if let Some(n) = args.pareto
+        && !(2..=20).contains(&n)
+    {
+        bail!("--pareto = {n}: must be in 2 ..= 20");
     }
     Ok(s)
 }

@@ -50,13 +50,13 @@ pub(super) fn tune_plan(t: &TuneScene, at: &FieldPath) -> Result<TunePlan, Issue
         };
         Issue::new(field, e.to_string())
     })?;
-    if let Some(n) = t.pareto {
-        if !(2..=20).contains(&n) {
-            return Err(Issue::new(
-                at.clone().then("pareto"),
-                format!("is {n}; must be in 2 ..= 20"),
-            ));
-        }
+    if let Some(n) = t.pareto
+        && !(2..=20).contains(&n)
+    {
+        return Err(Issue::new(
+            at.clone().then("pareto"),
+            format!("is {n}; must be in 2 ..= 20"),
+        ));
     }
     Ok(TunePlan {
         spec,
