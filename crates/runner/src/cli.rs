@@ -49,6 +49,9 @@ pub enum Command {
     Completions(commands::completions::CompletionsArgs),
     /// Print the man page, or write one page per subcommand to a folder.
     Man(commands::completions::ManArgs),
+    /// Tune a, e, f (and τ) of a scene's proposed controller for the fastest response that
+    /// keeps the margins and robustness asked for.
+    Tune(commands::tune::TuneArgs),
 }
 
 /// Entry point of the binary: parses the command line, runs it, prints an error once
@@ -115,5 +118,6 @@ pub fn run(cli: Cli) -> anyhow::Result<u8> {
         Command::Schema(args) => commands::schema::run(&args),
         Command::Completions(args) => commands::completions::completions(&args),
         Command::Man(args) => commands::completions::man(&args),
+        Command::Tune(args) => commands::tune::run(&args),
     }
 }

@@ -107,6 +107,8 @@ pub struct ControllerDesign {
     /// margins, the stability verdict and the report's figures are computed from. `None`
     /// for an external controller (a program has no model to analyse).
     pub analysis: Option<LoopAnalysis>,
+    /// When the scene asked for tuning (`tune = { … }`): the search's result.
+    pub tuned: Option<Box<crate::tune::Tuned>>,
 }
 
 impl ControllerDesign {
@@ -360,6 +362,7 @@ pub fn design_controller(
         kind,
         torque_limit_nm: c.torque_limit_nm,
         analysis,
+        tuned: None,
     })
 }
 

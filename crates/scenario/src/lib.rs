@@ -25,6 +25,7 @@ pub mod pipeline;
 pub mod plan;
 pub mod scene;
 pub mod schema;
+pub mod tune;
 
 pub use error::{Error, Result};
 pub use plan::{LoadedScene, ScenePlan};

@@ -44,6 +44,33 @@
 //! [`vm_map_checked`] shares the roots of `χ`'s terms across cells and the verdict skips
 //! every interval where the delay-free term provably dominates.
 //!
+//! **Issue 13, items 4–5** (this code; measured on the same 2-core machine while it ran eight
+//! builds, load average ≈ 23, so wall times are ≈ 10× those of an idle machine and only the
+//! ratios and the CPU times mean something):
+//!
+//! | paper figure / `flexarm analyze vm-map` defaults (ε = 1e-4, 200 × 200 × 2000, 2.4e4 rad/s) | baseline | this code |
+//! |---|---|---|
+//! | VM map kernel, wall, same run (`vm_map_direct` vs [`vm_map`]) | 1.04–1.50 s | 0.44–0.56 s (2.6×) |
+//! | whole command, CPU (user) time, 3 runs | numpy peer `benches/peers/vm_map_numpy.py`: 1.95–2.22 s (+0.5 s sys) | 0.17 s (≈ 13×) |
+//! | `flexarm design`: margins of the paper loop, wall, same run | dense 20k grid 2.06–2.28 ms | adaptive 0.31–0.39 ms; verdict 0.07 ms |
+//! | criterion: design + all-crossing margins + verdict (load ≈ 23) | dense 46.9 ms | adaptive 4.92 ms (9.5×) |
+//!
+//! The criterion pair scales with the issue's idle dense figure (2.80 ms) to ≈ 0.29 ms per
+//! call for the adaptive grid, under the 0.5 ms target; `flexarm design` now uses it.
+//!
+//! The pruned kernel ([`vm_map`], module `vm_rows`) finds the sign changes of `Im χ` by
+//! bisection over the gains (`Im χ` is monotone in K at each ω), computes the VM only for the
+//! stable gains and skips a frequency for a block of 8 gains when the parabola
+//! `|1 + K c|² = 1 + 2K Re c + K²|c|²` bounds it above the block's current minima; its
+//! unstable-pole counts are those of the direct kernel bit for bit and its VM equal to 1e-12
+//! (test). The numpy peer agrees to 3.0e-14 in VM and in every count. The idle-machine
+//! figures quoted above (direct kernel 71 ms, floor ≈ 10 ms) scale to ≈ 27 ms for the
+//! pruned kernel, within 4× of the floor. The boundary re-check (339 cells, the cached full
+//! verdict) is now the larger part of the command: a cheap certified winding bound
+//! (absolute-coefficient bounds on `|χ'|` per grid step, bisecting where they fail) was
+//! tried and certified none of the 339 cells (the bounds are too pessimistic near the
+//! lightly damped factors), so it is not used.
+//!
 //! Every frequency response is evaluated with `e^{-jωT}` exactly (no Padé). The closed loop's
 //! characteristic quasi-polynomial `χ = D + N` is formed from the blocks without cancellation,
 //! so the stability verdict sees every mode of the interconnection (including the ones a
@@ -58,6 +85,7 @@ mod robust;
 mod stability;
 mod vm_check;
 mod vm_map;
+mod vm_rows;
 
 pub use discrete::{QTf, discrete_loop, plant_zoh};
 pub use limits::{
@@ -70,7 +98,7 @@ pub use reduced::{PlantVerdict, VERDICT_MAX_MODES, plant_verdict};
 pub use robust::{RobustStability, robust_stability, robust_stability_with};
 pub use stability::{MAX_VERDICT_EVALUATIONS, Stability, rhp_zeros, rhp_zeros_capped};
 pub use vm_check::{BoundaryCheck, CheckedVmMap, vm_map_checked};
-pub use vm_map::{VmMap, VmMapSpec, vm_map};
+pub use vm_map::{VmMap, VmMapSpec, vm_map, vm_map_direct};
 
 use num_complex::Complex64;
 
@@ -158,6 +186,18 @@ impl FreqGrid {
             .map(|i| (l0 + (l1 - l0) * i as f64 / (n - 1) as f64).exp())
             .collect()
     }
+}
+
+/// The frequencies of `grid`, refined (as the dense margins and test (23) refine them) so
+/// that a delay of `tau_max_s` turns by at most 0.25 rad per step; `tau_max_s = 0` keeps
+/// the grid.
+///
+/// # Errors
+/// [`Error::InvalidParameter`] for an invalid grid; [`Error::NotConverged`] beyond
+/// [`MAX_GRID_POINTS`].
+pub fn refined_frequencies(grid: &FreqGrid, tau_max_s: f64) -> Result<Vec<f64>> {
+    grid.validate()?;
+    margins::refined_grid(&grid.frequencies(), tau_max_s)
 }
 
 /// `P(s) = K/s · R0(s) · e^{-Td s}` of a validated plant model, as `K·N_R0 e^{-Td s}/(s·D_R0)`.

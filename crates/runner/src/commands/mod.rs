@@ -13,6 +13,7 @@ pub mod report;
 pub mod run;
 pub mod schema;
 pub mod sweep;
+pub mod tune;
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;

@@ -223,7 +223,7 @@ pub fn design_json(d: &ControllerDesign) -> Value {
             "timeout_s": x.timeout_s,
         }),
     };
-    json!({
+    let mut v = json!({
         "name": d.name,
         "design": specific,
         "model": model_json(&d.model),
@@ -238,7 +238,16 @@ pub fn design_json(d: &ControllerDesign) -> Value {
         "sampled_loop": analysis.map(|a| a.sampled),
         "stable": analysis.map(|a| a.stability.is_stable()),
         "unstable_poles": analysis.map(|a| a.stability.unstable_poles),
-    })
+    });
+    // Only for a controller the scene asked to tune (`tune = { … }`).
+    if let Some((t, p)) = d
+        .tuned
+        .as_ref()
+        .and_then(|t| t.plan.tune.as_ref().map(|p| (t, p)))
+    {
+        v["tuned"] = crate::tune::tuned_json(&p.spec, &t.outcome, t.pareto.as_deref());
+    }
+    v
 }
 
 /// A run as the JSON object of `run --json` (`runs[]`).

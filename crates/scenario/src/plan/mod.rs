@@ -27,6 +27,7 @@ pub(crate) mod checks;
 mod controllers;
 mod custom;
 mod entries;
+mod tune;
 
 use std::path::{Path, PathBuf};
 
