@@ -1,4 +1,10 @@
 //! `index.html` of a report: every figure with its caption, and the metric tables.
+//!
+//! The page is responsive: a viewport meta tag, images that shrink to the page width on wide
+//! screens, tables that scroll sideways inside their own box, and on narrow screens (phones,
+//! below 700 px) figures shown at a readable 680 px inside a box that scrolls sideways, each
+//! a link to its SVG at full size. Text from the scene (names, the description) is escaped;
+//! `code` spans written with backticks become `<code>`, so no raw Markdown reaches the page.
 
 use flexarm_scenario::design::DesignKind;
 use flexarm_scenario::pipeline::SceneRun;
@@ -7,11 +13,41 @@ use flexarm_scenario::plan::ScenePlan;
 use std::fmt::Write as _;
 use std::path::Path;
 
-use crate::figures::{Figure, fmt_opt};
+use crate::figures::Figure;
 use crate::plot::escape;
+use crate::plot::fmt_sig;
+
+/// Escaped text in which `` `code` `` spans become `<code>` elements (an unpaired backtick
+/// stays a plain character).
+#[must_use]
+pub fn inline_text(text: &str) -> String {
+    let parts: Vec<&str> = text.split('`').collect();
+    let mut out = String::new();
+    let pairs = (parts.len() - 1) / 2;
+    for (k, p) in parts.iter().enumerate() {
+        if k > 0 && k <= 2 * pairs {
+            out.push_str(if k % 2 == 1 { "<code>" } else { "</code>" });
+        } else if k > 0 {
+            out.push('`');
+        }
+        out.push_str(&escape(p));
+    }
+    out
+}
+
+/// A JSON value of an expectation: numbers with 4 significant digits.
+fn value_text(v: &serde_json::Value) -> String {
+    v.as_f64().map_or_else(|| v.to_string(), |x| fmt_sig(x, 4))
+}
+
+/// 4 significant digits, `—` for none.
+fn num(x: Option<f64>) -> String {
+    x.filter(|v| v.is_finite())
+        .map_or_else(|| "—".into(), |v| fmt_sig(v, 4))
+}
 
 fn html_table(head: &[&str], rows: &[Vec<String>]) -> String {
-    let mut s = String::from("<table>\n<tr>");
+    let mut s = String::from("<div class=\"scroll\"><table>\n<tr>");
     for h in head {
         let _ = write!(s, "<th>{}</th>", escape(h));
     }
@@ -19,11 +55,11 @@ fn html_table(head: &[&str], rows: &[Vec<String>]) -> String {
     for r in rows {
         s.push_str("<tr>");
         for c in r {
-            let _ = write!(s, "<td>{}</td>", escape(c));
+            let _ = write!(s, "<td>{}</td>", inline_text(c));
         }
         s.push_str("</tr>\n");
     }
-    s.push_str("</table>\n");
+    s.push_str("</table></div>\n");
     s
 }
 
@@ -38,19 +74,38 @@ pub fn index_html(
     let title = format!("flexarm report — {}", scene_path.display());
     let mut s = format!(
         "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
+         <meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n\
          <title>{t}</title>\n<style>\n\
-         body {{ font-family: sans-serif; margin: 24px; max-width: 1300px; }}\n\
+         html {{ -webkit-text-size-adjust: 100%; text-size-adjust: 100%; }}\n\
+         body {{ font-family: sans-serif; line-height: 1.45; margin: 0 auto; padding: 16px 24px; \
+         max-width: 1100px; color: #222; }}\n\
+         h1 {{ font-size: 1.6em; overflow-wrap: anywhere; }}\n\
+         h2 {{ font-size: 1.3em; margin-top: 1.6em; }}\n\
+         code {{ font-family: monospace; background: #f2f2f2; padding: 0 3px; }}\n\
          figure {{ margin: 16px 0 32px 0; }}\n\
-         figure img {{ max-width: 100%; border: 1px solid #ddd; }}\n\
-         figcaption {{ font-size: 14px; color: #333; max-width: 1100px; }}\n\
-         table {{ border-collapse: collapse; font-size: 13px; margin-bottom: 16px; }}\n\
-         td, th {{ border: 1px solid #ccc; padding: 3px 8px; text-align: right; }}\n\
+         figure .fig {{ display: block; }}\n\
+         figure img {{ display: block; width: 100%; max-width: 1000px; height: auto; \
+         border: 1px solid #ddd; }}\n\
+         figcaption {{ font-size: 15px; color: #333; margin-top: 6px; }}\n\
+         .scroll {{ overflow-x: auto; -webkit-overflow-scrolling: touch; max-width: 100%; }}\n\
+         table {{ border-collapse: collapse; font-size: 14px; margin-bottom: 16px; }}\n\
+         td, th {{ border: 1px solid #ccc; padding: 3px 8px; text-align: right; \
+         white-space: nowrap; }}\n\
          .ok {{ color: #2ca02c; }} .fail {{ color: #d62728; }}\n\
+         .hint {{ display: none; font-size: 13px; color: #666; }}\n\
+         @media (max-width: 700px) {{\n\
+         body {{ padding: 10px 12px; }}\n\
+         h1 {{ font-size: 1.3em; }}\n\
+         figure {{ margin: 12px 0 28px 0; }}\n\
+         figure .fig {{ overflow-x: auto; -webkit-overflow-scrolling: touch; }}\n\
+         figure img {{ width: 680px; max-width: none; }}\n\
+         .hint {{ display: block; }}\n\
+         }}\n\
          </style>\n</head>\n<body>\n<h1>{t}</h1>\n",
         t = escape(&title)
     );
     if let Some(d) = &plan.description {
-        let _ = writeln!(s, "<p>{}</p>", escape(d));
+        let _ = writeln!(s, "<p>{}</p>", inline_text(d));
     }
     let _ = writeln!(
         s,
@@ -76,12 +131,12 @@ pub fn index_html(
                     DesignKind::Proposed(_) => "proposed".into(),
                     DesignKind::Baseline(_) => "baseline".into(),
                 },
-                format!("{:.4}", d.model.gain),
-                format!("{:.4}", d.model.delay_s),
-                fmt_opt(m.gm(), 3, ""),
-                fmt_opt(m.pm_deg(), 2, ""),
-                fmt_opt(m.dm_s(), 4, ""),
-                format!("{:.4}", m.vector_margin),
+                num(Some(d.model.gain)),
+                num(Some(d.model.delay_s)),
+                num(m.gm()),
+                num(m.pm_deg()),
+                num(m.dm_s()),
+                num(Some(m.vector_margin)),
                 if d.stability.is_stable() {
                     "stable".into()
                 } else {
@@ -106,13 +161,12 @@ pub fn index_html(
                 r.controller.clone(),
                 r.case.clone(),
                 if r.stable { "yes".into() } else { "NO".into() },
-                fmt_opt(m.settling_time_s, 3, ""),
-                fmt_opt(m.overshoot_pct, 2, ""),
-                fmt_opt(m.iae, 4, ""),
-                fmt_opt(m.disturbance_peak, 4, ""),
-                fmt_opt(m.recovery_time_s, 2, ""),
-                m.residual
-                    .map_or_else(|| "—".into(), |v| format!("{v:.3e}")),
+                num(m.settling_time_s),
+                num(m.overshoot_pct),
+                num(m.iae),
+                num(m.disturbance_peak),
+                num(m.recovery_time_s),
+                num(m.residual),
             ]
         })
         .collect();
@@ -138,9 +192,9 @@ pub fn index_html(
                 "<li class=\"{}\">{} {} (value {}, limit {})</li>",
                 if e.ok { "ok" } else { "fail" },
                 if e.ok { "ok" } else { "FAIL" },
-                escape(&e.name),
-                escape(&e.value.to_string()),
-                escape(&e.limit.to_string())
+                inline_text(&e.name),
+                escape(&value_text(&e.value)),
+                escape(&value_text(&e.limit))
             );
         }
         s.push_str("</ul>\n");
@@ -149,16 +203,34 @@ pub fn index_html(
     for (i, f) in figures.iter().enumerate() {
         if f.section != section {
             section = &f.section;
-            let _ = writeln!(s, "<h2>{}</h2>", escape(section));
+            let _ = writeln!(s, "<h2>{}</h2>", inline_text(section));
         }
         let _ = writeln!(
             s,
-            "<figure>\n<img src=\"{file}\" alt=\"{file}\">\n<figcaption>Figure {n}. {c}</figcaption>\n</figure>",
+            "<figure id=\"fig-{n}\">\n<div class=\"fig\"><a href=\"{file}\"><img src=\"{file}\" \
+             alt=\"Figure {n}: {file}\"></a></div>\n<span class=\"hint\">Scroll the figure \
+             sideways, or tap it for the full-size SVG.</span>\n<figcaption>Figure {n}. {c}\
+             </figcaption>\n</figure>",
             file = escape(&f.file),
             n = i + 1,
-            c = escape(&f.caption)
+            c = inline_text(&f.caption)
         );
     }
     s.push_str("</body>\n</html>\n");
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::inline_text;
+
+    #[test]
+    fn backticks_become_code() {
+        assert_eq!(
+            inline_text("Case `step` <x>"),
+            "Case <code>step</code> &lt;x&gt;"
+        );
+        assert_eq!(inline_text("a `b` c `d"), "a <code>b</code> c `d");
+        assert_eq!(inline_text("plain"), "plain");
+    }
 }

@@ -43,6 +43,8 @@ fn line_plot(legend: LegendPos) -> LinePlot {
             color: "red".into(),
         }],
         legend,
+        bands: Vec::new(),
+        equal_scales: false,
     }
 }
 
@@ -52,6 +54,7 @@ fn line_plot_is_well_formed_with_labels_and_paths() {
         LegendPos::TopLeft,
         LegendPos::Outside,
         LegendPos::BottomRight,
+        LegendPos::Below,
     ] {
         let svg = line_plot(legend).to_svg().expect("drawable");
         assert!(svg.starts_with("<svg"));
@@ -59,7 +62,7 @@ fn line_plot_is_well_formed_with_labels_and_paths() {
         assert!(svg.contains("frequency ω (rad/s)") && svg.contains("magnitude (1)"));
         assert!(svg.contains("Bode &lt;test&gt; &amp; co"), "title escaped");
         assert!(
-            svg.contains(">-2</tspan>") && svg.contains(">3</tspan>"),
+            svg.contains(">10⁻²</text>") && svg.contains(">10³</text>"),
             "decade ticks"
         );
         assert!(
@@ -68,7 +71,7 @@ fn line_plot_is_well_formed_with_labels_and_paths() {
         );
         let curves: Vec<&str> = svg
             .lines()
-            .filter(|l| l.starts_with("<path d=\"M") && l.matches('L').count() > 50)
+            .filter(|l| l.starts_with("<path class=\"series\"") && l.matches('L').count() > 50)
             .collect();
         assert_eq!(curves.len(), 2);
         assert!(curves[1].contains("stroke-dasharray=\"4 2\""));

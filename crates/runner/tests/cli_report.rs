@@ -85,7 +85,7 @@ const LABELS: [(&str, &[&str]); 10] = [
         "ident-magnitude",
         &["frequency ω (rad/s)", "|P(jω)| (dB, rad/s per N·m)"],
     ),
-    ("ident-phase", &["frequency ω (rad/s)", "∠P(jω) (°)"]),
+    ("ident-phase", &["frequency ω (rad/s)", "∠P(jω) + ω·Td (°)"]),
     (
         "case-1-y",
         &[

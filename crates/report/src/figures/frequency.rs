@@ -1,4 +1,9 @@
 //! Bode and Nyquist figures of every design's loop on the nominal model (exact delay).
+//!
+//! The Bode plots draw the margins as `margin` in MATLAB does: the gain margin as a vertical
+//! line at the phase crossing ω180 from |G| up to 0 dB, the phase margin as a vertical line
+//! at the gain crossing ωc from −180° to ∠G. The Nyquist plot draws the vector-margin circle
+//! around −1 and the radius to the nearest point of the curve.
 
 use num_complex::Complex64;
 
@@ -8,7 +13,7 @@ use flexarm_scenario::pipeline::SceneRun;
 
 use super::*;
 use crate::error::Result;
-use crate::plot::{Axis, LegendPos, LinePlot, Marker, Series};
+use crate::plot::{Axis, LinePlot, Marker, Series};
 
 /// One design's open loop on the nominal model.
 struct Loop<'a> {
@@ -18,8 +23,8 @@ struct Loop<'a> {
 }
 
 /// Every design's loop on the nominal model, as the design built it.
-fn loops(report: &SceneRun) -> Result<Vec<Loop<'_>>> {
-    Ok(report
+fn loops(report: &SceneRun) -> Vec<Loop<'_>> {
+    report
         .designs
         .iter()
         .map(|d| Loop {
@@ -27,16 +32,26 @@ fn loops(report: &SceneRun) -> Result<Vec<Loop<'_>>> {
             open_loop: &d.open_loop,
             margins: &d.margins,
         })
-        .collect())
+        .collect()
+}
+
+fn segment(points: Vec<(f64, f64)>, color: String, width: f64) -> Series {
+    Series {
+        label: None,
+        points,
+        color,
+        width,
+        dash: None,
+    }
 }
 
 /// Bode magnitude and phase of every controller's open loop on the nominal plant, with the
-/// gain crossings (PM) and the phase crossings (GM) marked.
+/// gain margin and the phase margin drawn as vertical margin lines.
 ///
 /// # Errors
-/// A loop that cannot be formed or a figure that cannot be drawn.
+/// A figure that cannot be drawn.
 pub fn bode_figures(report: &SceneRun) -> Result<Vec<Figure>> {
-    let ls = loops(report)?;
+    let ls = loops(report);
     let ws = log_freqs(BODE_FREQ_RAD_S.0, BODE_FREQ_RAD_S.1, BODE_POINTS);
     let mut mag_series = Vec::new();
     let mut ph_series = Vec::new();
@@ -45,6 +60,8 @@ pub fn bode_figures(report: &SceneRun) -> Result<Vec<Figure>> {
     let mut ph_all = Vec::new();
     let mut mag_all = Vec::new();
     let mut caption = Vec::new();
+    // Lowest frequency at which some phase curve passes the floor.
+    let mut leaves_at: Option<f64> = None;
     for (i, l) in ls.iter().enumerate() {
         let g: Vec<Complex64> = ws.iter().map(|&w| l.open_loop.freq_response(w)).collect();
         let ph = unwrap(&g);
@@ -66,43 +83,56 @@ pub fn bode_figures(report: &SceneRun) -> Result<Vec<Figure>> {
         ));
         mag_all.extend(g.iter().map(|&v| db(v)));
         ph_all.extend(ph.iter().map(|p| p.to_degrees()));
+        if let Some(k) = ph.iter().position(|p| p.to_degrees() < PHASE_FLOOR_DEG) {
+            leaves_at = Some(leaves_at.map_or(ws[k], |w: f64| w.min(ws[k])));
+        }
         let m = l.margins;
         if let Some(pm) = &m.phase_margin {
-            let v = l.open_loop.freq_response(pm.freq_rad_s);
-            mag_markers.push(Marker {
-                label: format!("{name}: ωc = {:.3} rad/s", pm.freq_rad_s),
-                x: pm.freq_rad_s,
-                y: 0.0,
+            let w = pm.freq_rad_s;
+            let phase = phase_at(&ws, &ph, w, l.open_loop.freq_response(w)).to_degrees();
+            // The −180° (+ 360° k) line the margin is measured from.
+            let reference = phase - pm.phase_margin_deg;
+            ph_series.push(segment(vec![(w, reference), (w, phase)], color(i), 2.6));
+            ph_markers.push(Marker {
+                label: format!(
+                    "{name}: PM {}° at ωc {} rad/s",
+                    sig(pm.phase_margin_deg),
+                    sig(w)
+                ),
+                x: w,
+                y: phase,
                 color: color(i),
             });
-            ph_markers.push(Marker {
-                label: format!("{name}: PM = {:.1}°", pm.phase_margin_deg),
-                x: pm.freq_rad_s,
-                y: phase_at(&ws, &ph, pm.freq_rad_s, v).to_degrees(),
+            mag_markers.push(Marker {
+                label: format!("{name}: ωc {} rad/s", sig(w)),
+                x: w,
+                y: 0.0,
                 color: color(i),
             });
         }
         if let Some(gm) = &m.gain_margin {
-            let v = l.open_loop.freq_response(gm.freq_rad_s);
+            let w = gm.freq_rad_s;
+            let v = l.open_loop.freq_response(w);
+            mag_series.push(segment(vec![(w, db(v)), (w, 0.0)], color(i), 2.6));
             mag_markers.push(Marker {
-                label: format!("{name}: GM = {:.2} ({:.1} dB)", gm.gain_margin, db(v).abs()),
-                x: gm.freq_rad_s,
+                label: format!("{name}: GM {} dB at ω180 {} rad/s", sig(-db(v)), sig(w)),
+                x: w,
                 y: db(v),
                 color: color(i),
             });
             ph_markers.push(Marker {
-                label: format!("{name}: ω180 = {:.3} rad/s", gm.freq_rad_s),
-                x: gm.freq_rad_s,
-                y: phase_at(&ws, &ph, gm.freq_rad_s, v).to_degrees(),
+                label: format!("{name}: ω180 {} rad/s", sig(w)),
+                x: w,
+                y: phase_at(&ws, &ph, w, v).to_degrees(),
                 color: color(i),
             });
         }
         caption.push(format!(
-            "{name}: GM {}, PM {}, DM {}, VM {:.3}",
-            fmt_opt(m.gm(), 3, ""),
-            fmt_opt(m.pm_deg(), 2, "°"),
-            fmt_opt(m.dm_s(), 4, " s"),
-            m.vector_margin
+            "{name}: GM {}, PM {}, DM {}, VM {}",
+            opt_sig(m.gm(), ""),
+            opt_sig(m.pm_deg(), "°"),
+            opt_sig(m.dm_s(), " s"),
+            sig(m.vector_margin)
         ));
     }
     let (mlo, mhi) = padded_range(mag_all.into_iter().map(|v| v.clamp(-150.0, 150.0)));
@@ -120,30 +150,39 @@ pub fn bode_figures(report: &SceneRun) -> Result<Vec<Figure>> {
         "#888888".into(),
         true,
     ));
-    let mag = LinePlot {
-        title: "Open loop G(jω) = P0(jω)·C(jω): magnitude".into(),
-        x: Axis::log10("frequency ω (rad/s)", BODE_FREQ_RAD_S.0, BODE_FREQ_RAD_S.1),
-        y: Axis::linear("|G(jω)| (dB)", mlo.min(-10.0), mhi.max(10.0)),
-        series: mag_series,
-        markers: mag_markers,
-        legend: LegendPos::Outside,
-    };
-    let phase = LinePlot {
-        title: "Open loop G(jω) = P0(jω)·C(jω): phase".into(),
-        x: Axis::log10("frequency ω (rad/s)", BODE_FREQ_RAD_S.0, BODE_FREQ_RAD_S.1),
-        y: Axis::linear("∠G(jω) (°)", plo.min(-200.0), phi.max(0.0)),
-        series: ph_series,
-        markers: ph_markers,
-        legend: LegendPos::Outside,
-    };
+    let x = Axis::log10("frequency ω (rad/s)", BODE_FREQ_RAD_S.0, BODE_FREQ_RAD_S.1);
+    let mut mag = LinePlot::new(
+        "Open loop G(jω) = P0(jω)·C(jω): magnitude",
+        x.clone(),
+        Axis::linear("|G(jω)| (dB)", mlo.min(-10.0), mhi.max(10.0)),
+    );
+    mag.series = mag_series;
+    mag.markers = mag_markers;
+    let mut phase = LinePlot::new(
+        "Open loop G(jω) = P0(jω)·C(jω): phase",
+        x,
+        Axis::degrees("∠G(jω) (°)", plo.min(-200.0), phi.max(0.0)),
+    );
+    phase.series = ph_series;
+    phase.markers = ph_markers;
     let section = "Open loop on the nominal plant".to_string();
+    let leaves = leaves_at.map_or_else(
+        || " (no curve reaches it)".to_string(),
+        |w| {
+            format!(
+                "; the curves leave the axis at ω ≈ {} rad/s, where the delay's −ω·Td dominates",
+                sig(w)
+            )
+        },
+    );
     Ok(vec![
         Figure {
             file: "bode-magnitude.svg".into(),
             section: section.clone(),
             caption: format!(
                 "Bode magnitude of each controller's open loop on the nominal plant model \
-                 (exact delay), 0 dB dashed; gain crossings ωc and the gain margin marked. {}.",
+                 (exact delay), 0 dB dashed; the gain crossing ωc marked and the gain margin \
+                 drawn as a vertical line at ω180 from |G| to 0 dB. {}.",
                 caption.join("; ")
             ),
             svg: mag.to_svg()?,
@@ -152,36 +191,40 @@ pub fn bode_figures(report: &SceneRun) -> Result<Vec<Figure>> {
             file: "bode-phase.svg".into(),
             section,
             caption: format!(
-                "Bode phase (unwrapped, drawn down to {PHASE_FLOOR_DEG}°), −180° dashed; the \
-                 phase margin at ωc and the phase crossing ω180 marked."
+                "Bode phase (unwrapped, drawn down to {}°{leaves}), −180° dashed; the phase \
+                 margin drawn as a vertical line at ωc from −180° to ∠G, the phase crossing \
+                 ω180 marked.",
+                sig(PHASE_FLOOR_DEG)
             ),
             svg: phase.to_svg()?,
         },
     ])
 }
 
-/// Nyquist plot near −1: G(jω) for ω > 0 (solid) and ω < 0 (dashed), the critical point
-/// and a circle of radius VM around −1 per controller, touching the curve at its nearest point.
+/// Nyquist plot near −1: G(jω) for ω > 0 (solid) and ω < 0 (dashed), the critical point,
+/// and per controller the circle of radius VM around −1 with its radius to the nearest point.
 ///
 /// # Errors
-/// A loop that cannot be formed or a figure that cannot be drawn.
+/// A figure that cannot be drawn.
 pub fn nyquist_figure(report: &SceneRun) -> Result<Figure> {
-    let ls = loops(report)?;
-    // Equal scales on both axes (plot area 710 × 452 px).
-    let (im_lo, im_hi) = (-1.8, 1.8);
-    let width = (im_hi - im_lo) * 710.0 / 452.0;
-    let (re_lo, re_hi) = (-1.0 - 0.5 * width, -1.0 + 0.5 * width);
+    let ls = loops(report);
     let ws = log_freqs(1e-3, 3e3, 12_000);
-    let near = |v: &Complex64| {
-        v.re > re_lo - width && v.re < re_hi + width && v.im > 2.0 * im_lo && v.im < 2.0 * im_hi
-    };
-    // Only the part of the curve near the window (and one point beyond, so that lines still
-    // cross the frame); the rest breaks the polyline.
+    let mut ss = Vec::new();
+    let mut markers = vec![Marker {
+        label: "critical point −1".into(),
+        x: -1.0,
+        y: 0.0,
+        color: "#000000".into(),
+    }];
+    // Only the part of a curve near the window (and one point beyond, so that lines still
+    // cross the frame) is kept: between two far points the sampled curve may turn by a
+    // large angle (near a pole on the axis), and their chord would cross the window.
+    let near = |v: &Complex64| (v.re + 1.0).abs() < 8.0 && v.im.abs() < 6.0;
     let window = |g: &[Complex64], sign: f64| -> Vec<(f64, f64)> {
         (0..g.len())
             .map(|k| {
                 let keep =
-                    near(&g[k]) || (k > 0 && near(&g[k - 1])) || g.get(k + 1).is_some_and(&near);
+                    near(&g[k]) || (k > 0 && near(&g[k - 1])) || g.get(k + 1).is_some_and(near);
                 if keep {
                     (g[k].re, sign * g[k].im)
                 } else {
@@ -190,13 +233,6 @@ pub fn nyquist_figure(report: &SceneRun) -> Result<Figure> {
             })
             .collect()
     };
-    let mut ss = Vec::new();
-    let mut markers = vec![Marker {
-        label: "critical point −1".into(),
-        x: -1.0,
-        y: 0.0,
-        color: "#000000".into(),
-    }];
     let mut caption = Vec::new();
     for (i, l) in ls.iter().enumerate() {
         let name = &l.design.name;
@@ -217,48 +253,43 @@ pub fn nyquist_figure(report: &SceneRun) -> Result<Figure> {
         let vm = l.margins.vector_margin;
         let circle: Vec<(f64, f64)> = (0..=360)
             .map(|k| {
-                let a = (k as f64).to_radians();
+                let a = f64::from(k).to_radians();
                 (-1.0 + vm * a.cos(), vm * a.sin())
             })
             .collect();
         ss.push(Series {
-            label: Some(format!("{name}: |1 + G| = VM = {vm:.3}")),
+            label: Some(format!("{name}: circle |1 + G| = VM = {}", sig(vm))),
             points: circle,
             color: color(i),
             width: 1.0,
             dash: Some("6 4".into()),
         });
-        let v = l
-            .open_loop
-            .freq_response(l.margins.vector_margin_freq_rad_s);
+        let w = l.margins.vector_margin_freq_rad_s;
+        let v = l.open_loop.freq_response(w);
+        ss.push(segment(vec![(-1.0, 0.0), (v.re, v.im)], color(i), 1.6));
         markers.push(Marker {
-            label: format!(
-                "{name}: nearest at ω = {:.3} rad/s",
-                l.margins.vector_margin_freq_rad_s
-            ),
+            label: format!("{name}: VM {} at ω {} rad/s", sig(vm), sig(w)),
             x: v.re,
             y: v.im,
             color: color(i),
         });
-        caption.push(format!(
-            "{name}: VM {vm:.3} at {:.3} rad/s",
-            l.margins.vector_margin_freq_rad_s
-        ));
+        caption.push(format!("{name}: VM {} at {} rad/s", sig(vm), sig(w)));
     }
-    let plot = LinePlot {
-        title: "Nyquist plot near −1 with the vector-margin circles".into(),
-        x: Axis::linear("Re G(jω)", re_lo, re_hi),
-        y: Axis::linear("Im G(jω)", im_lo, im_hi),
-        series: ss,
-        markers,
-        legend: LegendPos::Outside,
-    };
+    let mut plot = LinePlot::new(
+        "Nyquist plot near −1 with the vector-margin circles",
+        Axis::linear("Re G(jω)", -3.0, 1.0),
+        Axis::linear("Im G(jω)", -1.8, 1.8),
+    );
+    plot.series = ss;
+    plot.markers = markers;
+    plot.equal_scales = true;
     Ok(Figure {
         file: "nyquist.svg".into(),
         section: "Open loop on the nominal plant".into(),
         caption: format!(
             "Nyquist plot of each open loop near −1 (equal scales; ω < 0 thin dashed); the \
-             dashed circle around −1 has the vector margin min |1 + G(jω)| as radius. {}.",
+             dashed circle around −1 has the vector margin min |1 + G(jω)| as radius, the \
+             solid radius ends at the nearest point of the curve. {}.",
             caption.join("; ")
         ),
         svg: plot.to_svg()?,

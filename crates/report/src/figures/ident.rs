@@ -1,11 +1,17 @@
 //! Identified vs nominal frequency response with the FRF estimate at the excited lines.
+//!
+//! The phase is drawn with the nominal delay's lag removed, ∠P(jω) + ω·Td (the same Td for
+//! every curve), so the whole excited band fits one readable axis: the delay alone turns the
+//! phase by −ω·Td (−1432° at 125 rad/s for Td = 0.2 s), which would push the drive pair and
+//! the modes far below any axis that still shows the low band. A difference between the
+//! identified and the nominal delay shows as a slope between the curves.
 
 use flexarm_control::PlantModel;
 use flexarm_scenario::pipeline::SceneRun;
 
 use super::*;
 use crate::error::{Error, Result};
-use crate::plot::{Axis, LegendPos, LinePlot, Series};
+use crate::plot::{Axis, LinePlot, Series};
 
 /// Identified vs nominal frequency response (magnitude and phase) with the FRF estimate at
 /// the excited lines, when the scene ran an identification experiment.
@@ -38,12 +44,19 @@ pub fn ident_figures(report: &SceneRun) -> Result<Vec<Figure>> {
     let mut mag = Vec::new();
     let mut ph = Vec::new();
     let mut nominal_phase = Vec::new();
+    // The nominal delay's phase, removed from every phase curve and estimate (radians).
+    let td = report.ident.nominal.delay_s;
+    let undelay = |w: f64, p: f64| p + w * td;
     for (name, m, c, dash) in models {
         let g = flexarm_ident::model::response(m, &ws, frf.dt_s).map_err(|e| Error::Ident {
             context: format!("{name} response"),
             cause: e,
         })?;
-        let p = unwrap(&g);
+        let p: Vec<f64> = unwrap(&g)
+            .into_iter()
+            .zip(&ws)
+            .map(|(p, &w)| undelay(w, p))
+            .collect();
         mag.push(series(
             Some(name.into()),
             ws.iter().zip(&g).map(|(&w, &v)| (w, db(v))).collect(),
@@ -63,34 +76,42 @@ pub fn ident_figures(report: &SceneRun) -> Result<Vec<Figure>> {
             nominal_phase = p;
         }
     }
-    // The estimate at each excited line as a small cross (NaN breaks the polyline).
+    // The estimate at each excited line, on the branch nearest the nominal curve (both
+    // without the delay's lag).
+    let est: Vec<(f64, f64, f64)> = frf
+        .freq_rad_s
+        .iter()
+        .zip(&frf.response)
+        .map(|(&w, &v)| {
+            let i = ws.partition_point(|&x| x < w).min(ws.len() - 1);
+            let p = nearest_branch(undelay(w, v.arg()), nominal_phase[i]).to_degrees();
+            (w, db(v), p)
+        })
+        .collect();
+    let range = |curves: &[Series], values: &mut dyn Iterator<Item = f64>, lim: f64| {
+        padded_range(
+            curves
+                .iter()
+                .flat_map(|s| s.points.iter().map(|p| p.1))
+                .chain(values)
+                .map(|v| v.clamp(-lim, lim)),
+        )
+    };
+    let (mlo, mhi) = range(&mag, &mut est.iter().map(|e| e.1), 200.0);
+    let (plo, phi) = range(&ph, &mut est.iter().map(|e| e.2), 1e5);
+    // Each estimate as a small cross, 2.4 % of the axis tall (inside the 5 % padding);
+    // NaN breaks the polyline.
     let nan = (f64::NAN, f64::NAN);
-    let mut mag_pts = Vec::new();
-    let mut ph_pts = Vec::new();
-    let mut mags = Vec::new();
-    let mut phs = Vec::new();
-    for (&w, &v) in frf.freq_rad_s.iter().zip(&frf.response) {
-        let m = db(v);
-        let p = phase_at(&ws, &nominal_phase, w, v).to_degrees();
-        mags.push(m);
-        phs.push(p);
-        mag_pts.extend([
-            (w / 1.03, m),
-            (w * 1.03, m),
+    let cross = |w: f64, v: f64, half: f64| {
+        [
+            (w / 1.03, v),
+            (w * 1.03, v),
             nan,
-            (w, m - 1.0),
-            (w, m + 1.0),
+            (w, v - half),
+            (w, v + half),
             nan,
-        ]);
-        ph_pts.extend([
-            (w / 1.03, p),
-            (w * 1.03, p),
-            nan,
-            (w, p - 8.0),
-            (w, p + 8.0),
-            nan,
-        ]);
-    }
+        ]
+    };
     let line = |points| Series {
         label: Some(format!("FRF estimate at the {} excited lines", frf.len())),
         points,
@@ -98,36 +119,31 @@ pub fn ident_figures(report: &SceneRun) -> Result<Vec<Figure>> {
         width: 1.4,
         dash: None,
     };
-    mag.push(line(mag_pts));
-    ph.push(line(ph_pts));
-    let all_mag = mag
-        .iter()
-        .flat_map(|s| s.points.iter().map(|p| p.1))
-        .chain(mags)
-        .collect::<Vec<_>>();
-    let all_ph = ph
-        .iter()
-        .flat_map(|s| s.points.iter().map(|p| p.1))
-        .chain(phs)
-        .collect::<Vec<_>>();
-    let (mlo, mhi) = padded_range(all_mag.into_iter().map(|v| v.clamp(-200.0, 200.0)));
-    let (plo, phi) = padded_range(all_ph.into_iter().map(|v| v.max(PHASE_FLOOR_DEG)));
-    let mag_plot = LinePlot {
-        title: "Plant frequency response: identified vs nominal (magnitude)".into(),
-        x: Axis::log10("frequency ω (rad/s)", w_lo, w_hi),
-        y: Axis::linear("|P(jω)| (dB, rad/s per N·m)", mlo, mhi),
-        series: mag,
-        markers: Vec::new(),
-        legend: LegendPos::Outside,
-    };
-    let ph_plot = LinePlot {
-        title: "Plant frequency response: identified vs nominal (phase)".into(),
-        x: Axis::log10("frequency ω (rad/s)", w_lo, w_hi),
-        y: Axis::linear("∠P(jω) (°)", plo, phi),
-        series: ph,
-        markers: Vec::new(),
-        legend: LegendPos::Outside,
-    };
+    mag.push(line(
+        est.iter()
+            .flat_map(|e| cross(e.0, e.1, 0.012 * (mhi - mlo)))
+            .collect(),
+    ));
+    ph.push(line(
+        est.iter()
+            .flat_map(|e| cross(e.0, e.2, 0.012 * (phi - plo)))
+            .collect(),
+    ));
+    let mut mag_plot = LinePlot::new(
+        "Plant frequency response: identified vs nominal (magnitude)",
+        Axis::log10("frequency ω (rad/s)", w_lo, w_hi),
+        Axis::linear("|P(jω)| (dB, rad/s per N·m)", mlo, mhi),
+    );
+    mag_plot.series = mag;
+    let mut ph_plot = LinePlot::new(
+        format!(
+            "Plant frequency response: identified vs nominal (phase + ω·Td, Td = {} s)",
+            sig(td)
+        ),
+        Axis::log10("frequency ω (rad/s)", w_lo, w_hi),
+        Axis::degrees("∠P(jω) + ω·Td (°)", plo, phi),
+    );
+    ph_plot.series = ph;
     let q = &identified.quality;
     let section = "Identification".to_string();
     let sampled = if frf.dt_s.is_some() {
@@ -141,24 +157,35 @@ pub fn ident_figures(report: &SceneRun) -> Result<Vec<Figure>> {
             section: section.clone(),
             caption: format!(
                 "Magnitude of the torque → motor-rate response: the FRF estimate at the {} \
-                 excited multisine lines (crosses), the identified model (fit rms relative \
-                 error {:.2e}) and the nominal model (dashed){sampled}. Identified K = {:.4}, \
-                 Td = {:.4} s vs nominal K = {:.4}, Td = {:.4} s.",
+                 excited multisine lines ({}–{} rad/s, crosses), the identified model (fit \
+                 rms relative error {}) and the nominal model (dashed){sampled}. Identified \
+                 K = {}, Td = {} s vs nominal K = {}, Td = {} s.",
                 frf.len(),
-                q.rms_rel_error,
-                identified.model.gain,
-                identified.model.delay_s,
-                report.ident.nominal.gain,
-                report.ident.nominal.delay_s
+                sig(lo),
+                sig(hi),
+                crate::plot::fmt_sig(q.rms_rel_error, 3),
+                sig(identified.model.gain),
+                sig(identified.model.delay_s),
+                sig(report.ident.nominal.gain),
+                sig(report.ident.nominal.delay_s)
             ),
             svg: mag_plot.to_svg()?,
         },
         Figure {
             file: "ident-phase.svg".into(),
             section,
-            caption: "Phase of the same responses (unwrapped; each estimate on the branch \
-                      nearest the nominal phase)."
-                .into(),
+            caption: format!(
+                "Phase of the same responses with the nominal delay's lag removed: \
+                 ∠P(jω) + ω·Td with Td = {} s for every curve, so that the whole excited band \
+                 ({}–{} rad/s) with the drive pair and the modes fits the axis (the delay \
+                 alone turns the phase by {}° at {} rad/s). Unwrapped; each estimate on the \
+                 branch nearest the nominal curve; a delay error shows as a slope.",
+                sig(td),
+                sig(lo),
+                sig(hi),
+                sig(-(hi * td).to_degrees()),
+                sig(hi)
+            ),
             svg: ph_plot.to_svg()?,
         },
     ])

@@ -1,14 +1,19 @@
 //! The figures of a scene's report, each an SVG with its section and caption.
 //!
 //! ```text
-//! SceneRun ─┬ time::case_figures           y(t), u(t) of every controller per case
+//! SceneRun ─┬ time::case_figures           y(t), u(t) of every controller per case, the
+//!              │                              ±2 % band and settling / peak markers
 //!              ├ frequency::bode_figures      |G|, ∠G of every design's loop on the nominal
-//!              │                              model, crossings and GM/PM marked
-//!              ├ frequency::nyquist_figure    G near −1, VM circle per design
+//!              │                              model, GM/PM as margin lines (MATLAB `margin`)
+//!              ├ frequency::nyquist_figure    G near −1, VM circle and nearest point per design
 //!              ├ robustness_figures           VM map and uncertainty study of the first
 //!              │                              proposed design, on the run's design and model
 //!              └ ident::ident_figures         FRF estimate vs identified and nominal models
+//!                                             (phase with the nominal delay removed)
 //! ```
+//!
+//! Every number in a title, label or caption goes through `sig` (4 significant digits);
+//! names are set in typographic quotes, not Markdown.
 
 mod frequency;
 mod ident;
@@ -164,26 +169,22 @@ pub(crate) fn db(v: Complex64) -> f64 {
     20.0 * v.norm().log10()
 }
 
-/// A number rounded to 4 significant digits for titles and captions (`20`, `0.2`, `7.109`).
+/// A number rounded to 4 significant digits for titles, labels and captions (`20`, `0.2`,
+/// `7.109`; see [`crate::plot::fmt_sig`]).
 pub(crate) fn sig(x: f64) -> String {
-    if !x.is_finite() {
-        return "—".into();
-    }
-    if x == 0.0 {
-        return "0".into();
-    }
-    let digits = (3 - x.abs().log10().floor() as i32).clamp(0, 12) as usize;
-    let s = format!("{x:.digits$}");
-    if s.contains('.') {
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
-    } else {
-        s
-    }
+    crate::plot::fmt_sig(x, 4)
 }
 
-pub(crate) fn fmt_opt(x: Option<f64>, prec: usize, unit: &str) -> String {
+/// [`sig`] with a unit, `—` for none.
+pub(crate) fn opt_sig(x: Option<f64>, unit: &str) -> String {
     x.filter(|v| v.is_finite())
-        .map_or_else(|| "—".into(), |v| format!("{v:.prec$}{unit}"))
+        .map_or_else(|| "—".into(), |v| format!("{}{unit}", sig(v)))
+}
+
+/// A name in running text (figure titles, captions, headings): in typographic quotes, never
+/// Markdown backticks.
+pub(crate) fn quoted(name: &str) -> String {
+    format!("“{name}”")
 }
 
 /// Every figure of a scene's report, in the order of `index.html`.

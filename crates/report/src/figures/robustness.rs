@@ -8,7 +8,7 @@ use flexarm_control::{BaselineTuning, SmithDesign};
 use flexarm_scenario::design::DesignKind;
 use flexarm_scenario::pipeline::SceneRun;
 
-use super::{Figure, UNCERTAINTY_FREQ_POINTS, VM_MAP_GRID, sig};
+use super::{Figure, UNCERTAINTY_FREQ_POINTS, VM_MAP_GRID, quoted, sig};
 use crate::error::{Error, Result};
 use crate::study::uncertainty::{self, UncertaintyStudy};
 use crate::study::vm_map::{self, VmMapStudy};
@@ -47,8 +47,8 @@ pub fn robustness_figures(report: &SceneRun) -> Result<(Vec<Figure>, Value)> {
         },
         auto_freq_max: true,
         label: format!(
-            "`{}`: K̂ = {}, T̂d = {} s",
-            d.name,
+            "{}: K̂ = {}, T̂d = {} s",
+            quoted(&d.name),
             sig(d.model.gain),
             sig(d.model.delay_s)
         ),
@@ -80,8 +80,8 @@ pub fn robustness_figures(report: &SceneRun) -> Result<(Vec<Figure>, Value)> {
         stop: None,
     })?;
     let section = format!(
-        "Robustness of `{}` (paper's R0 as the plant family)",
-        d.name
+        "Robustness of {} (the nominal R0 as the plant family)",
+        quoted(&d.name)
     );
     let passed = unc.perturbations.iter().filter(|p| p.test.passed).count();
     let figures = vec![
@@ -89,18 +89,18 @@ pub fn robustness_figures(report: &SceneRun) -> Result<(Vec<Figure>, Value)> {
             file: "vm-map.svg".into(),
             section: section.clone(),
             caption: format!(
-                "Vector margin of `{}` (K̂ = {:.3}, T̂d = {:.3} s) over plants K/s·R0·e^(−Td·s) \
-                 with the paper's R0 ({} × {} grid, {} frequencies); VM = 0 is the stability \
-                 boundary; the scene's nominal point K = {:.3}, Td = {:.3} s has VM {:.3}.",
-                d.name,
-                d.model.gain,
-                d.model.delay_s,
+                "Vector margin of {} (K̂ = {}, T̂d = {} s) over plants K/s·R0·e^(−Td·s) \
+                 with the scene's nominal R0 ({} × {} grid, {} frequencies); VM = 0 is the \
+                 stability boundary; the scene's nominal point K = {}, Td = {} s has VM {}.",
+                quoted(&d.name),
+                sig(d.model.gain),
+                sig(d.model.delay_s),
                 VM_MAP_GRID.0,
                 VM_MAP_GRID.1,
                 VM_MAP_GRID.2,
-                nominal.gain,
-                nominal.delay_s,
-                vm.nominal_vm
+                sig(nominal.gain),
+                sig(nominal.delay_s),
+                sig(vm.nominal_vm)
             ),
             svg: vm_map::to_svg(&vm)?,
         },

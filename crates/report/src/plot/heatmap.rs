@@ -2,9 +2,11 @@
 
 use std::fmt::Write as _;
 
+use super::text::Placer;
 use super::{
-    Axis, FONT, Frame, LegendPos, Marker, PlotError, Result, Swatch, WIDTH, axes, clip, escape,
-    header, legend, markers, path_data, stroke_attrs,
+    Anchor, Axis, Doc, Frame, LegendPos, Marker, PlotError, Result, Swatch, TICK_FONT, WIDTH, axes,
+    clip, escape, fit_title, frame, header, legend, legend_layout, marker_rows, markers, path_data,
+    stroke_attrs,
 };
 
 /// A contour line of a heat map.
@@ -281,12 +283,13 @@ impl HeatMap {
     /// mask or a contour field do not match.
     pub fn to_svg(&self) -> Result<String> {
         self.check()?;
-        let f = Frame::new(120.0);
+        let title = fit_title(&self.title, WIDTH);
+        let f = frame(WIDTH, &title, &self.y, 120.0);
         let (x, y) = (&self.x, &self.y);
-        let mut out = String::new();
-        header(&mut out, &self.title, WIDTH);
-        clip(&mut out, &f);
-        out.push_str("<g clip-path=\"url(#plot-area)\" shape-rendering=\"crispEdges\">\n");
+        let mut doc = Doc::default();
+        clip(&mut doc.out, &f);
+        doc.out
+            .push_str("<g clip-path=\"url(#plot-area)\" shape-rendering=\"crispEdges\">\n");
         let (ex, ey) = (edges(&self.xs), edges(&self.ys));
         let nx = self.xs.len();
         // `None` is a masked cell.
@@ -297,6 +300,7 @@ impl HeatMap {
                 Some(self.level_of(self.values[k]))
             }
         };
+        let area = f.rect();
         for j in 0..self.ys.len() {
             let mut i = 0;
             while i < nx {
@@ -315,29 +319,38 @@ impl HeatMap {
                     Some(l) => viridis((l as f64 + 0.5) / COLOR_LEVELS as f64),
                     None => self.mask_color.clone(),
                 };
-                // Half a pixel of overlap hides the seams between cells.
-                let _ = writeln!(
-                    out,
-                    "<rect x=\"{:.2}\" y=\"{:.2}\" width=\"{:.2}\" height=\"{:.2}\" fill=\"{}\"/>",
-                    p0.0.min(p1.0),
-                    p0.1.min(p1.1),
-                    (p1.0 - p0.0).abs() + 0.5,
-                    (p1.1 - p0.1).abs() + 0.5,
-                    escape(&fill)
-                );
+                // Half a pixel of overlap hides the seams between cells; cells are cut to
+                // the plot area.
+                let x0 = p0.0.min(p1.0).max(area.x0);
+                let y0 = p0.1.min(p1.1).max(area.y0);
+                let x1 = (p0.0.max(p1.0) + 0.5).min(area.x1);
+                let y1 = (p0.1.max(p1.1) + 0.5).min(area.y1);
+                if x1 > x0 && y1 > y0 {
+                    let _ = writeln!(
+                        doc.out,
+                        "<rect x=\"{x0:.2}\" y=\"{y0:.2}\" width=\"{:.2}\" height=\"{:.2}\" fill=\"{}\"/>",
+                        x1 - x0,
+                        y1 - y0,
+                        escape(&fill)
+                    );
+                }
                 i = end;
             }
         }
-        out.push_str("</g>\n<g clip-path=\"url(#plot-area)\">\n");
+        doc.out
+            .push_str("</g>\n<g clip-path=\"url(#plot-area)\">\n");
+        let mut curves = Vec::new();
         for c in &self.contours {
             let field = c.field.as_deref().unwrap_or(&self.values);
             let mut d = String::new();
             for line in contour_lines(&self.xs, &self.ys, field, c.level)? {
-                let _ = write!(d, "{} ", path_data(&f, x, y, &line));
+                let (p, pieces) = path_data(&f, x, y, &line);
+                let _ = write!(d, "{p} ");
+                curves.extend(pieces);
             }
-            if !d.is_empty() {
+            if !d.trim().is_empty() {
                 let _ = writeln!(
-                    out,
+                    doc.out,
                     "<path class=\"contour\" data-level=\"{}\" d=\"{}\" {} stroke-linecap=\"round\"/>",
                     c.level,
                     d.trim_end(),
@@ -345,11 +358,16 @@ impl HeatMap {
                 );
             }
         }
-        out.push_str("</g>\n");
-        markers(&mut out, &f, x, y, &self.markers);
-        axes(&mut out, &f, x, y, false);
-        self.color_bar(&mut out, &f);
-        let mut rows: Vec<(Swatch<'_>, &str)> = self
+        doc.out.push_str("</g>\n");
+        axes(&mut doc, &f, x, y, false);
+        self.color_bar(&mut doc, &f);
+        let mut placer = Placer {
+            region: area.inflate(-2.0),
+            taken: Vec::new(),
+            curves,
+        };
+        let fates = markers(&mut doc, &f, x, y, &self.markers, &mut placer, false);
+        let mut rows: Vec<(Swatch<'_>, String)> = self
             .contours
             .iter()
             .map(|c| {
@@ -359,38 +377,42 @@ impl HeatMap {
                         width: c.width,
                         dash: c.dash.as_deref(),
                     },
-                    c.label.as_str(),
+                    c.label.clone(),
                 )
             })
             .collect();
         if self.mask.as_ref().is_some_and(|m| m.iter().any(|&b| b)) {
-            rows.push((Swatch::Fill(&self.mask_color), &self.mask_label));
+            rows.push((Swatch::Fill(&self.mask_color, 1.0), self.mask_label.clone()));
         }
-        rows.extend(
-            self.markers
-                .iter()
-                .map(|m| (Swatch::Dot(&m.color), m.label.as_str())),
-        );
-        legend(&mut out, &f, LegendPos::TopRight, &rows);
-        out.push_str("</svg>\n");
-        Ok(out)
+        rows.extend(marker_rows(&self.markers, &fates));
+        let layout = legend_layout(&rows, LegendPos::Below, &f, WIDTH);
+        if let Some(l) = &layout {
+            legend(&mut doc, l, &rows);
+        }
+        let below = layout.as_ref().map_or(0.0, |l| l.bbox.height() + 8.0);
+        let height = f.bottom() + super::BELOW_AXIS + 6.0 + below;
+        let mut top = Doc::default();
+        header(&mut top, &self.title, &title, WIDTH, height);
+        top.out.push_str(&doc.out);
+        top.out.push_str("</svg>\n");
+        Ok(top.out)
     }
 
-    fn color_bar(&self, out: &mut String, f: &Frame) {
+    fn color_bar(&self, doc: &mut Doc, f: &Frame) {
         let (bx, bw) = (f.x0 + f.w + 24.0, 18.0);
         let (lo, hi) = self.color_range;
         let seg_h = f.h / COLOR_LEVELS as f64;
         for l in 0..COLOR_LEVELS {
             let top = f.y0 + f.h - (l as f64 + 1.0) * seg_h;
             let _ = writeln!(
-                out,
+                doc.out,
                 "<rect x=\"{bx:.2}\" y=\"{top:.2}\" width=\"{bw}\" height=\"{:.2}\" fill=\"{}\"/>",
-                seg_h + 0.5,
+                seg_h + if l + 1 < COLOR_LEVELS { 0.5 } else { 0.0 },
                 viridis((l as f64 + 0.5) / COLOR_LEVELS as f64)
             );
         }
         let _ = writeln!(
-            out,
+            doc.out,
             "<rect x=\"{bx:.2}\" y=\"{:.2}\" width=\"{bw}\" height=\"{:.2}\" fill=\"none\" \
              stroke=\"black\"/>",
             f.y0, f.h
@@ -400,21 +422,64 @@ impl HeatMap {
             let Some(u) = bar.unit(v) else { continue };
             let py = f.y0 + (1.0 - u) * f.h;
             let _ = writeln!(
-                out,
-                "<line x1=\"{:.2}\" y1=\"{py:.2}\" x2=\"{:.2}\" y2=\"{py:.2}\" stroke=\"black\"/>\n\
-                 <text x=\"{:.2}\" y=\"{:.2}\" font-size=\"12\" {FONT}>{label}</text>",
+                doc.out,
+                "<line x1=\"{:.2}\" y1=\"{py:.2}\" x2=\"{:.2}\" y2=\"{py:.2}\" stroke=\"black\"/>",
                 bx + bw,
                 bx + bw + 4.0,
+            );
+            doc.text(
                 bx + bw + 6.0,
-                py + 4.0
+                py + 4.5,
+                Anchor::Start,
+                TICK_FONT,
+                &label,
+                "",
             );
         }
-        let (lx, ly) = (bx + bw + 56.0, f.y0 + f.h / 2.0);
-        let _ = writeln!(
-            out,
-            "<text x=\"{lx:.2}\" y=\"{ly:.2}\" text-anchor=\"middle\" font-size=\"14\" {FONT} \
-             transform=\"rotate(-90 {lx:.2} {ly:.2})\">{}</text>",
-            escape(&self.color_label)
-        );
+        let size = super::LABEL_FONT.min(f.h / super::text_width(&self.color_label, 1.0).max(1e-9));
+        doc.text_up(bx + bw + 56.0, f.y0 + f.h / 2.0, size, &self.color_label);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn contour_of_a_plane_is_a_straight_line() {
+        // f = x on a 3 × 3 grid: the level 0.5 contour is x = 0.5, two segments.
+        let xs = [0.0, 1.0, 2.0];
+        let ys = [0.0, 1.0, 2.0];
+        let field: Vec<f64> = (0..9).map(|k| xs[k % 3]).collect();
+        let segs = contour_segments(&xs, &ys, &field, 0.5).expect("sizes match");
+        assert_eq!(segs.len(), 2);
+        for s in segs {
+            for p in s {
+                assert!((p.0 - 0.5).abs() < 1e-12, "{p:?}");
+            }
+        }
+        assert!(contour_segments(&xs, &ys, &field[1..], 0.5).is_err());
+    }
+
+    #[test]
+    fn contour_segments_chain_into_one_line() {
+        // f = x + y on a 5 × 4 grid: the level 3 contour is one straight polyline.
+        let xs = [0.0, 1.0, 2.0, 3.0, 4.0];
+        let ys = [0.0, 1.0, 2.0, 3.0];
+        let field: Vec<f64> = (0..20).map(|k| xs[k % 5] + ys[k / 5] + 0.1).collect();
+        let lines = contour_lines(&xs, &ys, &field, 3.0).expect("sizes match");
+        assert_eq!(lines.len(), 1, "{lines:?}");
+        assert!(lines[0].len() >= 4);
+        for p in &lines[0] {
+            assert!((p.0 + p.1 + 0.1 - 3.0).abs() < 1e-12, "{p:?}");
+        }
+    }
+
+    #[test]
+    fn saddle_gives_two_segments() {
+        let xs = [0.0, 1.0];
+        let ys = [0.0, 1.0];
+        let segs = contour_segments(&xs, &ys, &[1.0, 0.0, 0.0, 1.0], 0.5).expect("ok");
+        assert_eq!(segs.len(), 2);
     }
 }

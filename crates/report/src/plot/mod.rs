@@ -1,22 +1,38 @@
-//! Small, dependency-free SVG figures: line plots on linear or log axes and heat maps with
-//! contour lines, a colour bar and markers. Text is written as SVG `<text>` (generic
+//! Small, dependency-free SVG figures: line plots on linear, log or degree axes and heat maps
+//! with contour lines, a colour bar and markers. Text is written as SVG `<text>` (generic
 //! `sans-serif` family), so nothing here needs fonts at build or run time.
 //!
 //! ```text
-//! Axis (label with unit, range, Linear | Log10) ─┐
-//! LinePlot { series (polylines), markers, legend } ─┼─▶ to_svg() ─▶ String (write with std::fs)
-//! HeatMap  { xs, ys, values, mask, contours }  ─────┘
+//! Axis (label with unit, range, Linear | Log10 | Degrees) ─┐
+//! LinePlot { series, bands, markers, legend } ──────────────┼─▶ to_svg() ─▶ String
+//! HeatMap  { xs, ys, values, mask, contours, markers } ─────┘
 //!            values ──contour_segments (marching squares)──▶ segments at a level
+//! text: text_width / TextBox (extent estimate) ─▶ tick thinning, title fitting, label
+//!       placement (8 directions × growing distances, least curve covered, leader lines;
+//!       a numbered marker with its text in the legend when no place is free)
 //! ```
 //!
-//! Points outside an axis range are clipped by the plot area; points that cannot be placed
-//! (non-finite, or ≤ 0 on a log axis) break a polyline instead of being joined.
+//! Layout rules, so that a figure stays readable: the title shrinks and then wraps onto a
+//! second line until it fits the width; tick labels are thinned until they do not touch;
+//! the left margin grows with the widest tick label; marker labels never overlap another
+//! text, the legend or a marker (see [`text`]); curves are clipped to the plot area in the
+//! path data itself (a curve that leaves the axes is broken there, not drawn outside).
+//! The plot area is a `<rect class="frame">` carrying its axes as `data-*` attributes and
+//! every curve is a `<path class="series">`, so tests can read a figure back.
 
+mod axis;
 mod heatmap;
+mod line;
+pub mod text;
 
+pub use axis::{Axis, Scale};
 pub use heatmap::{Contour, HeatMap, contour_lines, contour_segments, viridis};
+pub use line::{Band, LegendPos, LinePlot, Marker, Series};
+pub use text::{Anchor, TextBox, text_width};
 
 use std::fmt::Write as _;
+
+use text::{ASCENT_EM, DESCENT_EM, Placer};
 
 /// A figure that cannot be drawn from the data given.
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -45,129 +61,38 @@ pub enum PlotError {
 /// Result of the plotting functions.
 pub type Result<T> = std::result::Result<T, PlotError>;
 
-/// Axis scale.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Scale {
-    /// Linear, with 1-2-5 ticks.
-    Linear,
-    /// Base-10 logarithmic, with decade ticks.
-    Log10,
-}
-
-/// One axis: its label (with the unit), range and scale.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Axis {
-    /// Label, e.g. `"Td (s)"`.
-    pub label: String,
-    /// Lower end of the range (> 0 on a log axis).
-    pub min: f64,
-    /// Upper end of the range (> `min`).
-    pub max: f64,
-    /// Scale.
-    pub scale: Scale,
-}
-
-impl Axis {
-    /// A linear axis.
-    #[must_use]
-    pub fn linear(label: impl Into<String>, min: f64, max: f64) -> Self {
-        Self {
-            label: label.into(),
-            min,
-            max,
-            scale: Scale::Linear,
-        }
+/// `x` rounded to `digits` significant digits without trailing zeros (`20.000003692852992`
+/// → `20`, `0.41234` → `0.412` for 3), a typographic minus for negatives, `—` when not finite.
+#[must_use]
+pub fn fmt_sig(x: f64, digits: usize) -> String {
+    if !x.is_finite() {
+        return "—".into();
     }
-
-    /// A base-10 log axis.
-    #[must_use]
-    pub fn log10(label: impl Into<String>, min: f64, max: f64) -> Self {
-        Self {
-            label: label.into(),
-            min,
-            max,
-            scale: Scale::Log10,
-        }
+    if x == 0.0 {
+        return "0".into();
     }
-
-    fn validate(&self) -> Result<()> {
-        let bad = |allowed| {
-            Err(PlotError::Axis {
-                axis: self.label.clone(),
-                min: self.min,
-                max: self.max,
-                allowed,
-            })
-        };
-        if !(self.min.is_finite() && self.max.is_finite() && self.max > self.min) {
-            return bad("finite with max > min");
-        }
-        if self.scale == Scale::Log10 && self.min <= 0.0 {
-            return bad("min > 0 on a log axis");
-        }
-        Ok(())
-    }
-
-    /// Position in [0, 1] along the axis (`None` where the value cannot be placed).
-    fn unit(&self, v: f64) -> Option<f64> {
-        let t = match self.scale {
-            Scale::Linear => (v - self.min) / (self.max - self.min),
-            Scale::Log10 => {
-                if v <= 0.0 {
-                    return None;
-                }
-                (v.log10() - self.min.log10()) / (self.max.log10() - self.min.log10())
-            }
-        };
-        t.is_finite().then_some(t)
-    }
-
-    /// Tick positions and their labels (SVG text content, already escaped).
-    fn ticks(&self) -> Vec<(f64, String)> {
-        match self.scale {
-            Scale::Linear => {
-                let step = nice_step((self.max - self.min) / 6.0);
-                let first = (self.min / step - 1e-9).ceil() as i64;
-                let last = (self.max / step + 1e-9).floor() as i64;
-                let decimals = (-step.log10().floor()).max(0.0) as usize;
-                (first..=last)
-                    .map(|k| {
-                        let v = k as f64 * step;
-                        let v = if v.abs() < 1e-12 * step { 0.0 } else { v };
-                        (v, format!("{v:.decimals$}"))
-                    })
-                    .collect()
-            }
-            Scale::Log10 => {
-                let first = (self.min.log10() - 1e-9).ceil() as i32;
-                let last = (self.max.log10() + 1e-9).floor() as i32;
-                (first..=last)
-                    .map(|k| {
-                        (
-                            10f64.powi(k),
-                            format!("10<tspan dy=\"-6\" font-size=\"9\">{k}</tspan>"),
-                        )
-                    })
-                    .collect()
-            }
-        }
-    }
-}
-
-/// The 1-2-5 step nearest above `raw`.
-fn nice_step(raw: f64) -> f64 {
-    let p = 10f64.powf(raw.log10().floor());
-    let m = raw / p;
-    let k = if m <= 1.0 {
-        1.0
-    } else if m <= 2.0 {
-        2.0
-    } else if m <= 5.0 {
-        5.0
+    let digits = digits.max(1) as i32;
+    // Round first, so that 9.9996 → 10 counts its digits after rounding.
+    let mag = x.abs().log10().floor() as i32;
+    let scale = 10f64.powi(digits - 1 - mag);
+    let r = (x * scale).round() / scale;
+    let mag = if r == 0.0 {
+        mag
     } else {
-        10.0
+        r.abs().log10().floor() as i32
     };
-    k * p
+    if !(-4..=6).contains(&mag) {
+        let s = format!("{:.*e}", (digits - 1) as usize, r);
+        return s.replace('-', "−");
+    }
+    let decimals = (digits - 1 - mag).clamp(0, 12) as usize;
+    let s = format!("{r:.decimals$}");
+    let s = if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    };
+    s.replace('-', "−")
 }
 
 /// A minimal XML well-formedness check of an SVG document: it starts with `<svg`, tags
@@ -223,114 +148,162 @@ pub fn escape(text: &str) -> String {
     out
 }
 
-/// A polyline in data coordinates.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Series {
-    /// Legend entry (`None`: not listed).
-    pub label: Option<String>,
-    /// Points `(x, y)` in data coordinates, in drawing order.
-    pub points: Vec<(f64, f64)>,
-    /// Stroke colour (any SVG colour, e.g. `"#1f77b4"`).
-    pub color: String,
-    /// Stroke width (px).
-    pub width: f64,
-    /// SVG `stroke-dasharray` (e.g. `"6 3"`), `None` for solid.
-    pub dash: Option<String>,
-}
-
-/// A marked point with a label.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Marker {
-    /// Text next to the point and in the legend.
-    pub label: String,
-    /// Data coordinates.
-    pub x: f64,
-    /// Data coordinates.
-    pub y: f64,
-    /// Fill colour.
-    pub color: String,
-}
-
-/// Corner of the plot area that holds the legend.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum LegendPos {
-    /// Top left.
-    TopLeft,
-    /// Top right.
-    TopRight,
-    /// Bottom left.
-    BottomLeft,
-    /// Bottom right.
-    BottomRight,
-    /// Right of the plot area (the figure grows wider).
-    Outside,
-}
-
-/// A line plot.
-#[derive(Debug, Clone, PartialEq)]
-pub struct LinePlot {
-    /// Title above the plot.
-    pub title: String,
-    /// Horizontal axis.
-    pub x: Axis,
-    /// Vertical axis.
-    pub y: Axis,
-    /// Curves, drawn in order.
-    pub series: Vec<Series>,
-    /// Marked points, drawn over the curves.
-    pub markers: Vec<Marker>,
-    /// Where the legend goes.
-    pub legend: LegendPos,
-}
-
-const WIDTH: f64 = 820.0;
-const HEIGHT: f64 = 560.0;
-const LEFT: f64 = 80.0;
-const TOP: f64 = 44.0;
-const BOTTOM: f64 = 64.0;
-const FONT: &str = "font-family=\"sans-serif\"";
+/// Width of a figure without an outside legend (px).
+pub(crate) const WIDTH: f64 = 820.0;
+/// Height of the plot area (px).
+const PLOT_H: f64 = 452.0;
+/// Font sizes (px).
+pub(crate) const TITLE_FONT: f64 = 17.0;
+pub(crate) const TICK_FONT: f64 = 13.0;
+pub(crate) const LABEL_FONT: f64 = 15.0;
+pub(crate) const LEGEND_FONT: f64 = 13.0;
+pub(crate) const MARKER_FONT: f64 = 13.0;
+pub(crate) const FONT: &str = "font-family=\"sans-serif\"";
+/// Baseline of the x-axis label below the plot area (px).
+const X_LABEL_DY: f64 = 44.0;
+/// Space below the plot area taken by the x ticks and label (px).
+const BELOW_AXIS: f64 = 54.0;
 
 /// The plot area in pixels.
 #[derive(Debug, Clone, Copy)]
-struct Frame {
-    x0: f64,
-    y0: f64,
-    w: f64,
-    h: f64,
+pub(crate) struct Frame {
+    pub x0: f64,
+    pub y0: f64,
+    pub w: f64,
+    pub h: f64,
 }
 
 impl Frame {
-    fn new(right: f64) -> Self {
-        Self {
-            x0: LEFT,
-            y0: TOP,
-            w: WIDTH - LEFT - right,
-            h: HEIGHT - TOP - BOTTOM,
-        }
-    }
-
-    fn px(&self, x: &Axis, y: &Axis, p: (f64, f64)) -> Option<(f64, f64)> {
+    /// Pixel position of a data point (`None` where it cannot be placed); not clamped.
+    pub fn px(&self, x: &Axis, y: &Axis, p: (f64, f64)) -> Option<(f64, f64)> {
         let (u, v) = (x.unit(p.0)?, y.unit(p.1)?);
-        // Far outside points are clamped so that clipping still draws the line towards them.
-        let u = u.clamp(-10.0, 11.0);
-        let v = v.clamp(-10.0, 11.0);
+        // Far outside points are limited so that the clipping stays well conditioned.
+        let u = u.clamp(-1e4, 1e4);
+        let v = v.clamp(-1e4, 1e4);
         Some((self.x0 + u * self.w, self.y0 + (1.0 - v) * self.h))
     }
+
+    pub fn rect(&self) -> TextBox {
+        TextBox::new(self.x0, self.y0, self.w, self.h)
+    }
+
+    pub fn bottom(&self) -> f64 {
+        self.y0 + self.h
+    }
 }
 
-fn header(out: &mut String, title: &str, width: f64) {
+/// The SVG text being written and the box of every `<text>` in it.
+#[derive(Debug, Default)]
+pub(crate) struct Doc {
+    pub out: String,
+    pub boxes: Vec<TextBox>,
+}
+
+impl Doc {
+    /// A `<text>` with its baseline at `(x, y)`; `extra` are further attributes.
+    pub fn text(&mut self, x: f64, y: f64, anchor: Anchor, size: f64, content: &str, extra: &str) {
+        let _ = writeln!(
+            self.out,
+            "<text x=\"{x:.2}\" y=\"{y:.2}\" text-anchor=\"{}\" font-size=\"{size}\" {FONT}{}{extra}>{}</text>",
+            anchor.as_str(),
+            if extra.is_empty() { "" } else { " " },
+            escape(content)
+        );
+        self.boxes
+            .push(TextBox::of_text(x, y, anchor, content, size));
+    }
+
+    /// A middle-anchored `<text>` turned by −90° about its baseline point.
+    pub fn text_up(&mut self, x: f64, y: f64, size: f64, content: &str) {
+        let _ = writeln!(
+            self.out,
+            "<text x=\"{x:.2}\" y=\"{y:.2}\" text-anchor=\"middle\" font-size=\"{size}\" {FONT} \
+             transform=\"rotate(-90 {x:.2} {y:.2})\">{}</text>",
+            escape(content)
+        );
+        self.boxes
+            .push(TextBox::of_text(x, y, Anchor::Middle, content, size).rotated_minus_90(x, y));
+    }
+}
+
+/// The title as one or two lines and their font size, fitting `width − 16` px.
+pub(crate) fn fit_title(title: &str, width: f64) -> (Vec<String>, f64) {
+    let avail = width - 16.0;
+    let mut size = TITLE_FONT;
+    while size >= 13.0 {
+        if text_width(title, size) <= avail {
+            return (vec![title.to_string()], size);
+        }
+        size -= 1.0;
+    }
+    // Two lines, split at the space that makes the longer line shortest.
+    let spaces: Vec<usize> = title.match_indices(' ').map(|(i, _)| i).collect();
+    let split = spaces.iter().copied().min_by(|&a, &b| {
+        let wa = text_width(&title[..a], 1.0).max(text_width(&title[a + 1..], 1.0));
+        let wb = text_width(&title[..b], 1.0).max(text_width(&title[b + 1..], 1.0));
+        wa.total_cmp(&wb)
+    });
+    let lines = match split {
+        Some(i) => vec![title[..i].to_string(), title[i + 1..].to_string()],
+        None => vec![title.to_string()],
+    };
+    let widest = lines
+        .iter()
+        .map(|l| text_width(l, 1.0))
+        .fold(0.0, f64::max)
+        .max(1e-9);
+    let size = (avail / widest).min(15.0).floor().max(1.0);
+    (lines, size)
+}
+
+/// Top of the plot area below a title of these lines.
+pub(crate) fn frame_top(lines: &[String], size: f64) -> f64 {
+    24.0 + (lines.len().saturating_sub(1)) as f64 * 1.25 * size + DESCENT_EM * size + 16.0
+}
+
+/// Left margin that fits the y tick labels and the rotated y label.
+pub(crate) fn left_margin(y: &Axis) -> f64 {
+    let widest = y
+        .ticks()
+        .iter()
+        .map(|t| text_width(&t.1, TICK_FONT))
+        .fold(0.0, f64::max);
+    (40.0 + widest).max(72.0)
+}
+
+/// The frame of a figure `width` wide with this title, y axis and right margin.
+pub(crate) fn frame(width: f64, title: &(Vec<String>, f64), y: &Axis, right: f64) -> Frame {
+    let x0 = left_margin(y);
+    Frame {
+        x0,
+        y0: frame_top(&title.0, title.1),
+        w: width - x0 - right,
+        h: PLOT_H,
+    }
+}
+
+/// The opening of the SVG document with its title lines.
+pub(crate) fn header(doc: &mut Doc, title: &str, lines: &(Vec<String>, f64), w: f64, h: f64) {
     let _ = write!(
-        out,
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{width}\" height=\"{HEIGHT}\" \
-         viewBox=\"0 0 {width} {HEIGHT}\">\n<title>{t}</title>\n\
-         <rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n\
-         <text x=\"{cx}\" y=\"26\" text-anchor=\"middle\" font-size=\"16\" {FONT}>{t}</text>\n",
+        doc.out,
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h:.0}\" \
+         viewBox=\"0 0 {w} {h:.0}\">\n<title>{t}</title>\n\
+         <rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n",
         t = escape(title),
-        cx = width / 2.0,
     );
+    for (k, l) in lines.0.iter().enumerate() {
+        doc.text(
+            w / 2.0,
+            24.0 + k as f64 * 1.25 * lines.1,
+            Anchor::Middle,
+            lines.1,
+            l,
+            "",
+        );
+    }
 }
 
-fn clip(out: &mut String, f: &Frame) {
+pub(crate) fn clip(out: &mut String, f: &Frame) {
     let _ = writeln!(
         out,
         "<defs><clipPath id=\"plot-area\"><rect x=\"{:.2}\" y=\"{:.2}\" width=\"{:.2}\" \
@@ -339,87 +312,161 @@ fn clip(out: &mut String, f: &Frame) {
     );
 }
 
-/// Frame, grid, ticks and axis labels.
-fn axes(out: &mut String, f: &Frame, x: &Axis, y: &Axis, grid: bool) {
+fn scale_name(s: Scale) -> &'static str {
+    match s {
+        Scale::Linear => "linear",
+        Scale::Log10 => "log10",
+        Scale::Degrees => "degrees",
+    }
+}
+
+/// Every `k`-th label so that no two tick labels touch (`boxes` in axis order).
+fn thin_step(boxes: &[TextBox]) -> usize {
+    let mut k = 1;
+    while k < boxes.len() {
+        let kept: Vec<&TextBox> = boxes.iter().step_by(k).collect();
+        if kept.windows(2).all(|w| !w[0].inflate(2.0).overlaps(w[1])) {
+            return k;
+        }
+        k += 1;
+    }
+    k.max(1)
+}
+
+/// Frame (with the axes as data attributes), grid, ticks and axis labels.
+pub(crate) fn axes(doc: &mut Doc, f: &Frame, x: &Axis, y: &Axis, grid: bool) {
     let _ = writeln!(
-        out,
-        "<rect x=\"{:.2}\" y=\"{:.2}\" width=\"{:.2}\" height=\"{:.2}\" fill=\"none\" \
-         stroke=\"black\"/>",
-        f.x0, f.y0, f.w, f.h
+        doc.out,
+        "<rect class=\"frame\" x=\"{:.2}\" y=\"{:.2}\" width=\"{:.2}\" height=\"{:.2}\" \
+         fill=\"none\" stroke=\"black\" data-x-min=\"{}\" data-x-max=\"{}\" data-x-scale=\"{}\" \
+         data-y-min=\"{}\" data-y-max=\"{}\" data-y-scale=\"{}\"/>",
+        f.x0,
+        f.y0,
+        f.w,
+        f.h,
+        x.min,
+        x.max,
+        scale_name(x.scale),
+        y.min,
+        y.max,
+        scale_name(y.scale)
     );
-    for (v, label) in x.ticks() {
-        let Some(u) = x.unit(v) else { continue };
-        let px = f.x0 + u * f.w;
-        let yb = f.y0 + f.h;
+    let yb = f.bottom();
+    let xt: Vec<(f64, String)> = x
+        .ticks()
+        .into_iter()
+        .filter_map(|(v, l)| x.unit(v).map(|u| (f.x0 + u * f.w, l)))
+        .collect();
+    let xb: Vec<TextBox> = xt
+        .iter()
+        .map(|(px, l)| TextBox::of_text(*px, yb + 20.0, Anchor::Middle, l, TICK_FONT))
+        .collect();
+    let step = thin_step(&xb);
+    for (k, (px, label)) in xt.iter().enumerate() {
         if grid {
             let _ = writeln!(
-                out,
+                doc.out,
                 "<line x1=\"{px:.2}\" y1=\"{:.2}\" x2=\"{px:.2}\" y2=\"{yb:.2}\" stroke=\"#dddddd\"/>",
                 f.y0
             );
         }
         let _ = writeln!(
-            out,
-            "<line x1=\"{px:.2}\" y1=\"{yb:.2}\" x2=\"{px:.2}\" y2=\"{:.2}\" stroke=\"black\"/>\n\
-             <text x=\"{px:.2}\" y=\"{:.2}\" text-anchor=\"middle\" font-size=\"12\" {FONT}>{label}</text>",
-            yb + 5.0,
-            yb + 19.0
+            doc.out,
+            "<line x1=\"{px:.2}\" y1=\"{yb:.2}\" x2=\"{px:.2}\" y2=\"{:.2}\" stroke=\"black\"/>",
+            yb + 5.0
         );
+        if k % step == 0 {
+            doc.text(*px, yb + 20.0, Anchor::Middle, TICK_FONT, label, "");
+        }
     }
-    for (v, label) in y.ticks() {
-        let Some(u) = y.unit(v) else { continue };
-        let py = f.y0 + (1.0 - u) * f.h;
+    let yt: Vec<(f64, String)> = y
+        .ticks()
+        .into_iter()
+        .filter_map(|(v, l)| y.unit(v).map(|u| (f.y0 + (1.0 - u) * f.h, l)))
+        .collect();
+    let ybx: Vec<TextBox> = yt
+        .iter()
+        .map(|(py, l)| TextBox::of_text(f.x0 - 8.0, py + 4.5, Anchor::End, l, TICK_FONT))
+        .collect();
+    let step = thin_step(&ybx);
+    for (k, (py, label)) in yt.iter().enumerate() {
         if grid {
             let _ = writeln!(
-                out,
+                doc.out,
                 "<line x1=\"{:.2}\" y1=\"{py:.2}\" x2=\"{:.2}\" y2=\"{py:.2}\" stroke=\"#dddddd\"/>",
                 f.x0,
                 f.x0 + f.w
             );
         }
         let _ = writeln!(
-            out,
-            "<line x1=\"{:.2}\" y1=\"{py:.2}\" x2=\"{:.2}\" y2=\"{py:.2}\" stroke=\"black\"/>\n\
-             <text x=\"{:.2}\" y=\"{:.2}\" text-anchor=\"end\" font-size=\"12\" {FONT}>{label}</text>",
+            doc.out,
+            "<line x1=\"{:.2}\" y1=\"{py:.2}\" x2=\"{:.2}\" y2=\"{py:.2}\" stroke=\"black\"/>",
             f.x0 - 5.0,
-            f.x0,
-            f.x0 - 8.0,
-            py + 4.0
+            f.x0
         );
-    }
-    let _ = writeln!(
-        out,
-        "<text x=\"{:.2}\" y=\"{:.2}\" text-anchor=\"middle\" font-size=\"14\" {FONT}>{}</text>",
-        f.x0 + f.w / 2.0,
-        f.y0 + f.h + 44.0,
-        escape(&x.label)
-    );
-    let (lx, ly) = (22.0, f.y0 + f.h / 2.0);
-    let _ = writeln!(
-        out,
-        "<text x=\"{lx:.2}\" y=\"{ly:.2}\" text-anchor=\"middle\" font-size=\"14\" {FONT} \
-         transform=\"rotate(-90 {lx:.2} {ly:.2})\">{}</text>",
-        escape(&y.label)
-    );
-}
-
-/// SVG path data of a polyline, broken where a point cannot be placed.
-fn path_data(f: &Frame, x: &Axis, y: &Axis, points: &[(f64, f64)]) -> String {
-    let mut d = String::new();
-    let mut pen_down = false;
-    for &p in points {
-        match f.px(x, y, p) {
-            Some((px, py)) => {
-                let _ = write!(d, "{}{px:.2} {py:.2} ", if pen_down { "L" } else { "M" });
-                pen_down = true;
-            }
-            None => pen_down = false,
+        if k % step == 0 {
+            doc.text(f.x0 - 8.0, py + 4.5, Anchor::End, TICK_FONT, label, "");
         }
     }
-    d.trim_end().to_string()
+    let xs = LABEL_FONT.min(f.w / text_width(&x.label, 1.0).max(1e-9));
+    doc.text(
+        f.x0 + f.w / 2.0,
+        yb + X_LABEL_DY,
+        Anchor::Middle,
+        xs,
+        &x.label,
+        "",
+    );
+    let ys = LABEL_FONT.min(f.h / text_width(&y.label, 1.0).max(1e-9));
+    doc.text_up(20.0, f.y0 + f.h / 2.0, ys, &y.label);
 }
 
-fn stroke_attrs(color: &str, width: f64, dash: Option<&str>) -> String {
+/// Path data of a polyline clipped to the plot area (broken where a point cannot be placed
+/// or the line leaves the area), and the drawn pieces in pixels.
+pub(crate) fn path_data(
+    f: &Frame,
+    x: &Axis,
+    y: &Axis,
+    points: &[(f64, f64)],
+) -> (String, Vec<Vec<(f64, f64)>>) {
+    let rect = f.rect();
+    let mut d = String::new();
+    let mut pieces: Vec<Vec<(f64, f64)>> = Vec::new();
+    let mut prev: Option<(f64, f64)> = None;
+    // Whether the pen is at the (unclipped) previous point.
+    let mut pen_at_prev = false;
+    for &p in points {
+        let Some(q) = f.px(x, y, p) else {
+            prev = None;
+            pen_at_prev = false;
+            continue;
+        };
+        if let Some(a) = prev {
+            match rect.clip_segment(a, q) {
+                Some((t0, t1)) => {
+                    let lerp = |t: f64| (a.0 + t * (q.0 - a.0), a.1 + t * (q.1 - a.1));
+                    let (s, e) = (lerp(t0), lerp(t1));
+                    if !(pen_at_prev && t0 == 0.0) {
+                        let _ = write!(d, "M{:.2} {:.2} ", s.0, s.1);
+                        pieces.push(vec![s]);
+                    }
+                    let _ = write!(d, "L{:.2} {:.2} ", e.0, e.1);
+                    if let Some(last) = pieces.last_mut() {
+                        last.push(e);
+                    }
+                    pen_at_prev = t1 == 1.0;
+                }
+                None => pen_at_prev = false,
+            }
+        } else if points.len() == 1 && rect.contains(&TextBox::new(q.0, q.1, 0.0, 0.0)) {
+            let _ = write!(d, "M{:.2} {:.2} ", q.0, q.1);
+        }
+        prev = Some(q);
+    }
+    (d.trim_end().to_string(), pieces)
+}
+
+pub(crate) fn stroke_attrs(color: &str, width: f64, dash: Option<&str>) -> String {
     let mut s = format!(
         "fill=\"none\" stroke=\"{}\" stroke-width=\"{width}\" stroke-linejoin=\"round\"",
         escape(color)
@@ -430,78 +477,244 @@ fn stroke_attrs(color: &str, width: f64, dash: Option<&str>) -> String {
     s
 }
 
-fn markers(out: &mut String, f: &Frame, x: &Axis, y: &Axis, list: &[Marker]) {
-    for m in list {
-        let Some((px, py)) = f.px(x, y, (m.x, m.y)) else {
-            continue;
-        };
-        if !(f.x0..=f.x0 + f.w).contains(&px) || !(f.y0..=f.y0 + f.h).contains(&py) {
-            continue;
-        }
-        // Labels of points in the right part of the plot go to their left.
-        let (tx, anchor) = if px > f.x0 + 0.6 * f.w {
-            (px - 8.0, "end")
-        } else {
-            (px + 8.0, "start")
-        };
-        let _ = writeln!(
-            out,
-            "<circle cx=\"{px:.2}\" cy=\"{py:.2}\" r=\"5\" fill=\"{}\" stroke=\"black\" \
-             stroke-width=\"1.5\"/>\n<text x=\"{tx:.2}\" y=\"{:.2}\" text-anchor=\"{anchor}\" \
-             font-size=\"12\" {FONT} stroke=\"white\" stroke-width=\"3\" \
-             paint-order=\"stroke\">{}</text>",
-            escape(&m.color),
-            py - 8.0,
-            escape(&m.label)
-        );
+/// What became of a marker's label.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Fate {
+    /// Its full label is in the plot.
+    Labelled,
+    /// It carries this number in the plot; the legend names it.
+    Numbered(usize),
+    /// Its point is outside the axes; the legend names it.
+    Outside,
+}
+
+/// Pixel positions of the markers inside the plot area (`None`: outside the axes).
+fn marker_points(f: &Frame, x: &Axis, y: &Axis, list: &[Marker]) -> Vec<Option<(f64, f64)>> {
+    let inside =
+        |p: (f64, f64)| (f.x0..=f.x0 + f.w).contains(&p.0) && (f.y0..=f.y0 + f.h).contains(&p.1);
+    list.iter()
+        .map(|m| f.px(x, y, (m.x, m.y)).filter(|&p| inside(p)))
+        .collect()
+}
+
+/// The fates when every marker in the axes is numbered (in order).
+pub(crate) fn numbered_fates(f: &Frame, x: &Axis, y: &Axis, list: &[Marker]) -> Vec<Fate> {
+    let mut n = 0;
+    marker_points(f, x, y, list)
+        .iter()
+        .map(|p| match p {
+            Some(_) => {
+                n += 1;
+                Fate::Numbered(n)
+            }
+            None => Fate::Outside,
+        })
+        .collect()
+}
+
+/// The legend rows of the markers the plot does not label in full.
+pub(crate) fn marker_rows<'a>(list: &'a [Marker], fates: &[Fate]) -> Vec<(Swatch<'a>, String)> {
+    list.iter()
+        .zip(fates)
+        .filter_map(|(m, fate)| {
+            let text = match fate {
+                Fate::Labelled => return None,
+                Fate::Numbered(n) => format!("{n}: {}", m.label),
+                Fate::Outside => format!("{} (outside the axes)", m.label),
+            };
+            Some((Swatch::Dot(m.color.as_str()), text))
+        })
+        .collect()
+}
+
+/// Draws the markers that lie in the plot area and their labels: the full label where a
+/// free place is found (with a leader line when it is far), else a number (the legend then
+/// names it). With `numbers_only`, every marker gets its number, in order.
+pub(crate) fn markers(
+    doc: &mut Doc,
+    f: &Frame,
+    x: &Axis,
+    y: &Axis,
+    list: &[Marker],
+    placer: &mut Placer,
+    numbers_only: bool,
+) -> Vec<Fate> {
+    let pts = marker_points(f, x, y, list);
+    // Every dot is taken before any label is placed.
+    for p in pts.iter().flatten() {
+        placer
+            .taken
+            .push(TextBox::new(p.0 - 6.0, p.1 - 6.0, 12.0, 12.0));
     }
+    let mut fates = vec![Fate::Outside; list.len()];
+    let mut count = 0;
+    let mut labels = String::new();
+    for (k, (m, p)) in list.iter().zip(&pts).enumerate() {
+        let Some(p) = *p else { continue };
+        let _ = writeln!(
+            doc.out,
+            "<circle class=\"marker\" cx=\"{:.2}\" cy=\"{:.2}\" r=\"5\" fill=\"{}\" \
+             stroke=\"black\" stroke-width=\"1.5\"/>",
+            p.0,
+            p.1,
+            escape(&m.color),
+        );
+        let full = if numbers_only {
+            None
+        } else {
+            placer.place(p, &m.label, MARKER_FONT)
+        };
+        let (placed, text) = match full {
+            Some(pl) => {
+                fates[k] = Fate::Labelled;
+                (Some(pl), m.label.clone())
+            }
+            None => {
+                count += 1;
+                fates[k] = Fate::Numbered(count);
+                let n = count.to_string();
+                (placer.place(p, &n, MARKER_FONT), n)
+            }
+        };
+        let Some(pl) = placed else { continue };
+        if pl.leader {
+            let q = text::nearest_point(&pl.bbox, p);
+            let _ = writeln!(
+                labels,
+                "<line class=\"leader\" x1=\"{:.2}\" y1=\"{:.2}\" x2=\"{:.2}\" y2=\"{:.2}\" \
+                 stroke=\"#555555\" stroke-width=\"0.8\"/>",
+                p.0, p.1, q.0, q.1
+            );
+        }
+        let weight = if fates[k] == Fate::Labelled {
+            ""
+        } else {
+            " font-weight=\"bold\""
+        };
+        let mut sub = Doc::default();
+        sub.text(
+            pl.x,
+            pl.y,
+            Anchor::Start,
+            MARKER_FONT,
+            &text,
+            &format!(
+                "fill=\"{}\" stroke=\"white\" stroke-width=\"3\" paint-order=\"stroke\"{weight}",
+                escape(&darker(&m.color))
+            ),
+        );
+        labels.push_str(&sub.out);
+        doc.boxes.extend(sub.boxes);
+    }
+    doc.out.push_str(&labels);
+    fates
+}
+
+/// Label text colour for a marker colour: black for light colours.
+fn darker(color: &str) -> String {
+    let hex = color.trim_start_matches('#');
+    if hex.len() == 6
+        && let Ok(v) = u32::from_str_radix(hex, 16)
+    {
+        let (r, g, b) = ((v >> 16) & 255, (v >> 8) & 255, v & 255);
+        let luma = 0.299 * f64::from(r) + 0.587 * f64::from(g) + 0.114 * f64::from(b);
+        if luma < 150.0 {
+            return color.to_string();
+        }
+    }
+    "#000000".into()
 }
 
 /// One legend row: a line sample, a filled square or a dot.
-enum Swatch<'a> {
+pub(crate) enum Swatch<'a> {
     Line {
         color: &'a str,
         width: f64,
         dash: Option<&'a str>,
     },
-    Fill(&'a str),
+    Fill(&'a str, f64),
     Dot(&'a str),
 }
 
-const LEGEND_ROW_H: f64 = 17.0;
+const LEGEND_ROW_H: f64 = 19.0;
+const SWATCH_W: f64 = 38.0;
 
-/// Width and height of a legend box with these rows (px).
-fn legend_size(rows: &[&str]) -> (f64, f64) {
-    let longest = rows.iter().map(|t| t.chars().count()).max().unwrap_or(0) as f64;
-    (44.0 + 6.6 * longest, 8.0 + LEGEND_ROW_H * rows.len() as f64)
+/// Where a legend goes and how its rows are laid out.
+pub(crate) struct LegendLayout {
+    pub bbox: TextBox,
+    cols: usize,
+    col_w: f64,
+    font: f64,
 }
 
-fn legend(out: &mut String, f: &Frame, pos: LegendPos, rows: &[(Swatch<'_>, &str)]) {
+/// Lays out a legend of these rows at `pos` (`Below`: under the x label, in as many columns
+/// as fit `width`).
+pub(crate) fn legend_layout(
+    rows: &[(Swatch<'_>, String)],
+    pos: LegendPos,
+    f: &Frame,
+    width: f64,
+) -> Option<LegendLayout> {
     if rows.is_empty() {
-        return;
+        return None;
     }
-    let row_h = LEGEND_ROW_H;
-    let texts: Vec<&str> = rows.iter().map(|r| r.1).collect();
-    let (w, h) = legend_size(&texts);
+    let avail = match pos {
+        LegendPos::Below => width - f.x0 - 12.0,
+        _ => f.w - 16.0,
+    };
+    let widest = |font: f64| {
+        rows.iter()
+            .map(|r| text_width(&r.1, font))
+            .fold(0.0, f64::max)
+    };
+    let mut font = LEGEND_FONT;
+    while font > 9.0 && SWATCH_W + widest(font) + 12.0 > avail {
+        font -= 1.0;
+    }
+    let col_w = SWATCH_W + widest(font) + 18.0;
+    let cols = if pos == LegendPos::Below {
+        ((avail / col_w).floor() as usize).clamp(1, rows.len())
+    } else {
+        1
+    };
+    let nrows = rows.len().div_ceil(cols);
+    let (w, h) = (cols as f64 * col_w, 8.0 + LEGEND_ROW_H * nrows as f64);
     let (bx, by) = match pos {
+        LegendPos::Below => (f.x0, f.bottom() + BELOW_AXIS + 4.0),
         LegendPos::Outside => (f.x0 + f.w + 16.0, f.y0),
         LegendPos::TopLeft => (f.x0 + 8.0, f.y0 + 8.0),
         LegendPos::TopRight => (f.x0 + f.w - w - 8.0, f.y0 + 8.0),
         LegendPos::BottomLeft => (f.x0 + 8.0, f.y0 + f.h - h - 8.0),
         LegendPos::BottomRight => (f.x0 + f.w - w - 8.0, f.y0 + f.h - h - 8.0),
     };
+    Some(LegendLayout {
+        bbox: TextBox::new(bx, by, w, h),
+        cols,
+        col_w,
+        font,
+    })
+}
+
+pub(crate) fn legend(doc: &mut Doc, l: &LegendLayout, rows: &[(Swatch<'_>, String)]) {
+    let b = l.bbox;
     let _ = writeln!(
-        out,
-        "<g class=\"legend\"><rect x=\"{bx:.2}\" y=\"{by:.2}\" width=\"{w:.2}\" height=\"{h:.2}\" \
-         fill=\"white\" fill-opacity=\"0.85\" stroke=\"#888888\"/>"
+        doc.out,
+        "<g class=\"legend\"><rect x=\"{:.2}\" y=\"{:.2}\" width=\"{:.2}\" height=\"{:.2}\" \
+         fill=\"white\" fill-opacity=\"0.9\" stroke=\"#888888\"/>",
+        b.x0,
+        b.y0,
+        b.width(),
+        b.height()
     );
     for (k, (swatch, text)) in rows.iter().enumerate() {
-        let cy = by + 4.0 + row_h * (k as f64 + 0.5);
+        let (col, row) = (k % l.cols, k / l.cols);
+        let bx = b.x0 + col as f64 * l.col_w;
+        let cy = b.y0 + 4.0 + LEGEND_ROW_H * (row as f64 + 0.5);
         match swatch {
             Swatch::Line { color, width, dash } => {
                 // A dark underlay keeps light (e.g. white) lines visible on the light box.
                 let _ = writeln!(
-                    out,
+                    doc.out,
                     "<path d=\"M{x0:.2} {cy:.2} L{x1:.2} {cy:.2}\" {}/>\n\
                      <path d=\"M{x0:.2} {cy:.2} L{x1:.2} {cy:.2}\" {}/>",
                     stroke_attrs("#555555", width + 1.6, *dash),
@@ -510,11 +723,11 @@ fn legend(out: &mut String, f: &Frame, pos: LegendPos, rows: &[(Swatch<'_>, &str
                     x1 = bx + 32.0,
                 );
             }
-            Swatch::Fill(color) => {
+            Swatch::Fill(color, opacity) => {
                 let _ = writeln!(
-                    out,
+                    doc.out,
                     "<rect x=\"{:.2}\" y=\"{:.2}\" width=\"26\" height=\"10\" fill=\"{}\" \
-                     stroke=\"#444444\"/>",
+                     fill-opacity=\"{opacity}\" stroke=\"#444444\"/>",
                     bx + 6.0,
                     cy - 5.0,
                     escape(color)
@@ -522,95 +735,17 @@ fn legend(out: &mut String, f: &Frame, pos: LegendPos, rows: &[(Swatch<'_>, &str
             }
             Swatch::Dot(color) => {
                 let _ = writeln!(
-                    out,
+                    doc.out,
                     "<circle cx=\"{:.2}\" cy=\"{cy:.2}\" r=\"5\" fill=\"{}\" stroke=\"black\"/>",
                     bx + 19.0,
                     escape(color)
                 );
             }
         }
-        let _ = writeln!(
-            out,
-            "<text x=\"{:.2}\" y=\"{:.2}\" font-size=\"12\" {FONT}>{}</text>",
-            bx + 38.0,
-            cy + 4.0,
-            escape(text)
-        );
+        let baseline = cy + 0.5 * (ASCENT_EM - DESCENT_EM) * l.font;
+        doc.text(bx + SWATCH_W, baseline, Anchor::Start, l.font, text, "");
     }
-    out.push_str("</g>\n");
-}
-
-impl LinePlot {
-    /// The figure as an SVG document.
-    ///
-    /// # Errors
-    /// [`PlotError::Axis`] for an invalid axis range, [`PlotError::Data`] when no series has
-    /// a point that can be placed.
-    pub fn to_svg(&self) -> Result<String> {
-        self.x.validate()?;
-        self.y.validate()?;
-        let f = Frame::new(30.0);
-        let width = if self.legend == LegendPos::Outside {
-            let rows: Vec<&str> = self
-                .series
-                .iter()
-                .filter_map(|s| s.label.as_deref())
-                .chain(self.markers.iter().map(|m| m.label.as_str()))
-                .collect();
-            WIDTH + legend_size(&rows).0 + 8.0
-        } else {
-            WIDTH
-        };
-        let mut out = String::new();
-        header(&mut out, &self.title, width);
-        clip(&mut out, &f);
-        axes(&mut out, &f, &self.x, &self.y, true);
-        out.push_str("<g clip-path=\"url(#plot-area)\">\n");
-        let mut drawn = 0;
-        for s in &self.series {
-            let d = path_data(&f, &self.x, &self.y, &s.points);
-            if d.is_empty() {
-                continue;
-            }
-            drawn += 1;
-            let _ = writeln!(
-                out,
-                "<path d=\"{d}\" {}/>",
-                stroke_attrs(&s.color, s.width, s.dash.as_deref())
-            );
-        }
-        out.push_str("</g>\n");
-        markers(&mut out, &f, &self.x, &self.y, &self.markers);
-        if drawn == 0 {
-            return Err(PlotError::Data {
-                what: format!("line plot `{}`: no series has a point to draw", self.title),
-            });
-        }
-        let rows: Vec<(Swatch<'_>, &str)> = self
-            .series
-            .iter()
-            .filter_map(|s| {
-                s.label.as_deref().map(|l| {
-                    (
-                        Swatch::Line {
-                            color: &s.color,
-                            width: s.width,
-                            dash: s.dash.as_deref(),
-                        },
-                        l,
-                    )
-                })
-            })
-            .chain(
-                self.markers
-                    .iter()
-                    .map(|m| (Swatch::Dot(&m.color), m.label.as_str())),
-            )
-            .collect();
-        legend(&mut out, &f, self.legend, &rows);
-        out.push_str("</svg>\n");
-        Ok(out)
-    }
+    doc.out.push_str("</g>\n");
 }
 
 #[cfg(test)]
@@ -618,67 +753,15 @@ mod tests {
     use super::*;
 
     #[test]
-    fn nice_steps_are_1_2_5() {
-        assert_eq!(nice_step(0.09), 0.1);
-        assert_eq!(nice_step(0.11), 0.2);
-        assert_eq!(nice_step(3.0), 5.0);
-        assert_eq!(nice_step(7.0), 10.0);
-    }
-
-    #[test]
-    fn linear_ticks_cover_the_range() {
-        let t = Axis::linear("K", 1.0, 60.0).ticks();
-        let v: Vec<f64> = t.iter().map(|p| p.0).collect();
-        assert_eq!(v, vec![10.0, 20.0, 30.0, 40.0, 50.0, 60.0]);
-        let t = Axis::linear("Td (s)", 0.0, 0.55).ticks();
-        assert_eq!(t[0].1, "0.0");
-        assert_eq!(t.last().map(|p| p.1.as_str()), Some("0.5"));
-    }
-
-    #[test]
-    fn log_ticks_are_decades() {
-        let t = Axis::log10("ω (rad/s)", 1e-2, 3e3).ticks();
-        assert_eq!(t.len(), 6);
-        assert!((t[0].0 - 0.01).abs() < 1e-15);
-        assert!(t[0].1.contains(">-2<"));
-    }
-
-    #[test]
-    fn contour_of_a_plane_is_a_straight_line() {
-        // f = x on a 3 × 3 grid: the level 0.5 contour is x = 0.5, two segments.
-        let xs = [0.0, 1.0, 2.0];
-        let ys = [0.0, 1.0, 2.0];
-        let field: Vec<f64> = (0..9).map(|k| xs[k % 3]).collect();
-        let segs = contour_segments(&xs, &ys, &field, 0.5).expect("sizes match");
-        assert_eq!(segs.len(), 2);
-        for s in segs {
-            for p in s {
-                assert!((p.0 - 0.5).abs() < 1e-12, "{p:?}");
-            }
-        }
-        assert!(contour_segments(&xs, &ys, &field[1..], 0.5).is_err());
-    }
-
-    #[test]
-    fn contour_segments_chain_into_one_line() {
-        // f = x + y on a 5 × 4 grid: the level 3 contour is one straight polyline.
-        let xs = [0.0, 1.0, 2.0, 3.0, 4.0];
-        let ys = [0.0, 1.0, 2.0, 3.0];
-        let field: Vec<f64> = (0..20).map(|k| xs[k % 5] + ys[k / 5] + 0.1).collect();
-        let lines = contour_lines(&xs, &ys, &field, 3.0).expect("sizes match");
-        assert_eq!(lines.len(), 1, "{lines:?}");
-        assert!(lines[0].len() >= 4);
-        for p in &lines[0] {
-            assert!((p.0 + p.1 + 0.1 - 3.0).abs() < 1e-12, "{p:?}");
-        }
-    }
-
-    #[test]
-    fn saddle_gives_two_segments() {
-        let xs = [0.0, 1.0];
-        let ys = [0.0, 1.0];
-        let segs = contour_segments(&xs, &ys, &[1.0, 0.0, 0.0, 1.0], 0.5).expect("ok");
-        assert_eq!(segs.len(), 2);
+    fn significant_digits() {
+        assert_eq!(fmt_sig(20.000003692852992, 4), "20");
+        assert_eq!(fmt_sig(0.41234, 3), "0.412");
+        assert_eq!(fmt_sig(2.7519, 4), "2.752");
+        assert_eq!(fmt_sig(9.99996, 4), "10");
+        assert_eq!(fmt_sig(-0.2, 4), "−0.2");
+        assert_eq!(fmt_sig(123456.0, 3), "123000");
+        assert_eq!(fmt_sig(1.5e-7, 3), "1.50e−7");
+        assert_eq!(fmt_sig(f64::NAN, 3), "—");
     }
 
     #[test]
@@ -690,30 +773,66 @@ mod tests {
     }
 
     #[test]
-    fn invalid_axes_are_errors() {
-        let p = LinePlot {
-            title: "t".into(),
-            x: Axis::log10("ω", 0.0, 1.0),
-            y: Axis::linear("y", 0.0, 1.0),
-            series: vec![],
-            markers: vec![],
-            legend: LegendPos::TopLeft,
+    fn long_titles_fit() {
+        let t = "Robust stability with unmodelled modes (K = 25, Td = 0.25 s vs K̂ = 20, \
+                 T̂d = 0.2 s) and a few more words to make it long";
+        let (lines, size) = fit_title(t, WIDTH);
+        assert!(lines.len() == 2, "{lines:?}");
+        for l in &lines {
+            assert!(text_width(l, size) <= WIDTH - 16.0);
+        }
+        let (lines, size) = fit_title("short", WIDTH);
+        assert_eq!((lines.len(), size), (1, TITLE_FONT));
+    }
+
+    #[test]
+    fn paths_are_clipped_to_the_frame() {
+        let f = Frame {
+            x0: 10.0,
+            y0: 10.0,
+            w: 100.0,
+            h: 100.0,
         };
-        assert!(matches!(p.to_svg(), Err(PlotError::Axis { .. })));
+        let x = Axis::linear("x", 0.0, 1.0);
+        let y = Axis::linear("y", 0.0, 1.0);
+        // In, far out above, back in: two pieces, every point inside.
+        let (d, pieces) = path_data(&f, &x, &y, &[(0.1, 0.5), (0.5, 5.0), (0.9, 0.5)]);
+        assert_eq!(pieces.len(), 2, "{d}");
+        for p in pieces.iter().flatten() {
+            assert!(
+                f.rect()
+                    .inflate(1e-9)
+                    .contains(&TextBox::new(p.0, p.1, 0.0, 0.0))
+            );
+        }
+        assert_eq!(d.matches('M').count(), 2);
     }
 
     #[test]
     fn unplaceable_points_break_the_line() {
-        let f = Frame::new(30.0);
+        let f = Frame {
+            x0: 80.0,
+            y0: 44.0,
+            w: 710.0,
+            h: 452.0,
+        };
         let x = Axis::log10("x", 1.0, 100.0);
         let y = Axis::log10("y", 1.0, 100.0);
-        let d = path_data(
+        let (d, _) = path_data(
             &f,
             &x,
             &y,
             &[(1.0, 1.0), (2.0, 0.0), (3.0, 3.0), (4.0, 4.0)],
         );
-        assert_eq!(d.matches('M').count(), 2, "{d}");
+        assert_eq!(d.matches('M').count(), 1, "{d}");
         assert_eq!(d.matches('L').count(), 1, "{d}");
+    }
+
+    #[test]
+    fn thin_ticks_until_apart() {
+        let b: Vec<TextBox> = (0..10)
+            .map(|k| TextBox::new(k as f64 * 10.0, 0.0, 25.0, 10.0))
+            .collect();
+        assert_eq!(thin_step(&b), 3);
     }
 }

@@ -22,7 +22,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use num_complex::Complex64;
 
 use crate::error::{Error, Result};
-use crate::plot::{Axis, LegendPos, LinePlot, Marker, Series};
+use crate::plot::{Axis, LinePlot, Marker, Series, fmt_sig};
 
 /// Largest number of random combinations accepted.
 pub const MAX_RANDOM: usize = 10_000;
@@ -287,8 +287,13 @@ pub fn fig10_svg(r: &UncertaintyReport) -> Result<String> {
             Some(k) => {
                 let plus = p.factors[k] > 1.0;
                 series.push(Series {
-                    label: plus
-                        .then(|| format!("|Δm|, {} ±{} %", PARAMETERS[k].1, 100.0 * r.variation)),
+                    label: plus.then(|| {
+                        format!(
+                            "|Δm|, {} ±{} %",
+                            PARAMETERS[k].1,
+                            fmt_sig(100.0 * r.variation, 3)
+                        )
+                    }),
                     points,
                     color: COLORS[k].into(),
                     width: 1.4,
@@ -327,13 +332,14 @@ pub fn fig10_svg(r: &UncertaintyReport) -> Result<String> {
             let x = p.test.worst_freq_rad_s;
             vec![Marker {
                 label: format!(
-                    "closest: {} (ratio {:.2} at {:.1} rad/s)",
+                    "closest: {} (ratio {} at {} rad/s)",
                     p.parameter.map_or(p.name.clone(), |k| format!(
-                        "{} ×{:.2}",
-                        PARAMETERS[k].1, p.factors[k]
+                        "{} ×{}",
+                        PARAMETERS[k].1,
+                        fmt_sig(p.factors[k], 3)
                     )),
-                    p.test.min_ratio,
-                    x
+                    fmt_sig(p.test.min_ratio, 3),
+                    fmt_sig(x, 3)
                 ),
                 x,
                 y: delta_m(&p.plant, &r.nominal, x).norm(),
@@ -341,17 +347,16 @@ pub fn fig10_svg(r: &UncertaintyReport) -> Result<String> {
             }]
         })
         .unwrap_or_default();
-    let plot = LinePlot {
-        title: format!(
+    let mut plot = LinePlot::new(
+        format!(
             "Multiplicative perturbations vs 1/|T0| (±{} % per parameter; dashed: −)",
-            100.0 * r.variation
+            fmt_sig(100.0 * r.variation, 3)
         ),
-        x: Axis::log10("frequency ω (rad/s)", PLOT_FREQ.0, PLOT_FREQ.1),
-        y: Axis::log10("magnitude (1)", y0, y1),
-        series,
-        markers,
-        legend: LegendPos::Outside,
-    };
+        Axis::log10("frequency ω (rad/s)", PLOT_FREQ.0, PLOT_FREQ.1),
+        Axis::log10("magnitude (1)", y0, y1),
+    );
+    plot.series = series;
+    plot.markers = markers;
     Ok(plot.to_svg()?)
 }
 
@@ -378,7 +383,7 @@ pub fn fig12_svg(r: &UncertaintyReport) -> Result<String> {
     let mut series = vec![Series {
         label: Some(format!(
             "|Δm|: K, Td +{} %, R0 unmodelled",
-            100.0 * r.relative_mismatch
+            fmt_sig(100.0 * r.relative_mismatch, 3)
         )),
         points: dm,
         color: "black".into(),
@@ -401,8 +406,10 @@ pub fn fig12_svg(r: &UncertaintyReport) -> Result<String> {
         let x = case.test.worst_freq_rad_s;
         markers.push(Marker {
             label: format!(
-                "{}: min ratio {:.2} at {:.1} rad/s",
-                case.controller, case.test.min_ratio, x
+                "{}: min ratio {} at {} rad/s",
+                case.controller,
+                fmt_sig(case.test.min_ratio, 3),
+                fmt_sig(x, 3)
             ),
             x,
             y: inv_t0(&case.open_loop, x),
@@ -410,17 +417,19 @@ pub fn fig12_svg(r: &UncertaintyReport) -> Result<String> {
         });
     }
     let (y0, y1) = decade_range(series.iter().flat_map(|s| s.points.iter().map(|p| p.1)));
-    let plot = LinePlot {
-        title: format!(
+    let mut plot = LinePlot::new(
+        format!(
             "Robust stability with unmodelled modes (K = {}, Td = {} s vs K̂ = {}, T̂d = {} s)",
-            r.mismatch_plant.gain, r.mismatch_plant.delay_s, r.nominal.gain, r.nominal.delay_s
+            fmt_sig(r.mismatch_plant.gain, 4),
+            fmt_sig(r.mismatch_plant.delay_s, 4),
+            fmt_sig(r.nominal.gain, 4),
+            fmt_sig(r.nominal.delay_s, 4)
         ),
-        x: Axis::log10("frequency ω (rad/s)", PLOT_FREQ.0, PLOT_FREQ.1),
-        y: Axis::log10("magnitude (1)", y0, y1),
-        series,
-        markers,
-        legend: LegendPos::TopLeft,
-    };
+        Axis::log10("frequency ω (rad/s)", PLOT_FREQ.0, PLOT_FREQ.1),
+        Axis::log10("magnitude (1)", y0, y1),
+    );
+    plot.series = series;
+    plot.markers = markers;
     Ok(plot.to_svg()?)
 }
 

@@ -14,7 +14,7 @@ use flexarm_control::analysis::{FreqGrid, OpenLoop, VmMap, VmMapSpec, vm_map, vm
 use flexarm_control::{DelayTf, Error as ControlError, PlantModel};
 
 use crate::error::{Error, Result};
-use crate::plot::{Axis, Contour, HeatMap, Marker};
+use crate::plot::{Axis, Contour, HeatMap, Marker, fmt_sig};
 
 /// Default highest frequency of the map (rad/s), the paper's figure.
 pub const DEFAULT_FREQ_MAX_RAD_S: f64 = 3e3;
@@ -246,8 +246,10 @@ pub fn to_svg(r: &VmMapReport) -> Result<String> {
         contours,
         markers: vec![Marker {
             label: format!(
-                "nominal K = {}, Td = {} s, VM = {:.3}",
-                r.nominal.gain, r.nominal.delay_s, r.nominal_vm
+                "nominal K = {}, Td = {} s, VM = {}",
+                fmt_sig(r.nominal.gain, 4),
+                fmt_sig(r.nominal.delay_s, 4),
+                fmt_sig(r.nominal_vm, 3)
             ),
             x: r.nominal.gain,
             y: r.nominal.delay_s,
