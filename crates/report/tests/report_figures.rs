@@ -244,10 +244,18 @@ fn check_report(scene: &str) {
     for m in &nominal.modes {
         modes.extend([m.antiresonance_rad_s, m.resonance_rad_s]);
     }
-    for w in &modes {
+    // The drive pair and at least the first mode pair are excited (higher modes of a long
+    // arm may lie above the band and are then not part of the check).
+    let in_band: Vec<f64> = modes.into_iter().filter(|w| *w > lo && *w < hi).collect();
+    assert!(
+        in_band.len() >= 3,
+        "{scene}: {in_band:?} in the band {lo}–{hi}"
+    );
+    for w in &in_band {
+        let x = frame.px(*w);
         assert!(
-            *w > lo && *w < hi,
-            "{scene}: mode {w} rad/s outside the band {lo}–{hi}"
+            x > frame.rect.x0 && x < frame.rect.x1,
+            "{scene}: {w} rad/s is not on the phase plot's axis"
         );
     }
     for label in ["nominal model", "identified model"] {

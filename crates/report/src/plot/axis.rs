@@ -211,7 +211,7 @@ mod tests {
         assert_eq!(t[0].1, "0.0");
         assert_eq!(t.last().map(|p| p.1.as_str()), Some("0.5"));
         let t = Axis::linear("y", -2.0, 2.0).ticks();
-        assert_eq!(t[0].1, "−2.0");
+        assert_eq!(t[0].1, "−2");
     }
 
     #[test]

@@ -775,9 +775,10 @@ mod tests {
     #[test]
     fn long_titles_fit() {
         let t = "Robust stability with unmodelled modes (K = 25, Td = 0.25 s vs K̂ = 20, \
-                 T̂d = 0.2 s) and a few more words to make it long";
+                 T̂d = 0.2 s) and a good many more words to make it far too long for one line";
         let (lines, size) = fit_title(t, WIDTH);
         assert!(lines.len() == 2, "{lines:?}");
+        assert!(size >= 12.0, "{size}");
         for l in &lines {
             assert!(text_width(l, size) <= WIDTH - 16.0);
         }

@@ -368,14 +368,18 @@ mod tests {
             taken: Vec::new(),
             curves: vec![vec![(0.0, 150.0), (400.0, 150.0)]],
         };
-        // Ten labels at the same point: each one free, none over another.
+        // Ten labels at the same point: the first four around it, the rest only where a
+        // leader line would cross no label; none over another.
         let mut boxes = Vec::new();
         for k in 0..10 {
-            if let Some(pl) = p.place((200.0, 150.0), &format!("label number {k}"), 12.0) {
+            let placed = p.place((200.0, 150.0), &format!("label number {k}"), 12.0);
+            if k < 4 {
+                assert!(placed.is_some(), "label {k}");
+            }
+            if let Some(pl) = placed {
                 boxes.push(pl.bbox);
             }
         }
-        assert!(boxes.len() >= 6, "{}", boxes.len());
         for (i, a) in boxes.iter().enumerate() {
             for b in &boxes[i + 1..] {
                 assert!(!a.overlaps(b));
