@@ -345,7 +345,9 @@ impl HeatMap {
             let mut d = String::new();
             for line in contour_lines(&self.xs, &self.ys, field, c.level)? {
                 let (p, pieces) = path_data(&f, x, y, &line);
-                let _ = write!(d, "{p} ");
+                if !p.is_empty() {
+                    let _ = write!(d, "{p} ");
+                }
                 curves.extend(pieces);
             }
             if !d.trim().is_empty() {
