@@ -129,7 +129,7 @@ fn figures_are_written_with_curves_and_labels() {
         }
         let paths = text
             .lines()
-            .filter(|l| l.starts_with("<path d=\"M") && l.matches('L').count() > 100)
+            .filter(|l| l.starts_with("<path class=\"series\"") && l.matches('L').count() > 100)
             .count();
         assert!(paths >= 2, "{}: {paths} curves", path.display());
     }
