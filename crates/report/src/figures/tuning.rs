@@ -33,7 +33,7 @@ pub fn tuning_figures(report: &SceneRun) -> Result<Vec<Figure>> {
         let best = &t.outcome.best;
         let plot = LinePlot {
             title: format!(
-                "Tuning trade-off of `{}`: {objective} against the vector margin",
+                "Tuning trade-off of “{}”: {objective} against the vector margin",
                 d.name
             ),
             x: Axis::linear("vector margin min |1 + G(jω)|", x0, x1),
@@ -49,8 +49,10 @@ pub fn tuning_figures(report: &SceneRun) -> Result<Vec<Figure>> {
                 .objective
                 .map(|o| Marker {
                     label: format!(
-                        "tuned (ran): a = {:.3}, e = {:.3}, f = {:.3}",
-                        best.params.a, best.params.e, best.params.f
+                        "tuned (ran): a = {}, e = {}, f = {}",
+                        crate::plot::fmt_sig(best.params.a, 4),
+                        crate::plot::fmt_sig(best.params.e, 4),
+                        crate::plot::fmt_sig(best.params.f, 4)
                     ),
                     x: best.vm,
                     y: o,
@@ -58,13 +60,15 @@ pub fn tuning_figures(report: &SceneRun) -> Result<Vec<Figure>> {
                 })
                 .into_iter()
                 .collect(),
-            legend: LegendPos::Outside,
+            bands: Vec::new(),
+            legend: LegendPos::Below,
+            equal_scales: false,
         };
         out.push(Figure {
             file: format!("tuning-{}.svg", d.name),
             section: "Tuning".into(),
             caption: format!(
-                "Designs of `{}` tuned for {objective} with the VM floor raised step by step \
+                "Designs of “{}” tuned for {objective} with the VM floor raised step by step \
                  (every other constraint of the scene's `tune` held); the red mark is the \
                  design that ran.",
                 d.name
