@@ -62,6 +62,9 @@ pub struct ParameterRow {
     pub err_rel: Option<f64>,
     /// `|identified − reference|/σ`, σ floored at [`ROUND_OFF_REL`]`·|reference|`.
     pub err_sigmas: Option<f64>,
+    /// For an `[arm.beam]` link: the continuum beam's value (its frequency equation; the
+    /// material damping `β ω/2` for the dampings), of which `nominal` is the bar chain's.
+    pub continuum: Option<f64>,
 }
 
 /// How a mode's factors look: resonant pairs, or over-damped real pairs.
@@ -251,6 +254,7 @@ impl IdentTable {
                 err,
                 err_rel: err.filter(|_| r != 0.0).map(|e| e / r.abs()),
                 err_sigmas: fit.map(|(v, e)| sigmas(v - r, e.max(ROUND_OFF_REL * r.abs()))),
+                continuum: None,
             });
         };
         let fit = |f: fn(&PlantModel, &StdErrors) -> (f64, f64)| {
@@ -322,6 +326,33 @@ impl IdentTable {
         }
     }
 
+    /// The continuum link's modes beside the chain's (an `[arm.beam]` arm): fills
+    /// [`ParameterRow::continuum`] for the first modes.
+    #[must_use]
+    pub fn with_continuum(mut self, c: &flexarm_plant::ContinuumModes) -> Self {
+        for r in &mut self.rows {
+            let Some(rest) = r.name.strip_prefix("modes[") else {
+                continue;
+            };
+            let Some((k, field)) = rest.split_once("].") else {
+                continue;
+            };
+            let Ok(k) = k.parse::<usize>() else {
+                continue;
+            };
+            let anti = c.antiresonances_rad_s.get(k).copied();
+            let res = c.resonances_rad_s.get(k).copied();
+            r.continuum = match field {
+                "antiresonance_rad_s" => anti,
+                "resonance_rad_s" => res,
+                "antiresonance_damping" => anti.map(|w| c.damping_at(w)),
+                "resonance_damping" => res.map(|w| c.damping_at(w)),
+                _ => None,
+            };
+        }
+        self
+    }
+
     /// The row of parameter `name`.
     #[must_use]
     pub fn row(&self, name: &str) -> Option<&ParameterRow> {
@@ -390,6 +421,24 @@ impl fmt::Display for IdentTable {
                 opt(r.err, 10, 2, true),
                 opt(r.err_sigmas, 8, 2, false),
             )?;
+        }
+        if self.rows.iter().any(|r| r.continuum.is_some()) {
+            writeln!(
+                f,
+                "continuum link (the beam's frequency equation) → bar chain (nominal):"
+            )?;
+            for r in &self.rows {
+                if let Some(c) = r.continuum {
+                    writeln!(
+                        f,
+                        "  {:<30} continuum {:>12.6}  chain {:>12.6}  ({:+.3} %)",
+                        r.name,
+                        c,
+                        r.nominal,
+                        100.0 * (r.nominal / c - 1.0)
+                    )?;
+                }
+            }
         }
         for m in &self.modes {
             writeln!(

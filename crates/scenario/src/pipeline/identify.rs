@@ -83,6 +83,7 @@ pub fn identify(
             format!("simulated: {arm_text}"),
             None,
         );
+        let table = with_continuum(plan, table);
         return Ok(Some(IdentOutcome {
             table,
             ..IdentOutcome::nominal_only(nominal)
@@ -120,6 +121,7 @@ pub fn identify(
         format!("simulated: {arm_text}\nreference (err/σ): {ref_text}"),
         Some(&identified),
     );
+    let table = with_continuum(plan, table);
     Ok(Some(IdentOutcome {
         nominal,
         identified: Some(identified),
@@ -128,4 +130,12 @@ pub fn identify(
         order: Some(order),
         table,
     }))
+}
+
+/// The `[arm.beam]` link's continuum modes beside the chain's, when the arm is one.
+fn with_continuum(plan: &ScenePlan, table: IdentTable) -> IdentTable {
+    match &plan.continuum {
+        Some(c) => table.with_continuum(c),
+        None => table,
+    }
 }

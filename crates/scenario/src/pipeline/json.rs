@@ -94,6 +94,7 @@ fn parameters_json(t: &IdentTable) -> Value {
                 "err": num(r.err),
                 "err_rel": num(r.err_rel),
                 "err_sigmas": num(r.err_sigmas),
+                "continuum": num(r.continuum),
             })
         })
         .collect()
