@@ -7,4 +7,9 @@
 pub mod cli;
 pub mod commands;
 pub mod exit;
+#[cfg(feature = "live")]
+pub mod live;
+#[cfg(not(feature = "live"))]
+#[path = "live_off.rs"]
+pub mod live;
 pub mod output;

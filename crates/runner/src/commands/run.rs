@@ -26,10 +26,11 @@ use flexarm_scenario::design::DesignKind;
 use flexarm_scenario::pipeline::{self, RunOptions, SceneRun};
 use flexarm_scenario::scene::CaseKind;
 
-use flexarm_scenario::log::{McapLog, SignalEncoding, clean_stale_temps};
+use flexarm_scenario::log::{LogSink, McapLog, SignalEncoding, Tee, clean_stale_temps};
 
 use super::{OutDir, THREADS, stop_flag};
 use crate::exit::{EXIT_EXPECTATION_FAILED, EXIT_OK};
+use crate::live::{LiveOptions, LiveServer};
 
 /// Flags of `flexarm run`.
 #[derive(Debug, Args)]
@@ -58,6 +59,28 @@ pub struct RunArgs {
     /// Write no MCAP log (for timing the simulation alone).
     #[arg(long, hide = true)]
     pub no_log: bool,
+    /// Stream the runs live to the Foxglove app through a WebSocket server on ADDR
+    /// (default 127.0.0.1:8765, loopback only; port 0: any free port). Put it after the
+    /// scenes, or give ADDR. Needs a flexarm built with the cargo feature `live`.
+    #[arg(
+        long,
+        value_name = "ADDR",
+        num_args = 0..=1,
+        default_missing_value = "127.0.0.1:8765"
+    )]
+    pub live: Option<std::net::SocketAddr>,
+    /// With --live: pace the simulation to wall-clock time (= --speed 1).
+    #[arg(long, requires = "live")]
+    pub realtime: bool,
+    /// With --live: pace the simulation at X simulated seconds per wall-clock second.
+    #[arg(long, value_name = "X", requires = "live", conflicts_with = "realtime")]
+    pub speed: Option<f64>,
+    /// With --live: hold each scene's first message until a client has subscribed.
+    #[arg(long, requires = "live")]
+    pub live_wait_client: bool,
+    /// With --live: keep the server open S seconds after the last scene.
+    #[arg(long, value_name = "S", requires = "live", default_value_t = 0.0)]
+    pub live_linger: f64,
 }
 
 fn mcap_path(out_dir: &Path, scene_path: &Path) -> PathBuf {
@@ -105,9 +128,29 @@ pub fn run(args: &RunArgs) -> Result<u8> {
         out_dir.discard_if_empty();
         bail!("interrupted before any simulation");
     }
-    let result = run_all(args, &scenes, &paths, stop);
+    // The server starts once the scenes are known to be valid (a bad scene opens no port).
+    let live = match args.live {
+        Some(addr) => Some(LiveServer::start(
+            LiveOptions {
+                addr,
+                speed: if args.realtime {
+                    Some(1.0)
+                } else {
+                    args.speed
+                },
+                wait_client: args.live_wait_client,
+                linger_s: args.live_linger,
+            },
+            stop,
+        )?),
+        None => None,
+    };
+    let result = run_all(args, &scenes, &paths, stop, live.as_ref());
     if result.is_err() {
         out_dir.discard_if_empty();
+    }
+    if let Some(live) = live {
+        live.close();
     }
     result
 }
@@ -144,6 +187,7 @@ fn run_all(
     scenes: &[LoadedScene],
     paths: &[PathBuf],
     stop: &'static AtomicBool,
+    live: Option<&LiveServer>,
 ) -> Result<u8> {
     let mut outputs = Vec::new();
     let mut code = EXIT_OK;
@@ -167,34 +211,49 @@ fn run_all(
             bar.set_message("closed loop");
             bar.inc(n);
         };
-        // The log is streamed while the runs are simulated, then finished (metadata, rename).
-        let sink = if args.no_log {
+        // The log is streamed while the runs are simulated (to the MCAP file and, with
+        // --live, to the server), then finished (metadata, rename).
+        let mut mcap_log = if args.no_log {
             None
         } else {
-            Some(std::sync::Mutex::new(McapLog::create(mcap).with_context(
-                || format!("{}: cannot write the log", scene_path.display()),
-            )?))
+            Some(
+                McapLog::create(mcap)
+                    .with_context(|| format!("{}: cannot write the log", scene_path.display()))?,
+            )
         };
-        let options = RunOptions {
-            backend: args.backend,
-            threads: THREADS,
-            stop: Some(stop),
-            progress: Some(&tick),
-            log: sink
-                .as_ref()
-                .map(|s| s as &std::sync::Mutex<dyn flexarm_scenario::log::LogSink>),
-        };
-        let report = pipeline::run_scene(plan, &options)
-            .with_context(|| format!("{}: run failed", scene_path.display()))?;
-        bar.set_message("writing the log");
-        let log = match sink {
-            Some(sink) => {
-                let log = sink
-                    .into_inner()
-                    .map_err(|_| anyhow::anyhow!("the log writer panicked"))?;
-                flexarm_scenario::log::finish(log, mcap, loaded, &report, Some(stop))
-                    .with_context(|| format!("{}: cannot write the log", scene_path.display()))?
+        let mut live_sink = live.map(LiveServer::scene_sink);
+        let report = {
+            let mut sinks: Vec<&mut dyn LogSink> = Vec::new();
+            if let Some(l) = mcap_log.as_mut() {
+                sinks.push(l);
             }
+            if let Some(l) = live_sink.as_mut() {
+                sinks.push(l);
+            }
+            let streamed = !sinks.is_empty();
+            let tee = std::sync::Mutex::new(Tee(sinks));
+            let options = RunOptions {
+                backend: args.backend,
+                threads: THREADS,
+                stop: Some(stop),
+                progress: Some(&tick),
+                log: streamed.then_some(&tee as &std::sync::Mutex<dyn LogSink>),
+            };
+            pipeline::run_scene(plan, &options)
+                .with_context(|| format!("{}: run failed", scene_path.display()))?
+        };
+        bar.set_message("writing the log");
+        if let Some(l) = live_sink.as_mut() {
+            let (next, end_ns) = (l.next_channel(), l.last_time_ns());
+            let interrupted = report.interrupted || stop.load(Ordering::SeqCst);
+            flexarm_scenario::log::write_records(l, next, end_ns, loaded, &report, interrupted)
+                .with_context(|| format!("{}: live stream", scene_path.display()))?;
+        }
+        // The scene's channels are unadvertised.
+        drop(live_sink);
+        let log = match mcap_log {
+            Some(log) => flexarm_scenario::log::finish(log, mcap, loaded, &report, Some(stop))
+                .with_context(|| format!("{}: cannot write the log", scene_path.display()))?,
             None => flexarm_scenario::log::FinishedLog {
                 path: PathBuf::from("(no log)"),
                 size_bytes: 0,
