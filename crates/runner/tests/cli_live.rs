@@ -1,0 +1,216 @@
+//! `flexarm run --live` (feature `live`) as a real binary on loopback: a client speaking the
+//! Foxglove WebSocket protocol (subprotocol `foxglove.sdk.v1`, which the SDK 0.30 negotiates: the
+//! Foxglove WebSocket protocol with inline schemas) receives the server info and the
+//! advertised channels (the MCAP log's topics), subscribes to a loop channel and receives
+//! every message of it, with the same log times and bytes (hence the same `y`) as the MCAP.
+
+use std::collections::BTreeMap;
+use std::io::{BufRead, BufReader};
+use std::net::TcpStream;
+use std::process::{Command, Stdio};
+use std::sync::mpsc;
+use std::time::Duration;
+
+use serde_json::{Value, json};
+use tungstenite::client::IntoClientRequest;
+use tungstenite::stream::MaybeTlsStream;
+use tungstenite::{Message, WebSocket};
+
+mod common;
+
+const TOPIC: &str = "/loop/proposed/step";
+
+/// A 3 s two-controller set-point scene on the linear twin.
+fn scene() -> String {
+    common::paper_scene(
+        "linear",
+        3.0,
+        3,
+        None,
+        &format!(
+            "{}[[case]]\nname = \"step\"\nkind = \"step\"\n",
+            common::both_controllers("nominal")
+        ),
+    )
+}
+
+/// What the client saw.
+#[derive(Default)]
+struct Seen {
+    server_name: Option<String>,
+    /// Advertised channels: topic → (id, schema name, encoding).
+    channels: BTreeMap<String, (u64, String, String)>,
+    /// `(log time, payload)` of the subscribed channel's messages.
+    messages: Vec<(u64, Vec<u8>)>,
+}
+
+fn read_until_closed(ws: &mut WebSocket<MaybeTlsStream<TcpStream>>) -> Seen {
+    let mut seen = Seen::default();
+    let mut subscribed = false;
+    const SUB_ID: u32 = 7;
+    loop {
+        let msg = match ws.read() {
+            Ok(m) => m,
+            // The server stops after --live-linger: the connection ends.
+            Err(
+                tungstenite::Error::ConnectionClosed
+                | tungstenite::Error::AlreadyClosed
+                | tungstenite::Error::Protocol(_),
+            ) => break,
+            Err(tungstenite::Error::Io(e))
+                if e.kind() != std::io::ErrorKind::WouldBlock
+                    && e.kind() != std::io::ErrorKind::TimedOut =>
+            {
+                break;
+            }
+            Err(e) => panic!("websocket read: {e}"),
+        };
+        match msg {
+            Message::Text(text) => {
+                let v: Value = serde_json::from_str(text.as_str()).expect("JSON control message");
+                match v["op"].as_str() {
+                    Some("serverInfo") => {
+                        seen.server_name = v["name"].as_str().map(str::to_owned);
+                    }
+                    Some("advertise") => {
+                        for c in v["channels"].as_array().expect("channels[]") {
+                            let topic = c["topic"].as_str().expect("topic").to_owned();
+                            let id = c["id"].as_u64().expect("id");
+                            let schema = c["schemaName"].as_str().unwrap_or("").to_owned();
+                            let enc = c["encoding"].as_str().unwrap_or("").to_owned();
+                            seen.channels.insert(topic, (id, schema, enc));
+                        }
+                        if !subscribed && let Some((id, _, _)) = seen.channels.get(TOPIC) {
+                            let sub = json!({
+                                "op": "subscribe",
+                                "subscriptions": [{"id": SUB_ID, "channelId": id}],
+                            });
+                            ws.send(Message::Text(sub.to_string().into()))
+                                .expect("subscribe");
+                            subscribed = true;
+                        }
+                    }
+                    _ => {}
+                }
+            }
+            Message::Binary(data) => {
+                // messageData: opcode 1, u32 subscription id, u64 log time (little endian).
+                if data.len() >= 13 && data[0] == 1 {
+                    let sub = u32::from_le_bytes(data[1..5].try_into().expect("4 bytes"));
+                    assert_eq!(sub, SUB_ID, "message on a subscription we did not make");
+                    let t = u64::from_le_bytes(data[5..13].try_into().expect("8 bytes"));
+                    seen.messages.push((t, data[13..].to_vec()));
+                }
+            }
+            Message::Close(_) => break,
+            _ => {}
+        }
+    }
+    seen
+}
+
+#[test]
+fn a_foxglove_client_receives_the_loop_signals_of_the_mcap() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let scene_path = common::write(dir.path(), "live.toml", &scene());
+    let out = dir.path().join("out");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_flexarm"))
+        .args([
+            "run",
+            scene_path.to_str().expect("utf-8"),
+            "--out",
+            out.to_str().expect("utf-8"),
+            // Port 0: any free port, printed on stderr.
+            "--live",
+            "127.0.0.1:0",
+            "--live-wait-client",
+            "--live-linger",
+            "3",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("flexarm starts");
+    let stderr = child.stderr.take().expect("stderr");
+    let (tx, rx) = mpsc::channel();
+    let reader = std::thread::spawn(move || {
+        let mut all = String::new();
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            if let Some(addr) = line.strip_prefix("live: Foxglove WebSocket server on ws://") {
+                let _ = tx.send(addr.to_owned());
+            }
+            all.push_str(&line);
+            all.push('\n');
+        }
+        all
+    });
+    let addr = rx
+        .recv_timeout(Duration::from_secs(120))
+        .expect("the server announces its address");
+    assert!(addr.starts_with("127.0.0.1:"), "{addr}");
+
+    let mut request = format!("ws://{addr}")
+        .into_client_request()
+        .expect("request");
+    request.headers_mut().insert(
+        "Sec-WebSocket-Protocol",
+        "foxglove.sdk.v1".parse().expect("header"),
+    );
+    let (mut ws, response) = tungstenite::connect(request).expect("connect");
+    assert_eq!(
+        response
+            .headers()
+            .get("Sec-WebSocket-Protocol")
+            .and_then(|v| v.to_str().ok()),
+        Some("foxglove.sdk.v1")
+    );
+    if let MaybeTlsStream::Plain(s) = ws.get_mut() {
+        s.set_read_timeout(Some(Duration::from_secs(120)))
+            .expect("timeout");
+    }
+    let seen = read_until_closed(&mut ws);
+    let status = child.wait().expect("flexarm ends");
+    let log = reader.join().expect("stderr reader");
+    assert!(status.success(), "flexarm run --live: {status}\n{log}");
+
+    assert_eq!(seen.server_name.as_deref(), Some("flexarm"));
+    // The MCAP's channels are the advertised ones (same schema and encoding).
+    let bytes = std::fs::read(out.join("live.mcap")).expect("the MCAP is still written");
+    let summary = mcap::Summary::read(&bytes)
+        .expect("summary")
+        .expect("a finished file has a summary");
+    for c in summary.channels.values() {
+        let (_, schema, enc) = seen
+            .channels
+            .get(&c.topic)
+            .unwrap_or_else(|| panic!("{} not advertised: {:?}", c.topic, seen.channels.keys()));
+        assert_eq!(enc, &c.message_encoding, "{}", c.topic);
+        let mcap_schema = c.schema.as_ref().map_or("", |s| s.name.as_str());
+        assert_eq!(schema, mcap_schema, "{}", c.topic);
+    }
+    assert_eq!(seen.channels.len(), summary.channels.len());
+
+    // Every message of the loop channel, with the MCAP's log times and bytes.
+    let mut expected = Vec::new();
+    for m in mcap::MessageStream::new(&bytes).expect("stream") {
+        let m = m.expect("message");
+        if m.channel.topic == TOPIC {
+            expected.push((m.log_time, m.data.to_vec()));
+        }
+    }
+    // 3 s at 1 kHz logged at 200 Hz.
+    assert_eq!(expected.len(), 601);
+    assert_eq!(seen.messages.len(), expected.len(), "messages received");
+    let y = |data: &[u8]| {
+        let v: Value = serde_json::from_slice(data).expect("JSON loop message");
+        v["y"].as_f64().expect("y")
+    };
+    let mut moved = false;
+    for ((t_live, live), (t_mcap, file)) in seen.messages.iter().zip(&expected) {
+        assert_eq!(t_live, t_mcap, "log time");
+        assert_eq!(y(live), y(file), "y at {t_live} ns");
+        assert_eq!(live, file, "message at {t_live} ns");
+        moved |= y(file).abs() > 0.1;
+    }
+    assert!(moved, "the step response moves the hub");
+}
