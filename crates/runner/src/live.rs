@@ -262,7 +262,11 @@ fn live_error(reason: String) -> McapLogError {
 }
 
 impl LogSink for LiveSink {
-    fn add_channel(&mut self, channel: SinkChannel, spec: &ChannelSpec) -> Result<(), McapLogError> {
+    fn add_channel(
+        &mut self,
+        channel: SinkChannel,
+        spec: &ChannelSpec,
+    ) -> Result<(), McapLogError> {
         if channel != self.next_channel() {
             return Err(live_error(format!(
                 "channel #{} registered after {} channels (ids must be dense)",

@@ -93,14 +93,12 @@ fn read_until_closed(ws: &mut WebSocket<MaybeTlsStream<TcpStream>>) -> Seen {
                     _ => {}
                 }
             }
-            Message::Binary(data) => {
-                // messageData: opcode 1, u32 subscription id, u64 log time (little endian).
-                if data.len() >= 13 && data[0] == 1 {
-                    let sub = u32::from_le_bytes(data[1..5].try_into().expect("4 bytes"));
-                    assert_eq!(sub, SUB_ID, "message on a subscription we did not make");
-                    let t = u64::from_le_bytes(data[5..13].try_into().expect("8 bytes"));
-                    seen.messages.push((t, data[13..].to_vec()));
-                }
+            // messageData: opcode 1, u32 subscription id, u64 log time (little endian).
+            Message::Binary(data) if data.len() >= 13 && data[0] == 1 => {
+                let sub = u32::from_le_bytes(data[1..5].try_into().expect("4 bytes"));
+                assert_eq!(sub, SUB_ID, "message on a subscription we did not make");
+                let t = u64::from_le_bytes(data[5..13].try_into().expect("8 bytes"));
+                seen.messages.push((t, data[13..].to_vec()));
             }
             Message::Close(_) => break,
             _ => {}
@@ -213,4 +211,28 @@ fn a_foxglove_client_receives_the_loop_signals_of_the_mcap() {
         moved |= y(file).abs() > 0.1;
     }
     assert!(moved, "the step response moves the hub");
+}
+
+#[test]
+fn a_bad_speed_exits_2_before_opening_a_port() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let scene_path = common::write(dir.path(), "live.toml", &scene());
+    let out = dir.path().join("out");
+    let o = common::flexarm(&[
+        "run",
+        scene_path.to_str().expect("utf-8"),
+        "--out",
+        out.to_str().expect("utf-8"),
+        "--live",
+        "127.0.0.1:0",
+        "--speed",
+        "0",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("--speed 0: must be a finite number > 0"),
+        "{err}"
+    );
+    assert!(!err.contains("ws://"), "no server was started: {err}");
 }

@@ -133,11 +133,7 @@ pub fn run(args: &RunArgs) -> Result<u8> {
         Some(addr) => Some(LiveServer::start(
             LiveOptions {
                 addr,
-                speed: if args.realtime {
-                    Some(1.0)
-                } else {
-                    args.speed
-                },
+                speed: if args.realtime { Some(1.0) } else { args.speed },
                 wait_client: args.live_wait_client,
                 linger_s: args.live_linger,
             },
@@ -243,14 +239,21 @@ fn run_all(
                 .with_context(|| format!("{}: run failed", scene_path.display()))?
         };
         bar.set_message("writing the log");
-        if let Some(l) = live_sink.as_mut() {
+        // The live sink gets the expectations too; dropping it unadvertises the scene's
+        // channels.
+        if let Some(mut l) = live_sink {
             let (next, end_ns) = (l.next_channel(), l.last_time_ns());
             let interrupted = report.interrupted || stop.load(Ordering::SeqCst);
-            flexarm_scenario::log::write_records(l, next, end_ns, loaded, &report, interrupted)
-                .with_context(|| format!("{}: live stream", scene_path.display()))?;
+            flexarm_scenario::log::write_records(
+                &mut l,
+                next,
+                end_ns,
+                loaded,
+                &report,
+                interrupted,
+            )
+            .with_context(|| format!("{}: live stream", scene_path.display()))?;
         }
-        // The scene's channels are unadvertised.
-        drop(live_sink);
         let log = match mcap_log {
             Some(log) => flexarm_scenario::log::finish(log, mcap, loaded, &report, Some(stop))
                 .with_context(|| format!("{}: cannot write the log", scene_path.display()))?,
