@@ -25,6 +25,16 @@
 //! subscribed to a channel (for a run shorter than the time it takes to connect);
 //! `--live-linger S` keeps the server open S seconds after the last scene. Ctrl-C ends both
 //! waits and the pacing.
+//!
+//! **Protocol.** The SDK 0.30 negotiates the WebSocket subprotocol `foxglove.sdk.v1` (or
+//! `foxglove.sdk.v1.1`), not the older `foxglove.websocket.v1`; the Foxglove app speaks it.
+//!
+//! **Build cost (why `live` is not a default feature).** On the shared 2-core machine (other
+//! agents building), `cargo build --release -p flexarm` from an empty target folder took
+//! 343 s of CPU (user 326 + sys 17); adding `--features live` on top of it took another
+//! 299 s (user 286 + sys 13): 45 new crates (tokio, tungstenite, foxglove, …) and, because
+//! their features unify with the workspace's (syn, serde, nalgebra), a rebuild of most of
+//! the tree. Either way far above the 60 s a default feature may add.
 
 use std::net::SocketAddr;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
