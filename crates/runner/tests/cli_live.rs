@@ -20,13 +20,14 @@ mod common;
 
 const TOPIC: &str = "/loop/proposed/step";
 
-/// A 3 s two-controller set-point scene on the linear twin.
+/// A 3 s two-controller set-point scene on the linear twin, with a small identification
+/// experiment (so `/identification` is advertised too).
 fn scene() -> String {
     common::paper_scene(
         "linear",
         3.0,
         3,
-        None,
+        Some(8),
         &format!(
             "{}[[case]]\nname = \"step\"\nkind = \"step\"\n",
             common::both_controllers("nominal")
@@ -124,6 +125,10 @@ fn a_foxglove_client_receives_the_loop_signals_of_the_mcap() {
             "--live-wait-client",
             "--live-linger",
             "3",
+            // Paced (3 s of simulation in 0.06 s of wall-clock time): the paced path streams
+            // the same messages.
+            "--speed",
+            "50",
         ])
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
@@ -187,6 +192,9 @@ fn a_foxglove_client_receives_the_loop_signals_of_the_mcap() {
         assert_eq!(schema, mcap_schema, "{}", c.topic);
     }
     assert_eq!(seen.channels.len(), summary.channels.len());
+    for t in ["/identification", "/arm/proposed/step/tf", "/expectations"] {
+        assert!(seen.channels.contains_key(t), "{t} not advertised");
+    }
 
     // Every message of the loop channel, with the MCAP's log times and bytes.
     let mut expected = Vec::new();
