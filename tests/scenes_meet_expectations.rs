@@ -132,3 +132,14 @@ fn the_physical_example_arms_meet_their_expectations_on_the_rapier_arm() {
         assert_meets(&p, Backend::Rapier);
     }
 }
+
+/// The link from material data (`scenes/aluminium_link.toml`: 6 bars, first mode below the
+/// drive pair) is identified and controlled on the rapier arm within its expectations.
+#[test]
+fn the_aluminium_link_meets_its_expectations_on_the_rapier_arm() {
+    let p = scenes()
+        .into_iter()
+        .find(|p| p.ends_with("aluminium_link.toml"))
+        .expect("scenes/aluminium_link.toml");
+    assert_meets(&p, Backend::Rapier);
+}

@@ -141,6 +141,8 @@ periods = 3
 amplitude_nm = 0.05
 modes = 1
 seed = 7
+[log]
+encoding = "json"
 [[controller]]
 kind = "proposed"
 name = "proposed"
@@ -215,8 +217,33 @@ fn base_beam() -> String {
     )
 }
 
+/// The same with the transfer-function form (`[[arm.mode]]`, linear backend).
+fn base_transfer_function() -> String {
+    let target = "[arm]\ngain = 20.0\nantiresonance_rad_s = 115.0\nresonance_rad_s = 125.0\n\
+                  resonance_damping = 0.06\nsegments = 1\nlength_m = 0.5\n";
+    BASE_TARGET.replace(
+        target,
+        "[arm]\ngain = 20.0\n[[arm.mode]]\nantiresonance_rad_s = 115.0\nantiresonance_damping = 0.22\n\
+         resonance_rad_s = 125.0\nresonance_damping = 0.06\n",
+    )
+}
+
+/// The same with a `tune` table on the proposed controller (a place for its fields).
+fn base_tune() -> String {
+    BASE_TARGET.replace(
+        "prefilter = \"auto\"\n",
+        "prefilter = \"auto\"\ntune = { objective = \"settling\", bounds = { a = [0.6, 2.0] } }\n",
+    )
+}
+
 fn bases() -> Vec<String> {
-    vec![BASE_TARGET.to_owned(), base_physical(), base_beam()]
+    vec![
+        BASE_TARGET.to_owned(),
+        base_physical(),
+        base_beam(),
+        base_transfer_function(),
+        base_tune(),
+    ]
 }
 
 /// Sets `path` (`a.b[].c`) in `doc` to `value`, the first array level at `index` and deeper

@@ -466,6 +466,7 @@ pub struct Controller {
     #[serde(default)]
     pub discrete: bool,
     /// Continuous transfer function / state space: `"zoh"` (default) or `"tustin"`.
+    #[serde(default)]
     #[schemars(schema_with = "crate::schema::discretisation_schema")]
     pub discretisation: Option<Discretisation>,
     /// External: the program and its arguments, run in the scene file's folder.
