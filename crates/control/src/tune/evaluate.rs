@@ -135,7 +135,7 @@ pub struct Evaluation {
     /// The objective's value, when the candidate is feasible and was simulated.
     pub objective: Option<f64>,
     /// The search's cost: the objective when feasible, else
-    /// [`INFEASIBLE_COST`] + the normalised violations.
+    /// `INFEASIBLE_COST` + the normalised violations.
     pub cost: f64,
 }
 

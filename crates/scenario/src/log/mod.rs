@@ -23,7 +23,7 @@
 //! its own thread and sends them through a bounded channel; one merge writes them in log-time
 //! order ([`stream`]), so memory does not grow with the duration and the writing overlaps the
 //! simulation. [`finish`] then writes the metadata and the attachment and renames the file.
-//! [`write`] does the same from a finished [`SceneRun`] (replaying its stored samples).
+//! [`write()`] does the same from a finished [`SceneRun`] (replaying its stored samples).
 //!
 //! ## Performance
 //! Measured with `/usr/bin/time` on the shared 2-core machine (load ≈ 20, so CPU seconds
