@@ -29,21 +29,10 @@ pub(crate) fn transfer_function(arm: &Arm) -> Result<Option<(f64, Vec<FlexMode>)
         return Ok(None);
     }
     let p = |f: &str| FieldPath::key("arm").then(f);
-    let other = [
-        ("hub_inertia_kg_m2", arm.hub_inertia_kg_m2.is_some()),
-        ("hub_radius_m", arm.hub_radius_m.is_some()),
-        (
-            "hub_friction_nms_per_rad",
-            arm.hub_friction_nms_per_rad.is_some(),
-        ),
-        ("segment", !arm.segment.is_empty()),
-        ("antiresonance_rad_s", arm.antiresonance_rad_s.is_some()),
-        ("resonance_rad_s", arm.resonance_rad_s.is_some()),
-        ("resonance_damping", arm.resonance_damping.is_some()),
-        ("segments", arm.segments.is_some()),
-        ("length_m", arm.length_m.is_some()),
-    ];
-    if let Some((field, _)) = other.iter().find(|(_, set)| *set) {
+    let other = set_fields(arm)
+        .into_iter()
+        .filter(|(name, _)| !matches!(*name, "gain" | "mode"));
+    if let Some((field, _)) = other.into_iter().find(|(_, set)| *set) {
         return Err(Issue::new(
             p(field),
             format!(
@@ -264,9 +253,10 @@ pub(crate) fn continuum_modes(
     beam.continuum_modes(count).map(Some).map_err(beam_issue)
 }
 
-/// `[arm.beam]` → [`BeamParams`]: the form alone in `[arm]`, ranges checked by field.
-fn beam_params(arm: &Arm, spec: &BeamSpec, max_segments: usize) -> Result<BeamParams, Issue> {
-    let other = [
+/// Every `[arm]` field outside `[arm.beam]`, in the order errors name them, and whether the
+/// scene sets it (the transfer-function and beam forms refuse the others' fields).
+fn set_fields(arm: &Arm) -> [(&'static str, bool); 11] {
+    [
         ("hub_inertia_kg_m2", arm.hub_inertia_kg_m2.is_some()),
         ("hub_radius_m", arm.hub_radius_m.is_some()),
         (
@@ -281,7 +271,12 @@ fn beam_params(arm: &Arm, spec: &BeamSpec, max_segments: usize) -> Result<BeamPa
         ("resonance_damping", arm.resonance_damping.is_some()),
         ("segments", arm.segments.is_some()),
         ("length_m", arm.length_m.is_some()),
-    ];
+    ]
+}
+
+/// `[arm.beam]` → [`BeamParams`]: the form alone in `[arm]`, ranges checked by field.
+fn beam_params(arm: &Arm, spec: &BeamSpec, max_segments: usize) -> Result<BeamParams, Issue> {
+    let other = set_fields(arm);
     if let Some((field, _)) = other.iter().find(|(_, set)| *set) {
         return Err(Issue::new(
             FieldPath::key("arm").then(field),
