@@ -6,7 +6,9 @@
 //! cargo bench -p flexarm --bench external -- --warm-up-time 1 --measurement-time 3
 //! ```
 //! The pipe's overhead is the Rust program's time per sample (its own PI costs nanoseconds);
-//! the Python program adds the interpreter's line handling.
+//! the Python program adds the interpreter's line handling. Measured (2-core machine, load ≈ 7):
+//! Rust 7.2 µs, Python 13.3 µs, in-process PI 26 ns; with the earlier reader thread (idle
+//! machine) 72.6 and 90.2 µs.
 
 use std::hint::black_box;
 use std::path::{Path, PathBuf};

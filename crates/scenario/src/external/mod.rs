@@ -20,9 +20,11 @@
 
 use std::collections::VecDeque;
 use std::io::{BufRead, BufReader, Read, Write};
+
+mod lines;
+use lines::{Line, Lines};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, Command, Stdio};
-use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -60,13 +62,6 @@ pub struct ExternalSpec {
     pub dir: PathBuf,
 }
 
-enum Line {
-    Text(String),
-    TooLong,
-    Closed,
-    Failed(String),
-}
-
 /// A running external controller (see the module docs).
 pub struct ExternalController {
     name: String,
@@ -74,7 +69,7 @@ pub struct ExternalController {
     dt_s: f64,
     child: Option<Child>,
     stdin: Option<ChildStdin>,
-    lines: Receiver<Line>,
+    lines: Option<Lines>,
     stderr_tail: Arc<Mutex<VecDeque<String>>>,
     sample: u64,
     failure: Option<String>,
@@ -116,30 +111,7 @@ impl ExternalController {
                 )
             })?;
         let stdin = child.stdin.take();
-        let (tx, lines) = channel();
-        if let Some(out) = child.stdout.take() {
-            std::thread::spawn(move || {
-                let mut reader = BufReader::new(out);
-                loop {
-                    let mut buf = Vec::new();
-                    let msg = match (&mut reader)
-                        .take(MAX_LINE_BYTES as u64 + 1)
-                        .read_until(b'\n', &mut buf)
-                    {
-                        Ok(0) => Line::Closed,
-                        Ok(_) if buf.last() != Some(&b'\n') && buf.len() > MAX_LINE_BYTES => {
-                            Line::TooLong
-                        }
-                        Ok(_) => Line::Text(String::from_utf8_lossy(&buf).into_owned()),
-                        Err(e) => Line::Failed(e.to_string()),
-                    };
-                    let stop = !matches!(msg, Line::Text(_));
-                    if tx.send(msg).is_err() || stop {
-                        break;
-                    }
-                }
-            });
-        }
+        let lines = child.stdout.take().map(Lines::new);
         let stderr_tail = Arc::new(Mutex::new(VecDeque::new()));
         if let Some(err) = child.stderr.take() {
             let tail = Arc::clone(&stderr_tail);
@@ -201,16 +173,15 @@ impl ExternalController {
     }
 
     fn receive(&mut self, timeout: Duration) -> Result<String, String> {
-        match self.lines.recv_timeout(timeout) {
-            Ok(Line::Text(t)) => Ok(t),
-            Ok(Line::TooLong) => Err(format!("wrote a line longer than {MAX_LINE_BYTES} bytes")),
-            Ok(Line::Closed) | Err(RecvTimeoutError::Disconnected) => {
-                Err(format!("exited ({})", self.exit_status()))
-            }
-            Ok(Line::Failed(e)) => Err(format!("cannot read its output: {e}")),
-            Err(RecvTimeoutError::Timeout) => {
-                Err(format!("did not answer within {} s", timeout.as_secs_f64()))
-            }
+        let Some(lines) = self.lines.as_mut() else {
+            return Err("its output is closed".into());
+        };
+        match lines.next(timeout) {
+            Line::Text(t) => Ok(t),
+            Line::TooLong => Err(format!("wrote a line longer than {MAX_LINE_BYTES} bytes")),
+            Line::Closed => Err(format!("exited ({})", self.exit_status())),
+            Line::Failed(e) => Err(format!("cannot read its output: {e}")),
+            Line::Timeout => Err(format!("did not answer within {} s", timeout.as_secs_f64())),
         }
     }
 

@@ -1,0 +1,227 @@
+//! The program's standard output, one line at a time, each within a timeout.
+//!
+//! On unix the calling thread waits on the pipe itself with `poll(2)` and reads what is
+//! there: one wake-up per answer. A reader thread feeding a channel (the portable way,
+//! used elsewhere) costs a second wake-up per sample, and the two thread switches were
+//! most of the per-sample cost of the pipe (73 µs against the in-process PI's 12 ns; see
+//! `benches/external.rs` of the runner).
+
+use super::MAX_LINE_BYTES;
+
+/// What the program wrote next.
+pub(super) enum Line {
+    /// One line, its `\n` included (or the unterminated rest before the output closed).
+    Text(String),
+    /// More than [`MAX_LINE_BYTES`] bytes without a line end.
+    TooLong,
+    /// The program closed its output (it exited).
+    Closed,
+    /// Reading failed.
+    Failed(String),
+    /// Nothing complete within the timeout.
+    Timeout,
+}
+
+/// Where a finished line ends in `pending` (one past its `\n`), or the verdict that the
+/// pending bytes can never make a line.
+fn split_line(pending: &[u8]) -> Option<Result<usize, Line>> {
+    match pending.iter().position(|&b| b == b'\n') {
+        Some(i) if i > MAX_LINE_BYTES => Some(Err(Line::TooLong)),
+        Some(i) => Some(Ok(i + 1)),
+        None if pending.len() > MAX_LINE_BYTES => Some(Err(Line::TooLong)),
+        None => None,
+    }
+}
+
+#[cfg(unix)]
+pub(super) use poll_reader::Lines;
+
+#[cfg(unix)]
+mod poll_reader {
+    use std::io::{ErrorKind, Read};
+    use std::process::ChildStdout;
+    use std::time::{Duration, Instant};
+
+    use rustix::event::{PollFd, PollFlags, Timespec, poll};
+
+    use super::{Line, split_line};
+
+    /// The program's output, read by the calling thread (see the module docs).
+    pub(in crate::external) struct Lines {
+        out: ChildStdout,
+        pending: Vec<u8>,
+        closed: bool,
+    }
+
+    impl Lines {
+        pub(in crate::external) fn new(out: ChildStdout) -> Self {
+            Self {
+                out,
+                pending: Vec::with_capacity(256),
+                closed: false,
+            }
+        }
+
+        /// The next line, waiting at most `timeout` for it.
+        pub(in crate::external) fn next(&mut self, timeout: Duration) -> Line {
+            let deadline = Instant::now() + timeout;
+            let mut chunk = [0u8; 1024];
+            loop {
+                match split_line(&self.pending) {
+                    Some(Ok(end)) => {
+                        let text = String::from_utf8_lossy(&self.pending[..end]).into_owned();
+                        self.pending.drain(..end);
+                        return Line::Text(text);
+                    }
+                    Some(Err(verdict)) => return verdict,
+                    None => {}
+                }
+                if self.closed {
+                    if self.pending.is_empty() {
+                        return Line::Closed;
+                    }
+                    let text = String::from_utf8_lossy(&self.pending).into_owned();
+                    self.pending.clear();
+                    return Line::Text(text);
+                }
+                let left = deadline.saturating_duration_since(Instant::now());
+                if left.is_zero() {
+                    return Line::Timeout;
+                }
+                let Ok(wait) = Timespec::try_from(left) else {
+                    return Line::Failed(format!("timeout {left:?} out of range"));
+                };
+                let mut fds = [PollFd::new(&self.out, PollFlags::IN)];
+                match poll(&mut fds, Some(&wait)) {
+                    Ok(0) => continue,
+                    Ok(_) => {}
+                    Err(rustix::io::Errno::INTR) => continue,
+                    Err(e) => return Line::Failed(e.to_string()),
+                }
+                // Readable or hung up: this read does not block.
+                match self.out.read(&mut chunk) {
+                    Ok(0) => self.closed = true,
+                    Ok(n) => self.pending.extend_from_slice(&chunk[..n]),
+                    Err(e) if e.kind() == ErrorKind::Interrupted => {}
+                    Err(e) => return Line::Failed(e.to_string()),
+                }
+            }
+        }
+    }
+}
+
+#[cfg(not(unix))]
+pub(super) use thread_reader::Lines;
+
+#[cfg(not(unix))]
+mod thread_reader {
+    use std::io::Read;
+    use std::process::ChildStdout;
+    use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
+    use std::time::Duration;
+
+    use super::{Line, split_line};
+
+    /// The program's output, read by a thread into a channel (see the module docs).
+    pub(in crate::external) struct Lines {
+        lines: Receiver<Line>,
+    }
+
+    impl Lines {
+        pub(in crate::external) fn new(mut out: ChildStdout) -> Self {
+            let (tx, lines) = channel();
+            std::thread::spawn(move || {
+                let mut pending = Vec::new();
+                let mut chunk = [0u8; 1024];
+                loop {
+                    let msg = match split_line(&pending) {
+                        Some(Ok(end)) => {
+                            let text = String::from_utf8_lossy(&pending[..end]).into_owned();
+                            pending.drain(..end);
+                            Line::Text(text)
+                        }
+                        Some(Err(verdict)) => verdict,
+                        None => match out.read(&mut chunk) {
+                            Ok(0) if pending.is_empty() => Line::Closed,
+                            Ok(0) => Line::Text(String::from_utf8_lossy(&pending).into_owned()),
+                            Ok(n) => {
+                                pending.extend_from_slice(&chunk[..n]);
+                                continue;
+                            }
+                            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                            Err(e) => Line::Failed(e.to_string()),
+                        },
+                    };
+                    let stop = !matches!(msg, Line::Text(_));
+                    if tx.send(msg).is_err() || stop {
+                        break;
+                    }
+                }
+            });
+            Self { lines }
+        }
+
+        pub(in crate::external) fn next(&mut self, timeout: Duration) -> Line {
+            match self.lines.recv_timeout(timeout) {
+                Ok(line) => line,
+                Err(RecvTimeoutError::Timeout) => Line::Timeout,
+                Err(RecvTimeoutError::Disconnected) => Line::Closed,
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::Duration;
+
+    #[test]
+    fn a_line_ends_after_its_newline() {
+        assert!(matches!(split_line(b"0.5\nrest"), Some(Ok(4))));
+        assert!(split_line(b"0.5").is_none());
+    }
+
+    #[test]
+    fn a_line_longer_than_the_limit_is_refused_with_or_without_its_end() {
+        let mut long = vec![b'1'; MAX_LINE_BYTES + 1];
+        assert!(matches!(split_line(&long), Some(Err(Line::TooLong))));
+        long.push(b'\n');
+        assert!(matches!(split_line(&long), Some(Err(Line::TooLong))));
+        let mut ok = vec![b'1'; MAX_LINE_BYTES];
+        ok.push(b'\n');
+        assert!(matches!(split_line(&ok), Some(Ok(n)) if n == MAX_LINE_BYTES + 1));
+    }
+
+    /// A line written in two pieces is one line; the unterminated rest before the program
+    /// exits is a last line; then the output is closed; a silent program times out.
+    #[cfg(unix)]
+    #[test]
+    fn the_reader_joins_pieces_and_reports_the_end_and_silence() {
+        use std::process::{Command, Stdio};
+        let spawn = |script: &str| {
+            let mut child = Command::new("sh")
+                .args(["-c", script])
+                .stdout(Stdio::piped())
+                .spawn()
+                .expect("sh");
+            let out = child.stdout.take().expect("stdout");
+            (child, Lines::new(out))
+        };
+        let (mut child, mut lines) = spawn("printf 1; sleep 0.05; printf '2\\n3'");
+        let t = Duration::from_secs(2);
+        assert!(matches!(lines.next(t), Line::Text(s) if s == "12\n"));
+        assert!(matches!(lines.next(t), Line::Text(s) if s == "3"));
+        assert!(matches!(lines.next(t), Line::Closed));
+        child.wait().expect("wait");
+        let (mut child, mut lines) = spawn("sleep 1");
+        let start = std::time::Instant::now();
+        assert!(matches!(
+            lines.next(Duration::from_millis(100)),
+            Line::Timeout
+        ));
+        assert!(start.elapsed() < Duration::from_millis(900));
+        child.kill().expect("kill");
+        child.wait().expect("wait");
+    }
+}
