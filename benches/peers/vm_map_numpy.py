@@ -13,7 +13,8 @@ Per delay row (vectorised over the frequencies and the gains, as fast numpy code
     w = 0, grid..., w_end (signed crossings of the negative real axis) plus the analytic tail
     of the delay-free highest-degree term of D beyond w_end; VM := 0 where unstable.
 Prints the stable fraction, the largest VM and the VM at the grid point nearest the nominal
-plant; with --csv FILE also compares with flexarm's CSV (`--csv`).
+plant; with --csv FILE also compares with flexarm's CSV (`--csv`). With --vm-only it computes
+only VM = min_w |chi|/|D| per cell (no stability count), the cheapest peer.
 """
 
 import json
@@ -58,8 +59,12 @@ def main():
     vm = np.zeros((len(delays), len(gains)))
     unstable = np.zeros((len(delays), len(gains)), dtype=int)
     k = gains[:, None]
+    vm_only = "--vm-only" in sys.argv
     for j, td in enumerate(delays):
         chi = d[None, :] + k * (n1 * np.exp(-1j * w * td))[None, :]  # gains x freqs
+        if vm_only:
+            vm[j] = np.min(np.abs(chi[:, 1:]) * inv_d[None, 1:], axis=1)
+            continue
         x, y = chi.real, chi.imag
         up = y >= 0
         change = up[:, :-1] != up[:, 1:]
@@ -82,7 +87,7 @@ def main():
         json.dumps(
             {
                 "points": int(vm.size),
-                "stable_fraction": float(np.mean(unstable == 0)),
+                "stable_fraction": None if vm_only else float(np.mean(unstable == 0)),
                 "vm_max": float(vm.max()),
                 "nearest_grid_point_vm": float(vm[nj, ni]),
             }

@@ -67,9 +67,9 @@
 //! | stability verdict (ε = 0 / ε = 1e-4) | — | 23.2 µs / 48.8 µs |
 //! | VM map kernel 200 × 200 × 2000 (ε = 0 / ε = 1e-4) | direct kernel 92.0 / 93.9 ms | pruned 40.2 / 39.0 ms (floor ≈ 10 ms) |
 //! | VM map + boundary re-check (ε = 0 / ε = 1e-4) | — | 66.3 / 71.1 ms |
-//! | `flexarm analyze vm-map`, defaults, whole process | numpy peer with stability counts 1.98–2.20 s; VM only 0.77–0.88 s | 0.10 s (≥ 7.7× the VM-only peer) |
+//! | `flexarm analyze vm-map`, defaults, whole process | numpy peer `benches/peers/vm_map_numpy.py` with stability counts 1.98–2.20 s; `--vm-only` 0.77–0.88 s | 0.10 s (≥ 7.7× the VM-only peer) |
 //!
-//! The VM-only numpy script (the same loop and grid as the peer, `min_ω |χ|/|D|` per row,
+//! The VM-only numpy run (`--vm-only`: the same loop and grid as the peer, `min_ω |χ|/|D|` per row,
 //! vectorised over the frequencies and the gains, no stability count) is the issue's kind of
 //! peer; it is 2× slower here than the 0.38–0.41 s the issue quotes, so this machine is ≈ 2×
 //! slower than the issue's and the kernel's 39–40 ms is within 4× of the floor on either.
