@@ -117,6 +117,42 @@ pub struct PlantModel {
     pub modes: Vec<FlexMode>,
 }
 
+/// One line for messages: `K = 30.97, Td = 0.02496 s, drive ω0 = 39.91 rad/s ζ0 = 0.3008;
+/// mode 1: zeros ω̃ = 48.82 rad/s ζ̃ = 0.02134, poles ω = 87.01 rad/s ζ = 0.03751; …`
+/// (4 significant digits).
+impl std::fmt::Display for PlantModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let g = |v: f64| {
+            let p = if v == 0.0 || !v.is_finite() {
+                0
+            } else {
+                (3 - v.abs().log10().floor() as i32).clamp(0, 12)
+            };
+            format!("{v:.*}", p as usize)
+        };
+        write!(
+            f,
+            "K = {}, Td = {} s, drive ω0 = {} rad/s ζ0 = {}",
+            g(self.gain),
+            g(self.delay_s),
+            g(self.motor.freq_rad_s),
+            g(self.motor.damping)
+        )?;
+        for (k, m) in self.modes.iter().enumerate() {
+            write!(
+                f,
+                "; mode {}: zeros ω̃ = {} rad/s ζ̃ = {}, poles ω = {} rad/s ζ = {}",
+                k + 1,
+                g(m.antiresonance_rad_s),
+                g(m.antiresonance_damping),
+                g(m.resonance_rad_s),
+                g(m.resonance_damping)
+            )?;
+        }
+        Ok(())
+    }
+}
+
 impl PlantModel {
     /// The paper's plant, eqs. (17)–(18): K = 20, Td = 0.2 s, ω0 = 95, ζ0 = 0.15,
     /// ω̃1 = 115, ζ̃1 = 0.22, ω1 = 125, ζ1 = 0.06.
@@ -277,6 +313,18 @@ fn check_damping(name: &str, value: f64) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_one_line_form_names_every_parameter_to_four_digits() {
+        let mut p = PlantModel::paper();
+        p.gain = 30.970800939;
+        p.delay_s = 0.024959399;
+        assert_eq!(
+            p.to_string(),
+            "K = 30.97, Td = 0.02496 s, drive ω0 = 95.00 rad/s ζ0 = 0.1500; mode 1: zeros \
+             ω̃ = 115.0 rad/s ζ̃ = 0.2200, poles ω = 125.0 rad/s ζ = 0.06000"
+        );
+    }
 
     #[test]
     fn paper_model_is_valid_and_has_unit_dc_r0() {

@@ -78,7 +78,8 @@ fn identify_table_shows_identified_vs_nominal() {
         "modes[0].resonance_rad_s",
         "mode 1: resonant",
         "order: 1 flexible mode(s)",
-        "design model:",
+        "design model, from the nominal model: every mode (1) is used for design",
+        "design model, from the identified model: every mode (1) is used for design",
     ] {
         assert!(text.contains(w), "{w} missing in {text}");
     }
@@ -115,6 +116,7 @@ fn identify_json_carries_every_standard_error_and_the_order() {
     assert_eq!(v["order"]["n_modes"], 1);
     assert!(v["simulated"]["modes"][0]["resonance_rad_s"].is_number());
     assert!(v["design_modes"]["summary"].is_string());
+    assert!(v["identified_design_modes"]["summary"].is_string());
 }
 
 #[test]

@@ -413,7 +413,7 @@ fn refine_all(
                         iterations: rep.iterations,
                         cost: rep.cost,
                         reason: format!(
-                            "converged to a model whose modes do not interlace for any choice of the drive pair ({why}): {raw:?}"
+                            "converged to a model whose modes do not interlace for any choice of the drive pair ({why}): {raw}"
                         ),
                     });
                     continue;

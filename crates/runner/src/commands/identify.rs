@@ -105,6 +105,12 @@ pub(crate) fn print_identification(ident: &pipeline::IdentOutcome) {
         );
     }
     if let Some(summary) = pipeline::design_modes_json(&ident.nominal)["summary"].as_str() {
-        crate::outln!("design model: {summary}");
+        crate::outln!("design model, from the nominal model: {summary}");
+    }
+    if ident.identified.is_some()
+        && let Some(summary) =
+            pipeline::design_modes_json(ident.identified_model())["summary"].as_str()
+    {
+        crate::outln!("design model, from the identified model: {summary}");
     }
 }

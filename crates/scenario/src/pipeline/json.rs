@@ -43,7 +43,8 @@ pub fn relative_error_json(identified: &PlantModel, nominal: &PlantModel) -> Val
 /// identified, `std_err`, err and `err_sigmas` against the simulated plant); `modes[]` (every
 /// nominal mode, over-damped ones with their real roots, and the fitted mode matched with
 /// it); `order` (the chosen number of modes, the rule and every order tried); `design_modes`
-/// (which nominal modes a design's `R̂0` keeps and why the others are omitted).
+/// (which nominal modes a design's `R̂0` keeps and why the others are omitted) and, after an
+/// experiment, `identified_design_modes` (the same for a design from the identified model).
 #[must_use]
 pub fn identification_json(ident: &IdentOutcome) -> Value {
     let identified = ident.identified_model();
@@ -76,6 +77,10 @@ pub fn identification_json(ident: &IdentOutcome) -> Value {
             })).collect::<Vec<_>>(),
         })),
         "design_modes": design_modes_json(&ident.nominal),
+        "identified_design_modes": ident
+            .identified
+            .as_ref()
+            .map_or(Value::Null, |_| design_modes_json(identified)),
     })
 }
 
