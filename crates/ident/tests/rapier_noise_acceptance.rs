@@ -1,0 +1,152 @@
+//! The noise acceptance on the rapier arm: ten seeded random arms of 1–4 segments (the
+//! drive pair below, between and above the modes in turn; ranges in `common::arms`),
+//! sensor noise at 30 dB SNR. The tolerances against the continuous nominal hold
+//! (frequencies 1 %, dampings 10 %, K 0.5 %, delay 1 ms), the proposed controller designed
+//! from the identified model is stable in closed loop with the nominal plant, and
+//! `|err|/σ` measured against the simulated arm's own response is below 3 for at least 95 %
+//! of the parameters.
+//!
+//! The reference of `err/σ` is the one of the identify table
+//! (`flexarm_scenario::pipeline::ident_table::reference_model`): the rapier plant's exact
+//! sampled response ([`LinearModel::simulated_response`]: the arm as its integrator steps
+//! it, the drive's mean-torque hand-over, the delay lines; computed from the matrices, no
+//! simulation) at the excited lines, put in the model form by the same fit at the same
+//! order, started from [`LinearModel::simulated_model`].
+//!
+//! The arms are those of the twin's 30 dB test (`identifies_any_arm.rs`, seeds 3000–3009),
+//! the experiment too (`designed_for`: the output spectrum flattened with the nominal
+//! model, 200 log lines over [0.5, 1000] rad/s plus dense lines at every mode, a period
+//! long enough to resolve the sharpest mode, torque peak 1 N·m) with one transient and
+//! four measured periods instead of eight, to keep the rapier runs short (about 40 s in
+//! all). The rapier chain is geometrically nonlinear (off-axis joints), but at this SNR
+//! its departure from the linearisation is far below σ: with a 0.02 N·m peak the
+//! estimates of these arms agree with the 1 N·m ones to about 1e-7 relative.
+//!
+//! SNR: `20·log10(rms(y)/σ)` with `y` the noise-free hub-rate response (of the linear
+//! twin) over the measured periods and `σ` the sensor's white-noise standard deviation.
+
+mod common;
+
+use common::arms::{Drive, designed_for, random_arm};
+use flexarm_control::PlantModel;
+use flexarm_control::analysis::OpenLoop;
+use flexarm_control::design::{DesignParams, SmithDesign};
+use flexarm_ident::{Comparison, FitOptions, Frf, FrfOptions, Multisine, estimate, fit, run};
+use flexarm_plant::{LinearModel, LinearTwin, PlantParams, RapierPlant};
+
+/// Measured periods after the transient one.
+const MEASURED_PERIODS: usize = 4;
+
+/// Segments cycle 1–4 with the seed, the drive pair below, between and above the modes in
+/// turn.
+fn arm_for(seed: u64) -> (usize, Drive) {
+    let drives = [Drive::Below, Drive::Between, Drive::Above];
+    (1 + (seed % 4) as usize, drives[(seed / 4 % 3) as usize])
+}
+
+/// The sensor noise for `snr_db`: `σ = rms(y)/10^(snr/20)` with `y` the noise-free response
+/// (the linear twin's; the rapier arm's differs by its integrator's ~0.1 %) over the measured
+/// periods.
+fn noise_for_snr(params: &PlantParams, ms: &Multisine, snr_db: f64) -> f64 {
+    let mut clean = LinearTwin::new(params).expect("twin");
+    let rec = run(&mut clean, ms).expect("clean experiment");
+    let skip = ms.spec().transient_periods * ms.period_samples();
+    common::rms(&rec.rate_rad_s, skip) / 10f64.powf(snr_db / 20.0)
+}
+
+/// The identify table's reference (see the module doc).
+fn reference(params: &PlantParams, ms: &Multisine, options: &FitOptions) -> PlantModel {
+    let lm = LinearModel::new(params).expect("linear model");
+    let simulated = lm.simulated_model(&params.sim).expect("simulated model");
+    let lines = ms.freq_rad_s();
+    let mut frf = Frf::from_model(&simulated, &lines, Some(params.sim.dt_s)).expect("lines");
+    frf.response = lm
+        .simulated_response(&params.sim, &lines)
+        .expect("exact sampled response");
+    fit(
+        &frf,
+        &FitOptions {
+            initial: Some(simulated),
+            ..options.clone()
+        },
+    )
+    .expect("reference fit")
+    .model
+}
+
+/// What is outside the acceptance's tolerances against the nominal.
+fn outside(cmp: &Comparison, what: &str) -> Vec<String> {
+    cmp.rows
+        .iter()
+        .filter(|row| match row.name.as_str() {
+            "delay_s" => row.abs_err.abs() >= 1e-3,
+            "gain" => row.rel_err.abs() >= 5e-3,
+            n if n.ends_with("damping") => row.rel_err.abs() >= 0.10,
+            _ => row.rel_err.abs() >= 0.01,
+        })
+        .map(|row| format!("{what}: {} off by {:e}", row.name, row.rel_err))
+        .collect()
+}
+
+#[test]
+fn thirty_db_snr_on_ten_random_arms_on_rapier() {
+    let (mut within, mut within_nominal, mut total) = (0usize, 0usize, 0usize);
+    let mut worst_sigmas = 0.0f64;
+    let mut failures = Vec::new();
+    for seed in 0..10u64 {
+        let (segments, drive) = arm_for(seed);
+        let (mut params, nominal) = random_arm(3000 + seed, segments, drive);
+        let ms = designed_for(&nominal, MEASURED_PERIODS, 1 + seed);
+        params.sensor.noise_std_rad_s = noise_for_snr(&params, &ms, 30.0);
+        params.sensor.seed = 200 + seed;
+        let options = FitOptions {
+            n_modes: nominal.modes.len(),
+            drive_hint_rad_s: Some(params.motor.freq_rad_s),
+            ..FitOptions::default()
+        };
+        let mut arm = RapierPlant::new(&params).expect("rapier arm");
+        let record = run(&mut arm, &ms).expect("experiment");
+        let frf = estimate(&record, &FrfOptions::default()).expect("estimate");
+        let id = fit(&frf, &options).expect("fit");
+        let reference = reference(&params, &ms, &options);
+        let what = format!(
+            "rapier 30 dB, seed {seed}, {segments} segments, {drive:?}, period {:.1} s",
+            ms.period_samples() as f64 * ms.dt_s()
+        );
+        let cmp = Comparison::new(&id, &nominal);
+        let against = Comparison::new(&id, &reference);
+        println!(
+            "{what}\nagainst the nominal:\n{cmp}\nagainst the simulated arm's response:\n{against}\n{:?}",
+            id.quality
+        );
+        failures.extend(outside(&cmp, &what));
+        let mut p = DesignParams::for_plant(&id.model);
+        p.epsilon_s = 0.05 / id.model.max_freq_rad_s();
+        let design = SmithDesign::new(&p).expect("design");
+        let verdict = OpenLoop::from_plant(&nominal, &design.c1())
+            .expect("loop")
+            .stability()
+            .expect("verdict");
+        assert!(verdict.is_stable(), "{what}: {verdict:?}");
+        total += against.rows.len();
+        within += against.rows.iter().filter(|r| r.sigmas() < 3.0).count();
+        within_nominal += cmp.rows.iter().filter(|r| r.sigmas() < 3.0).count();
+        worst_sigmas = against
+            .rows
+            .iter()
+            .map(flexarm_ident::ParamRow::sigmas)
+            .fold(worst_sigmas, f64::max);
+    }
+    let fraction = within as f64 / total as f64;
+    println!(
+        "rapier, 30 dB: |err|/σ < 3 for {within} of {total} parameters ({:.1} %), worst \
+         {worst_sigmas:.2}; against the continuous nominal instead: {within_nominal} of {total}",
+        100.0 * fraction
+    );
+    assert!(failures.is_empty(), "{failures:#?}");
+    assert!(
+        fraction >= 0.95,
+        "only {:.1} % within 3 σ",
+        100.0 * fraction
+    );
+}
