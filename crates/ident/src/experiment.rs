@@ -7,7 +7,7 @@
 //! the torque *command* `u[k]` and the *measured* rate `y[k]` returned by the same `step`
 //! call, so the plant's delays, sampling and sensor are all inside the estimate.
 
-use flexarm_control::Plant;
+use flexarm_control::{FlexMode, Plant, PlantModel, PolePair};
 
 use crate::error::{Error, Result, check_finite};
 use crate::excitation::Multisine;
@@ -168,3 +168,72 @@ pub fn run_until<P: Plant + ?Sized>(
 
 /// How often (in samples) [`run_until`] asks whether to stop.
 pub const STOP_POLL_SAMPLES: usize = 1000;
+
+/// The factor by which the slowest pole's free response must have decayed before the
+/// measured periods start (see [`transient_periods`]).
+pub const TRANSIENT_DECAY: f64 = 1e-8;
+
+/// The most leading periods [`transient_periods`] drops.
+pub const MAX_TRANSIENT_PERIODS: usize = 8;
+
+/// The decay rate (1/s) of the slowest pole of `model` apart from the integrator: the
+/// smallest `ζω` of the drive pair and the modes' resonances, or for an over-damped pair the
+/// magnitude of its slow real root. `None` without such a pole.
+#[must_use]
+pub fn slowest_decay_rate_per_s(model: &PlantModel) -> Option<f64> {
+    std::iter::once(model.motor)
+        .chain(model.modes.iter().map(FlexMode::resonance))
+        .map(|p: PolePair| match p.real_roots() {
+            Some((slow, fast)) => slow.abs().min(fast.abs()),
+            None => p.damping * p.freq_rad_s,
+        })
+        .filter(|r| r.is_finite() && *r > 0.0)
+        .reduce(f64::min)
+}
+
+/// Leading periods of `period_s` to drop as transient when identifying a plant near
+/// `model` (the prior knowledge an experimenter has): enough for the delay plus the time
+/// the slowest pole's free response needs to decay by [`TRANSIENT_DECAY`], at least one and
+/// at most [`MAX_TRANSIENT_PERIODS`]. The excitation starts from rest, so its first periods
+/// carry that free response, which is not periodic: it leaks into every line and is only
+/// partly visible in the period-to-period spread (it biases the average; e.g. a mode of
+/// `ζω = 1/s` left `e^{-10}` of its transient in the second 10 s period, a bias on a sharp
+/// anti-resonance's damping of 14 standard errors).
+#[must_use]
+pub fn transient_periods(model: &PlantModel, period_s: f64) -> usize {
+    let Some(rate) = slowest_decay_rate_per_s(model) else {
+        return 1;
+    };
+    let t_s = model.delay_s.max(0.0) + (1.0 / TRANSIENT_DECAY).ln() / rate;
+    let n = (t_s / period_s).ceil();
+    if n.is_finite() && n >= 1.0 {
+        (n as usize).min(MAX_TRANSIENT_PERIODS)
+    } else {
+        1
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn transient_covers_the_slowest_pole() {
+        // The paper plant: the resonance ζω = 7.5/s is the slowest; 0.2 s + 18.4/7.5 s.
+        let paper = PlantModel::paper();
+        assert!((slowest_decay_rate_per_s(&paper).expect("rate") - 7.5).abs() < 1e-12);
+        assert_eq!(transient_periods(&paper, 10.0), 1);
+        assert_eq!(transient_periods(&paper, 1.0), 3);
+        // A slow lightly damped mode: ζω = 1/s needs 18.4 s.
+        let mut slow = paper.clone();
+        slow.modes[0].resonance_damping = 1.0 / 125.0;
+        assert_eq!(transient_periods(&slow, 10.0), 2);
+        // Capped.
+        slow.modes[0].resonance_damping = 1e-4;
+        assert_eq!(transient_periods(&slow, 10.0), MAX_TRANSIENT_PERIODS);
+        // An over-damped pair decays with its slow real root.
+        let mut od = paper;
+        od.motor = PolePair::from_real_roots(-2.0, -50.0);
+        assert!((slowest_decay_rate_per_s(&od).expect("rate") - 2.0).abs() < 1e-9);
+    }
+}

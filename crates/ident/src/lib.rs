@@ -40,7 +40,10 @@ pub mod order;
 pub use compare::{Comparison, Estimate, ParamRow, RelativeErrors, estimates};
 pub use error::{Error, Result};
 pub use excitation::{DenseBand, Multisine, MultisineSpec, log_chirp};
-pub use experiment::{Record, STOP_POLL_SAMPLES, run, run_until};
+pub use experiment::{
+    MAX_TRANSIENT_PERIODS, Record, STOP_POLL_SAMPLES, TRANSIENT_DECAY, run, run_until,
+    slowest_decay_rate_per_s, transient_periods,
+};
 pub use fit::{FitOptions, FitQuality, Identified, StdErrors, canonical, fit};
 pub use frf::{Frf, FrfOptions, estimate};
 pub use order::{ModelOrder, OrderRule, OrderSelection, OrderTrial, fit_order};

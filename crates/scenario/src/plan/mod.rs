@@ -525,9 +525,11 @@ fn ident_plan(
             "must be ≥ 2 (the first period is dropped as transient)",
         ));
     }
-    // The record: `periods` periods of max(MIN_PERIOD_S, 2π/lo) each.
+    // The record: `periods − 1` measured periods of max(MIN_PERIOD_S, 2π/lo) each after the
+    // transient ones (at least one, more for a slow pole: flexarm_ident::transient_periods).
     let period_s = (1.001 * 2.0 * std::f64::consts::PI / band[0]).max(MIN_PERIOD_S);
-    let record = f64::from(periods) * period_s / sim.dt_s;
+    let transient = flexarm_ident::transient_periods(nominal, period_s) as f64;
+    let record = (f64::from(periods) - 1.0 + transient) * period_s / sim.dt_s;
     if record > budget::MAX_IDENT_SAMPLES as f64 {
         let field =
             if f64::from(periods) * MIN_PERIOD_S / sim.dt_s > budget::MAX_IDENT_SAMPLES as f64 {
@@ -538,9 +540,10 @@ fn ident_plan(
         return Err(Issue::new(
             field,
             format!(
-                "the experiment would record {record:.3e} samples ({periods} periods of \
-                 {period_s:.4e} s at dt_s = {}); the limit is {:.0e} (raise the band's lower \
-                 edge or use fewer periods)",
+                "the experiment would record {record:.3e} samples ({} measured and {transient} \
+                 transient periods of {period_s:.4e} s at dt_s = {}); the limit is {:.0e} \
+                 (raise the band's lower edge or use fewer periods)",
+                periods - 1,
                 sim.dt_s,
                 budget::MAX_IDENT_SAMPLES as f64
             ),
@@ -624,7 +627,8 @@ fn auto_max_modes(lines: usize) -> usize {
         .min(lines.saturating_sub(4) / 4)
 }
 
-/// The multisine of an experiment: the band, lines and periods (the first dropped), peak
+/// The multisine of an experiment: the band, lines and periods (the leading ones dropped:
+/// [`flexarm_ident::transient_periods`]), peak
 /// torque and seed; the period is at least [`MIN_PERIOD_S`] and long enough for the lower
 /// band edge; half of the lines are placed densely (±25 % and ±15 %) around the nominal
 /// motor pair and first mode, the prior knowledge an experimenter has.
@@ -650,17 +654,19 @@ fn excitation_spec(
         });
     }
     dense.retain(|d| d.n_lines > 0 && d.center_rad_s < band[1]);
+    // Slightly longer than 2π/lo so that rounding to whole samples keeps lo excited.
+    let period_s = (1.001 * 2.0 * std::f64::consts::PI / band[0]).max(MIN_PERIOD_S);
     MultisineSpec {
         dt_s: sim.dt_s,
-        // Slightly longer than 2π/lo so that rounding to whole samples keeps lo excited.
-        period_s: (1.001 * 2.0 * std::f64::consts::PI / band[0]).max(MIN_PERIOD_S),
+        period_s,
         band_lo_rad_s: band[0],
         band_hi_rad_s: band[1],
         n_lines: lines - dense.iter().map(|d| d.n_lines).sum::<usize>(),
         dense,
         peak_torque_nm: amplitude_nm,
         periods: periods.saturating_sub(1) as usize,
-        transient_periods: 1,
+        // The slowest pole's free response decays before the measured periods start.
+        transient_periods: flexarm_ident::transient_periods(nominal, period_s),
         seed,
         ..MultisineSpec::default()
     }
