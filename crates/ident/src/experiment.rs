@@ -171,7 +171,7 @@ pub const STOP_POLL_SAMPLES: usize = 1000;
 
 /// The factor by which the slowest pole's free response must have decayed before the
 /// measured periods start (see [`transient_periods`]).
-pub const TRANSIENT_DECAY: f64 = 1e-8;
+pub const TRANSIENT_DECAY: f64 = 1e-12;
 
 /// The most leading periods [`transient_periods`] drops.
 pub const MAX_TRANSIENT_PERIODS: usize = 8;
@@ -198,7 +198,9 @@ pub fn slowest_decay_rate_per_s(model: &PlantModel) -> Option<f64> {
 /// carry that free response, which is not periodic: it leaks into every line and is only
 /// partly visible in the period-to-period spread (it biases the average; e.g. a mode of
 /// `ζω = 1/s` left `e^{-10}` of its transient in the second 10 s period, a bias on a sharp
-/// anti-resonance's damping of 14 standard errors).
+/// anti-resonance's damping of 14 standard errors on the rapier arm; `e^{-20}` still gave
+/// 16 standard errors of a noise-free fit on the exact linear twin, whose σ is ~1e-9
+/// relative). The decay is that of a noise-free simulation, far below any sensor noise.
 #[must_use]
 pub fn transient_periods(model: &PlantModel, period_s: f64) -> usize {
     let Some(rate) = slowest_decay_rate_per_s(model) else {
@@ -219,15 +221,15 @@ mod tests {
 
     #[test]
     fn transient_covers_the_slowest_pole() {
-        // The paper plant: the resonance ζω = 7.5/s is the slowest; 0.2 s + 18.4/7.5 s.
+        // The paper plant: the resonance ζω = 7.5/s is the slowest; 0.2 s + 27.6/7.5 s.
         let paper = PlantModel::paper();
         assert!((slowest_decay_rate_per_s(&paper).expect("rate") - 7.5).abs() < 1e-12);
         assert_eq!(transient_periods(&paper, 10.0), 1);
-        assert_eq!(transient_periods(&paper, 1.0), 3);
-        // A slow lightly damped mode: ζω = 1/s needs 18.4 s.
+        assert_eq!(transient_periods(&paper, 1.0), 4);
+        // A slow lightly damped mode: ζω = 1/s needs 27.6 s.
         let mut slow = paper.clone();
         slow.modes[0].resonance_damping = 1.0 / 125.0;
-        assert_eq!(transient_periods(&slow, 10.0), 2);
+        assert_eq!(transient_periods(&slow, 10.0), 3);
         // Capped.
         slow.modes[0].resonance_damping = 1e-4;
         assert_eq!(transient_periods(&slow, 10.0), MAX_TRANSIENT_PERIODS);

@@ -61,6 +61,27 @@ fn paper_scene_on_rapier_is_within_five_sigma_of_the_simulated_arm() {
     );
 }
 
+/// The physical-form arms on rapier, noise-free: within 5 σ of the simulated plant too. Two
+/// biases had put them at 14 σ: the three-segment arm's first mode (`ζω` ≈ 1/s) left
+/// `e^{-10}` of its start-up transient in the first measured 10 s period (now the plan drops
+/// as many periods as the slowest pole needs to decay by 1e-12: three here, two for the
+/// two-segment arm), and the chains' geometric
+/// nonlinearity (joints off the hub axis) grows with the square of the torque (the scenes
+/// now excite at 0.002 N·m instead of 0.02).
+#[test]
+fn physical_arms_on_rapier_are_within_five_sigma_of_the_simulated_arm() {
+    for (name, transient) in [("two_segments.toml", 2), ("three_segments.toml", 3)] {
+        let loaded = scene(name);
+        let spec = &loaded.plan.ident.as_ref().expect("experiment").excitation;
+        assert_eq!(spec.transient_periods, transient, "{name}");
+        let ident = identify(&loaded, Backend::Rapier);
+        let worst = assert_consistent(name, &ident, 5.0);
+        eprintln!("{name} rapier: max err/σ {worst:.3}\n{}", ident.table);
+        let order = ident.order.as_ref().expect("order");
+        assert_eq!(order.n_modes, loaded.plan.nominal.modes.len(), "{name}");
+    }
+}
+
 #[test]
 fn auto_order_on_the_linear_twin_finds_one_mode_and_reports_the_alternatives() {
     let loaded = scene("paper.toml");
@@ -108,6 +129,21 @@ fn four_segments_lists_every_mode_and_says_which_the_design_uses() {
     let summary = d["summary"].as_str().expect("summary");
     assert!(summary.starts_with("modes 3–4 over-damped"), "{summary}");
     assert!(summary.contains("% (phase <"), "{summary}");
+}
+
+/// The identify JSON of four_segments also says what its `model = "identified"` designs
+/// use: the one fitted mode (nominal mode 1), nominal modes 2–4 not fitted.
+#[test]
+fn four_segments_identify_json_names_the_modes_an_identified_design_uses() {
+    let loaded = scene("four_segments.toml");
+    let ident = identify(&loaded, Backend::Rapier);
+    let v = identification_json(&ident);
+    let d = &v["design_modes_identified"];
+    assert_eq!(d["kept"], serde_json::json!([0]), "{d}");
+    assert_eq!(d["nominal_index"], serde_json::json!([0]), "{d}");
+    assert_eq!(d["not_fitted"], serde_json::json!([1, 2, 3]), "{d}");
+    assert!(d["summary"].is_string(), "{d}");
+    assert_eq!(v["modes"].as_array().map(Vec::len), Some(4));
 }
 
 #[test]

@@ -43,7 +43,10 @@ pub fn relative_error_json(identified: &PlantModel, nominal: &PlantModel) -> Val
 /// identified, `std_err`, err and `err_sigmas` against the simulated plant); `modes[]` (every
 /// nominal mode, over-damped ones with their real roots, and the fitted mode matched with
 /// it); `order` (the chosen number of modes, the rule and every order tried); `design_modes`
-/// (which nominal modes a design's `R̂0` keeps and why the others are omitted).
+/// (which nominal modes a design's `R̂0` keeps and why the others are omitted);
+/// `design_modes_identified` (the same for the identified model that `model = "identified"`
+/// designs use, with each mode's nominal index and the nominal modes not fitted; `null`
+/// without an experiment).
 #[must_use]
 pub fn identification_json(ident: &IdentOutcome) -> Value {
     let identified = ident.identified_model();
@@ -76,7 +79,37 @@ pub fn identification_json(ident: &IdentOutcome) -> Value {
             })).collect::<Vec<_>>(),
         })),
         "design_modes": design_modes_json(&ident.nominal),
+        "design_modes_identified": ident
+            .identified
+            .as_ref()
+            .map_or(Value::Null, |id| identified_design_modes_json(&id.model, t)),
     })
+}
+
+/// What a `model = "identified"` design uses: [`design_modes_json`] of the identified model,
+/// with the nominal mode each identified mode was matched with (`nominal_index`, `null`
+/// when unmatched) and the nominal modes the fit has no mode for (`not_fitted`).
+fn identified_design_modes_json(identified: &PlantModel, t: &IdentTable) -> Value {
+    let nominal_of = |i: usize| t.modes.iter().find(|m| m.identified_index == Some(i));
+    let mut v = design_modes_json(identified);
+    let not_fitted: Vec<usize> = t
+        .modes
+        .iter()
+        .filter(|m| m.identified_index.is_none())
+        .map(|m| m.index)
+        .collect();
+    if let Value::Object(map) = &mut v {
+        map.insert(
+            "nominal_index".into(),
+            json!(
+                (0..identified.modes.len())
+                    .map(|i| nominal_of(i).map(|m| m.index))
+                    .collect::<Vec<_>>()
+            ),
+        );
+        map.insert("not_fitted".into(), json!(not_fitted));
+    }
+    v
 }
 
 fn parameters_json(t: &IdentTable) -> Value {

@@ -250,7 +250,7 @@ pub struct Identification {
     /// Number of excited lines, ≥ 1.
     pub lines: Option<u32>,
     /// Number of periods, ≥ 2: `periods − 1` are measured after the transient (one period,
-    /// or as many as the nominal arm's slowest pole needs to decay by 1e-8, at most 8).
+    /// or as many as the nominal arm's slowest pole needs to decay by 1e-12, at most 8).
     pub periods: Option<u32>,
     /// Torque amplitude (N·m), > 0.
     pub amplitude_nm: Option<f64>,
