@@ -6,6 +6,9 @@
 //! Any [`flexarm_control::Plant`] works: the rapier arm or the linear twin of `flexarm-plant`. The record keeps
 //! the torque *command* `u[k]` and the *measured* rate `y[k]` returned by the same `step`
 //! call, so the plant's delays, sampling and sensor are all inside the estimate.
+//!
+//! The record starts from rest, so its first periods carry the free response of the plant's
+//! slowest pole: [`transient_periods`] says how many to drop for a plant near a given model.
 
 use flexarm_control::{FlexMode, Plant, PlantModel, PolePair};
 

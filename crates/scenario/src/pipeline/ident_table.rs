@@ -22,6 +22,12 @@
 //! same order. The difference between reference and simulated arm is the hand-over's
 //! imprint on the parameters. A fitted mode is matched with the nominal mode of nearest
 //! resonance (each nominal mode at most once).
+//!
+//! Not in the reference, so kept out of the experiment instead: the start-up transient (the
+//! plan drops the periods the slowest pole needs, [`flexarm_ident::transient_periods`]) and
+//! the rapier chain's geometric nonlinearity (joints off the hub axis), whose bias grows
+//! with the square of the excitation's amplitude (the physical-arm scenes excite at
+//! 0.002 N·m: noise-free `err/σ` 0.29 there, 14 at 0.02 N·m).
 
 use std::fmt;
 
