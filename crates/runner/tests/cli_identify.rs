@@ -116,7 +116,7 @@ fn identify_json_carries_every_standard_error_and_the_order() {
     assert_eq!(v["order"]["n_modes"], 1);
     assert!(v["simulated"]["modes"][0]["resonance_rad_s"].is_number());
     assert!(v["design_modes"]["summary"].is_string());
-    assert!(v["identified_design_modes"]["summary"].is_string());
+    assert!(v["design_modes_identified"]["summary"].is_string());
 }
 
 #[test]
