@@ -457,15 +457,29 @@ fn jacobian_at(
 
 fn std_errors(m: &PlantModel, jac: &DMatrix<f64>, s2: f64) -> StdErrors {
     let p = jac.ncols();
-    let jtj = jac.transpose() * jac;
-    let diag: Vec<f64> = match jtj.clone().cholesky() {
-        Some(ch) => {
-            let inv = ch.inverse();
-            (0..p).map(|i| (inv[(i, i)] * s2).max(0.0).sqrt()).collect()
+    // A parameter the residuals do not depend on (a damping at its bound, where the bounded
+    // transform is flat) makes JᵀJ singular: it is undetermined (σ = ∞), and the others get
+    // their σ from the rest of the matrix rather than all becoming ∞.
+    let norms: Vec<f64> = (0..p).map(|i| jac.column(i).norm()).collect();
+    let largest = norms.iter().copied().fold(0.0, f64::max);
+    let active: Vec<usize> = (0..p)
+        .filter(|&i| norms[i].is_finite() && norms[i] > 1e-10 * largest)
+        .collect();
+    let mut diag = vec![f64::INFINITY; p];
+    let reduced = jac.select_columns(&active);
+    if let Some(ch) = (reduced.transpose() * &reduced).cholesky() {
+        let inv = ch.inverse();
+        for (k, &i) in active.iter().enumerate() {
+            diag[i] = (inv[(k, k)] * s2).max(0.0).sqrt();
         }
-        None => vec![f64::INFINITY; p],
+    }
+    let zeta = |z: f64, s: f64| {
+        if s.is_finite() {
+            dzeta_dx(z) * s
+        } else {
+            f64::INFINITY
+        }
     };
-    let zeta = |z: f64, s: f64| dzeta_dx(z) * s;
     StdErrors {
         gain: m.gain * diag[0],
         delay_s: diag[1],

@@ -104,6 +104,16 @@ pub(crate) fn print_identification(ident: &pipeline::IdentOutcome) {
             id.quality.iterations
         );
     }
+    let undetermined = ident.table.undetermined();
+    if !undetermined.is_empty() {
+        crate::outln!(
+            "warning: the data do not determine {} (σ = ∞: the fit ended where the residuals \
+             do not depend on it, e.g. a damping at its bound); the experiment is probably too \
+             weak for this noise: raise identification.amplitude_nm, periods or lines, or \
+             narrow band_rad_s to where the arm responds",
+            undetermined.join(", ")
+        );
+    }
     if let Some(summary) = pipeline::design_modes_json(&ident.nominal)["summary"].as_str() {
         crate::outln!("design model, from the nominal model: {summary}");
     }

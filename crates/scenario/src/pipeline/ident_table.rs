@@ -66,7 +66,8 @@ pub struct ParameterRow {
     pub err: Option<f64>,
     /// `(identified − reference)/|reference|`.
     pub err_rel: Option<f64>,
-    /// `|identified − reference|/σ`, σ floored at [`ROUND_OFF_REL`]`·|reference|`.
+    /// `|identified − reference|/σ`, σ floored at [`ROUND_OFF_REL`]`·|reference|`; `None`
+    /// when σ is not finite (see [`IdentTable::undetermined`]).
     pub err_sigmas: Option<f64>,
     /// For an `[arm.beam]` link: the continuum beam's value (its frequency equation; the
     /// material damping `β ω/2` for the dampings), of which `nominal` is the bar chain's.
@@ -259,7 +260,9 @@ impl IdentTable {
                 std_err: fit.map(|(_, e)| e),
                 err,
                 err_rel: err.filter(|_| r != 0.0).map(|e| e / r.abs()),
-                err_sigmas: fit.map(|(v, e)| sigmas(v - r, e.max(ROUND_OFF_REL * r.abs()))),
+                err_sigmas: fit
+                    .filter(|(_, e)| e.is_finite())
+                    .map(|(v, e)| sigmas(v - r, e.max(ROUND_OFF_REL * r.abs()))),
                 continuum: None,
             });
         };
@@ -363,6 +366,18 @@ impl IdentTable {
     #[must_use]
     pub fn row(&self, name: &str) -> Option<&ParameterRow> {
         self.rows.iter().find(|r| r.name == name)
+    }
+
+    /// The identified parameters the data do not determine: their standard error is not
+    /// finite (the fit's Jacobian is singular in them, e.g. a damping at its bound in a band
+    /// the noise covers); their `err/σ` is `None`.
+    #[must_use]
+    pub fn undetermined(&self) -> Vec<&str> {
+        self.rows
+            .iter()
+            .filter(|r| r.identified.is_some() && r.std_err.is_some_and(|e| !e.is_finite()))
+            .map(|r| r.name.as_str())
+            .collect()
     }
 
     /// Largest `err/σ` over the identified rows (`None` without an experiment).
@@ -501,5 +516,51 @@ mod tests {
         assert!(r.identified.is_none() && r.err_sigmas.is_none());
         assert_eq!(t.max_err_sigmas(), None);
         assert!(t.to_string().contains("resonant"));
+    }
+
+    /// A parameter with an infinite or NaN σ is listed as undetermined and gets no `err/σ`
+    /// (a NaN σ used to fall back to the round-off floor and print `err/σ` ≈ 1e10).
+    #[test]
+    fn parameters_with_a_non_finite_sigma_are_undetermined() {
+        let nominal = PlantModel::paper();
+        let mut model = nominal.clone();
+        model.modes[0].antiresonance_damping = 0.0005;
+        let sigma = PolePair {
+            freq_rad_s: 0.1,
+            damping: 0.01,
+        };
+        let id = Identified {
+            model,
+            std_err: StdErrors {
+                gain: f64::INFINITY,
+                delay_s: 1e-4,
+                motor: sigma,
+                modes: vec![FlexMode {
+                    antiresonance_rad_s: 0.1,
+                    antiresonance_damping: f64::NAN,
+                    resonance_rad_s: 0.1,
+                    resonance_damping: 0.01,
+                }],
+            },
+            quality: flexarm_ident::FitQuality {
+                chi2: 1.0,
+                dof: 1,
+                reduced_chi2: 1.0,
+                rms_rel_error: 0.0,
+                max_rel_error: 0.0,
+                iterations: 1,
+            },
+            delay_profile: Vec::new(),
+            sampled: true,
+        };
+        let t = IdentTable::new(&nominal, &nominal, &nominal, "test".into(), Some(&id));
+        assert_eq!(
+            t.undetermined(),
+            vec!["gain", "modes[0].antiresonance_damping"]
+        );
+        let r = t.row("modes[0].antiresonance_damping").expect("row");
+        assert!(r.err.is_some() && r.err_sigmas.is_none());
+        assert!(t.row("delay_s").expect("row").err_sigmas.is_some());
+        assert!(t.max_err_sigmas().is_some_and(f64::is_finite));
     }
 }

@@ -40,7 +40,8 @@ pub fn relative_error_json(identified: &PlantModel, nominal: &PlantModel) -> Val
 /// `nominal`, `identified` (the nominal model when no experiment ran), `relative_error`
 /// (against the nominal), `experiment`; `simulated` (the simulated plant's own model) with
 /// `simulated_reference`; `parameters[]` (per parameter: nominal, simulated, shift,
-/// identified, `std_err`, err and `err_sigmas` against the simulated plant); `modes[]` (every
+/// identified, `std_err`, err and `err_sigmas` against the simulated plant); `undetermined`
+/// (the parameters whose standard error is not finite); `modes[]` (every
 /// nominal mode, over-damped ones with their real roots, and the fitted mode matched with
 /// it); `order` (the chosen number of modes, the rule and every order tried); `design_modes`
 /// (which nominal modes a design's `R̂0` keeps and why the others are omitted);
@@ -78,6 +79,7 @@ pub fn identification_json(ident: &IdentOutcome) -> Value {
                 "error": t.error,
             })).collect::<Vec<_>>(),
         })),
+        "undetermined": t.undetermined(),
         "design_modes": design_modes_json(&ident.nominal),
         "design_modes_identified": ident
             .identified
