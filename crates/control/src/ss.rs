@@ -213,6 +213,12 @@ impl DiscreteSs {
         DMatrix::from_row_slice(self.n, self.n, &self.ad)
     }
 
+    /// `Ad`, row-major (`n·n`), as stepped.
+    #[must_use]
+    pub fn ad_row_major(&self) -> &[f64] {
+        &self.ad
+    }
+
     /// `Bd`.
     #[must_use]
     pub fn bd(&self) -> &[f64] {

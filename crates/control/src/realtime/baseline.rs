@@ -26,7 +26,8 @@ use crate::poly::Poly;
 use crate::ss::{DiscreteSs, StateSpace};
 use crate::tf::Tf;
 
-use super::window::MovingWindowIntegral;
+use super::lti::DiscreteBlock;
+use super::window::{MovingWindowIntegral, WindowTaps};
 use super::{RealTimeController, check_limit, copy_signals, saturate};
 
 /// Names of [`DiscreteBaseline`]'s internal signals.
@@ -39,6 +40,30 @@ pub const BASELINE_SIGNALS: [&str; 7] = [
     "u_unlimited",
     "u",
 ];
+
+/// The discrete controller a [`DiscreteBaseline`] steps: what `flexarm export` writes;
+/// [`DiscreteBaseline::from_discrete`] rebuilds the same controller from it, bit for bit.
+///
+/// Per sample: `ym0_delayed = ym0 − Kv·w` (`w` the window's value), `e = y − ym0_delayed`,
+/// `ur = Kr (r − ym0 − e)`, `m = M.out(e)`, `u_pre = ur − m`, `u = sat(u_pre)`,
+/// `ur_eff = ur + (u − u_pre)`; then `M` advances with `e`, `ym0 += Kv·dt·ur_eff` and
+/// `ur_eff` enters the window.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct BaselineDiscrete {
+    /// Sample time (s).
+    pub dt_s: f64,
+    /// The tuning (its `kv` is the model gain the step uses).
+    pub tuning: BaselineTuning,
+    /// Set-point gain `Kr`.
+    pub kr: f64,
+    /// The discrete `M(s)` (Tustin), a state-space block.
+    pub m: DiscreteBlock,
+    /// The window over θ of the past samples of `ur_eff`.
+    pub window: WindowTaps,
+    /// Symmetric torque limit (N·m).
+    pub torque_limit_nm: Option<f64>,
+}
 
 /// The reconstructed Mataušek–Micić controller at sample time `dt`.
 #[derive(Debug, Clone)]
@@ -77,6 +102,42 @@ impl DiscreteBaseline {
             ym0: 0.0,
             torque_limit_nm,
             dt_s,
+            last: [0.0; 7],
+        })
+    }
+
+    /// The discrete controller (see [`BaselineDiscrete`]).
+    #[must_use]
+    pub fn to_discrete(&self) -> BaselineDiscrete {
+        BaselineDiscrete {
+            dt_s: self.dt_s,
+            tuning: self.tuning,
+            kr: self.kr,
+            m: DiscreteBlock::from_discrete_ss(&self.m),
+            window: self.window.taps(),
+            torque_limit_nm: self.torque_limit_nm,
+        }
+    }
+
+    /// The controller of a [`BaselineDiscrete`] (state zero): the same controller as the
+    /// one it was taken from, bit for bit.
+    ///
+    /// # Errors
+    /// [`crate::Error::InvalidParameter`] for an invalid tuning, `dt_s`, `kr`, torque
+    /// limit or window, or an `m` that is not a valid state space.
+    pub fn from_discrete(d: &BaselineDiscrete) -> Result<Self> {
+        d.tuning.validate()?;
+        check_positive("dt_s", d.dt_s)?;
+        check_positive("kr", d.kr)?;
+        check_limit(d.torque_limit_nm)?;
+        Ok(Self {
+            tuning: d.tuning,
+            kr: d.kr,
+            m: d.m.to_discrete_ss("m", d.dt_s)?,
+            window: MovingWindowIntegral::from_taps(d.window.full_taps, d.window.fraction, d.dt_s)?,
+            ym0: 0.0,
+            torque_limit_nm: d.torque_limit_nm,
+            dt_s: d.dt_s,
             last: [0.0; 7],
         })
     }

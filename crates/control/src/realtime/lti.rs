@@ -27,7 +27,7 @@ use num_complex::Complex64;
 use crate::error::{Error, Result, check_non_negative, check_positive};
 use crate::poly::Poly;
 use crate::quasi::{DelayTf, QuasiPoly};
-use crate::ss::StateSpace;
+use crate::ss::{DiscreteSs, StateSpace};
 use crate::tf::Tf;
 
 use super::sections::realise_series;
@@ -81,6 +81,44 @@ impl DiscreteBlock {
             b: b.iter().copied().collect(),
             c: c.iter().copied().collect(),
             d,
+        }
+    }
+
+    /// The state-space block of a discrete system (its matrices exactly).
+    #[must_use]
+    pub fn from_discrete_ss(ss: &DiscreteSs) -> Self {
+        Self::StateSpace {
+            a: ss.ad_row_major().to_vec(),
+            b: ss.bd().to_vec(),
+            c: ss.cd().to_vec(),
+            d: ss.feedthrough(),
+        }
+    }
+
+    /// The discrete system of a state-space block at `dt_s` (its matrices exactly, state
+    /// zero); `what` names the block in errors.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] (`what`) for a transfer-function block; as
+    /// [`Self::validate`].
+    pub fn to_discrete_ss(&self, what: &str, dt_s: f64) -> Result<DiscreteSs> {
+        self.validate()?;
+        match self {
+            Self::StateSpace { a, b, c, d } => {
+                let n = b.len();
+                Ok(DiscreteSs::new(
+                    DMatrix::from_row_slice(n, n, a),
+                    DVector::from_column_slice(b),
+                    DVector::from_column_slice(c),
+                    *d,
+                    dt_s,
+                ))
+            }
+            Self::TransferFunction { num, .. } => Err(Error::invalid(
+                what,
+                num.len() as f64,
+                "a state-space block (form = \"state_space\")",
+            )),
         }
     }
 

@@ -29,13 +29,13 @@ pub mod sections;
 pub mod smith;
 pub mod window;
 
-pub use baseline::DiscreteBaseline;
+pub use baseline::{BaselineDiscrete, DiscreteBaseline};
 pub use lti::{
     ContinuousBlock, ContinuousLti, DiscreteBlock, DiscreteLti, Discretisation, LtiSpec,
 };
 pub use pid::{DiscretePid, PidCoefficients, PidSpec};
-pub use smith::{DiscreteSmith, SmithSpec};
-pub use window::MovingWindowIntegral;
+pub use smith::{DiscreteSmith, SmithDiscrete, SmithSpec};
+pub use window::{MovingWindowIntegral, WindowTaps};
 
 use crate::error::{Error, Result};
 

@@ -54,8 +54,9 @@ use crate::ss::DiscreteSs;
 use crate::tf::Tf;
 
 use super::internal_model::discrete_c0;
+use super::lti::DiscreteBlock;
 use super::sections::realise_series;
-use super::window::MovingWindowIntegral;
+use super::window::{MovingWindowIntegral, WindowTaps};
 use super::{RealTimeController, check_limit, copy_signals, saturate};
 
 /// Everything [`DiscreteSmith`] needs, in continuous time.
@@ -131,6 +132,36 @@ impl SmithSpec {
         self.torque_limit_nm = torque_limit_nm;
         self
     }
+}
+
+/// The discrete controller a [`DiscreteSmith`] steps, block by block: every matrix exactly
+/// as stepped (what `flexarm export` writes; [`DiscreteSmith::from_discrete`] rebuilds the
+/// same controller from it, bit for bit).
+///
+/// Per sample, with every block a state space `x⁺ = A x + B u`, `y = C x + D u`:
+/// `rf = H(r)`, `e = rf − y`, `w = dt·(Σ whole taps + α·fractional tap)` of the window,
+/// `x = e − w`, `v = C0.out(x)`, `u_pre = R̂ε⁻¹.out(v)/K̂`, `u = sat(u_pre)`; when clipped,
+/// `v_eff = (K̂ u − C_R x_R)/D_R` and `x_eff = x + (v_eff − v)/D_0` (each only when its
+/// feed-through is non-zero); then C0 advances with `x_eff`, R̂ε⁻¹ with `v_eff`, and
+/// `v_eff` enters the window.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct SmithDiscrete {
+    /// Sample time (s).
+    pub dt_s: f64,
+    /// The discrete prefilter `H` (ZOH; none: `H = 1`), a state-space block.
+    pub prefilter: Option<DiscreteBlock>,
+    /// The discrete `C0_d` (designed in discrete time with a disturbance frequency, else
+    /// the ZOH of `C0`), a state-space block.
+    pub c0: DiscreteBlock,
+    /// The discrete `R̂ε⁻¹` (Tustin), a state-space block.
+    pub r_eps_inv: DiscreteBlock,
+    /// Model gain `K̂`.
+    pub k_hat: f64,
+    /// The window `(1 − e^{−T̂d s})/s` over the past samples of `v_eff`.
+    pub window: WindowTaps,
+    /// Symmetric torque limit (N·m), with conditioning.
+    pub torque_limit_nm: Option<f64>,
 }
 
 /// Names of [`DiscreteSmith`]'s internal signals.
@@ -220,6 +251,46 @@ impl DiscreteSmith {
             &SmithSpec::from_design(design).with_torque_limit(torque_limit_nm),
             dt_s,
         )
+    }
+
+    /// The discrete controller, block by block (see [`SmithDiscrete`]).
+    #[must_use]
+    pub fn to_discrete(&self) -> SmithDiscrete {
+        SmithDiscrete {
+            dt_s: self.dt_s,
+            prefilter: self.prefilter.as_ref().map(DiscreteBlock::from_discrete_ss),
+            c0: DiscreteBlock::from_discrete_ss(&self.c0),
+            r_eps_inv: DiscreteBlock::from_discrete_ss(&self.r_inv),
+            k_hat: self.k_hat,
+            window: self.window.taps(),
+            torque_limit_nm: self.torque_limit_nm,
+        }
+    }
+
+    /// The controller of a [`SmithDiscrete`] (state zero): the same controller as the one
+    /// it was taken from, bit for bit.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for a non-positive `dt_s` or `k_hat`, an invalid torque
+    /// limit or window, or a block that is not a valid state space.
+    pub fn from_discrete(d: &SmithDiscrete) -> Result<Self> {
+        check_positive("dt_s", d.dt_s)?;
+        check_positive("k_hat", d.k_hat)?;
+        check_limit(d.torque_limit_nm)?;
+        let prefilter = match &d.prefilter {
+            Some(h) => Some(h.to_discrete_ss("prefilter", d.dt_s)?),
+            None => None,
+        };
+        Ok(Self {
+            c0: d.c0.to_discrete_ss("c0", d.dt_s)?,
+            r_inv: d.r_eps_inv.to_discrete_ss("r_eps_inv", d.dt_s)?,
+            prefilter,
+            window: MovingWindowIntegral::from_taps(d.window.full_taps, d.window.fraction, d.dt_s)?,
+            k_hat: d.k_hat,
+            torque_limit_nm: d.torque_limit_nm,
+            dt_s: d.dt_s,
+            last: [0.0; 7],
+        })
     }
 
     /// The moving window that implements `(1 − e^{−T̂d s})/s`.

@@ -53,6 +53,16 @@ pub fn split_samples(duration_s: f64, dt_s: f64) -> Result<(usize, f64)> {
     }
 }
 
+/// The taps of a [`MovingWindowIntegral`]: `T = (full_taps + fraction)·dt`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct WindowTaps {
+    /// Whole taps `N` (each weighting one past sample by `dt`).
+    pub full_taps: usize,
+    /// Weight `α ∈ [0, 1)` of the fractional last tap (the sample `N + 1` back).
+    pub fraction: f64,
+}
+
 /// A moving-window integral over the last `T = (N + α)·dt` seconds of a sampled,
 /// zero-order-held signal: `dt · Σ_{i=1..N} v[k−i] + α·dt·v[k−N−1]`.
 ///
@@ -87,6 +97,49 @@ impl MovingWindowIntegral {
             pushes_since_resum: 0,
             dt_s,
         })
+    }
+
+    /// A window of `full_taps` whole taps and a fractional last tap `fraction ∈ [0, 1)` at
+    /// sample time `dt_s`, initially all zero: the window [`Self::new`] makes for
+    /// `window_s = (full_taps + fraction)·dt_s`, given by its taps (an exported controller's
+    /// window reads back bit for bit).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for a non-positive `dt_s`, a `fraction` outside `[0, 1)`
+    /// or more than 10⁸ taps.
+    pub fn from_taps(full_taps: usize, fraction: f64, dt_s: f64) -> Result<Self> {
+        crate::error::check_positive("dt_s", dt_s)?;
+        if !(0.0..1.0).contains(&fraction) {
+            return Err(Error::invalid("fraction", fraction, "in [0, 1)"));
+        }
+        if full_taps > 100_000_000 {
+            return Err(Error::invalid("full_taps", full_taps as f64, "at most 1e8"));
+        }
+        let len = full_taps + usize::from(fraction > 0.0);
+        Ok(Self {
+            buf: vec![0.0; len],
+            head: 0,
+            full_taps,
+            fraction,
+            sum: 0.0,
+            pushes_since_resum: 0,
+            dt_s,
+        })
+    }
+
+    /// Sample time (s).
+    #[must_use]
+    pub fn dt_s(&self) -> f64 {
+        self.dt_s
+    }
+
+    /// The taps ([`Self::from_taps`] makes the same window from them).
+    #[must_use]
+    pub fn taps(&self) -> WindowTaps {
+        WindowTaps {
+            full_taps: self.full_taps,
+            fraction: self.fraction,
+        }
     }
 
     /// Number of whole taps `N`.
@@ -255,6 +308,19 @@ mod tests {
         // In units of the sum (≈ 20, ulp 3.6e-15): at most one window of rounding.
         let got = w.value() / 1e-3;
         assert!((got - want).abs() < 1e-12, "{got} vs {want}");
+    }
+
+    #[test]
+    fn a_window_from_its_taps_is_the_same_window() {
+        for (window, dt) in [(0.2, 1e-3), (0.2005, 1e-3), (0.0, 1e-3)] {
+            let w = MovingWindowIntegral::new(window, dt).expect("valid");
+            let v =
+                MovingWindowIntegral::from_taps(w.full_taps(), w.fraction(), dt).expect("valid");
+            assert_eq!(w, v);
+        }
+        assert!(MovingWindowIntegral::from_taps(3, 1.0, 1e-3).is_err());
+        assert!(MovingWindowIntegral::from_taps(3, f64::NAN, 1e-3).is_err());
+        assert!(MovingWindowIntegral::from_taps(3, 0.5, 0.0).is_err());
     }
 
     #[test]
