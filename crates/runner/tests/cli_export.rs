@@ -1,7 +1,10 @@
 //! `flexarm export`: the JSON round-trips into the same controller, and the C99 code
 //! (compiled with the system `cc`) gives the Rust controller's torques to 1e-9 over 60 s at
-//! 1 kHz, for a PID, a continuous transfer function (a state-space block) and a discrete
-//! transfer function with a prefilter (the baseline's, 400 coefficients).
+//! 1 kHz, for a PID, a continuous transfer function (a state-space block), a discrete
+//! transfer function with a prefilter (the baseline's, 400 coefficients), the proposed
+//! design and the baseline (the paper's, and with a torque limit that is reached and a
+//! fractional-sample window); a controller designed on the identified model is exported as
+//! `run` designs it (the experiment run first).
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
@@ -17,9 +20,35 @@ mod common;
 use common::flexarm;
 
 fn scene(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../scenes")
-        .join(name)
+        .join(name);
+    if shipped.exists() {
+        return shipped;
+    }
+    static LIMITED: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    assert_eq!(name, "limited.toml", "no scene {name}");
+    LIMITED
+        .get_or_init(|| {
+            let p = Path::new(env!("CARGO_TARGET_TMPDIR")).join("cli_export_limited.toml");
+            std::fs::write(&p, limited_scene()).expect("scene written");
+            p
+        })
+        .clone()
+}
+
+/// Fig. 3's scene with torque limits the inputs reach and a model delay of 200.5 samples
+/// (the window's fractional tap).
+fn limited_scene() -> String {
+    let text = std::fs::read_to_string(scene("fig3_setpoint.toml")).expect("fig3");
+    text.replace(
+        "name = \"proposed\"\n",
+        "name = \"proposed\"\ntorque_limit_nm = 0.4\ndelay_hat_s = 0.2005\n",
+    )
+    .replace(
+        "name = \"baseline\"\n",
+        "name = \"baseline\"\ntorque_limit_nm = 0.3\ndelay_hat_s = 0.2005\n",
+    )
 }
 
 /// 60 s at 1 kHz of reference and measurement: steps, sines and seeded noise.
@@ -74,10 +103,14 @@ fn export(scene_file: &str, name: &str, format: &str, out: &Path) {
     );
 }
 
-const CASES: [(&str, &str); 3] = [
+const CASES: [(&str, &str); 7] = [
     ("pid.toml", "pid"),
     ("pid.toml", "pid_as_tf"),
     ("baseline_tf.toml", "baseline_tf"),
+    ("fig3_setpoint.toml", "proposed"),
+    ("fig3_setpoint.toml", "baseline"),
+    ("limited.toml", "proposed"),
+    ("limited.toml", "baseline"),
 ];
 
 #[test]
@@ -187,6 +220,7 @@ fn the_c_code_matches_the_rust_step_to_1e9_over_60_s() {
             .zip(&want)
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
+        println!("{file} {name}: max |u_C − u_Rust| = {worst:e}");
         assert!(worst <= 1e-9, "{name}: max |u_C − u_Rust| = {worst:e}");
         assert!(
             want.iter().any(|u| u.abs() > 1e-3),
@@ -196,20 +230,109 @@ fn the_c_code_matches_the_rust_step_to_1e9_over_60_s() {
 }
 
 #[test]
-fn a_builtin_design_is_refused_with_a_message() {
+fn the_limited_cases_reach_their_limits() {
+    let u_in = inputs();
+    for (name, limit) in [("proposed", 0.4), ("baseline", 0.3)] {
+        let u = drive(reference("limited.toml", name).as_mut(), &u_in);
+        let peak = u.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        assert_eq!(peak, limit, "{name}");
+        assert!(
+            u.iter().filter(|v| v.abs() == limit).count() > 100,
+            "{name}"
+        );
+    }
+}
+
+#[test]
+fn an_identified_design_is_exported_as_the_run_designs_it() {
+    use flexarm_scenario::pipeline;
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = scene("paper.toml");
+    let o = flexarm(&[
+        "export",
+        file.to_str().expect("utf-8"),
+        "--controller",
+        "proposed",
+        "--format",
+        "json",
+        "--backend",
+        "linear",
+        "--out",
+        dir.path().to_str().expect("utf-8"),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("identification experiment on the linear backend"),
+        "{err}"
+    );
+    assert!(err.contains("identified in"), "{err}");
+    let text = std::fs::read_to_string(dir.path().join("proposed.json")).expect("json");
+    let doc: serde_json::Value = serde_json::from_str(&text).expect("valid JSON");
+    assert_eq!(doc["model_source"]["kind"], "identified");
+    assert_eq!(doc["model_source"]["backend"], "linear");
+    assert_eq!(doc["model_source"]["seed"], 7);
+    // The run's design: the same experiment, the same fit.
+    let loaded = LoadedScene::load(&file).expect("scene");
+    let plan = &loaded.plan;
+    let ident = pipeline::identify(plan, flexarm_plant::Backend::Linear, None)
+        .expect("identifies")
+        .expect("not stopped");
+    let index = plan
+        .controllers
+        .iter()
+        .position(|c| c.name == "proposed")
+        .expect("there");
+    let design = pipeline::design_one(plan, &ident, index).expect("design");
+    let identified = &ident.identified.as_ref().expect("an experiment").model;
+    assert_eq!(&design.model, identified);
+    assert_eq!(doc["model"]["gain"].as_f64(), Some(identified.gain));
+    assert_ne!(
+        identified.gain, plan.nominal.gain,
+        "the fit is not the nominal model"
+    );
+    let u_in = inputs();
+    let want = drive(
+        design
+            .controller(plan.sim.dt_s)
+            .expect("controller")
+            .as_mut(),
+        &u_in,
+    );
+    let mut back = flexarm_scenario::export::controller_from_json(&doc).expect("reads back");
+    assert_eq!(want, drive(back.as_mut(), &u_in));
+}
+
+fn export_fails(file: &str, name: &str) -> String {
     let dir = tempfile::tempdir().expect("tempdir");
     let o = flexarm(&[
         "export",
-        scene("baseline_tf.toml").to_str().expect("utf-8"),
+        scene(file).to_str().expect("utf-8"),
         "--controller",
-        "baseline",
+        name,
         "--format",
-        "json",
+        "c",
         "--out",
         dir.path().to_str().expect("utf-8"),
     ]);
     assert_eq!(o.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("kind \"baseline\""), "{err}");
     assert_eq!(std::fs::read_dir(dir.path()).expect("dir").count(), 0);
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn an_unknown_or_external_controller_is_refused_with_a_message() {
+    let err = export_fails("fig3_setpoint.toml", "nope");
+    assert!(
+        err.contains("no controller `nope` (the scene has: proposed, baseline)"),
+        "{err}"
+    );
+    let err = export_fails("external_pi.toml", "external_pi");
+    assert!(err.contains("kind \"external\""), "{err}");
+    assert!(err.contains("no discrete controller to export"), "{err}");
 }

@@ -19,8 +19,8 @@ use flexarm_control::analysis::{
 use flexarm_control::analysis::{QTf, discrete_loop};
 use flexarm_control::design::{DesignParams, R0Hat, SmithDesign};
 use flexarm_control::realtime::{
-    ContinuousLti, DiscreteBaseline, DiscreteLti, DiscretePid, DiscreteSmith, LtiSpec, PidSpec,
-    RealTimeController, SmithSpec,
+    BaselineDiscrete, ContinuousLti, DiscreteBaseline, DiscreteLti, DiscretePid, DiscreteSmith,
+    LtiSpec, PidSpec, RealTimeController, SmithDiscrete, SmithSpec,
 };
 use flexarm_control::reduction::{OmittedMode, design_modes};
 use flexarm_control::{BaselineTuning, DelayTf, PlantModel};
@@ -141,17 +141,8 @@ impl ControllerDesign {
     ) -> Result<Box<dyn RealTimeController + Send>> {
         let ctx = || format!("controller `{}` at dt_s = {dt_s}", self.name);
         Ok(match &self.kind {
-            DesignKind::Proposed(d) => Box::new(
-                DiscreteSmith::new(
-                    &SmithSpec::from_design(d).with_torque_limit(self.torque_limit_nm),
-                    dt_s,
-                )
-                .map_err(|e| Error::control(ctx(), e))?,
-            ),
-            DesignKind::Baseline(t) => Box::new(
-                DiscreteBaseline::new(t, dt_s, self.torque_limit_nm)
-                    .map_err(|e| Error::control(ctx(), e))?,
-            ),
+            DesignKind::Proposed(d) => Box::new(self.smith(d, dt_s)?),
+            DesignKind::Baseline(t) => Box::new(self.baseline(t, dt_s)?),
             DesignKind::Pid(p) => {
                 Box::new(DiscretePid::new(p, dt_s).map_err(|e| Error::control(ctx(), e))?)
             }
@@ -196,8 +187,23 @@ impl ControllerDesign {
         })
     }
 
-    /// The discrete controller's specification at `dt_s` when it is linear (a PID's as
-    /// its own type): what `flexarm export` writes. `None` for the built-in designs and an
+    /// The proposed design's discrete controller at `dt_s`, as the run steps it.
+    fn smith(&self, d: &SmithDesign, dt_s: f64) -> Result<DiscreteSmith> {
+        DiscreteSmith::new(
+            &SmithSpec::from_design(d).with_torque_limit(self.torque_limit_nm),
+            dt_s,
+        )
+        .map_err(|e| Error::control(format!("controller `{}` at dt_s = {dt_s}", self.name), e))
+    }
+
+    /// The baseline's discrete controller at `dt_s`, as the run steps it.
+    fn baseline(&self, t: &BaselineTuning, dt_s: f64) -> Result<DiscreteBaseline> {
+        DiscreteBaseline::new(t, dt_s, self.torque_limit_nm)
+            .map_err(|e| Error::control(format!("controller `{}` at dt_s = {dt_s}", self.name), e))
+    }
+
+    /// The discrete controller's specification at `dt_s` (a PID's as its own type, the
+    /// built-in designs' block by block): what `flexarm export` writes. `None` for an
     /// external program.
     ///
     /// # Errors
@@ -205,6 +211,12 @@ impl ControllerDesign {
     pub fn discrete_spec(&self, dt_s: f64) -> Result<Option<ExportSpec>> {
         let ctx = || format!("controller `{}` at dt_s = {dt_s}", self.name);
         Ok(match &self.kind {
+            DesignKind::Proposed(d) => {
+                Some(ExportSpec::Proposed(self.smith(d, dt_s)?.to_discrete()))
+            }
+            DesignKind::Baseline(t) => {
+                Some(ExportSpec::Baseline(self.baseline(t, dt_s)?.to_discrete()))
+            }
             DesignKind::Pid(p) => {
                 p.coefficients(dt_s).map_err(|e| Error::control(ctx(), e))?;
                 Some(ExportSpec::Pid(*p))
@@ -213,7 +225,7 @@ impl ControllerDesign {
                 c.discretise(dt_s).map_err(|e| Error::control(ctx(), e))?,
             )),
             DesignKind::DiscreteLti(s) => Some(ExportSpec::Lti(s.clone())),
-            _ => None,
+            DesignKind::External(_) => None,
         })
     }
 
@@ -373,4 +385,8 @@ pub enum ExportSpec {
     Pid(PidSpec),
     /// A transfer function or state space, discretised.
     Lti(LtiSpec),
+    /// The proposed design's discrete controller, block by block.
+    Proposed(SmithDiscrete),
+    /// The baseline's discrete controller.
+    Baseline(BaselineDiscrete),
 }

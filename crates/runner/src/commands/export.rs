@@ -2,16 +2,24 @@
 //! controller the run would use, as `DIR/NAME.json` or as C99 `DIR/NAME.h` + `DIR/NAME.c`.
 //!
 //! ```text
-//! SCENE ─ plan ─ [identify, if the controller's model is identified] ─ design_controller
+//! SCENE ─ plan ─ [identify as `run` does, if the controller's model is identified]
+//!       ─ pipeline::design_one (tuned if the scene asks, as `run`)
 //!       ─ export::to_json (json) | export::to_c (c) ─▶ DIR
 //! ```
+//!
+//! A controller designed on the identified model waits for the scene's identification
+//! experiment (on the scene's backend, or `--backend`): export runs it first, saying so on
+//! stderr with its duration, and names the model's source in the JSON (`model_source`).
 
 use std::path::{Path, PathBuf};
+use std::time::Instant;
 
-use anyhow::{Context, Result, anyhow};
+use anyhow::{Context, Result, anyhow, bail};
 use clap::{Args, ValueEnum};
 
-use flexarm_scenario::design::design_controller;
+use flexarm_plant::Backend;
+use flexarm_scenario::export::ModelSource;
+use flexarm_scenario::pipeline::IdentOutcome;
 use flexarm_scenario::plan::ModelPlan;
 use flexarm_scenario::{LoadedScene, export, pipeline};
 
@@ -42,6 +50,10 @@ pub struct ExportArgs {
     /// Output folder (created if missing).
     #[arg(long = "out", value_name = "DIR")]
     pub out_dir: PathBuf,
+    /// Backend of the identification experiment, when the controller's model is identified
+    /// (default: the scene's `[sim] backend`, as `flexarm run`).
+    #[arg(long, value_name = "rapier|linear")]
+    pub backend: Option<Backend>,
 }
 
 fn write(dir: &Path, file: &str, text: &str) -> Result<PathBuf> {
@@ -60,38 +72,70 @@ fn write(dir: &Path, file: &str, text: &str) -> Result<PathBuf> {
 ///
 /// # Errors
 /// An invalid scene, an unknown controller, a kind that cannot be exported, a name that is
-/// not a C identifier (for `c`), or a file that cannot be written.
+/// not a C identifier (for `c`), a failed identification or design, or a file that cannot
+/// be written.
 pub fn run(args: &ExportArgs) -> Result<u8> {
     let loaded = LoadedScene::load(&args.scene)?;
     let plan = &loaded.plan;
-    let c = plan
+    let scene = args.scene.display();
+    let index = plan
         .controllers
         .iter()
-        .find(|c| c.name == args.controller)
+        .position(|c| c.name == args.controller)
         .ok_or_else(|| {
             let names: Vec<&str> = plan.controllers.iter().map(|c| c.name.as_str()).collect();
             anyhow!(
-                "{}: no controller `{}` (the scene has: {})",
-                args.scene.display(),
+                "{scene}: no controller `{}` (the scene has: {})",
                 args.controller,
                 names.join(", ")
             )
         })?;
-    let identified = if c.model == ModelPlan::Identified {
-        let stop = super::stop_flag();
-        pipeline::identify(plan, plan.sim.backend, Some(stop))?
-            .and_then(|i| i.identified.map(|m| m.model))
-    } else {
-        None
+    let c = &plan.controllers[index];
+    let backend = args.backend.unwrap_or(plan.sim.backend);
+    let (ident, source) = match (&c.model, &plan.ident) {
+        (ModelPlan::Identified, Some(id)) => {
+            crate::errln!(
+                "{scene}: controller `{}` is designed on the identified model: running the identification experiment on the {backend} backend, as `flexarm run` does",
+                c.name
+            );
+            let started = Instant::now();
+            let Some(ident) = pipeline::identify(plan, backend, Some(super::stop_flag()))
+                .with_context(|| format!("{scene}: identification"))?
+            else {
+                bail!("{scene}: interrupted during the identification");
+            };
+            crate::errln!(
+                "{scene}: identified in {:.1} s",
+                started.elapsed().as_secs_f64()
+            );
+            let source = ModelSource::Identified {
+                backend: backend.to_string(),
+                seed: id.seed,
+            };
+            (ident, source)
+        }
+        (ModelPlan::Identified, None) => (
+            IdentOutcome::nominal_only(plan.nominal.clone()),
+            ModelSource::NominalWithoutExperiment,
+        ),
+        (ModelPlan::Nominal, _) => (
+            IdentOutcome::nominal_only(plan.nominal.clone()),
+            ModelSource::Nominal,
+        ),
+        (ModelPlan::Explicit(_), _) => (
+            IdentOutcome::nominal_only(plan.nominal.clone()),
+            ModelSource::Explicit,
+        ),
     };
-    let design = design_controller(c, &plan.nominal, identified.as_ref())
-        .with_context(|| format!("{}: design", args.scene.display()))?;
+    let design =
+        pipeline::design_one(plan, &ident, index).with_context(|| format!("{scene}: design"))?;
     let dt_s = plan.sim.dt_s;
+    let spec = export::exportable(&design, dt_s)?;
     let out = OutDir::prepare(&args.out_dir)?;
     let result = (|| -> Result<Vec<PathBuf>> {
         match args.format {
             Format::Json => {
-                let doc = export::to_json(&design, dt_s)?;
+                let doc = export::to_json(&design, dt_s, &source)?;
                 let text = serde_json::to_string_pretty(&doc)? + "\n";
                 Ok(vec![write(
                     &args.out_dir,
@@ -100,13 +144,6 @@ pub fn run(args: &ExportArgs) -> Result<u8> {
                 )?])
             }
             Format::C => {
-                let spec = design.discrete_spec(dt_s)?.ok_or_else(|| {
-                    anyhow!(
-                        "controller `{}` is kind \"{}\": export writes pid, transfer_function and state_space controllers",
-                        c.name,
-                        design.kind.name()
-                    )
-                })?;
                 let (h, src) = export::to_c(&c.name, &spec, dt_s)?;
                 Ok(vec![
                     write(&args.out_dir, &format!("{}.h", c.name), &h)?,

@@ -188,25 +188,43 @@ pub fn design_all(
     stop: Option<&AtomicBool>,
 ) -> Result<Option<Vec<ControllerDesign>>> {
     let mut designs = Vec::with_capacity(plan.controllers.len());
-    for (c, pre) in plan.controllers.iter().zip(&plan.preflight) {
+    for index in 0..plan.controllers.len() {
         if stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
             return Ok(None);
         }
-        let identified = ident.identified.as_ref().map(|i| &i.model);
-        designs.push(match (&c.tune, pre) {
-            // `tune = { … }`: the tuned parameters, designed as any controller.
-            (Some(t), _) => {
-                let tuned =
-                    crate::tune::tune_controller(c, t, &ident.nominal, identified, plan.sim.dt_s)?;
-                let mut d = design_controller(&tuned.plan, &ident.nominal, identified)?;
-                d.tuned = Some(Box::new(tuned));
-                d
-            }
-            (None, Some(d)) => d.clone(),
-            (None, None) => design_controller(c, &ident.nominal, identified)?,
-        });
+        designs.push(design_one(plan, ident, index)?);
     }
     Ok(Some(designs))
+}
+
+/// Designs the plan's controller number `index` as [`design_all`] (and so the run) does:
+/// tuned when the scene asks for it, else the plan's check's design or a fresh one.
+///
+/// # Errors
+/// As [`design_controller`]; [`Error::Export`] for an `index` out of range.
+pub fn design_one(
+    plan: &ScenePlan,
+    ident: &IdentOutcome,
+    index: usize,
+) -> Result<ControllerDesign> {
+    let (Some(c), pre) = (plan.controllers.get(index), plan.preflight.get(index)) else {
+        return Err(Error::Export {
+            message: format!("no controller number {index}"),
+        });
+    };
+    let identified = ident.identified.as_ref().map(|i| &i.model);
+    Ok(match (&c.tune, pre) {
+        // `tune = { … }`: the tuned parameters, designed as any controller.
+        (Some(t), _) => {
+            let tuned =
+                crate::tune::tune_controller(c, t, &ident.nominal, identified, plan.sim.dt_s)?;
+            let mut d = design_controller(&tuned.plan, &ident.nominal, identified)?;
+            d.tuned = Some(Box::new(tuned));
+            d
+        }
+        (None, Some(Some(d))) => d.clone(),
+        (None, _) => design_controller(c, &ident.nominal, identified)?,
+    })
 }
 
 /// Runs a whole scene: identify, design, every (controller, case) in closed loop, metrics,

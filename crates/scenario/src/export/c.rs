@@ -1,131 +1,18 @@
-//! `flexarm export`: the discrete controller a run would use, as JSON (any language) and as
-//! dependency-free C99 (`NAME.h`, `NAME.c`: `NAME_init`, `NAME_step`, no allocation).
-//!
-//! ```text
-//! ControllerDesign ─ discrete_spec(dt) ─▶ ExportSpec ─┬─ to_json ──▶ NAME.json ─ from_json ─▶ same controller
-//!                                                     └─ to_c ────▶ NAME.h + NAME.c
-//! ```
-//!
-//! The JSON holds `format` (= [`FORMAT`]), the controller's name and kind, `dt_s`, the
-//! discrete controller (`pid`: the parameters and the discrete coefficients; `lti`: every
-//! block's matrices or `z⁻¹` polynomials, the delay and the limit), the model it was
-//! designed on (the plant's nominal model for these kinds) and the margins on it.
-//! The C code performs the same floating-point operations in the same order as the Rust
-//! `step` (compile without `-ffast-math`; `-std=c99` keeps contractions off), so both agree
-//! to rounding (a test requires 1e-9 over 60 s at 1 kHz).
+//! C99 code of an exported controller: a header with the state type and the prototypes, a
+//! source with the coefficients as `static const` arrays and `NAME_init`, `NAME_reset` and
+//! `NAME_step` (plain C99: no allocation, no include beyond its own header). The PID and the
+//! linear (`lti`) kinds here, the built-in designs in [`super::c_builtin`].
 
 use std::fmt::Write as _;
 
-use flexarm_control::realtime::{
-    DiscreteBlock, DiscreteLti, DiscretePid, LtiSpec, PidCoefficients, PidSpec, RealTimeController,
-};
-use serde_json::{Value, json};
+use flexarm_control::realtime::{DiscreteBlock, PidCoefficients};
 
-use crate::design::{ControllerDesign, ExportSpec};
+use super::{FORMAT, invalid};
+use crate::design::ExportSpec;
 use crate::error::{Error, Result};
 
-/// The export format's name and version.
-pub const FORMAT: &str = "flexarm-controller-export/1";
-
-fn invalid(message: impl Into<String>) -> Error {
-    Error::Export {
-        message: message.into(),
-    }
-}
-
-/// The JSON document of a designed controller at `dt_s`.
-///
-/// # Errors
-/// [`Error::Export`] for a controller kind that cannot be exported (the built-in designs
-/// and external programs); the discretisation's errors.
-pub fn to_json(design: &ControllerDesign, dt_s: f64) -> Result<Value> {
-    let spec = design.discrete_spec(dt_s)?.ok_or_else(|| {
-        invalid(format!(
-            "controller `{}` is kind \"{}\": export writes pid, transfer_function and state_space controllers",
-            design.name,
-            design.kind.name()
-        ))
-    })?;
-    let controller = match &spec {
-        ExportSpec::Pid(p) => {
-            let k = p
-                .coefficients(dt_s)
-                .map_err(|e| Error::control("export", e))?;
-            json!({ "kind": "pid", "parameters": to_value(p)?, "coefficients": to_value(&k)? })
-        }
-        ExportSpec::Lti(l) => json!({ "kind": "lti", "lti": to_value(l)? }),
-    };
-    Ok(json!({
-        "format": FORMAT,
-        "name": design.name,
-        "dt_s": dt_s,
-        "controller": controller,
-        "model": to_value(&design.model)?,
-        "margins": design.analysis.as_ref().map(|a| to_value(&a.margins.summary())).transpose()?,
-        "stable": design.analysis.as_ref().map(|a| a.stability.is_stable()),
-    }))
-}
-
-fn to_value<T: serde::Serialize>(v: &T) -> Result<Value> {
-    serde_json::to_value(v).map_err(|e| invalid(format!("cannot serialise: {e}")))
-}
-
-/// The discrete controller of an exported JSON document.
-///
-/// # Errors
-/// [`Error::Export`] for another format, a missing or malformed field, or a controller the
-/// control crate refuses.
-pub fn spec_from_json(v: &Value) -> Result<(ExportSpec, f64)> {
-    if v.get("format").and_then(Value::as_str) != Some(FORMAT) {
-        return Err(invalid(format!("not a {FORMAT} document (field `format`)")));
-    }
-    let dt_s = v
-        .get("dt_s")
-        .and_then(Value::as_f64)
-        .ok_or_else(|| invalid("field `dt_s` missing"))?;
-    let c = v
-        .get("controller")
-        .ok_or_else(|| invalid("field `controller` missing"))?;
-    let parse = |key: &str| -> Result<Value> {
-        c.get(key)
-            .cloned()
-            .ok_or_else(|| invalid(format!("field `controller.{key}` missing")))
-    };
-    let spec = match c.get("kind").and_then(Value::as_str) {
-        Some("pid") => ExportSpec::Pid(
-            serde_json::from_value::<PidSpec>(parse("parameters")?)
-                .map_err(|e| invalid(format!("`controller.parameters`: {e}")))?,
-        ),
-        Some("lti") => ExportSpec::Lti(
-            serde_json::from_value::<LtiSpec>(parse("lti")?)
-                .map_err(|e| invalid(format!("`controller.lti`: {e}")))?,
-        ),
-        other => return Err(invalid(format!("unknown controller kind {other:?}"))),
-    };
-    Ok((spec, dt_s))
-}
-
-/// A running controller from an exported JSON document.
-///
-/// # Errors
-/// As [`spec_from_json`].
-pub fn controller_from_json(v: &Value) -> Result<Box<dyn RealTimeController + Send>> {
-    let (spec, dt_s) = spec_from_json(v)?;
-    Ok(match spec {
-        ExportSpec::Pid(p) => {
-            Box::new(DiscretePid::new(&p, dt_s).map_err(|e| Error::control("export", e))?)
-        }
-        ExportSpec::Lti(l) => {
-            if (l.dt_s - dt_s).abs() > 1e-12 * dt_s {
-                return Err(invalid("`dt_s` differs from `controller.lti.dt_s`"));
-            }
-            Box::new(DiscreteLti::new(&l).map_err(|e| Error::control("export", e))?)
-        }
-    })
-}
-
 /// Whether `name` is a C identifier that can prefix the generated symbols.
-fn c_identifier(name: &str) -> Result<()> {
+pub(super) fn c_identifier(name: &str) -> Result<()> {
     let ok = name
         .chars()
         .next()
@@ -140,12 +27,12 @@ fn c_identifier(name: &str) -> Result<()> {
     }
 }
 
-fn lit(v: f64) -> String {
+pub(super) fn lit(v: f64) -> String {
     // Shortest round-trip form: the C compiler reads back the same double.
     format!("{v:e}")
 }
 
-fn array(out: &mut String, name: &str, v: &[f64]) {
+pub(super) fn array(out: &mut String, name: &str, v: &[f64]) {
     let _ = write!(out, "static const double {name}[{}] = {{", v.len().max(1));
     if v.is_empty() {
         out.push_str("0.0");
@@ -236,7 +123,8 @@ fn block_c(out: &mut String, prefix: &str, field: &str, b: &DiscreteBlock) -> Bl
 /// The C99 header and source of a controller named `name` (see the module docs).
 ///
 /// # Errors
-/// [`Error::Export`] when `name` is not a C identifier.
+/// [`Error::Export`] when `name` is not a C identifier; a PID whose coefficients cannot be
+/// formed at `dt_s`.
 pub fn to_c(name: &str, spec: &ExportSpec, dt_s: f64) -> Result<(String, String)> {
     c_identifier(name)?;
     let guard = format!("FLEXARM_{}_H", name.to_ascii_uppercase());
@@ -251,6 +139,8 @@ pub fn to_c(name: &str, spec: &ExportSpec, dt_s: f64) -> Result<(String, String)
     let mut c =
         format!("/* {name}: generated by flexarm export ({FORMAT}). */\n#include \"{name}.h\"\n");
     match spec {
+        ExportSpec::Proposed(p) => super::c_builtin::proposed(&mut h, &mut c, name, p)?,
+        ExportSpec::Baseline(b) => super::c_builtin::baseline(&mut h, &mut c, name, b)?,
         ExportSpec::Pid(p) => {
             let k: PidCoefficients = p
                 .coefficients(dt_s)
@@ -367,8 +257,12 @@ pub fn to_c(name: &str, spec: &ExportSpec, dt_s: f64) -> Result<(String, String)
         }
     }
     let _ = write!(
+        c,
+        "\n/* Back to the state at construction (all zero), e.g. after a fault. */\nvoid {name}_reset({name}_state *s)\n{{\n    {name}_init(s);\n}}\n"
+    );
+    let _ = write!(
         h,
-        "void {name}_init({name}_state *s);\ndouble {name}_step({name}_state *s, double r, double y);\n\n#endif\n"
+        "void {name}_init({name}_state *s);\nvoid {name}_reset({name}_state *s);\ndouble {name}_step({name}_state *s, double r, double y);\n\n#endif\n"
     );
     Ok((h, c))
 }
