@@ -5,7 +5,7 @@
 
 use flexarm_control::design::{DesignParams, Prefilter, SmithDesign};
 use flexarm_control::realtime::{
-    DiscreteBaseline, DiscreteBlock, DiscreteSmith, RealTimeController, WindowTaps,
+    DiscreteBaseline, DiscreteBlock, DiscreteSmith, RealTimeController, SmithDiscrete, WindowTaps,
 };
 use flexarm_control::{BaselineTuning, SplitMix64};
 
@@ -86,13 +86,13 @@ fn the_baseline_rebuilds_bit_for_bit() {
     }
 }
 
+/// A change to valid parts that makes them invalid.
+type Change = Box<dyn Fn(&mut SmithDiscrete)>;
+
 #[test]
 fn invalid_parts_are_refused_naming_the_field() {
     let good = smith(None, Prefilter::Auto, 0.2).to_discrete();
-    let cases: Vec<(
-        &str,
-        Box<dyn Fn(&mut flexarm_control::realtime::SmithDiscrete)>,
-    )> = vec![
+    let cases: Vec<(&str, Change)> = vec![
         ("k_hat", Box::new(|p| p.k_hat = 0.0)),
         ("dt_s", Box::new(|p| p.dt_s = -1.0)),
         (
