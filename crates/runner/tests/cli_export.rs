@@ -153,6 +153,68 @@ fn have_cc() -> bool {
     ok
 }
 
+/// Compiles the exported `DIR/NAME.c` with a driver and returns its torques for `inputs`.
+fn c_torques(dir: &Path, name: &str, inputs: &[(f64, f64)]) -> Vec<f64> {
+    let mut text = String::with_capacity(inputs.len() * 48);
+    for (r, y) in inputs {
+        text.push_str(&format!("{r:e} {y:e}\n"));
+    }
+    let driver = dir.join(format!("drive_{name}.c"));
+    std::fs::write(
+        &driver,
+        format!(
+            "#include <stdio.h>\n#include \"{name}.h\"\nint main(void)\n{{\n    \
+             {name}_state s;\n    double r, y;\n    {name}_init(&s);\n    \
+             while (scanf(\"%lf %lf\", &r, &y) == 2) {{\n        \
+             printf(\"%.17g\\n\", {name}_step(&s, r, y));\n    }}\n    return 0;\n}}\n"
+        ),
+    )
+    .expect("driver");
+    let exe = dir.join(format!("drive_{name}"));
+    let cc = Command::new("cc")
+        .args([
+            "-std=c99",
+            "-pedantic",
+            "-Wall",
+            "-Wextra",
+            "-Werror",
+            "-O2",
+            "-o",
+        ])
+        .arg(&exe)
+        .arg(&driver)
+        .arg(dir.join(format!("{name}.c")))
+        .arg("-lm")
+        .output()
+        .expect("cc runs");
+    assert!(
+        cc.status.success(),
+        "{name}: cc failed: {}",
+        String::from_utf8_lossy(&cc.stderr)
+    );
+    let mut child = Command::new(&exe)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("driver runs");
+    let mut stdin = child.stdin.take().expect("stdin");
+    let writer = std::thread::spawn(move || stdin.write_all(text.as_bytes()));
+    let out = child.wait_with_output().expect("driver output");
+    writer.join().expect("writer").expect("written");
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| l.parse().expect("a number"))
+        .collect()
+}
+
+fn worst(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
 #[test]
 fn the_c_code_matches_the_rust_step_to_1e9_over_60_s() {
     if !have_cc() {
@@ -160,72 +222,54 @@ fn the_c_code_matches_the_rust_step_to_1e9_over_60_s() {
     }
     let dir = tempfile::tempdir().expect("tempdir");
     let u_in = inputs();
-    let mut text = String::with_capacity(u_in.len() * 48);
-    for (r, y) in &u_in {
-        text.push_str(&format!("{r:e} {y:e}\n"));
-    }
     for (file, name) in CASES {
-        export(file, name, "c", dir.path());
-        let driver = dir.path().join(format!("drive_{name}.c"));
-        std::fs::write(
-            &driver,
-            format!(
-                "#include <stdio.h>\n#include \"{name}.h\"\nint main(void)\n{{\n    \
-                 {name}_state s;\n    double r, y;\n    {name}_init(&s);\n    \
-                 while (scanf(\"%lf %lf\", &r, &y) == 2) {{\n        \
-                 printf(\"%.17g\\n\", {name}_step(&s, r, y));\n    }}\n    return 0;\n}}\n"
-            ),
-        )
-        .expect("driver");
-        let exe = dir.path().join(format!("drive_{name}"));
-        let cc = Command::new("cc")
-            .args([
-                "-std=c99",
-                "-pedantic",
-                "-Wall",
-                "-Wextra",
-                "-Werror",
-                "-O2",
-                "-o",
-            ])
-            .arg(&exe)
-            .arg(&driver)
-            .arg(dir.path().join(format!("{name}.c")))
-            .arg("-lm")
-            .output()
-            .expect("cc runs");
-        assert!(
-            cc.status.success(),
-            "{name}: cc failed: {}",
-            String::from_utf8_lossy(&cc.stderr)
-        );
-        let mut child = Command::new(&exe)
-            .stdin(Stdio::piped())
-            .stdout(Stdio::piped())
-            .spawn()
-            .expect("driver runs");
-        let mut stdin = child.stdin.take().expect("stdin");
-        let feed = text.clone();
-        let writer = std::thread::spawn(move || stdin.write_all(feed.as_bytes()));
-        let out = child.wait_with_output().expect("driver output");
-        writer.join().expect("writer").expect("written");
-        let got: Vec<f64> = String::from_utf8_lossy(&out.stdout)
-            .lines()
-            .map(|l| l.parse().expect("a number"))
-            .collect();
+        let sub = dir.path().join(file.trim_end_matches(".toml"));
+        std::fs::create_dir_all(&sub).expect("dir");
+        export(file, name, "c", &sub);
+        let got = c_torques(&sub, name, &u_in);
         let want = drive(reference(file, name).as_mut(), &u_in);
-        assert_eq!(got.len(), want.len(), "{name}");
-        let worst = got
-            .iter()
-            .zip(&want)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
-        println!("{file} {name}: max |u_C − u_Rust| = {worst:e}");
-        assert!(worst <= 1e-9, "{name}: max |u_C − u_Rust| = {worst:e}");
+        let w = worst(&got, &want);
+        println!("{file} {name}: max |u_C − u_Rust| = {w:e}");
+        assert!(w <= 1e-9, "{name}: max |u_C − u_Rust| = {w:e}");
         assert!(
             want.iter().any(|u| u.abs() > 1e-3),
             "{name}: the inputs excite it"
         );
+    }
+}
+
+#[test]
+fn the_c_code_matches_in_the_closed_loop_on_the_linear_paper_plant() {
+    use flexarm_control::sim::{LinearLoop, Scenario, Signal};
+    if !have_cc() {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tempdir");
+    // A set-point step at 1 s and an input-disturbance step at 30 s, 60 s.
+    let scenario = Scenario {
+        duration_s: 60.0,
+        reference: Signal::Step {
+            start_s: 1.0,
+            amplitude: 1.0,
+        },
+        disturbance: Signal::Step {
+            start_s: 30.0,
+            amplitude: 0.5,
+        },
+        divergence_bound: Scenario::DEFAULT_BOUND,
+    };
+    for name in ["proposed", "baseline"] {
+        let mut c = reference("fig3_setpoint.toml", name);
+        let mut lp = LinearLoop::new(&flexarm_control::PlantModel::paper(), 1e-3).expect("loop");
+        let run = lp.run(c.as_mut(), &scenario).expect("runs");
+        assert!(!run.diverged(), "{name}");
+        let io: Vec<(f64, f64)> = run.r.iter().copied().zip(run.y.iter().copied()).collect();
+        assert!(io.len() >= 60_000);
+        export("fig3_setpoint.toml", name, "c", dir.path());
+        let got = c_torques(dir.path(), name, &io);
+        let w = worst(&got, &run.u);
+        println!("closed loop {name}: max |u_C − u_Rust| = {w:e}");
+        assert!(w <= 1e-9, "{name}: max |u_C − u_Rust| = {w:e}");
     }
 }
 

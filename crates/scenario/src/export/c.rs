@@ -131,7 +131,8 @@ pub fn to_c(name: &str, spec: &ExportSpec, dt_s: f64) -> Result<(String, String)
     let mut h = format!(
         "/* {name}: discrete controller exported by flexarm ({FORMAT}); C99, no allocation.\n \
          * Call {name}_init once, then {name}_step(r, y) once per sample of {dt} s:\n \
-         * r = reference, y = measurement (rad/s), returns the torque u (N·m) to hold. */\n\
+         * r = reference, y = measurement (rad/s), returns the torque u (N·m) to hold;\n \
+         * {name}_reset returns to the state after {name}_init (all zero). */\n\
          #ifndef {guard}\n#define {guard}\n\n#define {upper}_DT_S {dt}\n\n",
         dt = lit(dt_s),
         upper = name.to_ascii_uppercase(),
