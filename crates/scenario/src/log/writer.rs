@@ -33,16 +33,23 @@
 
 use std::collections::BTreeMap;
 use std::fs::File;
-use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
-use mcap::records::{MessageHeader, Metadata};
-use mcap::{Attachment, Compression, WriteOptions, Writer};
 use serde::Serialize;
 use serde_json::Value;
 
 use super::flat::{FlatRecordError, FlatSchema};
 use super::sink::{ChannelSpec, SinkChannel};
+
+mod file;
+use file::McapFile;
+
+/// The `library` field of the files' MCAP header.
+const LIBRARY: &str = concat!("flexarm-scenario ", env!("CARGO_PKG_VERSION"));
+
+fn mcap_io(e: std::io::Error) -> mcap::McapError {
+    mcap::McapError::Io(e)
+}
 
 /// Schema encoding of every channel written here.
 pub const SCHEMA_ENCODING: &str = "jsonschema";
@@ -172,7 +179,7 @@ pub struct FinishedLog {
 pub struct McapLog {
     final_path: PathBuf,
     tmp_path: PathBuf,
-    writer: Option<Writer<BufWriter<File>>>,
+    writer: Option<McapFile>,
     channels: Vec<ChannelInfo>,
     by_topic: BTreeMap<String, usize>,
     schemas: BTreeMap<String, (u16, &'static str, Vec<u8>)>,
@@ -285,13 +292,9 @@ impl McapLog {
             what: "cannot create the temporary file",
             cause: source,
         })?;
-        // zstd level 1: on the loop signals it is faster than the default level 3 and the
-        // files are no larger (see the performance section of the `log` module).
-        let options = WriteOptions::new()
-            .compression(Some(Compression::Zstd))
-            .compression_level(1)
-            .profile("");
-        match Writer::with_options(BufWriter::new(file), options) {
+        // zstd level 1 (file::ZSTD_LEVEL): on the loop signals it is faster than the default
+        // level 3 and the files are no larger (see the performance section of the `log` module).
+        match McapFile::new(file, "", LIBRARY) {
             Ok(writer) => Ok(Self {
                 final_path,
                 tmp_path,
@@ -310,7 +313,7 @@ impl McapLog {
                 Err(McapLogError::Mcap {
                     path: tmp_path,
                     what: "cannot write the MCAP header".into(),
-                    cause: source,
+                    cause: mcap_io(source),
                 })
             }
         }
@@ -340,7 +343,7 @@ impl McapLog {
         self.pending_bytes
     }
 
-    fn writer(&mut self) -> Result<&mut Writer<BufWriter<File>>> {
+    fn writer(&mut self) -> Result<&mut McapFile> {
         match self.writer.as_mut() {
             Some(w) => Ok(w),
             None => Err(McapLogError::Invalid {
@@ -350,13 +353,13 @@ impl McapLog {
         }
     }
 
-    fn mcap_err(&self, what: String) -> impl FnOnce(mcap::McapError) -> McapLogError + use<> {
+    fn mcap_err(&self, what: String) -> impl FnOnce(std::io::Error) -> McapLogError + use<> {
         let path = self.tmp_path.clone();
 
         move |source| McapLogError::Mcap {
             path,
             what,
-            cause: source,
+            cause: mcap_io(source),
         }
     }
 
@@ -428,7 +431,7 @@ impl McapLog {
         let err = self.mcap_err(format!("cannot add channel `{topic}`"));
         let mcap_id = self
             .writer()?
-            .add_channel(schema_id, topic, spec.message_encoding, &BTreeMap::new())
+            .add_channel(schema_id, topic, spec.message_encoding)
             .map_err(err)?;
         let index = self.channels.len();
         self.channels.push(ChannelInfo {
@@ -494,12 +497,7 @@ impl McapLog {
         }
         self.flushed_ns = Some(time_ns);
         let info = &mut self.channels[channel.0];
-        let header = MessageHeader {
-            channel_id: info.mcap_id,
-            sequence: info.sequence,
-            log_time: time_ns,
-            publish_time: time_ns,
-        };
+        let sequence = info.sequence;
         info.sequence = info.sequence.wrapping_add(1);
         let Some(writer) = self.writer.as_mut() else {
             return Err(McapLogError::Invalid {
@@ -507,11 +505,11 @@ impl McapLog {
                 reason: "the log has already been finished or abandoned".into(),
             });
         };
-        if let Err(source) = writer.write_to_known_channel(&header, data) {
+        if let Err(source) = writer.message(info.mcap_id, sequence, time_ns, data) {
             return Err(McapLogError::Mcap {
                 path: self.tmp_path.clone(),
                 what: format!("cannot write a message on `{}`", info.topic),
-                cause: source,
+                cause: mcap_io(source),
             });
         }
         self.message_count += 1;
@@ -632,12 +630,7 @@ impl McapLog {
         for p in ready {
             self.pending_bytes -= p.data.len();
             let info = &mut self.channels[p.channel];
-            let header = MessageHeader {
-                channel_id: info.mcap_id,
-                sequence: info.sequence,
-                log_time: p.time_ns,
-                publish_time: p.time_ns,
-            };
+            let sequence = info.sequence;
             info.sequence = info.sequence.wrapping_add(1);
             let Some(writer) = self.writer.as_mut() else {
                 return Err(McapLogError::Invalid {
@@ -645,11 +638,11 @@ impl McapLog {
                     reason: "the log has already been finished or abandoned".into(),
                 });
             };
-            if let Err(source) = writer.write_to_known_channel(&header, &p.data) {
+            if let Err(source) = writer.message(info.mcap_id, sequence, p.time_ns, &p.data) {
                 return Err(McapLogError::Mcap {
                     path: self.tmp_path.clone(),
                     what: format!("cannot write a message on `{}`", info.topic),
-                    cause: source,
+                    cause: mcap_io(source),
                 });
             }
             self.message_count += 1;
@@ -663,12 +656,7 @@ impl McapLog {
     /// [`McapLogError::Mcap`] if the record cannot be written.
     pub fn metadata(&mut self, name: &str, map: BTreeMap<String, String>) -> Result<()> {
         let err = self.mcap_err(format!("cannot write metadata `{name}`"));
-        self.writer()?
-            .write_metadata(&Metadata {
-                name: name.into(),
-                metadata: map,
-            })
-            .map_err(err)
+        self.writer()?.metadata(name, &map).map_err(err)
     }
 
     /// Writes an attachment (e.g. the scene file, `media_type = "application/toml"`).
@@ -678,13 +666,7 @@ impl McapLog {
     pub fn attach(&mut self, name: &str, media_type: &str, bytes: &[u8]) -> Result<()> {
         let err = self.mcap_err(format!("cannot write attachment `{name}`"));
         self.writer()?
-            .attach(&Attachment {
-                log_time: 0,
-                create_time: 0,
-                name: name.into(),
-                media_type: media_type.into(),
-                data: std::borrow::Cow::Borrowed(bytes),
-            })
+            .attach(0, 0, name, media_type, bytes)
             .map_err(err)
     }
 
@@ -697,7 +679,6 @@ impl McapLog {
     pub fn finish(mut self) -> Result<FinishedLog> {
         self.flush_until(u64::MAX)?;
         let err = self.mcap_err("cannot write the summary".into());
-        self.writer()?.finish().map_err(err)?;
         let Some(writer) = self.writer.take() else {
             return Err(McapLogError::Invalid {
                 name: "self",
@@ -712,10 +693,7 @@ impl McapLog {
                 cause: source,
             }
         };
-        let file = writer
-            .into_inner()
-            .into_inner()
-            .map_err(|e| io("cannot flush the file", &self.tmp_path)(e.into_error()))?;
+        let file = writer.finish().map_err(err)?;
         file.sync_all()
             .map_err(io("cannot sync the file", &self.tmp_path))?;
         drop(file);
@@ -738,10 +716,9 @@ impl McapLog {
 impl Drop for McapLog {
     /// A log dropped without a successful [`McapLog::finish`] removes its temporary file.
     fn drop(&mut self) {
-        if let Some(writer) = self.writer.take() {
-            // `into_inner` releases the file without writing a summary.
-            drop(writer.into_inner());
-        }
+        // Dropping the writer stops its compression thread and closes the file without a
+        // summary.
+        drop(self.writer.take());
         if self.tmp_path.exists() {
             let _ = std::fs::remove_file(&self.tmp_path);
         }
