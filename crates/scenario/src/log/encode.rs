@@ -118,12 +118,18 @@ impl FlatEncoder {
             SignalEncoding::Json => 24 * values.len() + 2,
             SignalEncoding::Protobuf => 10 * values.len(),
         });
+        self.encode_into(values, &mut out);
+        out
+    }
+
+    /// [`encode`](Self::encode) appending to `out` (the streaming hot path: no allocation).
+    pub fn encode_into(&self, values: &[f64], out: &mut Vec<u8>) {
         for (prefix, v) in self.prefixes.iter().zip(values) {
             out.extend_from_slice(prefix);
             match self.encoding {
                 SignalEncoding::Json => {
                     // serde_json's float format (ryu), as the JSON value path writes it.
-                    let _ = serde_json::to_writer(&mut out, v);
+                    let _ = serde_json::to_writer(&mut *out, v);
                 }
                 SignalEncoding::Protobuf => out.extend_from_slice(&v.to_le_bytes()),
             }
@@ -131,7 +137,6 @@ impl FlatEncoder {
         if self.encoding == SignalEncoding::Json {
             out.push(b'}');
         }
-        out
     }
 }
 

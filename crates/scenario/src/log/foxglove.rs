@@ -45,8 +45,14 @@ pub fn frame_transforms(time_ns: u64, poses: &[FramePose<'_>]) -> Value {
 /// stream's hot path). Non-finite numbers must be excluded by the caller.
 #[must_use]
 pub fn frame_transforms_json(time_ns: u64, poses: &[FramePose<'_>]) -> Vec<u8> {
-    use std::io::Write;
     let mut out = Vec::with_capacity(64 + 330 * poses.len());
+    frame_transforms_json_into(&mut out, time_ns, poses);
+    out
+}
+
+/// [`frame_transforms_json`] appending to `out` (the streaming hot path: no allocation).
+pub fn frame_transforms_json_into(out: &mut Vec<u8>, time_ns: u64, poses: &[FramePose<'_>]) {
+    use std::io::Write;
     let num = |out: &mut Vec<u8>, v: f64| {
         let _ = serde_json::to_writer(&mut *out, &v);
     };
@@ -60,32 +66,31 @@ pub fn frame_transforms_json(time_ns: u64, poses: &[FramePose<'_>]) -> Vec<u8> {
         }
         // Keys in sorted order, as a serde_json map writes them.
         out.extend_from_slice(b"{\"child_frame_id\":");
-        text(&mut out, child);
+        text(out, child);
         out.extend_from_slice(b",\"parent_frame_id\":");
-        text(&mut out, parent);
+        text(out, parent);
         out.extend_from_slice(b",\"rotation\":{\"w\":");
-        num(&mut out, q[3]);
+        num(out, q[3]);
         out.extend_from_slice(b",\"x\":");
-        num(&mut out, q[0]);
+        num(out, q[0]);
         out.extend_from_slice(b",\"y\":");
-        num(&mut out, q[1]);
+        num(out, q[1]);
         out.extend_from_slice(b",\"z\":");
-        num(&mut out, q[2]);
+        num(out, q[2]);
         let _ = write!(
             out,
             "}},\"timestamp\":{{\"nsec\":{},\"sec\":{}}},\"translation\":{{\"x\":",
             time_ns % 1_000_000_000,
             time_ns / 1_000_000_000
         );
-        num(&mut out, t[0]);
+        num(out, t[0]);
         out.extend_from_slice(b",\"y\":");
-        num(&mut out, t[1]);
+        num(out, t[1]);
         out.extend_from_slice(b",\"z\":");
-        num(&mut out, t[2]);
+        num(out, t[2]);
         out.extend_from_slice(b"}}");
     }
     out.extend_from_slice(b"]}");
-    out
 }
 
 /// One link drawn by [`arm_scene_update`]: `(frame_id, length_m, radius_m)`.

@@ -74,7 +74,8 @@ pub use encode::{FlatEncoder, SignalEncoding};
 pub use flat::{FlatRecordError, FlatSchema};
 pub use foxglove::{
     FRAME_TRANSFORMS, FRAME_TRANSFORMS_SCHEMA, FramePose, LinkShape, SCENE_UPDATE,
-    arm_scene_update, frame_transforms, frame_transforms_json, scene_update_schema, timestamp,
+    arm_scene_update, frame_transforms, frame_transforms_json, frame_transforms_json_into,
+    scene_update_schema, timestamp,
 };
 pub use producer::{
     DEFAULT_POSE_RATE_HZ, DEFAULT_SIGNAL_RATE_HZ, LogSettings, RUN_SPACING_M, RunInfo, RunLogger,

@@ -22,7 +22,7 @@ use super::encode::{FlatEncoder, SignalEncoding};
 use super::flat::FlatSchema;
 use super::foxglove::{
     FRAME_TRANSFORMS, FRAME_TRANSFORMS_SCHEMA, FramePose, LinkShape, SCENE_UPDATE,
-    arm_scene_update, frame_transforms_json, scene_update_schema,
+    arm_scene_update, frame_transforms_json_into, scene_update_schema,
 };
 use super::sink::ChannelSpec;
 use super::stream::{SourceChannel, SourceWriter};
@@ -263,8 +263,9 @@ impl RunLogger {
         for (dst, src) in v[7..].iter_mut().zip(s.signals) {
             *dst = *src;
         }
-        let data = self.signals.encode(v);
-        self.out.message(self.loop_ch, ns(s.t_s), data);
+        let signals = &self.signals;
+        self.out
+            .message_with(self.loop_ch, ns(s.t_s), |out| signals.encode_into(v, out));
     }
 
     /// Whether sample `k` falls on the pose stride.
@@ -285,8 +286,9 @@ impl RunLogger {
             return;
         }
         let t = ns(t_s);
-        self.out
-            .message(self.tf_ch, t, frame_transforms_json(t, &poses));
+        self.out.message_with(self.tf_ch, t, |out| {
+            frame_transforms_json_into(out, t, &poses);
+        });
     }
 
     /// Sends what is buffered and ends the run's source.
@@ -319,7 +321,7 @@ pub fn log_identification(mut out: SourceWriter, rec: &Record, encoding: SignalE
             break;
         }
         let t = k as f64 * rec.dt_s;
-        out.message(ch, ns(t), enc.encode(&[t, *u, *y]));
+        out.message_with(ch, ns(t), |buf| enc.encode_into(&[t, *u, *y], buf));
     }
     out.flush();
 }

@@ -9,9 +9,11 @@
 //! output does not depend on thread timing. Channel ids are handed out in the order the
 //! merge first meets them, which is deterministic too.
 //!
-//! **Memory.** A producer sends a batch every [`BATCH_MESSAGES`] messages (or when it is
-//! flushed or dropped), and a source's channel holds at most [`QUEUE_BATCHES`] batches: a
-//! producer that is ahead of the others waits. Memory is therefore bounded by
+//! **Memory.** A producer encodes its messages straight into one byte buffer per batch (no
+//! allocation per message) and sends a batch every [`BATCH_MESSAGES`] messages (or when it is
+//! flushed or dropped); the merge hands the emptied batches back for reuse. A source's
+//! channel holds at most [`QUEUE_BATCHES`] batches: a producer that is ahead of the others
+//! waits. Memory is therefore bounded by
 //! `sources × (QUEUE_BATCHES + 2) × BATCH_MESSAGES × message size`, whatever the duration.
 //! Because the merge needs the next message of **every** source, all sources must make
 //! progress at the same time: each one runs in its own thread (a pool that runs sources one
@@ -22,8 +24,8 @@
 //! error ends the merge; the channels are then dropped, so producers' sends fail and they
 //! stop sending (they keep simulating: the run's results are still wanted).
 
-use std::collections::{BinaryHeap, VecDeque};
-use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
+use std::collections::BinaryHeap;
+use std::sync::mpsc::{Receiver, Sender, SyncSender, channel, sync_channel};
 
 use super::sink::{ChannelSpec, LogSink, SinkChannel};
 use super::writer::{McapLogError, Result};
@@ -40,21 +42,42 @@ pub struct SourceChannel(u32);
 
 #[derive(Debug)]
 enum Packet {
-    Channel(ChannelSpec),
+    Channel(Box<ChannelSpec>),
+    /// A message whose bytes are `bytes[start..end]` of its batch.
     Message {
         channel: u32,
         time_ns: u64,
-        data: Vec<u8>,
+        start: usize,
+        end: usize,
     },
-    Failed(McapLogError),
+    Failed(Box<McapLogError>),
+    /// A packet already consumed by the merge.
+    Taken,
+}
+
+/// What a producer sends at once: the packets and the bytes of their messages.
+#[derive(Debug, Default)]
+struct Batch {
+    packets: Vec<Packet>,
+    bytes: Vec<u8>,
+}
+
+impl Batch {
+    fn clear(&mut self) {
+        self.packets.clear();
+        self.bytes.clear();
+    }
 }
 
 /// The producing end of one source of a log stream (see the [module documentation](self)).
 /// Dropping it ends the source (after sending what is buffered).
 #[derive(Debug)]
 pub struct SourceWriter {
-    tx: Option<SyncSender<Vec<Packet>>>,
-    buf: Vec<Packet>,
+    tx: Option<SyncSender<Batch>>,
+    /// Emptied batches handed back by the merge.
+    recycled: Receiver<Batch>,
+    buf: Batch,
+    messages: usize,
     channels: Vec<String>,
     last_ns: u64,
     failed: bool,
@@ -62,22 +85,28 @@ pub struct SourceWriter {
 
 /// The receiving end of one source, consumed by [`merge`].
 #[derive(Debug)]
-pub struct SourceReader(Receiver<Vec<Packet>>);
+pub struct SourceReader {
+    rx: Receiver<Batch>,
+    recycle: Sender<Batch>,
+}
 
 /// A new source: its writer (give it to the producer thread) and its reader (give it to
 /// [`merge`]).
 #[must_use]
 pub fn source() -> (SourceWriter, SourceReader) {
     let (tx, rx) = sync_channel(QUEUE_BATCHES);
+    let (recycle, recycled) = channel();
     (
         SourceWriter {
             tx: Some(tx),
-            buf: Vec::with_capacity(BATCH_MESSAGES + 1),
+            recycled,
+            buf: Batch::default(),
+            messages: 0,
             channels: Vec::new(),
             last_ns: 0,
             failed: false,
         },
-        SourceReader(rx),
+        SourceReader { rx, recycle },
     )
 }
 
@@ -86,7 +115,7 @@ impl SourceWriter {
     pub fn channel(&mut self, spec: ChannelSpec) -> SourceChannel {
         let id = SourceChannel(u32::try_from(self.channels.len()).unwrap_or(u32::MAX));
         self.channels.push(spec.topic.clone());
-        self.buf.push(Packet::Channel(spec));
+        self.buf.packets.push(Packet::Channel(Box::new(spec)));
         id
     }
 
@@ -94,6 +123,17 @@ impl SourceWriter {
     /// earlier than the previous message's ends the stream with
     /// [`McapLogError::OutOfOrder`].
     pub fn message(&mut self, channel: SourceChannel, time_ns: u64, data: Vec<u8>) {
+        self.message_with(channel, time_ns, |out| out.extend_from_slice(&data));
+    }
+
+    /// [`message`](Self::message) whose bytes `encode` appends to the batch's buffer (the hot
+    /// path: no allocation per message). `encode` must only append.
+    pub fn message_with(
+        &mut self,
+        channel: SourceChannel,
+        time_ns: u64,
+        encode: impl FnOnce(&mut Vec<u8>),
+    ) {
         if self.tx.is_none() {
             return;
         }
@@ -107,19 +147,24 @@ impl SourceWriter {
             return;
         }
         self.last_ns = time_ns;
-        self.buf.push(Packet::Message {
+        let start = self.buf.bytes.len();
+        encode(&mut self.buf.bytes);
+        let end = self.buf.bytes.len().max(start);
+        self.buf.packets.push(Packet::Message {
             channel: channel.0,
             time_ns,
-            data,
+            start,
+            end,
         });
-        if self.buf.len() >= BATCH_MESSAGES {
+        self.messages += 1;
+        if self.messages >= BATCH_MESSAGES {
             self.flush();
         }
     }
 
     /// Ends the stream with `err` (the merge returns it).
     pub fn fail(&mut self, err: McapLogError) {
-        self.buf.push(Packet::Failed(err));
+        self.buf.packets.push(Packet::Failed(Box::new(err)));
         self.failed = true;
         self.flush();
         self.tx = None;
@@ -128,10 +173,12 @@ impl SourceWriter {
     /// Sends what is buffered (blocks while the source's queue is full). When the merge has
     /// ended (a sink error), the messages are dropped and later ones are ignored.
     pub fn flush(&mut self) {
-        if self.buf.is_empty() {
+        if self.buf.packets.is_empty() {
             return;
         }
-        let batch = std::mem::replace(&mut self.buf, Vec::with_capacity(BATCH_MESSAGES + 1));
+        let next = self.recycled.try_recv().unwrap_or_default();
+        let batch = std::mem::replace(&mut self.buf, next);
+        self.messages = 0;
         if let Some(tx) = &self.tx
             && tx.send(batch).is_err()
         {
@@ -153,8 +200,11 @@ impl Drop for SourceWriter {
 }
 
 struct Input {
-    rx: Option<Receiver<Vec<Packet>>>,
-    queue: VecDeque<Packet>,
+    rx: Option<Receiver<Batch>>,
+    recycle: Sender<Batch>,
+    batch: Batch,
+    /// Index of the next packet of `batch`.
+    next: usize,
     /// Local channel index → stream channel.
     channels: Vec<SinkChannel>,
 }
@@ -177,8 +227,10 @@ pub fn merge(sources: Vec<SourceReader>, sink: &mut dyn LogSink) -> Result<Merge
     let mut inputs: Vec<Input> = sources
         .into_iter()
         .map(|s| Input {
-            rx: Some(s.0),
-            queue: VecDeque::new(),
+            rx: Some(s.rx),
+            recycle: s.recycle,
+            batch: Batch::default(),
+            next: 0,
             channels: Vec::new(),
         })
         .collect();
@@ -193,15 +245,17 @@ pub fn merge(sources: Vec<SourceReader>, sink: &mut dyn LogSink) -> Result<Merge
     let mut last_ns = 0u64;
     while let Some(std::cmp::Reverse((t, i))) = heap.pop() {
         let input = &mut inputs[i];
-        let Some(Packet::Message {
+        let Some(&Packet::Message {
             channel,
             time_ns,
-            data,
-        }) = input.queue.pop_front()
+            start,
+            end,
+        }) = input.batch.packets.get(input.next)
         else {
             unreachable_head()?;
             continue;
         };
+        input.next += 1;
         debug_assert_eq!(t, time_ns);
         if time_ns < last_ns {
             return Err(McapLogError::OutOfOrder {
@@ -219,7 +273,15 @@ pub fn merge(sources: Vec<SourceReader>, sink: &mut dyn LogSink) -> Result<Merge
                 name: "channel",
                 reason: format!("source {i} used channel #{channel} before registering it"),
             })?;
-        sink.message(ch, time_ns, &data)?;
+        let data = input
+            .batch
+            .bytes
+            .get(start..end)
+            .ok_or_else(|| McapLogError::Invalid {
+                name: "merge",
+                reason: format!("source {i} sent a message outside its batch (internal error)"),
+            })?;
+        sink.message(ch, time_ns, data)?;
         stats.messages += 1;
         if let Some(t) = head(input, sink, &mut stats)? {
             heap.push(std::cmp::Reverse((t, i)));
@@ -235,31 +297,42 @@ fn unreachable_head() -> Result<()> {
     })
 }
 
-/// Makes the front of `input`'s queue a message (registering channels on the way, blocking
-/// for the next batch when needed) and returns its time; `None` when the source has ended.
+/// Makes `input`'s next packet a message (registering channels on the way, blocking for the
+/// next batch when needed) and returns its time; `None` when the source has ended.
 fn head(input: &mut Input, sink: &mut dyn LogSink, stats: &mut MergeStats) -> Result<Option<u64>> {
     loop {
-        match input.queue.front() {
+        match input.batch.packets.get_mut(input.next) {
             Some(Packet::Message { time_ns, .. }) => return Ok(Some(*time_ns)),
-            Some(Packet::Channel(_)) => {
-                if let Some(Packet::Channel(spec)) = input.queue.pop_front() {
+            Some(packet @ Packet::Channel(_)) => {
+                if let Packet::Channel(spec) = std::mem::replace(packet, Packet::Taken) {
                     let id = SinkChannel(stats.channels);
                     sink.add_channel(id, &spec)?;
                     stats.channels += 1;
                     input.channels.push(id);
                 }
+                input.next += 1;
             }
-            Some(Packet::Failed(_)) => {
-                if let Some(Packet::Failed(err)) = input.queue.pop_front() {
-                    return Err(err);
+            Some(packet @ Packet::Failed(_)) => {
+                if let Packet::Failed(err) = std::mem::replace(packet, Packet::Taken) {
+                    return Err(*err);
                 }
+                input.next += 1;
             }
+            Some(Packet::Taken) => input.next += 1,
             None => {
                 let Some(rx) = &input.rx else {
                     return Ok(None);
                 };
                 match rx.recv() {
-                    Ok(batch) => input.queue.extend(batch),
+                    Ok(batch) => {
+                        let mut done = std::mem::replace(&mut input.batch, batch);
+                        input.next = 0;
+                        if done.packets.capacity() > 0 {
+                            done.clear();
+                            // The producer may have ended: then the batch is just dropped.
+                            let _ = input.recycle.send(done);
+                        }
+                    }
                     Err(_) => {
                         input.rx = None;
                         return Ok(None);

@@ -23,7 +23,7 @@
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
-use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
+use std::sync::mpsc::{Receiver, Sender, SyncSender, channel, sync_channel};
 use std::thread::JoinHandle;
 
 /// Target uncompressed size of a chunk (bytes): a chunk is closed once it exceeds this.
@@ -198,14 +198,22 @@ impl Sink {
     }
 }
 
-/// The compression thread: writes every chunk it receives until the channel closes; returns
-/// the sink and the first error (later chunks are dropped after an error).
-fn compress_loop(mut sink: Sink, rx: Receiver<ChunkJob>) -> (Sink, io::Result<()>) {
+/// The compression thread: writes every chunk it receives until the channel closes, handing
+/// the emptied buffers back through `recycle` (no fresh pages per chunk); returns the sink and
+/// the first error (later chunks are dropped after an error).
+fn compress_loop(
+    mut sink: Sink,
+    rx: Receiver<ChunkJob>,
+    recycle: Sender<Vec<u8>>,
+) -> (Sink, io::Result<()>) {
     let mut result = Ok(());
     for job in rx {
         if result.is_ok() {
             result = sink.write_chunk(&job);
         }
+        let mut records = job.records;
+        records.clear();
+        let _ = recycle.send(records);
     }
     (sink, result)
 }
@@ -230,6 +238,8 @@ pub(crate) struct McapFile {
     worker: Option<(SyncSender<ChunkJob>, JoinHandle<(Sink, io::Result<()>)>)>,
     /// The sink once the thread has been joined (metadata, attachments, summary).
     joined: Option<Sink>,
+    /// Chunk buffers handed back by the compression thread.
+    recycled: Receiver<Vec<u8>>,
     chunk: Vec<u8>,
     chunk_times: Option<(u64, u64)>,
     /// Per channel id: `(log_time, offset)` of its messages in the open chunk.
@@ -268,12 +278,14 @@ impl McapFile {
             scratch: Vec::new(),
         };
         let (tx, rx) = sync_channel(QUEUED_CHUNKS);
+        let (recycle, recycled) = channel();
         let handle = std::thread::Builder::new()
             .name("mcap-zstd".into())
-            .spawn(move || compress_loop(sink, rx))?;
+            .spawn(move || compress_loop(sink, rx, recycle))?;
         Ok(Self {
             worker: Some((tx, handle)),
             joined: None,
+            recycled,
             chunk: Vec::with_capacity(CHUNK_BYTES + (CHUNK_BYTES >> 3)),
             chunk_times: None,
             chunk_index: Vec::new(),
@@ -369,10 +381,11 @@ impl McapFile {
         if self.chunk.is_empty() {
             return Ok(());
         }
-        let records = std::mem::replace(
-            &mut self.chunk,
-            Vec::with_capacity(CHUNK_BYTES + (CHUNK_BYTES >> 3)),
-        );
+        let next = self
+            .recycled
+            .try_recv()
+            .unwrap_or_else(|_| Vec::with_capacity(CHUNK_BYTES + (CHUNK_BYTES >> 3)));
+        let records = std::mem::replace(&mut self.chunk, next);
         let (start_ns, end_ns) = self.chunk_times.take().unwrap_or((0, 0));
         let indexes = self
             .chunk_index
