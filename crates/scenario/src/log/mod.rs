@@ -26,17 +26,35 @@
 //! [`write()`] does the same from a finished [`SceneRun`] (replaying its stored samples).
 //!
 //! ## Performance
-//! Measured with `/usr/bin/time` on the shared 2-core machine (load ≈ 20, so CPU seconds
-//! `user + sys` are the comparable figure, wall times are not), `flexarm run` of
-//! `scenes/paper.toml` on the linear backend, every row from the same build and session:
+//! Medians of 7 whole-process runs (3 for 600 s) with `/usr/bin/time` on the shared 2-core
+//! machine (load 6–10 from other builds, so CPU seconds `user + sys` are the comparable
+//! figure; wall times are noisy), `flexarm run` of `scenes/paper.toml` on the linear backend,
+//! every row from the same build and session, `--no-log` the same-session baseline:
 //!
-//! | run (linear backend)                   | CPU (s) | peak RSS (MB) | file (MB) |
-//! |----------------------------------------|--------:|--------------:|----------:|
-//! | 60 s, `--no-log` (full traces kept)    | 0.09    | 48.9          | —         |
-//! | 60 s, JSON, streamed                   | 0.34    | 29.2          | 11.1      |
-//! | 60 s, protobuf, streamed               | 0.27    | 26.2          | 10.3      |
-//! | 600 s, JSON, streamed                  | 2.30    | 29.4          | 68.0      |
-//! | 600 s, `--no-log` (full traces kept)   | 0.57    | 375.4         | —         |
+//! | run (linear backend)                   | wall (s) | CPU (s) | peak RSS (MB) | file (MB) |
+//! |----------------------------------------|---------:|--------:|--------------:|----------:|
+//! | 60 s, `--no-log` (full traces kept)    | 0.23     | 0.08    | 48.6          | —         |
+//! | 60 s, JSON, streamed                   | 0.41     | 0.28    | 32.3          | 11.1      |
+//! | 60 s, protobuf, streamed               | 0.33     | 0.17    | 30.2          | 10.3      |
+//! | 600 s, JSON, streamed                  | 2.24     | 1.58    | 32.4          | 67.7      |
+//! | 600 s, `--no-log` (full traces kept)   | 1.64     | 0.72    | 367.6         | —         |
+//!
+//! The writer ([`writer`], its `file` module) serialises each chunk's records into one buffer
+//! and compresses whole chunks (zstd level 1, one call each, reused context) in a thread of its
+//! own; the producers encode straight into reused batch buffers. Against the previous writer
+//! (the `mcap` crate's, which wrote every record field by field through a streaming zstd
+//! encoder on the merge thread), measured earlier in the same session: JSON 0.33–0.40 →
+//! 0.24–0.28 s CPU, protobuf 0.25–0.30 → 0.16–0.17 s; the 600 s JSON run 2.30 → 1.58 s; the
+//! files keep their size (11.12 and 10.33 MB, as before) and are bit-identical run to run.
+//!
+//! **What bounds it.** The 60 s log is 46.5 MB of uncompressed chunk records in JSON (27.8 MB
+//! in protobuf), and zstd level 1 compresses them at ~400 MB/s on this machine: ~0.11 s
+//! (~0.07 s) of CPU for compression alone, more than the whole `--no-log` run (0.08 s CPU).
+//! On two cores the log therefore adds well over the 25 % of issue 13 whatever the overlap
+//! (measured: +0.09 s CPU protobuf, +0.20 s JSON); `zstd --fast=3` is only ~1.3× faster and
+//! 1.5× larger, no compression writes 30–49 MB. Meeting 25 % needs far fewer bytes per
+//! sample (lower `[log]` rates, or a columnar encoding Foxglove does not plot), not a faster
+//! writer.
 //!
 //! Before streaming (the lead's measurement of the previous writer, which kept every
 //! message until the end): 115 MB peak RSS with the log against 48 MB without for the 60 s
@@ -46,7 +64,7 @@
 //!
 //! **Encoding.** Protobuf (one `double` per field, 9 bytes, with the schema as an embedded
 //! `FileDescriptorSet`, which Foxglove decodes natively) against JSON (ryu-formatted
-//! numbers, ~24 bytes each): 7 % smaller files (10.3 against 11.1 MB for 60 s: zstd shrinks the JSON text well) and 0.07 s less CPU (0.27 against 0.34 s); writing the log costs 2.7× (protobuf) to 3.8× (JSON) the CPU of the linear simulation itself. What a protobuf log costs its users: `jq`
+//! numbers, ~24 bytes each): 7 % smaller files (10.3 against 11.1 MB for 60 s: zstd shrinks the JSON text well) and 0.11 s less CPU (0.17 against 0.28 s); writing the log adds 1.1× (protobuf) to 2.5× (JSON) the CPU of the linear run without it. What a protobuf log costs its users: `jq`
 //! and `json.loads` no longer read the loop signals; Python needs `mcap-protobuf-support`
 //! (`mcap_protobuf.decoder.DecoderFactory`), which decodes with the embedded descriptor (as
 //! `.ci/check_mcap.py` does). JSON therefore stays the default; `[log] encoding =

@@ -232,10 +232,13 @@ struct ChannelRec {
     message_encoding: String,
 }
 
+/// The compression thread's queue and handle.
+type Worker = (SyncSender<ChunkJob>, JoinHandle<(Sink, io::Result<()>)>);
+
 /// An MCAP file being written (see the [module documentation](self)).
 pub(crate) struct McapFile {
     /// The compression thread and its queue while messages are written.
-    worker: Option<(SyncSender<ChunkJob>, JoinHandle<(Sink, io::Result<()>)>)>,
+    worker: Option<Worker>,
     /// The sink once the thread has been joined (metadata, attachments, summary).
     joined: Option<Sink>,
     /// Chunk buffers handed back by the compression thread.
