@@ -43,3 +43,48 @@ fn stale_temporary_files_of_dead_processes_are_removed() {
     assert!(!dead.exists() && !legacy.exists() && !twin.exists());
     assert!(ours.exists() && other.exists());
 }
+
+#[test]
+fn many_chunks_and_chunks_after_metadata_read_back_in_order() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("big.mcap");
+    let mut log = McapLog::create(&path).expect("create");
+    let a = log.channel("/a", "s", "{}").expect("a");
+    let b = log.channel("/b", "s", "{}").expect("b");
+    let payload = vec![b'x'; 1000];
+    // ~3 MB of messages: several chunks through the compression thread.
+    for k in 0..3000u64 {
+        log.write_now(if k % 3 == 0 { a } else { b }, k, &payload)
+            .expect("message");
+    }
+    log.metadata("m", BTreeMap::from([("k".into(), "v".into())]))
+        .expect("metadata");
+    // A message after the metadata goes into a chunk written on this thread.
+    log.write_now(a, 3000, b"{}").expect("late message");
+    let finished = log.finish().expect("finish");
+    assert_eq!(finished.message_count, 3001);
+    let bytes = std::fs::read(&path).expect("read");
+    let summary = mcap::Summary::read(&bytes)
+        .expect("summary")
+        .expect("has a summary");
+    let stats = summary.stats.as_ref().expect("stats");
+    assert_eq!(stats.message_count, 3001);
+    assert!(stats.chunk_count >= 3, "{} chunks", stats.chunk_count);
+    assert_eq!(stats.metadata_count, 1);
+    let times: Vec<u64> = mcap::MessageStream::new(&bytes)
+        .expect("stream")
+        .map(|m| m.expect("message").log_time)
+        .collect();
+    assert_eq!(times, (0..=3000).collect::<Vec<u64>>());
+    // Indexed reads (chunk and message indexes) agree.
+    let mut indexed = 0;
+    for chunk in &summary.chunk_indexes {
+        indexed += summary
+            .read_message_indexes(&bytes, chunk)
+            .expect("message indexes")
+            .values()
+            .map(Vec::len)
+            .sum::<usize>();
+    }
+    assert_eq!(indexed, 3001);
+}
