@@ -39,6 +39,11 @@
 //! | 600 s, JSON, streamed                  | 2.24     | 1.58    | 32.4          | 67.7      |
 //! | 600 s, `--no-log` (full traces kept)   | 1.64     | 0.72    | 367.6         | —         |
 //!
+//! **Idle machine** (the lead, load < 0.6, this code, medians of 2 × 7 whole-process runs):
+//! `--no-log` 0.07–0.08 s wall, JSON 0.20–0.23 s (+0.13–0.15 s), protobuf 0.15–0.16 s
+//! (+0.08 s). The same command before this writer, idle, the same day: JSON 0.36–0.44 s,
+//! protobuf 0.24–0.29 s, `--no-log` 0.07 s.
+//!
 //! The writer ([`writer`], its `file` module) serialises each chunk's records into one buffer
 //! and compresses whole chunks (zstd level 1, one call each, reused context) in a thread of its
 //! own; the producers encode straight into reused batch buffers. Against the previous writer
