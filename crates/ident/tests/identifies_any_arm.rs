@@ -146,6 +146,22 @@ fn check_random_arms(seeds: std::ops::Range<u64>) {
     );
 }
 
+/// A four-segment arm with the drive far below (ω0 = 14.6 rad/s) and a very lightly damped
+/// first anti-resonance (ζ̃1 = 0.0054): no feature-based or linear-stage start reached a valid
+/// four-mode model (they converged to non-interlacing modes); the continuation from the
+/// three-mode fit does.
+#[test]
+fn four_segments_with_a_very_light_first_antiresonance_far_above_the_drive() {
+    let (params, nominal) = random_arm(5003, 4, Drive::Below);
+    assert!(nominal.modes[0].antiresonance_damping < 0.006);
+    let id = identify_twin(&params, nominal.modes.len());
+    let cmp = Comparison::new(&id, &nominal);
+    let what = "random_arm(5003, 4, Below)";
+    println!("{what}\n{cmp}");
+    assert_within(&cmp, what);
+    assert_design_stable(&id.model, &nominal, what);
+}
+
 fn track_worst(cmp: &Comparison, worst: &mut [f64; 4]) {
     for row in &cmp.rows {
         let (k, e) = match row.name.as_str() {

@@ -341,6 +341,19 @@ pub fn fit(frf: &Frf, options: &FitOptions) -> Result<Identified> {
                     &mut first_error,
                 );
             }
+            // Continuation, when neither stage found a valid model: the fit with one mode
+            // fewer, plus a mode where it misses the data most.
+            if best.is_none() && n_modes > 1 {
+                let starts = continuation_starts(frf, options, &problem.weight.clone());
+                refine_all(
+                    &mut problem,
+                    &starts,
+                    &fd,
+                    options,
+                    &mut best,
+                    &mut first_error,
+                );
+            }
         }
     }
     let Some((rep, model)) = best else {
@@ -387,6 +400,55 @@ pub fn fit(frf: &Frf, options: &FitOptions) -> Result<Identified> {
         delay_profile: profile,
         sampled: frf.dt_s.is_some(),
     })
+}
+
+/// Start points for `n` modes from the valid fit with `n − 1` modes: one extra mode (zeros
+/// 5 % below, poles 5 % above, ζ 0.05) at each of the three lines where that fit's weighted
+/// residual peaks, where it interlaces with the other modes.
+fn continuation_starts(frf: &Frf, options: &FitOptions, weight: &[f64]) -> Vec<PlantModel> {
+    let fewer = FitOptions {
+        n_modes: options.n_modes - 1,
+        initial: None,
+        ..options.clone()
+    };
+    let Ok(base) = fit(frf, &fewer) else {
+        return Vec::new();
+    };
+    let mut m = vec![Complex64::new(0.0, 0.0); frf.len()];
+    model::response_into(&base.model, &frf.freq_rad_s, frf.dt_s, &mut m);
+    let mut order: Vec<(f64, f64)> = m
+        .iter()
+        .zip(&frf.response)
+        .zip(weight)
+        .zip(&frf.freq_rad_s)
+        .map(|(((mi, g), w), &f)| ((mi - g).norm() * w, f))
+        .collect();
+    order.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let mut starts: Vec<PlantModel> = Vec::new();
+    let mut used: Vec<f64> = Vec::new();
+    for &(_, w) in &order {
+        if starts.len() == 3 {
+            break;
+        }
+        if used.iter().any(|u| (w / u).ln().abs() < 0.1) {
+            continue;
+        }
+        used.push(w);
+        let mut start = base.model.clone();
+        start.modes.push(FlexMode {
+            antiresonance_rad_s: w / 1.05,
+            antiresonance_damping: 0.05,
+            resonance_rad_s: w * 1.05,
+            resonance_damping: 0.05,
+        });
+        start
+            .modes
+            .sort_by(|a, b| a.resonance_rad_s.total_cmp(&b.resonance_rad_s));
+        if start.validate().is_ok() {
+            starts.push(start);
+        }
+    }
+    starts
 }
 
 /// Levenberg–Marquardt from each start; the lowest valid (interlaced) optimum goes to `best`.
