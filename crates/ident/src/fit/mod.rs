@@ -11,7 +11,10 @@
 //!        θ = [ln K, Td, ln ω0, s(ζ0), (ln ω̃k, s(ζ̃k), ln ωk, s(ζk))…]
 //!     ─▶ only if no start reached the noise floor (χ²/dof, see crate::order): the linear
 //!        stage (sk.rs: a delay profile of Sanathanan–Koerner fits) as further starts
-//!     ─▶ lowest valid optimum: PlantModel, standard errors s²(JᵀJ)⁻¹, fit quality
+//!     ─▶ only if still no valid (interlaced) optimum: continuation, the fit with one mode
+//!        fewer plus a mode at each of its three largest weighted residuals
+//!     ─▶ lowest valid optimum: PlantModel, standard errors s²(JᵀJ)⁻¹ (a parameter the
+//!        residuals do not depend on, e.g. a damping at its bound, gets σ = ∞), fit quality
 //! ```
 //! The integrator is fixed in the structure, so `K` comes out directly. Log parameters keep
 //! frequencies positive; `s(x) = ζmin + (ζmax − ζmin)/(1 + e^{−x})` keeps dampings in
