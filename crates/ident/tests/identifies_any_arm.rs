@@ -29,10 +29,8 @@
 
 mod common;
 
+use common::acceptance::{arm_for, assert_design_stable, assert_within, noise_for_snr, outside};
 use common::arms::{Drive, designed_for, random_arm, wide_band};
-use flexarm_control::PlantModel;
-use flexarm_control::analysis::OpenLoop;
-use flexarm_control::design::{DesignParams, SmithDesign};
 use flexarm_ident::{Comparison, FitOptions, FrfOptions, Identified, estimate, fit, run};
 use flexarm_plant::{
     ArmParams, DelayParams, LinearModel, LinearTwin, MotorParams, PlantParams, RapierPlant,
@@ -53,26 +51,6 @@ fn identify_twin(params: &PlantParams, n_modes: usize) -> Identified {
         },
     )
     .expect("fit")
-}
-
-/// What is outside the acceptance's tolerances: frequencies 1 %, dampings 10 %, K 0.5 %,
-/// delay 1 ms.
-fn outside(cmp: &Comparison, what: &str) -> Vec<String> {
-    cmp.rows
-        .iter()
-        .filter(|row| match row.name.as_str() {
-            "delay_s" => row.abs_err.abs() >= 1e-3,
-            "gain" => row.rel_err.abs() >= 5e-3,
-            n if n.ends_with("damping") => row.rel_err.abs() >= 0.10,
-            _ => row.rel_err.abs() >= 0.01,
-        })
-        .map(|row| format!("{what}: {} off by {:e}", row.name, row.rel_err))
-        .collect()
-}
-
-fn assert_within(cmp: &Comparison, what: &str) {
-    let bad = outside(cmp, what);
-    assert!(bad.is_empty(), "{bad:?}\n{cmp}");
 }
 
 /// The reproducer: a two-segment physical arm whose first anti-resonance lies below
@@ -105,26 +83,6 @@ fn two_segments_with_antiresonance_below_the_drive_pair() {
     let cmp = Comparison::new(&id, &nominal);
     println!("{nominal:?}\n{cmp}\n{:?}", id.quality);
     assert_within(&cmp, "reproducer");
-}
-
-/// The proposed controller designed from the identified model (ε = 0.05/ω_max) is stable in
-/// closed loop with the nominal plant (control's stability verdict).
-fn assert_design_stable(identified: &PlantModel, nominal: &PlantModel, what: &str) {
-    let mut p = DesignParams::for_plant(identified);
-    p.epsilon_s = 0.05 / identified.max_freq_rad_s();
-    let d = SmithDesign::new(&p).expect("design");
-    let v = OpenLoop::from_plant(nominal, &d.c1())
-        .expect("loop")
-        .stability()
-        .expect("verdict");
-    assert!(v.is_stable(), "{what}: {v:?}");
-}
-
-/// Segments cycle 1–4 with the seed, the drive pair below, between and above the modes in
-/// turn (every combination within 12 seeds).
-fn arm_for(seed: u64) -> (usize, Drive) {
-    let drives = [Drive::Below, Drive::Between, Drive::Above];
-    (1 + (seed % 4) as usize, drives[(seed / 4 % 3) as usize])
 }
 
 fn check_random_arms(seeds: std::ops::Range<u64>) {
@@ -229,16 +187,6 @@ fn four_random_arms_on_rapier() {
         "worst: frequency {:.2e}, damping {:.2e}, gain {:.2e} (relative), delay {:.2e} s",
         worst[0], worst[1], worst[2], worst[3]
     );
-}
-
-/// The sensor noise for `snr_db` on the twin of `params`: `σ = rms(y)/10^(snr/20)`, with
-/// `y` the noise-free hub-rate response to the excitation over the measured periods (the
-/// transient period excluded).
-fn noise_for_snr(params: &PlantParams, ms: &flexarm_ident::Multisine, snr_db: f64) -> f64 {
-    let mut clean = LinearTwin::new(params).expect("twin");
-    let rec = run(&mut clean, ms).expect("clean experiment");
-    let skip = ms.spec().transient_periods * ms.period_samples();
-    common::rms(&rec.rate_rad_s, skip) / 10f64.powf(snr_db / 20.0)
 }
 
 /// 30 dB SNR (see [`noise_for_snr`]) on ten random arms of 1–4 segments on the twin: the

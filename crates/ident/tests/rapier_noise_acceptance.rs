@@ -27,32 +27,14 @@
 
 mod common;
 
-use common::arms::{Drive, designed_for, random_arm};
+use common::acceptance::{arm_for, assert_design_stable, noise_for_snr, outside};
+use common::arms::{designed_for, random_arm};
 use flexarm_control::PlantModel;
-use flexarm_control::analysis::OpenLoop;
-use flexarm_control::design::{DesignParams, SmithDesign};
 use flexarm_ident::{Comparison, FitOptions, Frf, FrfOptions, Multisine, estimate, fit, run};
-use flexarm_plant::{LinearModel, LinearTwin, PlantParams, RapierPlant};
+use flexarm_plant::{LinearModel, PlantParams, RapierPlant};
 
 /// Measured periods after the transient one.
 const MEASURED_PERIODS: usize = 4;
-
-/// Segments cycle 1–4 with the seed, the drive pair below, between and above the modes in
-/// turn.
-fn arm_for(seed: u64) -> (usize, Drive) {
-    let drives = [Drive::Below, Drive::Between, Drive::Above];
-    (1 + (seed % 4) as usize, drives[(seed / 4 % 3) as usize])
-}
-
-/// The sensor noise for `snr_db`: `σ = rms(y)/10^(snr/20)` with `y` the noise-free response
-/// (the linear twin's; the rapier arm's differs by its integrator's ~0.1 %) over the measured
-/// periods.
-fn noise_for_snr(params: &PlantParams, ms: &Multisine, snr_db: f64) -> f64 {
-    let mut clean = LinearTwin::new(params).expect("twin");
-    let rec = run(&mut clean, ms).expect("clean experiment");
-    let skip = ms.spec().transient_periods * ms.period_samples();
-    common::rms(&rec.rate_rad_s, skip) / 10f64.powf(snr_db / 20.0)
-}
 
 /// The identify table's reference (see the module doc).
 fn reference(params: &PlantParams, ms: &Multisine, options: &FitOptions) -> PlantModel {
@@ -72,20 +54,6 @@ fn reference(params: &PlantParams, ms: &Multisine, options: &FitOptions) -> Plan
     )
     .expect("reference fit")
     .model
-}
-
-/// What is outside the acceptance's tolerances against the nominal.
-fn outside(cmp: &Comparison, what: &str) -> Vec<String> {
-    cmp.rows
-        .iter()
-        .filter(|row| match row.name.as_str() {
-            "delay_s" => row.abs_err.abs() >= 1e-3,
-            "gain" => row.rel_err.abs() >= 5e-3,
-            n if n.ends_with("damping") => row.rel_err.abs() >= 0.10,
-            _ => row.rel_err.abs() >= 0.01,
-        })
-        .map(|row| format!("{what}: {} off by {:e}", row.name, row.rel_err))
-        .collect()
 }
 
 #[test]
@@ -120,14 +88,7 @@ fn thirty_db_snr_on_ten_random_arms_on_rapier() {
             id.quality
         );
         failures.extend(outside(&cmp, &what));
-        let mut p = DesignParams::for_plant(&id.model);
-        p.epsilon_s = 0.05 / id.model.max_freq_rad_s();
-        let design = SmithDesign::new(&p).expect("design");
-        let verdict = OpenLoop::from_plant(&nominal, &design.c1())
-            .expect("loop")
-            .stability()
-            .expect("verdict");
-        assert!(verdict.is_stable(), "{what}: {verdict:?}");
+        assert_design_stable(&id.model, &nominal, &what);
         total += against.rows.len();
         within += against.rows.iter().filter(|r| r.sigmas() < 3.0).count();
         within_nominal += cmp.rows.iter().filter(|r| r.sigmas() < 3.0).count();

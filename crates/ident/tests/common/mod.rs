@@ -1,6 +1,7 @@
 //! Test-only plants and excitations shared by the behaviour tests.
 #![allow(dead_code)]
 
+pub mod acceptance;
 pub mod arms;
 
 use std::collections::VecDeque;
