@@ -347,7 +347,7 @@ pub fn fit(frf: &Frf, options: &FitOptions) -> Result<Identified> {
             // Continuation, when neither stage found a valid model: the fit with one mode
             // fewer, plus a mode where it misses the data most.
             if best.is_none() && n_modes > 1 {
-                let starts = continuation_starts(frf, options, &problem.weight.clone());
+                let starts = continuation_starts(frf, options, &problem.weight);
                 refine_all(
                     &mut problem,
                     &starts,
