@@ -208,8 +208,8 @@ fn a_foxglove_client_receives_the_loop_signals_of_the_mcap() {
     assert_eq!(expected.len(), 601);
     assert_eq!(seen.messages.len(), expected.len(), "messages received");
     let y = |data: &[u8]| {
-        let v: Value = serde_json::from_slice(data).expect("JSON loop message");
-        v["y"].as_f64().expect("y")
+        // Protobuf (the default encoding): t, r, r_filtered, y, …
+        common::protobuf_doubles(data).expect("protobuf loop record")[3]
     };
     let mut moved = false;
     for ((t_live, live), (t_mcap, file)) in seen.messages.iter().zip(&expected) {

@@ -241,8 +241,22 @@ fn json_has_the_issue_keys_and_the_log_reads_back() {
         let m = m.expect("message");
         assert!(m.log_time >= last, "time order");
         last = m.log_time;
-        let v: Value = serde_json::from_slice(&m.data).expect("JSON message");
-        assert!(v.is_object());
+        // The default encoding: protobuf, but for the arm's SceneUpdate and the expectations
+        // (JSON, once each).
+        if m.channel.topic.ends_with("/links") || m.channel.topic == "/expectations" {
+            let v: Value = serde_json::from_slice(&m.data).expect("JSON message");
+            assert!(v.is_object());
+        } else {
+            assert_eq!(
+                m.channel.message_encoding, "protobuf",
+                "{}",
+                m.channel.topic
+            );
+            if !m.channel.topic.ends_with("/tf") {
+                let values = common::protobuf_doubles(&m.data).expect("flat record");
+                assert!(values.iter().all(|v| v.is_finite()), "{}", m.channel.topic);
+            }
+        }
         n += 1;
     }
     assert_eq!(n, stats.message_count);
@@ -268,6 +282,118 @@ fn json_has_the_issue_keys_and_the_log_reads_back() {
             .any(|a| a.name == "short.toml")
     );
     assert!(!out.join("short.mcap.tmp").exists());
+}
+
+/// The messages of `topic` in the MCAP file at `path`: `(log time, bytes)`.
+fn messages(path: &Path, topic: &str) -> Vec<(u64, Vec<u8>)> {
+    let bytes = std::fs::read(path).expect("log written");
+    mcap::MessageStream::new(&bytes)
+        .expect("stream")
+        .map(|m| m.expect("message"))
+        .filter(|m| m.channel.topic == topic)
+        .map(|m| (m.log_time, m.data.to_vec()))
+        .collect()
+}
+
+#[test]
+fn protobuf_and_json_logs_hold_the_same_numbers_compressed_or_not() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = write(dir.path(), "short.toml", &scene(""));
+    let log = |flags: &[&str], name: &str| {
+        let out = dir.path().join(name);
+        let (o, _) = run_json(&path, &out, flags);
+        assert_eq!(o.status.code(), Some(0), "{flags:?}");
+        out.join("short.mcap")
+    };
+    let pb = log(&[], "pb");
+    let json = log(
+        &["--log-encoding", "json", "--log-compression", "zstd"],
+        "json",
+    );
+    let pb_zstd = log(&["--log-compression", "zstd"], "pb-zstd");
+    // The same bytes whatever the compression; smaller with zstd.
+    for topic in [
+        "/loop/proposed/step",
+        "/arm/baseline/step/tf",
+        "/identification",
+    ] {
+        assert_eq!(messages(&pb, topic), messages(&pb_zstd, topic), "{topic}");
+    }
+    let size = |p: &Path| std::fs::metadata(p).expect("size").len();
+    assert!(
+        size(&pb_zstd) * 2 < size(&pb),
+        "{} vs {}",
+        size(&pb_zstd),
+        size(&pb)
+    );
+    // Every loop signal of the protobuf log equals the JSON log's, bit for bit.
+    let fields = [
+        "t",
+        "r",
+        "r_filtered",
+        "y",
+        "u",
+        "d",
+        "e",
+        "c_r_filtered",
+        "c_error",
+    ];
+    let (p, j) = (
+        messages(&pb, "/loop/proposed/step"),
+        messages(&json, "/loop/proposed/step"),
+    );
+    assert_eq!(p.len(), 4001);
+    assert_eq!(p.len(), j.len());
+    for ((tp, bp), (tj, bj)) in p.iter().zip(&j) {
+        assert_eq!(tp, tj);
+        let values = common::protobuf_doubles(bp).expect("flat record");
+        let v: Value = serde_json::from_slice(bj).expect("JSON record");
+        for (i, f) in fields.iter().enumerate() {
+            let x = v[*f].as_f64().expect("number");
+            assert_eq!(values[i].to_bits(), x.to_bits(), "{f} at {tp} ns");
+        }
+    }
+    // The poses: the same frames and numbers in both encodings (protobuf strings and
+    // doubles appear verbatim in the bytes).
+    let (p, j) = (
+        messages(&pb, "/arm/proposed/step/tf"),
+        messages(&json, "/arm/proposed/step/tf"),
+    );
+    assert_eq!(p.len(), j.len());
+    let contains = |hay: &[u8], needle: &[u8]| hay.windows(needle.len()).any(|w| w == needle);
+    for ((_, bp), (_, bj)) in p.iter().zip(&j).step_by(97) {
+        let v: Value = serde_json::from_slice(bj).expect("JSON FrameTransforms");
+        for tf in v["transforms"].as_array().expect("transforms") {
+            let child = tf["child_frame_id"].as_str().expect("child");
+            assert!(contains(bp, child.as_bytes()), "{child}");
+            for k in ["x", "y", "z", "w"] {
+                let q = tf["rotation"][k].as_f64().expect("rotation");
+                assert!(contains(bp, &q.to_le_bytes()), "rotation.{k} of {child}");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_bad_log_compression_is_refused_with_its_field() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let text = format!("{}\n[log]\ncompression = \"lz9\"\n", scene(""));
+    let path = write(dir.path(), "bad.toml", &text);
+    let (o, _) = run_json(&path, &dir.path().join("out"), &[]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("bad.toml") && err.contains("compression"),
+        "{err}"
+    );
+    let (o, _) = run_json(
+        &write(dir.path(), "ok.toml", &scene("")),
+        &dir.path().join("out2"),
+        &["--log-compression", "lz9"],
+    );
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("none") && err.contains("zstd"), "{err}");
 }
 
 #[test]

@@ -208,7 +208,11 @@ fn the_frame_chain_composes_to_the_rapier_bodies_world_poses() {
         signal_names: &[],
         index: 2,
     };
-    let mut logger = RunLogger::new(w, &info, params, &LogSettings::default()).expect("logger");
+    let json = LogSettings {
+        encoding: SignalEncoding::Json,
+        ..LogSettings::default()
+    };
+    let mut logger = RunLogger::new(w, &info, params, &json).expect("logger");
     logger.pose(0.3, &world);
     logger.finish();
     let mut sink = MemorySink::default();
@@ -258,6 +262,42 @@ fn the_frame_chain_composes_to_the_rapier_bodies_world_poses() {
     // The arm bends: the segments are not all aligned with the hub.
     let rel = iso(&transforms[2]);
     assert!(rel.rotation.angle() > 1e-6 || rel.translation.vector.norm() > 0.0);
+
+    // The default (protobuf) pose message: foxglove.FrameTransforms with the descriptor of
+    // the official schema, holding the same frame ids and doubles.
+    let (w, r) = source();
+    let mut logger = RunLogger::new(w, &info, params, &LogSettings::default()).expect("logger");
+    logger.pose(0.3, &world);
+    logger.finish();
+    let mut sink = MemorySink::default();
+    merge(vec![r], &mut sink).expect("merge");
+    let ch = sink
+        .channels
+        .iter()
+        .position(|c| c.schema_name == FRAME_TRANSFORMS)
+        .expect("tf");
+    let spec = &sink.channels[ch];
+    assert_eq!(
+        (spec.schema_encoding, spec.message_encoding),
+        ("protobuf", "protobuf")
+    );
+    assert_eq!(&spec.schema[..], &log::frame_transforms_descriptor()[..]);
+    let pb = &sink
+        .messages
+        .iter()
+        .find(|m| m.0.0 as usize == ch)
+        .expect("a pose")
+        .2;
+    let contains = |needle: &[u8]| pb.windows(needle.len()).any(|w| w == needle);
+    for t in transforms {
+        assert!(contains(
+            t["child_frame_id"].as_str().expect("id").as_bytes()
+        ));
+        for k in ["x", "y", "z", "w"] {
+            let q = t["rotation"][k].as_f64().expect("number");
+            assert!(contains(&q.to_le_bytes()), "rotation.{k}");
+        }
+    }
 }
 
 #[test]
@@ -285,5 +325,4 @@ fn a_streamed_mcap_reads_back_with_expectations_at_the_end() {
         .expect("summary")
         .expect("has summary");
     assert_eq!(summary.channels.len(), 19);
-    let _ = SignalEncoding::Json;
 }

@@ -25,7 +25,9 @@ use flexarm_scenario::design::DesignKind;
 use flexarm_scenario::pipeline::{self, Phase, RunOptions, SceneRun};
 use flexarm_scenario::scene::CaseKind;
 
-use flexarm_scenario::log::{LogSink, McapLog, SignalEncoding, Tee, clean_stale_temps};
+use flexarm_scenario::log::{
+    LogCompression, LogSink, McapLog, SignalEncoding, Tee, clean_stale_temps,
+};
 
 use super::progress::SceneProgress;
 use super::{OutDir, THREADS, stop_flag};
@@ -53,9 +55,14 @@ pub struct RunArgs {
     /// Arm-pose log rate (Hz), overriding each scene's `[log] pose_rate_hz`.
     #[arg(long, value_name = "HZ")]
     pub pose_rate_hz: Option<f64>,
-    /// Encoding of the loop signals in the log, overriding `[log] encoding`.
-    #[arg(long, value_name = "json|protobuf")]
+    /// Encoding of the loop signals, identification samples and poses in the log,
+    /// overriding `[log] encoding` (default protobuf).
+    #[arg(long, value_name = "protobuf|json")]
     pub log_encoding: Option<SignalEncoding>,
+    /// Compression of the log's chunks, overriding `[log] compression` (default none: the
+    /// fastest write; zstd: files 2.5–3.6× smaller, slower to write).
+    #[arg(long, value_name = "none|zstd")]
+    pub log_compression: Option<LogCompression>,
     /// Write no MCAP log (for timing the simulation alone).
     #[arg(long, hide = true)]
     pub no_log: bool,
@@ -173,6 +180,9 @@ fn apply_log_flags(args: &RunArgs, loaded: &mut LoadedScene) -> Result<()> {
     if let Some(e) = args.log_encoding {
         log.encoding = e;
     }
+    if let Some(c) = args.log_compression {
+        log.compression = c;
+    }
     if let Err((field, msg)) = log.check(loaded.plan.sim.dt_s) {
         let flag = if field == "signal_rate_hz" {
             "--log-rate-hz"
@@ -208,7 +218,7 @@ fn run_all(
             None
         } else {
             Some(
-                McapLog::create(mcap)
+                McapLog::create_with(mcap, plan.log.compression)
                     .with_context(|| format!("{}: cannot write the log", scene_path.display()))?,
             )
         };

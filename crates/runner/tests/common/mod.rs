@@ -106,3 +106,20 @@ pub fn paper_design_args<'a>(extra: &[&'a str]) -> Vec<&'a str> {
     args.extend_from_slice(extra);
     args
 }
+
+/// The `double` fields of a flat protobuf record (`flexarm.LoopSignals.*`,
+/// `flexarm.IdentificationSample`: fields 1, 2, … each a tag byte and 8 little-endian bytes),
+/// in field order; `None` if the bytes are not such a record.
+#[allow(dead_code)]
+pub fn protobuf_doubles(data: &[u8]) -> Option<Vec<f64>> {
+    if !data.len().is_multiple_of(9) {
+        return None;
+    }
+    data.chunks(9)
+        .enumerate()
+        .map(|(i, c)| {
+            let tag = u8::try_from(((i + 1) << 3) | 1).ok()?;
+            (c[0] == tag).then(|| f64::from_le_bytes(c[1..9].try_into().unwrap_or([0; 8])))
+        })
+        .collect()
+}

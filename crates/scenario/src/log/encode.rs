@@ -1,6 +1,6 @@
-//! Encodings of the flat numeric records (loop signals, identification samples): JSON
-//! (`jsonschema`/`json`, the default) or protobuf (`protobuf`, a binary
-//! `FileDescriptorSet` with one message of `double` fields, which Foxglove decodes natively).
+//! Encodings of the flat numeric records (loop signals, identification samples): protobuf
+//! (`protobuf`, the default: a binary `FileDescriptorSet` with one message of `double`
+//! fields, which Foxglove decodes natively) or JSON (`jsonschema`/`json`).
 //! See the performance section of [`crate::log`] for the comparison.
 
 use std::sync::Arc;
@@ -17,9 +17,10 @@ use super::sink::ChannelSpec;
 #[serde(rename_all = "lowercase")]
 pub enum SignalEncoding {
     /// One JSON object per record (`{"t":0.005,"r":1.0,…}`), schema `jsonschema`.
-    #[default]
     Json,
-    /// One protobuf message of `double` fields per record, schema a `FileDescriptorSet`.
+    /// One protobuf message of `double` fields per record, schema a `FileDescriptorSet`
+    /// (the default; the poses are then protobuf `foxglove.FrameTransforms`).
+    #[default]
     Protobuf,
 }
 
@@ -140,7 +141,7 @@ impl FlatEncoder {
     }
 }
 
-fn varint(out: &mut Vec<u8>, mut v: u64) {
+pub(crate) fn varint(out: &mut Vec<u8>, mut v: u64) {
     while v >= 0x80 {
         out.push((v as u8) | 0x80);
         v >>= 7;
@@ -148,13 +149,13 @@ fn varint(out: &mut Vec<u8>, mut v: u64) {
     out.push(v as u8);
 }
 
-fn len_delimited(out: &mut Vec<u8>, field: u64, bytes: &[u8]) {
+pub(crate) fn len_delimited(out: &mut Vec<u8>, field: u64, bytes: &[u8]) {
     varint(out, (field << 3) | 2);
     varint(out, bytes.len() as u64);
     out.extend_from_slice(bytes);
 }
 
-fn varint_field(out: &mut Vec<u8>, field: u64, v: u64) {
+pub(crate) fn varint_field(out: &mut Vec<u8>, field: u64, v: u64) {
     varint(out, field << 3);
     varint(out, v);
 }

@@ -5,8 +5,13 @@
 //! repository (`schemas/jsonschema/`), kept as files beside this module (`schemas/*.json`,
 //! descriptions shortened); register them under [`FRAME_TRANSFORMS`] and [`SCENE_UPDATE`].
 //! [`frame_transforms`] and [`arm_scene_update`] build messages that conform to them.
+//! With the protobuf log encoding the poses are `foxglove.FrameTransforms` in protobuf
+//! instead ([`frame_transforms_protobuf_into`], schema [`frame_transforms_descriptor`]).
 
 use serde_json::{Value, json};
+
+mod proto;
+pub use proto::{frame_transforms_descriptor, frame_transforms_protobuf_into};
 
 /// Schema name of Foxglove's `FrameTransforms` message.
 pub const FRAME_TRANSFORMS: &str = "foxglove.FrameTransforms";

@@ -97,8 +97,8 @@ pub use encode::{FlatEncoder, SignalEncoding};
 pub use flat::{FlatRecordError, FlatSchema};
 pub use foxglove::{
     FRAME_TRANSFORMS, FRAME_TRANSFORMS_SCHEMA, FramePose, LinkShape, SCENE_UPDATE,
-    arm_scene_update, frame_transforms, frame_transforms_json, frame_transforms_json_into,
-    scene_update_schema, timestamp,
+    arm_scene_update, frame_transforms, frame_transforms_descriptor, frame_transforms_json,
+    frame_transforms_json_into, frame_transforms_protobuf_into, scene_update_schema, timestamp,
 };
 pub use producer::{
     DEFAULT_POSE_RATE_HZ, DEFAULT_SIGNAL_RATE_HZ, LogSettings, RUN_SPACING_M, RunInfo, RunLogger,
@@ -107,8 +107,8 @@ pub use producer::{
 pub use sink::{ChannelSpec, LogSink, MemorySink, SinkChannel, Tee};
 pub use stream::{MergeStats, SourceReader, SourceWriter, merge, source};
 pub use writer::{
-    ChannelId, FinishedLog, MESSAGE_ENCODING, McapLog, McapLogError, SCHEMA_ENCODING,
-    clean_stale_temps, interrupted_path, temp_path_for,
+    ChannelId, FinishedLog, LogCompression, MESSAGE_ENCODING, McapLog, McapLogError,
+    SCHEMA_ENCODING, clean_stale_temps, interrupted_path, temp_path_for,
 };
 
 use flexarm_control::sim::Sample;
@@ -221,7 +221,7 @@ pub fn write(
     report: &SceneRun,
     stop: Option<&AtomicBool>,
 ) -> Result<FinishedLog, McapLogError> {
-    let mut log = McapLog::create(path)?;
+    let mut log = McapLog::create_with(path, loaded.plan.log.compression)?;
     replay(
         &loaded.plan,
         &report.ident,

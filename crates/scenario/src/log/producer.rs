@@ -22,11 +22,12 @@ use super::encode::{FlatEncoder, SignalEncoding};
 use super::flat::FlatSchema;
 use super::foxglove::{
     FRAME_TRANSFORMS, FRAME_TRANSFORMS_SCHEMA, FramePose, LinkShape, SCENE_UPDATE,
-    arm_scene_update, frame_transforms_json_into, scene_update_schema,
+    arm_scene_update, frame_transforms_descriptor, frame_transforms_json_into,
+    frame_transforms_protobuf_into, scene_update_schema,
 };
 use super::sink::ChannelSpec;
 use super::stream::{SourceChannel, SourceWriter};
-use super::writer::{McapLogError, Result};
+use super::writer::{LogCompression, McapLogError, Result};
 
 /// Default rate of the loop signals in the log (Hz).
 pub const DEFAULT_SIGNAL_RATE_HZ: f64 = 200.0;
@@ -43,8 +44,10 @@ pub struct LogSettings {
     pub signal_rate_hz: f64,
     /// Arm-pose rate (Hz).
     pub pose_rate_hz: f64,
-    /// Encoding of the loop signals and the identification samples.
+    /// Encoding of the loop signals, the identification samples and the arm poses.
     pub encoding: SignalEncoding,
+    /// Compression of the log's chunks.
+    pub compression: LogCompression,
 }
 
 impl Default for LogSettings {
@@ -52,7 +55,8 @@ impl Default for LogSettings {
         Self {
             signal_rate_hz: DEFAULT_SIGNAL_RATE_HZ,
             pose_rate_hz: DEFAULT_POSE_RATE_HZ,
-            encoding: SignalEncoding::Json,
+            encoding: SignalEncoding::default(),
+            compression: LogCompression::default(),
         }
     }
 }
@@ -180,6 +184,7 @@ pub struct RunLogger {
     tip_length_m: f64,
     signal_stride: usize,
     pose_stride: usize,
+    encoding: SignalEncoding,
     r_filtered: Option<usize>,
     values: Vec<f64>,
 }
@@ -204,11 +209,19 @@ impl RunLogger {
         let signals = FlatEncoder::new(schema, settings.encoding);
         let loop_ch =
             out.channel(signals.channel(&format!("/loop/{}/{}", run.controller, run.case)));
-        let tf_ch = out.channel(ChannelSpec::json(
-            &format!("/arm/{}/{}/tf", run.controller, run.case),
-            FRAME_TRANSFORMS,
-            FRAME_TRANSFORMS_SCHEMA,
-        ));
+        let tf_topic = format!("/arm/{}/{}/tf", run.controller, run.case);
+        let tf_ch = out.channel(match settings.encoding {
+            SignalEncoding::Json => {
+                ChannelSpec::json(&tf_topic, FRAME_TRANSFORMS, FRAME_TRANSFORMS_SCHEMA)
+            }
+            SignalEncoding::Protobuf => ChannelSpec {
+                topic: tf_topic,
+                schema_name: FRAME_TRANSFORMS.into(),
+                schema_encoding: "protobuf",
+                message_encoding: "protobuf",
+                schema: std::sync::Arc::from(frame_transforms_descriptor()),
+            },
+        });
         let links_ch = out.channel(ChannelSpec::json(
             &format!("/arm/{}/{}/links", run.controller, run.case),
             SCENE_UPDATE,
@@ -242,6 +255,7 @@ impl RunLogger {
             tip_length_m,
             signal_stride: LogSettings::stride(settings.signal_rate_hz, dt),
             pose_stride: LogSettings::stride(settings.pose_rate_hz, dt),
+            encoding: settings.encoding,
             r_filtered: run.signal_names.iter().position(|n| *n == "r_filtered"),
             values: vec![0.0; fields.len()],
             signals,
@@ -286,8 +300,10 @@ impl RunLogger {
             return;
         }
         let t = ns(t_s);
-        self.out.message_with(self.tf_ch, t, |out| {
-            frame_transforms_json_into(out, t, &poses);
+        let encoding = self.encoding;
+        self.out.message_with(self.tf_ch, t, |out| match encoding {
+            SignalEncoding::Json => frame_transforms_json_into(out, t, &poses),
+            SignalEncoding::Protobuf => frame_transforms_protobuf_into(out, t, &poses),
         });
     }
 

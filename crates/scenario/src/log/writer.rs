@@ -6,7 +6,7 @@
 //!   .log(ch, time_ns, &msg) / .log_flat()  buffered, every number checked finite
 //!   .flush_until(t_ns)                     optional: write what is ≤ t_ns, in time order
 //!   .metadata(name, map) / .attach(..)     written at once (not time-ordered records)
-//!   .finish()                              flush in time order, summary, fsync, rename
+//!   .finish()                              flush in time order, summary, rename
 //! dropped without finish() or an error     the .tmp file is removed; nothing at the final path
 //! ```
 //!
@@ -43,6 +43,53 @@ use super::sink::{ChannelSpec, SinkChannel};
 
 mod file;
 use file::McapFile;
+
+/// How the log's chunks are compressed (scene `[log] compression`, `--log-compression`).
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    Default,
+    PartialEq,
+    Eq,
+    serde::Serialize,
+    serde::Deserialize,
+    schemars::JsonSchema,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum LogCompression {
+    /// zstd (level 1): files 2.5–3.6× smaller; compressing costs about as much CPU as the
+    /// linear simulation itself.
+    Zstd,
+    /// Chunks stored uncompressed (the default): the fastest write, the largest file.
+    #[default]
+    None,
+}
+
+impl LogCompression {
+    /// `zstd` or `none`.
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Zstd => "zstd",
+            Self::None => "none",
+        }
+    }
+}
+
+impl std::str::FromStr for LogCompression {
+    type Err = String;
+
+    fn from_str(s: &str) -> std::result::Result<Self, Self::Err> {
+        match s {
+            "zstd" => Ok(Self::Zstd),
+            "none" => Ok(Self::None),
+            other => Err(format!(
+                "unknown log compression `{other}` (expected zstd or none)"
+            )),
+        }
+    }
+}
 
 /// The `library` field of the files' MCAP header.
 const LIBRARY: &str = concat!("flexarm-scenario ", env!("CARGO_PKG_VERSION"));
@@ -278,13 +325,22 @@ pub fn clean_stale_temps(final_path: &Path) -> usize {
 }
 
 impl McapLog {
-    /// Starts a log that will appear at `final_path` when [`finish`](Self::finish) succeeds.
+    /// Starts a log that will appear at `final_path` when [`finish`](Self::finish) succeeds,
+    /// its chunks compressed as [`LogCompression::default`] (uncompressed).
     /// Writes to [`temp_path_for`]`(final_path)`; the parent folder must exist.
     ///
     /// # Errors
     /// [`McapLogError::Io`] if the temporary file cannot be created, [`McapLogError::Mcap`] if
     /// the header cannot be written (the temporary file is then removed).
     pub fn create(final_path: impl AsRef<Path>) -> Result<Self> {
+        Self::create_with(final_path, LogCompression::default())
+    }
+
+    /// [`create`](Self::create) with the chunks compressed as `compression` says.
+    ///
+    /// # Errors
+    /// As [`create`](Self::create).
+    pub fn create_with(final_path: impl AsRef<Path>, compression: LogCompression) -> Result<Self> {
         let final_path = final_path.as_ref().to_path_buf();
         let tmp_path = temp_path_for(&final_path);
         let file = File::create(&tmp_path).map_err(|source| McapLogError::Io {
@@ -292,9 +348,13 @@ impl McapLog {
             what: "cannot create the temporary file",
             cause: source,
         })?;
-        // zstd level 1 (file::ZSTD_LEVEL): on the loop signals it is faster than the default
-        // level 3 and the files are no larger (see the performance section of the `log` module).
-        match McapFile::new(file, "", LIBRARY) {
+        // zstd at level 1 (file::ZSTD_LEVEL): on the loop signals it is faster than the
+        // default level 3 and the files are no larger (the `log` module's performance section).
+        let compression = match compression {
+            LogCompression::Zstd => file::Compression::Zstd,
+            LogCompression::None => file::Compression::None,
+        };
+        match McapFile::new(file, "", LIBRARY, compression) {
             Ok(writer) => Ok(Self {
                 final_path,
                 tmp_path,
@@ -693,9 +753,11 @@ impl McapLog {
                 cause: source,
             }
         };
+        // No fsync before the rename: the rename alone keeps a crash of flexarm from leaving
+        // a partial file at the final path, and a log lost to a power cut is re-created bit
+        // for bit by running the scene again; syncing cost 6 ms (60 s scene) to 25 ms (600 s)
+        // of a 60–360 ms run.
         let file = writer.finish().map_err(err)?;
-        file.sync_all()
-            .map_err(io("cannot sync the file", &self.tmp_path))?;
         drop(file);
         std::fs::rename(&self.tmp_path, &self.final_path).map_err(io(
             "cannot rename the temporary file to the final path",

@@ -708,6 +708,7 @@ fn log_settings(section: &crate::scene::LogSection, dt_s: f64) -> Result<LogSett
         signal_rate_hz: section.signal_rate_hz.unwrap_or(d.signal_rate_hz),
         pose_rate_hz: section.pose_rate_hz.unwrap_or(d.pose_rate_hz),
         encoding: section.encoding.unwrap_or(d.encoding),
+        compression: section.compression.unwrap_or(d.compression),
     };
     settings
         .check(dt_s)

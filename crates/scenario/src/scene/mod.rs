@@ -581,9 +581,11 @@ pub struct LogSection {
     pub signal_rate_hz: Option<f64>,
     /// Arm-pose rate (Hz), in (0, 1/dt_s] (default 50).
     pub pose_rate_hz: Option<f64>,
-    /// Encoding of the loop signals and identification samples: `json` (default) or
-    /// `protobuf`.
+    /// Encoding of the loop signals, identification samples and arm poses: `protobuf`
+    /// (default) or `json`.
     pub encoding: Option<crate::log::SignalEncoding>,
+    /// Compression of the log's chunks: `none` (default) or `zstd`.
+    pub compression: Option<crate::log::LogCompression>,
 }
 
 impl Scene {

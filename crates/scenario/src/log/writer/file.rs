@@ -33,6 +33,15 @@ pub(crate) const QUEUED_CHUNKS: usize = 2;
 /// zstd level of the chunks.
 pub(crate) const ZSTD_LEVEL: i32 = 1;
 
+/// How the chunks are compressed (see [`crate::log::LogCompression`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Compression {
+    /// zstd at [`ZSTD_LEVEL`].
+    Zstd,
+    /// Stored as they are (MCAP compression `""`).
+    None,
+}
+
 const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
 
 mod op {
@@ -124,6 +133,7 @@ struct ChunkIndex {
     length: u64,
     index_offsets: Vec<(u16, u64)>,
     index_length: u64,
+    compression: &'static str,
     compressed: u64,
     uncompressed: u64,
 }
@@ -141,34 +151,45 @@ struct ChunkJob {
 struct Sink {
     out: Output,
     chunks: Vec<ChunkIndex>,
-    zstd: zstd::bulk::Compressor<'static>,
+    /// `None`: chunks are stored uncompressed.
+    zstd: Option<zstd::bulk::Compressor<'static>>,
     scratch: Vec<u8>,
 }
 
 impl Sink {
     fn write_chunk(&mut self, job: &ChunkJob) -> io::Result<()> {
-        let bound = zstd::zstd_safe::compress_bound(job.records.len());
         self.scratch.clear();
-        self.scratch.reserve(bound);
-        self.zstd
-            .compress_to_buffer(&job.records, &mut self.scratch)?;
+        let (compression, stored): (&'static str, &[u8]) = match self.zstd.as_mut() {
+            Some(zstd) => {
+                let bound = zstd::zstd_safe::compress_bound(job.records.len());
+                self.scratch.reserve(bound);
+                zstd.compress_to_buffer(&job.records, &mut self.scratch)?;
+                ("zstd", &self.scratch)
+            }
+            None => ("", &job.records),
+        };
+        let stored_len = stored.len();
         let crc = crc32fast::hash(&job.records);
         let mut head = Vec::with_capacity(64);
         head.u8(op::CHUNK);
-        let body_len = 8 + 8 + 8 + 4 + (4 + 4) + 8 + self.scratch.len();
+        let body_len = 8 + 8 + 8 + 4 + (4 + compression.len()) + 8 + stored_len;
         head.u64(body_len as u64);
         head.u64(job.start_ns);
         head.u64(job.end_ns);
         head.u64(job.records.len() as u64);
         head.u32(crc);
-        head.str("zstd");
-        head.u64(self.scratch.len() as u64);
+        head.str(compression);
+        head.u64(stored_len as u64);
         let offset = self.out.pos;
         self.out.write(&head)?;
-        let scratch = std::mem::take(&mut self.scratch);
-        let written = self.out.write(&scratch);
-        self.scratch = scratch;
-        written?;
+        if self.zstd.is_some() {
+            let scratch = std::mem::take(&mut self.scratch);
+            let written = self.out.write(&scratch);
+            self.scratch = scratch;
+            written?;
+        } else {
+            self.out.write(&job.records)?;
+        }
         let length = self.out.pos - offset;
         let mut index = Vec::new();
         let mut index_offsets = Vec::with_capacity(job.indexes.len());
@@ -191,7 +212,8 @@ impl Sink {
             length,
             index_offsets,
             index_length: index.len() as u64,
-            compressed: self.scratch.len() as u64,
+            compression,
+            compressed: stored_len as u64,
             uncompressed: job.records.len() as u64,
         });
         Ok(())
@@ -250,7 +272,8 @@ pub(crate) struct McapFile {
     schemas: Vec<SchemaRec>,
     channels: Vec<ChannelRec>,
     message_count: u64,
-    channel_counts: BTreeMap<u16, u64>,
+    /// Messages per channel id.
+    channel_counts: Vec<u64>,
     times: Option<(u64, u64)>,
     metadata_index: Vec<(u64, u64, String)>,
     attachment_index: Vec<(u64, u64, u64, u64, u64, String, String)>,
@@ -262,7 +285,12 @@ fn worker_gone() -> io::Error {
 
 impl McapFile {
     /// Writes the magic and the header to `file` and starts the compression thread.
-    pub(crate) fn new(file: File, profile: &str, library: &str) -> io::Result<Self> {
+    pub(crate) fn new(
+        file: File,
+        profile: &str,
+        library: &str,
+        compression: Compression,
+    ) -> io::Result<Self> {
         let mut out = Output {
             w: BufWriter::with_capacity(1 << 16, file),
             pos: 0,
@@ -277,7 +305,10 @@ impl McapFile {
         let sink = Sink {
             out,
             chunks: Vec::new(),
-            zstd: zstd::bulk::Compressor::new(ZSTD_LEVEL)?,
+            zstd: match compression {
+                Compression::Zstd => Some(zstd::bulk::Compressor::new(ZSTD_LEVEL)?),
+                Compression::None => None,
+            },
             scratch: Vec::new(),
         };
         let (tx, rx) = sync_channel(QUEUED_CHUNKS);
@@ -295,7 +326,7 @@ impl McapFile {
             schemas: Vec::new(),
             channels: Vec::new(),
             message_count: 0,
-            channel_counts: BTreeMap::new(),
+            channel_counts: Vec::new(),
             times: None,
             metadata_index: Vec::new(),
             attachment_index: Vec::new(),
@@ -341,6 +372,7 @@ impl McapFile {
         record(&mut self.chunk, op::CHANNEL, &channel_body(&rec));
         self.channels.push(rec);
         self.chunk_index.push(Vec::new());
+        self.channel_counts.push(0);
         Ok(id)
     }
 
@@ -375,7 +407,9 @@ impl McapFile {
             (a.min(time_ns), b.max(time_ns))
         }));
         self.message_count += 1;
-        *self.channel_counts.entry(channel).or_insert(0) += 1;
+        if let Some(n) = self.channel_counts.get_mut(channel as usize) {
+            *n += 1;
+        }
         Ok(())
     }
 
@@ -395,7 +429,14 @@ impl McapFile {
             .iter_mut()
             .enumerate()
             .filter(|(_, v)| !v.is_empty())
-            .map(|(i, v)| (u16::try_from(i).unwrap_or(u16::MAX), std::mem::take(v)))
+            .map(|(i, v)| {
+                // The next chunk's index starts at this one's size (no regrowth per chunk).
+                let next = Vec::with_capacity(v.len());
+                (
+                    u16::try_from(i).unwrap_or(u16::MAX),
+                    std::mem::replace(v, next),
+                )
+            })
             .collect();
         let job = ChunkJob {
             records,
@@ -537,10 +578,15 @@ impl McapFile {
             b.u32(len32(sink.chunks.len()));
             b.u64(start_ns);
             b.u64(end_ns);
-            b.u32(len32(10 * self.channel_counts.len()));
-            for (ch, n) in &self.channel_counts {
-                b.u16(*ch);
-                b.u64(*n);
+            let counted: Vec<(u16, u64)> = (0u16..)
+                .zip(&self.channel_counts)
+                .filter(|(_, n)| **n > 0)
+                .map(|(ch, n)| (ch, *n))
+                .collect();
+            b.u32(len32(10 * counted.len()));
+            for (ch, n) in counted {
+                b.u16(ch);
+                b.u64(n);
             }
             record(s, op::STATISTICS, &b);
         });
@@ -557,7 +603,7 @@ impl McapFile {
                     b.u64(*off);
                 }
                 b.u64(c.index_length);
-                b.str("zstd");
+                b.str(c.compression);
                 b.u64(c.compressed);
                 b.u64(c.uncompressed);
                 record(s, op::CHUNK_INDEX, &b);

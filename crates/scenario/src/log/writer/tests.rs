@@ -46,9 +46,15 @@ fn stale_temporary_files_of_dead_processes_are_removed() {
 
 #[test]
 fn many_chunks_and_chunks_after_metadata_read_back_in_order() {
+    for compression in [LogCompression::Zstd, LogCompression::None] {
+        chunks_read_back(compression);
+    }
+}
+
+fn chunks_read_back(compression: LogCompression) {
     let dir = tempfile::tempdir().expect("tempdir");
     let path = dir.path().join("big.mcap");
-    let mut log = McapLog::create(&path).expect("create");
+    let mut log = McapLog::create_with(&path, compression).expect("create");
     let a = log.channel("/a", "s", "{}").expect("a");
     let b = log.channel("/b", "s", "{}").expect("b");
     let payload = vec![b'x'; 1000];
@@ -87,4 +93,19 @@ fn many_chunks_and_chunks_after_metadata_read_back_in_order() {
             .sum::<usize>();
     }
     assert_eq!(indexed, 3001);
+    let expected = match compression {
+        LogCompression::Zstd => "zstd",
+        LogCompression::None => "",
+    };
+    let (mut stored, mut raw) = (0, 0);
+    for chunk in &summary.chunk_indexes {
+        assert_eq!(chunk.compression, expected);
+        stored += chunk.compressed_size;
+        raw += chunk.uncompressed_size;
+    }
+    match compression {
+        LogCompression::None => assert_eq!(stored, raw),
+        // 1000 × 'x' compresses well.
+        LogCompression::Zstd => assert!(stored * 10 < raw, "{stored} of {raw}"),
+    }
 }

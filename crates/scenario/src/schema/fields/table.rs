@@ -205,9 +205,16 @@ pub const FIELDS: &[FieldRef] = &[
     f(
         "log.encoding",
         Any,
-        Text("json"),
-        "`json` or `protobuf` (loop signals and identification samples)",
-        "\"json\"",
+        Text("protobuf"),
+        "`protobuf` or `json` (loop signals, identification samples, arm poses)",
+        "\"protobuf\"",
+    ),
+    f(
+        "log.compression",
+        Any,
+        Text("none"),
+        "`none` or `zstd` (the log's chunks)",
+        "\"none\"",
     ),
     // [motor]
     f("motor.freq_rad_s", Positive, Serde, "", "95.0"),
