@@ -4,33 +4,54 @@
 Usage: python3 .ci/check_mcap.py FILE [--expect-topic T ...] [--min-messages N]
        [--expect-metadata NAME ...] [--expect-attachment NAME ...]
        [--foxglove-schemas DIR] [--expect-encoding json|protobuf]
+       python3 .ci/check_mcap.py --self-test GOOD_FILE [--foxglove-schemas DIR]
 
-Checks: CRCs valid (chunks, data section, summary, attachments), a summary with statistics,
-every channel has a schema, `jsonschema`/`json` or `protobuf`/`protobuf` encodings, every JSON
-message is JSON without NaN/null, every protobuf message decodes with its embedded descriptor
-(PyPI mcap-protobuf-support) to finite numbers, log times non-decreasing in file order,
-per-topic counts match the statistics, the expected topics / metadata / attachments are
-present, at least N messages. With --foxglove-schemas DIR (the official JSON schemas of
-@foxglove/schemas, `<Name>.json`): every `foxglove.<Name>` message validates against
-DIR/<Name>.json (PyPI jsonschema), the FrameTransforms of each topic form a tree rooted at
-`world` (one parent per frame, no cycle) and every SceneUpdate entity's frame is in a tree.
-Exits 1 with one line per problem, 0 when all is well.
+Checks on every file: CRCs valid (chunks, data section, summary, attachments), a summary with
+statistics, every channel has a schema, `jsonschema`/`json` or `protobuf`/`protobuf` encodings,
+log times non-decreasing in file order, per-topic counts match the statistics, the expected
+topics / metadata / attachments are present, at least N messages, `--expect-encoding` for the
+`/loop/` channels. Every JSON message is JSON without NaN/null. Every protobuf schema is a
+FileDescriptorSet whose files are unique and list their dependencies first; every protobuf
+message decodes with its embedded descriptor (as PyPI mcap-protobuf-support and Foxglove do),
+leaves no unknown fields, and is turned into the JSON shape of the same message by a converter
+driven by the descriptor (field names as declared, repeated fields as lists, a sub-message only
+when present, enums as numbers, bytes as base64, `google.protobuf.Timestamp`/`Duration`
+`seconds`/`nanos` as `{"sec", "nsec"}`), whose numbers must all be finite.
+
+With --foxglove-schemas DIR, every `foxglove.<Name>` message, JSON or protobuf (then in its JSON
+shape), is validated against the official JSON schema DIR/<Name>.json (@foxglove/schemas, PyPI
+jsonschema); for a protobuf `foxglove.<Name>` channel, DIR/proto/foxglove/<Name>.proto and the
+files it imports (the official .proto files, read by a small regex parser) must define the same
+messages and enums as the embedded FileDescriptorSet: same fields (name, number, type, label,
+message/enum type name), same enum values, same file and syntax, one problem line per mismatch.
+On the decoded messages: the FrameTransforms of each topic form a tree rooted at `world` (one
+parent per frame, no cycle), every transform's timestamp equals its message's log time and its
+rotation is a unit quaternion, and every SceneUpdate entity's frame is in a tree.
+Exits 1 with one line per problem (at most 3 of a kind per topic, then a count), 0 when all is
+well.
+
+--self-test GOOD_FILE writes a shortened copy of GOOD_FILE (JSON or protobuf poses) and broken
+variants of it (descriptor field number / type / label / name / type name changed, a dependency
+missing or out of order, rotation missing, NaN, a frame off the tree, nanos out of range, a wrong
+timestamp, a non-unit quaternion, an unknown field) into a temporary folder, and exits 1 unless
+the copy passes and every variant is caught with the expected problem.
 """
 import argparse
+import base64
 import json
 import math
+import os
+import re
 import sys
+import tempfile
 
 try:
     from mcap.reader import make_reader
 except ImportError:  # pragma: no cover
     sys.exit("check_mcap: the PyPI package `mcap` is not installed (pip install mcap)")
 
-
-def fail(problems):
-    for p in problems:
-        print(f"check_mcap: {p}", file=sys.stderr)
-    sys.exit(1)
+MAX_PER_KIND = 3  # problems of one kind reported per topic; the rest are counted
+TIME_TYPES = ("google.protobuf.Timestamp", "google.protobuf.Duration")
 
 
 def no_nan(value):
@@ -47,34 +68,944 @@ def reject_constant(name):
     raise ValueError(f"non-finite number {name}")
 
 
-def counts_by_schema(summary, counts):
-    out = {}
-    for ch in summary.channels.values():
-        schema = summary.schemas.get(ch.schema_id)
-        if schema is not None:
-            out[schema.name] = out.get(schema.name, 0) + counts.get(ch.topic, 0)
+# ---------------------------------------------------------------------------------------------
+# The official .proto files: a small regex tokenizer and parser for the subset Foxglove uses
+# (syntax, package, import, option, message, enum, nested message/enum, fields with an optional
+# `repeated`/`optional` label). Anything else (oneof, map, extensions, services) is an error, so
+# that a schema outside that subset is never compared half-way.
+
+SCALARS = {
+    "double", "float", "int32", "int64", "uint32", "uint64", "sint32", "sint64", "fixed32",
+    "fixed64", "sfixed32", "sfixed64", "bool", "string", "bytes",
+}
+TOKEN = re.compile(r'"(?:[^"\\\n]|\\.)*"|\.?[A-Za-z_][\w.]*|-?\d+|[{}<>;=,\[\]()]|\S')
+COMMENT = re.compile(r'"(?:[^"\\\n]|\\.)*"|//[^\n]*|/\*.*?\*/', re.S)
+
+
+class ProtoError(Exception):
+    pass
+
+
+def proto_tokens(path):
+    with open(path, encoding="utf-8") as f:
+        text = f.read()
+    # Comments become blanks of the same length (newlines kept) so positions stay right.
+    text = COMMENT.sub(
+        lambda m: m.group(0) if m.group(0).startswith('"') else re.sub(r"[^\n]", " ", m.group(0)),
+        text,
+    )
+    out = []
+    for m in TOKEN.finditer(text):
+        line = text.count("\n", 0, m.start()) + 1
+        out.append((m.group(0), f"{path}:{line}"))
     return out
 
 
-def decode_protobuf(decoders, schema, data):
-    """The numeric fields of a protobuf message decoded with its embedded FileDescriptorSet
-    (PyPI mcap-protobuf-support, as Foxglove's readers do), or an error string."""
+class ProtoParser:
+    """One .proto file: `syntax`, `package`, `imports` and `types` {full name: definition}, a
+    definition being {"kind": "message", "file", "scope", "fields": {name: (number, label, type)}}
+    (label "" / "repeated" / "optional", type a scalar name or a type name as written) or
+    {"kind": "enum", "file", "values": {name: number}}."""
+
+    def __init__(self, path, name):
+        self.toks = proto_tokens(path)
+        self.i = 0
+        self.path = path
+        self.name = name
+        self.syntax = "proto2"  # protoc's default when a file has no syntax statement
+        self.package = ""
+        self.imports = []
+        self.types = {}
+        self.parse_file()
+
+    def peek(self):
+        return self.toks[self.i][0] if self.i < len(self.toks) else None
+
+    def where(self):
+        return self.toks[min(self.i, len(self.toks) - 1)][1] if self.toks else self.path
+
+    def take(self, expected=None):
+        if self.i >= len(self.toks):
+            raise ProtoError(f"{self.path}: unexpected end of file")
+        tok = self.toks[self.i][0]
+        if expected is not None and tok != expected:
+            raise ProtoError(f"{self.where()}: expected {expected!r}, found {tok!r}")
+        self.i += 1
+        return tok
+
+    def ident(self):
+        tok = self.take()
+        if not re.fullmatch(r"\.?[A-Za-z_][\w.]*", tok):
+            raise ProtoError(f"{self.toks[self.i - 1][1]}: expected a name, found {tok!r}")
+        return tok
+
+    def skip_statement(self):
+        while self.take() != ";":
+            pass
+
+    def parse_file(self):
+        while self.peek() is not None:
+            tok = self.take()
+            if tok == "syntax":
+                self.take("=")
+                self.syntax = self.take().strip('"')
+                self.take(";")
+            elif tok == "package":
+                self.package = self.ident()
+                self.take(";")
+            elif tok == "import":
+                path = self.take()
+                if path in ("public", "weak"):
+                    path = self.take()
+                self.imports.append(path.strip('"'))
+                self.take(";")
+            elif tok == "option":
+                self.skip_statement()
+            elif tok in ("message", "enum"):
+                self.parse_type(tok, self.package)
+            elif tok == ";":
+                continue
+            else:
+                raise ProtoError(f"{self.toks[self.i - 1][1]}: unsupported top-level {tok!r}")
+
+    def parse_type(self, kind, scope):
+        name = self.ident()
+        full = f"{scope}.{name}" if scope else name
+        self.take("{")
+        if kind == "enum":
+            values = {}
+            while self.peek() != "}":
+                tok = self.take()
+                if tok in ("option", "reserved"):
+                    self.skip_statement()
+                    continue
+                if tok == ";":
+                    continue
+                self.take("=")
+                values[tok] = int(self.take())
+                if self.peek() == "[":
+                    while self.take() != "]":
+                        pass
+                self.take(";")
+            self.take("}")
+            self.types[full] = {"kind": "enum", "file": self.name, "values": values}
+            return
+        fields = {}
+        self.types[full] = {"kind": "message", "file": self.name, "scope": full, "fields": fields}
+        while self.peek() != "}":
+            tok = self.take()
+            if tok in ("message", "enum"):
+                self.parse_type(tok, full)
+            elif tok in ("option", "reserved"):
+                self.skip_statement()
+            elif tok == ";":
+                continue
+            elif tok in ("oneof", "map", "extensions", "extend", "group"):
+                at = self.toks[self.i - 1][1]
+                raise ProtoError(f"{at}: {tok!r} is not supported by this parser")
+            else:
+                label = ""
+                if tok in ("repeated", "optional", "required"):
+                    label, tok = tok, self.ident()
+                ftype = tok
+                fname = self.ident()
+                self.take("=")
+                number = int(self.take())
+                if self.peek() == "[":
+                    while self.take() != "]":
+                        pass
+                self.take(";")
+                if fname in fields:
+                    raise ProtoError(f"{self.where()}: field {fname!r} declared twice in {full}")
+                fields[fname] = (number, label, ftype)
+        self.take("}")
+
+
+def resolve(types, scope, name):
+    """The full name a type reference `name` inside `scope` (a package or message full name)
+    means, with protobuf's rule: innermost scope first; a leading dot is absolute."""
+    if name.startswith("."):
+        return name[1:] if name[1:] in types else None
+    parts = scope.split(".") if scope else []
+    for k in range(len(parts), -1, -1):
+        candidate = ".".join(parts[:k] + [name])
+        if candidate in types:
+            return candidate
+    return None
+
+
+def official_model(proto_dir, root_file):
+    """{full name: definition} of the official messages and enums in `root_file` (relative to
+    proto_dir) and everything it imports, with type names resolved to full names, plus
+    {file: syntax}. Field type: a scalar name, or ("message"|"enum", full name)."""
+    parsed, order, todo = {}, [], [root_file]
+    while todo:
+        name = todo.pop()
+        if name in parsed:
+            continue
+        path = os.path.join(proto_dir, name)
+        if not os.path.isfile(path):
+            raise ProtoError(f"{path}: no such file")
+        p = ProtoParser(path, name)
+        parsed[name] = p
+        order.append(name)
+        todo.extend(p.imports)
+    types = {}
+    for p in parsed.values():
+        types.update(p.types)
+    model = {}
+    for full, d in types.items():
+        if d["kind"] == "enum":
+            model[full] = d
+            continue
+        fields = {}
+        for fname, (number, label, ftype) in d["fields"].items():
+            if ftype in SCALARS:
+                t = ftype
+            else:
+                target = resolve(types, d["scope"], ftype)
+                if target is None:
+                    raise ProtoError(f"{d['file']}: {full}.{fname}: unknown type {ftype!r}")
+                t = (types[target]["kind"], target)
+            fields[fname] = (number, label, t)
+        model[full] = {"kind": "message", "file": d["file"], "fields": fields}
+    return model, {n: p.syntax for n, p in parsed.items()}
+
+
+def embedded_model(fds):
+    """The same model as `official_model`, from a FileDescriptorSet."""
+    from google.protobuf import descriptor_pb2
+
+    fdp = descriptor_pb2.FieldDescriptorProto
+    raw, syntaxes = {}, {}
+
+    def walk(file, syntax, scope, messages, enums):
+        for e in enums:
+            raw[f"{scope}.{e.name}".lstrip(".")] = {
+                "kind": "enum", "file": file, "values": {v.name: v.number for v in e.value},
+            }
+        for m in messages:
+            full = f"{scope}.{m.name}".lstrip(".")
+            raw[full] = {"kind": "message", "file": file, "syntax": syntax, "proto": m}
+            walk(file, syntax, full, m.nested_type, m.enum_type)
+
+    for f in fds.file:
+        syntax = f.syntax or "proto2"
+        syntaxes[f.name] = syntax
+        walk(f.name, syntax, f.package, f.message_type, f.enum_type)
+    model = {}
+    for full, d in raw.items():
+        if d["kind"] == "enum":
+            model[full] = d
+            continue
+        fields = {}
+        for fld in d["proto"].field:
+            if fld.label == fdp.LABEL_REPEATED:
+                label = "repeated"
+            elif fld.label == fdp.LABEL_REQUIRED:
+                label = "required"
+            elif d["syntax"] == "proto3" and not fld.proto3_optional:
+                label = ""
+            else:
+                label = "optional"
+            kind = fdp.Type.Name(fld.type)[len("TYPE_"):].lower() if fld.type else None
+            if fld.type_name or kind in ("message", "enum", "group", None):
+                target = resolve(raw, full, fld.type_name) if fld.type_name else None
+                found = raw[target]["kind"] if target else None
+                t = (kind or found or "unset", target or fld.type_name or "(none)")
+            else:
+                t = kind
+            fields[fld.name] = (fld.number, label, t)
+        model[full] = {"kind": "message", "file": d["file"], "fields": fields}
+    return model, syntaxes
+
+
+def show_type(t):
+    return t if isinstance(t, str) else f"{t[0]} {t[1]}"
+
+
+def descriptor_problems(where, root, fds, proto_dir):
+    """Problems of an embedded FileDescriptorSet against the official .proto files: first its
+    structure (unique files, dependencies present and first), then every message and enum
+    reachable from `root` compared field by field. Returns (problems, messages, fields)."""
+    problems = []
+    names = [f.name for f in fds.file]
+    for n in sorted({n for n in names if names.count(n) > 1}):
+        problems.append(f"{where}: the FileDescriptorSet holds {names.count(n)} files named {n!r}")
+    for i, f in enumerate(fds.file):
+        for dep in f.dependency:
+            if dep not in names:
+                problems.append(
+                    f"{where}: {f.name} imports {dep}, which the FileDescriptorSet lacks"
+                )
+            elif names.index(dep) > i:
+                problems.append(f"{where}: {f.name} comes before its dependency {dep}")
+    short = root[len("foxglove."):]
+    root_file = f"foxglove/{short}.proto"
+    try:
+        official, official_syntax = official_model(proto_dir, root_file)
+    except ProtoError as e:
+        return problems + [f"{where}: official schema: {e}"], 0, 0
+    embedded, embedded_syntax = embedded_model(fds)
+    if root not in official:
+        return problems + [f"{where}: {root_file} does not define {root}"], 0, 0
+    seen, todo, n_fields = [], [root], 0
+    while todo:
+        name = todo.pop(0)
+        if name in seen:
+            continue
+        seen.append(name)
+        want = official[name]
+        if want["kind"] == "message":
+            todo.extend(t[1] for (_, _, t) in want["fields"].values() if not isinstance(t, str))
+        have = embedded.get(name)
+        if have is None:
+            problems.append(
+                f"{where}: {want['kind']} {name} is not defined in the FileDescriptorSet"
+            )
+            continue
+        if have["kind"] != want["kind"]:
+            problems.append(f"{where}: {name} is a {have['kind']}, official: a {want['kind']}")
+            continue
+        if have["file"] != want["file"]:
+            problems.append(
+                f"{where}: {name} is defined in {have['file']}, official: {want['file']}"
+            )
+        got_syntax, want_syntax = embedded_syntax.get(have["file"]), official_syntax[want["file"]]
+        if got_syntax != want_syntax:
+            problems.append(
+                f"{where}: {have['file']} (defining {name}) has syntax {got_syntax!r},"
+                f" official: {want_syntax!r}"
+            )
+        if want["kind"] == "enum":
+            for v, num in want["values"].items():
+                if v not in have["values"]:
+                    problems.append(f"{where}: enum {name}: value {v} = {num} missing")
+                elif have["values"][v] != num:
+                    problems.append(
+                        f"{where}: enum {name}: value {v} = {have['values'][v]}, official {num}"
+                    )
+            for v, num in have["values"].items():
+                if v not in want["values"]:
+                    problems.append(
+                        f"{where}: enum {name}: value {v} = {num} is not in the official schema"
+                    )
+            continue
+        for fname, (number, label, t) in want["fields"].items():
+            n_fields += 1
+            got = have["fields"].get(fname)
+            field = f"{where}: message {name}, field {fname!r}"
+            if got is None:
+                official = f"{label + ' ' if label else ''}{show_type(t)} = {number}"
+                problems.append(f"{field}: missing (official: {official})")
+                continue
+            if got[0] != number:
+                problems.append(f"{field}: number {got[0]}, official {number}")
+            if got[1] != label:
+                problems.append(
+                    f"{field}: label {got[1] or 'singular'!r}, official {label or 'singular'!r}"
+                )
+            if got[2] != t:
+                problems.append(f"{field}: type {show_type(got[2])}, official {show_type(t)}")
+        for fname, (number, _, t) in have["fields"].items():
+            if fname not in want["fields"]:
+                problems.append(
+                    f"{where}: message {name}, field {fname!r} ({show_type(t)} = {number})"
+                    " is not in the official schema"
+                )
+    return problems, len(seen), n_fields
+
+
+# ---------------------------------------------------------------------------------------------
+# Decoding protobuf messages and turning them into their JSON shape.
+
+
+def protobuf_decoder(decoders, schema):
+    """A decoder for `schema` (PyPI mcap-protobuf-support, as Foxglove's readers do), cached per
+    schema id, or an error string."""
     try:
         from mcap_protobuf.decoder import DecoderFactory
     except ImportError:  # pragma: no cover
         sys.exit("check_mcap: protobuf channels need PyPI `mcap-protobuf-support`")
     dec = decoders.get(schema.id)
     if dec is None:
-        dec = DecoderFactory().decoder_for("protobuf", schema)
+        try:
+            dec = DecoderFactory().decoder_for("protobuf", schema)
+        except Exception as e:  # noqa: BLE001 - a bad descriptor is a bad schema
+            dec = f"the FileDescriptorSet of {schema.name!r} does not load: {e}"
         if dec is None:
-            return f"no protobuf decoder for schema {schema.name!r}"
+            dec = f"no protobuf decoder for schema {schema.name!r}"
         decoders[schema.id] = dec
+    return dec
+
+
+def decode_protobuf(decoders, schema, data):
+    """The message decoded with its embedded FileDescriptorSet, or an error string."""
+    dec = protobuf_decoder(decoders, schema)
+    if isinstance(dec, str):
+        return dec
     try:
-        msg = dec(data)
+        return dec(data)
     except Exception as e:  # noqa: BLE001 - any decoding error is a bad message
         return f"does not decode as {schema.name}: {e}"
-    fields = msg.DESCRIPTOR.fields
-    return [float(getattr(msg, f.name)) for f in fields]
+
+
+def is_repeated(fd):
+    rep = getattr(fd, "is_repeated", None)
+    return rep if rep is not None else fd.label == fd.LABEL_REPEATED
+
+
+def json_value(fd, v):
+    if fd.type == fd.TYPE_MESSAGE:
+        if fd.message_type.full_name in TIME_TYPES:
+            return {"sec": v.seconds, "nsec": v.nanos}
+        return proto_to_json(v)
+    if fd.type == fd.TYPE_BYTES:
+        return base64.b64encode(v).decode("ascii")
+    if fd.type in (fd.TYPE_DOUBLE, fd.TYPE_FLOAT):
+        return float(v)
+    return v  # int (enums as numbers, as in the Foxglove JSON schemas), bool, str
+
+
+def proto_to_json(msg):
+    """The JSON shape of a decoded protobuf message, driven by its descriptor: every scalar field
+    (proto3: absent = its default), repeated fields as lists, a sub-message only when present."""
+    out = {}
+    for fd in msg.DESCRIPTOR.fields:
+        v = getattr(msg, fd.name)
+        if is_repeated(fd):
+            out[fd.name] = [json_value(fd, x) for x in v]
+        elif fd.type == fd.TYPE_MESSAGE and not msg.HasField(fd.name):
+            continue
+        else:
+            out[fd.name] = json_value(fd, v)
+    return out
+
+
+def json_to_proto(value, msg):
+    """The inverse of proto_to_json, into `msg` (for the self-test's broken variants)."""
+    for key, v in value.items():
+        fd = msg.DESCRIPTOR.fields_by_name[key]
+        if fd.type == fd.TYPE_MESSAGE:
+            subs = [getattr(msg, key).add() for _ in v] if is_repeated(fd) else [getattr(msg, key)]
+            for sub, item in zip(subs, v if is_repeated(fd) else [v]):
+                sub.SetInParent()
+                if fd.message_type.full_name in TIME_TYPES:
+                    sub.seconds, sub.nanos = item["sec"], item["nsec"]
+                else:
+                    json_to_proto(item, sub)
+        elif fd.type == fd.TYPE_BYTES:
+            setattr(msg, key, base64.b64decode(v))
+        elif is_repeated(fd):
+            getattr(msg, key).extend(v)
+        else:
+            setattr(msg, key, v)
+    return msg
+
+
+def unknown_field_count(msg):
+    """Fields the data holds that the descriptor does not define (a number or wire type that
+    differs between writer and descriptor), in the message and its sub-messages."""
+    try:
+        from google.protobuf import unknown_fields
+
+        n = len(unknown_fields.UnknownFieldSet(msg))
+    except ImportError:  # pragma: no cover - protobuf < 4.22
+        n = len(msg.UnknownFields())
+    for fd in msg.DESCRIPTOR.fields:
+        if fd.type != fd.TYPE_MESSAGE:
+            continue
+        if is_repeated(fd):
+            n += sum(unknown_field_count(x) for x in getattr(msg, fd.name))
+        elif msg.HasField(fd.name):
+            n += unknown_field_count(getattr(msg, fd.name))
+    return n
+
+
+# ---------------------------------------------------------------------------------------------
+# The check.
+
+
+class Problems:
+    """Problem lines, at most MAX_PER_KIND per (topic, kind); the rest are counted."""
+
+    def __init__(self):
+        self.lines = []
+        self.extra = {}
+
+    def add(self, line, key=None):
+        if key is None:
+            self.lines.append(line)
+            return
+        n = self.extra.get(key, 0) + 1
+        self.extra[key] = n
+        if n <= MAX_PER_KIND:
+            self.lines.append(line)
+
+    def all(self):
+        more = [
+            f"... and {n - MAX_PER_KIND} more {kind} problems on {topic!r}"
+            for (topic, kind), n in sorted(self.extra.items())
+            if n > MAX_PER_KIND
+        ]
+        return self.lines + more
+
+
+def load_validators(schema_dir):
+    try:
+        import jsonschema
+    except ImportError:  # pragma: no cover
+        sys.exit("check_mcap: --foxglove-schemas needs PyPI `jsonschema` (pip install jsonschema)")
+    validators = {}
+    for name in os.listdir(schema_dir):
+        if name.endswith(".json"):
+            with open(os.path.join(schema_dir, name)) as sf:
+                schema_doc = json.load(sf)
+            cls = jsonschema.validators.validator_for(schema_doc)
+            cls.check_schema(schema_doc)
+            validators["foxglove." + name[: -len(".json")]] = cls(schema_doc)
+    return validators
+
+
+def frame_transform_checks(problems, topic, value, log_time, parents):
+    for tf in value.get("transforms", []):
+        if not isinstance(tf, dict):
+            continue
+        child, parent = tf.get("child_frame_id"), tf.get("parent_frame_id")
+        if parents.setdefault(child, parent) != parent:
+            problems.add(
+                f"frame {child!r} has two parents: {parents[child]!r} and {parent!r}",
+                (topic, "frame parent"),
+            )
+        ts = tf.get("timestamp")
+        if isinstance(ts, dict) and all(isinstance(ts.get(k), int) for k in ("sec", "nsec")):
+            t_ns = ts["sec"] * 1_000_000_000 + ts["nsec"]
+            if t_ns != log_time:
+                problems.add(
+                    f"on {topic!r}: transform to {child!r} has timestamp {ts['sec']} s"
+                    f" + {ts['nsec']} ns = {t_ns} ns, its message's log time is {log_time} ns",
+                    (topic, "timestamp"),
+                )
+        q = tf.get("rotation")
+        if isinstance(q, dict) and all(isinstance(q.get(k), (int, float)) for k in "xyzw"):
+            norm = math.sqrt(sum(float(q[k]) ** 2 for k in "xyzw"))
+            if not abs(norm - 1.0) <= 1e-6:
+                problems.add(
+                    f"on {topic!r} at {log_time} ns: rotation of {child!r} is not a unit quaternion"
+                    f" (|q| = {norm:.9g})",
+                    (topic, "rotation"),
+                )
+
+
+def check(args):
+    """(problems, info lines, ok line) for the file and options in `args`."""
+    validators = load_validators(args.foxglove_schemas) if args.foxglove_schemas else {}
+    proto_dir = os.path.join(args.foxglove_schemas, "proto") if args.foxglove_schemas else None
+    decoders = {}
+    parents = {}  # frame -> parent, over every FrameTransforms message
+    entity_frames = set()
+    validated, schema_failures = {}, {}
+    info = []
+    problems = Problems()
+    try:
+        f = open(args.file, "rb")
+    except OSError as e:
+        return [f"{args.file}: {e}"], info, None
+    with f:
+        try:
+            reader = make_reader(f, validate_crcs=True)
+            header = reader.get_header()
+            summary = reader.get_summary()
+        except Exception as e:  # noqa: BLE001 - any reader error is a bad file
+            return [f"{args.file}: cannot read the header/summary: {e}"], info, None
+        if summary is None or summary.statistics is None:
+            return [f"{args.file}: no summary with statistics (file not finished?)"], info, None
+        if header.profile != "":
+            problems.add(f"profile is {header.profile!r}, expected empty")
+        stats = summary.statistics
+
+        topics = {}
+        pb_foxglove = {}  # schema id -> topics of protobuf Foxglove channels
+        for cid, ch in summary.channels.items():
+            topics[ch.topic] = cid
+            schema = summary.schemas.get(ch.schema_id)
+            if schema is None:
+                problems.add(f"channel {ch.topic!r} has no schema")
+                continue
+            pair = (schema.encoding, ch.message_encoding)
+            if pair not in (("jsonschema", "json"), ("protobuf", "protobuf")):
+                problems.add(
+                    f"channel {ch.topic!r}: encodings {schema.encoding!r}/{ch.message_encoding!r},"
+                    " expected 'jsonschema'/'json' or 'protobuf'/'protobuf'"
+                )
+            if pair == ("jsonschema", "json"):
+                try:
+                    json.loads(schema.data)
+                except ValueError as e:
+                    problems.add(f"schema {schema.name!r} is not JSON: {e}")
+            if pair == ("protobuf", "protobuf") and schema.name.startswith("foxglove."):
+                pb_foxglove.setdefault(schema.id, []).append(ch.topic)
+            if schema.name.startswith("foxglove.") and validators and schema.name not in validators:
+                problems.add(f"no official schema for {schema.name!r} in {args.foxglove_schemas}")
+            if args.expect_encoding and ch.topic.startswith("/loop/"):
+                if ch.message_encoding != args.expect_encoding:
+                    problems.add(
+                        f"channel {ch.topic!r}: encoding {ch.message_encoding!r},"
+                        f" expected {args.expect_encoding!r}"
+                    )
+        for sid, sc in summary.schemas.items():
+            if sc.encoding != "protobuf":
+                continue
+            from google.protobuf import descriptor_pb2
+
+            try:
+                fds = descriptor_pb2.FileDescriptorSet.FromString(sc.data)
+            except Exception as e:  # noqa: BLE001 - any parse error is a bad schema
+                problems.add(f"schema {sc.name!r}: data is not a FileDescriptorSet: {e}")
+                continue
+            if sid in pb_foxglove and proto_dir:
+                chans = pb_foxglove[sid]
+                more = f" (+{len(chans) - 1} more)" if len(chans) > 1 else ""
+                where = f"channel {chans[0]!r}{more}, schema {sc.name}"
+                found, n_msgs, n_fields = descriptor_problems(where, sc.name, fds, proto_dir)
+                for p in found:
+                    problems.add(p)
+                if not found:
+                    info.append(
+                        f"the protobuf {sc.name} descriptor of {len(chans)} channels matches the"
+                        f" official .proto files ({n_msgs} messages, {n_fields} fields)"
+                    )
+            else:
+                # Other protobuf schemas (and Foxglove ones without --foxglove-schemas): the
+                # structure of the set is still checked.
+                names = [fl.name for fl in fds.file]
+                for i, fl in enumerate(fds.file):
+                    for dep in fl.dependency:
+                        if dep not in names or names.index(dep) > i:
+                            problems.add(f"schema {sc.name!r}: {fl.name} needs {dep} before it")
+        for t in args.expect_topic:
+            if t not in topics:
+                problems.add(f"expected topic {t!r} missing (have: {sorted(topics)})")
+
+        counts = {}
+        last = None
+        n = 0
+        try:
+            for schema, channel, message in reader.iter_messages(log_time_order=False):
+                n += 1
+                topic = channel.topic
+                counts[topic] = counts.get(topic, 0) + 1
+                if last is not None and message.log_time < last:
+                    problems.add(
+                        f"log time decreases in file order on {topic!r}:"
+                        f" {message.log_time} < {last} (message #{n})",
+                        (topic, "log time"),
+                    )
+                last = message.log_time
+                if channel.message_encoding == "protobuf":
+                    msg = decode_protobuf(decoders, schema, message.data)
+                    if isinstance(msg, str):
+                        problems.add(f"message #{n} on {topic!r}: {msg}", (topic, "decode"))
+                        continue
+                    unknown = unknown_field_count(msg)
+                    if unknown:
+                        problems.add(
+                            f"message #{n} on {topic!r}: {unknown} fields the {schema.name}"
+                            " descriptor does not define (field number or wire type differs)",
+                            (topic, "unknown field"),
+                        )
+                    value = proto_to_json(msg)
+                else:
+                    try:
+                        value = json.loads(message.data, parse_constant=reject_constant)
+                    except ValueError as e:
+                        problems.add(
+                            f"message #{n} on {topic!r} is not valid JSON: {e}", (topic, "JSON")
+                        )
+                        continue
+                if not no_nan(value):
+                    problems.add(f"message #{n} on {topic!r} holds null/NaN/inf", (topic, "NaN"))
+                    continue
+                v = validators.get(schema.name)
+                if v is not None:
+                    key = (schema.name, channel.message_encoding)
+                    validated[key] = validated.get(key, 0) + 1
+                    errors = list(v.iter_errors(value))
+                    if errors:
+                        schema_failures[key] = schema_failures.get(key, 0) + 1
+                        problems.add(
+                            f"message #{n} on {topic!r} fails the official"
+                            f" {schema.name} schema: {errors[0].message}"
+                            f" at {list(errors[0].absolute_path)}",
+                            (topic, "official schema"),
+                        )
+                if not isinstance(value, dict):
+                    continue
+                if schema.name == "foxglove.FrameTransforms":
+                    frame_transform_checks(problems, topic, value, message.log_time, parents)
+                elif schema.name == "foxglove.SceneUpdate":
+                    entity_frames.update(
+                        e.get("frame_id") for e in value.get("entities", []) if isinstance(e, dict)
+                    )
+        except Exception as e:  # noqa: BLE001 - CRC or decoding error
+            problems.add(f"reading messages failed: {e}")
+
+        if n != stats.message_count:
+            problems.add(f"read {n} messages, statistics say {stats.message_count}")
+        if validators:
+            for (name, enc), count in sorted(validated.items()):
+                info.append(
+                    f"{count} {name} messages ({enc}) checked against the official schema,"
+                    f" {schema_failures.get((name, enc), 0)} failures"
+                )
+            for frame in sorted(parents, key=str):
+                seen = [frame]
+                while parents.get(seen[-1]) is not None and parents.get(seen[-1]) != "world":
+                    seen.append(parents[seen[-1]])
+                    if seen[-1] in seen[:-1] or len(seen) > len(parents) + 1:
+                        problems.add(f"frame tree has a cycle through {frame!r}")
+                        break
+                    if seen[-1] not in parents:
+                        problems.add(
+                            f"frame {frame!r} does not lead to 'world' (stops at {seen[-1]!r})"
+                        )
+                        break
+            for frame in sorted(str(f) for f in entity_frames if f not in parents and f != "world"):
+                problems.add(
+                    f"SceneUpdate entity frame {frame!r} is not in any FrameTransforms tree"
+                )
+        for cid, expected in stats.channel_message_counts.items():
+            topic = summary.channels[cid].topic if cid in summary.channels else f"#{cid}"
+            if counts.get(topic, 0) != expected:
+                problems.add(
+                    f"topic {topic!r}: read {counts.get(topic, 0)} messages,"
+                    f" statistics say {expected}"
+                )
+        for t in args.expect_topic:
+            if t in topics and counts.get(t, 0) == 0:
+                problems.add(f"expected topic {t!r} has no messages")
+        if n < args.min_messages:
+            problems.add(f"{n} messages, expected at least {args.min_messages}")
+
+        try:
+            metadata = [m.name for m in reader.iter_metadata()]
+            attachments = [a.name for a in reader.iter_attachments()]
+        except Exception as e:  # noqa: BLE001 - CRC or decoding error
+            return problems.all() + [f"reading metadata/attachments failed: {e}"], info, None
+        if len(metadata) != stats.metadata_count:
+            problems.add(f"{len(metadata)} metadata records, statistics say {stats.metadata_count}")
+        if len(attachments) != stats.attachment_count:
+            problems.add(f"{len(attachments)} attachments, statistics say {stats.attachment_count}")
+        for m in args.expect_metadata:
+            if m not in metadata:
+                problems.add(f"expected metadata {m!r} missing (have: {metadata})")
+        for a in args.expect_attachment:
+            if a not in attachments:
+                problems.add(f"expected attachment {a!r} missing (have: {attachments})")
+
+    ok = (
+        f"{args.file}: ok, {n} messages on {len(topics)} channels,"
+        f" {len(metadata)} metadata, {len(attachments)} attachments"
+    )
+    return problems.all(), info, ok
+
+
+# ---------------------------------------------------------------------------------------------
+# The self-test: broken variants of a good file must be caught.
+
+
+def rewrite(src, dst, keep_per_topic, schema_data=None, mutate=None):
+    """Copy `src` to `dst` with the first `keep_per_topic` messages of each topic, schema data
+    replaced by `schema_data(schema)` when it returns bytes, and message data by
+    `mutate(schema, channel, message)` when it returns bytes."""
+    from mcap.writer import Writer
+
+    with open(src, "rb") as f, open(dst, "wb") as out:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        w = Writer(out)
+        w.start(profile=reader.get_header().profile, library="check_mcap self-test")
+        sids, cids = {}, {}
+        for sid, sc in sorted(summary.schemas.items()):
+            data = schema_data(sc) if schema_data else None
+            data = data if data is not None else sc.data
+            sids[sid] = w.register_schema(sc.name, sc.encoding, data)
+        for cid, ch in sorted(summary.channels.items()):
+            cids[cid] = w.register_channel(
+                ch.topic, ch.message_encoding, sids[ch.schema_id], ch.metadata
+            )
+        kept = {}
+        for sc, ch, m in reader.iter_messages(log_time_order=False):
+            if kept.get(ch.id, 0) >= keep_per_topic:
+                continue
+            kept[ch.id] = kept.get(ch.id, 0) + 1
+            data = mutate(sc, ch, m) if mutate else None
+            data = data if data is not None else m.data
+            w.add_message(cids[ch.id], m.log_time, data, m.publish_time, m.sequence)
+        for md in reader.iter_metadata():
+            w.add_metadata(md.name, md.metadata)
+        for a in reader.iter_attachments():
+            w.add_attachment(a.create_time, a.log_time, a.name, a.media_type, a.data)
+        w.finish()
+
+
+def fds_edit(edit):
+    """A schema_data function applying `edit(fds)` to the FrameTransforms descriptor."""
+    from google.protobuf import descriptor_pb2
+
+    def schema_data(sc):
+        if sc.name != "foxglove.FrameTransforms" or sc.encoding != "protobuf":
+            return None
+        fds = descriptor_pb2.FileDescriptorSet.FromString(sc.data)
+        edit(fds)
+        return fds.SerializeToString()
+
+    return schema_data
+
+
+def find_field(fds, message, field):
+    for fl in fds.file:
+        for m in fl.message_type:
+            if f"{fl.package}.{m.name}" == message:
+                for fld in m.field:
+                    if fld.name == field:
+                        return fld
+    raise KeyError(f"{message}.{field}")
+
+
+def tf_edit(topic, edit, raw=None):
+    """A mutate function applying `edit(value)` to the JSON shape of every message on `topic`
+    (re-encoded in the message's own encoding), or `raw(data)` to its bytes."""
+    decoders = {}
+
+    def mutate(sc, ch, m):
+        if ch.topic != topic:
+            return None
+        if raw is not None:
+            return raw(m.data)
+        if ch.message_encoding == "json":
+            value = json.loads(m.data)
+            edit(value)
+            return json.dumps(value).encode()
+        msg = decode_protobuf(decoders, sc, m.data)
+        value = proto_to_json(msg)
+        edit(value)
+        return json_to_proto(value, type(msg)()).SerializeToString()
+
+    return mutate
+
+
+def self_test(args):
+    from google.protobuf import descriptor_pb2
+
+    fdp = descriptor_pb2.FieldDescriptorProto
+    here = os.path.dirname(os.path.abspath(__file__))
+    schema_dir = args.foxglove_schemas or os.path.join(here, "foxglove-schemas")
+    with open(args.file, "rb") as f:
+        summary = make_reader(f).get_summary()
+    tf_topics = sorted(
+        ch.topic for ch in summary.channels.values()
+        if summary.schemas[ch.schema_id].name == "foxglove.FrameTransforms"
+    )
+    if not tf_topics:
+        return [f"{args.file}: no foxglove.FrameTransforms channel to break"]
+    topic = tf_topics[0]
+    pb = summary.schemas[summary.channels[
+        next(c for c, ch in summary.channels.items() if ch.topic == topic)
+    ].schema_id].encoding == "protobuf"
+
+    def set_attr(message, field, **kw):
+        def edit(fds):
+            fld = find_field(fds, message, field)
+            for k, v in kw.items():
+                setattr(fld, k, v)
+        return edit
+
+    def each_tf(fn):
+        return lambda value: [fn(tf) for tf in value["transforms"]]
+
+    def drop_file(name):
+        def edit(fds):
+            keep = [fl for fl in fds.file if fl.name != name]
+            del fds.file[:]
+            fds.file.extend(keep)
+        return edit
+
+    def reverse(fds):
+        files = list(fds.file)[::-1]
+        del fds.file[:]
+        fds.file.extend(files)
+
+    cases = []  # (name, expected problem substring, schema_data, mutate)
+    if pb:
+        cases += [
+            ("descriptor field number differs", "field 'rotation': number 6, official 5",
+             fds_edit(set_attr("foxglove.FrameTransform", "rotation", number=6)), None),
+            ("descriptor field type differs", "field 'x': type float, official double",
+             fds_edit(set_attr("foxglove.Vector3", "x", type=fdp.TYPE_FLOAT)), None),
+            ("descriptor label differs",
+             "field 'transforms': label 'singular', official 'repeated'",
+             fds_edit(set_attr("foxglove.FrameTransforms", "transforms",
+                               label=fdp.LABEL_OPTIONAL)), None),
+            ("descriptor field renamed", "field 'sec' (int64 = 1) is not in the official schema",
+             fds_edit(set_attr("google.protobuf.Timestamp", "seconds", name="sec")), None),
+            ("descriptor message type differs",
+             "field 'translation': type message foxglove.Quaternion,"
+             " official message foxglove.Vector3",
+             fds_edit(set_attr("foxglove.FrameTransform", "translation",
+                               type_name=".foxglove.Quaternion")), None),
+            ("descriptor dependency missing",
+             "imports foxglove/Vector3.proto, which the FileDescriptorSet lacks",
+             fds_edit(drop_file("foxglove/Vector3.proto")), None),
+            ("descriptor dependencies not first", "comes before its dependency",
+             fds_edit(reverse), None),
+            ("unknown field in a message",
+             "fields the foxglove.FrameTransforms descriptor does not define",
+             None, tf_edit(topic, None, raw=lambda d: d + b"\x78\x01")),  # field 15, varint 1
+        ]
+    cases += [
+        ("rotation missing", "'rotation' is a required property",
+         None, tf_edit(topic, each_tf(lambda tf: tf.pop("rotation")))),
+        ("NaN in a translation", "NaN",
+         None, tf_edit(topic, each_tf(lambda tf: tf["translation"].update(x=float("nan"))))),
+        ("frame off the tree", "does not lead to 'world' (stops at 'base')",
+         None, tf_edit(topic, each_tf(lambda tf: tf.update(parent_frame_id="base")
+                                      if tf["parent_frame_id"] == "world" else None))),
+        ("nanos out of range", "is greater than the maximum of 999999999",
+         None, tf_edit(topic, each_tf(lambda tf: tf["timestamp"].update(nsec=1_000_000_000)))),
+        ("timestamp not the log time", "its message's log time is",
+         None, tf_edit(topic, each_tf(lambda tf: tf["timestamp"].update(
+             sec=tf["timestamp"]["sec"] + 1)))),
+        ("rotation not a unit quaternion", "is not a unit quaternion",
+         None, tf_edit(topic, each_tf(lambda tf: tf["rotation"].update(w=0.5)))),
+    ]
+    failures = []
+    with tempfile.TemporaryDirectory(prefix="check_mcap-") as tmp:
+        keep = 40
+        good = os.path.join(tmp, "good.mcap")
+        rewrite(args.file, good, keep)
+        base = argparse.Namespace(
+            file=good, expect_topic=[], expect_metadata=[], expect_attachment=[], min_messages=1,
+            foxglove_schemas=schema_dir, expect_encoding=None,
+        )
+        found, _, _ = check(base)
+        if found:
+            failures.append(f"self-test: the shortened good copy fails: {found}")
+        else:
+            poses = "protobuf" if pb else "JSON"
+            print(f"check_mcap: self-test: shortened copy of {args.file} ({poses} poses) passes")
+        for i, (name, expected, schema_data, mutate) in enumerate(cases):
+            path = os.path.join(tmp, f"bad{i}.mcap")
+            rewrite(args.file, path, keep, schema_data, mutate)
+            found, _, _ = check(argparse.Namespace(**{**vars(base), "file": path}))
+            hit = [p for p in found if expected in p]
+            if hit:
+                print(f"check_mcap: self-test: {name}: caught ({len(found)} problems): {hit[0]}")
+            else:
+                failures.append(
+                    f"self-test: {name}: expected a problem with {expected!r}, got {found}"
+                )
+    return failures
 
 
 def main():
@@ -86,189 +1017,25 @@ def main():
     ap.add_argument("--min-messages", type=int, default=1, metavar="N")
     ap.add_argument("--foxglove-schemas", metavar="DIR")
     ap.add_argument("--expect-encoding", choices=["json", "protobuf"])
+    ap.add_argument("--self-test", action="store_true",
+                    help="break copies of FILE (a good file) and check that each is caught")
     args = ap.parse_args()
-
-    validators = {}
-    if args.foxglove_schemas:
-        try:
-            import jsonschema
-        except ImportError:  # pragma: no cover
-            sys.exit("check_mcap: --foxglove-schemas needs PyPI `jsonschema` (pip install jsonschema)")
-        import os
-
-        for name in os.listdir(args.foxglove_schemas):
-            if name.endswith(".json"):
-                with open(os.path.join(args.foxglove_schemas, name)) as sf:
-                    schema_doc = json.load(sf)
-                cls = jsonschema.validators.validator_for(schema_doc)
-                cls.check_schema(schema_doc)
-                validators["foxglove." + name[: -len(".json")]] = cls(schema_doc)
-    decoders = {}
-    parents = {}  # frame -> parent, over every FrameTransforms message
-    entity_frames = set()
-    schema_failures = {}
-
-    problems = []
-    try:
-        f = open(args.file, "rb")
-    except OSError as e:
-        fail([f"{args.file}: {e}"])
-    with f:
-        try:
-            reader = make_reader(f, validate_crcs=True)
-            header = reader.get_header()
-            summary = reader.get_summary()
-        except Exception as e:  # noqa: BLE001 - any reader error is a bad file
-            fail([f"{args.file}: cannot read the header/summary: {e}"])
-        if summary is None or summary.statistics is None:
-            fail([f"{args.file}: no summary section with statistics (file not finished?)"])
-        if header.profile != "":
-            problems.append(f"profile is {header.profile!r}, expected empty")
-        stats = summary.statistics
-
-        topics = {}
-        for cid, ch in summary.channels.items():
-            topics[ch.topic] = cid
-            schema = summary.schemas.get(ch.schema_id)
-            if schema is None:
-                problems.append(f"channel {ch.topic!r} has no schema")
-                continue
-            pair = (schema.encoding, ch.message_encoding)
-            if pair not in (("jsonschema", "json"), ("protobuf", "protobuf")):
-                problems.append(
-                    f"channel {ch.topic!r}: encodings {schema.encoding!r}/{ch.message_encoding!r},"
-                    " expected 'jsonschema'/'json' or 'protobuf'/'protobuf'"
-                )
-            if schema.name.startswith("foxglove.") and pair != ("jsonschema", "json"):
-                problems.append(f"channel {ch.topic!r}: Foxglove schema {schema.name!r} not JSON")
-            if pair == ("jsonschema", "json"):
-                try:
-                    json.loads(schema.data)
-                except ValueError as e:
-                    problems.append(f"schema {schema.name!r} is not JSON: {e}")
-            if schema.name.startswith("foxglove.") and validators and schema.name not in validators:
-                problems.append(f"no official schema for {schema.name!r} in {args.foxglove_schemas}")
-            if args.expect_encoding and ch.topic.startswith("/loop/"):
-                if ch.message_encoding != args.expect_encoding:
-                    problems.append(
-                        f"channel {ch.topic!r}: encoding {ch.message_encoding!r},"
-                        f" expected {args.expect_encoding!r}"
-                    )
-        for t in args.expect_topic:
-            if t not in topics:
-                problems.append(f"expected topic {t!r} missing (have: {sorted(topics)})")
-
-        counts = {}
-        last = None
-        n = 0
-        try:
-            for schema, channel, message in reader.iter_messages(log_time_order=False):
-                n += 1
-                counts[channel.topic] = counts.get(channel.topic, 0) + 1
-                if last is not None and message.log_time < last:
-                    problems.append(
-                        f"log time decreases in file order on {channel.topic!r}:"
-                        f" {message.log_time} < {last} (message #{n})"
-                    )
-                    break
-                last = message.log_time
-                if channel.message_encoding == "protobuf":
-                    decoded = decode_protobuf(decoders, schema, message.data)
-                    if isinstance(decoded, str):
-                        problems.append(f"message #{n} on {channel.topic!r}: {decoded}")
-                        break
-                    if not all(math.isfinite(v) for v in decoded):
-                        problems.append(f"message #{n} on {channel.topic!r} holds NaN/inf")
-                        break
-                    continue
-                try:
-                    value = json.loads(message.data, parse_constant=reject_constant)
-                except ValueError as e:
-                    problems.append(f"message #{n} on {channel.topic!r} is not valid JSON: {e}")
-                    break
-                if not no_nan(value):
-                    problems.append(f"message #{n} on {channel.topic!r} holds null/NaN")
-                    break
-                v = validators.get(schema.name)
-                if v is not None:
-                    errors = list(v.iter_errors(value))
-                    if errors:
-                        schema_failures[schema.name] = schema_failures.get(schema.name, 0) + 1
-                        if schema_failures[schema.name] <= 3:
-                            problems.append(
-                                f"message #{n} on {channel.topic!r} fails the official"
-                                f" {schema.name} schema: {errors[0].message}"
-                                f" at {list(errors[0].absolute_path)}"
-                            )
-                if schema.name == "foxglove.FrameTransforms":
-                    for tf in value.get("transforms", []):
-                        child, parent = tf.get("child_frame_id"), tf.get("parent_frame_id")
-                        if parents.setdefault(child, parent) != parent:
-                            problems.append(
-                                f"frame {child!r} has two parents: {parents[child]!r} and {parent!r}"
-                            )
-                elif schema.name == "foxglove.SceneUpdate":
-                    entity_frames.update(e.get("frame_id") for e in value.get("entities", []))
-        except Exception as e:  # noqa: BLE001 - CRC or decoding error
-            problems.append(f"reading messages failed: {e}")
-
-        if n != stats.message_count:
-            problems.append(f"read {n} messages, statistics say {stats.message_count}")
-        if validators:
-            validated = {k: v for k, v in counts_by_schema(summary, counts).items() if k in validators}
-            for name, count in sorted(validated.items()):
-                print(
-                    f"check_mcap: {count} {name} messages checked against the official schema,"
-                    f" {schema_failures.get(name, 0)} failures"
-                )
-            for frame in sorted(parents):
-                seen = [frame]
-                while parents.get(seen[-1]) is not None and parents.get(seen[-1]) != "world":
-                    seen.append(parents[seen[-1]])
-                    if seen[-1] in seen[:-1] or len(seen) > len(parents) + 1:
-                        problems.append(f"frame tree has a cycle through {frame!r}")
-                        break
-                    if seen[-1] not in parents:
-                        problems.append(f"frame {frame!r} does not lead to 'world' (stops at {seen[-1]!r})")
-                        break
-            for frame in sorted(f for f in entity_frames if f not in parents and f != "world"):
-                problems.append(f"SceneUpdate entity frame {frame!r} is not in any FrameTransforms tree")
-        for cid, expected in stats.channel_message_counts.items():
-            topic = summary.channels[cid].topic if cid in summary.channels else f"#{cid}"
-            if counts.get(topic, 0) != expected:
-                problems.append(
-                    f"topic {topic!r}: read {counts.get(topic, 0)} messages, statistics say {expected}"
-                )
-        for t in args.expect_topic:
-            if t in topics and counts.get(t, 0) == 0:
-                problems.append(f"expected topic {t!r} has no messages")
-        if n < args.min_messages:
-            problems.append(f"{n} messages, expected at least {args.min_messages}")
-
-        try:
-            metadata = [m.name for m in reader.iter_metadata()]
-            attachments = [a.name for a in reader.iter_attachments()]
-        except Exception as e:  # noqa: BLE001 - CRC or decoding error
-            fail(problems + [f"reading metadata/attachments failed: {e}"])
-        if len(metadata) != stats.metadata_count:
-            problems.append(f"{len(metadata)} metadata records, statistics say {stats.metadata_count}")
-        if len(attachments) != stats.attachment_count:
-            problems.append(
-                f"{len(attachments)} attachments, statistics say {stats.attachment_count}"
-            )
-        for m in args.expect_metadata:
-            if m not in metadata:
-                problems.append(f"expected metadata {m!r} missing (have: {metadata})")
-        for a in args.expect_attachment:
-            if a not in attachments:
-                problems.append(f"expected attachment {a!r} missing (have: {attachments})")
-
+    if args.self_test:
+        failures = self_test(args)
+        for p in failures:
+            print(f"check_mcap: {p}", file=sys.stderr)
+        if failures:
+            sys.exit(1)
+        print("check_mcap: self-test passed")
+        return
+    problems, info, ok = check(args)
+    for line in info:
+        print(f"check_mcap: {line}")
     if problems:
-        fail(problems)
-    print(
-        f"check_mcap: {args.file}: ok, {n} messages on {len(topics)} channels,"
-        f" {len(metadata)} metadata, {len(attachments)} attachments"
-    )
+        for p in problems:
+            print(f"check_mcap: {p}", file=sys.stderr)
+        sys.exit(1)
+    print(f"check_mcap: {ok}")
 
 
 if __name__ == "__main__":
