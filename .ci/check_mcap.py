@@ -16,7 +16,9 @@ message decodes with its embedded descriptor (as PyPI mcap-protobuf-support and 
 leaves no unknown fields, and is turned into the JSON shape of the same message by a converter
 driven by the descriptor (field names as declared, repeated fields as lists, a sub-message only
 when present, enums as numbers, bytes as base64, `google.protobuf.Timestamp`/`Duration`
-`seconds`/`nanos` as `{"sec", "nsec"}`), whose numbers must all be finite.
+`seconds`/`nanos` as `{"sec", "nsec"}`), whose numbers must all be finite. In every
+`foxglove.FrameTransforms` message (either encoding) each transform's timestamp equals the
+message's log time, its rotation is a unit quaternion (within 1e-6) and no frame has two parents.
 
 With --foxglove-schemas DIR, every `foxglove.<Name>` message, JSON or protobuf (then in its JSON
 shape), is validated against the official JSON schema DIR/<Name>.json (@foxglove/schemas, PyPI
@@ -24,17 +26,17 @@ jsonschema); for a protobuf `foxglove.<Name>` channel, DIR/proto/foxglove/<Name>
 files it imports (the official .proto files, read by a small regex parser) must define the same
 messages and enums as the embedded FileDescriptorSet: same fields (name, number, type, label,
 message/enum type name), same enum values, same file and syntax, one problem line per mismatch.
-On the decoded messages: the FrameTransforms of each topic form a tree rooted at `world` (one
-parent per frame, no cycle), every transform's timestamp equals its message's log time and its
-rotation is a unit quaternion, and every SceneUpdate entity's frame is in a tree.
+The frames of all FrameTransforms form trees rooted at `world` (no cycle) and every SceneUpdate
+entity's frame is in one.
 Exits 1 with one line per problem (at most 3 of a kind per topic, then a count), 0 when all is
 well.
 
 --self-test GOOD_FILE writes a shortened copy of GOOD_FILE (JSON or protobuf poses) and broken
-variants of it (descriptor field number / type / label / name / type name changed, a dependency
-missing or out of order, rotation missing, NaN, a frame off the tree, nanos out of range, a wrong
-timestamp, a non-unit quaternion, an unknown field) into a temporary folder, and exits 1 unless
-the copy passes and every variant is caught with the expected problem.
+variants of it (protobuf poses: descriptor field number / type / label / name / message type
+changed, a field or a dependency missing, dependencies out of order, an unknown field; both:
+rotation missing, NaN, a frame off the tree, nanos out of range, a wrong timestamp, a non-unit
+quaternion) into a temporary folder, and exits 1 unless the copy passes and every variant is
+caught with the expected problem.
 """
 import argparse
 import base64
@@ -396,8 +398,8 @@ def descriptor_problems(where, root, fds, proto_dir):
             got = have["fields"].get(fname)
             field = f"{where}: message {name}, field {fname!r}"
             if got is None:
-                official = f"{label + ' ' if label else ''}{show_type(t)} = {number}"
-                problems.append(f"{field}: missing (official: {official})")
+                decl = f"{label + ' ' if label else ''}{show_type(t)} = {number}"
+                problems.append(f"{field}: missing (official: {decl})")
                 continue
             if got[0] != number:
                 problems.append(f"{field}: number {got[0]}, official {number}")
@@ -924,6 +926,16 @@ def self_test(args):
     def each_tf(fn):
         return lambda value: [fn(tf) for tf in value["transforms"]]
 
+    def drop_field(message, field):
+        def edit(fds):
+            fld = find_field(fds, message, field)
+            for fl in fds.file:
+                for m in fl.message_type:
+                    if fld in m.field:
+                        m.field.remove(fld)
+                        return
+        return edit
+
     def drop_file(name):
         def edit(fds):
             keep = [fl for fl in fds.file if fl.name != name]
@@ -947,6 +959,8 @@ def self_test(args):
              "field 'transforms': label 'singular', official 'repeated'",
              fds_edit(set_attr("foxglove.FrameTransforms", "transforms",
                                label=fdp.LABEL_OPTIONAL)), None),
+            ("descriptor field missing", "field 'w': missing (official: double = 4)",
+             fds_edit(drop_field("foxglove.Quaternion", "w")), None),
             ("descriptor field renamed", "field 'sec' (int64 = 1) is not in the official schema",
              fds_edit(set_attr("google.protobuf.Timestamp", "seconds", name="sec")), None),
             ("descriptor message type differs",
