@@ -816,37 +816,51 @@ def check(args):
 # The self-test: broken variants of a good file must be caught.
 
 
-def rewrite(src, dst, keep_per_topic, schema_data=None, mutate=None):
-    """Copy `src` to `dst` with the first `keep_per_topic` messages of each topic, schema data
-    replaced by `schema_data(schema)` when it returns bytes, and message data by
-    `mutate(schema, channel, message)` when it returns bytes."""
-    from mcap.writer import Writer
-
-    with open(src, "rb") as f, open(dst, "wb") as out:
+def shortened(src, keep_per_topic):
+    """The records of `src` with only the first `keep_per_topic` messages of each topic."""
+    with open(src, "rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()
+        kept, messages = {}, []
+        for sc, ch, m in reader.iter_messages(log_time_order=False):
+            if kept.get(ch.id, 0) < keep_per_topic:
+                kept[ch.id] = kept.get(ch.id, 0) + 1
+                messages.append((sc, ch, m))
+        return {
+            "profile": reader.get_header().profile,
+            "schemas": summary.schemas,
+            "channels": summary.channels,
+            "messages": messages,
+            "metadata": list(reader.iter_metadata()),
+            "attachments": list(reader.iter_attachments()),
+        }
+
+
+def rewrite(records, dst, schema_data=None, mutate=None):
+    """Write `records` (from `shortened`) to `dst`, schema data replaced by `schema_data(schema)`
+    when it returns bytes, and message data by `mutate(schema, channel, message)` when it
+    returns bytes."""
+    from mcap.writer import Writer
+
+    with open(dst, "wb") as out:
         w = Writer(out)
-        w.start(profile=reader.get_header().profile, library="check_mcap self-test")
+        w.start(profile=records["profile"], library="check_mcap self-test")
         sids, cids = {}, {}
-        for sid, sc in sorted(summary.schemas.items()):
+        for sid, sc in sorted(records["schemas"].items()):
             data = schema_data(sc) if schema_data else None
             data = data if data is not None else sc.data
             sids[sid] = w.register_schema(sc.name, sc.encoding, data)
-        for cid, ch in sorted(summary.channels.items()):
+        for cid, ch in sorted(records["channels"].items()):
             cids[cid] = w.register_channel(
                 ch.topic, ch.message_encoding, sids[ch.schema_id], ch.metadata
             )
-        kept = {}
-        for sc, ch, m in reader.iter_messages(log_time_order=False):
-            if kept.get(ch.id, 0) >= keep_per_topic:
-                continue
-            kept[ch.id] = kept.get(ch.id, 0) + 1
+        for sc, ch, m in records["messages"]:
             data = mutate(sc, ch, m) if mutate else None
             data = data if data is not None else m.data
             w.add_message(cids[ch.id], m.log_time, data, m.publish_time, m.sequence)
-        for md in reader.iter_metadata():
+        for md in records["metadata"]:
             w.add_metadata(md.name, md.metadata)
-        for a in reader.iter_attachments():
+        for a in records["attachments"]:
             w.add_attachment(a.create_time, a.log_time, a.name, a.media_type, a.data)
         w.finish()
 
@@ -997,7 +1011,8 @@ def self_test(args):
     with tempfile.TemporaryDirectory(prefix="check_mcap-") as tmp:
         keep = 40
         good = os.path.join(tmp, "good.mcap")
-        rewrite(args.file, good, keep)
+        records = shortened(args.file, keep)
+        rewrite(records, good)
         base = argparse.Namespace(
             file=good, expect_topic=[], expect_metadata=[], expect_attachment=[], min_messages=1,
             foxglove_schemas=schema_dir, expect_encoding=None,
@@ -1010,7 +1025,7 @@ def self_test(args):
             print(f"check_mcap: self-test: shortened copy of {args.file} ({poses} poses) passes")
         for i, (name, expected, schema_data, mutate) in enumerate(cases):
             path = os.path.join(tmp, f"bad{i}.mcap")
-            rewrite(args.file, path, keep, schema_data, mutate)
+            rewrite(records, path, schema_data, mutate)
             found, _, _ = check(argparse.Namespace(**{**vars(base), "file": path}))
             hit = [p for p in found if expected in p]
             if hit:
