@@ -10,6 +10,7 @@
 //! /arm/<controller>/<case>/tf         foxglove.FrameTransforms: the chain world → <run>/hub → <run>/segment1 → …
 //!                                     → <run>/tip, each relative to its parent, at [log] pose_rate_hz (50 Hz)
 //! /arm/<controller>/<case>/links      foxglove.SceneUpdate (t = 0): the hub and links, each on its own frame
+//! /expectations                       JSON, one message at the end: every expectation and its result
 //! metadata  scene, nominal_model, identified_model, identification (the table of
 //!           `identify --json`), design/<name>, metrics/<controller>/<case>,
 //!           expectations
@@ -25,59 +26,69 @@
 //! simulation. [`finish`] then writes the metadata and the attachment and renames the file.
 //! [`write()`] does the same from a finished [`SceneRun`] (replaying its stored samples).
 //!
+//! The encoding (`[log] encoding`, `--log-encoding`) applies to the identification samples,
+//! the loop signals and the poses: `protobuf` (the default) or `json`. The SceneUpdate, the
+//! expectations, the metadata and the attachment are JSON / TOML in both. The chunks are
+//! stored as they are (`[log] compression = "none"`, the default) or zstd-compressed
+//! (`"zstd"`, `--log-compression zstd`).
+//!
 //! ## Performance
-//! Medians of 7 whole-process runs (3 for 600 s) with `/usr/bin/time` on the shared 2-core
-//! machine (load 6–10 from other builds, so CPU seconds `user + sys` are the comparable
-//! figure; wall times are noisy), `flexarm run` of `scenes/paper.toml` on the linear backend,
-//! every row from the same build and session, `--no-log` the same-session baseline:
+//! Whole-process wall times of `flexarm run` on the linear backend, `scenes/paper.toml`
+//! (6 runs of 60 s at 1 kHz: 140,335 messages) and the same scene with `duration_s = 600`,
+//! medians of 15 (60 s) and 5 (600 s) runs interleaved variant by variant
+//! (`benches/peers/log_overhead.py`) on the idle 2-core machine. `--no-log` is the same-run
+//! baseline: the simulation alone (it keeps every sample in memory, which at 600 s costs
+//! more than streaming them to the log):
 //!
-//! | run (linear backend)                   | wall (s) | CPU (s) | peak RSS (MB) | file (MB) |
-//! |----------------------------------------|---------:|--------:|--------------:|----------:|
-//! | 60 s, `--no-log` (full traces kept)    | 0.23     | 0.08    | 48.6          | —         |
-//! | 60 s, JSON, streamed                   | 0.41     | 0.28    | 32.3          | 11.1      |
-//! | 60 s, protobuf, streamed               | 0.33     | 0.17    | 30.2          | 10.3      |
-//! | 600 s, JSON, streamed                  | 2.24     | 1.58    | 32.4          | 67.7      |
-//! | 600 s, `--no-log` (full traces kept)   | 1.64     | 0.72    | 367.6         | —         |
+//! | variant                      | 60 s (ms) | × no-log | file (MB) | 600 s (ms) | × no-log | file (MB) |
+//! |------------------------------|----------:|---------:|----------:|-----------:|---------:|----------:|
+//! | `--no-log`                   |      49.6 |     1.00 |         — |      270.0 |     1.00 |         — |
+//! | protobuf, none (the default) |      56.7 |     1.14 |     24.28 |      244.6 |     0.91 |     208.6 |
+//! | protobuf, zstd               |      78.4 |     1.58 |      9.84 |      358.7 |     1.33 |      57.8 |
+//! | json, none                   |      78.2 |     1.58 |     48.85 |      403.5 |     1.49 |     429.6 |
+//! | json, zstd (the old default) |     130.1 |     2.63 |     11.12 |      726.3 |     2.69 |      67.7 |
 //!
-//! **Idle machine** (the lead, load < 0.6, this code, medians of 2 × 7 whole-process runs):
-//! `--no-log` 0.07–0.08 s wall, JSON 0.20–0.23 s (+0.13–0.15 s), protobuf 0.15–0.16 s
-//! (+0.08 s). The same command before this writer, idle, the same day: JSON 0.36–0.44 s,
-//! protobuf 0.24–0.29 s, `--no-log` 0.07 s.
+//! Peak RSS (`/usr/bin/time -v`, defaults): 28.3 MB for 60 s, 29.7 MB for 600 s (1.05×); with
+//! zstd 30.7 and 30.6 MB. The RSS of a streamed run does not grow with the duration (the runs
+//! keep [`crate::pipeline::STREAMED_TRACE_SAMPLES`] samples each, the metrics are folded
+//! sample by sample). Before streaming (the previous writer kept every message until the
+//! end): 115 MB with the log against 48 MB without for 60 s, and 5.4 GB for a 1e5 s scene.
+//!
+//! **Where the time goes.** With a sink that drops every message, the streaming machinery
+//! (encoding in the run threads, the bounded channels, the log-time merge) costs nothing
+//! measurable (60 s: the same wall time as `--no-log`). What costs is the bytes: the 60 s log
+//! holds 21.9 MB of chunk records in protobuf and 46.5 MB in JSON (ryu-formatted numbers, ~24
+//! bytes each against 9, and repeated keys), and zstd level 1 compresses them at ~550 MB/s on
+//! this machine: ~40 ms of CPU for the protobuf records, about as much as the whole linear
+//! simulation, on a machine whose two cores the six runs already fill. Stored chunks cost a
+//! CRC and a copy into the page cache. Measured before this layout (the same day, idle):
+//! JSON poses in protobuf logs, JSON the default, zstd always, and an `fsync` before the
+//! rename: 0.20–0.23 s (JSON) and 0.15–0.16 s (protobuf) against 0.07–0.08 s `--no-log`.
+//! The pose messages were 13 of the 42 MB of JSON message bytes (three transforms of 720
+//! bytes at 50 Hz per run); in protobuf they are 7.3 MB. There is no `fsync`: the rename
+//! alone keeps a crash from leaving a partial file at the final path, and a seeded scene
+//! re-creates a log bit for bit.
 //!
 //! The writer ([`writer`], its `file` module) serialises each chunk's records into one buffer
-//! and compresses whole chunks (zstd level 1, one call each, reused context) in a thread of its
-//! own; the producers encode straight into reused batch buffers. Against the previous writer
-//! (the `mcap` crate's, which wrote every record field by field through a streaming zstd
-//! encoder on the merge thread), measured earlier in the same session: JSON 0.33–0.40 →
-//! 0.24–0.28 s CPU, protobuf 0.25–0.30 → 0.16–0.17 s; the 600 s JSON run 2.30 → 1.58 s; the
-//! files keep their size (11.12 and 10.33 MB, as before) and are bit-identical run to run.
+//! and compresses (or stores) whole chunks in a thread of its own, one zstd call per chunk
+//! with a reused context; the producers encode straight into reused batch buffers. zstd level
+//! 1 was both faster than the default level 3 and no larger on these logs (JSON: 8.79 MB of
+//! chunks at level 1 against 9.86 MB at level 3, 153 ms against 192 ms of compression CPU);
+//! negative ("fast") levels −1 … −7 were 1.3–1.8× faster and 1.02–1.3× larger, lz4 about
+//! as fast as level −3 and 1.2× larger.
 //!
-//! **What bounds it.** The 60 s log is 46.5 MB of uncompressed chunk records in JSON (27.8 MB
-//! in protobuf), and zstd level 1 compresses them at ~400 MB/s on this machine: ~0.11 s
-//! (~0.07 s) of CPU for compression alone, more than the whole `--no-log` run (0.08 s CPU).
-//! On two cores the log therefore adds well over the 25 % of issue 13 whatever the overlap
-//! (measured: +0.09 s CPU protobuf, +0.20 s JSON); `zstd --fast=3` is only ~1.3× faster and
-//! 1.5× larger, no compression writes 30–49 MB. Meeting 25 % needs far fewer bytes per
-//! sample (lower `[log]` rates, or a columnar encoding Foxglove does not plot), not a faster
-//! writer.
-//!
-//! Before streaming (the lead's measurement of the previous writer, which kept every
-//! message until the end): 115 MB peak RSS with the log against 48 MB without for the 60 s
-//! scene, and 5.4 GB for a 1e5 s scene; the RSS of a streamed run does not grow with the
-//! duration (the runs keep [`crate::pipeline::STREAMED_TRACE_SAMPLES`] samples each,
-//! the metrics are folded sample by sample).
-//!
-//! **Encoding.** Protobuf (one `double` per field, 9 bytes, with the schema as an embedded
-//! `FileDescriptorSet`, which Foxglove decodes natively) against JSON (ryu-formatted
-//! numbers, ~24 bytes each): 7 % smaller files (10.3 against 11.1 MB for 60 s: zstd shrinks the JSON text well) and 0.11 s less CPU (0.17 against 0.28 s); writing the log adds 1.1× (protobuf) to 2.5× (JSON) the CPU of the linear run without it. What a protobuf log costs its users: `jq`
-//! and `json.loads` no longer read the loop signals; Python needs `mcap-protobuf-support`
-//! (`mcap_protobuf.decoder.DecoderFactory`), which decodes with the embedded descriptor (as
-//! `.ci/check_mcap.py` does). JSON therefore stays the default; `[log] encoding =
-//! "protobuf"` (or `--log-encoding protobuf`) is there for long or high-rate logs. The
-//! Foxglove messages (`FrameTransforms`, `SceneUpdate`) are JSON in both, validated against
-//! the official schemas. Compression is zstd level 1: on these logs it was both faster than
-//! the default level 3 and no larger (JSON: 8.79 MB of chunks at level 1 against 9.86 MB at
-//! level 3, 153 ms against 192 ms of compression CPU; lz4 is faster, 87 ms, but 16.9 MB).
+//! **Encoding.** Protobuf (one `double` per field, with the schema as an embedded
+//! `FileDescriptorSet`, which Foxglove decodes natively; the poses as the official
+//! `foxglove.FrameTransforms` message, [`foxglove::frame_transforms_descriptor`]) against JSON:
+//! 2.1× fewer bytes before compression, 1.4× (stored) to 1.7× (zstd) less wall time in the
+//! table above, and the same numbers bit for bit (ryu
+//! prints the shortest string that parses back to the same `f64`). What a protobuf log costs
+//! its users: `jq` and `json.loads` no longer read the messages; Python needs
+//! `mcap-protobuf-support` (`mcap_protobuf.decoder.DecoderFactory`, as `.ci/check_mcap.py`
+//! uses), which decodes with the embedded descriptor. `--log-encoding json` is there for them.
+//! **Compression.** Stored by default because the write is then cheap (the log adds at most
+//! 25 % to a linear run, as the table shows; zstd adds 33–58 %); zstd makes the files
+//! 2.5–3.6× smaller, for logs that are kept or sent.
 
 pub mod encode;
 pub mod flat;
