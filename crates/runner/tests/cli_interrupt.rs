@@ -8,14 +8,14 @@ use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
+/// `run scenes/paper.toml` on its own backend (rapier: about 1.5 s on an idle 2-core
+/// machine, so the signals below fall inside it; the linear backend now takes 0.06 s).
 fn flexarm_run(out: &Path) -> std::process::Child {
     let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/paper.toml");
     Command::new(env!("CARGO_BIN_EXE_flexarm"))
         .args([
             "run",
             scene.to_str().expect("utf-8"),
-            "--backend",
-            "linear",
             "--out",
             out.to_str().expect("utf-8"),
         ])
