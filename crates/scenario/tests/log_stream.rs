@@ -200,34 +200,39 @@ fn the_frame_chain_composes_to_the_rapier_bodies_world_poses() {
     }
     let world = plant.world_from_bodies();
     assert_eq!(world.len(), 4);
-    let (w, r) = source();
-    let info = RunInfo {
-        controller: "c",
-        case: "k",
-        kind: "Proposed",
-        signal_names: &[],
-        index: 2,
+    // One pose message of run index 2 in `settings`: its channel and bytes.
+    let pose = |settings: &LogSettings| {
+        let (w, r) = source();
+        let info = RunInfo {
+            controller: "c",
+            case: "k",
+            kind: "Proposed",
+            signal_names: &[],
+            index: 2,
+        };
+        let mut logger = RunLogger::new(w, &info, params, settings).expect("logger");
+        logger.pose(0.3, &world);
+        logger.finish();
+        let mut sink = MemorySink::default();
+        merge(vec![r], &mut sink).expect("merge");
+        let tf = sink
+            .channels
+            .iter()
+            .position(|c| c.schema_name == FRAME_TRANSFORMS)
+            .expect("tf");
+        let msg = sink
+            .messages
+            .iter()
+            .find(|m| m.0.0 as usize == tf)
+            .expect("a pose");
+        (sink.channels[tf].clone(), msg.2.clone())
     };
     let json = LogSettings {
         encoding: SignalEncoding::Json,
         ..LogSettings::default()
     };
-    let mut logger = RunLogger::new(w, &info, params, &json).expect("logger");
-    logger.pose(0.3, &world);
-    logger.finish();
-    let mut sink = MemorySink::default();
-    merge(vec![r], &mut sink).expect("merge");
-    let tf = sink
-        .channels
-        .iter()
-        .position(|c| c.schema_name == FRAME_TRANSFORMS)
-        .expect("tf");
-    let msg = sink
-        .messages
-        .iter()
-        .find(|m| m.0.0 as usize == tf)
-        .expect("a pose");
-    let v: Value = serde_json::from_slice(&msg.2).expect("json");
+    let (_, msg) = pose(&json);
+    let v: Value = serde_json::from_slice(&msg).expect("json");
     let transforms = v["transforms"].as_array().expect("array");
     let expected = [
         "c/k/hub",
@@ -265,29 +270,12 @@ fn the_frame_chain_composes_to_the_rapier_bodies_world_poses() {
 
     // The default (protobuf) pose message: foxglove.FrameTransforms with the descriptor of
     // the official schema, holding the same frame ids and doubles.
-    let (w, r) = source();
-    let mut logger = RunLogger::new(w, &info, params, &LogSettings::default()).expect("logger");
-    logger.pose(0.3, &world);
-    logger.finish();
-    let mut sink = MemorySink::default();
-    merge(vec![r], &mut sink).expect("merge");
-    let ch = sink
-        .channels
-        .iter()
-        .position(|c| c.schema_name == FRAME_TRANSFORMS)
-        .expect("tf");
-    let spec = &sink.channels[ch];
+    let (spec, pb) = pose(&LogSettings::default());
     assert_eq!(
         (spec.schema_encoding, spec.message_encoding),
         ("protobuf", "protobuf")
     );
     assert_eq!(&spec.schema[..], &log::frame_transforms_descriptor()[..]);
-    let pb = &sink
-        .messages
-        .iter()
-        .find(|m| m.0.0 as usize == ch)
-        .expect("a pose")
-        .2;
     let contains = |needle: &[u8]| pb.windows(needle.len()).any(|w| w == needle);
     for t in transforms {
         assert!(contains(
