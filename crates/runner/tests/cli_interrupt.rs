@@ -122,7 +122,9 @@ fn a_refused_scene_creates_no_output_folder() {
     assert!(!out.exists());
 }
 
-/// A sweep stops its points in flight and exits 2, writing no line.
+/// A sweep stops its points in flight and exits 2, writing no line. (4,000 points: about
+/// 2.5 s on an idle 2-core machine, so the signal at 0.3 s falls inside the sweep; 400 points
+/// ended around 0.25 s, and a signal just after the lines were printed still gave exit 2.)
 #[test]
 fn an_interrupted_sweep_exits_2_without_output() {
     let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/corpus/reliability/mini.toml");
@@ -131,7 +133,7 @@ fn an_interrupted_sweep_exits_2_without_output() {
             "sweep",
             scene.to_str().expect("utf-8"),
             "--vary",
-            "arm.gain=15:25:400",
+            "arm.gain=15:25:4000",
             "--threads",
             "2",
         ])

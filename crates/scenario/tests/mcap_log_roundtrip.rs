@@ -150,7 +150,7 @@ fn finished_log_reads_back_in_time_order() {
         summary
             .chunk_indexes
             .iter()
-            .all(|c| c.compression == "zstd")
+            .all(|c| c.compression.is_empty()) // the default: chunks stored
     );
 
     // File order is non-decreasing in log time, even though the runs were logged one after
