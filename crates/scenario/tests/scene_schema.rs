@@ -83,7 +83,7 @@ fn the_shipped_reference_and_schema_are_what_the_code_generates() {
 fn every_field_has_a_reference_row_and_every_row_a_field() {
     let root = schema::json_schema();
     let in_schema: BTreeSet<String> = schema::leaf_paths(&root).into_iter().collect();
-    let in_table: BTreeSet<String> = fields::FIELDS.iter().map(|f| f.path.to_owned()).collect();
+    let in_table: BTreeSet<String> = fields::all().map(|f| f.path.to_owned()).collect();
     let missing: Vec<&String> = in_schema.difference(&in_table).collect();
     let stale: Vec<&String> = in_table.difference(&in_schema).collect();
     assert!(
@@ -309,7 +309,7 @@ fn the_bases_are_valid_scenes() {
 fn every_range_of_the_table_is_the_plans() {
     let root = schema::json_schema();
     let mut checked = 0;
-    for field in fields::FIELDS {
+    for field in fields::all() {
         let integer = is_integer(&root, field.path);
         let items = field.range == fields::Range::PositiveItems;
         for x in field.range.outside() {
@@ -357,7 +357,7 @@ fn every_range_of_the_table_is_the_plans() {
 #[test]
 fn every_example_of_the_table_fits_the_schema() {
     let v = validator();
-    for field in fields::FIELDS {
+    for field in fields::all() {
         let value: toml::Value = toml::from_str::<toml::Table>(&format!("x = {}", field.example))
             .unwrap_or_else(|e| {
                 panic!("{}: example {} is not TOML: {e}", field.path, field.example)

@@ -142,10 +142,10 @@ const fn with_unit(unit: &'static str, r: FieldRef) -> FieldRef {
 
 mod table;
 
-pub use table::FIELDS;
+pub use table::all;
 
 /// The entry of `path`, if the table has one.
 #[must_use]
 pub fn find(path: &str) -> Option<&'static FieldRef> {
-    FIELDS.iter().find(|f| f.path == path)
+    all().find(|f| f.path == path)
 }

@@ -1,5 +1,5 @@
 //! `docs/scenes.md`: the scene reference, generated from [`super::json_schema`] (sections,
-//! fields, types, descriptions, serde defaults) and [`super::fields::FIELDS`] (ranges, plan
+//! fields, types, descriptions, serde defaults) and [`super::fields::all`] (ranges, plan
 //! defaults, units, examples), followed by the tutorial (`tutorial.md` beside this file).
 
 use std::fmt::Write as _;

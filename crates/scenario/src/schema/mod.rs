@@ -1,13 +1,13 @@
 //! The JSON Schema of scene files and the scene reference (`docs/scenes.md`), both generated
 //! from the code: the scene structs of [`crate::scene`] give the sections, fields, types,
 //! descriptions (their doc comments) and serde defaults (through `schemars`); the reference
-//! table [`fields::FIELDS`] adds what the plan checks (ranges, defaults it fills in, units not
+//! table [`fields::all`] adds what the plan checks (ranges, defaults it fills in, units not
 //! in a field's name, an example).
 //!
 //! ```text
 //! scene structs ─ schemars (draft 7) ─┐
 //!                                     ├─ json_schema()  `flexarm schema`  (editors: taplo)
-//! fields::FIELDS (ranges, defaults) ──┘      └─ markdown()  `flexarm schema --markdown`
+//! fields::all()  (ranges, defaults) ──┘      └─ markdown()  `flexarm schema --markdown`
 //!                                                           = docs/scenes.md (tested fresh)
 //! ```
 //!
@@ -93,7 +93,7 @@ pub fn unit_of(name: &str) -> Option<&'static str> {
 }
 
 /// The JSON Schema (draft 7) of scene files, with the plan's ranges, defaults, units
-/// (`x-unit`) and examples of [`fields::FIELDS`]. TOML editors with schema support (taplo /
+/// (`x-unit`) and examples of [`fields::all`]. TOML editors with schema support (taplo /
 /// Even Better TOML) use it through `.taplo.toml` or a `#:schema` comment.
 #[must_use]
 pub fn json_schema() -> Value {
@@ -111,7 +111,7 @@ pub fn json_schema() -> Value {
             ),
         );
     }
-    for field in fields::FIELDS {
+    for field in fields::all() {
         annotate(&mut root, field);
     }
     root
