@@ -1,48 +1,51 @@
-//! MCAP logging: zstd chunks, JSON-schema'd channels, Foxglove well-known schemas.
+//! The MCAP file writer: stored or zstd chunks, channels of any encoding, the temp-file +
+//! rename finish.
 //!
 //! ```text
-//! McapLog::create("out/paper.mcap")        writes to out/paper.mcap.tmp
-//!   .channel(topic, schema_name, schema)   once per topic (deduplicated by topic)
-//!   .log(ch, time_ns, &msg) / .log_flat()  buffered, every number checked finite
-//!   .flush_until(t_ns)                     optional: write what is ≤ t_ns, in time order
-//!   .metadata(name, map) / .attach(..)     written at once (not time-ordered records)
-//!   .finish()                              flush in time order, summary, rename
-//! dropped without finish() or an error     the .tmp file is removed; nothing at the final path
+//! McapLog::create_with(path, compression)   writes to temp_path_for(path) (`<path>.<pid>.tmp`)
+//!   .channel_spec(spec) / .channel(..)      once per topic (deduplicated by topic)
+//!   .write_now(ch, time_ns, bytes)          the streamed path: encoded messages, in time order
+//!   .log(..) / .log_flat(..) / .flush_until  the buffered path (module `buffered`): values
+//!                                           checked finite, sorted by log time when flushed
+//!   .metadata(name, map) / .attach(..)      written at once (not time-ordered records)
+//!   .finish()                               flush, summary, rename to `path`
+//! dropped without finish() or an error      the .tmp file is removed; nothing at `path`
 //! ```
 //!
 //! ## Time order
-//! Foxglove and indexed readers expect log times that never decrease in file order. Messages are
-//! therefore **buffered** and written sorted by log time (ties keep the order they were logged
-//! in) when [`McapLog::flush_until`] or [`McapLog::finish`] is called. A caller may log every
-//! (controller, case) run from `t = 0` on its own topics and have them overlaid on one time axis
-//! (the simplest use: everything is flushed at `finish()`, memory ≈ the JSON size of all
-//! messages, see [`McapLog::buffered_bytes`]), or it may place runs one after another with a time
-//! offset and call `flush_until(offset_of_next_run)` after each run to bound memory. Once a time
-//! has been flushed, a message with an earlier log time is refused
-//! ([`McapLogError::OutOfOrder`]).
+//! Foxglove and indexed readers expect log times that never decrease in file order. The
+//! streamed path ([`McapLog::write_now`], through the [`LogSink`](super::LogSink) interface)
+//! takes messages already merged in log-time order ([`super::stream`]) and writes them at
+//! once. The buffered path sorts what it holds (ties keep the order they were logged in)
+//! when [`McapLog::flush_until`] or [`McapLog::finish`] is called. Once a time has been
+//! written, a message with an earlier log time is refused ([`McapLogError::OutOfOrder`]).
 //!
-//! ## Finite numbers only
-//! JSON has no NaN or infinity (`serde_json` silently writes them as `null`), so every message
-//! is checked: a non-finite number, or any `null` (which is how a NaN arrives after conversion
-//! to a [`serde_json::Value`]), is refused with [`McapLogError::NonFinite`] naming the field.
-//! Leave absent optional fields out of messages (`#[serde(skip_serializing_if = ...)]`).
+//! ## Files
+//! The records are serialised by the `file` module; whole chunks are compressed (or
+//! stored, [`LogCompression::None`]) in a thread of their own. Temporary and interrupted
+//! paths, and the clean-up of stale temporary files, are in the `temp` module.
 //!
 //! ## Schemas
-//! Flat numeric records (loop signals) use a [`FlatSchema`]; the Foxglove well-known schemas
-//! and messages are in [`super::foxglove`].
+//! Flat numeric records (loop signals) use a [`FlatSchema`](super::FlatSchema); the
+//! Foxglove well-known schemas and messages are in [`super::foxglove`].
 
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::path::{Path, PathBuf};
 
-use serde::Serialize;
 use serde_json::Value;
 
-use super::flat::{FlatRecordError, FlatSchema};
 use super::sink::{ChannelSpec, SinkChannel};
 
+mod buffered;
+mod error;
 mod file;
+mod temp;
+
+use buffered::Pending;
+pub use error::{McapLogError, Result};
 use file::McapFile;
+pub use temp::{clean_stale_temps, interrupted_path, temp_path_for};
 
 /// How the log's chunks are compressed (scene `[log] compression`, `--log-compression`).
 #[derive(
@@ -94,101 +97,10 @@ impl std::str::FromStr for LogCompression {
 /// The `library` field of the files' MCAP header.
 const LIBRARY: &str = concat!("flexarm-scenario ", env!("CARGO_PKG_VERSION"));
 
-fn mcap_io(e: std::io::Error) -> mcap::McapError {
-    mcap::McapError::Io(e)
-}
-
 /// Schema encoding of every channel written here.
 pub const SCHEMA_ENCODING: &str = "jsonschema";
 /// Message encoding of every channel written here.
 pub const MESSAGE_ENCODING: &str = "json";
-
-/// Everything that can go wrong while writing an MCAP log.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum McapLogError {
-    /// A file-system operation failed.
-    #[error("MCAP log {}: {what}: {cause}", path.display())]
-    Io {
-        /// The file concerned (the temporary or the final path).
-        path: PathBuf,
-        /// What was being done.
-        what: &'static str,
-        /// The underlying error.
-        cause: std::io::Error,
-    },
-    /// The MCAP writer failed.
-    #[error("MCAP log {}: {what}: {cause}", path.display())]
-    Mcap {
-        /// The temporary file being written.
-        path: PathBuf,
-        /// What was being done.
-        what: String,
-        /// The underlying error.
-        cause: mcap::McapError,
-    },
-    /// A message holds a non-finite number (or a `null`, which is how NaN/inf arrive).
-    #[error(
-        "message on `{topic}` at t = {time_ns} ns: field `{field}` is not a finite number (NaN, inf and null cannot be logged)"
-    )]
-    NonFinite {
-        /// Topic of the refused message.
-        topic: String,
-        /// Log time of the refused message.
-        time_ns: u64,
-        /// Path of the offending field (e.g. `transforms[0].translation.x`).
-        field: String,
-    },
-    /// A message is earlier than a time that has already been written.
-    #[error(
-        "message on `{topic}` at t = {time_ns} ns is earlier than {flushed_ns} ns, which has already been written (log times must not decrease)"
-    )]
-    OutOfOrder {
-        /// Topic of the refused message.
-        topic: String,
-        /// Its log time.
-        time_ns: u64,
-        /// The time up to which the log has been flushed.
-        flushed_ns: u64,
-    },
-    /// A topic or schema name is registered twice with different contents.
-    #[error("conflicting registration of {what} `{name}`: {reason}")]
-    Conflict {
-        /// `topic` or `schema`.
-        what: &'static str,
-        /// The topic or schema name.
-        name: String,
-        /// What differs.
-        reason: String,
-    },
-    /// A consumer of the log stream (e.g. a live viewer connection) failed.
-    #[error("log sink `{sink}`: {cause}")]
-    Sink {
-        /// Which sink.
-        sink: String,
-        /// The underlying error.
-        cause: Box<dyn std::error::Error + Send + Sync>,
-    },
-    /// A JSON schema is not valid JSON, or a message cannot be serialised.
-    #[error("{what}: {cause}")]
-    Json {
-        /// What was being converted.
-        what: String,
-        /// The underlying error.
-        cause: serde_json::Error,
-    },
-    /// A [`ChannelId`] that this log did not hand out, or a record of the wrong shape.
-    #[error("invalid argument `{name}`: {reason}")]
-    Invalid {
-        /// The argument.
-        name: &'static str,
-        /// Why it is refused.
-        reason: String,
-    },
-}
-
-/// `Result` with [`McapLogError`].
-pub type Result<T, E = McapLogError> = std::result::Result<T, E>;
 
 /// A channel of one [`McapLog`], returned by [`McapLog::channel`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -200,13 +112,6 @@ struct ChannelInfo {
     schema_name: String,
     mcap_id: u16,
     sequence: u32,
-}
-
-#[derive(Debug)]
-struct Pending {
-    time_ns: u64,
-    channel: usize,
-    data: Vec<u8>,
 }
 
 /// What [`McapLog::finish`] wrote.
@@ -249,81 +154,6 @@ impl std::fmt::Debug for McapLog {
     }
 }
 
-/// The temporary path a log is written to before `finish()`: `<final>.<pid>.tmp`, so two
-/// processes writing the same log never share a temporary file.
-#[must_use]
-pub fn temp_path_for(final_path: &Path) -> PathBuf {
-    let mut name = final_path.as_os_str().to_owned();
-    name.push(format!(".{}.tmp", std::process::id()));
-    PathBuf::from(name)
-}
-
-/// Where an interrupted run's partial log goes: `<stem>.interrupted.mcap` beside `final_path`,
-/// so a complete log at `final_path` is never replaced by a partial one.
-#[must_use]
-pub fn interrupted_path(final_path: &Path) -> PathBuf {
-    let stem = final_path
-        .file_stem()
-        .map_or_else(|| "log".into(), |s| s.to_string_lossy().into_owned());
-    final_path.with_file_name(format!("{stem}.interrupted.mcap"))
-}
-
-/// Removes the temporary files that a killed process left for `final_path` (and for its
-/// interrupted twin): `<final>.<pid>.tmp` whose process no longer runs (Linux: no
-/// `/proc/<pid>`; elsewhere: older than a day), and the legacy `<final>.tmp`. Returns how
-/// many were removed; errors are ignored (a file another process removed first is fine).
-pub fn clean_stale_temps(final_path: &Path) -> usize {
-    let Some(dir) = final_path.parent() else {
-        return 0;
-    };
-    let dir = if dir.as_os_str().is_empty() {
-        Path::new(".")
-    } else {
-        dir
-    };
-    let names: Vec<String> = [final_path.to_path_buf(), interrupted_path(final_path)]
-        .iter()
-        .filter_map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
-        .collect();
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return 0;
-    };
-    let proc_fs = Path::new("/proc/self").exists();
-    let mut removed = 0;
-    for entry in entries.flatten() {
-        let file = entry.file_name().to_string_lossy().into_owned();
-        let Some(rest) = names.iter().find_map(|n| file.strip_prefix(n.as_str())) else {
-            continue;
-        };
-        let stale = if rest == ".tmp" {
-            true
-        } else if let Some(pid) = rest
-            .strip_prefix('.')
-            .and_then(|r| r.strip_suffix(".tmp"))
-            .and_then(|p| p.parse::<u32>().ok())
-        {
-            if pid == std::process::id() {
-                false
-            } else if proc_fs {
-                !Path::new(&format!("/proc/{pid}")).exists()
-            } else {
-                entry
-                    .metadata()
-                    .and_then(|m| m.modified())
-                    .ok()
-                    .and_then(|t| t.elapsed().ok())
-                    .is_some_and(|age| age.as_secs() > 86_400)
-            }
-        } else {
-            false
-        };
-        if stale && std::fs::remove_file(entry.path()).is_ok() {
-            removed += 1;
-        }
-    }
-    removed
-}
-
 impl McapLog {
     /// Starts a log that will appear at `final_path` when [`finish`](Self::finish) succeeds,
     /// its chunks compressed as [`LogCompression::default`] (uncompressed).
@@ -350,10 +180,6 @@ impl McapLog {
         })?;
         // zstd at level 1 (file::ZSTD_LEVEL): on the loop signals it is faster than the
         // default level 3 and the files are no larger (the `log` module's performance section).
-        let compression = match compression {
-            LogCompression::Zstd => file::Compression::Zstd,
-            LogCompression::None => file::Compression::None,
-        };
         match McapFile::new(file, "", LIBRARY, compression) {
             Ok(writer) => Ok(Self {
                 final_path,
@@ -373,7 +199,7 @@ impl McapLog {
                 Err(McapLogError::Mcap {
                     path: tmp_path,
                     what: "cannot write the MCAP header".into(),
-                    cause: mcap_io(source),
+                    cause: source,
                 })
             }
         }
@@ -397,12 +223,6 @@ impl McapLog {
         &self.tmp_path
     }
 
-    /// Bytes of JSON waiting in the time-order buffer.
-    #[must_use]
-    pub fn buffered_bytes(&self) -> usize {
-        self.pending_bytes
-    }
-
     fn writer(&mut self) -> Result<&mut McapFile> {
         match self.writer.as_mut() {
             Some(w) => Ok(w),
@@ -419,7 +239,7 @@ impl McapLog {
         move |source| McapLogError::Mcap {
             path,
             what,
-            cause: mcap_io(source),
+            cause: source,
         }
     }
 
@@ -556,7 +376,12 @@ impl McapLog {
             self.flush_until(time_ns)?;
         }
         self.flushed_ns = Some(time_ns);
-        let info = &mut self.channels[channel.0];
+        self.write_message(channel.0, time_ns, data)
+    }
+
+    /// Writes one message on the channel at `index` with its next sequence number.
+    fn write_message(&mut self, index: usize, time_ns: u64, data: &[u8]) -> Result<()> {
+        let info = &mut self.channels[index];
         let sequence = info.sequence;
         info.sequence = info.sequence.wrapping_add(1);
         let Some(writer) = self.writer.as_mut() else {
@@ -569,7 +394,7 @@ impl McapLog {
             return Err(McapLogError::Mcap {
                 path: self.tmp_path.clone(),
                 what: format!("cannot write a message on `{}`", info.topic),
-                cause: mcap_io(source),
+                cause: source,
             });
         }
         self.message_count += 1;
@@ -597,119 +422,6 @@ impl McapLog {
         }
     }
 
-    fn push(&mut self, channel: ChannelId, time_ns: u64, data: Vec<u8>) {
-        self.pending_bytes += data.len();
-        self.pending.push(Pending {
-            time_ns,
-            channel: channel.0,
-            data,
-        });
-    }
-
-    /// Buffers one message (any [`Serialize`] value, e.g. a [`serde_json::Value`]) at log time
-    /// `time_ns` (publish time = log time).
-    ///
-    /// # Errors
-    /// [`McapLogError::NonFinite`] for a NaN/inf/null anywhere in the message,
-    /// [`McapLogError::OutOfOrder`] for a time before one already flushed,
-    /// [`McapLogError::Json`] if the value cannot be serialised, [`McapLogError::Invalid`] for a
-    /// foreign channel id.
-    pub fn log<T: Serialize + ?Sized>(
-        &mut self,
-        channel: ChannelId,
-        time_ns: u64,
-        message: &T,
-    ) -> Result<()> {
-        self.check_time(channel, time_ns)?;
-        let topic = || self.channels[channel.0].topic.clone();
-        let value = serde_json::to_value(message).map_err(|source| McapLogError::Json {
-            what: format!("cannot serialise a message on `{}`", topic()),
-            cause: source,
-        })?;
-        if let Some(field) = first_non_finite(&value, &mut String::new()) {
-            return Err(McapLogError::NonFinite {
-                topic: topic(),
-                time_ns,
-                field,
-            });
-        }
-        let data = serde_json::to_vec(&value).map_err(|source| McapLogError::Json {
-            what: format!("cannot serialise a message on `{}`", topic()),
-            cause: source,
-        })?;
-        self.push(channel, time_ns, data);
-        Ok(())
-    }
-
-    /// Buffers one flat numeric record `{field0: values[0], …}` described by `schema`.
-    ///
-    /// # Errors
-    /// [`McapLogError::Invalid`] if `values` does not match the schema's fields,
-    /// [`McapLogError::NonFinite`] naming the first non-finite field, and the errors of
-    /// [`log`](Self::log).
-    pub fn log_flat(
-        &mut self,
-        channel: ChannelId,
-        time_ns: u64,
-        schema: &FlatSchema,
-        values: &[f64],
-    ) -> Result<()> {
-        self.check_time(channel, time_ns)?;
-        let value = schema.record(values).map_err(|err| match err {
-            FlatRecordError::Length { expected, got } => McapLogError::Invalid {
-                name: "values",
-                reason: format!(
-                    "schema `{}` has {expected} fields, got {got} values",
-                    schema.name
-                ),
-            },
-            FlatRecordError::NonFinite(field) => McapLogError::NonFinite {
-                topic: self.channels[channel.0].topic.clone(),
-                time_ns,
-                field,
-            },
-        })?;
-        let data = serde_json::to_vec(&value).map_err(|source| McapLogError::Json {
-            what: format!("cannot serialise a `{}` record", schema.name),
-            cause: source,
-        })?;
-        self.push(channel, time_ns, data);
-        Ok(())
-    }
-
-    /// Writes every buffered message with log time `≤ time_ns`, in time order (ties in the
-    /// order logged). Afterwards messages earlier than `time_ns` are refused.
-    ///
-    /// # Errors
-    /// [`McapLogError::Mcap`] if a message cannot be written.
-    pub fn flush_until(&mut self, time_ns: u64) -> Result<()> {
-        self.pending.sort_by_key(|p| p.time_ns); // stable: ties keep their logging order
-        let split = self.pending.partition_point(|p| p.time_ns <= time_ns);
-        let ready: Vec<Pending> = self.pending.drain(..split).collect();
-        self.flushed_ns = Some(self.flushed_ns.map_or(time_ns, |f| f.max(time_ns)));
-        for p in ready {
-            self.pending_bytes -= p.data.len();
-            let info = &mut self.channels[p.channel];
-            let sequence = info.sequence;
-            info.sequence = info.sequence.wrapping_add(1);
-            let Some(writer) = self.writer.as_mut() else {
-                return Err(McapLogError::Invalid {
-                    name: "self",
-                    reason: "the log has already been finished or abandoned".into(),
-                });
-            };
-            if let Err(source) = writer.message(info.mcap_id, sequence, p.time_ns, &p.data) {
-                return Err(McapLogError::Mcap {
-                    path: self.tmp_path.clone(),
-                    what: format!("cannot write a message on `{}`", info.topic),
-                    cause: mcap_io(source),
-                });
-            }
-            self.message_count += 1;
-        }
-        Ok(())
-    }
-
     /// Writes a metadata record `name` → `map` (not time-ordered; written at once).
     ///
     /// # Errors
@@ -730,8 +442,8 @@ impl McapLog {
             .map_err(err)
     }
 
-    /// Flushes the buffer in time order, writes the summary, syncs the file and renames it to
-    /// the final path. On any error the temporary file is removed and nothing is left at the
+    /// Flushes the buffer in time order, writes the summary and renames the file to the
+    /// final path. On any error the temporary file is removed and nothing is left at the
     /// final path.
     ///
     /// # Errors
@@ -784,39 +496,6 @@ impl Drop for McapLog {
         if self.tmp_path.exists() {
             let _ = std::fs::remove_file(&self.tmp_path);
         }
-    }
-}
-
-/// The first field of `value` that is `null` or a non-finite number, as a path.
-fn first_non_finite(value: &Value, path: &mut String) -> Option<String> {
-    match value {
-        Value::Null => Some(if path.is_empty() {
-            "(message)".into()
-        } else {
-            path.clone()
-        }),
-        Value::Number(n) => match n.as_f64() {
-            Some(x) if x.is_finite() => None,
-            _ => Some(path.clone()),
-        },
-        Value::Bool(_) | Value::String(_) => None,
-        Value::Array(items) => items.iter().enumerate().find_map(|(i, item)| {
-            let len = path.len();
-            path.push_str(&format!("[{i}]"));
-            let found = first_non_finite(item, path);
-            path.truncate(len);
-            found
-        }),
-        Value::Object(map) => map.iter().find_map(|(key, item)| {
-            let len = path.len();
-            if !path.is_empty() {
-                path.push('.');
-            }
-            path.push_str(key);
-            let found = first_non_finite(item, path);
-            path.truncate(len);
-            found
-        }),
     }
 }
 

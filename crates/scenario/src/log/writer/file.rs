@@ -26,21 +26,14 @@ use std::io::{self, BufWriter, Write};
 use std::sync::mpsc::{Receiver, Sender, SyncSender, channel, sync_channel};
 use std::thread::JoinHandle;
 
+use super::LogCompression;
+
 /// Target uncompressed size of a chunk (bytes): a chunk is closed once it exceeds this.
 pub(crate) const CHUNK_BYTES: usize = 1 << 20;
 /// Chunks that may wait for the compression thread before the caller blocks.
 pub(crate) const QUEUED_CHUNKS: usize = 2;
 /// zstd level of the chunks.
 pub(crate) const ZSTD_LEVEL: i32 = 1;
-
-/// How the chunks are compressed (see [`crate::log::LogCompression`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum Compression {
-    /// zstd at [`ZSTD_LEVEL`].
-    Zstd,
-    /// Stored as they are (MCAP compression `""`).
-    None,
-}
 
 const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
 
@@ -183,10 +176,7 @@ impl Sink {
         let offset = self.out.pos;
         self.out.write(&head)?;
         if self.zstd.is_some() {
-            let scratch = std::mem::take(&mut self.scratch);
-            let written = self.out.write(&scratch);
-            self.scratch = scratch;
-            written?;
+            self.out.write(&self.scratch)?;
         } else {
             self.out.write(&job.records)?;
         }
@@ -222,22 +212,23 @@ impl Sink {
 
 /// The compression thread: writes every chunk it receives until the channel closes, handing
 /// the emptied buffers back through `recycle` (no fresh pages per chunk); returns the sink and
-/// the first error (later chunks are dropped after an error).
+/// the result. It stops at the first error, so the caller's next send fails and joins it for
+/// that error at once instead of at the end of the run.
 fn compress_loop(
     mut sink: Sink,
     rx: Receiver<ChunkJob>,
     recycle: Sender<Vec<u8>>,
 ) -> (Sink, io::Result<()>) {
-    let mut result = Ok(());
     for job in rx {
-        if result.is_ok() {
-            result = sink.write_chunk(&job);
-        }
+        let result = sink.write_chunk(&job);
         let mut records = job.records;
         records.clear();
         let _ = recycle.send(records);
+        if result.is_err() {
+            return (sink, result);
+        }
     }
-    (sink, result)
+    (sink, Ok(()))
 }
 
 struct SchemaRec {
@@ -271,7 +262,6 @@ pub(crate) struct McapFile {
     chunk_index: Vec<Vec<(u64, u64)>>,
     schemas: Vec<SchemaRec>,
     channels: Vec<ChannelRec>,
-    message_count: u64,
     /// Messages per channel id.
     channel_counts: Vec<u64>,
     times: Option<(u64, u64)>,
@@ -289,7 +279,7 @@ impl McapFile {
         file: File,
         profile: &str,
         library: &str,
-        compression: Compression,
+        compression: LogCompression,
     ) -> io::Result<Self> {
         let mut out = Output {
             w: BufWriter::with_capacity(1 << 16, file),
@@ -306,8 +296,8 @@ impl McapFile {
             out,
             chunks: Vec::new(),
             zstd: match compression {
-                Compression::Zstd => Some(zstd::bulk::Compressor::new(ZSTD_LEVEL)?),
-                Compression::None => None,
+                LogCompression::Zstd => Some(zstd::bulk::Compressor::new(ZSTD_LEVEL)?),
+                LogCompression::None => None,
             },
             scratch: Vec::new(),
         };
@@ -325,7 +315,6 @@ impl McapFile {
             chunk_index: Vec::new(),
             schemas: Vec::new(),
             channels: Vec::new(),
-            message_count: 0,
             channel_counts: Vec::new(),
             times: None,
             metadata_index: Vec::new(),
@@ -406,7 +395,6 @@ impl McapFile {
         self.times = Some(self.times.map_or((time_ns, time_ns), |(a, b)| {
             (a.min(time_ns), b.max(time_ns))
         }));
-        self.message_count += 1;
         if let Some(n) = self.channel_counts.get_mut(channel as usize) {
             *n += 1;
         }
@@ -570,7 +558,7 @@ impl McapFile {
         let (start_ns, end_ns) = self.times.unwrap_or((0, 0));
         group(&mut s, op::STATISTICS, &mut |s| {
             let mut b = Vec::new();
-            b.u64(self.message_count);
+            b.u64(self.channel_counts.iter().sum());
             b.u16(u16::try_from(self.schemas.len()).unwrap_or(u16::MAX));
             b.u32(len32(self.channels.len()));
             b.u32(len32(self.attachment_index.len()));

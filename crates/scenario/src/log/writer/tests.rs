@@ -1,5 +1,6 @@
 //! Unit tests of the MCAP writer.
 
+use super::buffered::first_non_finite;
 use super::*;
 use serde_json::json;
 
@@ -82,6 +83,25 @@ fn chunks_read_back(compression: LogCompression) {
         .map(|m| m.expect("message").log_time)
         .collect();
     assert_eq!(times, (0..=3000).collect::<Vec<u64>>());
+    // Every CRC the writer computes (chunks, data section, summary section) checks out, and
+    // a byte flipped in the data section or in the summary is caught.
+    assert_eq!(crc_checked_messages(&bytes).expect("CRCs"), 3001);
+    let footer_at = bytes.len() - 8 - 29;
+    let summary_start = u64::from_le_bytes(
+        bytes[footer_at + 9..footer_at + 17]
+            .try_into()
+            .expect("u64"),
+    );
+    let summary_start = usize::try_from(summary_start).expect("offset");
+    for at in [bytes.len() / 2, summary_start + 20] {
+        let mut broken = bytes.clone();
+        broken[at] ^= 0x01;
+        assert!(
+            crc_checked_messages(&broken).is_err(),
+            "flipped byte at {at} of {}",
+            bytes.len()
+        );
+    }
     // Indexed reads (chunk and message indexes) agree.
     let mut indexed = 0;
     for chunk in &summary.chunk_indexes {
@@ -108,4 +128,31 @@ fn chunks_read_back(compression: LogCompression) {
         // 1000 × 'x' compresses well.
         LogCompression::Zstd => assert!(stored * 10 < raw, "{stored} of {raw}"),
     }
+}
+
+/// The messages of `bytes` read with every CRC validated.
+fn crc_checked_messages(bytes: &[u8]) -> Result<usize, mcap::McapError> {
+    let options = mcap::sans_io::LinearReaderOptions::default()
+        .with_validate_chunk_crcs(true)
+        .with_validate_data_section_crc(true)
+        .with_validate_summary_section_crc(true);
+    mcap::io::MessageReader::new_with_options(bytes, options).try_fold(0, |n, m| m.map(|_| n + 1))
+}
+
+#[test]
+fn a_write_error_in_the_compression_thread_is_reported_at_the_next_chunk() {
+    // A file opened read-only: the header sits in the write buffer, and the first chunk
+    // (larger than the buffer) fails to write in the compression thread.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("ro.mcap");
+    std::fs::write(&path, b"").expect("create");
+    let file = std::fs::File::open(&path).expect("open read-only");
+    let mut mcap = file::McapFile::new(file, "", "test", LogCompression::None).expect("header");
+    let schema = mcap.add_schema("s", "jsonschema", b"{}").expect("schema");
+    let channel = mcap.add_channel(schema, "/a", "json").expect("channel");
+    let payload = vec![b'x'; 1000];
+    // Twenty chunks' worth of messages: the failure must surface long before the end.
+    let failed_at = (0..20_000u64).find(|&k| mcap.message(channel, 0, k, &payload).is_err());
+    let failed_at = failed_at.expect("a message call reports the failed write");
+    assert!(failed_at < 5_000, "reported only at message {failed_at}");
 }
