@@ -236,11 +236,24 @@ def resolve(types, scope, name):
     return None
 
 
+def message_model(defs, fields_of):
+    """{full name: definition} from raw definitions `defs`: an enum as it is, a message as
+    {"kind": "message", "file", "fields": {name: (number, label, type)}}, its fields the
+    (name, (number, label, type)) pairs `fields_of(full name, definition)` yields."""
+    model = {}
+    for full, d in defs.items():
+        if d["kind"] == "enum":
+            model[full] = d
+        else:
+            model[full] = {"kind": "message", "file": d["file"], "fields": dict(fields_of(full, d))}
+    return model
+
+
 def official_model(proto_dir, root_file):
     """{full name: definition} of the official messages and enums in `root_file` (relative to
     proto_dir) and everything it imports, with type names resolved to full names, plus
     {file: syntax}. Field type: a scalar name, or ("message"|"enum", full name)."""
-    parsed, order, todo = {}, [], [root_file]
+    parsed, todo = {}, [root_file]
     while todo:
         name = todo.pop()
         if name in parsed:
@@ -250,28 +263,22 @@ def official_model(proto_dir, root_file):
             raise ProtoError(f"{path}: no such file")
         p = ProtoParser(path, name)
         parsed[name] = p
-        order.append(name)
         todo.extend(p.imports)
     types = {}
     for p in parsed.values():
         types.update(p.types)
-    model = {}
-    for full, d in types.items():
-        if d["kind"] == "enum":
-            model[full] = d
-            continue
-        fields = {}
+
+    def fields_of(full, d):
         for fname, (number, label, ftype) in d["fields"].items():
             if ftype in SCALARS:
-                t = ftype
-            else:
-                target = resolve(types, d["scope"], ftype)
-                if target is None:
-                    raise ProtoError(f"{d['file']}: {full}.{fname}: unknown type {ftype!r}")
-                t = (types[target]["kind"], target)
-            fields[fname] = (number, label, t)
-        model[full] = {"kind": "message", "file": d["file"], "fields": fields}
-    return model, {n: p.syntax for n, p in parsed.items()}
+                yield fname, (number, label, ftype)
+                continue
+            target = resolve(types, d["scope"], ftype)
+            if target is None:
+                raise ProtoError(f"{d['file']}: {full}.{fname}: unknown type {ftype!r}")
+            yield fname, (number, label, (types[target]["kind"], target))
+
+    return message_model(types, fields_of), {n: p.syntax for n, p in parsed.items()}
 
 
 def embedded_model(fds):
@@ -295,12 +302,8 @@ def embedded_model(fds):
         syntax = f.syntax or "proto2"
         syntaxes[f.name] = syntax
         walk(f.name, syntax, f.package, f.message_type, f.enum_type)
-    model = {}
-    for full, d in raw.items():
-        if d["kind"] == "enum":
-            model[full] = d
-            continue
-        fields = {}
+
+    def fields_of(full, d):
         for fld in d["proto"].field:
             if fld.label == fdp.LABEL_REPEATED:
                 label = "repeated"
@@ -317,19 +320,14 @@ def embedded_model(fds):
                 t = (kind or found or "unset", target or fld.type_name or "(none)")
             else:
                 t = kind
-            fields[fld.name] = (fld.number, label, t)
-        model[full] = {"kind": "message", "file": d["file"], "fields": fields}
-    return model, syntaxes
+            yield fld.name, (fld.number, label, t)
+
+    return message_model(raw, fields_of), syntaxes
 
 
-def show_type(t):
-    return t if isinstance(t, str) else f"{t[0]} {t[1]}"
-
-
-def descriptor_problems(where, root, fds, proto_dir):
-    """Problems of an embedded FileDescriptorSet against the official .proto files: first its
-    structure (unique files, dependencies present and first), then every message and enum
-    reachable from `root` compared field by field. Returns (problems, messages, fields)."""
+def structure_problems(where, fds):
+    """Problems of a FileDescriptorSet's structure: files named twice, a dependency missing or
+    listed after the file that imports it."""
     problems = []
     names = [f.name for f in fds.file]
     for n in sorted({n for n in names if names.count(n) > 1}):
@@ -342,6 +340,18 @@ def descriptor_problems(where, root, fds, proto_dir):
                 )
             elif names.index(dep) > i:
                 problems.append(f"{where}: {f.name} comes before its dependency {dep}")
+    return problems
+
+
+def show_type(t):
+    return t if isinstance(t, str) else f"{t[0]} {t[1]}"
+
+
+def descriptor_problems(where, root, fds, proto_dir):
+    """Problems of an embedded FileDescriptorSet against the official .proto files: first its
+    structure (unique files, dependencies present and first), then every message and enum
+    reachable from `root` compared field by field. Returns (problems, messages, fields)."""
+    problems = structure_problems(where, fds)
     short = root[len("foxglove."):]
     root_file = f"foxglove/{short}.proto"
     try:
@@ -680,11 +690,8 @@ def check(args):
             else:
                 # Other protobuf schemas (and Foxglove ones without --foxglove-schemas): the
                 # structure of the set is still checked.
-                names = [fl.name for fl in fds.file]
-                for i, fl in enumerate(fds.file):
-                    for dep in fl.dependency:
-                        if dep not in names or names.index(dep) > i:
-                            problems.add(f"schema {sc.name!r}: {fl.name} needs {dep} before it")
+                for p in structure_problems(f"schema {sc.name!r}", fds):
+                    problems.add(p)
         for t in args.expect_topic:
             if t not in topics:
                 problems.add(f"expected topic {t!r} missing (have: {sorted(topics)})")
