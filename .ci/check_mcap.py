@@ -6,19 +6,21 @@ Usage: python3 .ci/check_mcap.py FILE [--expect-topic T ...] [--min-messages N]
        [--foxglove-schemas DIR] [--expect-encoding json|protobuf]
        python3 .ci/check_mcap.py --self-test GOOD_FILE [--foxglove-schemas DIR]
 
-Checks on every file: CRCs valid (chunks, data section, summary, attachments), a summary with
-statistics, every channel has a schema, `jsonschema`/`json` or `protobuf`/`protobuf` encodings,
-log times non-decreasing in file order, per-topic counts match the statistics, the expected
-topics / metadata / attachments are present, at least N messages, `--expect-encoding` for the
-`/loop/` channels. Every JSON message is JSON without NaN/null. Every protobuf schema is a
-FileDescriptorSet whose files are unique and list their dependencies first; every protobuf
-message decodes with its embedded descriptor (as PyPI mcap-protobuf-support and Foxglove do),
-leaves no unknown fields, and is turned into the JSON shape of the same message by a converter
-driven by the descriptor (field names as declared, repeated fields as lists, a sub-message only
-when present, enums as numbers, bytes as base64, `google.protobuf.Timestamp`/`Duration`
-`seconds`/`nanos` as `{"sec", "nsec"}`), whose numbers must all be finite. In every
-`foxglove.FrameTransforms` message (either encoding) each transform's timestamp equals the
-message's log time, its rotation is a unit quaternion (within 1e-6) and no frame has two parents.
+Checks on every file: the framing of the top-level records and every CRC the file carries, computed
+here with zlib (each chunk's over its uncompressed records, each attachment's, the data section's
+in DataEnd, the summary's in the Footer; a zero CRC is "not computed" and only counted), a summary
+with statistics, every channel has a schema, `jsonschema`/`json` or `protobuf`/`protobuf`
+encodings, log times non-decreasing in file order, per-topic counts match the statistics, the
+expected topics / metadata / attachments are present, at least N messages, `--expect-encoding` for
+the `/loop/` channels. Every JSON message is JSON without NaN/null. Every protobuf schema is a
+FileDescriptorSet whose files are unique and list their dependencies first; every protobuf message
+decodes with its embedded descriptor (as PyPI mcap-protobuf-support and Foxglove do), leaves no
+unknown fields, and is turned into the JSON shape of the same message by a converter driven by the
+descriptor (field names as declared, repeated fields as lists, a sub-message only when present,
+enums as numbers, bytes as base64, `google.protobuf.Timestamp`/`Duration` `seconds`/`nanos` as
+`{"sec", "nsec"}`), whose numbers must all be finite. In every `foxglove.FrameTransforms` message
+(either encoding) each transform's timestamp equals the message's log time, its rotation is a unit
+quaternion (within 1e-6) and no frame has two parents.
 
 With --foxglove-schemas DIR, every `foxglove.<Name>` message, JSON or protobuf (then in its JSON
 shape), is validated against the official JSON schema DIR/<Name>.json (@foxglove/schemas, PyPI
@@ -35,8 +37,10 @@ well.
 variants of it (protobuf poses: descriptor field number / type / label / name / message type
 changed, a field or a dependency missing, dependencies out of order, an unknown field; both:
 rotation missing, NaN, a frame off the tree, nanos out of range, a wrong timestamp, a non-unit
-quaternion) into a temporary folder, and exits 1 unless the copy passes and every variant is
-caught with the expected problem.
+quaternion) into a temporary folder, and flips one byte of GOOD_FILE's own bytes in a chunk's
+records, in the attachment's data and in the summary (the CRC variants, checked in memory by
+the CRC part of the check); it exits 1 unless the copy and GOOD_FILE's CRCs pass and every
+variant is caught with the expected problems.
 """
 import argparse
 import base64
@@ -44,16 +48,20 @@ import json
 import math
 import os
 import re
+import struct
 import sys
 import tempfile
+import zlib
 
 try:
+    from mcap.opcode import Opcode
     from mcap.reader import make_reader
 except ImportError:  # pragma: no cover
     sys.exit("check_mcap: the PyPI package `mcap` is not installed (pip install mcap)")
 
 MAX_PER_KIND = 3  # problems of one kind reported per topic; the rest are counted
 TIME_TYPES = ("google.protobuf.Timestamp", "google.protobuf.Duration")
+MAGIC = b"\x89MCAP0\r\n"
 
 
 def no_nan(value):
@@ -535,6 +543,123 @@ def unknown_field_count(msg):
 
 
 # ---------------------------------------------------------------------------------------------
+# CRCs, computed here with zlib from the file's bytes (the PyPI reader, seeking, checks only the
+# chunks'; it skips the attachments' and never reads the summary's).
+
+
+def top_records(data):
+    """(opcode, offset, body) of each top-level record of an MCAP file's bytes, in file order,
+    up to and including the footer. Raises ValueError when the framing is broken."""
+    if data[:8] != MAGIC or data[-8:] != MAGIC:
+        raise ValueError("the file does not start and end with the MCAP magic")
+    off, end = len(MAGIC), len(data) - len(MAGIC)
+    while off < end:
+        if off + 9 > end:
+            raise ValueError(f"a record header at byte {off} runs into the closing magic")
+        opcode, length = struct.unpack_from("<BQ", data, off)
+        if off + 9 + length > end:
+            raise ValueError(f"record 0x{opcode:02x} at byte {off} runs past the end")
+        yield opcode, off, data[off + 9 : off + 9 + length]
+        if opcode == Opcode.FOOTER:
+            if off + 9 + length != end:
+                raise ValueError(f"{end - off - 9 - length} bytes after the footer")
+            return
+        off += 9 + length
+    raise ValueError("no footer")
+
+
+def chunk_layout(body):
+    """(compression, uncompressed size, uncompressed CRC, offset of the records in the body,
+    their length) of a Chunk record's body."""
+    size, crc, n = struct.unpack_from("<QII", body, 16)
+    compression = bytes(body[32 : 32 + n]).decode()
+    (length,) = struct.unpack_from("<Q", body, 32 + n)
+    return compression, size, crc, 40 + n, length
+
+
+def attachment_data_offset(body):
+    """The offset of an Attachment record's data in its body (after log and create time, name,
+    media type and data length)."""
+    off = 16
+    for _ in range(2):
+        (n,) = struct.unpack_from("<I", body, off)
+        off += 4 + n
+    return off + 8
+
+
+def uncompressed(compression, data, size):
+    if compression == "":
+        return bytes(data)
+    if compression == "zstd":
+        import zstandard
+
+        return zstandard.ZstdDecompressor().decompress(bytes(data), max_output_size=size)
+    if compression == "lz4":
+        import lz4.frame
+
+        return lz4.frame.decompress(bytes(data))
+    raise ValueError(f"unknown compression {compression!r}")
+
+
+def crc_problems(data):
+    """(problems, what was checked) for every CRC an MCAP file's bytes carry (MCAP spec): each
+    chunk's (crc32 of its uncompressed records), each attachment's (of its fields before the
+    CRC), the data section's in DataEnd (of every byte before the DataEnd record) and the
+    summary's in the Footer (of the bytes from the summary's start through the footer's
+    summary_offset_start field). A zero CRC means "not computed" and is counted, not checked."""
+    problems, checked, zero = [], {}, {}
+    view = memoryview(data)
+
+    def compare(kind, what, stored, computed):
+        if stored == 0:
+            zero[kind] = zero.get(kind, 0) + 1
+            return
+        got = computed()
+        if got != stored:
+            problems.append(f"CRC: {what}: computed {got:#010x}, the file says {stored:#010x}")
+        else:
+            checked[kind] = checked.get(kind, 0) + 1
+
+    try:
+        for opcode, off, body in top_records(view):
+            if opcode == Opcode.CHUNK:
+                compression, size, crc, start, length = chunk_layout(body)
+                try:
+                    records = uncompressed(compression, body[start : start + length], size)
+                except Exception as e:  # noqa: BLE001 - any decompression error is a bad chunk
+                    problems.append(f"CRC: chunk at byte {off}: its records do not decompress: {e}")
+                    continue
+                if len(records) != size:
+                    problems.append(
+                        f"CRC: chunk at byte {off}: {len(records)} uncompressed bytes,"
+                        f" the chunk says {size}"
+                    )
+                compare("chunks", f"chunk at byte {off}", crc, lambda: zlib.crc32(records))
+            elif opcode == Opcode.ATTACHMENT:
+                (crc,) = struct.unpack_from("<I", body, len(body) - 4)
+                compare("attachments", f"attachment at byte {off}", crc,
+                        lambda: zlib.crc32(body[:-4]))
+            elif opcode == Opcode.DATA_END:
+                (crc,) = struct.unpack_from("<I", body)
+                compare("data section", f"data section (bytes 0..{off})", crc,
+                        lambda: zlib.crc32(view[:off]))
+            elif opcode == Opcode.FOOTER:
+                summary_start, _, crc = struct.unpack_from("<QQI", body)
+                start = summary_start or off
+                if not 0 < start <= off:
+                    problems.append(f"CRC: the footer's summary start {summary_start} is outside"
+                                    f" 1..{off}")
+                    continue
+                compare("summary", f"summary (bytes {start}..{off + 25}, through the footer)",
+                        crc, lambda: zlib.crc32(view[start : off + 25]))
+    except (ValueError, struct.error) as e:
+        problems.append(f"CRC: cannot walk the records: {e}")
+    done = ", ".join(f"{kind} {n}" for kind, n in checked.items()) or "none"
+    unset = ", ".join(f"{kind} {n}" for kind, n in zero.items())
+    return problems, f"CRCs checked: {done}" + (f"; zero (not computed): {unset}" if unset else "")
+
+
+# ---------------------------------------------------------------------------------------------
 # The check.
 
 
@@ -624,14 +749,21 @@ def check(args):
     except OSError as e:
         return [f"{args.file}: {e}"], info, None
     with f:
+        found, crcs = crc_problems(f.read())
+        f.seek(0)
+        for p in found:
+            problems.add(p)
+        info.append(crcs)
         try:
             reader = make_reader(f, validate_crcs=True)
             header = reader.get_header()
             summary = reader.get_summary()
         except Exception as e:  # noqa: BLE001 - any reader error is a bad file
-            return [f"{args.file}: cannot read the header/summary: {e}"], info, None
+            line = f"{args.file}: cannot read the header/summary: {e}"
+            return problems.all() + [line], info, None
         if summary is None or summary.statistics is None:
-            return [f"{args.file}: no summary with statistics (file not finished?)"], info, None
+            line = f"{args.file}: no summary with statistics (file not finished?)"
+            return problems.all() + [line], info, None
         if header.profile != "":
             problems.add(f"profile is {header.profile!r}, expected empty")
         stats = summary.statistics
@@ -918,6 +1050,26 @@ def tf_edit(topic, edit, raw=None):
     return mutate
 
 
+def flip_offsets(data):
+    """{part: offset of a byte to flip} in an MCAP file's bytes: the middle of the first chunk's
+    (possibly compressed) records, the middle of the first attachment's data and the first byte
+    of the summary's Statistics record (its message count)."""
+    at = {}
+    for opcode, off, body in top_records(memoryview(data)):
+        if opcode == Opcode.CHUNK and "chunk" not in at:
+            _, _, _, start, length = chunk_layout(body)
+            if length:
+                at["chunk"] = off + 9 + start + length // 2
+        elif opcode == Opcode.ATTACHMENT and "attachment" not in at:
+            start = attachment_data_offset(body)
+            (length,) = struct.unpack_from("<Q", body, start - 8)
+            if length:
+                at["attachment"] = off + 9 + start + length // 2
+        elif opcode == Opcode.STATISTICS:
+            at["summary"] = off + 9
+    return at
+
+
 def self_test(args):
     from google.protobuf import descriptor_pb2
 
@@ -1014,11 +1166,47 @@ def self_test(args):
         ("rotation not a unit quaternion", "is not a unit quaternion",
          None, tf_edit(topic, each_tf(lambda tf: tf["rotation"].update(w=0.5)))),
     ]
-    failures = []
+    with open(args.file, "rb") as f:
+        original = f.read()
+    flips = flip_offsets(original)
+
+    def flipped(part):
+        """The CRC problems in flexarm's own bytes (not a rewritten copy) with one byte flipped,
+        from the part of `check` that reads the CRCs (in memory: the whole check of a full-size
+        file takes seconds, and a flipped chunk stops the PyPI reader anyway)."""
+        def problems(_):
+            data = bytearray(original)
+            data[flips[part]] ^= 0x01
+            return crc_problems(bytes(data))[0]
+        return problems
+
+    failures = [f"self-test: {args.file} has no {part} to flip a byte in"
+                for part in ("chunk", "attachment", "summary") if part not in flips]
+    crc_cases = [
+        ("a byte flipped in a chunk's records", ("CRC: chunk at byte", "CRC: data section"),
+         "chunk"),
+        ("a byte flipped in the attachment's data",
+         ("CRC: attachment at byte", "CRC: data section"), "attachment"),
+        ("a byte flipped in the summary (the statistics' message count)", ("CRC: summary",),
+         "summary"),
+    ]
+    records = shortened(args.file, 40)
+
+    def rewritten(schema_data, mutate):
+        """The problems `check` finds in the shortened copy rewritten with these changes."""
+        def problems(path):
+            rewrite(records, path, schema_data, mutate)
+            found, _, _ = check(argparse.Namespace(**{**vars(base), "file": path}))
+            os.remove(path)
+            return found
+        return problems
+
+    cases = [(name, (expected,), rewritten(schema_data, mutate))
+             for name, expected, schema_data, mutate in cases]
+    cases += [(name, expected, flipped(part)) for name, expected, part in crc_cases
+              if part in flips]
     with tempfile.TemporaryDirectory(prefix="check_mcap-") as tmp:
-        keep = 40
         good = os.path.join(tmp, "good.mcap")
-        records = shortened(args.file, keep)
         rewrite(records, good)
         base = argparse.Namespace(
             file=good, expect_topic=[], expect_metadata=[], expect_attachment=[], min_messages=1,
@@ -1030,16 +1218,21 @@ def self_test(args):
         else:
             poses = "protobuf" if pb else "JSON"
             print(f"check_mcap: self-test: shortened copy of {args.file} ({poses} poses) passes")
-        for i, (name, expected, schema_data, mutate) in enumerate(cases):
-            path = os.path.join(tmp, f"bad{i}.mcap")
-            rewrite(records, path, schema_data, mutate)
-            found, _, _ = check(argparse.Namespace(**{**vars(base), "file": path}))
-            hit = [p for p in found if expected in p]
-            if hit:
-                print(f"check_mcap: self-test: {name}: caught ({len(found)} problems): {hit[0]}")
+        found, crcs = crc_problems(original)
+        if found:
+            failures.append(f"self-test: {args.file} itself fails the CRC check: {found}")
+        else:
+            print(f"check_mcap: self-test: {args.file} itself (before a byte is flipped): {crcs}")
+        for i, (name, expected, problems) in enumerate(cases):
+            found = problems(os.path.join(tmp, f"bad{i}.mcap"))
+            hits = [next((p for p in found if e in p), None) for e in expected]
+            if all(hits):
+                shown = " | ".join(hits)
+                print(f"check_mcap: self-test: {name}: caught ({len(found)} problems): {shown}")
             else:
+                missing = [e for e, h in zip(expected, hits) if h is None]
                 failures.append(
-                    f"self-test: {name}: expected a problem with {expected!r}, got {found}"
+                    f"self-test: {name}: expected problems with {missing!r}, got {found}"
                 )
     return failures
 
