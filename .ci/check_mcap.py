@@ -12,7 +12,8 @@ in DataEnd, the summary's in the Footer; a zero CRC is "not computed" and only c
 with statistics, every channel has a schema, `jsonschema`/`json` or `protobuf`/`protobuf`
 encodings, log times non-decreasing in file order, per-topic counts match the statistics, the
 expected topics / metadata / attachments are present, at least N messages, `--expect-encoding` for
-the `/loop/` channels. Every JSON message is JSON without NaN/null. Every protobuf schema is a
+the channels the tool's encoding setting governs (`/loop/*`, `/identification`, `/arm/*/tf`) and
+JSON for the others. Every JSON message is JSON without NaN/null. Every protobuf schema is a
 FileDescriptorSet whose files are unique and list their dependencies first; every protobuf message
 decodes with its embedded descriptor (as PyPI mcap-protobuf-support and Foxglove do), leaves no
 unknown fields, and is turned into the JSON shape of the same message by a converter driven by the
@@ -33,14 +34,15 @@ entity's frame is in one.
 Exits 1 with one line per problem (at most 3 of a kind per topic, then a count), 0 when all is
 well.
 
---self-test GOOD_FILE writes a shortened copy of GOOD_FILE (JSON or protobuf poses) and broken
-variants of it (protobuf poses: descriptor field number / type / label / name / message type
-changed, a field or a dependency missing, dependencies out of order, an unknown field; both:
-rotation missing, NaN, a frame off the tree, nanos out of range, a wrong timestamp, a non-unit
-quaternion) into a temporary folder, and flips one byte of GOOD_FILE's own bytes in a chunk's
-records, in the attachment's data and in the summary (the CRC variants, checked in memory by
-the CRC part of the check); it exits 1 unless the copy and GOOD_FILE's CRCs pass and every
-variant is caught with the expected problems.
+--self-test GOOD_FILE writes a shortened copy of GOOD_FILE (JSON or protobuf poses, checked with
+that `--expect-encoding`) and broken variants of it (protobuf poses: descriptor field number / type
+/ label / name / message type changed, a field or a dependency missing, dependencies out of order,
+an unknown field; both: rotation missing, NaN, a frame off the tree, nanos out of range, a wrong
+timestamp, a non-unit quaternion; the copy checked with the other `--expect-encoding`; protobuf
+poses: a pose channel written as JSON) into a temporary folder, and flips one byte of GOOD_FILE's
+own bytes in a chunk's records, in the attachment's data and in the summary (the CRC variants,
+checked in memory by the CRC part of the check); it exits 1 unless the copy and GOOD_FILE's CRCs
+pass and every variant is caught with the expected problems.
 """
 import argparse
 import base64
@@ -62,6 +64,10 @@ except ImportError:  # pragma: no cover
 MAX_PER_KIND = 3  # problems of one kind reported per topic; the rest are counted
 TIME_TYPES = ("google.protobuf.Timestamp", "google.protobuf.Duration")
 MAGIC = b"\x89MCAP0\r\n"
+# The channels the tool's encoding setting (`[log] encoding`, `--log-encoding`) governs: the loop
+# signals, the identification samples and the poses. The others (`/arm/*/links` SceneUpdate,
+# `/expectations`) are JSON in both.
+ENCODED_AS_SET = re.compile(r"/loop/.+|/identification|/arm/.+/tf")
 
 
 def no_nan(value):
@@ -791,11 +797,14 @@ def check(args):
                 pb_foxglove.setdefault(schema.id, []).append(ch.topic)
             if schema.name.startswith("foxglove.") and validators and schema.name not in validators:
                 problems.add(f"no official schema for {schema.name!r} in {args.foxglove_schemas}")
-            if args.expect_encoding and ch.topic.startswith("/loop/"):
-                if ch.message_encoding != args.expect_encoding:
+            if args.expect_encoding:
+                governed = ENCODED_AS_SET.fullmatch(ch.topic) is not None
+                want = args.expect_encoding if governed else "json"
+                if ch.message_encoding != want:
+                    why = "" if governed else " (JSON in both encodings)"
                     problems.add(
                         f"channel {ch.topic!r}: encoding {ch.message_encoding!r},"
-                        f" expected {args.expect_encoding!r}"
+                        f" expected {want!r}{why}"
                     )
         for sid, sc in summary.schemas.items():
             if sc.encoding != "protobuf":
@@ -975,12 +984,15 @@ def shortened(src, keep_per_topic):
         }
 
 
-def rewrite(records, dst, schema_data=None, mutate=None):
+def rewrite(records, dst, schema_data=None, mutate=None, as_json=None):
     """Write `records` (from `shortened`) to `dst`, schema data replaced by `schema_data(schema)`
     when it returns bytes, and message data by `mutate(schema, channel, message)` when it
-    returns bytes."""
+    returns bytes. With `as_json` = (topic, JSON schema bytes), that protobuf channel is written
+    as JSON: its schema (same name) as `jsonschema`, its messages in their JSON shape."""
     from mcap.writer import Writer
 
+    json_topic, json_schema = as_json or (None, None)
+    decoders = {}
     with open(dst, "wb") as out:
         w = Writer(out)
         w.start(profile=records["profile"], library="check_mcap self-test")
@@ -990,12 +1002,19 @@ def rewrite(records, dst, schema_data=None, mutate=None):
             data = data if data is not None else sc.data
             sids[sid] = w.register_schema(sc.name, sc.encoding, data)
         for cid, ch in sorted(records["channels"].items()):
+            if ch.topic == json_topic:
+                name = records["schemas"][ch.schema_id].name
+                sid = w.register_schema(name, "jsonschema", json_schema)
+                cids[cid] = w.register_channel(ch.topic, "json", sid, ch.metadata)
+                continue
             cids[cid] = w.register_channel(
                 ch.topic, ch.message_encoding, sids[ch.schema_id], ch.metadata
             )
         for sc, ch, m in records["messages"]:
             data = mutate(sc, ch, m) if mutate else None
             data = data if data is not None else m.data
+            if ch.topic == json_topic:
+                data = json.dumps(proto_to_json(decode_protobuf(decoders, sc, data))).encode()
             w.add_message(cids[ch.id], m.log_time, data, m.publish_time, m.sequence)
         for md in records["metadata"]:
             w.add_metadata(md.name, md.metadata)
@@ -1085,6 +1104,7 @@ def self_test(args):
     if not tf_topics:
         return [f"{args.file}: no foxglove.FrameTransforms channel to break"]
     topic = tf_topics[0]
+    topics = {ch.topic for ch in summary.channels.values()}
     pb = summary.schemas[summary.channels[
         next(c for c, ch in summary.channels.items() if ch.topic == topic)
     ].schema_id].encoding == "protobuf"
@@ -1192,17 +1212,35 @@ def self_test(args):
     ]
     records = shortened(args.file, 40)
 
-    def rewritten(schema_data, mutate):
-        """The problems `check` finds in the shortened copy rewritten with these changes."""
+    def rewritten(schema_data=None, mutate=None, as_json=None, **options):
+        """The problems `check` (with these `options`) finds in the shortened copy rewritten
+        with these changes."""
         def problems(path):
-            rewrite(records, path, schema_data, mutate)
-            found, _, _ = check(argparse.Namespace(**{**vars(base), "file": path}))
+            rewrite(records, path, schema_data, mutate, as_json)
+            found, _, _ = check(argparse.Namespace(**{**vars(base), "file": path, **options}))
             os.remove(path)
             return found
         return problems
 
     cases = [(name, (expected,), rewritten(schema_data, mutate))
              for name, expected, schema_data, mutate in cases]
+    # The encoding setting governs the poses and the identification samples too, not only the
+    # loop signals.
+    own, other = ("protobuf", "json") if pb else ("json", "protobuf")
+    cases.append((
+        f"--expect-encoding {other} on a {own} log",
+        tuple(f"channel {t!r}: encoding {own!r}, expected {other!r}"
+              for t in (topic, "/identification") if t in topics),
+        rewritten(expect_encoding=other),
+    ))
+    if pb:
+        with open(os.path.join(schema_dir, "FrameTransforms.json"), "rb") as sf:
+            tf_schema = sf.read()
+        cases.append((
+            "a pose channel written as JSON in a protobuf log",
+            (f"channel {topic!r}: encoding 'json', expected 'protobuf'",),
+            rewritten(as_json=(topic, tf_schema)),
+        ))
     cases += [(name, expected, flipped(part)) for name, expected, part in crc_cases
               if part in flips]
     with tempfile.TemporaryDirectory(prefix="check_mcap-") as tmp:
@@ -1210,7 +1248,7 @@ def self_test(args):
         rewrite(records, good)
         base = argparse.Namespace(
             file=good, expect_topic=[], expect_metadata=[], expect_attachment=[], min_messages=1,
-            foxglove_schemas=schema_dir, expect_encoding=None,
+            foxglove_schemas=schema_dir, expect_encoding=own,
         )
         found, _, _ = check(base)
         if found:
