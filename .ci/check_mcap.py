@@ -1186,30 +1186,6 @@ def self_test(args):
         ("rotation not a unit quaternion", "is not a unit quaternion",
          None, tf_edit(topic, each_tf(lambda tf: tf["rotation"].update(w=0.5)))),
     ]
-    with open(args.file, "rb") as f:
-        original = f.read()
-    flips = flip_offsets(original)
-
-    def flipped(part):
-        """The CRC problems in flexarm's own bytes (not a rewritten copy) with one byte flipped,
-        from the part of `check` that reads the CRCs (in memory: the whole check of a full-size
-        file takes seconds, and a flipped chunk stops the PyPI reader anyway)."""
-        def problems(_):
-            data = bytearray(original)
-            data[flips[part]] ^= 0x01
-            return crc_problems(bytes(data))[0]
-        return problems
-
-    failures = [f"self-test: {args.file} has no {part} to flip a byte in"
-                for part in ("chunk", "attachment", "summary") if part not in flips]
-    crc_cases = [
-        ("a byte flipped in a chunk's records", ("CRC: chunk at byte", "CRC: data section"),
-         "chunk"),
-        ("a byte flipped in the attachment's data",
-         ("CRC: attachment at byte", "CRC: data section"), "attachment"),
-        ("a byte flipped in the summary (the statistics' message count)", ("CRC: summary",),
-         "summary"),
-    ]
     records = shortened(args.file, 40)
 
     def rewritten(schema_data=None, mutate=None, as_json=None, **options):
@@ -1241,6 +1217,34 @@ def self_test(args):
             (f"channel {topic!r}: encoding 'json', expected 'protobuf'",),
             rewritten(as_json=(topic, tf_schema)),
         ))
+    # The CRCs, in flexarm's own bytes.
+    with open(args.file, "rb") as f:
+        original = f.read()
+    try:
+        flips = flip_offsets(original)
+    except (ValueError, struct.error) as e:
+        return [f"self-test: {args.file}: {e}"]
+
+    def flipped(part):
+        """The CRC problems in flexarm's own bytes (not a rewritten copy) with one byte flipped,
+        from the part of `check` that reads the CRCs (in memory: the whole check of a full-size
+        file takes seconds, and a flipped chunk stops the PyPI reader anyway)."""
+        def problems(_):
+            data = bytearray(original)
+            data[flips[part]] ^= 0x01
+            return crc_problems(bytes(data))[0]
+        return problems
+
+    failures = [f"self-test: {args.file} has no {part} to flip a byte in"
+                for part in ("chunk", "attachment", "summary") if part not in flips]
+    crc_cases = [
+        ("a byte flipped in a chunk's records", ("CRC: chunk at byte", "CRC: data section"),
+         "chunk"),
+        ("a byte flipped in the attachment's data",
+         ("CRC: attachment at byte", "CRC: data section"), "attachment"),
+        ("a byte flipped in the summary (the statistics' message count)", ("CRC: summary",),
+         "summary"),
+    ]
     cases += [(name, expected, flipped(part)) for name, expected, part in crc_cases
               if part in flips]
     with tempfile.TemporaryDirectory(prefix="check_mcap-") as tmp:
