@@ -6,19 +6,22 @@ Usage: python3 .ci/check_mcap.py FILE [--expect-topic T ...] [--min-messages N]
        [--foxglove-schemas DIR] [--expect-encoding json|protobuf]
        python3 .ci/check_mcap.py --self-test GOOD_FILE [--foxglove-schemas DIR]
 
-Checks on every file: CRCs valid (chunks, data section, summary, attachments), a summary with
-statistics, every channel has a schema, `jsonschema`/`json` or `protobuf`/`protobuf` encodings,
-log times non-decreasing in file order, per-topic counts match the statistics, the expected
-topics / metadata / attachments are present, at least N messages, `--expect-encoding` for the
-`/loop/` channels. Every JSON message is JSON without NaN/null. Every protobuf schema is a
-FileDescriptorSet whose files are unique and list their dependencies first; every protobuf
-message decodes with its embedded descriptor (as PyPI mcap-protobuf-support and Foxglove do),
-leaves no unknown fields, and is turned into the JSON shape of the same message by a converter
-driven by the descriptor (field names as declared, repeated fields as lists, a sub-message only
-when present, enums as numbers, bytes as base64, `google.protobuf.Timestamp`/`Duration`
-`seconds`/`nanos` as `{"sec", "nsec"}`), whose numbers must all be finite. In every
-`foxglove.FrameTransforms` message (either encoding) each transform's timestamp equals the
-message's log time, its rotation is a unit quaternion (within 1e-6) and no frame has two parents.
+Checks on every file: the framing of the top-level records and every CRC the file carries, computed
+here with zlib (each chunk's over its uncompressed records, each attachment's, the data section's
+in DataEnd, the summary's in the Footer; a zero CRC is "not computed" and only counted), a summary
+with statistics, every channel has a schema, `jsonschema`/`json` or `protobuf`/`protobuf`
+encodings, log times non-decreasing in file order, per-topic counts match the statistics, the
+expected topics / metadata / attachments are present, at least N messages, `--expect-encoding` for
+the channels the tool's encoding setting governs (`/loop/*`, `/identification`, `/arm/*/tf`) and
+JSON for the others. Every JSON message is JSON without NaN/null. Every protobuf schema is a
+FileDescriptorSet whose files are unique and list their dependencies first; every protobuf message
+decodes with its embedded descriptor (as PyPI mcap-protobuf-support and Foxglove do), leaves no
+unknown fields, and is turned into the JSON shape of the same message by a converter driven by the
+descriptor (field names as declared, repeated fields as lists, a sub-message only when present,
+enums as numbers, bytes as base64, `google.protobuf.Timestamp`/`Duration` `seconds`/`nanos` as
+`{"sec", "nsec"}`), whose numbers must all be finite. In every `foxglove.FrameTransforms` message
+(either encoding) each transform's timestamp equals the message's log time, its rotation is a unit
+quaternion (within 1e-6) and no frame has two parents.
 
 With --foxglove-schemas DIR, every `foxglove.<Name>` message, JSON or protobuf (then in its JSON
 shape), is validated against the official JSON schema DIR/<Name>.json (@foxglove/schemas, PyPI
@@ -31,12 +34,15 @@ entity's frame is in one.
 Exits 1 with one line per problem (at most 3 of a kind per topic, then a count), 0 when all is
 well.
 
---self-test GOOD_FILE writes a shortened copy of GOOD_FILE (JSON or protobuf poses) and broken
-variants of it (protobuf poses: descriptor field number / type / label / name / message type
-changed, a field or a dependency missing, dependencies out of order, an unknown field; both:
-rotation missing, NaN, a frame off the tree, nanos out of range, a wrong timestamp, a non-unit
-quaternion) into a temporary folder, and exits 1 unless the copy passes and every variant is
-caught with the expected problem.
+--self-test GOOD_FILE writes a shortened copy of GOOD_FILE (JSON or protobuf poses, checked with
+that `--expect-encoding`) and broken variants of it (protobuf poses: descriptor field number / type
+/ label / name / message type changed, a field or a dependency missing, dependencies out of order,
+an unknown field; both: rotation missing, NaN, a frame off the tree, nanos out of range, a wrong
+timestamp, a non-unit quaternion; the copy checked with the other `--expect-encoding`; protobuf
+poses: a pose channel written as JSON) into a temporary folder, and flips one byte of GOOD_FILE's
+own bytes in a chunk's records, in the attachment's data and in the summary (the CRC variants,
+checked in memory by the CRC part of the check); it exits 1 unless the copy and GOOD_FILE's CRCs
+pass and every variant is caught with the expected problems.
 """
 import argparse
 import base64
@@ -44,16 +50,24 @@ import json
 import math
 import os
 import re
+import struct
 import sys
 import tempfile
+import zlib
 
 try:
+    from mcap.opcode import Opcode
     from mcap.reader import make_reader
 except ImportError:  # pragma: no cover
     sys.exit("check_mcap: the PyPI package `mcap` is not installed (pip install mcap)")
 
 MAX_PER_KIND = 3  # problems of one kind reported per topic; the rest are counted
 TIME_TYPES = ("google.protobuf.Timestamp", "google.protobuf.Duration")
+MAGIC = b"\x89MCAP0\r\n"
+# The channels the tool's encoding setting (`[log] encoding`, `--log-encoding`) governs: the loop
+# signals, the identification samples and the poses. The others (`/arm/*/links` SceneUpdate,
+# `/expectations`) are JSON in both.
+ENCODED_AS_SET = re.compile(r"/loop/.+|/identification|/arm/.+/tf")
 
 
 def no_nan(value):
@@ -236,11 +250,24 @@ def resolve(types, scope, name):
     return None
 
 
+def message_model(defs, fields_of):
+    """{full name: definition} from raw definitions `defs`: an enum as it is, a message as
+    {"kind": "message", "file", "fields": {name: (number, label, type)}}, its fields the
+    (name, (number, label, type)) pairs `fields_of(full name, definition)` yields."""
+    model = {}
+    for full, d in defs.items():
+        if d["kind"] == "enum":
+            model[full] = d
+        else:
+            model[full] = {"kind": "message", "file": d["file"], "fields": dict(fields_of(full, d))}
+    return model
+
+
 def official_model(proto_dir, root_file):
     """{full name: definition} of the official messages and enums in `root_file` (relative to
     proto_dir) and everything it imports, with type names resolved to full names, plus
     {file: syntax}. Field type: a scalar name, or ("message"|"enum", full name)."""
-    parsed, order, todo = {}, [], [root_file]
+    parsed, todo = {}, [root_file]
     while todo:
         name = todo.pop()
         if name in parsed:
@@ -250,28 +277,22 @@ def official_model(proto_dir, root_file):
             raise ProtoError(f"{path}: no such file")
         p = ProtoParser(path, name)
         parsed[name] = p
-        order.append(name)
         todo.extend(p.imports)
     types = {}
     for p in parsed.values():
         types.update(p.types)
-    model = {}
-    for full, d in types.items():
-        if d["kind"] == "enum":
-            model[full] = d
-            continue
-        fields = {}
+
+    def fields_of(full, d):
         for fname, (number, label, ftype) in d["fields"].items():
             if ftype in SCALARS:
-                t = ftype
-            else:
-                target = resolve(types, d["scope"], ftype)
-                if target is None:
-                    raise ProtoError(f"{d['file']}: {full}.{fname}: unknown type {ftype!r}")
-                t = (types[target]["kind"], target)
-            fields[fname] = (number, label, t)
-        model[full] = {"kind": "message", "file": d["file"], "fields": fields}
-    return model, {n: p.syntax for n, p in parsed.items()}
+                yield fname, (number, label, ftype)
+                continue
+            target = resolve(types, d["scope"], ftype)
+            if target is None:
+                raise ProtoError(f"{d['file']}: {full}.{fname}: unknown type {ftype!r}")
+            yield fname, (number, label, (types[target]["kind"], target))
+
+    return message_model(types, fields_of), {n: p.syntax for n, p in parsed.items()}
 
 
 def embedded_model(fds):
@@ -295,12 +316,8 @@ def embedded_model(fds):
         syntax = f.syntax or "proto2"
         syntaxes[f.name] = syntax
         walk(f.name, syntax, f.package, f.message_type, f.enum_type)
-    model = {}
-    for full, d in raw.items():
-        if d["kind"] == "enum":
-            model[full] = d
-            continue
-        fields = {}
+
+    def fields_of(full, d):
         for fld in d["proto"].field:
             if fld.label == fdp.LABEL_REPEATED:
                 label = "repeated"
@@ -317,19 +334,14 @@ def embedded_model(fds):
                 t = (kind or found or "unset", target or fld.type_name or "(none)")
             else:
                 t = kind
-            fields[fld.name] = (fld.number, label, t)
-        model[full] = {"kind": "message", "file": d["file"], "fields": fields}
-    return model, syntaxes
+            yield fld.name, (fld.number, label, t)
+
+    return message_model(raw, fields_of), syntaxes
 
 
-def show_type(t):
-    return t if isinstance(t, str) else f"{t[0]} {t[1]}"
-
-
-def descriptor_problems(where, root, fds, proto_dir):
-    """Problems of an embedded FileDescriptorSet against the official .proto files: first its
-    structure (unique files, dependencies present and first), then every message and enum
-    reachable from `root` compared field by field. Returns (problems, messages, fields)."""
+def structure_problems(where, fds):
+    """Problems of a FileDescriptorSet's structure: files named twice, a dependency missing or
+    listed after the file that imports it."""
     problems = []
     names = [f.name for f in fds.file]
     for n in sorted({n for n in names if names.count(n) > 1}):
@@ -342,6 +354,18 @@ def descriptor_problems(where, root, fds, proto_dir):
                 )
             elif names.index(dep) > i:
                 problems.append(f"{where}: {f.name} comes before its dependency {dep}")
+    return problems
+
+
+def show_type(t):
+    return t if isinstance(t, str) else f"{t[0]} {t[1]}"
+
+
+def descriptor_problems(where, root, fds, proto_dir):
+    """Problems of an embedded FileDescriptorSet against the official .proto files: first its
+    structure (unique files, dependencies present and first), then every message and enum
+    reachable from `root` compared field by field. Returns (problems, messages, fields)."""
+    problems = structure_problems(where, fds)
     short = root[len("foxglove."):]
     root_file = f"foxglove/{short}.proto"
     try:
@@ -525,6 +549,123 @@ def unknown_field_count(msg):
 
 
 # ---------------------------------------------------------------------------------------------
+# CRCs, computed here with zlib from the file's bytes (the PyPI reader, seeking, checks only the
+# chunks'; it skips the attachments' and never reads the summary's).
+
+
+def top_records(data):
+    """(opcode, offset, body) of each top-level record of an MCAP file's bytes, in file order,
+    up to and including the footer. Raises ValueError when the framing is broken."""
+    if data[:8] != MAGIC or data[-8:] != MAGIC:
+        raise ValueError("the file does not start and end with the MCAP magic")
+    off, end = len(MAGIC), len(data) - len(MAGIC)
+    while off < end:
+        if off + 9 > end:
+            raise ValueError(f"a record header at byte {off} runs into the closing magic")
+        opcode, length = struct.unpack_from("<BQ", data, off)
+        if off + 9 + length > end:
+            raise ValueError(f"record 0x{opcode:02x} at byte {off} runs past the end")
+        yield opcode, off, data[off + 9 : off + 9 + length]
+        if opcode == Opcode.FOOTER:
+            if off + 9 + length != end:
+                raise ValueError(f"{end - off - 9 - length} bytes after the footer")
+            return
+        off += 9 + length
+    raise ValueError("no footer")
+
+
+def chunk_layout(body):
+    """(compression, uncompressed size, uncompressed CRC, offset of the records in the body,
+    their length) of a Chunk record's body."""
+    size, crc, n = struct.unpack_from("<QII", body, 16)
+    compression = bytes(body[32 : 32 + n]).decode()
+    (length,) = struct.unpack_from("<Q", body, 32 + n)
+    return compression, size, crc, 40 + n, length
+
+
+def attachment_data_offset(body):
+    """The offset of an Attachment record's data in its body (after log and create time, name,
+    media type and data length)."""
+    off = 16
+    for _ in range(2):
+        (n,) = struct.unpack_from("<I", body, off)
+        off += 4 + n
+    return off + 8
+
+
+def uncompressed(compression, data, size):
+    if compression == "":
+        return bytes(data)
+    if compression == "zstd":
+        import zstandard
+
+        return zstandard.ZstdDecompressor().decompress(bytes(data), max_output_size=size)
+    if compression == "lz4":
+        import lz4.frame
+
+        return lz4.frame.decompress(bytes(data))
+    raise ValueError(f"unknown compression {compression!r}")
+
+
+def crc_problems(data):
+    """(problems, what was checked) for every CRC an MCAP file's bytes carry (MCAP spec): each
+    chunk's (crc32 of its uncompressed records), each attachment's (of its fields before the
+    CRC), the data section's in DataEnd (of every byte before the DataEnd record) and the
+    summary's in the Footer (of the bytes from the summary's start through the footer's
+    summary_offset_start field). A zero CRC means "not computed" and is counted, not checked."""
+    problems, checked, zero = [], {}, {}
+    view = memoryview(data)
+
+    def compare(kind, what, stored, computed):
+        if stored == 0:
+            zero[kind] = zero.get(kind, 0) + 1
+            return
+        got = computed()
+        if got != stored:
+            problems.append(f"CRC: {what}: computed {got:#010x}, the file says {stored:#010x}")
+        else:
+            checked[kind] = checked.get(kind, 0) + 1
+
+    try:
+        for opcode, off, body in top_records(view):
+            if opcode == Opcode.CHUNK:
+                compression, size, crc, start, length = chunk_layout(body)
+                try:
+                    records = uncompressed(compression, body[start : start + length], size)
+                except Exception as e:  # noqa: BLE001 - any decompression error is a bad chunk
+                    problems.append(f"CRC: chunk at byte {off}: its records do not decompress: {e}")
+                    continue
+                if len(records) != size:
+                    problems.append(
+                        f"CRC: chunk at byte {off}: {len(records)} uncompressed bytes,"
+                        f" the chunk says {size}"
+                    )
+                compare("chunks", f"chunk at byte {off}", crc, lambda: zlib.crc32(records))
+            elif opcode == Opcode.ATTACHMENT:
+                (crc,) = struct.unpack_from("<I", body, len(body) - 4)
+                compare("attachments", f"attachment at byte {off}", crc,
+                        lambda: zlib.crc32(body[:-4]))
+            elif opcode == Opcode.DATA_END:
+                (crc,) = struct.unpack_from("<I", body)
+                compare("data section", f"data section (bytes 0..{off})", crc,
+                        lambda: zlib.crc32(view[:off]))
+            elif opcode == Opcode.FOOTER:
+                summary_start, _, crc = struct.unpack_from("<QQI", body)
+                start = summary_start or off
+                if not 0 < start <= off:
+                    problems.append(f"CRC: the footer's summary start {summary_start} is outside"
+                                    f" 1..{off}")
+                    continue
+                compare("summary", f"summary (bytes {start}..{off + 25}, through the footer)",
+                        crc, lambda: zlib.crc32(view[start : off + 25]))
+    except (ValueError, struct.error) as e:
+        problems.append(f"CRC: cannot walk the records: {e}")
+    done = ", ".join(f"{kind} {n}" for kind, n in checked.items()) or "none"
+    unset = ", ".join(f"{kind} {n}" for kind, n in zero.items())
+    return problems, f"CRCs checked: {done}" + (f"; zero (not computed): {unset}" if unset else "")
+
+
+# ---------------------------------------------------------------------------------------------
 # The check.
 
 
@@ -614,14 +755,21 @@ def check(args):
     except OSError as e:
         return [f"{args.file}: {e}"], info, None
     with f:
+        found, crcs = crc_problems(f.read())
+        f.seek(0)
+        for p in found:
+            problems.add(p)
+        info.append(crcs)
         try:
             reader = make_reader(f, validate_crcs=True)
             header = reader.get_header()
             summary = reader.get_summary()
         except Exception as e:  # noqa: BLE001 - any reader error is a bad file
-            return [f"{args.file}: cannot read the header/summary: {e}"], info, None
+            line = f"{args.file}: cannot read the header/summary: {e}"
+            return problems.all() + [line], info, None
         if summary is None or summary.statistics is None:
-            return [f"{args.file}: no summary with statistics (file not finished?)"], info, None
+            line = f"{args.file}: no summary with statistics (file not finished?)"
+            return problems.all() + [line], info, None
         if header.profile != "":
             problems.add(f"profile is {header.profile!r}, expected empty")
         stats = summary.statistics
@@ -649,11 +797,14 @@ def check(args):
                 pb_foxglove.setdefault(schema.id, []).append(ch.topic)
             if schema.name.startswith("foxglove.") and validators and schema.name not in validators:
                 problems.add(f"no official schema for {schema.name!r} in {args.foxglove_schemas}")
-            if args.expect_encoding and ch.topic.startswith("/loop/"):
-                if ch.message_encoding != args.expect_encoding:
+            if args.expect_encoding:
+                governed = ENCODED_AS_SET.fullmatch(ch.topic) is not None
+                want = args.expect_encoding if governed else "json"
+                if ch.message_encoding != want:
+                    why = "" if governed else " (JSON in both encodings)"
                     problems.add(
                         f"channel {ch.topic!r}: encoding {ch.message_encoding!r},"
-                        f" expected {args.expect_encoding!r}"
+                        f" expected {want!r}{why}"
                     )
         for sid, sc in summary.schemas.items():
             if sc.encoding != "protobuf":
@@ -680,11 +831,8 @@ def check(args):
             else:
                 # Other protobuf schemas (and Foxglove ones without --foxglove-schemas): the
                 # structure of the set is still checked.
-                names = [fl.name for fl in fds.file]
-                for i, fl in enumerate(fds.file):
-                    for dep in fl.dependency:
-                        if dep not in names or names.index(dep) > i:
-                            problems.add(f"schema {sc.name!r}: {fl.name} needs {dep} before it")
+                for p in structure_problems(f"schema {sc.name!r}", fds):
+                    problems.add(p)
         for t in args.expect_topic:
             if t not in topics:
                 problems.add(f"expected topic {t!r} missing (have: {sorted(topics)})")
@@ -836,12 +984,15 @@ def shortened(src, keep_per_topic):
         }
 
 
-def rewrite(records, dst, schema_data=None, mutate=None):
+def rewrite(records, dst, schema_data=None, mutate=None, as_json=None):
     """Write `records` (from `shortened`) to `dst`, schema data replaced by `schema_data(schema)`
     when it returns bytes, and message data by `mutate(schema, channel, message)` when it
-    returns bytes."""
+    returns bytes. With `as_json` = (topic, JSON schema bytes), that protobuf channel is written
+    as JSON: its schema (same name) as `jsonschema`, its messages in their JSON shape."""
     from mcap.writer import Writer
 
+    json_topic, json_schema = as_json or (None, None)
+    decoders = {}
     with open(dst, "wb") as out:
         w = Writer(out)
         w.start(profile=records["profile"], library="check_mcap self-test")
@@ -851,12 +1002,19 @@ def rewrite(records, dst, schema_data=None, mutate=None):
             data = data if data is not None else sc.data
             sids[sid] = w.register_schema(sc.name, sc.encoding, data)
         for cid, ch in sorted(records["channels"].items()):
+            if ch.topic == json_topic:
+                name = records["schemas"][ch.schema_id].name
+                sid = w.register_schema(name, "jsonschema", json_schema)
+                cids[cid] = w.register_channel(ch.topic, "json", sid, ch.metadata)
+                continue
             cids[cid] = w.register_channel(
                 ch.topic, ch.message_encoding, sids[ch.schema_id], ch.metadata
             )
         for sc, ch, m in records["messages"]:
             data = mutate(sc, ch, m) if mutate else None
             data = data if data is not None else m.data
+            if ch.topic == json_topic:
+                data = json.dumps(proto_to_json(decode_protobuf(decoders, sc, data))).encode()
             w.add_message(cids[ch.id], m.log_time, data, m.publish_time, m.sequence)
         for md in records["metadata"]:
             w.add_metadata(md.name, md.metadata)
@@ -911,6 +1069,26 @@ def tf_edit(topic, edit, raw=None):
     return mutate
 
 
+def flip_offsets(data):
+    """{part: offset of a byte to flip} in an MCAP file's bytes: the middle of the first chunk's
+    (possibly compressed) records, the middle of the first attachment's data and the first byte
+    of the summary's Statistics record (its message count)."""
+    at = {}
+    for opcode, off, body in top_records(memoryview(data)):
+        if opcode == Opcode.CHUNK and "chunk" not in at:
+            _, _, _, start, length = chunk_layout(body)
+            if length:
+                at["chunk"] = off + 9 + start + length // 2
+        elif opcode == Opcode.ATTACHMENT and "attachment" not in at:
+            start = attachment_data_offset(body)
+            (length,) = struct.unpack_from("<Q", body, start - 8)
+            if length:
+                at["attachment"] = off + 9 + start + length // 2
+        elif opcode == Opcode.STATISTICS:
+            at["summary"] = off + 9
+    return at
+
+
 def self_test(args):
     from google.protobuf import descriptor_pb2
 
@@ -926,6 +1104,7 @@ def self_test(args):
     if not tf_topics:
         return [f"{args.file}: no foxglove.FrameTransforms channel to break"]
     topic = tf_topics[0]
+    topics = {ch.topic for ch in summary.channels.values()}
     pb = summary.schemas[summary.channels[
         next(c for c, ch in summary.channels.items() if ch.topic == topic)
     ].schema_id].encoding == "protobuf"
@@ -1007,15 +1186,73 @@ def self_test(args):
         ("rotation not a unit quaternion", "is not a unit quaternion",
          None, tf_edit(topic, each_tf(lambda tf: tf["rotation"].update(w=0.5)))),
     ]
-    failures = []
+    records = shortened(args.file, 40)
+
+    def rewritten(schema_data=None, mutate=None, as_json=None, **options):
+        """The problems `check` (with these `options`) finds in the shortened copy rewritten
+        with these changes."""
+        def problems(path):
+            rewrite(records, path, schema_data, mutate, as_json)
+            found, _, _ = check(argparse.Namespace(**{**vars(base), "file": path, **options}))
+            os.remove(path)
+            return found
+        return problems
+
+    cases = [(name, (expected,), rewritten(schema_data, mutate))
+             for name, expected, schema_data, mutate in cases]
+    # The encoding setting governs the poses and the identification samples too, not only the
+    # loop signals.
+    own, other = ("protobuf", "json") if pb else ("json", "protobuf")
+    cases.append((
+        f"--expect-encoding {other} on a {own} log",
+        tuple(f"channel {t!r}: encoding {own!r}, expected {other!r}"
+              for t in (topic, "/identification") if t in topics),
+        rewritten(expect_encoding=other),
+    ))
+    if pb:
+        with open(os.path.join(schema_dir, "FrameTransforms.json"), "rb") as sf:
+            tf_schema = sf.read()
+        cases.append((
+            "a pose channel written as JSON in a protobuf log",
+            (f"channel {topic!r}: encoding 'json', expected 'protobuf'",),
+            rewritten(as_json=(topic, tf_schema)),
+        ))
+    # The CRCs, in flexarm's own bytes.
+    with open(args.file, "rb") as f:
+        original = f.read()
+    try:
+        flips = flip_offsets(original)
+    except (ValueError, struct.error) as e:
+        return [f"self-test: {args.file}: {e}"]
+
+    def flipped(part):
+        """The CRC problems in flexarm's own bytes (not a rewritten copy) with one byte flipped,
+        from the part of `check` that reads the CRCs (in memory: the whole check of a full-size
+        file takes seconds, and a flipped chunk stops the PyPI reader anyway)."""
+        def problems(_):
+            data = bytearray(original)
+            data[flips[part]] ^= 0x01
+            return crc_problems(bytes(data))[0]
+        return problems
+
+    failures = [f"self-test: {args.file} has no {part} to flip a byte in"
+                for part in ("chunk", "attachment", "summary") if part not in flips]
+    crc_cases = [
+        ("a byte flipped in a chunk's records", ("CRC: chunk at byte", "CRC: data section"),
+         "chunk"),
+        ("a byte flipped in the attachment's data",
+         ("CRC: attachment at byte", "CRC: data section"), "attachment"),
+        ("a byte flipped in the summary (the statistics' message count)", ("CRC: summary",),
+         "summary"),
+    ]
+    cases += [(name, expected, flipped(part)) for name, expected, part in crc_cases
+              if part in flips]
     with tempfile.TemporaryDirectory(prefix="check_mcap-") as tmp:
-        keep = 40
         good = os.path.join(tmp, "good.mcap")
-        records = shortened(args.file, keep)
         rewrite(records, good)
         base = argparse.Namespace(
             file=good, expect_topic=[], expect_metadata=[], expect_attachment=[], min_messages=1,
-            foxglove_schemas=schema_dir, expect_encoding=None,
+            foxglove_schemas=schema_dir, expect_encoding=own,
         )
         found, _, _ = check(base)
         if found:
@@ -1023,16 +1260,21 @@ def self_test(args):
         else:
             poses = "protobuf" if pb else "JSON"
             print(f"check_mcap: self-test: shortened copy of {args.file} ({poses} poses) passes")
-        for i, (name, expected, schema_data, mutate) in enumerate(cases):
-            path = os.path.join(tmp, f"bad{i}.mcap")
-            rewrite(records, path, schema_data, mutate)
-            found, _, _ = check(argparse.Namespace(**{**vars(base), "file": path}))
-            hit = [p for p in found if expected in p]
-            if hit:
-                print(f"check_mcap: self-test: {name}: caught ({len(found)} problems): {hit[0]}")
+        found, crcs = crc_problems(original)
+        if found:
+            failures.append(f"self-test: {args.file} itself fails the CRC check: {found}")
+        else:
+            print(f"check_mcap: self-test: {args.file} itself (before a byte is flipped): {crcs}")
+        for i, (name, expected, problems) in enumerate(cases):
+            found = problems(os.path.join(tmp, f"bad{i}.mcap"))
+            hits = [next((p for p in found if e in p), None) for e in expected]
+            if all(hits):
+                shown = " | ".join(hits)
+                print(f"check_mcap: self-test: {name}: caught ({len(found)} problems): {shown}")
             else:
+                missing = [e for e, h in zip(expected, hits) if h is None]
                 failures.append(
-                    f"self-test: {name}: expected a problem with {expected!r}, got {found}"
+                    f"self-test: {name}: expected problems with {missing!r}, got {found}"
                 )
     return failures
 
