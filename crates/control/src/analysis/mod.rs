@@ -65,23 +65,24 @@
 //! |---|---|---|
 //! | design + all-crossing margins + verdict, paper loop | dense 20k grid 1.774 ms | adaptive 0.293 ms (6.1×; target ≤ 0.5 ms) |
 //! | stability verdict (ε = 0 / ε = 1e-4) | — | 23.2 µs / 48.8 µs |
-//! | VM map kernel 200 × 200 × 2000 (ε = 0 / ε = 1e-4) | direct kernel 92.0 / 93.9 ms | pruned 40.2 / 39.0 ms (floor ≈ 10 ms) |
+//! | VM map kernel 200 × 200 × 2000 (ε = 0 / ε = 1e-4) | direct kernel 92.0 / 93.9 ms | pruned 40.2 / 39.0 ms (floor ≈ 20 ms on this machine, see below) |
 //! | VM map + boundary re-check (ε = 0 / ε = 1e-4) | — | 66.3 / 71.1 ms |
 //! | `flexarm analyze vm-map`, defaults, whole process | numpy peer `benches/peers/vm_map_numpy.py` with stability counts 1.98–2.20 s; `--vm-only` 0.77–0.88 s | 0.10 s (≥ 7.7× the VM-only peer) |
 //!
 //! The VM-only numpy run (`--vm-only`: the same loop and grid as the peer, `min_ω |χ|/|D|` per row,
 //! vectorised over the frequencies and the gains, no stability count) is the issue's kind of
 //! peer; it is 2× slower here than the 0.38–0.41 s the issue quotes, so this machine is ≈ 2×
-//! slower than the issue's and the kernel's 39–40 ms is within 4× of the floor on either.
+//! slower than the issue's: its ≈ 10 ms floor is ≈ 20 ms here, and the kernel's 39–40 ms is
+//! ≈ 2× of that.
 //!
 //! The pruned kernel ([`vm_map`], module `vm_rows`) finds the sign changes of `Im χ` by
 //! bisection over the gains (`Im χ` is monotone in K at each ω), computes the VM only for the
 //! stable gains and skips a frequency for a block of 8 gains when the parabola
 //! `|1 + K c|² = 1 + 2K Re c + K²|c|²` bounds it above the block's current minima; its
 //! unstable-pole counts are those of the direct kernel bit for bit and its VM equal to 1e-12
-//! (test). The numpy peer agrees to 3.0e-14 in VM and in every count. The idle-machine
-//! figures quoted above (direct kernel 71 ms, floor ≈ 10 ms) scale to ≈ 27 ms for the
-//! pruned kernel, within 4× of the floor. The boundary re-check (339 cells, the cached full
+//! (test). The numpy peer agrees to 3.0e-14 in VM and in every count. On the issue's
+//! machine (direct kernel 71 ms, floor ≈ 10 ms) the same-run ratio (39/94) puts the pruned
+//! kernel at ≈ 30 ms, within 4× of the floor. The boundary re-check (339 cells, the cached full
 //! verdict) is now the larger part of the command: a cheap certified winding bound
 //! (absolute-coefficient bounds on `|χ'|` per grid step, bisecting where they fail) was
 //! tried and certified none of the 339 cells (the bounds are too pessimistic near the

@@ -60,7 +60,7 @@ pub struct RunArgs {
     #[arg(long, value_name = "protobuf|json")]
     pub log_encoding: Option<SignalEncoding>,
     /// Compression of the log's chunks, overriding `[log] compression` (default none: the
-    /// fastest write; zstd: files 2.5–3.6× smaller, slower to write).
+    /// fastest write; zstd: files 2.5–3.6× (protobuf) or 4.4–6.3× (JSON) smaller, slower to write).
     #[arg(long, value_name = "none|zstd")]
     pub log_compression: Option<LogCompression>,
     /// Write no MCAP log (for timing the simulation alone).

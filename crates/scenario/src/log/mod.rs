@@ -54,8 +54,10 @@
 //! sample by sample). Before streaming (the previous writer kept every message until the
 //! end): 115 MB with the log against 48 MB without for 60 s, and 5.4 GB for a 1e5 s scene.
 //!
-//! **Where the time goes.** With a sink that drops every message, the streaming machinery
-//! (encoding in the run threads, the bounded channels, the log-time merge) costs nothing
+//! **Where the time goes.** The figures of this paragraph and the next are one-off
+//! measurements made while the writer was built (patched builds; no bench in the repository
+//! reproduces them). With a sink that dropped every message, the streaming machinery
+//! (encoding in the run threads, the bounded channels, the log-time merge) cost nothing
 //! measurable (60 s: the same wall time as `--no-log`). What costs is the bytes: the 60 s log
 //! holds 21.9 MB of chunk records in protobuf and 46.5 MB in JSON (ryu-formatted numbers, ~24
 //! bytes each against 9, and repeated keys), and zstd level 1 compresses them at ~550 MB/s on
@@ -74,8 +76,8 @@
 //! with a reused context; the producers encode straight into reused batch buffers. zstd level
 //! 1 was both faster than the default level 3 and no larger on these logs (JSON: 8.79 MB of
 //! chunks at level 1 against 9.86 MB at level 3, 153 ms against 192 ms of compression CPU);
-//! negative ("fast") levels −1 … −7 were 1.3–1.8× faster and 1.02–1.3× larger, lz4 about
-//! as fast as level −3 and 1.2× larger.
+//! negative ("fast") levels −1 … −7 were 1.3–1.8× faster and 1.02–1.3× larger, and lz4
+//! (which MCAP readers also accept) was larger than level 1 at about the speed of level −3.
 //!
 //! **Encoding.** Protobuf (one `double` per field, with the schema as an embedded
 //! `FileDescriptorSet`, which Foxglove decodes natively; the poses as the official
@@ -86,9 +88,10 @@
 //! its users: `jq` and `json.loads` no longer read the messages; Python needs
 //! `mcap-protobuf-support` (`mcap_protobuf.decoder.DecoderFactory`, as `.ci/check_mcap.py`
 //! uses), which decodes with the embedded descriptor. `--log-encoding json` is there for them.
-//! **Compression.** Stored by default because the write is then cheap (the log adds at most
-//! 25 % to a linear run, as the table shows; zstd adds 33–58 %); zstd makes the files
-//! 2.5–3.6× smaller, for logs that are kept or sent.
+//! **Compression.** Stored by default because the write is then cheap (in the table the
+//! log adds 14 % to the 60 s linear run and nothing to the 600 s one; zstd adds 33–58 %);
+//! zstd makes the files 2.5–3.6× (protobuf) or 4.4–6.3× (JSON) smaller, for logs that are
+//! kept or sent.
 
 pub mod encode;
 pub mod flat;

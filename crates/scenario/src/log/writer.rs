@@ -61,8 +61,8 @@ pub use temp::{clean_stale_temps, interrupted_path, temp_path_for};
 )]
 #[serde(rename_all = "lowercase")]
 pub enum LogCompression {
-    /// zstd (level 1): files 2.5–3.6× smaller; compressing costs about as much CPU as the
-    /// linear simulation itself.
+    /// zstd (level 1): files 2.5–3.6× (protobuf) or 4.4–6.3× (JSON) smaller; compressing
+    /// costs about as much CPU as the linear simulation itself.
     Zstd,
     /// Chunks stored uncompressed (the default): the fastest write, the largest file.
     #[default]
