@@ -353,24 +353,18 @@ fn protobuf_and_json_logs_hold_the_same_numbers_compressed_or_not() {
             assert_eq!(values[i].to_bits(), x.to_bits(), "{f} at {tp} ns");
         }
     }
-    // The poses: the same frames and numbers in both encodings (protobuf strings and
-    // doubles appear verbatim in the bytes).
+    // The poses: every protobuf message is, byte for byte, the JSON message's frames,
+    // numbers and time in protobuf.
     let (p, j) = (
         messages(&pb, "/arm/proposed/step/tf"),
         messages(&json, "/arm/proposed/step/tf"),
     );
+    assert!(!p.is_empty());
     assert_eq!(p.len(), j.len());
-    let contains = |hay: &[u8], needle: &[u8]| hay.windows(needle.len()).any(|w| w == needle);
-    for ((_, bp), (_, bj)) in p.iter().zip(&j).step_by(97) {
+    for ((tp, bp), (tj, bj)) in p.iter().zip(&j) {
+        assert_eq!(tp, tj);
         let v: Value = serde_json::from_slice(bj).expect("JSON FrameTransforms");
-        for tf in v["transforms"].as_array().expect("transforms") {
-            let child = tf["child_frame_id"].as_str().expect("child");
-            assert!(contains(bp, child.as_bytes()), "{child}");
-            for k in ["x", "y", "z", "w"] {
-                let q = tf["rotation"][k].as_f64().expect("rotation");
-                assert!(contains(bp, &q.to_le_bytes()), "rotation.{k} of {child}");
-            }
-        }
+        assert!(*bp == common::protobuf_of_json_poses(&v), "pose at {tp} ns");
     }
 }
 

@@ -276,16 +276,24 @@ fn the_frame_chain_composes_to_the_rapier_bodies_world_poses() {
         ("protobuf", "protobuf")
     );
     assert_eq!(&spec.schema[..], &log::frame_transforms_descriptor()[..]);
-    let contains = |needle: &[u8]| pb.windows(needle.len()).any(|w| w == needle);
-    for t in transforms {
-        assert!(contains(
-            t["child_frame_id"].as_str().expect("id").as_bytes()
-        ));
-        for k in ["x", "y", "z", "w"] {
-            let q = t["rotation"][k].as_f64().expect("number");
-            assert!(contains(&q.to_le_bytes()), "rotation.{k}");
-        }
-    }
+    // Byte for byte the JSON message's frames and numbers (checked against the bodies
+    // above), encoded as protobuf.
+    let num = |x: &Value| x.as_f64().expect("number");
+    let poses: Vec<_> = transforms
+        .iter()
+        .map(|t| {
+            let (p, q) = (&t["translation"], &t["rotation"]);
+            (
+                t["parent_frame_id"].as_str().expect("parent"),
+                t["child_frame_id"].as_str().expect("child"),
+                [num(&p["x"]), num(&p["y"]), num(&p["z"])],
+                [num(&q["x"]), num(&q["y"]), num(&q["z"]), num(&q["w"])],
+            )
+        })
+        .collect();
+    let mut expected_pb = Vec::new();
+    log::frame_transforms_protobuf_into(&mut expected_pb, 300_000_000, &poses);
+    assert!(pb == expected_pb, "protobuf pose differs from the JSON one");
 }
 
 #[test]

@@ -108,18 +108,62 @@ pub fn paper_design_args<'a>(extra: &[&'a str]) -> Vec<&'a str> {
 }
 
 /// The `double` fields of a flat protobuf record (`flexarm.LoopSignals.*`,
-/// `flexarm.IdentificationSample`: fields 1, 2, … each a tag byte and 8 little-endian bytes),
+/// `flexarm.IdentificationSample`: fields 1, 2, … each a varint tag and 8 little-endian bytes),
 /// in field order; `None` if the bytes are not such a record.
 #[allow(dead_code)]
 pub fn protobuf_doubles(data: &[u8]) -> Option<Vec<f64>> {
-    if !data.len().is_multiple_of(9) {
-        return None;
+    let mut values = Vec::new();
+    let mut rest = data;
+    while !rest.is_empty() {
+        let tag = varint(&mut rest)?;
+        // Field numbers 1, 2, … in order, each a `double` (wire type 1).
+        if tag != (((values.len() as u64) + 1) << 3) | 1 || rest.len() < 8 {
+            return None;
+        }
+        let (bytes, tail) = rest.split_at(8);
+        values.push(f64::from_le_bytes(bytes.try_into().ok()?));
+        rest = tail;
     }
-    data.chunks(9)
-        .enumerate()
-        .map(|(i, c)| {
-            let tag = u8::try_from(((i + 1) << 3) | 1).ok()?;
-            (c[0] == tag).then(|| f64::from_le_bytes(c[1..9].try_into().unwrap_or([0; 8])))
+    Some(values)
+}
+
+/// Reads one protobuf varint from the front of `data`.
+fn varint(data: &mut &[u8]) -> Option<u64> {
+    let mut value = 0u64;
+    for shift in (0..64).step_by(7) {
+        let (&byte, rest) = data.split_first()?;
+        *data = rest;
+        value |= u64::from(byte & 0x7f) << shift;
+        if byte & 0x80 == 0 {
+            return Some(value);
+        }
+    }
+    None
+}
+
+/// The protobuf `foxglove.FrameTransforms` bytes of a JSON FrameTransforms message (the
+/// same frames, numbers and time), encoded by the library's protobuf encoder.
+#[allow(dead_code)]
+pub fn protobuf_of_json_poses(v: &serde_json::Value) -> Vec<u8> {
+    let transforms = v["transforms"].as_array().expect("transforms");
+    let num = |x: &serde_json::Value| x.as_f64().expect("number");
+    let time_ns = transforms.first().map_or(0, |t| {
+        t["timestamp"]["sec"].as_u64().expect("sec") * 1_000_000_000
+            + t["timestamp"]["nsec"].as_u64().expect("nsec")
+    });
+    let poses: Vec<_> = transforms
+        .iter()
+        .map(|t| {
+            let (p, q) = (&t["translation"], &t["rotation"]);
+            (
+                t["parent_frame_id"].as_str().expect("parent"),
+                t["child_frame_id"].as_str().expect("child"),
+                [num(&p["x"]), num(&p["y"]), num(&p["z"])],
+                [num(&q["x"]), num(&q["y"]), num(&q["z"]), num(&q["w"])],
+            )
         })
-        .collect()
+        .collect();
+    let mut out = Vec::new();
+    flexarm_scenario::log::frame_transforms_protobuf_into(&mut out, time_ns, &poses);
+    out
 }
