@@ -3,8 +3,6 @@
 //! fields, which Foxglove decodes natively) or JSON (`jsonschema`/`json`).
 //! See the performance section of [`crate::log`] for the comparison.
 
-use std::sync::Arc;
-
 use serde::{Deserialize, Serialize};
 
 use super::flat::FlatSchema;
@@ -101,13 +99,9 @@ impl FlatEncoder {
             SignalEncoding::Json => {
                 ChannelSpec::json(topic, &self.schema.name, &self.schema.json_schema())
             }
-            SignalEncoding::Protobuf => ChannelSpec {
-                topic: topic.into(),
-                schema_name: self.schema.name.clone(),
-                schema_encoding: "protobuf",
-                message_encoding: "protobuf",
-                schema: Arc::from(file_descriptor_set(&self.schema)),
-            },
+            SignalEncoding::Protobuf => {
+                ChannelSpec::protobuf(topic, &self.schema.name, &file_descriptor_set(&self.schema))
+            }
         }
     }
 
@@ -168,28 +162,64 @@ pub fn file_descriptor_set(schema: &FlatSchema) -> Vec<u8> {
         .name
         .rsplit_once('.')
         .unwrap_or(("", schema.name.as_str()));
-    let mut descriptor = Vec::new(); // DescriptorProto
-    len_delimited(&mut descriptor, 1, message.as_bytes());
-    for (i, f) in schema.fields.iter().enumerate() {
-        let mut field = Vec::new(); // FieldDescriptorProto
-        len_delimited(&mut field, 1, f.as_bytes()); // name
-        varint_field(&mut field, 3, i as u64 + 1); // number
-        varint_field(&mut field, 4, 1); // label: LABEL_OPTIONAL
-        varint_field(&mut field, 5, 1); // type: TYPE_DOUBLE
-        len_delimited(&mut field, 10, f.as_bytes()); // json_name (kept as written)
-        len_delimited(&mut descriptor, 2, &field);
-    }
-    let mut file = Vec::new(); // FileDescriptorProto
+    let fields: Vec<DescriptorField<'_>> = (1..)
+        .zip(&schema.fields)
+        .map(|(number, f)| (f.as_str(), number, LABEL_OPTIONAL, TYPE_DOUBLE, None))
+        .collect();
     let file_name = format!("{}.proto", schema.name.replace('.', "/"));
-    len_delimited(&mut file, 1, file_name.as_bytes());
-    if !package.is_empty() {
-        len_delimited(&mut file, 2, package.as_bytes());
-    }
-    len_delimited(&mut file, 4, &descriptor);
-    len_delimited(&mut file, 12, b"proto3");
+    // json_name kept as written (the JSON log's keys).
+    let file = file_descriptor(&file_name, package, &[], message, &fields, true);
     let mut set = Vec::new();
     len_delimited(&mut set, 1, &file);
     set
+}
+
+/// `FieldDescriptorProto.Label` `LABEL_OPTIONAL`.
+pub(crate) const LABEL_OPTIONAL: u64 = 1;
+/// `FieldDescriptorProto.Type` `TYPE_DOUBLE`.
+pub(crate) const TYPE_DOUBLE: u64 = 1;
+
+/// One field of a message descriptor: name, number, label, type, type name (message fields).
+pub(crate) type DescriptorField<'a> = (&'a str, u64, u64, u64, Option<&'a str>);
+
+/// A proto3 `FileDescriptorProto` named `name` (package omitted when empty) that imports
+/// `deps` and holds the one message `message` with `fields`; `json_names` also writes each
+/// field's `json_name` as its name.
+pub(crate) fn file_descriptor(
+    name: &str,
+    package: &str,
+    deps: &[&str],
+    message: &str,
+    fields: &[DescriptorField<'_>],
+    json_names: bool,
+) -> Vec<u8> {
+    let mut descriptor = Vec::new(); // DescriptorProto
+    len_delimited(&mut descriptor, 1, message.as_bytes());
+    for (fname, number, label, ty, type_name) in fields {
+        let mut field = Vec::new(); // FieldDescriptorProto
+        len_delimited(&mut field, 1, fname.as_bytes());
+        varint_field(&mut field, 3, *number);
+        varint_field(&mut field, 4, *label);
+        varint_field(&mut field, 5, *ty);
+        if let Some(t) = type_name {
+            len_delimited(&mut field, 6, t.as_bytes());
+        }
+        if json_names {
+            len_delimited(&mut field, 10, fname.as_bytes());
+        }
+        len_delimited(&mut descriptor, 2, &field);
+    }
+    let mut out = Vec::new(); // FileDescriptorProto
+    len_delimited(&mut out, 1, name.as_bytes());
+    if !package.is_empty() {
+        len_delimited(&mut out, 2, package.as_bytes());
+    }
+    for d in deps {
+        len_delimited(&mut out, 3, d.as_bytes());
+    }
+    len_delimited(&mut out, 4, &descriptor);
+    len_delimited(&mut out, 12, b"proto3");
+    out
 }
 
 #[cfg(test)]

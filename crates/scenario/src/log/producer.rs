@@ -214,13 +214,9 @@ impl RunLogger {
             SignalEncoding::Json => {
                 ChannelSpec::json(&tf_topic, FRAME_TRANSFORMS, FRAME_TRANSFORMS_SCHEMA)
             }
-            SignalEncoding::Protobuf => ChannelSpec {
-                topic: tf_topic,
-                schema_name: FRAME_TRANSFORMS.into(),
-                schema_encoding: "protobuf",
-                message_encoding: "protobuf",
-                schema: std::sync::Arc::from(frame_transforms_descriptor()),
-            },
+            SignalEncoding::Protobuf => {
+                ChannelSpec::protobuf(&tf_topic, FRAME_TRANSFORMS, &frame_transforms_descriptor())
+            }
         });
         let links_ch = out.channel(ChannelSpec::json(
             &format!("/arm/{}/{}/links", run.controller, run.case),

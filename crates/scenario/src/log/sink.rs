@@ -55,6 +55,19 @@ impl ChannelSpec {
             schema: Arc::from(json_schema.as_bytes()),
         }
     }
+
+    /// A `protobuf`/`protobuf` channel whose schema is the binary `FileDescriptorSet`
+    /// `descriptor_set`.
+    #[must_use]
+    pub fn protobuf(topic: &str, schema_name: &str, descriptor_set: &[u8]) -> Self {
+        Self {
+            topic: topic.into(),
+            schema_name: schema_name.into(),
+            schema_encoding: "protobuf",
+            message_encoding: "protobuf",
+            schema: Arc::from(descriptor_set),
+        }
+    }
 }
 
 /// A consumer of the log stream (see the [module documentation](self) for the call order).

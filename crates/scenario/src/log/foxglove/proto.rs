@@ -18,45 +18,26 @@
 //! checks the descriptor against the official `.proto` files.
 
 use super::FramePose;
-use crate::log::encode::{len_delimited, varint, varint_field};
+use crate::log::encode::{DescriptorField, file_descriptor, len_delimited, varint, varint_field};
 
 /// `FieldDescriptorProto.Type` and `.Label` values used here.
 mod ty {
-    pub const DOUBLE: u64 = 1;
+    pub(crate) use crate::log::encode::{LABEL_OPTIONAL as OPTIONAL, TYPE_DOUBLE as DOUBLE};
     pub const INT64: u64 = 3;
     pub const INT32: u64 = 5;
     pub const STRING: u64 = 9;
     pub const MESSAGE: u64 = 11;
-    pub const OPTIONAL: u64 = 1;
     pub const REPEATED: u64 = 3;
 }
 
-/// One field of a descriptor: name, number, label, type, type name (messages only).
-type Field<'a> = (&'a str, u64, u64, u64, Option<&'a str>);
-
-fn file(name: &str, package: &str, deps: &[&str], message: &str, fields: &[Field<'_>]) -> Vec<u8> {
-    let mut descriptor = Vec::new(); // DescriptorProto
-    len_delimited(&mut descriptor, 1, message.as_bytes());
-    for (fname, number, label, ty, type_name) in fields {
-        let mut field = Vec::new(); // FieldDescriptorProto
-        len_delimited(&mut field, 1, fname.as_bytes());
-        varint_field(&mut field, 3, *number);
-        varint_field(&mut field, 4, *label);
-        varint_field(&mut field, 5, *ty);
-        if let Some(t) = type_name {
-            len_delimited(&mut field, 6, t.as_bytes());
-        }
-        len_delimited(&mut descriptor, 2, &field);
-    }
-    let mut out = Vec::new(); // FileDescriptorProto
-    len_delimited(&mut out, 1, name.as_bytes());
-    len_delimited(&mut out, 2, package.as_bytes());
-    for d in deps {
-        len_delimited(&mut out, 3, d.as_bytes());
-    }
-    len_delimited(&mut out, 4, &descriptor);
-    len_delimited(&mut out, 12, b"proto3");
-    out
+fn file(
+    name: &str,
+    package: &str,
+    deps: &[&str],
+    message: &str,
+    fields: &[DescriptorField<'_>],
+) -> Vec<u8> {
+    file_descriptor(name, package, deps, message, fields, false)
 }
 
 /// The binary `FileDescriptorSet` of `foxglove.FrameTransforms` (dependencies first).
