@@ -32,15 +32,7 @@ fn one_segment_arm_matches_the_analytic_modes() {
     let (id, nominal) = identify(&params, &common::paper_excitation());
     let cmp = Comparison::new(&id, &nominal);
     println!("{cmp}\n{:?}", id.quality);
-    for row in &cmp.rows {
-        let ok = match row.name.as_str() {
-            "delay_s" => row.abs_err.abs() < 1e-3,
-            "gain" => row.rel_err.abs() < 0.005,
-            n if n.ends_with("damping") => row.rel_err.abs() < 0.10,
-            _ => row.rel_err.abs() < 0.01,
-        };
-        assert!(ok, "{} off by {}", row.name, row.rel_err);
-    }
+    common::acceptance::assert_within(&cmp, "one segment");
 
     // Margins of the loop closed on the nominal plant, controller from each model.
     let grid = FreqGrid::default();

@@ -624,4 +624,42 @@ mod tests {
         assert!((back.modes[0].resonance_damping - 0.06).abs() < 1e-12);
         assert!((back.motor.freq_rad_s - 95.0).abs() < 1e-10);
     }
+
+    #[test]
+    fn a_flat_or_non_finite_parameter_is_undetermined_and_the_others_keep_their_sigma() {
+        let m = PlantModel::paper();
+        let p = N_BASE + 4;
+        // Orthogonal columns of norms c_j: (JᵀJ)⁻¹ is diagonal, σ_j = √s² / c_j exactly.
+        let c: Vec<f64> = (0..p).map(|j| 0.5 + j as f64).collect();
+        let s2 = 0.04;
+        let mut jac = DMatrix::zeros(2 * p, p);
+        for j in 0..p {
+            jac[(2 * j, j)] = c[j];
+        }
+        // The mode's antiresonance damping at its bound: a zero column.
+        jac[(2 * (N_BASE + 1), N_BASE + 1)] = 0.0;
+        // The resonance damping's column not finite.
+        jac[(2 * (N_BASE + 3), N_BASE + 3)] = f64::NAN;
+        let se = std_errors(&m, &jac, s2);
+        let sigma = |j: usize| s2.sqrt() / c[j];
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs();
+        assert!(close(se.gain, m.gain * sigma(0)), "{}", se.gain);
+        assert!(close(se.delay_s, sigma(1)), "{}", se.delay_s);
+        assert!(close(se.motor.freq_rad_s, m.motor.freq_rad_s * sigma(2)));
+        assert!(close(
+            se.motor.damping,
+            dzeta_dx(m.motor.damping) * sigma(3)
+        ));
+        let (f, sf) = (&m.modes[0], &se.modes[0]);
+        assert!(close(
+            sf.antiresonance_rad_s,
+            f.antiresonance_rad_s * sigma(N_BASE)
+        ));
+        assert!(close(
+            sf.resonance_rad_s,
+            f.resonance_rad_s * sigma(N_BASE + 2)
+        ));
+        assert_eq!(sf.antiresonance_damping, f64::INFINITY);
+        assert_eq!(sf.resonance_damping, f64::INFINITY);
+    }
 }
