@@ -33,6 +33,25 @@ fn split_line(pending: &[u8]) -> Option<Result<usize, Line>> {
     }
 }
 
+/// The next line or verdict out of `pending`, if there is one yet: a finished line (taken
+/// out of `pending`), a line too long, or — once the output is `closed` — the unterminated
+/// rest (taken, so it is given once) and then [`Line::Closed`]. `None`: read more.
+fn take_line(pending: &mut Vec<u8>, closed: bool) -> Option<Line> {
+    match split_line(pending) {
+        Some(Ok(end)) => {
+            let text = String::from_utf8_lossy(&pending[..end]).into_owned();
+            pending.drain(..end);
+            Some(Line::Text(text))
+        }
+        Some(Err(verdict)) => Some(verdict),
+        None if !closed => None,
+        None if pending.is_empty() => Some(Line::Closed),
+        None => Some(Line::Text(
+            String::from_utf8_lossy(&std::mem::take(pending)).into_owned(),
+        )),
+    }
+}
+
 #[cfg(unix)]
 pub(super) use poll_reader::Lines;
 
@@ -44,7 +63,7 @@ mod poll_reader {
 
     use rustix::event::{PollFd, PollFlags, Timespec, poll};
 
-    use super::{Line, split_line};
+    use super::{Line, take_line};
 
     /// The program's output, read by the calling thread (see the module docs).
     pub(in crate::external) struct Lines {
@@ -67,22 +86,8 @@ mod poll_reader {
             let deadline = Instant::now() + timeout;
             let mut chunk = [0u8; 1024];
             loop {
-                match split_line(&self.pending) {
-                    Some(Ok(end)) => {
-                        let text = String::from_utf8_lossy(&self.pending[..end]).into_owned();
-                        self.pending.drain(..end);
-                        return Line::Text(text);
-                    }
-                    Some(Err(verdict)) => return verdict,
-                    None => {}
-                }
-                if self.closed {
-                    if self.pending.is_empty() {
-                        return Line::Closed;
-                    }
-                    let text = String::from_utf8_lossy(&self.pending).into_owned();
-                    self.pending.clear();
-                    return Line::Text(text);
+                if let Some(line) = take_line(&mut self.pending, self.closed) {
+                    return line;
                 }
                 let left = deadline.saturating_duration_since(Instant::now());
                 if left.is_zero() {
@@ -120,7 +125,7 @@ mod thread_reader {
     use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
     use std::time::Duration;
 
-    use super::{Line, split_line};
+    use super::{Line, take_line};
 
     /// The program's output, read by a thread into a channel (see the module docs).
     pub(in crate::external) struct Lines {
@@ -132,18 +137,16 @@ mod thread_reader {
             let (tx, lines) = channel();
             std::thread::spawn(move || {
                 let mut pending = Vec::new();
+                let mut closed = false;
                 let mut chunk = [0u8; 1024];
                 loop {
-                    let msg = match split_line(&pending) {
-                        Some(Ok(end)) => {
-                            let text = String::from_utf8_lossy(&pending[..end]).into_owned();
-                            pending.drain(..end);
-                            Line::Text(text)
-                        }
-                        Some(Err(verdict)) => verdict,
+                    let msg = match take_line(&mut pending, closed) {
+                        Some(line) => line,
                         None => match out.read(&mut chunk) {
-                            Ok(0) if pending.is_empty() => Line::Closed,
-                            Ok(0) => Line::Text(String::from_utf8_lossy(&pending).into_owned()),
+                            Ok(0) => {
+                                closed = true;
+                                continue;
+                            }
                             Ok(n) => {
                                 pending.extend_from_slice(&chunk[..n]);
                                 continue;
@@ -191,6 +194,20 @@ mod tests {
         let mut ok = vec![b'1'; MAX_LINE_BYTES];
         ok.push(b'\n');
         assert!(matches!(split_line(&ok), Some(Ok(n)) if n == MAX_LINE_BYTES + 1));
+    }
+
+    /// After the output closes, the unterminated rest is given once, then `Closed` (again
+    /// and again); a finished line is taken out of the pending bytes.
+    #[test]
+    fn the_rest_after_the_end_is_given_once_then_closed() {
+        let mut pending = b"1\n2".to_vec();
+        assert!(matches!(take_line(&mut pending, false), Some(Line::Text(s)) if s == "1\n"));
+        assert!(take_line(&mut pending, false).is_none());
+        assert_eq!(pending, b"2");
+        assert!(matches!(take_line(&mut pending, true), Some(Line::Text(s)) if s == "2"));
+        assert!(pending.is_empty());
+        assert!(matches!(take_line(&mut pending, true), Some(Line::Closed)));
+        assert!(matches!(take_line(&mut pending, true), Some(Line::Closed)));
     }
 
     /// A line written in two pieces is one line; the unterminated rest before the program

@@ -20,15 +20,15 @@
 
 use std::collections::VecDeque;
 use std::io::{BufRead, BufReader, Read, Write};
-
-mod lines;
-use lines::{Line, Lines};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, Command, Stdio};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use flexarm_control::realtime::RealTimeController;
+
+mod lines;
+use lines::{Line, Lines};
 
 /// The protocol version flexarm speaks.
 pub const PROTOCOL_VERSION: u32 = 1;
@@ -238,6 +238,9 @@ impl ExternalController {
             let _ = stdin.write_all(b"end\n");
             let _ = stdin.flush();
         }
+        // Nobody reads the output from here on: closed, a program still writing gets a
+        // broken pipe instead of blocking on a full one through the grace time.
+        self.lines = None;
         let Some(mut child) = self.child.take() else {
             return;
         };
