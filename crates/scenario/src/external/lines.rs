@@ -3,7 +3,7 @@
 //! On unix the calling thread waits on the pipe itself with `poll(2)` and reads what is
 //! there: one wake-up per answer. A reader thread feeding a channel (the portable way,
 //! used elsewhere) costs a second wake-up per sample, and the two thread switches were
-//! most of the per-sample cost of the pipe (73 µs against the in-process PI's 12 ns; see
+//! most of the per-sample cost of the pipe (73 µs against the in-process PI's 26 ns; see
 //! `benches/external.rs` of the runner).
 
 use super::MAX_LINE_BYTES;
