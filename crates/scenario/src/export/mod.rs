@@ -36,7 +36,7 @@ pub use c::to_c;
 
 use flexarm_control::realtime::{
     BaselineDiscrete, DiscreteBaseline, DiscreteLti, DiscretePid, DiscreteSmith, LtiSpec, PidSpec,
-    RealTimeController, SmithDiscrete,
+    RealTimeController, SmithDiscrete, SmithSpec,
 };
 use flexarm_control::tf::Tf;
 use serde_json::{Value, json};
@@ -106,6 +106,16 @@ fn tf_json(tf: &Tf) -> Value {
     json!({ "num": tf.num.coeffs(), "den": tf.den.coeffs() })
 }
 
+/// How [`DiscreteSmith::new`] discretises `C0`: designed in discrete time with a
+/// disturbance frequency, else the zero-order hold.
+fn c0_discretisation(disturbance_freq_rad_s: Option<f64>) -> &'static str {
+    if disturbance_freq_rad_s.is_some() {
+        "designed in discrete time: the nominal discrete loop's poles are the design's mapped by z = e^{p dt}, type 1 and the internal model of ωd exact"
+    } else {
+        "zoh"
+    }
+}
+
 /// What a built-in design was computed from (besides the model), for the JSON.
 fn design_parameters(design: &ControllerDesign) -> Result<Value> {
     Ok(match &design.kind {
@@ -115,9 +125,9 @@ fn design_parameters(design: &ControllerDesign) -> Result<Value> {
             "r_eps_inv_s": tf_json(&d.r_eps_inv()),
             "prefilter_s": d.prefilter_tau_s().map(|_| tf_json(&d.prefilter())),
             "disturbance_freq_rad_s": d.disturbance_freq_rad_s(),
-            "c0_discretisation": "designed in discrete time: the nominal discrete loop's poles are the design's mapped by z = e^{p dt}, type 1 and the internal model of ωd exact",
+            "c0_discretisation": c0_discretisation(SmithSpec::from_design(d).disturbance_freq_rad_s),
             "r_eps_inv_discretisation": "tustin",
-            "prefilter_discretisation": "zoh",
+            "prefilter_discretisation": d.prefilter_tau_s().map(|_| "zoh"),
         }),
         DesignKind::Baseline(t) => json!({
             "tuning": to_value(t)?,

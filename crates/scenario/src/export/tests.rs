@@ -7,7 +7,8 @@ use crate::LoadedScene;
 use crate::design::design_controller;
 
 /// A scene with the proposed design (prefilter, ωd, a torque limit) and the baseline on a
-/// whole-sample and a fractional-sample window (`delay_hat_s`).
+/// whole-sample and a fractional-sample window (`delay_hat_s`), then the proposed design
+/// without a prefilter.
 const SCENE: &str = r#"
 [sim]
 dt_s = 0.001
@@ -42,6 +43,15 @@ torque_limit_nm = 0.4
 kind = "baseline"
 name = "baseline"
 delay_hat_s = 0.2005
+
+[[controller]]
+kind = "proposed"
+name = "proposed_no_prefilter"
+a = 1.0
+e = 2.0
+f = 2.0
+disturbance_freq_rad_s = 1.5
+prefilter = "none"
 
 [[case]]
 name = "step"
@@ -100,6 +110,22 @@ fn the_json_holds_the_window_prefilter_and_design_parameters() {
     assert_eq!(p["design_parameters"]["params"]["delay_hat_s"], 0.2);
     assert_eq!(p["design_parameters"]["disturbance_freq_rad_s"], 1.5);
     assert!(p["design_parameters"]["c0_s"]["num"].is_array());
+    assert!(
+        p["design_parameters"]["c0_discretisation"]
+            .as_str()
+            .is_some_and(|t| t.starts_with("designed in discrete time")),
+        "{}",
+        p["design_parameters"]
+    );
+    assert_eq!(p["design_parameters"]["prefilter_discretisation"], "zoh");
+    assert!(p["design_parameters"]["prefilter_s"].is_object());
+    let plain = to_json(&ds[2], 1e-3, &ModelSource::Nominal).expect("proposed, no prefilter");
+    assert_eq!(plain["controller"]["proposed"]["prefilter"], Value::Null);
+    assert_eq!(plain["design_parameters"]["prefilter_s"], Value::Null);
+    assert_eq!(
+        plain["design_parameters"]["prefilter_discretisation"],
+        Value::Null
+    );
     let b = to_json(&ds[1], 1e-3, &ModelSource::Nominal).expect("baseline");
     assert_eq!(b["controller"]["baseline"]["window"]["full_taps"], 200);
     let frac = b["controller"]["baseline"]["window"]["fraction"]
@@ -107,6 +133,14 @@ fn the_json_holds_the_window_prefilter_and_design_parameters() {
         .expect("number");
     assert!((frac - 0.5).abs() < 1e-9, "{frac}");
     assert_eq!(b["design_parameters"]["tuning"]["theta_s"], 0.2005);
+}
+
+/// `C0` is designed in discrete time with a disturbance frequency (as every built-in
+/// design has), else held (ZOH), as `DiscreteSmith::new` does.
+#[test]
+fn the_c0_discretisation_follows_the_disturbance_frequency() {
+    assert!(c0_discretisation(Some(1.5)).starts_with("designed in discrete time"));
+    assert_eq!(c0_discretisation(None), "zoh");
 }
 
 #[test]
