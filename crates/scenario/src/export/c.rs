@@ -32,6 +32,19 @@ pub(super) fn lit(v: f64) -> String {
     format!("{v:e}")
 }
 
+/// One C statement `{lhs}` the value `v` limited to `±limit_nm` (or `v` itself without a
+/// limit), as the Rust controllers saturate: NaN passes through, as it does `f64::clamp`.
+pub(super) fn clamp_code(lhs: &str, v: &str, limit_nm: Option<f64>) -> String {
+    match limit_nm {
+        Some(l) => format!(
+            "    {lhs}{v} < {m} ? {m} : ({v} > {l} ? {l} : {v});\n",
+            m = format_args!("({})", lit(-l)),
+            l = format_args!("({})", lit(l)),
+        ),
+        None => format!("    {lhs}{v};\n"),
+    }
+}
+
 pub(super) fn array(out: &mut String, name: &str, v: &[f64]) {
     let _ = write!(out, "static const double {name}[{}] = {{", v.len().max(1));
     if v.is_empty() {
@@ -150,15 +163,7 @@ pub fn to_c(name: &str, spec: &ExportSpec, dt_s: f64) -> Result<(String, String)
                 h,
                 "typedef struct {{\n    double integral;\n    double derivative;\n    double w_prev;\n}} {name}_state;\n\n"
             );
-            let limit = p.torque_limit_nm.map_or_else(
-                || "    u = v;\n".to_owned(),
-                |l| {
-                    format!(
-                        "    u = v > {l} ? {l} : (v < -{l} ? -{l} : v);\n",
-                        l = lit(l)
-                    )
-                },
-            );
+            let limit = clamp_code("u = ", "v", p.torque_limit_nm);
             let _ = write!(
                 c,
                 "\nvoid {name}_init({name}_state *s)\n{{\n    s->integral = 0.0;\n    s->derivative = 0.0;\n    s->w_prev = 0.0;\n}}\n\n\
@@ -237,15 +242,7 @@ pub fn to_c(name: &str, spec: &ExportSpec, dt_s: f64) -> Result<(String, String)
                     l.delay_samples
                 )
             };
-            let limit = l.torque_limit_nm.map_or_else(
-                || "    return v;\n".to_owned(),
-                |x| {
-                    format!(
-                        "    return v > {x} ? {x} : (v < -{x} ? -{x} : v);\n",
-                        x = lit(x)
-                    )
-                },
-            );
+            let limit = clamp_code("return ", "v", l.torque_limit_nm);
             let _ = write!(
                 c,
                 "\nvoid {name}_init({name}_state *s)\n{{\n    int i;\n{init}    s->head = 0;\n}}\n\n\

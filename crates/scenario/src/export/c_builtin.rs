@@ -9,7 +9,7 @@ use std::fmt::Write as _;
 
 use flexarm_control::realtime::{BaselineDiscrete, DiscreteBlock, SmithDiscrete, WindowTaps};
 
-use super::c::{array, lit};
+use super::c::{array, clamp_code, lit};
 use super::invalid;
 use crate::error::Result;
 
@@ -196,17 +196,6 @@ fn window_init(w: WindowTaps) -> String {
     )
 }
 
-fn limit_code(limit_nm: Option<f64>) -> String {
-    match limit_nm {
-        Some(l) => format!(
-            "    u = u_pre < {m} ? {m} : (u_pre > {l} ? {l} : u_pre);\n",
-            m = p(-l),
-            l = p(l)
-        ),
-        None => "    u = u_pre;\n".to_owned(),
-    }
-}
-
 fn state_type(h: &mut String, name: &str, fields: &str) {
     let _ = write!(h, "typedef struct {{\n{fields}}} {name}_state;\n\n");
 }
@@ -272,7 +261,7 @@ pub(super) fn proposed(
         win_init = window_init(d.window),
         v = c0.output("x"),
         r_out = ri.output("v"),
-        limit = limit_code(d.torque_limit_nm),
+        limit = clamp_code("u = ", "u_pre", d.torque_limit_nm),
         adv_c0 = c0.advance("x_eff"),
         adv_r = ri.advance("v_eff"),
     );
@@ -320,7 +309,7 @@ pub(super) fn baseline(
         win_init = window_init(d.window),
         kr = p(d.kr),
         m_out = m.output("e"),
-        limit = limit_code(d.torque_limit_nm),
+        limit = clamp_code("u = ", "u_pre", d.torque_limit_nm),
         adv_m = m.advance("e"),
         dt = p(d.dt_s),
     );
