@@ -4,7 +4,8 @@
 //! ```text
 //! SCENE ─ plan ─ [identify as `run` does, if the controller's model is identified]
 //!       ─ pipeline::design_one (tuned if the scene asks, as `run`)
-//!       ─ export::to_json (json) | export::to_c (c) ─▶ DIR
+//!       ─ export::exportable (discretised once)
+//!       ─ export::spec_to_json (json) | export::to_c (c) ─▶ DIR
 //! ```
 //!
 //! A controller designed on the identified model waits for the scene's identification
@@ -135,7 +136,7 @@ pub fn run(args: &ExportArgs) -> Result<u8> {
     let result = (|| -> Result<Vec<PathBuf>> {
         match args.format {
             Format::Json => {
-                let doc = export::to_json(&design, dt_s, &source)?;
+                let doc = export::spec_to_json(&design, &spec, dt_s, &source)?;
                 let text = serde_json::to_string_pretty(&doc)? + "\n";
                 Ok(vec![write(
                     &args.out_dir,

@@ -145,8 +145,21 @@ fn design_parameters(design: &ControllerDesign) -> Result<Value> {
 /// [`Error::Export`] for an external program (no discrete controller to write); the
 /// discretisation's errors.
 pub fn to_json(design: &ControllerDesign, dt_s: f64, source: &ModelSource) -> Result<Value> {
-    let spec = exportable(design, dt_s)?;
-    let controller = match &spec {
+    spec_to_json(design, &exportable(design, dt_s)?, dt_s, source)
+}
+
+/// As [`to_json`], with the design's discrete controller `spec` at `dt_s` already built
+/// ([`exportable`]).
+///
+/// # Errors
+/// A PID's coefficients the control crate refuses; a value that does not serialise.
+pub fn spec_to_json(
+    design: &ControllerDesign,
+    spec: &ExportSpec,
+    dt_s: f64,
+    source: &ModelSource,
+) -> Result<Value> {
+    let controller = match spec {
         ExportSpec::Pid(p) => {
             let k = p
                 .coefficients(dt_s)
