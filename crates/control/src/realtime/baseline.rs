@@ -134,7 +134,7 @@ impl DiscreteBaseline {
             tuning: d.tuning,
             kr: d.kr,
             m: d.m.to_discrete_ss("m", d.dt_s)?,
-            window: MovingWindowIntegral::from_taps(d.window.full_taps, d.window.fraction, d.dt_s)?,
+            window: MovingWindowIntegral::from_taps(d.window, d.dt_s)?,
             ym0: 0.0,
             torque_limit_nm: d.torque_limit_nm,
             dt_s: d.dt_s,

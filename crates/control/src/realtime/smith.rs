@@ -285,7 +285,7 @@ impl DiscreteSmith {
             c0: d.c0.to_discrete_ss("c0", d.dt_s)?,
             r_inv: d.r_eps_inv.to_discrete_ss("r_eps_inv", d.dt_s)?,
             prefilter,
-            window: MovingWindowIntegral::from_taps(d.window.full_taps, d.window.fraction, d.dt_s)?,
+            window: MovingWindowIntegral::from_taps(d.window, d.dt_s)?,
             k_hat: d.k_hat,
             torque_limit_nm: d.torque_limit_nm,
             dt_s: d.dt_s,

@@ -63,6 +63,20 @@ pub struct WindowTaps {
     pub fraction: f64,
 }
 
+impl WindowTaps {
+    /// Samples the ring holds: the `N` whole taps and one more for a fractional tap.
+    #[must_use]
+    pub fn ring_len(&self) -> usize {
+        self.full_taps + usize::from(self.fraction > 0.0)
+    }
+
+    /// The window length `(N + α)·dt` (s) at sample time `dt_s`.
+    #[must_use]
+    pub fn window_s(&self, dt_s: f64) -> f64 {
+        (self.full_taps as f64 + self.fraction) * dt_s
+    }
+}
+
 /// A moving-window integral over the last `T = (N + α)·dt` seconds of a sampled,
 /// zero-order-held signal: `dt · Σ_{i=1..N} v[k−i] + α·dt·v[k−N−1]`.
 ///
@@ -87,27 +101,28 @@ impl MovingWindowIntegral {
     /// As [`split_samples`].
     pub fn new(window_s: f64, dt_s: f64) -> Result<Self> {
         let (full_taps, fraction) = split_samples(window_s, dt_s)?;
-        let len = full_taps + usize::from(fraction > 0.0);
-        Ok(Self {
-            buf: vec![0.0; len],
-            head: 0,
-            full_taps,
-            fraction,
-            sum: 0.0,
-            pushes_since_resum: 0,
+        Self::from_taps(
+            WindowTaps {
+                full_taps,
+                fraction,
+            },
             dt_s,
-        })
+        )
     }
 
-    /// A window of `full_taps` whole taps and a fractional last tap `fraction ∈ [0, 1)` at
-    /// sample time `dt_s`, initially all zero: the window [`Self::new`] makes for
+    /// A window of `taps.full_taps` whole taps and a fractional last tap `taps.fraction ∈
+    /// [0, 1)` at sample time `dt_s`, initially all zero: the window [`Self::new`] makes for
     /// `window_s = (full_taps + fraction)·dt_s`, given by its taps (an exported controller's
     /// window reads back bit for bit).
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] for a non-positive `dt_s`, a `fraction` outside `[0, 1)`
     /// or more than 10⁸ taps.
-    pub fn from_taps(full_taps: usize, fraction: f64, dt_s: f64) -> Result<Self> {
+    pub fn from_taps(taps: WindowTaps, dt_s: f64) -> Result<Self> {
+        let WindowTaps {
+            full_taps,
+            fraction,
+        } = taps;
         crate::error::check_positive("dt_s", dt_s)?;
         if !(0.0..1.0).contains(&fraction) {
             return Err(Error::invalid("fraction", fraction, "in [0, 1)"));
@@ -115,9 +130,8 @@ impl MovingWindowIntegral {
         if full_taps > 100_000_000 {
             return Err(Error::invalid("full_taps", full_taps as f64, "at most 1e8"));
         }
-        let len = full_taps + usize::from(fraction > 0.0);
         Ok(Self {
-            buf: vec![0.0; len],
+            buf: vec![0.0; taps.ring_len()],
             head: 0,
             full_taps,
             fraction,
@@ -125,12 +139,6 @@ impl MovingWindowIntegral {
             pushes_since_resum: 0,
             dt_s,
         })
-    }
-
-    /// Sample time (s).
-    #[must_use]
-    pub fn dt_s(&self) -> f64 {
-        self.dt_s
     }
 
     /// The taps ([`Self::from_taps`] makes the same window from them).
@@ -157,7 +165,7 @@ impl MovingWindowIntegral {
     /// The window length `(N + α)·dt` (s).
     #[must_use]
     pub fn window_s(&self) -> f64 {
-        (self.full_taps as f64 + self.fraction) * self.dt_s
+        self.taps().window_s(self.dt_s)
     }
 
     /// The integral over the window of the samples pushed so far (strictly causal: the
@@ -310,17 +318,33 @@ mod tests {
         assert!((got - want).abs() < 1e-12, "{got} vs {want}");
     }
 
+    fn taps(full_taps: usize, fraction: f64) -> WindowTaps {
+        WindowTaps {
+            full_taps,
+            fraction,
+        }
+    }
+
+    #[test]
+    fn the_ring_holds_the_whole_taps_and_one_for_a_fraction() {
+        assert_eq!(taps(200, 0.0).ring_len(), 200);
+        assert_eq!(taps(200, 0.5).ring_len(), 201);
+        assert_eq!(taps(0, 0.0).ring_len(), 0);
+        assert_eq!(taps(200, 0.5).window_s(1e-3), 200.5 * 1e-3);
+        let w = MovingWindowIntegral::new(0.2005, 1e-3).expect("valid");
+        assert_eq!(w.window_s(), w.taps().window_s(1e-3));
+    }
+
     #[test]
     fn a_window_from_its_taps_is_the_same_window() {
         for (window, dt) in [(0.2, 1e-3), (0.2005, 1e-3), (0.0, 1e-3)] {
             let w = MovingWindowIntegral::new(window, dt).expect("valid");
-            let v =
-                MovingWindowIntegral::from_taps(w.full_taps(), w.fraction(), dt).expect("valid");
+            let v = MovingWindowIntegral::from_taps(w.taps(), dt).expect("valid");
             assert_eq!(w, v);
         }
-        assert!(MovingWindowIntegral::from_taps(3, 1.0, 1e-3).is_err());
-        assert!(MovingWindowIntegral::from_taps(3, f64::NAN, 1e-3).is_err());
-        assert!(MovingWindowIntegral::from_taps(3, 0.5, 0.0).is_err());
+        assert!(MovingWindowIntegral::from_taps(taps(3, 1.0), 1e-3).is_err());
+        assert!(MovingWindowIntegral::from_taps(taps(3, f64::NAN), 1e-3).is_err());
+        assert!(MovingWindowIntegral::from_taps(taps(3, 0.5), 0.0).is_err());
     }
 
     #[test]

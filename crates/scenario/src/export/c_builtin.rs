@@ -132,7 +132,7 @@ impl Ss {
 
 /// The window's state members, its init and its two functions (after the state type).
 fn window(out: &mut String, name: &str, w: WindowTaps, dt_s: f64, fields: &mut String) {
-    let len = w.full_taps + usize::from(w.fraction > 0.0);
+    let len = w.ring_len();
     let _ = writeln!(
         fields,
         "    double win[{}];\n    double win_sum;\n    long win_head;\n    long win_pushes;",
@@ -189,7 +189,7 @@ fn window(out: &mut String, name: &str, w: WindowTaps, dt_s: f64, fields: &mut S
 }
 
 fn window_init(w: WindowTaps) -> String {
-    let len = w.full_taps + usize::from(w.fraction > 0.0);
+    let len = w.ring_len();
     format!(
         "    for (i = 0; i < {}; ++i) {{\n        s->win[i] = 0.0;\n    }}\n    s->win_sum = 0.0;\n    s->win_head = 0;\n    s->win_pushes = 0;\n",
         len.max(1)

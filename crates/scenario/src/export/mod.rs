@@ -170,12 +170,12 @@ pub fn spec_to_json(
         ExportSpec::Proposed(s) => json!({
             "kind": "proposed",
             "proposed": to_value(s)?,
-            "window_s": window_s(s.window.full_taps, s.window.fraction, dt_s),
+            "window_s": s.window.window_s(dt_s),
         }),
         ExportSpec::Baseline(b) => json!({
             "kind": "baseline",
             "baseline": to_value(b)?,
-            "window_s": window_s(b.window.full_taps, b.window.fraction, dt_s),
+            "window_s": b.window.window_s(dt_s),
         }),
     };
     Ok(json!({
@@ -190,10 +190,6 @@ pub fn spec_to_json(
         "margins": design.analysis.as_ref().map(|a| to_value(&a.margins.summary())).transpose()?,
         "stable": design.analysis.as_ref().map(|a| a.stability.is_stable()),
     }))
-}
-
-fn window_s(full_taps: usize, fraction: f64, dt_s: f64) -> f64 {
-    (full_taps as f64 + fraction) * dt_s
 }
 
 /// The discrete controller of a design, or why there is none.
