@@ -127,17 +127,13 @@ fn the_json_round_trips_into_the_same_controller() {
         let mut back = flexarm_scenario::export::controller_from_json(&doc).expect("reads back");
         let want = drive(reference(file, name).as_mut(), &u_in);
         let got = drive(back.as_mut(), &u_in);
-        // serde_json's default float parser may round the last bit differently, so the
-        // read-back coefficients agree to an ulp, not always bit for bit.
-        let worst = want
-            .iter()
-            .zip(&got)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
-        assert_eq!(want.len(), got.len());
+        // The workspace parses floats with serde_json's `float_roundtrip`: the coefficients
+        // read back exactly, so the controller steps bit for bit.
+        let bits = |u: &[f64]| u.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         assert!(
-            worst <= 1e-12,
-            "{name}: the JSON controller differs by {worst:e}"
+            bits(&want) == bits(&got),
+            "{name}: the JSON controller differs by up to {:e}",
+            worst(&want, &got)
         );
     }
 }
