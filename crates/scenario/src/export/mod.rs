@@ -246,7 +246,17 @@ pub fn spec_from_json(v: &Value) -> Result<(ExportSpec, f64)> {
         Some("baseline") if format == Some(FORMAT) => {
             ExportSpec::Baseline(parse::<BaselineDiscrete>(c, "baseline")?)
         }
-        other => return Err(invalid(format!("unknown controller kind {other:?}"))),
+        Some(k @ ("proposed" | "baseline")) => {
+            return Err(invalid(format!(
+                "controller kind \"{k}\" needs format {FORMAT}; a {FORMAT_V1} document has the kinds \"pid\" and \"lti\""
+            )));
+        }
+        Some(k) => {
+            return Err(invalid(format!(
+                "unknown controller kind \"{k}\" (field `controller.kind`: \"pid\", \"lti\", \"proposed\" or \"baseline\")"
+            )));
+        }
+        None => return Err(invalid("field `controller.kind` missing (or not a string)")),
     };
     let inner_dt = match &spec {
         ExportSpec::Pid(_) => None,

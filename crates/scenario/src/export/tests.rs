@@ -150,7 +150,17 @@ fn a_version_1_document_reads_but_not_with_a_built_in_kind() {
     let e = spec_from_json(&doc)
         .expect_err("v1 has no proposed kind")
         .to_string();
-    assert!(e.contains("unknown controller kind"), "{e}");
+    assert!(
+        e.contains(&format!(
+            "controller kind \"proposed\" needs format {FORMAT}; a {FORMAT_V1} document has the kinds \"pid\" and \"lti\""
+        )),
+        "{e}"
+    );
+    doc["format"] = json!(FORMAT);
+    doc["controller"]["kind"] = json!("fuzzy");
+    let e = spec_from_json(&doc).expect_err("no such kind").to_string();
+    assert!(e.contains("unknown controller kind \"fuzzy\""), "{e}");
+    assert!(!e.contains("Some("), "{e}");
     let v1 = json!({
         "format": FORMAT_V1,
         "dt_s": 0.001,
