@@ -109,8 +109,10 @@ pub(crate) fn print_identification(ident: &pipeline::IdentOutcome) {
         crate::outln!(
             "warning: the data do not determine {} (σ = ∞: the fit ended where the residuals \
              do not depend on it, e.g. a damping at its bound); the experiment is probably too \
-             weak for this noise: raise identification.amplitude_nm, periods or lines, or \
-             narrow band_rad_s to where the arm responds",
+             weak for this noise: raise identification.periods or lines first (more \
+             averaging), or narrow band_rad_s to where the arm responds; raise amplitude_nm \
+             only on the linear backend (on rapier the chain's nonlinearity biases the fit by \
+             the square of the amplitude)",
             undetermined.join(", ")
         );
     }
