@@ -139,22 +139,21 @@ impl ControllerDesign {
         dt_s: f64,
         external_dir: Option<&std::path::Path>,
     ) -> Result<Box<dyn RealTimeController + Send>> {
-        let ctx = || format!("controller `{}` at dt_s = {dt_s}", self.name);
         Ok(match &self.kind {
             DesignKind::Proposed(d) => Box::new(self.smith(d, dt_s)?),
             DesignKind::Baseline(t) => Box::new(self.baseline(t, dt_s)?),
-            DesignKind::Pid(p) => {
-                Box::new(DiscretePid::new(p, dt_s).map_err(|e| Error::control(ctx(), e))?)
-            }
+            DesignKind::Pid(p) => Box::new(
+                DiscretePid::new(p, dt_s).map_err(|e| Error::control(self.context(dt_s), e))?,
+            ),
             DesignKind::ContinuousLti(c) => Box::new(
                 c.discretise(dt_s)
                     .and_then(|s| DiscreteLti::new(&s))
-                    .map_err(|e| Error::control(ctx(), e))?,
+                    .map_err(|e| Error::control(self.context(dt_s), e))?,
             ),
             DesignKind::DiscreteLti(s) => {
                 if (s.dt_s - dt_s).abs() > 1e-12 * dt_s {
                     return Err(Error::control(
-                        ctx(),
+                        self.context(dt_s),
                         flexarm_control::Error::invalid(
                             "dt_s",
                             dt_s,
@@ -165,7 +164,7 @@ impl ControllerDesign {
                         ),
                     ));
                 }
-                Box::new(DiscreteLti::new(s).map_err(|e| Error::control(ctx(), e))?)
+                Box::new(DiscreteLti::new(s).map_err(|e| Error::control(self.context(dt_s), e))?)
             }
             DesignKind::External(x) => {
                 let Some(dir) = external_dir else {
@@ -187,19 +186,24 @@ impl ControllerDesign {
         })
     }
 
+    /// What an error of the control crate at `dt_s` is about (the controller and `dt_s`).
+    fn context(&self, dt_s: f64) -> String {
+        format!("controller `{}` at dt_s = {dt_s}", self.name)
+    }
+
     /// The proposed design's discrete controller at `dt_s`, as the run steps it.
     fn smith(&self, d: &SmithDesign, dt_s: f64) -> Result<DiscreteSmith> {
         DiscreteSmith::new(
             &SmithSpec::from_design(d).with_torque_limit(self.torque_limit_nm),
             dt_s,
         )
-        .map_err(|e| Error::control(format!("controller `{}` at dt_s = {dt_s}", self.name), e))
+        .map_err(|e| Error::control(self.context(dt_s), e))
     }
 
     /// The baseline's discrete controller at `dt_s`, as the run steps it.
     fn baseline(&self, t: &BaselineTuning, dt_s: f64) -> Result<DiscreteBaseline> {
         DiscreteBaseline::new(t, dt_s, self.torque_limit_nm)
-            .map_err(|e| Error::control(format!("controller `{}` at dt_s = {dt_s}", self.name), e))
+            .map_err(|e| Error::control(self.context(dt_s), e))
     }
 
     /// The discrete controller's specification at `dt_s` (a PID's as its own type, the
@@ -209,7 +213,6 @@ impl ControllerDesign {
     /// # Errors
     /// As [`Self::controller`].
     pub fn discrete_spec(&self, dt_s: f64) -> Result<Option<ExportSpec>> {
-        let ctx = || format!("controller `{}` at dt_s = {dt_s}", self.name);
         Ok(match &self.kind {
             DesignKind::Proposed(d) => {
                 Some(ExportSpec::Proposed(self.smith(d, dt_s)?.to_discrete()))
@@ -218,11 +221,13 @@ impl ControllerDesign {
                 Some(ExportSpec::Baseline(self.baseline(t, dt_s)?.to_discrete()))
             }
             DesignKind::Pid(p) => {
-                p.coefficients(dt_s).map_err(|e| Error::control(ctx(), e))?;
+                p.coefficients(dt_s)
+                    .map_err(|e| Error::control(self.context(dt_s), e))?;
                 Some(ExportSpec::Pid(*p))
             }
             DesignKind::ContinuousLti(c) => Some(ExportSpec::Lti(
-                c.discretise(dt_s).map_err(|e| Error::control(ctx(), e))?,
+                c.discretise(dt_s)
+                    .map_err(|e| Error::control(self.context(dt_s), e))?,
             )),
             DesignKind::DiscreteLti(s) => Some(ExportSpec::Lti(s.clone())),
             DesignKind::External(_) => None,
