@@ -7,7 +7,7 @@ use flexarm_control::design::{DesignParams, Prefilter, SmithDesign};
 use flexarm_control::realtime::{
     DiscreteBaseline, DiscreteBlock, DiscreteSmith, RealTimeController, SmithDiscrete, WindowTaps,
 };
-use flexarm_control::{BaselineTuning, SplitMix64};
+use flexarm_control::{BaselineTuning, Error, SplitMix64};
 
 /// 60 s at 1 kHz of reference and measurement: steps, sines and seeded noise.
 fn inputs() -> Vec<(f64, f64)> {
@@ -30,6 +30,32 @@ fn drive(c: &mut dyn RealTimeController) -> Vec<u64> {
         .iter()
         .map(|&(r, y)| c.step(r, y).to_bits())
         .collect()
+}
+
+/// `back` (rebuilt from `c`'s parts) steps as `c` does, bit for bit, and a `limit`, if any,
+/// is reached.
+fn steps_alike(
+    c: &mut dyn RealTimeController,
+    back: &mut dyn RealTimeController,
+    limit: Option<f64>,
+    what: &str,
+) {
+    let want = drive(c);
+    assert_eq!(want, drive(back), "{what}");
+    if let Some(l) = limit {
+        assert!(
+            want.iter().any(|u| f64::from_bits(*u).abs() == l),
+            "the limit is reached ({what})"
+        );
+    }
+}
+
+/// The name of the parameter an error is about (the test fails for another error).
+fn invalid_name(e: Error) -> String {
+    match e {
+        Error::InvalidParameter { name, .. } => name,
+        other => panic!("not an invalid parameter: {other}"),
+    }
 }
 
 fn smith(limit: Option<f64>, prefilter: Prefilter, delay_s: f64) -> DiscreteSmith {
@@ -56,14 +82,12 @@ fn the_proposed_controller_rebuilds_bit_for_bit() {
         assert_eq!(parts.window.fraction > 0.0, delay_s != 0.2);
         let mut back = DiscreteSmith::from_discrete(&parts).expect("valid parts");
         assert_eq!(back.to_discrete(), parts);
-        let want = drive(&mut c);
-        assert_eq!(want, drive(&mut back), "{limit:?} {prefilter:?} {delay_s}");
-        if let Some(l) = limit {
-            assert!(
-                want.iter().any(|u| f64::from_bits(*u).abs() == l),
-                "the limit is reached"
-            );
-        }
+        steps_alike(
+            &mut c,
+            &mut back,
+            limit,
+            &format!("{limit:?} {prefilter:?} {delay_s}"),
+        );
     }
 }
 
@@ -75,14 +99,7 @@ fn the_baseline_rebuilds_bit_for_bit() {
         let parts = c.to_discrete();
         let mut back = DiscreteBaseline::from_discrete(&parts).expect("valid parts");
         assert_eq!(back.to_discrete(), parts);
-        let want = drive(&mut c);
-        assert_eq!(want, drive(&mut back), "{limit:?}");
-        if let Some(l) = limit {
-            assert!(
-                want.iter().any(|u| f64::from_bits(*u).abs() == l),
-                "the limit is reached"
-            );
-        }
+        steps_alike(&mut c, &mut back, limit, &format!("{limit:?}"));
     }
 }
 
@@ -125,18 +142,14 @@ fn invalid_parts_are_refused_naming_the_field() {
     for (field, change) in cases {
         let mut p = good.clone();
         change(&mut p);
-        let e = DiscreteSmith::from_discrete(&p)
-            .expect_err(field)
-            .to_string();
-        assert!(e.contains(field), "{field}: {e}");
+        let e = DiscreteSmith::from_discrete(&p).expect_err(field);
+        assert_eq!(invalid_name(e), field);
     }
     let tuning = BaselineTuning::default_for(20.0, 0.2).expect("tuning");
     let mut p = DiscreteBaseline::new(&tuning, 1e-3, None)
         .expect("baseline")
         .to_discrete();
     p.kr = f64::NAN;
-    let e = DiscreteBaseline::from_discrete(&p)
-        .expect_err("kr")
-        .to_string();
-    assert!(e.contains("kr"), "{e}");
+    let e = DiscreteBaseline::from_discrete(&p).expect_err("kr");
+    assert_eq!(invalid_name(e), "kr");
 }

@@ -114,11 +114,17 @@ impl DiscreteBlock {
                     dt_s,
                 ))
             }
-            Self::TransferFunction { num, .. } => Err(Error::invalid(
-                what,
-                num.len() as f64,
-                "a state-space block (form = \"state_space\")",
-            )),
+            Self::TransferFunction { den, .. } => {
+                // The value reported: the order of the transfer function given instead.
+                let order = den.len().saturating_sub(1);
+                Err(Error::invalid(
+                    what,
+                    order as f64,
+                    format!(
+                        "a state-space block (form = \"state_space\"), not the z⁻¹ transfer function of order {order} given"
+                    ),
+                ))
+            }
         }
     }
 

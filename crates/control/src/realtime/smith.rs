@@ -277,10 +277,11 @@ impl DiscreteSmith {
         check_positive("dt_s", d.dt_s)?;
         check_positive("k_hat", d.k_hat)?;
         check_limit(d.torque_limit_nm)?;
-        let prefilter = match &d.prefilter {
-            Some(h) => Some(h.to_discrete_ss("prefilter", d.dt_s)?),
-            None => None,
-        };
+        let prefilter = d
+            .prefilter
+            .as_ref()
+            .map(|h| h.to_discrete_ss("prefilter", d.dt_s))
+            .transpose()?;
         Ok(Self {
             c0: d.c0.to_discrete_ss("c0", d.dt_s)?,
             r_inv: d.r_eps_inv.to_discrete_ss("r_eps_inv", d.dt_s)?,
