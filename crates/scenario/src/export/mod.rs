@@ -36,7 +36,7 @@ pub use c::to_c;
 
 use flexarm_control::realtime::{
     BaselineDiscrete, DiscreteBaseline, DiscreteLti, DiscretePid, DiscreteSmith, LtiSpec, PidSpec,
-    RealTimeController, SmithDiscrete,
+    RealTimeController, SmithDiscrete, SmithSpec,
 };
 use flexarm_control::tf::Tf;
 use serde_json::{Value, json};
@@ -106,6 +106,16 @@ fn tf_json(tf: &Tf) -> Value {
     json!({ "num": tf.num.coeffs(), "den": tf.den.coeffs() })
 }
 
+/// How [`DiscreteSmith::new`] discretises `C0`: designed in discrete time with a
+/// disturbance frequency, else the zero-order hold.
+fn c0_discretisation(disturbance_freq_rad_s: Option<f64>) -> &'static str {
+    if disturbance_freq_rad_s.is_some() {
+        "designed in discrete time: the nominal discrete loop's poles are the design's mapped by z = e^{p dt}, type 1 and the internal model of ωd exact"
+    } else {
+        "zoh"
+    }
+}
+
 /// What a built-in design was computed from (besides the model), for the JSON.
 fn design_parameters(design: &ControllerDesign) -> Result<Value> {
     Ok(match &design.kind {
@@ -115,9 +125,9 @@ fn design_parameters(design: &ControllerDesign) -> Result<Value> {
             "r_eps_inv_s": tf_json(&d.r_eps_inv()),
             "prefilter_s": d.prefilter_tau_s().map(|_| tf_json(&d.prefilter())),
             "disturbance_freq_rad_s": d.disturbance_freq_rad_s(),
-            "c0_discretisation": "designed in discrete time: the nominal discrete loop's poles are the design's mapped by z = e^{p dt}, type 1 and the internal model of ωd exact",
+            "c0_discretisation": c0_discretisation(SmithSpec::from_design(d).disturbance_freq_rad_s),
             "r_eps_inv_discretisation": "tustin",
-            "prefilter_discretisation": "zoh",
+            "prefilter_discretisation": d.prefilter_tau_s().map(|_| "zoh"),
         }),
         DesignKind::Baseline(t) => json!({
             "tuning": to_value(t)?,
@@ -135,8 +145,21 @@ fn design_parameters(design: &ControllerDesign) -> Result<Value> {
 /// [`Error::Export`] for an external program (no discrete controller to write); the
 /// discretisation's errors.
 pub fn to_json(design: &ControllerDesign, dt_s: f64, source: &ModelSource) -> Result<Value> {
-    let spec = exportable(design, dt_s)?;
-    let controller = match &spec {
+    spec_to_json(design, &exportable(design, dt_s)?, dt_s, source)
+}
+
+/// As [`to_json`], with the design's discrete controller `spec` at `dt_s` already built
+/// ([`exportable`]).
+///
+/// # Errors
+/// A PID's coefficients the control crate refuses; a value that does not serialise.
+pub fn spec_to_json(
+    design: &ControllerDesign,
+    spec: &ExportSpec,
+    dt_s: f64,
+    source: &ModelSource,
+) -> Result<Value> {
+    let controller = match spec {
         ExportSpec::Pid(p) => {
             let k = p
                 .coefficients(dt_s)
@@ -147,12 +170,12 @@ pub fn to_json(design: &ControllerDesign, dt_s: f64, source: &ModelSource) -> Re
         ExportSpec::Proposed(s) => json!({
             "kind": "proposed",
             "proposed": to_value(s)?,
-            "window_s": window_s(s.window.full_taps, s.window.fraction, dt_s),
+            "window_s": s.window.window_s(dt_s),
         }),
         ExportSpec::Baseline(b) => json!({
             "kind": "baseline",
             "baseline": to_value(b)?,
-            "window_s": window_s(b.window.full_taps, b.window.fraction, dt_s),
+            "window_s": b.window.window_s(dt_s),
         }),
     };
     Ok(json!({
@@ -167,10 +190,6 @@ pub fn to_json(design: &ControllerDesign, dt_s: f64, source: &ModelSource) -> Re
         "margins": design.analysis.as_ref().map(|a| to_value(&a.margins.summary())).transpose()?,
         "stable": design.analysis.as_ref().map(|a| a.stability.is_stable()),
     }))
-}
-
-fn window_s(full_taps: usize, fraction: f64, dt_s: f64) -> f64 {
-    (full_taps as f64 + fraction) * dt_s
 }
 
 /// The discrete controller of a design, or why there is none.
@@ -227,7 +246,17 @@ pub fn spec_from_json(v: &Value) -> Result<(ExportSpec, f64)> {
         Some("baseline") if format == Some(FORMAT) => {
             ExportSpec::Baseline(parse::<BaselineDiscrete>(c, "baseline")?)
         }
-        other => return Err(invalid(format!("unknown controller kind {other:?}"))),
+        Some(k @ ("proposed" | "baseline")) => {
+            return Err(invalid(format!(
+                "controller kind \"{k}\" needs format {FORMAT}; a {FORMAT_V1} document has the kinds \"pid\" and \"lti\""
+            )));
+        }
+        Some(k) => {
+            return Err(invalid(format!(
+                "unknown controller kind \"{k}\" (field `controller.kind`: \"pid\", \"lti\", \"proposed\" or \"baseline\")"
+            )));
+        }
+        None => return Err(invalid("field `controller.kind` missing (or not a string)")),
     };
     let inner_dt = match &spec {
         ExportSpec::Pid(_) => None,
