@@ -122,13 +122,21 @@ pub struct PlantModel {
 /// (4 significant digits).
 impl std::fmt::Display for PlantModel {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let g = |v: f64| {
-            let p = if v == 0.0 || !v.is_finite() {
+        let decimals = |v: f64| {
+            if v == 0.0 || !v.is_finite() {
                 0
             } else {
-                (3 - v.abs().log10().floor() as i32).clamp(0, 12)
-            };
-            format!("{v:.*}", p as usize)
+                (3 - v.abs().log10().floor() as i32).clamp(0, 12) as usize
+            }
+        };
+        let g = |v: f64| {
+            let p = decimals(v);
+            let s = format!("{v:.p$}");
+            // Rounding may carry into the next decade (99.996 → 100.00): count again.
+            match s.parse::<f64>().map(decimals) {
+                Ok(q) if q < p => format!("{v:.q$}"),
+                _ => s,
+            }
         };
         write!(
             f,
@@ -313,6 +321,24 @@ fn check_damping(name: &str, value: f64) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn display_keeps_four_significant_digits_when_rounding_carries() {
+        let mut m = PlantModel::paper();
+        m.gain = 99.996;
+        m.delay_s = 0.009_999_96;
+        m.motor.freq_rad_s = 9.999_96;
+        let text = m.to_string();
+        assert!(
+            text.starts_with("K = 100.0, Td = 0.01000 s, drive ω0 = 10.00 rad/s ζ0 = 0.1500;"),
+            "{text}"
+        );
+        assert!(
+            PlantModel::paper()
+                .to_string()
+                .starts_with("K = 20.00, Td = 0.2000 s")
+        );
+    }
 
     #[test]
     fn the_one_line_form_names_every_parameter_to_four_digits() {
