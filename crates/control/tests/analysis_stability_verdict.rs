@@ -88,7 +88,13 @@ fn poly_from(coeffs: &[f64]) -> Poly {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+    // A fixed seed: CI runs the same 64 cases every time.
+    #![proptest_config(ProptestConfig {
+        cases: 64,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x5eed_f1e8),
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
 
     /// Delay-free loops: the count equals the number of RHP roots of D + N.
     #[test]

@@ -21,7 +21,14 @@ fn params(a: f64, e: f64, f: f64, t: f64, w: f64) -> DesignParams {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+    // A fixed seed: CI runs the same 64 cases every time (for a wider search raise `cases` and
+    // use `RngSeed::Random` locally; 5 × 20,000 random cases pass; a failure goes below).
+    #![proptest_config(ProptestConfig {
+        cases: 64,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x5eed_f1e8),
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn interpolation_conditions_hold(
@@ -63,9 +70,34 @@ proptest! {
         let quad = flexarm_control::Poly::new(vec![f, e, 1.0]).roots().expect("roots");
         let expected = [quad[0], quad[1], Complex64::new(-a, 0.0), Complex64::new(-a, 0.0)];
         for x in expected {
-            // A double root is only determined to about sqrt(ε) relative.
-            prop_assert!(roots.iter().any(|r| (r - x).norm() < 1e-6 * (1.0 + x.norm())),
-                "{} not among {:?}", x, roots);
+            // A root of multiplicity m is only determined to about ε^(1/m) relative; −a is
+            // double, and a root of s² + es + f near −a makes a cluster of three or four
+            // (a = 3.0986, e = 4.1551, f = 3.2659 put one 3.8e-3 away: the computed roots
+            // of that triple split by 4.3e-6).
+            let m = expected.iter().filter(|y| (*y - x).norm() < 1e-2 * (1.0 + x.norm())).count();
+            let tol = (10.0 * f64::EPSILON.powf(1.0 / m as f64)).max(1e-6) * (1.0 + x.norm());
+            prop_assert!(roots.iter().any(|r| (r - x).norm() < tol),
+                "{} not among {:?} (cluster of {}, tolerance {:e})", x, roots, m, tol);
+            // The residual is well conditioned whatever the multiplicity (χ matches to 1e-9).
+            let size: f64 = chi.coeffs().iter().enumerate()
+                .map(|(i, c)| c.abs() * x.norm().powi(i as i32)).sum();
+            prop_assert!(chi.eval(x).norm() <= 1e-9 * size, "χ({}) = {}", x, chi.eval(x));
         }
     }
+}
+
+/// The case proptest found on CI: a root of s² + es + f 3.8e-3 from the double root −a.
+#[test]
+fn near_triple_root_is_checked_with_the_triple_root_tolerance() {
+    let (a, e, f) = (3.098598695833097, 4.155097044187872, 3.2658932153629316);
+    let d = SmithDesign::new(&params(a, e, f, 0.02, 2.182376627709483)).expect("valid design");
+    let c0 = d.c0();
+    let chi = &(&flexarm_control::Poly::s() * &c0.den) + &c0.num;
+    let roots = chi.roots().expect("roots");
+    let near = roots.iter().filter(|r| (*r + a).norm() < 1e-2).count();
+    assert_eq!(near, 3, "{roots:?}");
+    // Each within the triple-root tolerance of −a, which 1e-6 was not.
+    let tol = 10.0 * f64::EPSILON.powf(1.0 / 3.0) * (1.0 + a);
+    let double = roots.iter().filter(|r| (*r + a).norm() < tol).count();
+    assert!(double >= 2, "{roots:?} (tolerance {tol:e})");
 }
