@@ -61,11 +61,11 @@ pub(super) fn array(out: &mut String, name: &str, v: &[f64]) {
 
 const SS_STEP: &str = r"
 /* x+ = A x + B u, y = C x + D u (A row-major); the same operation order as flexarm. */
-static double ss_step(const double *a, const double *b, const double *c, double d, int n,
+static double ss_step(const double *a, const double *b, const double *c, double d, long n,
                       double *x, double *scratch, double u)
 {
     double y = 0.0;
-    int i, j;
+    long i, j;
     for (i = 0; i < n; ++i) {
         y += c[i] * x[i];
     }
@@ -86,10 +86,10 @@ static double ss_step(const double *a, const double *b, const double *c, double 
 
 const TF_STEP: &str = r"
 /* (num[0] + num[1] q + ...)/(1 + den[1] q + ...), q = 1/z: transposed direct form II. */
-static double tf_step(const double *num, const double *den, int n, double *x, double u)
+static double tf_step(const double *num, const double *den, long n, double *x, double u)
 {
     double y = n > 0 ? num[0] * u + x[0] : num[0] * u;
-    int i;
+    long i;
     for (i = 0; i < n; ++i) {
         double next = i + 1 < n ? x[i + 1] : 0.0;
         x[i] = next + num[i + 1] * u - den[i + 1] * y;
@@ -228,7 +228,7 @@ pub fn to_c(name: &str, spec: &ExportSpec, dt_s: f64) -> Result<(String, String)
             member("ring", l.delay_samples);
             let _ = write!(
                 h,
-                "typedef struct {{\n{fields}    int head;\n}} {name}_state;\n\n"
+                "typedef struct {{\n{fields}    long head;\n}} {name}_state;\n\n"
             );
             let rf = pf.as_ref().map_or_else(
                 || "    const double rf = r;\n".to_owned(),
@@ -245,7 +245,7 @@ pub fn to_c(name: &str, spec: &ExportSpec, dt_s: f64) -> Result<(String, String)
             let limit = clamp_code("return ", "v", l.torque_limit_nm);
             let _ = write!(
                 c,
-                "\nvoid {name}_init({name}_state *s)\n{{\n    int i;\n{init}    s->head = 0;\n}}\n\n\
+                "\nvoid {name}_init({name}_state *s)\n{{\n    long i;\n{init}    s->head = 0;\n}}\n\n\
                  /* u = sat(C z^-d (F r - y)). */\n\
                  double {name}_step({name}_state *s, double r, double y)\n{{\n{rf}\
                  \x20   const double e = rf - y;\n{delayed}\
