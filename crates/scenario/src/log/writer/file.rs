@@ -92,8 +92,23 @@ impl Put for Vec<u8> {
     }
 }
 
+/// A length MCAP stores as `u32`. Every string, map and schema that reaches a record went
+/// through [`fits_u32`] when it was added, and the counts are bounded by the chunk size and
+/// the u16 ids, so the saturation is never reached.
 fn len32(n: usize) -> u32 {
     u32::try_from(n).unwrap_or(u32::MAX)
+}
+
+/// Refuses a string, map or schema whose length MCAP cannot store (a `u32` prefix).
+fn fits_u32(what: &str, n: usize) -> io::Result<()> {
+    if u32::try_from(n).is_ok() {
+        Ok(())
+    } else {
+        Err(io::Error::new(
+            io::ErrorKind::InvalidInput,
+            format!("{what} is {n} bytes; an MCAP record holds at most 4294967295"),
+        ))
+    }
 }
 
 /// One record: opcode, `u64` length, `body`.
@@ -331,6 +346,9 @@ impl McapFile {
     ) -> io::Result<u16> {
         let id = u16::try_from(self.schemas.len() + 1)
             .map_err(|_| io::Error::other("more than 65535 schemas"))?;
+        fits_u32("a schema name", name.len())?;
+        fits_u32("a schema encoding", encoding.len())?;
+        fits_u32("a schema", data.len())?;
         let rec = SchemaRec {
             id,
             name: name.into(),
@@ -352,6 +370,8 @@ impl McapFile {
     ) -> io::Result<u16> {
         let id = u16::try_from(self.channels.len())
             .map_err(|_| io::Error::other("more than 65536 channels"))?;
+        fits_u32("a topic", topic.len())?;
+        fits_u32("a message encoding", message_encoding.len())?;
         let rec = ChannelRec {
             id,
             schema_id,
@@ -471,6 +491,9 @@ impl McapFile {
         name: &str,
         map: &BTreeMap<String, String>,
     ) -> io::Result<()> {
+        fits_u32("a metadata name", name.len())?;
+        let entries: usize = map.iter().map(|(k, v)| 8 + k.len() + v.len()).sum();
+        fits_u32("a metadata map", entries)?;
         let mut body = Vec::new();
         body.str(name);
         body.map(map);
@@ -493,6 +516,8 @@ impl McapFile {
         media_type: &str,
         data: &[u8],
     ) -> io::Result<()> {
+        fits_u32("an attachment name", name.len())?;
+        fits_u32("an attachment media type", media_type.len())?;
         let mut body = Vec::with_capacity(data.len() + 64);
         body.u64(log_time);
         body.u64(create_time);
@@ -668,4 +693,24 @@ fn channel_body(rec: &ChannelRec) -> Vec<u8> {
     b.str(&rec.message_encoding);
     b.map(&BTreeMap::new());
     b
+}
+
+#[cfg(test)]
+mod tests {
+    use super::fits_u32;
+
+    #[test]
+    fn a_length_mcap_cannot_store_is_refused_not_saturated() {
+        assert!(fits_u32("a topic", 0).is_ok());
+        assert!(fits_u32("a topic", u32::MAX as usize).is_ok());
+        #[cfg(target_pointer_width = "64")]
+        {
+            let e = fits_u32("a topic", u32::MAX as usize + 1).expect_err("too long");
+            assert_eq!(e.kind(), std::io::ErrorKind::InvalidInput);
+            assert_eq!(
+                e.to_string(),
+                "a topic is 4294967296 bytes; an MCAP record holds at most 4294967295"
+            );
+        }
+    }
 }
