@@ -5,7 +5,8 @@
 
 use flexarm_control::design::{DesignParams, Prefilter, SmithDesign};
 use flexarm_control::realtime::{
-    DiscreteBaseline, DiscreteBlock, DiscreteSmith, RealTimeController, SmithDiscrete, WindowTaps,
+    BaselineDiscrete, DiscreteBaseline, DiscreteBlock, DiscreteSmith, RealTimeController,
+    SmithDiscrete, WindowTaps,
 };
 use flexarm_control::{BaselineTuning, Error, SplitMix64};
 
@@ -152,4 +153,51 @@ fn invalid_parts_are_refused_naming_the_field() {
     p.kr = f64::NAN;
     let e = DiscreteBaseline::from_discrete(&p).expect_err("kr");
     assert_eq!(invalid_name(e), "kr");
+}
+
+/// The baseline's `kr`, `m` and window come from its tuning: parts that disagree with it
+/// are refused naming the part; another realisation of the same `M_d(z)` is accepted.
+#[test]
+fn baseline_parts_that_disagree_with_the_tuning_are_refused() {
+    let tuning = BaselineTuning::default_for(20.0, 0.2005).expect("tuning");
+    let good = DiscreteBaseline::new(&tuning, 1e-3, None)
+        .expect("baseline")
+        .to_discrete();
+    type BaseChange = Box<dyn Fn(&mut BaselineDiscrete)>;
+    let cases: Vec<(&str, BaseChange)> = vec![
+        ("kr", Box::new(|p| p.kr *= 1.01)),
+        ("kr", Box::new(|p| p.tuning.tr_s *= 2.0)),
+        ("window.full_taps", Box::new(|p| p.window.full_taps += 1)),
+        ("window.fraction", Box::new(|p| p.window.fraction = 0.25)),
+        (
+            "m",
+            Box::new(|p| {
+                if let DiscreteBlock::StateSpace { d, .. } = &mut p.m {
+                    *d *= 1.001;
+                }
+            }),
+        ),
+        ("m", Box::new(|p| p.tuning.k0 *= 1.5)),
+    ];
+    for (field, change) in cases {
+        let mut p = good.clone();
+        change(&mut p);
+        let e = DiscreteBaseline::from_discrete(&p).expect_err(field);
+        let text = e.to_string();
+        assert_eq!(invalid_name(e), field, "{text}");
+    }
+    // The first-order M_d with its state scaled by 4: the same M_d(z), another realisation.
+    let mut scaled = good.clone();
+    if let DiscreteBlock::StateSpace { b, c, .. } = &mut scaled.m {
+        b.iter_mut().for_each(|v| *v *= 4.0);
+        c.iter_mut().for_each(|v| *v /= 4.0);
+    } else {
+        panic!("the baseline's m is a state space");
+    }
+    let mut a = DiscreteBaseline::from_discrete(&scaled).expect("same M_d(z)");
+    let mut b = DiscreteBaseline::from_discrete(&good).expect("valid parts");
+    for (r, y) in inputs() {
+        let (ua, ub) = (a.step(r, y), b.step(r, y));
+        assert!((ua - ub).abs() <= 1e-12 * (1.0 + ub.abs()), "{ua} vs {ub}");
+    }
 }

@@ -20,6 +20,8 @@
 //! disturbance loop does not mistake the saturation for a load (no windup of `M` or of the
 //! set-point loop).
 
+use num_complex::Complex64;
+
 use crate::baseline::BaselineTuning;
 use crate::error::{Result, check_positive};
 use crate::poly::Poly;
@@ -122,19 +124,60 @@ impl DiscreteBaseline {
     /// The controller of a [`BaselineDiscrete`] (state zero): the same controller as the
     /// one it was taken from, bit for bit.
     ///
+    /// `kr`, `m` and `window` are derived from the tuning (the step also uses its `kv`), so
+    /// they must be the ones the tuning gives at `dt_s`: `kr` and the window's fraction to
+    /// 1e-9 relative, the same whole taps, and `m`'s frequency response to 1e-9 relative at
+    /// eight points of the unit circle (any realisation of the same `M_d(z)` is accepted).
+    ///
     /// # Errors
     /// [`crate::Error::InvalidParameter`] for an invalid tuning, `dt_s`, `kr`, torque
-    /// limit or window, or an `m` that is not a valid state space.
+    /// limit or window, an `m` that is not a valid state space, or a `kr`, `m` or window
+    /// that disagrees with the tuning.
     pub fn from_discrete(d: &BaselineDiscrete) -> Result<Self> {
         d.tuning.validate()?;
         check_positive("dt_s", d.dt_s)?;
         check_positive("kr", d.kr)?;
         check_limit(d.torque_limit_nm)?;
+        let m = d.m.to_discrete_ss("m", d.dt_s)?;
+        let window = MovingWindowIntegral::from_taps(d.window, d.dt_s)?;
+        let derived = Self::new(&d.tuning, d.dt_s, d.torque_limit_nm)?;
+        agrees("kr", d.kr, derived.kr, "the tuning's 1/(kv·tr_s)")?;
+        let taps = derived.window.taps();
+        if d.window.full_taps != taps.full_taps {
+            return Err(crate::Error::InvalidParameter {
+                name: "window.full_taps".into(),
+                value: d.window.full_taps as f64,
+                allowed: format!(
+                    "{} (the tuning's θ = {} s at dt_s = {} s)",
+                    taps.full_taps, d.tuning.theta_s, d.dt_s
+                ),
+            });
+        }
+        agrees(
+            "window.fraction",
+            d.window.fraction,
+            taps.fraction,
+            "the tuning's θ/dt_s − full_taps",
+        )?;
+        for k in 0..8 {
+            let z = Complex64::from_polar(1.0, std::f64::consts::PI * (f64::from(k) + 0.5) / 8.0);
+            let (got, want) = (m.eval_z(z)?, derived.m.eval_z(z)?);
+            if (got - want).norm() > 1e-9 * want.norm().max(f64::MIN_POSITIVE) {
+                return Err(crate::Error::InvalidParameter {
+                    name: "m".into(),
+                    value: got.norm(),
+                    allowed: format!(
+                        "the Tustin map of the tuning's M(s) (|M_d| = {} at z = {z:.4})",
+                        want.norm()
+                    ),
+                });
+            }
+        }
         Ok(Self {
             tuning: d.tuning,
             kr: d.kr,
-            m: d.m.to_discrete_ss("m", d.dt_s)?,
-            window: MovingWindowIntegral::from_taps(d.window, d.dt_s)?,
+            m,
+            window,
             ym0: 0.0,
             torque_limit_nm: d.torque_limit_nm,
             dt_s: d.dt_s,
@@ -152,6 +195,19 @@ impl DiscreteBaseline {
     #[must_use]
     pub fn torque_limit_nm(&self) -> Option<f64> {
         self.torque_limit_nm
+    }
+}
+
+/// `value` agrees with the `derived` one to 1e-9 relative.
+fn agrees(name: &str, value: f64, derived: f64, what: &str) -> Result<()> {
+    if (value - derived).abs() <= 1e-9 * derived.abs() {
+        Ok(())
+    } else {
+        Err(crate::Error::InvalidParameter {
+            name: name.into(),
+            value,
+            allowed: format!("{derived} ({what})"),
+        })
     }
 }
 
