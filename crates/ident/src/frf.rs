@@ -45,6 +45,24 @@ pub struct FrfOptions {
     pub noise_smoothing_lines: usize,
 }
 
+/// Signal-to-noise ratio of an estimate over its lines: `|Ĝ|/σ̂` in dB (see [`Frf::snr`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct Snr {
+    /// Lines of the estimate.
+    pub lines: usize,
+    /// Lines whose periods agreed to the last bit (`σ̂ = 0`), counted as +∞ dB.
+    pub exact_lines: usize,
+    /// The lowest ratio (dB).
+    pub min_db: f64,
+    /// The line where it is lowest (rad/s).
+    pub min_freq_rad_s: f64,
+    /// The median over the lines (dB).
+    pub median_db: f64,
+    /// The highest ratio (dB).
+    pub max_db: f64,
+}
+
 impl Default for FrfOptions {
     fn default() -> Self {
         Self {
@@ -80,6 +98,48 @@ impl Frf {
     #[must_use]
     pub fn is_empty(&self) -> bool {
         self.freq_rad_s.is_empty()
+    }
+
+    /// `20 log10(|Ĝ|/σ̂)` over the lines: lowest (and where), median, highest. `None` for
+    /// an estimate from fewer than two periods (no noise estimate) or with no lines.
+    #[must_use]
+    pub fn snr(&self) -> Option<Snr> {
+        if self.periods < 2 || self.is_empty() {
+            return None;
+        }
+        let db: Vec<f64> = self
+            .response
+            .iter()
+            .zip(&self.std_err)
+            .map(|(g, s)| {
+                if *s == 0.0 {
+                    f64::INFINITY
+                } else {
+                    20.0 * (g.norm() / s).log10()
+                }
+            })
+            .collect();
+        let (min_i, min_db) = db
+            .iter()
+            .copied()
+            .enumerate()
+            .min_by(|a, b| a.1.total_cmp(&b.1))?;
+        let mut sorted = db.clone();
+        sorted.sort_by(f64::total_cmp);
+        let n = sorted.len();
+        let median_db = if n % 2 == 1 {
+            sorted[n / 2]
+        } else {
+            0.5 * (sorted[n / 2 - 1] + sorted[n / 2])
+        };
+        Some(Snr {
+            lines: n,
+            exact_lines: self.std_err.iter().filter(|s| **s == 0.0).count(),
+            min_db,
+            min_freq_rad_s: self.freq_rad_s[min_i],
+            median_db,
+            max_db: sorted[n - 1],
+        })
     }
 
     /// Checks lengths, ordering and finiteness.
@@ -227,6 +287,28 @@ pub fn estimate(record: &Record, options: &FrfOptions) -> Result<Frf> {
 mod tests {
     use super::*;
     use crate::excitation::Twiddles;
+
+    /// The ratio per line, its lowest line, median and highest; none without a noise estimate.
+    #[test]
+    fn snr_summarises_the_lines() {
+        let mut frf = Frf {
+            dt_s: None,
+            freq_rad_s: vec![1.0, 2.0, 3.0, 4.0],
+            response: vec![Complex64::new(10.0, 0.0); 4],
+            std_err: vec![1.0, 0.1, 0.0, 10.0],
+            periods: 3,
+        };
+        let s = frf.snr().expect("three periods");
+        assert_eq!(s.lines, 4);
+        assert_eq!(s.exact_lines, 1);
+        assert!((s.min_db - 0.0).abs() < 1e-12, "{s:?}");
+        assert_eq!(s.min_freq_rad_s, 4.0);
+        // Sorted: 0, 20, 40, ∞ dB; the median of an even count is the mean of the middle two.
+        assert!((s.median_db - 30.0).abs() < 1e-12, "{s:?}");
+        assert_eq!(s.max_db, f64::INFINITY);
+        frf.periods = 1;
+        assert_eq!(frf.snr(), None);
+    }
 
     /// The FFT picks out the same line values as a direct DFT at each line.
     #[test]

@@ -45,5 +45,5 @@ pub use experiment::{
     slowest_decay_rate_per_s, transient_periods,
 };
 pub use fit::{FitOptions, FitQuality, Identified, StdErrors, canonical, fit};
-pub use frf::{Frf, FrfOptions, estimate};
+pub use frf::{Frf, FrfOptions, Snr, estimate};
 pub use order::{ModelOrder, OrderRule, OrderSelection, OrderTrial, fit_order};

@@ -1,7 +1,7 @@
 //! `flexarm identify` as a real binary: on the linear twin without noise the fit recovers the
 //! nominal model (relative errors below 1e-3), the JSON has `nominal`, `identified` and
 //! `relative_error` of the same shape, and per parameter the simulated plant's value, σ and
-//! err/σ; a scene without an experiment exits 2; the transfer-function form refuses
+//! err/σ; the measurement's SNR follows the sensor noise; a scene without an experiment exits 2; the transfer-function form refuses
 //! `--backend rapier` with the located field.
 
 use serde_json::Value;
@@ -135,4 +135,41 @@ fn the_transfer_function_form_refuses_rapier_with_the_field() {
             "{cmd}: {err}"
         );
     }
+}
+
+/// The measurement's SNR (|Ĝ|/σ̂ per line) is printed and in the JSON; it comes from the
+/// periods' spread: with the same seed, ten times the sensor noise lowers the lowest, median
+/// and highest line by 20 dB (to 0.2 dB while the noise is small beside |G|, which it then
+/// barely moves), and the noise-free twin (some lines exact: σ̂ = 0) is far above both.
+#[test]
+fn the_snr_follows_the_sensor_noise() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let snr = |noise: f64| {
+        let p = dir.path().join(format!("noise_{noise}.toml"));
+        let text = format!("{}\n[sensor]\nnoise_std_rad_s = {noise:e}\n", scene());
+        std::fs::write(&p, text).expect("write");
+        let v = common::success_json(&["identify", p.to_str().expect("utf-8"), "--json"]);
+        let s = v["snr"].clone();
+        assert!(s["lines"].as_u64().is_some_and(|n| n > 10), "{s}");
+        let min = s["min_db"].as_f64().expect("min");
+        let med = s["median_db"].as_f64().expect("median");
+        // +∞ (all periods agreeing to the last bit) is `null`.
+        let max = s["max_db"].as_f64().unwrap_or(f64::INFINITY);
+        assert!(min <= med && med <= max, "{s}");
+        (p, [min, med, max])
+    };
+    let (_, clean) = snr(0.0);
+    let (_, low) = snr(1e-5);
+    let (p, high) = snr(1e-4);
+    assert!(clean[0] > low[2] + 100.0, "{clean:?} vs {low:?}");
+    for (a, b) in low.iter().zip(&high) {
+        assert!((a - b - 20.0).abs() < 0.2, "{low:?} vs {high:?}");
+    }
+    let o = flexarm(&["identify", p.to_str().expect("utf-8")]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("measurement: SNR |Ĝ|/σ̂ over ")
+            && text.contains(&format!("min {:.1} dB at ", high[0])),
+        "{text}"
+    );
 }

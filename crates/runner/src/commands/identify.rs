@@ -66,10 +66,32 @@ pub fn run(args: &IdentifyArgs) -> Result<u8> {
 }
 
 /// The identification table (nominal, simulated plant, shift, identified, σ, err/σ against
-/// the simulated plant), every mode, the order chosen with the alternatives tried, the fit's
+/// the simulated plant), every mode, the measurement's SNR, the order chosen with the alternatives tried, the fit's
 /// quality and which modes a design uses.
 pub(crate) fn print_identification(ident: &pipeline::IdentOutcome) {
     crate::out!("{}", ident.table);
+    if let Some(s) = &ident.snr {
+        let db = |v: f64| {
+            if v.is_finite() {
+                format!("{v:.1} dB")
+            } else {
+                "∞ dB".to_owned()
+            }
+        };
+        let exact = if s.exact_lines > 0 {
+            format!(" ({} line(s) noise-free: σ̂ = 0)", s.exact_lines)
+        } else {
+            String::new()
+        };
+        crate::outln!(
+            "measurement: SNR |Ĝ|/σ̂ over {} lines: min {} at {:.3} rad/s, median {}, max {}{exact}",
+            s.lines,
+            db(s.min_db),
+            s.min_freq_rad_s,
+            db(s.median_db),
+            db(s.max_db)
+        );
+    }
     if let Some(o) = &ident.order {
         let rule = match o.rule {
             flexarm_ident::OrderRule::Fixed => "fixed by the scene",

@@ -7,7 +7,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use flexarm_control::PlantModel;
-use flexarm_ident::{Comparison, FrfOptions, Identified, Multisine, OrderSelection, Record};
+use flexarm_ident::{Comparison, FrfOptions, Identified, Multisine, OrderSelection, Record, Snr};
 use flexarm_plant::Backend;
 
 use crate::error::{Error, Result};
@@ -28,6 +28,9 @@ pub struct IdentOutcome {
     pub record: Option<Record>,
     /// The model order chosen and every order tried, when an experiment was run.
     pub order: Option<OrderSelection>,
+    /// The measured response's signal-to-noise ratio over its lines, when an experiment
+    /// averaged two periods or more.
+    pub snr: Option<Snr>,
     /// Nominal, simulated plant's own and identified values, per parameter and per mode.
     pub table: IdentTable,
 }
@@ -50,6 +53,7 @@ impl IdentOutcome {
             comparison: None,
             record: None,
             order: None,
+            snr: None,
             table,
         }
     }
@@ -128,6 +132,7 @@ pub fn identify(
         comparison: Some(comparison),
         record: Some(record),
         order: Some(order),
+        snr: frf.snr(),
         table,
     }))
 }

@@ -79,6 +79,14 @@ pub fn identification_json(ident: &IdentOutcome) -> Value {
                 "error": t.error,
             })).collect::<Vec<_>>(),
         })),
+        "snr": ident.snr.as_ref().map_or(Value::Null, |s| json!({
+            "lines": s.lines,
+            "exact_lines": s.exact_lines,
+            "min_db": num(Some(s.min_db)),
+            "min_freq_rad_s": s.min_freq_rad_s,
+            "median_db": num(Some(s.median_db)),
+            "max_db": num(Some(s.max_db)),
+        })),
         "undetermined": t.undetermined(),
         "design_modes": design_modes_json(&ident.nominal),
         "design_modes_identified": ident
