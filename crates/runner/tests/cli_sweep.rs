@@ -304,3 +304,37 @@ fn summary_numbers_on_a_hand_written_file() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("appears twice"));
 }
+
+/// An unnamed `[[arm.segment]]` is swept by its index: the segment's mass reaches the
+/// runs (their metrics change), and an index past the end exits 2 listing the indices.
+#[test]
+fn a_segment_of_a_physical_arm_is_swept_by_index() {
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/three_segments.toml");
+    let out = sweep(&scene, &["--vary", "arm.segment.1.mass_kg=0.2:0.4:2"]);
+    let lines: Vec<Value> = out
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("json line"))
+        .collect();
+    assert_eq!(lines.len(), 2, "{out}");
+    assert_eq!(
+        lines[0]["params"]["arm.segment.1.mass_kg"].as_f64(),
+        Some(0.2)
+    );
+    assert_eq!(
+        lines[1]["params"]["arm.segment.1.mass_kg"].as_f64(),
+        Some(0.4)
+    );
+    assert_ne!(lines[0]["runs"], lines[1]["runs"], "{out}");
+    let s = scene.to_str().expect("path");
+    let o = flexarm(&[
+        "sweep",
+        s,
+        "--backend",
+        "linear",
+        "--vary",
+        "arm.segment.3.mass_kg=0.2:0.4:2",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("no element `3` (it has: 0, 1, 2)"), "{err}");
+}

@@ -79,7 +79,8 @@ pub struct SweepArgs {
     #[arg(value_name = "SCENE")]
     pub scene: PathBuf,
     /// A swept parameter: dotted scene path, range and (grid only) number of points, e.g.
-    /// `arm.gain=10:30:5` or `controller.proposed.a=0.5:2`. Repeat for more axes.
+    /// `arm.gain=10:30:5`, `controller.proposed.a=0.5:2` (an element by name) or
+    /// `arm.segment.1.mass_kg=0.05:0.1:3` (by index from 0). Repeat for more axes.
     #[arg(long = "vary", value_name = "PARAM=LO:HI[:N]", required = true)]
     pub vary: Vec<String>,
     /// Monte Carlo: this many points, uniform in every range (`:N` of `--vary` is ignored).

@@ -2,7 +2,8 @@
 
 use anyhow::{Result, bail};
 
-/// Sets `path` (dotted; names for `controller`/`case`, indices for other arrays) in a scene
+/// Sets `path` (dotted; an array element by its `name` — `controller`, `case` — or by its
+/// index from 0 — `arm.segment.1.mass_kg`, `band_rad_s.0`) in a scene
 /// value tree; returns the value written (rounded for an integer field).
 ///
 /// # Errors
@@ -39,14 +40,13 @@ pub fn set_param(root: &mut toml::Table, path: &str, value: f64) -> Result<f64> 
                 let Some(sel) = keys.get(k + 1) else {
                     bail!("`{path}`: `{key}` is an array; name an element");
                 };
-                let is_tables = items.iter().all(toml::Value::is_table);
-                let pos = if is_tables && !items.is_empty() {
-                    items
-                        .iter()
-                        .position(|v| v.get("name").and_then(toml::Value::as_str) == Some(*sel))
-                } else {
-                    sel.parse::<usize>().ok().filter(|&i| i < items.len())
-                };
+                // An element by its `name` (controllers, cases), else by its index (the
+                // unnamed `[[arm.segment]]`, `[[arm.mode]]`, … and plain arrays).
+                let by_name = items
+                    .iter()
+                    .position(|v| v.get("name").and_then(toml::Value::as_str) == Some(*sel));
+                let pos =
+                    by_name.or_else(|| sel.parse::<usize>().ok().filter(|&i| i < items.len()));
                 let Some(pos) = pos else {
                     let names: Vec<String> = items
                         .iter()
@@ -158,5 +158,40 @@ name = "b"
         let e = set_param(&mut t, "motor.damping", 1.0).expect_err("no table");
         assert!(e.to_string().contains("no `motor`"), "{e}");
         assert!(set_param(&mut t, "controller.p.name", 1.0).is_err());
+    }
+
+    /// Unnamed arrays of tables (`[[arm.segment]]`) are addressed by index; a name wins
+    /// over an index, and an index past the end is refused listing the elements.
+    #[test]
+    fn unnamed_tables_are_addressed_by_index() {
+        let mut t: toml::Table = r#"
+[arm]
+hub_inertia_kg_m2 = 0.0047
+[[arm.segment]]
+mass_kg = 0.076
+[[arm.segment]]
+mass_kg = 0.338
+[[controller]]
+name = "1"
+a = 1.0
+[[controller]]
+name = "p"
+a = 2.0
+"#
+        .parse()
+        .expect("toml");
+        set_param(&mut t, "arm.segment.1.mass_kg", 0.5).expect("index");
+        assert_eq!(t["arm"]["segment"][1]["mass_kg"].as_float(), Some(0.5));
+        assert_eq!(t["arm"]["segment"][0]["mass_kg"].as_float(), Some(0.076));
+        set_param(&mut t, "controller.1.a", 3.0).expect("by name");
+        assert_eq!(t["controller"][0]["a"].as_float(), Some(3.0));
+        assert_eq!(t["controller"][1]["a"].as_float(), Some(2.0));
+        set_param(&mut t, "controller.p.a", 4.0).expect("by name");
+        assert_eq!(t["controller"][1]["a"].as_float(), Some(4.0));
+        let e = set_param(&mut t, "arm.segment.2.mass_kg", 1.0).expect_err("past the end");
+        assert!(
+            e.to_string().contains("no element `2` (it has: 0, 1)"),
+            "{e}"
+        );
     }
 }
