@@ -74,4 +74,30 @@ fn an_infeasible_vector_margin_names_the_constraint_and_the_best_vm() {
     let (c, best) = out.binding.expect("binding constraint");
     assert_eq!(c, Constraint::VectorMargin);
     assert!(best > 0.6 && best < 0.95, "best VM {best}");
+    assert!(out.evaluations <= 150, "{} designs", out.evaluations);
+}
+
+/// The budget is a hard cap, verification included, down to the smallest allowed one.
+#[test]
+fn the_evaluation_budget_is_never_exceeded() {
+    for budget in [20, 33, 60] {
+        let mut s = spec();
+        s.max_evaluations = budget;
+        let out = tune(&problem(), &s).expect("tune");
+        assert!(
+            out.evaluations <= budget && out.evaluations >= budget / 2,
+            "{} designs for a budget of {budget}",
+            out.evaluations
+        );
+        let mut s = spec();
+        s.max_evaluations = budget;
+        s.constraints.vm_min = 0.95;
+        let out = tune(&problem(), &s).expect("tune");
+        assert!(!out.feasible);
+        assert!(
+            out.evaluations <= budget,
+            "{} designs (infeasible)",
+            out.evaluations
+        );
+    }
 }

@@ -132,7 +132,23 @@ fn an_infeasible_vm_floor_exits_2_naming_it_and_the_best_vm() {
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("vm_min = 0.95 cannot be met"), "{err}");
-    assert!(err.contains("the best VM found is"), "{err}");
+    // The VM reported is the best among designs meeting every other constraint: below
+    // the floor, or the floor would have been met.
+    let tail = "the best VM among the designs meeting the other constraints is ";
+    let at = err.find(tail).unwrap_or_else(|| panic!("{err}")) + tail.len();
+    let best: f64 = err[at..]
+        .split_whitespace()
+        .next()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("{err}"));
+    assert!(best > 0.3 && best < 0.95, "{err}");
+    let n: usize = err
+        .rsplit('(')
+        .next()
+        .and_then(|t| t.split_whitespace().next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("{err}"));
+    assert!(n <= 60, "{n} designs for a budget of 60: {err}");
 }
 
 #[test]

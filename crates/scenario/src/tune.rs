@@ -119,12 +119,19 @@ pub fn infeasible_message(c: &ControllerPlan, spec: &TuneSpec, o: &TuneOutcome) 
                 "mismatch" => format!(" = {} (test (23) ratio > 1)", limits.mismatch),
                 _ => String::new(),
             };
+            let found = if best.is_nan() {
+                "no design met the other constraints".to_owned()
+            } else {
+                format!(
+                    "the best {} among the designs meeting the other constraints is {best:.4}",
+                    k.quantity()
+                )
+            };
             format!(
-                "controller `{}`: tuning is infeasible: {}{limit} cannot be met; the best {} \
-                 found is {best:.4} ({} designs evaluated)",
+                "controller `{}`: tuning is infeasible: {}{limit} cannot be met; {found} \
+                 ({} designs evaluated)",
                 c.name,
                 k.name(),
-                k.quantity(),
                 o.evaluations
             )
         }

@@ -253,7 +253,8 @@ pub struct TuneSpec {
     pub bounds: Bounds,
     /// Seed of the global sampling.
     pub seed: u64,
-    /// Evaluation budget (the search stops at about this many designs; ≥ 20, default 600).
+    /// Evaluation budget: at most this many designs per tuning run, the verification of the
+    /// best candidates included (a trade-off curve makes one run per point); ≥ 20, default 600.
     pub max_evaluations: usize,
 }
 

@@ -44,9 +44,10 @@ pub struct TuneOutcome {
     /// The constraints within 2 % of their limit at `best`.
     pub active: Vec<Constraint>,
     /// When infeasible: the constraint the closest candidate misses most, and the best value
-    /// of its quantity over every evaluated design (e.g. the largest VM found).
+    /// of its quantity among the designs that meet every other constraint (e.g. the largest
+    /// VM of those), NaN when none did; for the design and stability, over every design.
     pub binding: Option<(Constraint, f64)>,
-    /// Designs evaluated (search and verification).
+    /// Designs evaluated (search and verification; at most the spec's `max_evaluations`).
     pub evaluations: usize,
 }
 
@@ -118,14 +119,17 @@ struct Log<'a> {
     ctx: &'a Ctx<'a>,
     seen: RefCell<HashMap<Vec<u64>, f64>>,
     evaluations: RefCell<Vec<Evaluation>>,
+    /// Designs this log may evaluate; past it a new point costs +∞ without a design.
+    cap: usize,
 }
 
 impl<'a> Log<'a> {
-    fn new(ctx: &'a Ctx<'a>) -> Self {
+    fn new(ctx: &'a Ctx<'a>, cap: usize) -> Self {
         Self {
             ctx,
             seen: RefCell::new(HashMap::new()),
             evaluations: RefCell::new(Vec::new()),
+            cap,
         }
     }
 
@@ -135,6 +139,9 @@ impl<'a> Log<'a> {
         let x = self.ctx.x_of(&clamped);
         let key: Vec<u64> = x.iter().map(|v| v.to_bits()).collect();
         let cached = self.seen.borrow().get(&key).copied();
+        if cached.is_none() && self.evaluations.borrow().len() >= self.cap {
+            return f64::INFINITY;
+        }
         let cost = cached.unwrap_or_else(|| {
             let e = self.ctx.evaluate(&x, Thoroughness::Search, false);
             let c = e.cost;
@@ -191,8 +198,13 @@ fn evaluate_all(ctx: &Ctx<'_>, points: &[Vec<f64>]) -> Vec<Evaluation> {
 }
 
 /// One Nelder–Mead run from `start` with a simplex of `size`; the evaluations it made.
-fn local(ctx: &Ctx<'_>, start: &[f64], size: f64, max_iters: u64) -> Vec<Evaluation> {
-    let log = Log::new(ctx);
+/// Nelder–Mead from `start` (simplex edge `size`), evaluating at most `max_evaluations`
+/// designs.
+fn local(ctx: &Ctx<'_>, start: &[f64], size: f64, max_evaluations: usize) -> Vec<Evaluation> {
+    if max_evaluations == 0 {
+        return Vec::new();
+    }
+    let log = Log::new(ctx, max_evaluations);
     let mut simplex = vec![start.to_vec()];
     for axis in 0..start.len() {
         let mut v = start.to_vec();
@@ -207,8 +219,9 @@ fn local(ctx: &Ctx<'_>, start: &[f64], size: f64, max_iters: u64) -> Vec<Evaluat
     };
     // The run's result is the recorded evaluations; its own error (none is raised by the
     // cost) would only end the run early.
+    // Every iteration evaluates at least one new point or ends (tolerance or the cap's +∞).
     let _ = Executor::new(&log, solver)
-        .configure(|s| s.max_iters(max_iters))
+        .configure(|s| s.max_iters(max_evaluations as u64))
         .run();
     log.evaluations.into_inner()
 }
@@ -248,7 +261,10 @@ fn run(problem: &TuneProblem, spec: &TuneSpec, goal: Goal) -> Result<TuneOutcome
         ranges: spec.bounds.ranges(),
     };
     let d = ctx.ranges.len();
-    let budget = spec.max_evaluations;
+    // The budget is a hard cap: the verification of the best candidates (or the report of
+    // the closest infeasible one) is kept back from the search.
+    let reserve = VERIFY_CANDIDATES.min(spec.max_evaluations / 10).max(2);
+    let budget = spec.max_evaluations - reserve;
     let mut rng = SplitMix64::new(spec.seed);
     let n_global = (SAMPLES_PER_DIM * d).min(budget / 3).max(4);
     let mut points = latin_hypercube(n_global, d, &mut rng);
@@ -295,14 +311,12 @@ fn run(problem: &TuneProblem, spec: &TuneSpec, goal: Goal) -> Result<TuneOutcome
     }
     let remaining = budget.saturating_sub(history.len());
     let per_start = (remaining * 3 / 4) / starts.len().max(1);
-    // About 1.5 evaluations per Nelder–Mead iteration.
-    let iters = |evals: usize| (evals as u64 * 2 / 3).max(5);
     let locals: Vec<Vec<Evaluation>> = std::thread::scope(|s| {
         let handles: Vec<_> = starts
             .iter()
             .map(|u| {
                 let ctx = &ctx;
-                s.spawn(move || local(ctx, u, SIMPLEX, iters(per_start)))
+                s.spawn(move || local(ctx, u, SIMPLEX, per_start))
             })
             .collect();
         handles
@@ -316,13 +330,15 @@ fn run(problem: &TuneProblem, spec: &TuneSpec, goal: Goal) -> Result<TuneOutcome
     // Polish the best with a small simplex.
     if let Some(best) = history.iter().min_by(|a, b| a.cost.total_cmp(&b.cost)) {
         let u = u_of(&ctx, best);
-        let left = budget.saturating_sub(history.len()).max(10);
-        history.extend(local(&ctx, &u, POLISH_SIMPLEX, iters(left)));
+        let left = budget.saturating_sub(history.len());
+        history.extend(local(&ctx, &u, POLISH_SIMPLEX, left));
     }
-    finish(&ctx, history)
+    finish(&ctx, history, reserve)
 }
 
-fn finish(ctx: &Ctx<'_>, history: Vec<Evaluation>) -> Result<TuneOutcome> {
+/// The best verified candidate (at most `reserve − 1` verifications), or the closest
+/// infeasible one re-evaluated (one more).
+fn finish(ctx: &Ctx<'_>, history: Vec<Evaluation>, reserve: usize) -> Result<TuneOutcome> {
     let mut evaluations = history.len();
     let mut feasible: Vec<&Evaluation> = history.iter().filter(|e| e.feasible()).collect();
     feasible.sort_by(|a, b| a.cost.total_cmp(&b.cost));
@@ -335,7 +351,7 @@ fn finish(ctx: &Ctx<'_>, history: Vec<Evaluation>) -> Result<TuneOutcome> {
         }
         x
     };
-    for cand in feasible.iter().take(VERIFY_CANDIDATES) {
+    for cand in feasible.iter().take(reserve - 1) {
         let v = ctx.evaluate(&x_of(cand), Thoroughness::Verify, true);
         evaluations += 1;
         if v.feasible() {
@@ -370,16 +386,26 @@ fn finish(ctx: &Ctx<'_>, history: Vec<Evaluation>) -> Result<TuneOutcome> {
             amount(a).total_cmp(&amount(b))
         })
         .map(|v| v.constraint);
+    // For a margin or test (23): its best value among the designs that meet every other
+    // constraint (a design with a larger VM that fails the gain margin says nothing about
+    // the VM floor), NaN when no design met all the others. For the design and stability:
+    // the best over every design.
     let binding = worst.map(|c| {
-        let values = history
+        let structural = matches!(c, Constraint::Design | Constraint::Stability);
+        let values: Vec<f64> = history
             .iter()
-            .filter(|e| e.error.is_none())
+            .filter(|e| {
+                e.error.is_none() && (structural || e.violations.iter().all(|v| v.constraint == c))
+            })
             .map(|e| e.value_of(c))
-            .filter(|v| !v.is_nan());
-        let best = if c == Constraint::Stability {
-            values.fold(f64::INFINITY, f64::min)
+            .filter(|v| !v.is_nan())
+            .collect();
+        let best = if values.is_empty() {
+            f64::NAN
+        } else if c == Constraint::Stability {
+            values.iter().copied().fold(f64::INFINITY, f64::min)
         } else {
-            values.fold(f64::NEG_INFINITY, f64::max)
+            values.iter().copied().fold(f64::NEG_INFINITY, f64::max)
         };
         (c, best)
     });
@@ -438,12 +464,16 @@ pub fn pareto_from(
             .binding
             .or(robust.binding)
             .unwrap_or((Constraint::Design, 0.0));
-        return Err(Error::Infeasible {
-            reason: format!(
-                "tuning: {} cannot be met (best {} found: {v})",
-                c.name(),
+        let found = if v.is_nan() {
+            "no design met the other constraints".to_owned()
+        } else {
+            format!(
+                "best {} among the designs meeting the others: {v}",
                 c.quantity()
-            ),
+            )
+        };
+        return Err(Error::Infeasible {
+            reason: format!("tuning: {} cannot be met ({found})", c.name()),
         });
     }
     let (vm_fast, vm_robust) = (fastest.best.vm, robust.best.vm);

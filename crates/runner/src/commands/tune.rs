@@ -66,7 +66,8 @@ pub struct TuneArgs {
     /// Seed of the search.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Evaluation budget (20 ..= 100000).
+    /// Evaluation budget: at most this many designs per tuning run, verification included
+    /// (20 ..= 100000).
     #[arg(long = "max-evaluations", default_value_t = 600)]
     pub max_evaluations: usize,
     /// Also N designs from the most robust to the fastest (VM vs the objective), 2 ..= 20.

@@ -353,8 +353,8 @@ pub(super) const CONTROLLER: &[FieldRef] = &[
     f(
         "controller[].tune.max_evaluations",
         Any,
-        Text("2000"),
-        "design evaluations at most, ≥ 1",
+        Text("600"),
+        "20 ..= 100000 designs, a hard cap per tuning run (verification included)",
         "600",
     ),
     f(
