@@ -80,7 +80,7 @@ pub struct DesignArgs {
     /// Sample time of the discrete controller and the linear plant (s, > 0).
     #[arg(long = "dt", value_name = "DT_S", default_value_t = 0.001)]
     pub dt_s: f64,
-    /// Length of the simulated set-point step (s, > 0).
+    /// Length of the simulated set-point step (s, > 0; at most 1e7 samples of --dt).
     #[arg(long = "duration", value_name = "DURATION_S", default_value_t = 40.0)]
     pub duration_s: f64,
     /// Print one JSON object instead of tables.
@@ -180,6 +180,17 @@ pub fn compute(args: &DesignArgs) -> Result<DesignReport> {
         .map_err(|e| anyhow::anyhow!("linear plant at --dt {}: {e}", args.dt_s))?;
     if !(args.duration_s.is_finite() && args.duration_s > 0.0) {
         bail!("--duration = {}: must be finite and > 0", args.duration_s);
+    }
+    // The scene's default closed-loop budget: every sample is kept (1e7 samples ≈ 1 GB).
+    let max = flexarm_scenario::plan::budget::DEFAULT_MAX_SAMPLES;
+    let samples = (args.duration_s / args.dt_s).ceil();
+    if samples > max as f64 {
+        bail!(
+            "--duration = {} s at --dt = {} s is {samples:.3e} samples; at most {max} \
+             (shorten --duration or lengthen --dt)",
+            args.duration_s,
+            args.dt_s
+        );
     }
     let sim = linear
         .run(&mut controller, &Scenario::setpoint_step(args.duration_s))
