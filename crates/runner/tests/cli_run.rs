@@ -555,3 +555,38 @@ fn a_missing_scene_file_exits_2() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("nope.toml"));
 }
+
+/// The divergence guard scales with the case's amplitude: a 1e6 step on the linear twin is
+/// the unit step times 1e6 (stable, the same settling time), not a divergence.
+#[test]
+fn a_large_step_is_not_called_diverged() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let settle = |amplitude: f64| {
+        let p = dir.path().join(format!("step_{amplitude:e}.toml"));
+        let text = common::paper_scene(
+            "linear",
+            20.0,
+            1,
+            None,
+            &format!(
+                "{}[[case]]\nname = \"step\"\nkind = \"step\"\namplitude = {amplitude:e}\n",
+                common::both_controllers("nominal")
+            ),
+        );
+        std::fs::write(&p, text).expect("write");
+        let v = common::success_json(&["run", p.to_str().expect("utf-8"), "--no-log", "--json"]);
+        let runs = v["runs"].as_array().expect("runs[]").clone();
+        assert_eq!(runs.len(), 2, "{v}");
+        runs.iter()
+            .map(|r| {
+                assert_eq!(r["stable"], Value::Bool(true), "amplitude {amplitude}: {r}");
+                r["settling_time_s"].as_f64().expect("settles")
+            })
+            .collect::<Vec<f64>>()
+    };
+    let unit = settle(1.0);
+    let large = settle(1e6);
+    for (a, b) in unit.iter().zip(&large) {
+        assert!((a - b).abs() < 1e-6, "{unit:?} vs {large:?}");
+    }
+}

@@ -20,7 +20,7 @@
 //!
 //! **Stability** of a run: the exact-delay verdict of the loop on the nominal model
 //! ([`ControllerDesign::analysis`]; an external controller has none) and no divergence (every value finite and below
-//! [`flexarm_control::sim::Scenario::DEFAULT_BOUND`]) and no growing oscillation (the deviation over the last window is
+//! [`flexarm_control::sim::Scenario::DEFAULT_BOUND`] times the case's amplitude, when that is over 1) and no growing oscillation (the deviation over the last window is
 //! not more than [`GROWTH_FACTOR`] times the one over the window before).
 //!
 //! **Determinism.** Every random source is seeded from the scene; each run has its own plant

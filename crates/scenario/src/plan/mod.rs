@@ -697,8 +697,15 @@ pub(crate) fn case_scenario(
         duration_s,
         reference,
         disturbance,
-        divergence_bound: Scenario::DEFAULT_BOUND,
+        divergence_bound: divergence_bound(amplitude),
     }
+}
+
+/// The divergence bound of a case: [`Scenario::DEFAULT_BOUND`] times the case's amplitude
+/// (at least 1), so a stable loop driven by a large step is not called diverged — the
+/// linear loop's signals scale with the amplitude.
+pub(crate) fn divergence_bound(amplitude: f64) -> f64 {
+    Scenario::DEFAULT_BOUND * amplitude.abs().max(1.0)
 }
 
 /// `[log]`: each rate in (0, 1/dt] (the loop runs at 1/dt; a stride of whole samples).
