@@ -292,7 +292,11 @@ pub(super) fn verdict(rt: &Retarded, w_end: f64, max_evaluations: usize) -> Resu
     let rounded = count.round();
     if (count - rounded).abs() > 0.05 || rounded < 0.0 {
         return Err(Error::Numerical {
-            what: format!("argument principle gave a non-integer count {count}"),
+            what: format!(
+                "argument principle gave a non-integer count {count}: a closed-loop pole lies \
+                 on or within round-off of the imaginary axis (e.g. a design pole −a very close \
+                 to 0), so the verdict cannot be decided"
+            ),
         });
     }
     Ok(Stability {
