@@ -76,15 +76,40 @@ fn run_refuses_every_corpus_scene_before_any_work() {
         let check = flexarm(&["check", &p]);
         let out_dir = dir.path().join("out");
         let o = out_dir.to_string_lossy().into_owned();
-        let run = flexarm(&["run", &p, "--backend", "linear", "--out", &o]);
+        let checked = assert_located(&path, &field, &String::from_utf8_lossy(&check.stderr));
+        // On the scene's own backend (what `check` checks), and on the linear one unless the
+        // refusal is the scene backend's (`--backend` plans for the backend that runs).
+        let mut runs = vec![vec!["run", &p, "--out", &o]];
+        if !BACKEND_DEPENDENT.iter().any(|f| path.ends_with(f)) {
+            runs.push(vec!["run", &p, "--backend", "linear", "--out", &o]);
+        }
+        for args in runs {
+            let run = flexarm(&args);
+            let stderr = String::from_utf8_lossy(&run.stderr);
+            assert_eq!(run.status.code(), Some(2), "{args:?}: {stderr}");
+            let line = assert_located(&path, &field, &stderr);
+            assert_eq!(line, checked, "{args:?}: run and check disagree");
+            assert!(!out_dir.exists(), "{p}: run created its output folder");
+        }
+    }
+}
+
+/// Corpus scenes refused for their own `sim.backend` only: `run --backend linear` plans them
+/// for the linear backend, which accepts them.
+const BACKEND_DEPENDENT: [&str; 1] = ["arm_tf_on_rapier.toml"];
+
+#[test]
+fn a_backend_refusal_is_the_backend_that_runs() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/corpus/check");
+    let out = tempfile::tempdir().expect("tempdir");
+    for f in BACKEND_DEPENDENT {
+        let p = dir.join(f).to_string_lossy().into_owned();
+        let o = out.path().join("out").to_string_lossy().into_owned();
+        let run = flexarm(&["run", &p, "--backend", "linear", "--out", &o, "--no-log"]);
         let stderr = String::from_utf8_lossy(&run.stderr);
-        assert_eq!(run.status.code(), Some(2), "{p}: {stderr}");
-        let line = assert_located(&path, &field, &stderr);
-        assert_eq!(
-            line,
-            assert_located(&path, &field, &String::from_utf8_lossy(&check.stderr)),
-            "{p}: run and check disagree"
+        assert!(
+            matches!(run.status.code(), Some(0 | 1)),
+            "{p} on the linear backend: {stderr}"
         );
-        assert!(!out_dir.exists(), "{p}: run created its output folder");
     }
 }

@@ -304,3 +304,26 @@ fn summary_numbers_on_a_hand_written_file() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("appears twice"));
 }
+
+/// `--backend linear` lifts the scene's own (rapier) 32-segment limit for every point, as
+/// it does for `run`; without it the scene is refused at the field (a fuzz finding: the
+/// limit was the scene backend's).
+#[test]
+fn the_segment_limit_is_the_one_of_the_backend_that_runs() {
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/corpus/reliability/run_err_backend_override_segments33.toml");
+    let s = scene.to_str().expect("path");
+    let out = sweep(&scene, &["--vary", "controller.pid.kp=0.005:0.01:2"]);
+    assert_eq!(out.lines().count(), 2, "{out}");
+    for line in out.lines() {
+        let v: Value = serde_json::from_str(line).expect("json line");
+        assert!(v.get("error").is_none(), "{line}");
+    }
+    let o = flexarm(&["sweep", s, "--vary", "controller.pid.kp=0.005:0.01:2"]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("`arm.beam.segments`") && err.contains("rapier backend"),
+        "{err}"
+    );
+}

@@ -76,7 +76,7 @@ fn write(dir: &Path, file: &str, text: &str) -> Result<PathBuf> {
 /// not a C identifier (for `c`), a failed identification or design, or a file that cannot
 /// be written.
 pub fn run(args: &ExportArgs) -> Result<u8> {
-    let loaded = LoadedScene::load(&args.scene)?;
+    let loaded = LoadedScene::load_on(&args.scene, args.backend)?;
     let plan = &loaded.plan;
     let scene = args.scene.display();
     let index = plan

@@ -35,8 +35,7 @@ pub struct IdentifyArgs {
 /// # Errors
 /// An invalid scene (file:line:col), a scene without experiment, or a failed experiment/fit.
 pub fn run(args: &IdentifyArgs) -> Result<u8> {
-    let loaded = LoadedScene::load(&args.scene)?;
-    loaded.check_backend(args.backend.unwrap_or(loaded.plan.sim.backend))?;
+    let loaded = LoadedScene::load_on(&args.scene, args.backend)?;
     if loaded.plan.ident.is_none() {
         bail!(
             "{}: `identification.mode` is \"nominal\": nothing to identify; set \

@@ -80,10 +80,7 @@ fn write(dir: &Path, name: &str, text: &str) -> Result<PathBuf> {
 /// An invalid scene (before anything is written), a failed run, study or figure, or a file
 /// that cannot be written.
 pub fn run(args: &ReportArgs) -> Result<u8> {
-    let loaded = LoadedScene::load(&args.scene)?;
-    if let Some(b) = args.backend {
-        loaded.check_backend(b)?;
-    }
+    let loaded = LoadedScene::load_on(&args.scene, args.backend)?;
     let stop = stop_flag();
     let out_dir = OutDir::prepare(&args.out_dir)?;
     let bar = SceneProgress::new(

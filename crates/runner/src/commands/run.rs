@@ -113,13 +113,8 @@ pub fn run(args: &RunArgs) -> Result<u8> {
     let mut scenes = args
         .scenes
         .iter()
-        .map(|p| LoadedScene::load(p))
+        .map(|p| LoadedScene::load_on(p, args.backend))
         .collect::<Result<Vec<_>, _>>()?;
-    if let Some(b) = args.backend {
-        for s in &scenes {
-            s.check_backend(b)?;
-        }
-    }
     for loaded in &mut scenes {
         apply_log_flags(args, loaded)?;
     }

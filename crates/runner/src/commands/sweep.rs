@@ -121,7 +121,7 @@ pub struct SweepArgs {
 }
 
 /// The plan of one point: the tree with every axis set, through the scene parser and the
-/// plan's checks.
+/// plan's checks (those of `backend`, the `--backend` flag, when given).
 ///
 /// # Errors
 /// As [`set_param`], or the scene's own message when the point is not a valid scene.
@@ -130,6 +130,7 @@ pub fn point_scene(
     axes: &[SweepAxis],
     values: &[f64],
     scene_path: &std::path::Path,
+    backend: Option<Backend>,
 ) -> Result<(ScenePlan, Vec<f64>)> {
     let mut tree = base.clone();
     let mut used = Vec::with_capacity(axes.len());
@@ -137,7 +138,7 @@ pub fn point_scene(
         used.push(set_param(&mut tree, &a.path, v)?);
     }
     let text = toml::to_string(&tree).context("cannot write the edited scene")?;
-    let loaded = LoadedScene::from_text(text, scene_path).map_err(|e| match e {
+    let loaded = LoadedScene::from_text_on(text, scene_path, backend).map_err(|e| match e {
         // The line and column refer to the edited text, not the file: name the field only.
         SceneError::Invalid { field, message, .. } => {
             anyhow!("{}: `{field}`: {message}", scene_path.display())
@@ -186,7 +187,7 @@ pub fn run_point(
             "runs": [],
         }))
     };
-    let (scene, used) = match point_scene(base, axes, &values, scene_path) {
+    let (scene, used) = match point_scene(base, axes, &values, scene_path, backend) {
         Ok(x) => x,
         Err(e) => {
             for (a, v) in axes.iter().zip(&values) {
@@ -340,8 +341,9 @@ pub fn run(args: &SweepArgs) -> Result<u8> {
         freeze::check_axes(&axes)?;
     }
     let stop = super::stop_flag();
-    // The file itself must be a valid scene (its own file:line:col messages).
-    let text = LoadedScene::load(&args.scene)?.text;
+    // The file itself must be a valid scene on the backend that runs (its own
+    // file:line:col messages).
+    let text = LoadedScene::load_on(&args.scene, args.backend)?.text;
     let mut base: toml::Table = text
         .parse()
         .with_context(|| format!("{}: cannot read the value tree", args.scene.display()))?;
@@ -380,8 +382,14 @@ pub fn run(args: &SweepArgs) -> Result<u8> {
     // Every axis path must exist, and both ends of its range must give valid scenes.
     for a in &axes {
         for v in [a.lo, a.hi] {
-            point_scene(tree, std::slice::from_ref(a), &[v], &args.scene)
-                .with_context(|| format!("--vary {} = {v}", a.path))?;
+            point_scene(
+                tree,
+                std::slice::from_ref(a),
+                &[v],
+                &args.scene,
+                args.backend,
+            )
+            .with_context(|| format!("--vary {} = {v}", a.path))?;
         }
     }
     let mut common = Map::new();

@@ -185,7 +185,7 @@ fn pick<'a>(plans: &'a [ControllerPlan], name: Option<&str>) -> Result<&'a Contr
 /// constraint and the best value reached): exit 2.
 pub fn run(args: &TuneArgs) -> Result<u8> {
     let spec = spec(args)?;
-    let loaded = LoadedScene::load(&args.scene)?;
+    let loaded = LoadedScene::load_on(&args.scene, args.backend)?;
     let plan = &loaded.plan;
     let c = pick(&plan.controllers, args.controller.as_deref())?;
     let start = Instant::now();

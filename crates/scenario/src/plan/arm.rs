@@ -66,10 +66,10 @@ pub(crate) fn transfer_function(arm: &Arm) -> Result<Option<(f64, Vec<FlexMode>)
 /// # Errors
 /// An [`Issue`] naming the field: both forms mixed, neither given, a missing field, a value
 /// out of range, or targets the plant crate cannot realise.
-pub(crate) fn arm_params(arm: &Arm, max_segments: usize) -> Result<ArmParams, Issue> {
+pub(crate) fn arm_params(arm: &Arm, backend: flexarm_plant::Backend) -> Result<ArmParams, Issue> {
     let this = arm;
     if let Some(spec) = &this.beam {
-        return beam_params(this, spec, max_segments)?
+        return beam_params(this, spec, backend)?
             .bar_chain()
             .map_err(beam_issue);
     }
@@ -133,9 +133,9 @@ pub(crate) fn arm_params(arm: &Arm, max_segments: usize) -> Result<ArmParams, Is
                 non_negative(friction, p("hub_friction_nms_per_rad"))?;
                 at_most(
                     this.segment.len() as f64,
-                    max_segments as f64,
+                    super::budget::max_segments(backend) as f64,
                     p("segment"),
-                    "the number of [[arm.segment]] tables (on this backend)",
+                    &super::budget::on_backend("the number of [[arm.segment]] tables", backend),
                 )?;
                 if this.segment.is_empty() {
                     return Err(Issue::new(
@@ -197,9 +197,9 @@ pub(crate) fn arm_params(arm: &Arm, max_segments: usize) -> Result<ArmParams, Is
                 }
                 at_most(
                     f64::from(segments),
-                    max_segments as f64,
+                    super::budget::max_segments(backend) as f64,
                     p("segments"),
-                    "the number of segments (on this backend)",
+                    &super::budget::on_backend("the number of segments", backend),
                 )?;
                 let length_m = this.length_m.unwrap_or(0.5);
                 positive(length_m, p("length_m"))?;
@@ -243,12 +243,12 @@ const CONTINUUM_MODES: usize = 4;
 /// As [`arm_params`] for the beam's fields.
 pub(crate) fn continuum_modes(
     arm: &Arm,
-    max_segments: usize,
+    backend: flexarm_plant::Backend,
 ) -> Result<Option<ContinuumModes>, Issue> {
     let Some(spec) = &arm.beam else {
         return Ok(None);
     };
-    let beam = beam_params(arm, spec, max_segments)?;
+    let beam = beam_params(arm, spec, backend)?;
     let count = CONTINUUM_MODES.min(beam.segments);
     beam.continuum_modes(count).map(Some).map_err(beam_issue)
 }
@@ -275,7 +275,11 @@ fn set_fields(arm: &Arm) -> [(&'static str, bool); 11] {
 }
 
 /// `[arm.beam]` → [`BeamParams`]: the form alone in `[arm]`, ranges checked by field.
-fn beam_params(arm: &Arm, spec: &BeamSpec, max_segments: usize) -> Result<BeamParams, Issue> {
+fn beam_params(
+    arm: &Arm,
+    spec: &BeamSpec,
+    backend: flexarm_plant::Backend,
+) -> Result<BeamParams, Issue> {
     let other = set_fields(arm);
     if let Some((field, _)) = other.iter().find(|(_, set)| *set) {
         return Err(Issue::new(
@@ -292,9 +296,9 @@ fn beam_params(arm: &Arm, spec: &BeamSpec, max_segments: usize) -> Result<BeamPa
     }
     at_most(
         f64::from(spec.segments),
-        max_segments as f64,
+        super::budget::max_segments(backend) as f64,
         p("segments"),
-        "the number of bars (on this backend)",
+        &super::budget::on_backend("the number of bars", backend),
     )?;
     let tip_mass_kg = spec.tip_mass_kg.unwrap_or(0.0);
     non_negative(tip_mass_kg, p("tip_mass_kg"))?;

@@ -78,6 +78,12 @@ pub fn max_segments(backend: flexarm_plant::Backend) -> usize {
     }
 }
 
+/// `what` with the backend it is limited on, e.g. "the number of segments on the rapier
+/// backend".
+pub(crate) fn on_backend(what: &str, backend: flexarm_plant::Backend) -> String {
+    format!("{what} on the {backend} backend")
+}
+
 /// Samples of a run of `duration_s` at `dt_s`, or `None` when it is not a finite count below
 /// 2^53.
 #[must_use]

@@ -148,7 +148,31 @@ impl LoadedScene {
     /// # Errors
     /// As [`LoadedScene::load`].
     pub fn from_text(text: String, path: &Path) -> Result<Self, SceneError> {
-        Self::from_text_inner(text, path)
+        Self::from_text_inner(text, path, None)
+    }
+
+    /// [`LoadedScene::load`] for a run on `backend` (a `--backend` flag; `None`: the
+    /// scene's own `sim.backend`): the backend-dependent checks (the segment limits, the
+    /// transfer-function form's refusal of rapier) are those of the backend that will run,
+    /// and the plan's `sim.backend` is it.
+    ///
+    /// # Errors
+    /// As [`LoadedScene::load`].
+    pub fn load_on(path: &Path, backend: Option<Backend>) -> Result<Self, SceneError> {
+        let text = read_scene_text(path)?;
+        Self::from_text_inner(text, path, backend)
+    }
+
+    /// [`LoadedScene::from_text`] for a run on `backend`, as [`LoadedScene::load_on`].
+    ///
+    /// # Errors
+    /// As [`LoadedScene::load`].
+    pub fn from_text_on(
+        text: String,
+        path: &Path,
+        backend: Option<Backend>,
+    ) -> Result<Self, SceneError> {
+        Self::from_text_inner(text, path, backend)
     }
 
     /// Checks that the scene can run on `backend` (a `--backend` override): the
@@ -163,9 +187,14 @@ impl LoadedScene {
         }
     }
 
-    fn from_text_inner(text: String, path: &Path) -> Result<Self, SceneError> {
+    fn from_text_inner(
+        text: String,
+        path: &Path,
+        backend: Option<Backend>,
+    ) -> Result<Self, SceneError> {
         let scene = Scene::parse(&text, path)?;
-        let plan = ScenePlan::new(&scene).map_err(|issue| issue.locate(&text, path))?;
+        let plan =
+            ScenePlan::on_backend(&scene, backend).map_err(|issue| issue.locate(&text, path))?;
         Ok(Self {
             path: path.to_path_buf(),
             text,
@@ -192,12 +221,29 @@ impl ScenePlan {
     /// # Errors
     /// The first [`Issue`] found, naming the field.
     pub fn new(scene: &Scene) -> Result<Self, Issue> {
-        let sim = sim_plan(scene)?;
+        Self::on_backend(scene, None)
+    }
+
+    /// [`ScenePlan::new`] for a run on `backend` (a `--backend` flag; `None`: the scene's
+    /// `sim.backend`): the limits that depend on the backend are checked against it, and
+    /// `sim.backend` of the plan is it.
+    ///
+    /// # Errors
+    /// As [`ScenePlan::new`].
+    pub fn on_backend(scene: &Scene, backend: Option<Backend>) -> Result<Self, Issue> {
+        let mut sim = sim_plan(scene)?;
+        let given_by = match backend {
+            Some(b) => {
+                sim.backend = b;
+                "--backend rapier"
+            }
+            None => "sim.backend",
+        };
         count_limits(scene)?;
         let plant = plant_params(scene, &sim)?;
         let transfer_function = match arm::transfer_function(&scene.arm)? {
             Some((gain, modes)) => {
-                if let Some(issue) = backend_issue(true, sim.backend, "sim.backend") {
+                if let Some(issue) = backend_issue(true, sim.backend, given_by) {
                     return Err(issue);
                 }
                 let model = PlantModel {
@@ -223,7 +269,7 @@ impl ScenePlan {
             Some(m) => m.clone(),
             None => nominal_model(&plant)?,
         };
-        let continuum = arm::continuum_modes(&scene.arm, budget::max_segments(sim.backend))?;
+        let continuum = arm::continuum_modes(&scene.arm, sim.backend)?;
         let ident = ident_plan(scene, &sim, &nominal)?;
         let controllers = controllers::plans(scene, &nominal)?;
         let cases = entries::cases(scene, &sim)?;
@@ -387,7 +433,7 @@ fn sim_plan(scene: &Scene) -> Result<SimPlan, Issue> {
 }
 
 fn plant_params(scene: &Scene, sim: &SimPlan) -> Result<PlantParams, Issue> {
-    let arm = arm::arm_params(&scene.arm, budget::max_segments(sim.backend))?;
+    let arm = arm::arm_params(&scene.arm, sim.backend)?;
     let m = |f: &str| FieldPath::key("motor").then(f);
     positive(scene.motor.freq_rad_s, m("freq_rad_s"))?;
     open_unit(scene.motor.damping, m("damping"))?;

@@ -93,7 +93,7 @@ pub fn freeze(
     backend: Option<flexarm_plant::Backend>,
     stop: &AtomicBool,
 ) -> Result<Option<Frozen>> {
-    let (plan, _) = super::point_scene(base, &[], &[], scene_path)?;
+    let (plan, _) = super::point_scene(base, &[], &[], scene_path, backend)?;
     let backend = backend.unwrap_or(plan.sim.backend);
     let Some(ident) = pipeline::identify(&plan, backend, Some(stop))? else {
         return Ok(None);
@@ -122,7 +122,7 @@ pub fn freeze(
         id.insert("mode".into(), toml::Value::String("nominal".into()));
     }
     // The frozen tree must itself be a valid scene (it is what every point starts from).
-    super::point_scene(&tree, &[], &[], scene_path)?;
+    super::point_scene(&tree, &[], &[], scene_path, Some(backend))?;
     Ok(Some(Frozen {
         tree,
         json: Value::Object(json),
