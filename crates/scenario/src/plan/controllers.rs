@@ -244,6 +244,7 @@ pub(super) fn preflight(
     plans
         .iter()
         .map(|c| {
+            delay_designable(c, nominal.delay_s)?;
             let designed = design_controller(c, nominal, Some(nominal)).map_err(|e| {
                 Issue::new(
                     e.field()
@@ -267,6 +268,42 @@ pub(super) fn preflight(
             Ok((c.model != ModelPlan::Identified).then_some(designed))
         })
         .collect()
+}
+
+/// The proposed and baseline designs need a model delay `T̂d > 0` (the predictor's delay,
+/// the baseline's dead time): `delay_hat_s = 0` is refused there, and so is a zero total
+/// plant delay when the controller takes the plant's (no `delay_hat_s`), each naming the
+/// field the scene wrote.
+fn delay_designable(c: &ControllerPlan, plant_delay_s: f64) -> Result<(), Issue> {
+    let kind = match c.tuning {
+        Tuning::Proposed(_) => "proposed",
+        Tuning::Baseline(_) => "baseline",
+        _ => return Ok(()),
+    };
+    let index = c.index;
+    match c.delay_hat_s {
+        Some(td) if td <= 0.0 => Err(Issue::new(
+            FieldPath::key("controller")
+                .index(index)
+                .then("delay_hat_s"),
+            format!(
+                "is 0; must be > 0 for kind = \"{kind}\": its design needs a model delay \
+                 (controller `{}`)",
+                c.name
+            ),
+        )),
+        None if plant_delay_s == 0.0 => Err(Issue::new(
+            FieldPath::key("delay"),
+            format!(
+                "the total delay input_s + output_s is 0 s, and controller[{index}] `{}` \
+                 (kind = \"{kind}\") is designed with the plant's delay: its design needs a \
+                 model delay > 0; give [delay] a delay of at least one sample, or the \
+                 controller delay_hat_s > 0",
+                c.name
+            ),
+        )),
+        _ => Ok(()),
+    }
 }
 
 pub(super) fn plans(scene: &Scene, nominal: &PlantModel) -> Result<Vec<ControllerPlan>, Issue> {
@@ -300,12 +337,9 @@ pub(super) fn plans(scene: &Scene, nominal: &PlantModel) -> Result<Vec<Controlle
                 ));
             }
             ModelSource::Explicit => {
+                // The drive pair defaults to the nominal model's (the scene's [motor]).
                 required(c.gain_hat, p("gain_hat"))?;
                 required(c.delay_hat_s, p("delay_hat_s"))?;
-                if !c.ignore_flexible_modes {
-                    required(c.motor_freq_rad_s, p("motor_freq_rad_s"))?;
-                    required(c.motor_damping, p("motor_damping"))?;
-                }
             }
             _ => {
                 for (field, set) in [

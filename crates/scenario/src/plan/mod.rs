@@ -52,6 +52,10 @@ use checks::{non_negative, open_unit, opt, positive, required, whole_samples};
 /// Shortest excitation period (s).
 pub const MIN_PERIOD_S: f64 = 10.0;
 
+/// Fewest `[identification] periods`: the first is dropped as transient and the noise
+/// estimate needs two measured periods.
+pub const MIN_PERIODS: u32 = 3;
+
 /// `[sim]`, checked.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SimPlan {
@@ -450,7 +454,17 @@ fn plant_params(scene: &Scene, sim: &SimPlan) -> Result<PlantParams, Issue> {
             path.clone(),
             &format!("the delay in samples of dt_s = {}", sim.dt_s),
         )?;
-        whole_samples(value, sim.dt_s, path)?;
+        whole_samples(value, sim.dt_s, path.clone())?;
+        // Within rounding of zero samples but not zero: the delay line cannot hold it.
+        if value > 0.0 && (value / sim.dt_s).round() < 1.0 {
+            return Err(Issue::new(
+                path,
+                format!(
+                    "is {value}; must be 0 or at least one sample of sim.dt_s = {}",
+                    sim.dt_s
+                ),
+            ));
+        }
     }
     let se = |f: &str| FieldPath::key("sensor").then(f);
     non_negative(scene.sensor.noise_std_rad_s, se("noise_std_rad_s"))?;
@@ -476,10 +490,29 @@ fn plant_params(scene: &Scene, sim: &SimPlan) -> Result<PlantParams, Issue> {
             substeps: sim.substeps,
         },
     };
-    params
-        .validate()
-        .map_err(|e| Issue::new(plant_field(&e.to_string()), format!("{e}")))?;
+    params.validate().map_err(|e| {
+        let message = e.to_string();
+        Issue::new(plant_field(&message), scene_names(&message))
+    })?;
     Ok(params)
+}
+
+/// The plant crate's parameter names that differ from the scene's: (plant name, section,
+/// scene field).
+const PLANT_RENAMED: [(&str, &str, &str); 2] = [
+    ("input_delay_s", "delay", "input_s"),
+    ("output_delay_s", "delay", "output_s"),
+];
+
+/// A plant-crate message with its parameter names as the scene spells them
+/// (`delay.output_delay_s` → `delay.output_s`).
+fn scene_names(message: &str) -> String {
+    PLANT_RENAMED
+        .iter()
+        .fold(message.to_string(), |m, (name, section, field)| {
+            m.replace(&format!("{section}.{name}"), &format!("{section}.{field}"))
+                .replace(name, &format!("{section}.{field}"))
+        })
 }
 
 /// The scene field a plant-crate message is about (its parameter names are the scene's field
@@ -565,10 +598,13 @@ fn ident_plan(
         "the number of excited lines",
     )?;
     let periods = required(id.periods, p("periods"))?;
-    if periods < 2 {
+    if periods < MIN_PERIODS {
         return Err(Issue::new(
             p("periods"),
-            "must be ≥ 2 (the first period is dropped as transient)",
+            format!(
+                "is {periods}; must be ≥ {MIN_PERIODS}: the first period is dropped as \
+                 transient and the noise estimate needs two measured periods"
+            ),
         ));
     }
     // The record: `periods − 1` measured periods of max(MIN_PERIOD_S, 2π/lo) each after the
@@ -603,35 +639,14 @@ fn ident_plan(
         p("amplitude_nm"),
         "the excitation's peak torque (N·m)",
     )?;
-    // Each mode has four parameters, K, Td and the drive pair four more: every one needs a
-    // line of the excitation (the fit refuses fewer).
-    let order = match id.modes {
-        FitModes::Count(n_modes) => {
-            budget::at_most(
-                f64::from(n_modes),
-                budget::MAX_FIT_MODES as f64,
-                p("modes"),
-                "the number of flexible modes to fit",
-            )?;
-            if 4 * n_modes as usize + 4 > lines as usize {
-                return Err(Issue::new(
-                    p("modes"),
-                    format!(
-                        "{n_modes} mode(s) need at least {} excited lines to be identified; lines = {lines}",
-                        4 * n_modes + 4
-                    ),
-                ));
-            }
-            ModelOrder::Fixed(n_modes as usize)
-        }
-        FitModes::Auto => ModelOrder::Auto {
-            max_modes: auto_max_modes(lines as usize),
-        },
-    };
-    let n_modes = match order {
-        ModelOrder::Fixed(n) => n,
-        ModelOrder::Auto { .. } => 1,
-    };
+    if let FitModes::Count(n_modes) = id.modes {
+        budget::at_most(
+            f64::from(n_modes),
+            budget::MAX_FIT_MODES as f64,
+            p("modes"),
+            "the number of flexible modes to fit",
+        )?;
+    }
     let seed = id.seed.unwrap_or(sim.seed);
     let excitation = excitation_spec(
         band,
@@ -645,12 +660,20 @@ fn ident_plan(
     // The excitation refuses what it cannot build (e.g. a band too narrow for one line):
     // found here, named with the section. Built through the process-wide cache, so the
     // run's identification reuses this very design.
-    flexarm_ident::Multisine::shared(excitation.clone()).map_err(|e| {
+    let multisine = flexarm_ident::Multisine::shared(excitation.clone()).map_err(|e| {
         Issue::new(
             FieldPath::key("identification"),
             format!("the excitation cannot be built: {e}"),
         )
     })?;
+    // What the fit gets: the distinct excited harmonics of the period (log-spaced lines that
+    // round to the same harmonic are one line, and so are dense lines that meet them).
+    let distinct = multisine.harmonics().len();
+    let order = fit_order(id.modes, lines, distinct)?;
+    let n_modes = match order {
+        ModelOrder::Fixed(n) => n,
+        ModelOrder::Auto { .. } => 1,
+    };
     Ok(Some(IdentPlan {
         excitation,
         fit: FitOptions {
@@ -665,8 +688,55 @@ fn ident_plan(
     }))
 }
 
+/// The model order of `modes`, given the `lines` asked for and the `distinct` excited lines
+/// the excitation has: each mode has four parameters, K, Td and the drive pair four more, and
+/// every one needs an excited line (the fit refuses fewer), so a fixed order `n` needs
+/// `4·n + 4` distinct lines and `"auto"` (whose smallest trial is 0 modes) at least 4.
+fn fit_order(modes: FitModes, lines: u32, distinct: usize) -> Result<ModelOrder, Issue> {
+    let p = |f: &str| FieldPath::key("identification").then(f);
+    let merged = if distinct < lines as usize {
+        format!(
+            " ({} of them fall on a harmonic of the period another line already excites)",
+            lines as usize - distinct
+        )
+    } else {
+        String::new()
+    };
+    match modes {
+        FitModes::Count(n_modes) => {
+            let need = 4 * n_modes as usize + 4;
+            if distinct < need {
+                return Err(Issue::new(
+                    p("modes"),
+                    format!(
+                        "{n_modes} mode(s) need at least {need} excited lines to be identified; \
+                         lines = {lines} excite {distinct} distinct lines{merged}"
+                    ),
+                ));
+            }
+            Ok(ModelOrder::Fixed(n_modes as usize))
+        }
+        FitModes::Auto => {
+            if distinct < 4 {
+                return Err(Issue::new(
+                    p("lines"),
+                    format!(
+                        "is {lines} with modes = \"auto\": excites {distinct} distinct line(s){merged}; \
+                         at least 4 are needed (the smallest order tried, 0 modes, has 4 \
+                         parameters: K, Td and the drive pair)"
+                    ),
+                ));
+            }
+            Ok(ModelOrder::Auto {
+                max_modes: auto_max_modes(distinct),
+            })
+        }
+    }
+}
+
 /// The highest order `modes = "auto"` tries: [`budget::MAX_FIT_MODES`], [`AUTO_MAX_MODES`]
-/// and what `lines` can identify (four parameters per mode, four more for K, Td and the drive).
+/// and what `lines` distinct excited lines can identify (four parameters per mode, four more
+/// for K, Td and the drive).
 fn auto_max_modes(lines: usize) -> usize {
     budget::MAX_FIT_MODES
         .min(AUTO_MAX_MODES)
@@ -677,7 +747,8 @@ fn auto_max_modes(lines: usize) -> usize {
 /// [`flexarm_ident::transient_periods`]), peak
 /// torque and seed; the period is at least [`MIN_PERIOD_S`] and long enough for the lower
 /// band edge; half of the lines are placed densely (±25 % and ±15 %) around the nominal
-/// motor pair and first mode, the prior knowledge an experimenter has.
+/// motor pair and first mode that lie inside the band, the prior knowledge an experimenter
+/// has (a quarter each; a centre outside the band gets none).
 fn excitation_spec(
     band: [f64; 2],
     lines: usize,
@@ -699,7 +770,10 @@ fn excitation_spec(
             n_lines: lines / 4,
         });
     }
-    dense.retain(|d| d.n_lines > 0 && d.center_rad_s < band[1]);
+    // Only around what the band holds: a centre outside it (the drive pair below a band
+    // that starts above it, a mode beyond the upper edge) gets no dense lines; its share
+    // goes to the log-spaced ones.
+    dense.retain(|d| d.n_lines > 0 && (band[0]..=band[1]).contains(&d.center_rad_s));
     // Slightly longer than 2π/lo so that rounding to whole samples keeps lo excited.
     let period_s = (1.001 * 2.0 * std::f64::consts::PI / band[0]).max(MIN_PERIOD_S);
     MultisineSpec {

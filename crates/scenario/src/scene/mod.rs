@@ -247,10 +247,14 @@ pub struct Identification {
     pub mode: IdentMode,
     /// Excited band `[lo, hi]` (rad/s), `0 < lo < hi`.
     pub band_rad_s: Option<[f64; 2]>,
-    /// Number of excited lines, ≥ 1.
+    /// Number of excited lines, ≥ 1: log-spaced over the band, a quarter each placed densely
+    /// around the nominal drive pair and first mode when they lie inside the band; lines
+    /// that round to the same harmonic of the period are one line (`check` counts the
+    /// distinct ones against what `modes` needs).
     pub lines: Option<u32>,
-    /// Number of periods, ≥ 2: `periods − 1` are measured after the transient (one period,
-    /// or as many as the nominal arm's slowest pole needs to decay by 1e-12, at most 8).
+    /// Number of periods, ≥ 3: `periods − 1` are measured after the transient (one period,
+    /// or as many as the nominal arm's slowest pole needs to decay by 1e-12, at most 8), and
+    /// the noise estimate needs two measured periods.
     pub periods: Option<u32>,
     /// Torque amplitude (N·m), > 0.
     pub amplitude_nm: Option<f64>,
@@ -397,14 +401,15 @@ pub struct Controller {
     pub model: ModelSource,
     /// Override of the model gain K̂, > 0 (required for `model = "explicit"`).
     pub gain_hat: Option<f64>,
-    /// Override of the model delay T̂d (s), ≥ 0 (required for `model = "explicit"`).
+    /// Override of the model delay T̂d (s), ≥ 0, and > 0 for the proposed and baseline designs
+    /// (required for `model = "explicit"`).
     pub delay_hat_s: Option<f64>,
     /// Design with `R̂ = 1` (ignore motor pair and flexible modes; default false).
     #[serde(default)]
     pub ignore_flexible_modes: bool,
-    /// Explicit model: ω0 (rad/s), > 0.
+    /// Explicit model: ω0 (rad/s), > 0 (default: the nominal model's, `motor.freq_rad_s`).
     pub motor_freq_rad_s: Option<f64>,
-    /// Explicit model: ζ0, in (0, 1).
+    /// Explicit model: ζ0, in (0, 1) (default: the nominal model's, `motor.damping`).
     pub motor_damping: Option<f64>,
     /// Explicit model: the flexible modes.
     pub flexible_modes: Option<Vec<ModeSpec>>,

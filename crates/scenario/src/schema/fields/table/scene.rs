@@ -256,14 +256,16 @@ pub(super) const SCENE: &[FieldRef] = &[
         "delay.input_s",
         NonNegative,
         Serde,
-        "a whole number of samples of `sim.dt_s`, at most 1e6 samples",
+        "a whole number of samples of `sim.dt_s`, at most 1e6 samples; `input_s + output_s` \
+         > 0 for a proposed or baseline controller without `delay_hat_s`",
         "0.1",
     ),
     f(
         "delay.output_s",
         NonNegative,
         Serde,
-        "a whole number of samples of `sim.dt_s`, at most 1e6 samples",
+        "a whole number of samples of `sim.dt_s`, at most 1e6 samples; `input_s + output_s` \
+         > 0 for a proposed or baseline controller without `delay_hat_s`",
         "0.1",
     ),
     // [sensor]
@@ -294,14 +296,16 @@ pub(super) const SCENE: &[FieldRef] = &[
         "identification.lines",
         Between(1.0, MAX_LINES as f64),
         Serde,
-        "experiment (required there); ≥ 4·`modes` + 4",
+        "experiment (required there); the distinct excited lines (lines on one harmonic of \
+         the period count once) ≥ 4·`modes` + 4, ≥ 4 for `modes = \"auto\"`",
         "400",
     ),
     f(
         "identification.periods",
-        AtLeast(2.0),
+        AtLeast(3.0),
         Serde,
-        "experiment (required there); the record is at most 1e7 samples",
+        "experiment (required there); one period is dropped as transient and the noise \
+         estimate needs two measured ones; the record is at most 1e7 samples",
         "3",
     ),
     f(
