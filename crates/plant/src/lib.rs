@@ -49,7 +49,10 @@ pub mod sizing;
 
 pub use beam::{BeamParams, ContinuumModes};
 pub use error::{Error, Result};
-pub use linear::{ChainMatrices, LinearModel, NominalModes, SimulatedArm};
+pub use linear::{
+    CANCELLING_PAIR_TOLERANCE, ChainMatrices, DAMPING_ROUNDOFF, LinearModel, NominalModes,
+    SimulatedArm,
+};
 pub use params::{
     ArmParams, DelayParams, MotorParams, PlantParams, SegmentParams, SensorParams, SimParams,
 };

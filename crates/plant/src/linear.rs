@@ -160,9 +160,15 @@ fn eigenvalues(a: DMatrix<f64>) -> Result<Vec<Complex64>> {
 /// greedily so that their products match the undamped frequencies `undamped` (rad/s) left
 /// over by the complex pairs, highest first (exact for stiffness-proportional damping, where
 /// `λ1 λ2 = ω²`; without such a reference the pairing of real roots is not unique).
+///
+/// A real part within [`DAMPING_ROUNDOFF`]` · max|λ|` of zero is round-off and gives a damping
+/// of exactly 0: the chain is passive (`C ⪰ 0`), so no root lies right of the imaginary axis,
+/// and an undamped chain's roots come out of the eigenvalue iteration with real parts of
+/// either sign (the nominal model of an undamped arm had dampings of −0 and −1e-12).
 fn pole_pairs(eigs: &[Complex64], undamped: &[f64]) -> Result<Vec<PolePair>> {
     let scale = eigs.iter().map(|e| e.norm()).fold(1.0, f64::max);
     let tol = 1e-9 * scale;
+    let tol_re = DAMPING_ROUNDOFF * scale;
     let mut pairs = Vec::new();
     let mut reals = Vec::new();
     let mut targets: Vec<f64> = undamped.to_vec();
@@ -171,7 +177,7 @@ fn pole_pairs(eigs: &[Complex64], undamped: &[f64]) -> Result<Vec<PolePair>> {
             let w = e.norm();
             pairs.push(PolePair {
                 freq_rad_s: w,
-                damping: -e.re / w,
+                damping: if e.re.abs() <= tol_re { 0.0 } else { -e.re / w },
             });
             // Remove the undamped frequency closest to this mode.
             if let Some((i, _)) = targets
@@ -224,6 +230,44 @@ fn pole_pairs(eigs: &[Complex64], undamped: &[f64]) -> Result<Vec<PolePair>> {
     Ok(pairs)
 }
 
+/// Relative tolerance under which joint dampings count as stiffness-proportional,
+/// `|c_j/k_j − β| ≤ tol · β` (see [`LinearModel::proportional_damping_s`]).
+pub const PROPORTIONAL_DAMPING_TOLERANCE: f64 = 1e-9;
+
+/// Relative size (of the largest root magnitude) below which the real part of a chain root is
+/// round-off: its damping is then exactly 0 (see [`pole_pairs`]).
+pub const DAMPING_ROUNDOFF: f64 = 1e-10;
+
+/// Relative tolerance under which an anti-resonance and a resonance of the chain cancel and
+/// are left out of the nominal model ([`NominalModes::model_modes`]).
+///
+/// A mode in which the hub (almost) does not move has the same root with the hub clamped and
+/// free: its zero pair and pole pair coincide, and its factor of `R0` is 1 (it cannot be
+/// seen from, nor driven by, the hub). Computed, the two agree only to round-off, and in
+/// either order (a 5-segment chain gave ω̃5 = 1786.1833046988518 > ω5 = 1786.1833046969332;
+/// the paper arm in 20 to 64 equal segments has such high modes too), which no interlaced
+/// model can hold. The factors `s² + 2ζ̃ω̃ s + ω̃²` and `s² + 2ζω s + ω²` cancel when their
+/// coefficients agree to `tol`, each relative to itself: `|ω̃² − ω²| ≤ tol · max(ω̃², ω²)` and
+/// `|2ζ̃ω̃ − 2ζω| ≤ tol · max(2ζ̃ω̃, 2ζω)` (relative to the damping term, not to `ω`: an
+/// over-damped pair's `2ζω` is far above `ω`, and a lightly damped pair's far below); the
+/// factor left out then differs from 1 by at most about `tol · (1 + 1/(2ζ))`. Gaps of percent (a
+/// genuinely non-interlaced, heavily and non-proportionally damped chain) stay in the model
+/// and are refused by [`PlantModel::validate`].
+pub const CANCELLING_PAIR_TOLERANCE: f64 = 1e-6;
+
+/// Whether the zero pair `z` and the pole pair `p` cancel (see [`CANCELLING_PAIR_TOLERANCE`]):
+/// the coefficients `ω²` and `2ζω` of their factors agree to the tolerance, each relative to
+/// itself.
+fn cancels(z: &PolePair, p: &PolePair) -> bool {
+    let (a0z, a0p) = (z.freq_rad_s * z.freq_rad_s, p.freq_rad_s * p.freq_rad_s);
+    let (a1z, a1p) = (
+        2.0 * z.damping * z.freq_rad_s,
+        2.0 * p.damping * p.freq_rad_s,
+    );
+    (a0z - a0p).abs() <= CANCELLING_PAIR_TOLERANCE * a0z.max(a0p)
+        && (a1z - a1p).abs() <= CANCELLING_PAIR_TOLERANCE * a1z.abs().max(a1p.abs())
+}
+
 /// The nominal flexible modes of the chain (the paper's `ω̃k, ζ̃k, ωk, ζk`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct NominalModes {
@@ -231,6 +275,58 @@ pub struct NominalModes {
     pub resonances: Vec<PolePair>,
     /// Anti-resonances (hub clamped), ascending.
     pub antiresonances: Vec<PolePair>,
+}
+
+impl NominalModes {
+    /// The flexible modes of the model `R0`: every anti-resonance that cancels a resonance
+    /// (the two factors agree to [`CANCELLING_PAIR_TOLERANCE`]) is left out with it, and the
+    /// rest are paired in increasing frequency (the k-th anti-resonance with the k-th
+    /// resonance).
+    ///
+    /// # Errors
+    /// [`Error::NotRepresentable`] if the numbers of resonances and anti-resonances differ.
+    pub fn model_modes(&self) -> Result<Vec<FlexMode>> {
+        if self.resonances.len() != self.antiresonances.len() {
+            return Err(Error::NotRepresentable {
+                what: "unequal numbers of resonances and anti-resonances".into(),
+            });
+        }
+        let mut used = vec![false; self.resonances.len()];
+        let mut zeros = Vec::with_capacity(self.antiresonances.len());
+        for z in &self.antiresonances {
+            let partner = self
+                .resonances
+                .iter()
+                .enumerate()
+                .filter(|&(j, p)| !used[j] && cancels(z, p))
+                .min_by(|a, b| {
+                    (a.1.freq_rad_s - z.freq_rad_s)
+                        .abs()
+                        .total_cmp(&(b.1.freq_rad_s - z.freq_rad_s).abs())
+                })
+                .map(|(j, _)| j);
+            match partner {
+                Some(j) => used[j] = true,
+                None => zeros.push(*z),
+            }
+        }
+        let poles = self
+            .resonances
+            .iter()
+            .zip(&used)
+            .filter(|&(_, &u)| !u)
+            .map(|(p, _)| p);
+        Ok(zeros
+            .iter()
+            .zip(poles)
+            .map(|(a, r)| FlexMode {
+                antiresonance_rad_s: a.freq_rad_s,
+                antiresonance_damping: a.damping,
+                resonance_rad_s: r.freq_rad_s,
+                resonance_damping: r.damping,
+            })
+            .collect())
+    }
 }
 
 /// The analytic linear model of a plant: motor · arm · delay.
@@ -278,7 +374,30 @@ impl LinearModel {
         1.0 / self.matrices.mass[(0, 0)]
     }
 
+    /// The `β` (s) of stiffness-proportional joint damping `c_j = β k_j` (every joint to a
+    /// relative [`PROPORTIONAL_DAMPING_TOLERANCE`]; `β = 0` for an undamped chain), `None`
+    /// otherwise.
+    #[must_use]
+    pub fn proportional_damping_s(&self) -> Option<f64> {
+        let ratios: Vec<f64> = self
+            .arm
+            .segments
+            .iter()
+            .map(|s| s.joint_damping_nms_per_rad / s.joint_stiffness_nm_per_rad)
+            .collect();
+        let beta = ratios.iter().copied().fold(0.0, f64::max);
+        ratios
+            .iter()
+            .all(|r| (r - beta).abs() <= PROPORTIONAL_DAMPING_TOLERANCE * beta)
+            .then_some(beta)
+    }
+
     /// Resonances (hub free) and anti-resonances (hub clamped) with their dampings.
+    ///
+    /// With stiffness-proportional joint damping ([`Self::proportional_damping_s`]: the target
+    /// and beam forms, and an undamped chain) every mode is `s² + βω² s + ω²` with `ω` from
+    /// the undamped problems (exact: `C = βK` decouples); otherwise from the damped quadratic
+    /// problems, over-damped modes' real roots grouped by the undamped frequencies.
     ///
     /// # Errors
     /// [`Error::NotRepresentable`] with hub friction (no free rigid-body mode to condense)
@@ -302,6 +421,25 @@ impl LinearModel {
             .into_owned();
         let (m_rr, _) = blocks(&self.matrices.mass);
         let m_c = condensed_mass(&self.matrices.mass);
+        if let Some(beta_s) = self.proportional_damping_s() {
+            // C = βK: the quadratic problem decouples into the undamped modes, each
+            // `s² + βω² s + ω²` (ζ = βω/2). The symmetric undamped problems give the
+            // frequencies to round-off, with no grouping of real roots (an over-damped chain's
+            // slow roots all cluster near −1/β, where grouping them by products is
+            // ill-conditioned: a 40-segment chain had a mode off by 0.6 %).
+            let pairs = |w: Vec<f64>| -> Vec<PolePair> {
+                w.into_iter()
+                    .map(|freq_rad_s| PolePair {
+                        freq_rad_s,
+                        damping: 0.5 * beta_s * freq_rad_s,
+                    })
+                    .collect()
+            };
+            return Ok(NominalModes {
+                resonances: pairs(undamped_frequencies(&m_c, &k_rr)?),
+                antiresonances: pairs(undamped_frequencies(&m_rr, &k_rr)?),
+            });
+        }
         let free = quadratic_eigenvalues(&m_c, &c_rr, &k_rr)?;
         let clamped = quadratic_eigenvalues(&m_rr, &c_rr, &k_rr)?;
         Ok(NominalModes {
@@ -310,18 +448,16 @@ impl LinearModel {
         })
     }
 
-    /// The nominal plant model `K/s · R0(s) · e^{-Td s}` with `Td` = input + output delay.
+    /// The nominal plant model `K/s · R0(s) · e^{-Td s}` with `Td` = input + output delay and
+    /// the modes of [`NominalModes::model_modes`] (a mode whose anti-resonance and resonance
+    /// cancel, unobservable from the hub, is left out: the model may have fewer modes than
+    /// the chain has segments).
     ///
     /// # Errors
     /// As [`Self::nominal_modes`]; [`Error::NotRepresentable`] if the numbers of resonances
     /// and anti-resonances differ.
     pub fn nominal_model(&self) -> Result<PlantModel> {
-        let modes = self.nominal_modes()?;
-        if modes.resonances.len() != modes.antiresonances.len() {
-            return Err(Error::NotRepresentable {
-                what: "unequal numbers of resonances and anti-resonances".into(),
-            });
-        }
+        let modes = self.nominal_modes()?.model_modes()?;
         Ok(PlantModel {
             gain: self.gain(),
             delay_s: self.delay.total_s(),
@@ -329,17 +465,7 @@ impl LinearModel {
                 freq_rad_s: self.motor.freq_rad_s,
                 damping: self.motor.damping,
             },
-            modes: modes
-                .antiresonances
-                .iter()
-                .zip(&modes.resonances)
-                .map(|(a, r)| FlexMode {
-                    antiresonance_rad_s: a.freq_rad_s,
-                    antiresonance_damping: a.damping,
-                    resonance_rad_s: r.freq_rad_s,
-                    resonance_damping: r.damping,
-                })
-                .collect(),
+            modes,
         })
     }
 
@@ -551,6 +677,7 @@ pub fn discrete_freq_response(sys: &flexarm_control::DiscreteSs, freq_rad_s: f64
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::params::SegmentParams;
     use crate::sizing::{BeamTargets, OneSegmentTargets};
 
     fn paper() -> PlantParams {
@@ -648,6 +775,192 @@ mod tests {
         );
         let (slow, fast) = pm.modes[3].resonance().real_roots().expect("real");
         assert!(slow < 0.0 && fast < slow, "{slow} {fast}");
+    }
+
+    /// The hub-rate response of the nominal model against the chain's own complex solve
+    /// (motor · arm, delay excluded), relative, at frequencies across and between the modes.
+    fn model_vs_chain_error(lm: &LinearModel, pm: &PlantModel) -> f64 {
+        let mut freqs: Vec<f64> = vec![0.5, 3.0, 50.0, 95.0, 300.0, 1000.0, 3000.0, 1e4];
+        for m in &pm.modes {
+            freqs.extend([m.antiresonance_rad_s, m.resonance_rad_s]);
+        }
+        freqs
+            .iter()
+            .map(|&w| {
+                let exact = lm.delay_free_freq_response(w);
+                let model = pm.freq_response(w) * Complex64::from_polar(1.0, w * pm.delay_s);
+                (model - exact).norm() / exact.norm()
+            })
+            .fold(0.0, f64::max)
+    }
+
+    /// An undamped arm (ζ = 0, every joint damper 0) has dampings of exactly +0 in its
+    /// nominal model, not the −0 or −1e-12 of round-off.
+    #[test]
+    fn undamped_arms_have_exactly_zero_damping() {
+        let one = ArmParams::from_one_segment_targets(&OneSegmentTargets {
+            resonance_damping: 0.0,
+            ..OneSegmentTargets::paper()
+        })
+        .expect("valid");
+        let mut three = ArmParams {
+            hub_inertia_kg_m2: 0.0047,
+            hub_radius_m: 0.0,
+            hub_friction_nms_per_rad: 0.0,
+            segments: vec![
+                SegmentParams::uniform_rod(0.076, 0.11, 88.1, 0.0),
+                SegmentParams::uniform_rod(0.338, 0.34, 8.5, 0.0),
+                SegmentParams::uniform_rod(0.199, 0.25, 28.7, 0.0),
+            ],
+        };
+        for (s, inertia) in three.segments.iter_mut().zip([7.7e-5, 3.256e-3, 1.036e-3]) {
+            s.inertia_kg_m2 = inertia;
+        }
+        let beam = ArmParams::from_beam_targets(&BeamTargets {
+            first_resonance_damping: 0.0,
+            ..BeamTargets::paper_sized(6)
+        })
+        .expect("valid");
+        for arm in [one, three, beam] {
+            let p = PlantParams { arm, ..paper() };
+            let pm = LinearModel::new(&p)
+                .expect("valid")
+                .nominal_model()
+                .expect("nominal");
+            assert!(!pm.modes.is_empty());
+            for m in &pm.modes {
+                for z in [m.antiresonance_damping, m.resonance_damping] {
+                    assert!(z == 0.0 && z.is_sign_positive(), "{pm:?}");
+                }
+            }
+        }
+    }
+
+    /// The paper arm in 20, 24, 32, 40 and 64 equal segments: high modes in which the hub does
+    /// not move have an anti-resonance and a resonance equal to round-off (in either order);
+    /// they are left out, the model is valid and its response is the chain's.
+    #[test]
+    fn many_segment_targets_give_a_valid_model_of_the_chain() {
+        for n in [16, 20, 24, 32, 40, 64] {
+            let arm = ArmParams::from_beam_targets(&BeamTargets::paper_sized(n)).expect("valid");
+            let p = PlantParams { arm, ..paper() };
+            let lm = LinearModel::new(&p).expect("valid");
+            let all = lm.nominal_modes().expect("modes");
+            let pm = lm.nominal_model().expect("nominal");
+            pm.validate()
+                .unwrap_or_else(|e| panic!("{n} segments: {e}"));
+            let err = model_vs_chain_error(&lm, &pm);
+            eprintln!(
+                "{n} segments: {} of {} modes kept, model vs chain {err:.1e}",
+                pm.modes.len(),
+                all.resonances.len()
+            );
+            assert!(err < 1e-6, "{n} segments: {err}");
+        }
+    }
+
+    /// The 5-segment physical arm the fuzzer found refused (ω̃5 above ω5 by 1.1e-12
+    /// relative): the tie is left out and the model matches the chain.
+    #[test]
+    fn physical_round_off_tie_is_left_out() {
+        let seg = |mass_kg, length_m, com_m, inertia_kg_m2, k: f64| SegmentParams {
+            mass_kg,
+            length_m,
+            com_m,
+            inertia_kg_m2,
+            joint_stiffness_nm_per_rad: k,
+            joint_damping_nms_per_rad: 1e-3 * k,
+        };
+        let arm = ArmParams {
+            hub_inertia_kg_m2: 0.004_746_196_101_420_485,
+            hub_radius_m: 0.002_201_195_777_590_076,
+            hub_friction_nms_per_rad: 0.0,
+            segments: vec![
+                seg(
+                    0.331_918_670_800_397_5,
+                    0.304_258_708_657_628_05,
+                    0.304_258_708_657_628_05,
+                    0.003_549_816_755_331_472_6,
+                    14.441_829_946_986_422,
+                ),
+                seg(
+                    0.083_560_653_686_426_73,
+                    0.040_049_491_132_782_65,
+                    0.040_049_491_132_782_65,
+                    1.128_502_149_931_018_8e-5,
+                    7.207_895_964_199_385,
+                ),
+                seg(
+                    0.214_792_309_817_693_43,
+                    0.089_399_115_836_307_58,
+                    0.5 * 0.089_399_115_836_307_58,
+                    0.000_183_295_440_294_856_14,
+                    14.805_926_857_076_999,
+                ),
+                seg(
+                    0.200_814_816_880_918_3,
+                    0.127_053_155_271_744_04,
+                    0.5 * 0.127_053_155_271_744_04,
+                    0.000_255_451_435_798_877,
+                    96.679_518_873_416_6,
+                ),
+                seg(
+                    0.017_924_127_915_323_242,
+                    0.145_300_561_676_723_5,
+                    0.5 * 0.145_300_561_676_723_5,
+                    3.990_085_327_504_345e-5,
+                    211.120_494_325_708_25,
+                ),
+            ],
+        };
+        let p = PlantParams { arm, ..paper() };
+        let lm = LinearModel::new(&p).expect("valid");
+        let pm = lm.nominal_model().expect("nominal");
+        pm.validate().expect("interlaced");
+        assert_eq!(pm.modes.len(), 3, "{pm:?}");
+        let err = model_vs_chain_error(&lm, &pm);
+        eprintln!("5-segment repro: model vs chain {err:.1e}");
+        assert!(err < 1e-6, "{err}");
+    }
+
+    /// The rule itself: a pair equal to 1e-12 is left out whichever is higher; a pair 1 %
+    /// apart in the wrong order (not round-off) is kept, and the model refuses it.
+    #[test]
+    fn only_round_off_ties_are_left_out() {
+        let pair = |freq_rad_s, damping| PolePair {
+            freq_rad_s,
+            damping,
+        };
+        let low_z = pair(100.0, 0.01);
+        let low_p = pair(110.0, 0.011);
+        for tie in [1.0 + 1e-12, 1.0 - 1e-12] {
+            let modes = NominalModes {
+                antiresonances: vec![low_z, pair(1786.0 * tie, 0.2)],
+                resonances: vec![low_p, pair(1786.0, 0.2)],
+            };
+            let kept = modes.model_modes().expect("equal counts");
+            assert_eq!(kept.len(), 1, "{kept:?}");
+            assert_eq!(kept[0].antiresonance_rad_s, 100.0);
+            assert_eq!(kept[0].resonance_rad_s, 110.0);
+        }
+        let crossed = NominalModes {
+            antiresonances: vec![low_z, pair(1786.0 * 1.01, 0.2)],
+            resonances: vec![low_p, pair(1786.0, 0.2)],
+        };
+        let kept = crossed.model_modes().expect("equal counts");
+        assert_eq!(kept.len(), 2);
+        let pm = PlantModel {
+            modes: kept,
+            ..PlantModel::paper()
+        };
+        let e = pm.validate().expect_err("not interlaced");
+        assert!(e.to_string().contains("modes[1].resonance_rad_s"), "{e}");
+        // Equal frequencies, dampings 0.2 and 0.3: not a cancellation either.
+        let damped = NominalModes {
+            antiresonances: vec![pair(1786.0, 0.3)],
+            resonances: vec![pair(1786.0, 0.2)],
+        };
+        assert_eq!(damped.model_modes().expect("equal counts").len(), 1);
     }
 
     #[test]

@@ -20,7 +20,7 @@
 //! ≈ `ζωh/2` relative, halving with each doubling of substeps (−8.95e-4 for the paper arm
 //! at 1 ms, 4 substeps).
 
-use flexarm_control::{FlexMode, PolePair, Poly, plant_model::PlantModel};
+use flexarm_control::{PolePair, Poly, plant_model::PlantModel};
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 
@@ -275,15 +275,10 @@ impl LinearModel {
     ///
     /// # Errors
     /// As [`Self::simulated_arm`]; [`Error::NotRepresentable`] for unequal numbers of
-    /// resonances and anti-resonances.
+    /// resonances and anti-resonances. Cancelling pairs are left out as in
+    /// [`LinearModel::nominal_model`] ([`NominalModes::model_modes`]).
     pub fn simulated_model(&self, sim: &SimParams) -> Result<PlantModel> {
         let arm = self.simulated_arm(sim.dt_s, sim.substeps)?;
-        let modes = arm.modes;
-        if modes.resonances.len() != modes.antiresonances.len() {
-            return Err(not_representable(
-                "unequal numbers of resonances and anti-resonances",
-            ));
-        }
         Ok(PlantModel {
             gain: arm.gain,
             delay_s: self.delay.total_s(),
@@ -291,17 +286,7 @@ impl LinearModel {
                 freq_rad_s: self.motor.freq_rad_s,
                 damping: self.motor.damping,
             },
-            modes: modes
-                .antiresonances
-                .iter()
-                .zip(&modes.resonances)
-                .map(|(a, r)| FlexMode {
-                    antiresonance_rad_s: a.freq_rad_s,
-                    antiresonance_damping: a.damping,
-                    resonance_rad_s: r.freq_rad_s,
-                    resonance_damping: r.damping,
-                })
-                .collect(),
+            modes: arm.modes.model_modes()?,
         })
     }
 }
