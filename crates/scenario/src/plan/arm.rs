@@ -19,6 +19,15 @@ const TARGET_FIELDS: &str =
     "gain, antiresonance_rad_s, resonance_rad_s, resonance_damping, segments, length_m";
 const TF_FIELDS: &str = "gain, [[arm.mode]]";
 
+/// Why a damping of 0 is refused (appended to the range in the messages).
+pub(crate) const UNDAMPED_WHY: &str = " (> 0: with no damping the arm's modes are undamped, \
+     and the design inverts the model's R0, whose undamped anti-resonances would become \
+     undamped, marginally stable poles of the controller; small values such as 0.001 work)";
+
+/// `[arm.beam] damping_ratio` when the scene omits it: the shipped aluminium link's (a
+/// lightly damped metal strip; 0 is refused, see [`UNDAMPED_WHY`]).
+pub(crate) const DEFAULT_BEAM_DAMPING_RATIO: f64 = 0.02;
+
 /// The transfer-function form's `(K, modes)`, `None` for the other forms.
 ///
 /// # Errors
@@ -185,10 +194,10 @@ pub(crate) fn arm_params(arm: &Arm, max_segments: usize) -> Result<ArmParams, Is
                     ));
                 }
                 let zeta = required(this.resonance_damping, p("resonance_damping"))?;
-                if !(zeta.is_finite() && (0.0..1.0).contains(&zeta)) {
+                if !(zeta.is_finite() && zeta > 0.0 && zeta < 1.0) {
                     return Err(Issue::new(
                         p("resonance_damping"),
-                        format!("is {zeta}; must be in [0, 1)"),
+                        format!("is {zeta}; must be in (0, 1){}", UNDAMPED_WHY),
                     ));
                 }
                 let segments = this.segments.unwrap_or(1);
@@ -311,14 +320,13 @@ fn beam_params(arm: &Arm, spec: &BeamSpec, max_segments: usize) -> Result<BeamPa
     positive(spec.hub_inertia_kg_m2, p("hub_inertia_kg_m2"))?;
     let hub_radius_m = spec.hub_radius_m.unwrap_or(0.0);
     non_negative(hub_radius_m, p("hub_radius_m"))?;
-    let damping_ratio = spec.damping_ratio.unwrap_or(0.0);
-    in_range(
-        damping_ratio,
-        0.0,
-        0.999_999,
-        p("damping_ratio"),
-        "in [0, 1)",
-    )?;
+    let damping_ratio = spec.damping_ratio.unwrap_or(DEFAULT_BEAM_DAMPING_RATIO);
+    if !(damping_ratio.is_finite() && damping_ratio > 0.0 && damping_ratio < 1.0) {
+        return Err(Issue::new(
+            p("damping_ratio"),
+            format!("is {damping_ratio}; must be in (0, 1){UNDAMPED_WHY}"),
+        ));
+    }
     Ok(BeamParams {
         length_m: spec.length_m,
         flexural_rigidity_nm2: spec.flexural_rigidity_nm2,

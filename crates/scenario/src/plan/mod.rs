@@ -221,7 +221,7 @@ impl ScenePlan {
         };
         let nominal = match &transfer_function {
             Some(m) => m.clone(),
-            None => nominal_model(&plant)?,
+            None => nominal_model(&plant, &scene.arm)?,
         };
         let continuum = arm::continuum_modes(&scene.arm, budget::max_segments(sim.backend))?;
         let ident = ident_plan(scene, &sim, &nominal)?;
@@ -458,7 +458,7 @@ fn plant_field(message: &str) -> FieldPath {
         )
 }
 
-fn nominal_model(plant: &PlantParams) -> Result<PlantModel, Issue> {
+fn nominal_model(plant: &PlantParams, arm: &crate::scene::Arm) -> Result<PlantModel, Issue> {
     let nominal = LinearModel::new(plant)
         .and_then(|m| m.nominal_model())
         .map_err(|e| {
@@ -467,6 +467,48 @@ fn nominal_model(plant: &PlantParams) -> Result<PlantModel, Issue> {
                 format!("the arm has no valid nominal model: {e}"),
             )
         })?;
+    // An undamped mode (ζ = 0, exactly: the plant crate clears round-off) is refused naming
+    // what the scene wrote. The target and beam forms refuse a damping of 0 at their own
+    // field; this is the physical form's joint dampers.
+    let undamped = nominal.modes.iter().enumerate().find_map(|(k, m)| {
+        if m.antiresonance_damping <= 0.0 {
+            Some((k, "anti-resonance", m.antiresonance_rad_s))
+        } else if m.resonance_damping <= 0.0 {
+            Some((k, "resonance", m.resonance_rad_s))
+        } else {
+            None
+        }
+    });
+    if let Some((k, which, freq)) = undamped {
+        let all_zero = arm
+            .segment
+            .iter()
+            .all(|s| s.joint_damping_nms_per_rad == 0.0);
+        let field = if arm.segment.is_empty() {
+            FieldPath::key("arm")
+        } else if all_zero {
+            FieldPath::key("arm")
+                .then("segment")
+                .index(0)
+                .then("joint_damping_nms_per_rad")
+        } else {
+            FieldPath::key("arm").then("segment")
+        };
+        let cause = if all_zero && !arm.segment.is_empty() {
+            "every joint_damping_nms_per_rad is 0".to_string()
+        } else {
+            format!("no damped joint moves in mode {}", k + 1)
+        };
+        return Err(Issue::new(
+            field,
+            format!(
+                "{cause}: the nominal model's {which} {} at {freq:.4} rad/s has damping 0; every \
+                 mode needs damping > 0{}",
+                k + 1,
+                arm::UNDAMPED_WHY
+            ),
+        ));
+    }
     // Every mode is kept, over-damped ones (real pole/zero pairs of a long chain's stiffness-
     // proportional damping) included; the design states which it models (`design::ControllerDesign`).
     nominal.validate().map_err(|e| {

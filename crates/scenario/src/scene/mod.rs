@@ -121,7 +121,8 @@ pub struct SegmentSpec {
     pub inertia_kg_m2: f64,
     /// Stiffness of the proximal joint (N·m/rad), > 0.
     pub joint_stiffness_nm_per_rad: f64,
-    /// Viscous damping of the proximal joint (N·m·s/rad), ≥ 0.
+    /// Viscous damping of the proximal joint (N·m·s/rad), ≥ 0; not every joint 0 (each mode
+    /// of the nominal model needs damping > 0: the design inverts its anti-resonances).
     pub joint_damping_nms_per_rad: f64,
 }
 
@@ -147,7 +148,8 @@ pub struct BeamSpec {
     pub hub_inertia_kg_m2: f64,
     /// Hub axis to link root (m), ≥ 0 (default 0).
     pub hub_radius_m: Option<f64>,
-    /// The link's first-resonance damping ratio ζ1, in [0, 1) (default 0), applied as
+    /// The link's first-resonance damping ratio ζ1, in (0, 1) (default 0.02, the shipped
+    /// aluminium link's; 0 is refused as for `resonance_damping`), applied as
     /// stiffness-proportional damping: every mode has `ζ = ζ1 ω/ω1`.
     pub damping_ratio: Option<f64>,
 }
@@ -171,7 +173,8 @@ pub struct Arm {
     pub antiresonance_rad_s: Option<f64>,
     /// Target form: first resonance ω1 (rad/s).
     pub resonance_rad_s: Option<f64>,
-    /// Target form: first resonance damping ζ1, in `[0, 1)`.
+    /// Target form: first resonance damping ζ1, in `(0, 1)` (0 is refused: the design inverts
+    /// the model's anti-resonances, which an undamped arm leaves undamped).
     pub resonance_damping: Option<f64>,
     /// Target form: number of equal segments, ≥ 1 (default 1); with more than one, the higher
     /// modes exist in the plant but are not targeted.

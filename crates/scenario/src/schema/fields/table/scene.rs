@@ -7,7 +7,6 @@ use crate::plan::budget::{
 use crate::schema::fields::FieldDefault::{Number, Serde, Text};
 use crate::schema::fields::Range::{
     Any, AtLeast, Between, NonNegative, OpenUnit, Positive, PositiveAtMost, PositiveItems,
-    UnitFromZero,
 };
 use crate::schema::fields::{FieldRef, f, with_unit};
 
@@ -76,7 +75,7 @@ pub(super) const SCENE: &[FieldRef] = &[
         "arm.segment[].joint_damping_nms_per_rad",
         NonNegative,
         Serde,
-        "",
+        "not every joint 0: each nominal mode needs damping > 0",
         "0.02",
     ),
     // [arm], target form
@@ -106,9 +105,9 @@ pub(super) const SCENE: &[FieldRef] = &[
     ),
     f(
         "arm.resonance_damping",
-        UnitFromZero,
+        OpenUnit,
         Serde,
-        "target form (required there)",
+        "target form (required there); 0 is refused (the design inverts the anti-resonances)",
         "0.06",
     ),
     f(
@@ -201,8 +200,8 @@ pub(super) const SCENE: &[FieldRef] = &[
     ),
     f(
         "arm.beam.damping_ratio",
-        UnitFromZero,
-        Number(0.0),
+        OpenUnit,
+        Number(0.02),
         "the link's first-resonance damping, stiffness-proportional: every mode has ζ = ζ1·ω/ω1",
         "0.02",
     ),
