@@ -235,7 +235,8 @@ fn pole_pairs(eigs: &[Complex64], undamped: &[f64]) -> Result<Vec<PolePair>> {
 pub const PROPORTIONAL_DAMPING_TOLERANCE: f64 = 1e-9;
 
 /// Relative size (of the largest root magnitude) below which the real part of a chain root is
-/// round-off: its damping is then exactly 0 (see [`pole_pairs`]).
+/// round-off: its damping is then exactly 0 (the chain is passive, `C ⪰ 0`: no root lies right
+/// of the imaginary axis, and an undamped chain's roots come out with real parts of either sign).
 pub const DAMPING_ROUNDOFF: f64 = 1e-10;
 
 /// Relative tolerance under which an anti-resonance and a resonance of the chain cancel and
