@@ -314,8 +314,11 @@ pub fn to_json(scene_path: &Path, report: &SceneRun, mcap: &Path) -> Value {
     })
 }
 
+/// A table value with `prec` decimals; from 1e6 on in scientific form (the columns hold
+/// nine characters: a 1e300 step's IAE printed 300 digits).
 fn fmt(x: Option<f64>, prec: usize) -> String {
     match x {
+        Some(v) if v.is_finite() && v.abs() >= 1e6 => format!("{v:.3e}"),
         Some(v) if v.is_finite() => format!("{v:.prec$}"),
         _ => "—".into(),
     }
@@ -521,5 +524,20 @@ fn print_tables(loaded: &LoadedScene, r: &SceneRun) {
                 e.limit_text()
             );
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::fmt;
+
+    #[test]
+    fn table_values_switch_to_scientific_from_1e6() {
+        assert_eq!(fmt(Some(1.23456), 2), "1.23");
+        assert_eq!(fmt(Some(999_999.0), 1), "999999.0");
+        assert_eq!(fmt(Some(2.6466e300), 4), "2.647e300");
+        assert_eq!(fmt(Some(-1e6), 4), "-1.000e6");
+        assert_eq!(fmt(Some(f64::NAN), 4), "—");
+        assert_eq!(fmt(None, 4), "—");
     }
 }
