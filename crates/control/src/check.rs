@@ -8,9 +8,25 @@
 //! the same message and a `From<InvalidParameter>` conversion, so these checks work with `?`
 //! in every crate.
 
+/// A number as messages show it: Rust's shortest round-trip form, in scientific notation
+/// outside `1e-4 ≤ |v| < 1e16` (`Display` alone writes 1e-300 with 300 digits).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Num(pub f64);
+
+impl std::fmt::Display for Num {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let v = self.0;
+        if v == 0.0 || !v.is_finite() || (1e-4..1e16).contains(&v.abs()) {
+            write!(f, "{v}")
+        } else {
+            write!(f, "{v:e}")
+        }
+    }
+}
+
 /// A parameter outside the range it is allowed to take.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("invalid parameter `{name}` = {value}: must be {allowed}")]
+#[error("invalid parameter `{name}` = {}: must be {allowed}", Num(*value))]
 pub struct InvalidParameter {
     /// Name of the parameter (with its path and unit suffix, e.g. `delay.input_delay_s`).
     pub name: String,
@@ -89,6 +105,28 @@ macro_rules! impl_invalid_parameter {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn numbers_in_messages_are_short() {
+        use super::Num;
+        for (v, text) in [
+            (0.0, "0"),
+            (-0.0, "-0"),
+            (1.5, "1.5"),
+            (1e-4, "0.0001"),
+            (35.250968444262064, "35.250968444262064"),
+            (1e-300, "1e-300"),
+            (-2.5e-7, "-2.5e-7"),
+            (1e16, "1e16"),
+            (4294967296.0, "4294967296"),
+            (f64::INFINITY, "inf"),
+        ] {
+            assert_eq!(Num(v).to_string(), text);
+        }
+        let e = super::InvalidParameter::new("x", 1e-300, "> 1");
+        assert_eq!(e.to_string(), "invalid parameter `x` = 1e-300: must be > 1");
+    }
+
     use super::*;
 
     #[test]

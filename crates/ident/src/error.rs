@@ -8,7 +8,7 @@
 #[non_exhaustive]
 pub enum Error {
     /// A parameter is outside the range it is allowed to take.
-    #[error("invalid parameter `{name}` = {value}: must be {allowed}")]
+    #[error("invalid parameter `{name}` = {}: must be {allowed}", flexarm_control::check::Num(*value))]
     InvalidParameter {
         /// Name of the parameter (with its unit suffix, e.g. `band_hi_rad_s`).
         name: String,

@@ -289,3 +289,18 @@ fn unreadable_file_is_an_io_error() {
         "{err}"
     );
 }
+
+/// Extreme values are shown in scientific notation, not as hundreds of digits.
+#[test]
+fn tiny_and_huge_values_are_shown_short() {
+    let tiny = GOOD.replace("resonance_rad_s = 125.0", "resonance_rad_s = 1e-300");
+    let msg = error_of(&tiny);
+    assert!(
+        msg.contains("`arm.resonance_rad_s`: is 1e-300; must be > antiresonance_rad_s = 115"),
+        "{msg}"
+    );
+    let huge = GOOD.replace("gain = 20.0", "gain = -1e300");
+    let msg = error_of(&huge);
+    assert!(msg.contains("is -1e300;"), "{msg}");
+    assert!(msg.len() < 300, "{msg}");
+}

@@ -190,7 +190,11 @@ pub(crate) fn arm_params(arm: &Arm, backend: flexarm_plant::Backend) -> Result<A
                 if !(res.is_finite() && res > anti) {
                     return Err(Issue::new(
                         p("resonance_rad_s"),
-                        format!("is {res}; must be > antiresonance_rad_s = {anti}"),
+                        format!(
+                            "is {}; must be > antiresonance_rad_s = {}",
+                            flexarm_control::check::Num(res),
+                            flexarm_control::check::Num(anti)
+                        ),
                     ));
                 }
                 let zeta = required(this.resonance_damping, p("resonance_damping"))?;

@@ -1,6 +1,8 @@
 //! Range checks that name the scene field: each returns an [`Issue`] with the value and what
 //! is allowed (the positive and non-negative checks are the workspace's shared ones).
 
+use flexarm_control::check::Num;
+
 use crate::scene::{FieldPath, Issue};
 
 pub(crate) fn required<T>(value: Option<T>, field: FieldPath) -> Result<T, Issue> {
@@ -14,7 +16,7 @@ fn shared(
     field: FieldPath,
 ) -> Result<(), Issue> {
     check("value", value)
-        .map_err(|e| Issue::new(field, format!("is {}; must be {}", e.value, e.allowed)))
+        .map_err(|e| Issue::new(field, format!("is {}; must be {}", Num(e.value), e.allowed)))
 }
 
 pub(crate) fn positive(value: f64, field: FieldPath) -> Result<(), Issue> {
@@ -29,7 +31,10 @@ pub(crate) fn open_unit(value: f64, field: FieldPath) -> Result<(), Issue> {
     if value.is_finite() && value > 0.0 && value < 1.0 {
         Ok(())
     } else {
-        Err(Issue::new(field, format!("is {value}; must be in (0, 1)")))
+        Err(Issue::new(
+            field,
+            format!("is {}; must be in (0, 1)", Num(value)),
+        ))
     }
 }
 
@@ -43,7 +48,10 @@ pub(crate) fn in_range(
     if value.is_finite() && value >= lo && value <= hi {
         Ok(())
     } else {
-        Err(Issue::new(field, format!("is {value}; must be {allowed}")))
+        Err(Issue::new(
+            field,
+            format!("is {}; must be {allowed}", Num(value)),
+        ))
     }
 }
 

@@ -373,8 +373,9 @@ pub(super) fn plans(scene: &Scene, nominal: &PlantModel) -> Result<Vec<Controlle
                     return Err(Issue::new(
                         q("antiresonance_rad_s"),
                         format!(
-                            "is {}; must be > {previous} (the previous mode's resonance: modes interlace)",
-                            md.antiresonance_rad_s
+                            "is {}; must be > {} (the previous mode's resonance: modes interlace)",
+                            flexarm_control::check::Num(md.antiresonance_rad_s),
+                            flexarm_control::check::Num(previous)
                         ),
                     ));
                 }
@@ -384,7 +385,8 @@ pub(super) fn plans(scene: &Scene, nominal: &PlantModel) -> Result<Vec<Controlle
                         q("resonance_rad_s"),
                         format!(
                             "is {}; must be > its anti-resonance {}",
-                            md.resonance_rad_s, md.antiresonance_rad_s
+                            flexarm_control::check::Num(md.resonance_rad_s),
+                            flexarm_control::check::Num(md.antiresonance_rad_s)
                         ),
                     ));
                 }
