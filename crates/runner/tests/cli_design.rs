@@ -120,6 +120,7 @@ fn human_table_names_the_margins() {
 
 #[test]
 fn bad_flags_exit_2_with_a_clear_message() {
+    let too_long = common::paper_design_args(&["--duration", "1e5"]);
     let cases: [(&[&str], &str); 5] = [
         (&["design", "--gain", "20"], "required"),
         (
@@ -180,23 +181,7 @@ fn bad_flags_exit_2_with_a_clear_message() {
         ),
         (
             // 1e8 samples: refused before the simulation (it took 2 min and 9.4 GB).
-            &[
-                "design",
-                "--gain",
-                "20",
-                "--delay",
-                "0.2",
-                "--a",
-                "1",
-                "--e",
-                "2",
-                "--f",
-                "2",
-                "--disturbance-frequency",
-                "1.5",
-                "--duration",
-                "1e5",
-            ],
+            &too_long,
             "--duration = 100000 s at --dt = 0.001 s is 1.000e8 samples; at most 10000000",
         ),
     ];
