@@ -43,11 +43,11 @@ fn map_agrees_with_the_full_verdict_and_margins() {
                     .margins(&FreqGrid::default())
                     .expect("margins")
                     .vector_margin;
-                // The map's grid (2000 log points) is coarser than the margins' and is not
-                // refined: its minimum is at or above the true one. The largest gap (≈ 0.03)
-                // is at K = 1 and large Td, where |1 + G| dips sharply next to the pole at ωd.
+                // The map's grid (2000 log points) is coarser than the margins', but both are
+                // refined to the true minimum (seeds beside the pole at ωd, where |1 + G| dips
+                // sharply at K = 1 and large Td; Brent's method at every local minimum).
                 assert!(
-                    vm >= full - 1e-9 && vm <= full + 0.035,
+                    (vm - full).abs() <= 1e-6 * full,
                     "K = {k}, Td = {td}: {vm} vs {full}"
                 );
             } else {

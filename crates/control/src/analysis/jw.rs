@@ -85,6 +85,17 @@ impl JwTf {
     pub(crate) fn eval(&self, freq_rad_s: f64) -> Complex64 {
         self.num.eval(freq_rad_s) / self.den.eval(freq_rad_s)
     }
+
+    /// `(G(jω), D(jω))`: the response and its denominator.
+    pub(crate) fn eval_with_den(&self, freq_rad_s: f64) -> (Complex64, Complex64) {
+        let d = self.den.eval(freq_rad_s);
+        (self.num.eval(freq_rad_s) / d, d)
+    }
+
+    /// `D(jω)`, the denominator alone.
+    pub(crate) fn den(&self, freq_rad_s: f64) -> Complex64 {
+        self.den.eval(freq_rad_s)
+    }
 }
 
 #[cfg(test)]

@@ -29,7 +29,7 @@ use std::f64::consts::PI;
 
 use num_complex::Complex64;
 
-use super::{FreqGrid, OpenLoop};
+use super::{FreqGrid, OpenLoop, extrema};
 use crate::error::{Error, Result};
 
 /// A gain crossing `|G(jω)| = 1`.
@@ -150,8 +150,9 @@ pub(super) fn margins(ol: &OpenLoop, grid: &FreqGrid) -> Result<Margins> {
     grid.validate()?;
     let tau_max = ol.transfer().num.max_delay_s() + ol.transfer().den.max_delay_s();
     let freqs = refined_grid(&grid.frequencies(), tau_max)?;
-    let samples: Vec<Complex64> = freqs.iter().map(|&w| ol.freq_response(w)).collect();
-    Ok(from_samples(ol, &freqs, &samples).0)
+    let (samples, dens): (Vec<Complex64>, Vec<Complex64>) =
+        freqs.iter().map(|&w| ol.jw.eval_with_den(w)).unzip();
+    Ok(from_samples(ol, &freqs, &samples, &dens).0)
 }
 
 /// Adaptive margins: the `grid.points` log-spaced seeds, each interval subdivided until
@@ -163,8 +164,8 @@ pub(super) fn margins_adaptive(ol: &OpenLoop, grid: &FreqGrid) -> Result<(Margin
     // phase, bounded per step by the |ln(G(w+h)/G(w))| test).
     let spread = |q: &crate::quasi::QuasiPoly| q.max_delay_s() - q.min_delay_s();
     let tau = spread(&ol.transfer().num).max(spread(&ol.transfer().den));
-    let (freqs, samples) = adaptive_samples(ol, grid, tau)?;
-    let (m, refine_evals) = from_samples(ol, &freqs, &samples);
+    let (freqs, samples, dens) = adaptive_samples(ol, grid, tau)?;
+    let (m, refine_evals) = from_samples(ol, &freqs, &samples, &dens);
     Ok((m, freqs.len() + refine_evals))
 }
 
@@ -180,7 +181,7 @@ fn adaptive_samples(
     ol: &OpenLoop,
     grid: &FreqGrid,
     tau_max_s: f64,
-) -> Result<(Vec<f64>, Vec<Complex64>)> {
+) -> Result<(Vec<f64>, Vec<Complex64>, Vec<Complex64>)> {
     let (w_lo, w_hi) = (grid.min_rad_s, grid.max_rad_s);
     let g = ol.transfer();
     // The net delay of G turns its phase linearly; at most 2 rad per accepted step.
@@ -204,7 +205,9 @@ fn adaptive_samples(
     };
     let seeds = grid.frequencies();
     let mut freqs = vec![w_lo];
-    let mut samples = vec![ol.freq_response(w_lo)];
+    let (z_lo, d_lo) = ol.jw.eval_with_den(w_lo);
+    let mut samples = vec![z_lo];
+    let mut dens = vec![d_lo];
     let mut w = w_lo;
     let mut z0 = samples[0];
     let mut h = (seeds[1] - seeds[0]).min(h_delay) / 4.0;
@@ -231,7 +234,7 @@ fn adaptive_samples(
             w + step
         };
         let wm = 0.5 * (w + w1);
-        let (zm, z1) = (ol.freq_response(wm), ol.freq_response(w1));
+        let ((zm, dm), (z1, d1)) = (ol.jw.eval_with_den(wm), ol.jw.eval_with_den(w1));
         let lb = ln_ratio(z1, z0);
         let lm = ln_ratio(zm, z0);
         // ln G and ln(1 + G) (the distance to −1, for the VM) both close to linear.
@@ -246,8 +249,10 @@ fn adaptive_samples(
         if resolved || tiny {
             freqs.push(wm);
             samples.push(zm);
+            dens.push(dm);
             freqs.push(w1);
             samples.push(z1);
+            dens.push(d1);
             if resolved && curvature2 <= 0.0125 * 0.0125 {
                 h = 2.0 * (w1 - w);
             } else {
@@ -259,7 +264,7 @@ fn adaptive_samples(
             h = 0.5 * (w1 - w);
         }
     }
-    Ok((freqs, samples))
+    Ok((freqs, samples, dens))
 }
 
 /// `|Re l| ≤ m` and `|Im l| ≤ 2m`: a log-magnitude change of at most `m` and a phase change
@@ -274,14 +279,30 @@ fn ln_ratio(a: Complex64, b: Complex64) -> Complex64 {
     Complex64::new(0.5 * r.norm_sqr().ln(), r.arg())
 }
 
-/// Crossings and margins from samples of `G` at increasing frequencies; also returns the
-/// evaluations of `G` spent refining.
-fn from_samples(ol: &OpenLoop, freqs: &[f64], samples: &[Complex64]) -> (Margins, usize) {
+/// Crossings and margins from samples of `G` (and of its denominator `D`) at increasing
+/// frequencies; also returns the evaluations of `G` spent refining.
+fn from_samples(
+    ol: &OpenLoop,
+    freqs: &[f64],
+    samples: &[Complex64],
+    dens: &[Complex64],
+) -> (Margins, usize) {
     let evals = std::cell::Cell::new(0usize);
     let g = |w: f64| {
         evals.set(evals.get() + 1);
         ol.freq_response(w)
     };
+
+    // --- poles of G on (or next to) the axis that the samples do not resolve -----------
+    // Seeds on both sides bracket the dip of |1 + G| and the crossings beside each.
+    let ln_d: Vec<f64> = dens.iter().map(|d| d.norm().ln()).collect();
+    let (zeros, den_evals) =
+        extrema::unresolved_zeros(&|w: f64| ol.jw.den(w).norm().ln(), freqs, &ln_d);
+    let last = freqs.len() - 1;
+    let seeds = extrema::pole_seeds(&zeros, freqs[0], freqs[last]);
+    let seed_samples: Vec<Complex64> = seeds.iter().map(|&w| g(w)).collect();
+    let (freqs, samples) = extrema::merge(freqs, samples, &seeds, &seed_samples);
+    let (freqs, samples) = (freqs.as_slice(), samples.as_slice());
 
     // --- gain crossings -------------------------------------------------------------
     let log_mag = |w: f64| 0.5 * g(w).norm_sqr().ln();
@@ -355,28 +376,10 @@ fn from_samples(ol: &OpenLoop, freqs: &[f64], samples: &[Complex64]) -> (Margins
     }
 
     // --- vector margin --------------------------------------------------------------
+    // Every sampled local minimum that may hide a deeper dip (a closed-loop pole near the
+    // axis makes |1 + G| V-shaped), refined by Brent's method (module `extrema`).
     let dist: Vec<f64> = samples.iter().map(|z| (1.0 + z).norm()).collect();
-    let (mut vm_w, mut vm) = (freqs[0], f64::INFINITY);
-    for (i, &d) in dist.iter().enumerate() {
-        if d < vm {
-            vm = d;
-            vm_w = freqs[i];
-        }
-    }
-    let grid_min = vm;
-    for i in 1..freqs.len() - 1 {
-        // A sampled local minimum can hide a much deeper, narrow dip (a closed-loop pole near
-        // the axis makes |1 + G| V-shaped): refine it unless even the Lipschitz estimate from
-        // its neighbours (value minus the larger adjacent rise) stays above the best value.
-        let rise = (dist[i - 1] - dist[i]).max(dist[i + 1] - dist[i]);
-        if dist[i] <= dist[i - 1] && dist[i] <= dist[i + 1] && dist[i] - rise <= 1.5 * grid_min {
-            let (w, v) = golden_min(|w| (1.0 + g(w)).norm(), freqs[i - 1], freqs[i + 1]);
-            if v < vm {
-                vm = v;
-                vm_w = w;
-            }
-        }
-    }
+    let (vm_w, vm, _) = extrema::refine_min(&|w: f64| (1.0 + g(w)).norm(), freqs, &dist);
 
     let gain_margin = phase_crossings.iter().copied().min_by(|a, b| {
         a.gain_margin
@@ -402,7 +405,7 @@ fn from_samples(ol: &OpenLoop, freqs: &[f64], samples: &[Complex64]) -> (Margins
         vector_margin: vm,
         vector_margin_freq_rad_s: vm_w,
     };
-    (m, evals.get())
+    (m, evals.get() + den_evals)
 }
 
 /// The grid with every interval split so that no step exceeds `0.25/τ_max` (a delay `τ_max`

@@ -94,6 +94,7 @@
 //! Smith predictor hides from `G`) and does not rely on the margins.
 
 pub mod discrete;
+mod extrema;
 mod jw;
 mod limits;
 mod margins;
@@ -102,6 +103,7 @@ mod robust;
 mod stability;
 mod vm_check;
 mod vm_map;
+mod vm_refine;
 mod vm_rows;
 
 pub use discrete::{QTf, discrete_loop, plant_zoh};

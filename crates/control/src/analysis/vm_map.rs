@@ -19,8 +19,9 @@ use std::f64::consts::PI;
 
 use num_complex::Complex64;
 
+use super::jw::JwQuasi;
 use super::stability::Retarded;
-use super::{FreqGrid, OpenLoop};
+use super::{FreqGrid, OpenLoop, extrema};
 use crate::error::{Error, Result, check_non_negative, check_positive};
 use crate::plant_model::PlantModel;
 use crate::quasi::DelayTf;
@@ -187,6 +188,10 @@ pub(super) struct Precomputed {
     pub(super) principal_tail: f64,
     /// `p0(jω_end)`.
     pub(super) p0_end: Complex64,
+    /// `D`, prepared for the refinement of the minima between the samples.
+    pub(super) den: JwQuasi,
+    /// `N1`, likewise.
+    pub(super) num: JwQuasi,
 }
 
 /// The VM map of Fig. 7: the controller is fixed, the plant is `K/s · R0 · e^{-Td s}` with
@@ -304,8 +309,16 @@ pub(super) fn precompute(a: &DelayTf, spec: &VmMapSpec) -> Result<Precomputed> {
             ),
         });
     }
+    let (den, num) = (JwQuasi::new(&a.den), JwQuasi::new(&a.num));
+    // The grid, and seeds on both sides of every pole of the loop (zero of D) on or next to
+    // the axis that the grid does not resolve (module `extrema`): D is the same in every cell.
+    let grid = spec.freqs.frequencies();
+    let ln_d: Vec<f64> = grid.iter().map(|&x| den.eval(x).norm().ln()).collect();
+    let (zeros, _) = extrema::unresolved_zeros(&|x: f64| den.eval(x).norm().ln(), &grid, &ln_d);
+    let seeds = extrema::pole_seeds(&zeros, grid[0], grid[grid.len() - 1]);
+    let (grid, _) = extrema::merge(&grid, &grid, &seeds, &seeds);
     let mut w = vec![0.0];
-    w.extend(spec.freqs.frequencies());
+    w.extend(grid);
     let d: Vec<Complex64> = w.iter().map(|&x| a.den.freq_response(x)).collect();
     let n1: Vec<Complex64> = w.iter().map(|&x| a.num.freq_response(x)).collect();
     let inv_d2 = d
@@ -323,6 +336,8 @@ pub(super) fn precompute(a: &DelayTf, spec: &VmMapSpec) -> Result<Precomputed> {
         principal_tail: rt.principal_tail(w_end),
         p0_end: rt.principal.eval(Complex64::new(0.0, w_end)),
         w,
+        den,
+        num,
     })
 }
 
@@ -353,7 +368,9 @@ fn fill_rows(
         .map(|&w| Complex64::from_polar(1.0, -w * step_s))
         .collect();
     let (mut br, mut bi) = (vec![0.0; m], vec![0.0; m]);
-    for r in 0..rows.len() {
+    let mut row_min = vec![f64::INFINITY; gains.len()];
+    let mut row_stable = vec![false; gains.len()];
+    for (r, &delay_s) in rows.iter().enumerate() {
         for k in 0..m {
             let b = pre.n1[k] * rot[k];
             br[k] = b.re;
@@ -385,10 +402,19 @@ fn fill_rows(
                 yp = y;
             }
             let count = unstable_count(pre, (x0, y0), (xp, yp), crossings);
-            let idx = r * gains.len() + k;
-            unstable[idx] = count;
-            vm[idx] = if count == 0 { min_d2.sqrt() } else { 0.0 };
+            unstable[r * gains.len() + k] = count;
+            row_min[k] = min_d2;
+            row_stable[k] = count == 0;
         }
+        let row = super::vm_refine::Row {
+            delay_s,
+            dr: &dr,
+            di: &di,
+            br: &br,
+            bi: &bi,
+        };
+        let out = &mut vm[r * gains.len()..(r + 1) * gains.len()];
+        super::vm_refine::refine_row(pre, gains, &row, &row_stable, &row_min, out);
         for (rot, step) in rot.iter_mut().zip(&step) {
             *rot *= step;
         }

@@ -81,7 +81,7 @@ pub(super) fn fill_rows_pruned(
     // Per block: the gain range, and the largest current minimum over its stable gains
     // (−∞ when it has none: never evaluated).
     let mut block_max = vec![f64::NEG_INFINITY; blocks];
-    for r in 0..rows.len() {
+    for (r, &delay_s) in rows.iter().enumerate() {
         for k in 0..m {
             let b = pre.n1[k] * rot[k];
             br[k] = b.re;
@@ -179,9 +179,15 @@ pub(super) fn fill_rows_pruned(
                 visit(i, true);
             }
         }
-        for k in 0..ng {
-            vm[r * ng + k] = if stable[k] { min_d2[k].sqrt() } else { 0.0 };
-        }
+        let row = super::vm_refine::Row {
+            delay_s,
+            dr: &dr,
+            di: &di,
+            br: &br,
+            bi: &bi,
+        };
+        let out = &mut vm[r * ng..(r + 1) * ng];
+        super::vm_refine::refine_row(pre, gains, &row, &stable, &min_d2, out);
         for (rot, step) in rot.iter_mut().zip(&step) {
             *rot *= step;
         }
