@@ -24,10 +24,6 @@ use num_complex::Complex64;
 use super::extrema;
 use super::vm_map::Precomputed;
 
-/// Gains per block of the skip test.
-const BLOCK: usize = 8;
-/// Relative slack of the skip test against the rounding of the parabola bounds.
-const SKIP_SLACK: f64 = 1e-9;
 
 /// The row's sampled values at one frequency, per cell: `|1 + K b/D|`.
 #[inline]
@@ -66,59 +62,60 @@ pub(super) fn refine_row(
     let ng = gains.len();
     let mins: Vec<f64> = min_d2.iter().map(|v| v.sqrt()).collect();
     let mut candidates: Vec<Vec<(f64, usize, f64)>> = vec![Vec::new(); ng];
-    let (mut lower, mut upper) = (vec![0.0; m], vec![0.0; m]);
-    for b in 0..ng.div_ceil(BLOCK) {
-        let (lo, hi) = (b * BLOCK, ((b + 1) * BLOCK).min(ng));
-        let top = (lo..hi)
-            .filter(|&k| stable[k])
-            .map(|k| mins[k])
-            .fold(f64::NEG_INFINITY, f64::max);
-        if top == f64::NEG_INFINITY {
-            continue; // no stable gain
+    // |1 + K c|² = 1 + K (2 Re c + K |c|²), c = b/D; +∞ where D = 0 (G infinite).
+    let (mut cr2, mut c2) = (vec![0.0; m], vec![f64::INFINITY; m]);
+    for i in 0..m {
+        let inv = pre.inv_d2[i];
+        if inv.is_finite() {
+            cr2[i] = 2.0 * (row.br[i] * row.dr[i] + row.bi[i] * row.di[i]) * inv;
+            c2[i] = (row.br[i] * row.br[i] + row.bi[i] * row.bi[i]) * inv;
         }
-        let (k_lo, k_hi) = (gains[lo], gains[hi - 1]);
-        for i in 0..m {
-            let inv = pre.inv_d2[i];
-            if !inv.is_finite() {
-                lower[i] = f64::INFINITY;
-                upper[i] = f64::INFINITY;
+    }
+    let any_stable = stable.iter().any(|&s| s);
+    for i in 0..m {
+        if !any_stable || !c2[i].is_finite() {
+            continue;
+        }
+        // The gains at which ω_i is a sampled local minimum: f_i ≤ f_j for a neighbour j is
+        // K (α + K β) ≤ 0 with α, β the differences of the parabolas' coefficients, a
+        // half-line in K > 0; their intersection is an interval of the (increasing) gains,
+        // widened by one gain on each side against rounding and checked exactly below.
+        let (mut k_lo, mut k_hi) = (0.0f64, f64::INFINITY);
+        for j in [i.wrapping_sub(1), i + 1] {
+            if j >= m || !c2[j].is_finite() {
+                continue; // no neighbour, or an infinite one: no constraint
+            }
+            let (alpha, beta) = (cr2[i] - cr2[j], c2[i] - c2[j]);
+            if beta > 0.0 {
+                k_hi = k_hi.min(-alpha / beta);
+            } else if beta < 0.0 {
+                k_lo = k_lo.max(-alpha / beta);
+            } else if alpha > 0.0 {
+                k_hi = 0.0;
+            }
+        }
+        if !(k_lo <= k_hi) {
+            continue;
+        }
+        let first = gains.partition_point(|&k| k < k_lo).saturating_sub(1);
+        let last = (gains.partition_point(|&k| k <= k_hi) + 1).min(ng);
+        // |1 + K c| ≥ 1 − K|c|, ≤ 1 + K|c|: the bound 2 f_i − max(f_{i±1}) is at least
+        // 1 − K (2|c_i| + max |c_{i±1}|) (this drops the minima of the aliased delay ripple
+        // where |G| is small).
+        let nb = |j: usize| if j < m { c2[j].sqrt() } else { 0.0 };
+        let spread = 2.0 * c2[i].sqrt() + nb(i.wrapping_sub(1)).max(nb(i + 1));
+        for k in first..last {
+            if !stable[k] || 1.0 - gains[k] * spread > mins[k] * (1.0 + 1e-9) + 1e-12 {
                 continue;
             }
-            let cr = (row.br[i] * row.dr[i] + row.bi[i] * row.di[i]) * inv;
-            let c2 = (row.br[i] * row.br[i] + row.bi[i] * row.bi[i]) * inv;
-            let p = |k: f64| (1.0 + k * (2.0 * cr + k * c2)).max(0.0);
-            let kv = if c2 > 0.0 {
-                (-cr / c2).clamp(k_lo, k_hi)
-            } else {
-                k_lo
-            };
-            lower[i] = p(kv).sqrt();
-            upper[i] = p(k_lo).max(p(k_hi)).sqrt();
-        }
-        for i in 0..m {
-            let nb = match (i.checked_sub(1), (i + 1 < m).then_some(i + 1)) {
-                (Some(l), Some(r)) => upper[l].max(upper[r]),
-                (Some(l), None) => upper[l],
-                (None, Some(r)) => upper[r],
-                (None, None) => lower[i],
-            };
-            let bound = 2.0 * lower[i] - nb;
-            if bound.is_finite() && bound * (1.0 - SKIP_SLACK) > top + SKIP_SLACK {
-                continue;
-            }
-            for k in lo..hi {
-                if !stable[k] {
-                    continue;
-                }
-                let gain = gains[k];
-                let v = value(pre, row, i, gain);
-                let left = i.checked_sub(1).map(|l| value(pre, row, l, gain));
-                let right = (i + 1 < m).then(|| value(pre, row, i + 1, gain));
-                if let Some(c) = extrema::candidate(left, v, right)
-                    && c <= mins[k]
-                {
-                    candidates[k].push((c, i, v));
-                }
+            let gain = gains[k];
+            let v = value(pre, row, i, gain);
+            let left = i.checked_sub(1).map(|l| value(pre, row, l, gain));
+            let right = (i + 1 < m).then(|| value(pre, row, i + 1, gain));
+            if let Some(c) = extrema::candidate(left, v, right)
+                && c <= mins[k]
+            {
+                candidates[k].push((c, i, v));
             }
         }
     }
