@@ -116,7 +116,9 @@ fn true_min(f: &impl Fn(f64) -> f64, ws: &[f64], vals: &[f64], poles: &[f64]) ->
     }
     for &wp in poles {
         for side in [-1.0, 1.0] {
-            let offsets: Vec<f64> = (0..=600).map(|k| 10f64.powf(-12.0 + k as f64 / 60.0)).collect();
+            let offsets: Vec<f64> = (0..=600)
+                .map(|k| 10f64.powf(-12.0 + k as f64 / 60.0))
+                .collect();
             let pts: Vec<f64> = offsets.iter().map(|&d| wp * (1.0 + side * d)).collect();
             let v: Vec<f64> = pts.iter().map(|&w| f(w)).collect();
             let (k, &vk) = v
@@ -188,7 +190,10 @@ fn the_issue_cell_has_its_true_vector_margin() {
         let truth = cell_truth(&ctl, &ws, &a, wd, k, td);
         let vm = map.vm(0, 195).expect("cell");
         assert!((truth - 0.0630).abs() < 5e-4, "ε = {eps}: truth {truth}");
-        assert!((vm - truth).abs() <= 1e-4 * truth, "ε = {eps}: map {vm}, truth {truth}");
+        assert!(
+            (vm - truth).abs() <= 1e-4 * truth,
+            "ε = {eps}: map {vm}, truth {truth}"
+        );
     }
 }
 
@@ -399,7 +404,12 @@ fn random_designs_match_the_truth(n: usize, seed: u64) {
             same(&format!("{what} GM"), m.gm(), t.gm, 1e-4);
             same(&format!("{what} PM"), m.pm_deg(), t.pm_deg, 1e-4);
             same(&format!("{what} DM"), m.dm_s(), t.dm_s, 1e-4);
-            same(&format!("{what} VM"), Some(m.vector_margin), Some(t.vm), 1e-4);
+            same(
+                &format!("{what} VM"),
+                Some(m.vector_margin),
+                Some(t.vm),
+                1e-4,
+            );
         }
         checked += 1;
     }

@@ -373,7 +373,10 @@ mod tests {
         let f = |x: f64| ((x - 1.3).powi(2) + 1e-8).sqrt() + 0.25;
         let mut n = 0;
         let (x, v) = brent(&f, 1.0, 2.0, 1.5, f(1.5), &mut n);
-        assert!((x - 1.3).abs() < 1e-6 && (v - (0.25 + 1e-4)).abs() < 1e-9, "{x} {v}");
+        assert!(
+            (x - 1.3).abs() < 1e-6 && (v - (0.25 + 1e-4)).abs() < 1e-9,
+            "{x} {v}"
+        );
         let (x, v) = brent(&|x: f64| x, 1.0, 2.0, 1.0, 1.0, &mut n);
         assert!(x == 1.0 && v == 1.0);
     }
@@ -390,7 +393,10 @@ mod tests {
         let freqs: Vec<f64> = (0..41).map(|i| 0.1 * f64::from(i)).collect();
         let vals: Vec<f64> = freqs.iter().map(|&x| f(x)).collect();
         let (w, v, _) = refine_min(&f, &freqs, &vals);
-        assert!((w - 3.05).abs() < 1e-8 && (v - 0.01).abs() < 1e-8, "{w} {v}");
+        assert!(
+            (w - 3.05).abs() < 1e-8 && (v - 0.01).abs() < 1e-8,
+            "{w} {v}"
+        );
     }
 
     #[test]

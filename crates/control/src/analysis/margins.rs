@@ -7,12 +7,20 @@
 //!             to linear over it (midpoint test), change by ≤ 1 in log-magnitude and ≤ 2 rad
 //!             in phase, and the delay spread inside N or D turns by ≤ 2 rad; doubled after
 //!             an easy step; a step below 1e-7·ω is accepted (a pole/zero of G on the axis)
+//!   + seeds ωp(1 ± 10^{-k/2}) beside every zero of D (pole of G) on or next to the axis
+//!     that the samples do not resolve (module `extrema`: the controller's ±jωd)
 //!   → gain crossings:  sign changes of ln|G|, plus local extrema of ln|G| refined by golden
 //!                      section (catches a pair of crossings between two samples), Illinois
 //!   → phase crossings: sign changes of Im G with Re G < 0, Illinois; a flip at an
 //!                      imaginary-axis pole (|G| → ∞, Im G does not tend to 0) is skipped
-//!   → VM: min |1 + G| over the samples, every local minimum that may hide a deeper dip refined
+//!   → VM: min |1 + G| over the samples, then Brent's method at every local minimum (grid
+//!         edges included) whose linear lower bound can beat the best value (`extrema`)
 //! ```
+//! The seeds put samples on both sides of a pole at any distance down to 1e-10 relative, so
+//! the dip of `|1 + G|` and the crossings beside the pole (all within `|r|` of it for a
+//! residue `r`, far inside one grid step when the plant gain is small) are bracketed; the test
+//! `analysis_true_minima` checks GM, PM, DM and VM against an independent 200,000-point
+//! truth to 1e-4.
 //! The adaptive samples are no proof that nothing is missed; the test
 //! `analysis_adaptive_margins` checks that they find every crossing of the dense grid with
 //! the same values (1e-6 relative) on the shipped scenes' loops and 1,000 random designs

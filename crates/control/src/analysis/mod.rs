@@ -9,11 +9,15 @@
 //!   ├─ margins_adaptive(FreqGrid::adaptive())  every |G| = 1 and ∠G = −180° crossing,
 //!   │                      refined; GM, PM, DM, VM (adaptive grid; fast)
 //!   ├─ margins(grid)       the same on a dense grid (the reference)
+//!   │    both: extrema — seeds beside every pole of G on (or next to) the axis that the
+//!   │          samples do not resolve (the controller's ±jωd), Brent's method at every
+//!   │          local minimum of |1 + G| that may be deeper: the true extrema, not the grid's
 //!   ├─ stability()         RHP zeros of χ = D + N by the argument principle (retarded χ only)
 //!   └─ robust_stability    test (23): |Δm(jω)| < 1/|T0(jω)|, T0 = G/(1 + G)
 //! discrete_loop(plant, C(q), dt)     a discrete controller: the sampled loop (exact ZOH of P),
 //!                      its margins below Nyquist and the argument-principle verdict
-//! vm_map(plant R0, C, K × Td grid)   Fig. 7: VM, with VM = 0 where the loop is unstable
+//! vm_map(plant R0, C, K × Td grid)   Fig. 7: VM, with VM = 0 where the loop is unstable;
+//!                      the same seeds and refinement, cell by cell (vm_refine)
 //! vm_map_checked                      … and every boundary cell re-checked by the verdict
 //! check_admissible(design, plant)     the parameter ranges the analysis resolves
 //! ```
@@ -87,6 +91,25 @@
 //! (absolute-coefficient bounds on `|χ'|` per grid step, bisecting where they fail) was
 //! tried and certified none of the 339 cells (the bounds are too pessimistic near the
 //! lightly damped factors), so it is not used.
+//!
+//! **Issue 25, item 2: the true extrema** (module `extrema`, used by [`OpenLoop::margins`],
+//! [`OpenLoop::margins_adaptive`] — hence `design`, `run`, `report`, `tune` and the sampled
+//! loop of a discrete controller — and by every cell of [`vm_map`] through `vm_refine`). The
+//! map's 2000 frequencies missed the dip of `|1 + G|` beside the poles at `±jωd`: at
+//! K = 1, Td = 0.539 s it read 0.1524 where the truth is 0.0630; on the default map 941 of
+//! 27,610 stable cells were high by more than 1e-3, 281 by more than 0.01 (never low: a
+//! sampled value is attained). Same session, 2-core machine loaded by other builds (load
+//! ≈ 9), 6 alternating runs of `flexarm analyze vm-map` with default flags:
+//!
+//! | whole process | before (the sampled minimum) | this code |
+//! |---|---|---|
+//! | user CPU | 0.14–0.16 s | 0.19–0.20 s (≈ 1.35×) |
+//! | wall | 0.49–0.60 s | 0.67–0.78 s |
+//!
+//! Of the map itself (CPU per default map, test build, same load): the kernels ≈ 0.07 s,
+//! the candidate minima ≈ 0.03 s (the gains at which a frequency is a sampled local minimum
+//! are an interval, `|1 + Kc| ≥ 1 − K|c|` drops the aliased delay ripple), their refinement
+//! ≈ 0.03 s (33,017 minima of 27,610 stable cells, ≈ 5 evaluations each).
 //!
 //! Every frequency response is evaluated with `e^{-jωT}` exactly (no Padé). The closed loop's
 //! characteristic quasi-polynomial `χ = D + N` is formed from the blocks without cancellation,

@@ -5,10 +5,14 @@
 //!   G(jω) = K · A(jω) · e^{-jωTd},   A = (1/s)·R0·C = N1/D      (precomputed per ω)
 //!   χ(jω) = D(jω) + K · N1(jω) · e^{-jωTd}                       (closed-loop characteristic)
 //!   e^{-jωTd} advanced by recurrence over the (uniform) Td grid: one complex product per ω
-//! per (K, Td):  |1 + G|² = |χ|² / |D|²  → VM = min over the grid
+//! frequencies: the log grid + seeds beside every zero of D on (or next to) the axis that
+//!   the grid does not resolve (module `extrema`: D is the same in every cell)
+//! per (K, Td):  |1 + G|² = |χ|² / |D|²  → the sampled minimum
 //!               winding of the χ samples (ω = 0, grid…, ω_end) by counting signed crossings
 //!               of the negative real axis, plus the analytic tail beyond ω_end
 //!               → unstable poles = n/2 − Δarg/π;  VM := 0 where unstable
+//!               stable: every sampled local minimum that may be deeper refined by Brent's
+//!               method on the exact |1 + G(jω)| (module `vm_refine`) → VM
 //! ```
 //! The tail is exact because `ω_end` is checked to lie where the delay-free highest-degree
 //! term of `χ` dominates every other term for all `K ≤ K_max` (see `stability`). The sampled

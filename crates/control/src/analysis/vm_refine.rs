@@ -24,7 +24,6 @@ use num_complex::Complex64;
 use super::extrema;
 use super::vm_map::Precomputed;
 
-
 /// The row's sampled values at one frequency, per cell: `|1 + K b/D|`.
 #[inline]
 fn value(pre: &Precomputed, row: &Row<'_>, i: usize, gain: f64) -> f64 {
@@ -94,7 +93,10 @@ pub(super) fn refine_row(
                 k_hi = 0.0;
             }
         }
-        if !(k_lo <= k_hi) {
+        if k_lo.partial_cmp(&k_hi) == Some(std::cmp::Ordering::Greater)
+            || k_lo.is_nan()
+            || k_hi.is_nan()
+        {
             continue;
         }
         let first = gains.partition_point(|&k| k < k_lo).saturating_sub(1);
@@ -130,12 +132,8 @@ pub(super) fn refine_row(
             let chi = d + gain * pre.num.eval(w) * Complex64::new(c, -s);
             chi.norm() / d.norm()
         };
-        let (_, v, _) = extrema::refine_candidates(
-            &f,
-            &pre.w,
-            (f64::NAN, mins[k]),
-            &mut candidates[k],
-        );
+        let (_, v, _) =
+            extrema::refine_candidates(&f, &pre.w, (f64::NAN, mins[k]), &mut candidates[k]);
         vm[k] = v;
     }
 }

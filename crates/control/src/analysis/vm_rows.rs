@@ -13,6 +13,7 @@
 //!           its minimum over the block's gain range is a lower bound at that ω; when it is
 //!           above the block's current minima (slack 1e-6 relative), the ω is skipped.
 //!           A first pass over every SEED_STRIDE-th frequency seeds the minima.
+//! then:     `vm_refine::refine_row` (the same call as the direct kernel's) refines them.
 //! ```
 //! The unstable-pole counts are bit for bit those of the direct kernel (the sign decisions
 //! and the crossing products are the same floating-point expressions); a VM can differ

@@ -58,7 +58,7 @@ pub struct VmMapReport {
     pub nominal_vm: f64,
     /// Frequency of that minimum (rad/s).
     pub nominal_vm_freq_rad_s: f64,
-    /// VM at the nominal point on the map's frequency grid (the map's resolution).
+    /// VM at the nominal point from the map's frequencies (refined as every cell).
     pub nominal_vm_map: f64,
     /// Unstable closed-loop poles of the nominal loop.
     pub nominal_unstable_poles: usize,
