@@ -131,8 +131,17 @@ pub fn index_html(
                 num(m.map(|m| m.vector_margin)),
                 match a {
                     None => "not analysed".into(),
-                    Some(a) if a.stability.is_stable() => "stable".into(),
-                    Some(_) => "UNSTABLE".into(),
+                    Some(a) => {
+                        let verdict = if a.stability.is_stable() {
+                            "stable"
+                        } else {
+                            "UNSTABLE"
+                        };
+                        match a.spectral_radius_text() {
+                            Some(r) => format!("{verdict} (largest closed-loop |z| {r})"),
+                            None => verdict.into(),
+                        }
+                    }
                 },
             ]
         })

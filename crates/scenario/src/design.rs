@@ -9,14 +9,15 @@
 //!                          OpenLoop::from_plant(nominal, C) ◀────┘ ─▶ Margins, Stability
 //!   ├ Tuning::Pid ─ PidSpec ─ C(s) = kp + ki/s + kd s/(1 + tf s) ───────┘
 //!   ├ Tuning::Lti continuous ─ C(s) e^{−delay s} ───────────────────────┘
-//!   ├ Tuning::Lti discrete ─ C(q) ─ analysis::discrete_loop (sampled loop, exact ZOH)
+//!   ├ Tuning::Lti discrete ─ C(q) ─ analysis::discrete_block_loop (sampled loop, exact ZOH;
+//!   │                        verdict and spectral radius from the closed-loop matrix)
 //!   └ Tuning::External ─ no model of the program: no analysis (runs only)
 //! ```
 
+use flexarm_control::analysis::discrete_block_loop;
 use flexarm_control::analysis::{
     FreqGrid, Margins, OpenLoop, Stability, check_admissible, plant_verdict,
 };
-use flexarm_control::analysis::{QTf, discrete_loop};
 use flexarm_control::design::{DesignParams, R0Hat, SmithDesign};
 use flexarm_control::realtime::{
     BaselineDiscrete, ContinuousLti, DiscreteBaseline, DiscreteLti, DiscretePid, DiscreteSmith,
@@ -83,6 +84,24 @@ pub struct LoopAnalysis {
     pub verdict_replaced_modes: Vec<usize>,
     /// The small-gain certificate `max |T_r|·|F − 1|` (< 1) of that replacement.
     pub verdict_certificate: Option<f64>,
+}
+
+impl LoopAnalysis {
+    /// The sampled loop's spectral radius (largest closed-loop `|z|`) as the tables print
+    /// it: enough digits that its distance from 1 shows (at least 6 decimals); `None` for a
+    /// continuous loop.
+    #[must_use]
+    pub fn spectral_radius_text(&self) -> Option<String> {
+        self.stability.spectral_radius.map(|r| {
+            let gap = (1.0 - r).abs();
+            let digits = if gap > 0.0 {
+                ((-gap.log10()).ceil() as usize + 2).clamp(6, 15)
+            } else {
+                15
+            };
+            format!("{r:.digits$}")
+        })
+    }
 }
 
 /// One designed controller with its analysis on the nominal model.
@@ -352,10 +371,9 @@ pub fn design_controller(
             })
         }
         (DesignKind::DiscreteLti(s), None) => {
-            let q = QTf::from_block(&s.feedback, s.delay_samples)
-                .map_err(|e| fail(": its transfer function", e))?;
-            let (open_loop, seeds, stability) = discrete_loop(nominal, &q, s.dt_s)
-                .map_err(|e| fail(": sampled loop on the nominal model", e))?;
+            let (open_loop, seeds, stability) =
+                discrete_block_loop(nominal, &s.feedback, s.delay_samples, s.dt_s)
+                    .map_err(|e| fail(": sampled loop on the nominal model", e))?;
             let (margins, _evaluations) = open_loop
                 .margins_adaptive(&seeds)
                 .map_err(|e| fail(": margins", e))?;

@@ -4,8 +4,8 @@
 //! ```text
 //! P(s) = K N_R0/(s D_R0) e^{−Td s}  ─ exact ZOH at dt ─▶  Pd(q) = q^{dp} Np(q)/Dp(q)   (q = z⁻¹)
 //! C(q) = q^{dc} Nc(q)/Dc(q)           (a z⁻¹ transfer function or a discrete state space)
-//! χ(q) = Dp Dc + q^{dp+dc} Np Nc      unstable poles = zeros of χ with |q| ≤ 1 (exact for
-//!                                     the sampled loop)
+//! verdict:  analysis::sampled — the closed-loop state matrix (ZOH realisation, delay line,
+//!           controller) and its eigenvalues, certified, with the spectral radius
 //! margins:  G(s) = P(s) · (1 − e^{−s dt})/(s dt) · C(e^{s dt})   (q^i = e^{−i·dt·s} exact)
 //! ```
 //!
@@ -15,13 +15,14 @@
 //!
 //! The plant's delay must be a whole number of samples (as the simulated plant's are), so
 //! `Pd` is the exact ZOH equivalent of `P`. `L(e^{jω dt})` is periodic in ω: the margins are
-//! searched below the Nyquist frequency `π/dt`. The verdict counts the zeros of `χ` inside
-//! the unit disc in `q` (|z| ≥ 1) by the argument principle on `q = e^{−jθ}`, `θ ∈ [0, π]`
-//! (the other half is the conjugate), with every step of the phase refined below π/4.
+//! searched below the Nyquist frequency `π/dt`. The verdict does not use the expanded
+//! polynomials `Np`, `Dp` of [`plant_zoh`] (their coefficients cannot resolve lightly damped
+//! poles near `|z| = 1`; see [`super::sampled`]).
 
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 
+use super::sampled::{DiscreteController, sampled_stability};
 use super::{FreqGrid, OpenLoop, Stability};
 use crate::error::{Error, Result};
 use crate::plant_model::PlantModel;
@@ -30,9 +31,6 @@ use crate::quasi::{DelayTf, QuasiPoly};
 use crate::realtime::DiscreteBlock;
 use crate::realtime::sections::realise_series;
 use crate::tf::Tf;
-
-/// Cap on the evaluations of `χ` on the unit circle.
-pub const MAX_DISCRETE_EVALUATIONS: usize = 2_000_000;
 
 /// A discrete transfer function in `q = z⁻¹`: `q^delay · num(q)/den(q)` (ascending powers).
 #[derive(Debug, Clone, PartialEq)]
@@ -123,19 +121,6 @@ fn horner(p: &[f64], q: Complex64) -> Complex64 {
         .fold(Complex64::new(0.0, 0.0), |acc, &c| acc * q + c)
 }
 
-fn convolve(a: &[f64], b: &[f64]) -> Vec<f64> {
-    if a.is_empty() || b.is_empty() {
-        return Vec::new();
-    }
-    let mut out = vec![0.0; a.len() + b.len() - 1];
-    for (i, x) in a.iter().enumerate() {
-        for (j, y) in b.iter().enumerate() {
-            out[i + j] += x * y;
-        }
-    }
-    out
-}
-
 /// The exact ZOH equivalent at `dt_s` of a plant model, in `q`.
 ///
 /// # Errors
@@ -175,21 +160,44 @@ fn quasi_of(p: &[f64], shift: usize, dt_s: f64) -> Result<QuasiPoly> {
 }
 
 /// The sampled loop of a discrete controller on a plant model: the open loop (for the
-/// margins and the figures), the margin seeds below Nyquist, and the stability verdict.
+/// margins and the figures), the margin seeds below Nyquist, and the stability verdict
+/// ([`super::sampled_stability`] on the controller realised from its `q`-form).
 ///
 /// # Errors
-/// As [`plant_zoh`]; [`Error::Singular`] for an identically zero loop; [`Error::Numerical`]
-/// when the closed loop has a pole on the unit circle; [`Error::NotConverged`] at
-/// [`MAX_DISCRETE_EVALUATIONS`].
+/// As [`plant_zoh`] and [`super::sampled_stability`]; [`Error::Singular`] for an
+/// identically zero loop.
 pub fn discrete_loop(
     plant: &PlantModel,
     controller: &QTf,
     dt_s: f64,
 ) -> Result<(OpenLoop, FreqGrid, Stability)> {
-    let p = plant_zoh(plant, dt_s)?;
-    let num = convolve(&p.num, &controller.num);
-    let den = convolve(&p.den, &controller.den);
-    let shift = p.delay_samples + controller.delay_samples;
+    let realised =
+        DiscreteController::from_q_tf(&controller.num, &controller.den, controller.delay_samples)?;
+    discrete_loop_with(plant, controller, &realised, dt_s)
+}
+
+/// [`discrete_loop`] of a controller block as the scene gives it (a state space keeps its
+/// own realisation for the verdict; the margins use its `q`-form).
+///
+/// # Errors
+/// As [`discrete_loop`]; [`QTf::from_block`]'s.
+pub fn discrete_block_loop(
+    plant: &PlantModel,
+    block: &DiscreteBlock,
+    delay_samples: usize,
+    dt_s: f64,
+) -> Result<(OpenLoop, FreqGrid, Stability)> {
+    let q = QTf::from_block(block, delay_samples)?;
+    let realised = DiscreteController::from_block(block, delay_samples)?;
+    discrete_loop_with(plant, &q, &realised, dt_s)
+}
+
+fn discrete_loop_with(
+    plant: &PlantModel,
+    controller: &QTf,
+    realised: &DiscreteController,
+    dt_s: f64,
+) -> Result<(OpenLoop, FreqGrid, Stability)> {
     // The margins' loop: the continuous plant (exact delay), the hold and the controller's
     // z⁻¹ polynomials in factored form (multiplying out Dp·Dc puts two poles at q = 1 in
     // one polynomial, whose value near ω = 0 would drown in rounding).
@@ -201,92 +209,13 @@ pub fn discrete_loop(
     let open_loop = OpenLoop::new(&(&super::plant_tf(plant)? * &hold) * &c)?;
     let nyquist = std::f64::consts::PI / dt_s;
     let grid = FreqGrid::log(1e-3, (0.999 * nyquist).min(3e3), 60)?;
-    let mut shifted = vec![0.0; shift];
-    shifted.extend_from_slice(&num);
-    let stability = unit_disc_zeros(&den, &shifted, nyquist)?;
+    let stability = sampled_stability(plant, realised, dt_s)?;
     Ok((open_loop, grid, stability))
-}
-
-/// Zeros of the real polynomial `a + b` in `|q| < 1` by the argument principle on the unit
-/// circle; `a + b` counts as zero on the circle where `|a + b| ≤ 1e-12 (|a| + |b|)` (the
-/// two parts are evaluated separately: at 1 kHz the flexible plant's coefficients span many
-/// decades, so a bound on the coefficients would be far too coarse).
-fn unit_disc_zeros(a: &[f64], b: &[f64], nyquist_rad_s: f64) -> Result<Stability> {
-    let mut m = a.len().max(b.len()).saturating_sub(1);
-    while m > 0 && a.get(m).copied().unwrap_or(0.0) + b.get(m).copied().unwrap_or(0.0) == 0.0 {
-        m -= 1;
-    }
-    let at = |theta: f64| {
-        let q = Complex64::from_polar(1.0, theta);
-        let (va, vb) = (horner(a, q), horner(b, q));
-        (va + vb, va.norm() + vb.norm())
-    };
-    let mut evaluations = 0usize;
-    let mut check = |(v, scale): (Complex64, f64), theta: f64| -> Result<Complex64> {
-        evaluations += 1;
-        if evaluations > MAX_DISCRETE_EVALUATIONS {
-            return Err(Error::NotConverged {
-                what: "argument principle of the sampled loop".into(),
-                limit: MAX_DISCRETE_EVALUATIONS,
-            });
-        }
-        if v.norm()
-            .partial_cmp(&(1e-12 * scale.max(f64::MIN_POSITIVE)))
-            != Some(std::cmp::Ordering::Greater)
-        {
-            return Err(Error::Numerical {
-                what: format!(
-                    "the sampled closed loop has a pole on (or numerically at) the unit circle near ω dt = {theta:.6}"
-                ),
-            });
-        }
-        Ok(v)
-    };
-    let n = (16 * m).max(64);
-    let mut total = 0.0;
-    let mut theta0 = 0.0;
-    let mut v0 = check(at(0.0), 0.0)?;
-    for k in 1..=n {
-        let theta1 = std::f64::consts::PI * k as f64 / n as f64;
-        let v1 = check(at(theta1), theta1)?;
-        // Refine the step until every phase increment is below π/4.
-        let mut stack = vec![(theta0, v0, theta1, v1)];
-        while let Some((ta, va, tb, vb)) = stack.pop() {
-            let d = (vb / va).arg();
-            if d.abs() < std::f64::consts::FRAC_PI_4 {
-                total += d;
-            } else {
-                let tm = 0.5 * (ta + tb);
-                let vm = check(at(tm), tm)?;
-                stack.push((tm, vm, tb, vb));
-                stack.push((ta, va, tm, vm));
-            }
-        }
-        theta0 = theta1;
-        v0 = v1;
-    }
-    let winding = (2.0 * total / std::f64::consts::TAU).round();
-    Ok(Stability {
-        unstable_poles: winding.max(0.0) as usize,
-        degree: m,
-        swept_to_rad_s: nyquist_rad_s,
-        evaluations,
-    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn counts_zeros_inside_the_unit_disc() {
-        // (1 − 0.5 q)(1 − 2 q)(1 + 3 q): one zero inside (q = 0.5).
-        let p = convolve(&convolve(&[1.0, -0.5], &[1.0, -2.0]), &[1.0, 3.0]);
-        // Roots q = 2, 0.5, −1/3 → two inside.
-        let s = unit_disc_zeros(&p, &[], 1.0).expect("no zero on the circle");
-        assert_eq!(s.unstable_poles, 2);
-        assert!(unit_disc_zeros(&[1.0], &[0.0, -1.0], 1.0).is_err());
-    }
 
     #[test]
     fn integrator_with_gain_sampled() {

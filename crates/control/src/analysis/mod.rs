@@ -12,7 +12,8 @@
 //!   ├─ stability()         RHP zeros of χ = D + N by the argument principle (retarded χ only)
 //!   └─ robust_stability    test (23): |Δm(jω)| < 1/|T0(jω)|, T0 = G/(1 + G)
 //! discrete_loop(plant, C(q), dt)     a discrete controller: the sampled loop (exact ZOH of P),
-//!                      its margins below Nyquist and the argument-principle verdict
+//!                      its margins below Nyquist and the verdict of `sampled`: the
+//!                      certified eigenvalues of the closed-loop matrix, spectral radius
 //! vm_map(plant R0, C, K × Td grid)   Fig. 7: VM, with VM = 0 where the loop is unstable
 //! vm_map_checked                      … and every boundary cell re-checked by the verdict
 //! check_admissible(design, plant)     the parameter ranges the analysis resolves
@@ -99,12 +100,13 @@ mod limits;
 mod margins;
 mod reduced;
 mod robust;
+pub mod sampled;
 mod stability;
 mod vm_check;
 mod vm_map;
 mod vm_rows;
 
-pub use discrete::{QTf, discrete_loop, plant_zoh};
+pub use discrete::{QTf, discrete_block_loop, discrete_loop, plant_zoh};
 pub use limits::{
     MAX_DELAY_S, MAX_DYNAMICS_FREQ_RAD_S, MAX_FREQ_DELAY_PRODUCT_RAD, check_admissible,
 };
@@ -113,6 +115,10 @@ pub use margins::{
 };
 pub use reduced::{PlantVerdict, VERDICT_MAX_MODES, plant_verdict};
 pub use robust::{RobustStability, robust_stability, robust_stability_with};
+pub use sampled::{
+    DiscreteController, MAX_ROOT_SWEEPS, MAX_SAMPLED_ORDER, UNIT_CIRCLE_TOLERANCE,
+    sampled_stability,
+};
 pub use stability::{MAX_VERDICT_EVALUATIONS, Stability, rhp_zeros, rhp_zeros_capped};
 pub use vm_check::{BoundaryCheck, CheckedVmMap, vm_map_checked};
 pub use vm_map::{VmMap, VmMapSpec, vm_map, vm_map_direct};

@@ -46,6 +46,9 @@ pub struct Stability {
     pub swept_to_rad_s: f64,
     /// Evaluations of `χ(jω)` the verdict used (bounded by the cap).
     pub evaluations: usize,
+    /// Largest `|z|` of the closed-loop poles (sampled loops only: the spectral radius of
+    /// the closed-loop state matrix, `< 1` iff stable); `None` for a continuous loop.
+    pub spectral_radius: Option<f64>,
 }
 
 impl Stability {
@@ -304,6 +307,7 @@ pub(super) fn verdict(rt: &Retarded, w_end: f64, max_evaluations: usize) -> Resu
         degree: n,
         swept_to_rad_s: w_end,
         evaluations: evaluations + 1,
+        spectral_radius: None,
     })
 }
 

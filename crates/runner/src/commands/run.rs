@@ -419,8 +419,12 @@ fn print_tables(loaded: &LoadedScene, r: &SceneRun) {
                 "—".into(),
                 "—".into(),
                 format!(
-                    "discrete, delay {} samples; margins of the sampled loop",
-                    l.delay_samples
+                    "discrete, delay {} samples; largest closed-loop |z| {}; margins of the sampled loop",
+                    l.delay_samples,
+                    d.analysis
+                        .as_ref()
+                        .and_then(|a| a.spectral_radius_text())
+                        .unwrap_or_else(|| "—".into())
                 ),
             ),
             DesignKind::External(x) => (

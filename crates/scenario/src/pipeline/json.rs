@@ -282,6 +282,8 @@ pub fn design_json(d: &ControllerDesign) -> Value {
         "sampled_loop": analysis.map(|a| a.sampled),
         "stable": analysis.map(|a| a.stability.is_stable()),
         "unstable_poles": analysis.map(|a| a.stability.unstable_poles),
+        // The sampled loop's largest closed-loop |z| (null for a continuous loop).
+        "spectral_radius": analysis.map(|a| num(a.stability.spectral_radius)),
     });
     // Only for a controller the scene asked to tune (`tune = { … }`).
     if let Some((t, p)) = d
