@@ -44,15 +44,13 @@ const SEED_RATIO: f64 = 3.162_277_660_168_379_5;
 const SEED_MIN_REL: f64 = 1e-10;
 /// Relative bracket width at which the golden section locating a pole stops.
 const POLE_REL_TOL: f64 = 1e-14;
-/// Frequency tolerance of Brent's method, relative to the frequency (`MIN_X_REL_TOL`) or to
-/// the bracket (`MIN_BRACKET_TOL`), whichever is larger: the value is then exact to
-/// ≈ (tolerance/width)² of a smooth minimum of width `width`, and to ≈ 1e-7 of the rise to
-/// the bracket's ends for a V-shaped one.
-const MIN_X_REL_TOL: f64 = 1e-9;
-const MIN_BRACKET_TOL: f64 = 1e-7;
+/// Relative frequency tolerance of Brent's method: the value is then exact to
+/// ≈ (1e-11/width)² of a smooth minimum of relative width `width`, and to ≈ 1e-11 × slope × ω
+/// at the bottom of a V-shaped one (a closed-loop pole next to the axis).
+const MIN_X_REL_TOL: f64 = 1e-11;
 /// Brent's method also stops after a short parabolic step that changes the value by at most
 /// this, relative.
-const MIN_VALUE_REL_TOL: f64 = 1e-10;
+const MIN_VALUE_REL_TOL: f64 = 1e-13;
 /// Most iterations of the golden section and of Brent's method.
 const MAX_ITER: usize = 200;
 
@@ -277,8 +275,9 @@ fn golden(
 }
 
 /// Brent's minimisation (golden section with parabolic steps) of `f` on `[lo, hi]` from
-/// `x0 ∈ [lo, hi]` with `f(x0) = f0`, to [`MIN_X_REL_TOL`] relative or [`MIN_BRACKET_TOL`] of
-/// the bracket: `(argmin, min)`, never above `f0`. NaN values count as `+∞`.
+/// `x0 ∈ [lo, hi]` with `f(x0) = f0`, to [`MIN_X_REL_TOL`] relative (or a short parabolic
+/// step changing the value by at most [`MIN_VALUE_REL_TOL`]): `(argmin, min)`, never above
+/// `f0`. NaN values count as `+∞`.
 pub(super) fn brent(
     f: &impl Fn(f64) -> f64,
     lo: f64,
@@ -292,10 +291,9 @@ pub(super) fn brent(
     let (mut x, mut w, mut v) = (x0, x0, x0);
     let (mut fx, mut fw, mut fv) = (f0, f0, f0);
     let (mut d, mut e) = (0.0f64, 0.0f64);
-    let tol_bracket = MIN_BRACKET_TOL * (hi - lo);
     for _ in 0..MAX_ITER {
         let xm = 0.5 * (a + b);
-        let tol1 = (MIN_X_REL_TOL * x.abs()).max(tol_bracket) + f64::MIN_POSITIVE;
+        let tol1 = MIN_X_REL_TOL * x.abs() + f64::MIN_POSITIVE;
         let tol2 = 2.0 * tol1;
         if (x - xm).abs() <= tol2 - 0.5 * (b - a) {
             break;
@@ -333,7 +331,7 @@ pub(super) fn brent(
         };
         let fu = finite_or_inf(f(u));
         *evals += 1;
-        // A short parabolic step that changes the value by at most 1e-10 of it: the
+        // A short parabolic step that changes the value by at most 1e-13 of it: the
         // parabolic steps converge superlinearly, the value is exact to that order.
         let converged = !golden_step
             && (fu - fx).abs() <= MIN_VALUE_REL_TOL * fx.abs()

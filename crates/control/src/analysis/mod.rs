@@ -109,7 +109,10 @@
 //! Of the map itself (CPU per default map, test build, same load): the kernels ≈ 0.07 s,
 //! the candidate minima ≈ 0.03 s (the gains at which a frequency is a sampled local minimum
 //! are an interval, `|1 + Kc| ≥ 1 − K|c|` drops the aliased delay ripple), their refinement
-//! ≈ 0.03 s (33,017 minima of 27,610 stable cells, ≈ 5 evaluations each).
+//! ≈ 0.03 s (33,017 minima of 27,610 stable cells, ≈ 5 evaluations each). These figures were
+//! taken with Brent's tolerances at 1e-9 (frequency) and 1e-10 (value); they are now 1e-11
+//! and 1e-13 (a near-boundary VM of 2e-5 needs them to 1e-6 relative, `design_coverage`),
+//! which adds a few evaluations per refined minimum (not re-measured).
 //!
 //! Every frequency response is evaluated with `e^{-jωT}` exactly (no Padé). The closed loop's
 //! characteristic quasi-polynomial `χ = D + N` is formed from the blocks without cancellation,
