@@ -2,7 +2,9 @@
 //! `scenes/four_segments.toml` and `scenes/aluminium_link.toml` with the issue's discrete PI
 //! added pass `check`, and `run --backend linear` says the discrete PI's loop is stable (its
 //! `stable = true` expectations pass, exit 0), with the spectral radius in the JSON
-//! (`designs[].spectral_radius`, `null` for the continuous designs) and in the table.
+//! (`designs[].spectral_radius`, `null` for the continuous designs) and in the table; on
+//! `scenes/three_segments.toml`, which the former count refused, it is decided unstable,
+//! as its simulation diverges.
 
 use std::path::{Path, PathBuf};
 
@@ -121,5 +123,48 @@ fn the_table_prints_the_spectral_radius_beside_the_verdict() {
     assert!(
         line.contains(" stable (") && line.contains("largest closed-loop |z| 0.9996"),
         "{line}"
+    );
+}
+
+#[test]
+fn three_segments_with_a_discrete_pi_is_decided_unstable_not_refused() {
+    // The argument-principle count refused this scene at `check` ("did not converge …
+    // (cap: 2000000)"); the loop is unstable (GM < 1) and its simulation diverges.
+    let dir = tempfile::tempdir().expect("temp dir");
+    let scene = scene_with_pi(dir.path(), "three_segments.toml");
+    let path = scene.to_str().expect("utf-8 path");
+    let check = flexarm(&["check", path]);
+    assert!(
+        check.status.success(),
+        "{}",
+        String::from_utf8_lossy(&check.stderr)
+    );
+    let out = dir.path().join("out");
+    let run = flexarm(&[
+        "run",
+        path,
+        "--backend",
+        "linear",
+        "--json",
+        "--out",
+        out.to_str().expect("utf-8 path"),
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let v: Value =
+        serde_json::from_str(String::from_utf8_lossy(&run.stdout).trim()).expect("one JSON line");
+    let dpi = design(&v, "dpi");
+    assert_eq!(dpi["stable"], false, "{dpi}");
+    let rho = dpi["spectral_radius"].as_f64().expect("spectral radius");
+    assert!(rho > 1.0, "{rho}");
+    let runs = v["runs"].as_array().expect("runs[]");
+    assert!(
+        runs.iter()
+            .filter(|r| r["controller"] == "dpi")
+            .all(|r| r["stable"] == false),
+        "the simulated loop is unstable too: {runs:?}"
     );
 }

@@ -20,14 +20,16 @@
 //! verdict:     unstable poles = roots in the outside components; spectral radius max |x_i|
 //! ```
 //!
-//! Why not the coefficients of `χ`: the plant's ZOH poles `e^{p dt}` of a multi-mode arm at
-//! `dt = 1 ms` sit in a cluster near `z = 1` (the integrator at 1, the modes at
-//! `e^{(−ζ ± j)ω dt}`), and its numerator is `O(dt)` smaller than its denominator; a root of
-//! the expanded `Dp·Dc + q^d Np·Nc` moves by far more than the `4·10⁻⁴` that separates a
-//! lightly damped closed-loop pole (|z| = 0.99961) from the unit circle, so the former
-//! argument-principle count of that polynomial said UNSTABLE for loops that settle, and its
-//! refinement could run into its cap. Here nothing is expanded: `T` is a backward-stable
-//! Schur form of the series realisation, and every evaluation of `χ` is a product of
+//! Why not the coefficients of `χ`: the former verdict counted the zeros of the expanded
+//! `Dp·Dc + q^d Np·Nc` by the argument principle. Its `Np` was the difference of two
+//! characteristic polynomials with nearly equal coefficients (`Np` is `O(dt)` smaller than
+//! `Dp`), and the plant's sections came from the roots of the expanded `R0` (the paper's
+//! motor pole at 1 ms was off by 7·10⁻⁸ in `z`, more than the 4-segment arm's closed-loop
+//! margin allows to be spent carelessly: its largest pole is at |z| = 0.99961). It said
+//! UNSTABLE for loops that settle (`scenes/four_segments.toml`, `scenes/aluminium_link.toml`
+//! with a discrete PI) and refused `scenes/three_segments.toml` at its cap. Here nothing is
+//! expanded: the plant is realised from the model's factors, `T` is a backward-stable Schur
+//! form of the series realisation, and every evaluation of `χ` is a product of
 //! well-conditioned factors.
 //!
 //! # Cost
@@ -40,16 +42,25 @@
 //! pass. The dense alternative, the eigenvalues of the `(m + d) × (m + d)` closed-loop
 //! matrix, is `O((m + d)³)`.
 //!
-//! Measured (criterion, `cargo bench -p flexarm-control --bench sampled`, the paper's plant
-//! with a discrete PI at dt = 1 ms, 2 shared cores, same run):
+//! Measured (criterion, `cargo bench -p flexarm-control --bench sampled -- --warm-up-time 1
+//! --measurement-time 3`, the paper's plant with the discrete PI
+//! `(0.0500125 − 0.05 q)/(1 − q)` at dt = 1 ms; 2 cores shared with other builds, load ≈ 8,
+//! so compare within a row; the former verdict run back to back from the parent commit):
 //!
-//! | loop | this verdict (with the margins' loop) | dense eigenvalues of the same closed loop |
-//! |---|---|---|
-//! | delay 200 samples (the paper) | see the table in the crate's ARCHITECTURE notes | — |
+//! | `discrete_loop` (margins' loop + verdict), delay | former argument-principle count | this verdict | dense eigenvalues of the same closed loop (bare reference) |
+//! |---|---|---|---|
+//! | 200 samples (the paper), 207 states | 7.35 ms | 4.28 ms | 59.5–61.9 ms |
+//! | 500 samples, 507 states | 46.5 ms | 17.3 ms | 0.92–1.03 s |
+//! | 5000 samples, 5007 states | 4.18 s | 0.83 s | (≈ 15–20 min by the n³ rule; not run) |
+//!
+//! The verdict converges in 8–10 sweeps on these loops; at 5000 samples the quadratic
+//! Ehrlich sums dominate (≈ 0.8 s), still ≈ 1000× below the dense eigen-solve.
 //!
 //! [`MAX_SAMPLED_ORDER`] and [`MAX_ROOT_SWEEPS`] are safety nets far above real scenes (the
-//! shipped ones have 200-sample delays and converge in ≈ 10 sweeps); reaching one is
-//! reported as [`Error::NotConverged`], naming the cap.
+//! shipped ones have 200-sample delays); reaching one is reported as
+//! [`Error::NotConverged`], naming the cap. At the order cap (50 000 states) a verdict would
+//! take ≈ 100× the 5000-sample figure, i.e. minutes: the cap bounds the work, it is not a
+//! target.
 
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;

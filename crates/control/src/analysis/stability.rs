@@ -40,7 +40,8 @@ pub const MAX_VERDICT_EVALUATIONS: usize = 400_000;
 pub struct Stability {
     /// Number of zeros of `χ` with positive real part (counted with multiplicity).
     pub unstable_poles: usize,
-    /// Degree `n` of the principal (delay-free, highest-degree) term of `χ`.
+    /// Degree `n` of the principal (delay-free, highest-degree) term of `χ`; for a sampled
+    /// loop, the order of its closed-loop state (delay samples + plant + controller).
     pub degree: usize,
     /// Frequency up to which `χ(jω)` was swept before the analytic tail (rad/s).
     pub swept_to_rad_s: f64,
