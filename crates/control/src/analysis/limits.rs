@@ -12,6 +12,12 @@
 //! below [`super::MAX_VERDICT_EVALUATIONS`], [`super::MAX_ADAPTIVE_EVALUATIONS`] and
 //! [`super::MAX_GRID_POINTS`]. Outside them the analysis still terminates (every loop is
 //! capped and returns [`Error::NotConverged`]), but may not produce an answer.
+//!
+//! The plant checked is the one the analysis evaluates. For a loop sampled every `dt`, the
+//! scenario layer analyses the plant without the modes [`super::sampled_band`] omits (a tail
+//! of modes above `π/dt` that changes `P` below Nyquist by at most 1 % / 1°, each loop's
+//! verdict transferred to the full plant by a small-gain certificate), so those modes do not
+//! count here; every mode the analysed loop keeps does, with the limits above unchanged.
 
 use crate::design::DesignParams;
 use crate::error::{Error, Result};

@@ -16,6 +16,9 @@
 //! vm_map(plant R0, C, K × Td grid)   Fig. 7: VM, with VM = 0 where the loop is unstable
 //! vm_map_checked                      … and every boundary cell re-checked by the verdict
 //! check_admissible(design, plant)     the parameter ranges the analysis resolves
+//! sampled_band(plant, dt)             the plant a loop sampled every dt resolves: modes above
+//!                      π/dt omitted (their effect below Nyquist measured), with
+//!                      omission_certificate(loop, band) transferring the verdict (small gain)
 //! ```
 //! Every loop is capped (evaluations, grid points, iterations) and reports
 //! [`Error::NotConverged`] at its cap, never a hang or an unbounded allocation.
@@ -99,6 +102,7 @@ mod limits;
 mod margins;
 mod reduced;
 mod robust;
+mod sampled;
 mod stability;
 mod vm_check;
 mod vm_map;
@@ -113,6 +117,10 @@ pub use margins::{
 };
 pub use reduced::{PlantVerdict, VERDICT_MAX_MODES, plant_verdict};
 pub use robust::{RobustStability, robust_stability, robust_stability_with};
+pub use sampled::{
+    OMISSION_MAX_MAGNITUDE_EFFECT, OMISSION_MAX_PHASE_EFFECT_DEG, SampledBand,
+    omission_certificate, sampled_band,
+};
 pub use stability::{MAX_VERDICT_EVALUATIONS, Stability, rhp_zeros, rhp_zeros_capped};
 pub use vm_check::{BoundaryCheck, CheckedVmMap, vm_map_checked};
 pub use vm_map::{VmMap, VmMapSpec, vm_map, vm_map_direct};

@@ -18,12 +18,9 @@
 //! 1e-3 rad/s to 100 × the highest mode) refined around every replaced mode (±5 dampings,
 //! 201 points each side); when it fails, the full plant's verdict is used.
 
-use num_complex::Complex64;
-
 use super::{OpenLoop, Stability};
 use crate::error::Result;
-use crate::plant_model::{FlexMode, PlantModel};
-use crate::poly::Poly;
+use crate::plant_model::PlantModel;
 use crate::quasi::DelayTf;
 
 /// Plants with more modes than this get the reduced verdict (when it can be certified).
@@ -65,7 +62,11 @@ pub fn plant_verdict(plant: &PlantModel, controller: &DelayTf) -> Result<PlantVe
         ..plant.clone()
     };
     let reduced_loop = OpenLoop::from_plant(&reduced, controller)?;
-    let certificate = small_gain(&reduced_loop, &plant.modes[VERDICT_MAX_MODES..], plant);
+    let certificate = super::sampled::small_gain(
+        |w| reduced_loop.freq_response(w),
+        &plant.modes[VERDICT_MAX_MODES..],
+        plant.max_freq_rad_s(),
+    );
     if certificate.is_nan() || certificate >= 1.0 {
         return full();
     }
@@ -76,50 +77,11 @@ pub fn plant_verdict(plant: &PlantModel, controller: &DelayTf) -> Result<PlantVe
     })
 }
 
-/// `F_k(jω)` with unit DC gain.
-fn factor(m: &FlexMode, s: Complex64) -> Complex64 {
-    Poly::second_order_normalised(m.antiresonance_rad_s, m.antiresonance_damping).eval(s)
-        / Poly::second_order_normalised(m.resonance_rad_s, m.resonance_damping).eval(s)
-}
-
-fn small_gain(reduced: &OpenLoop, replaced: &[FlexMode], plant: &PlantModel) -> f64 {
-    let top = plant.max_freq_rad_s().max(1.0);
-    let (lo, hi) = (1e-3_f64, 100.0 * top);
-    let decades = (hi / lo).log10();
-    let n = (200.0 * decades).ceil() as usize;
-    let mut freqs: Vec<f64> = (0..=n)
-        .map(|i| lo * 10f64.powf(decades * i as f64 / n as f64))
-        .collect();
-    for m in replaced {
-        for (w, z) in [
-            (m.resonance_rad_s, m.resonance_damping),
-            (m.antiresonance_rad_s, m.antiresonance_damping),
-        ] {
-            let half = 5.0 * z.clamp(1e-3, 0.2) * w;
-            freqs.extend((0..=402).map(|i| (w - half + half * i as f64 / 201.0).max(lo)));
-        }
-    }
-    let mut worst = 0.0_f64;
-    for w in freqs {
-        let s = Complex64::new(0.0, w);
-        let l = reduced.freq_response(w);
-        let t = l / (1.0 + l);
-        let f = replaced
-            .iter()
-            .fold(Complex64::new(1.0, 0.0), |acc, m| acc * factor(m, s));
-        let v = t.norm() * (f - 1.0).norm();
-        if !v.is_finite() {
-            return f64::INFINITY;
-        }
-        worst = worst.max(v);
-    }
-    worst
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::design::{DesignParams, SmithDesign};
+    use crate::plant_model::FlexMode;
 
     /// The paper's plant with extra high, nearly cancelling modes (a long chain's).
     fn long_chain(extra: usize) -> PlantModel {
