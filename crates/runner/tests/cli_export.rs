@@ -78,7 +78,7 @@ fn reference(scene_file: &str, name: &str) -> Box<dyn RealTimeController + Send>
         .iter()
         .find(|c| c.name == name)
         .expect("controller");
-    design_controller(c, &loaded.plan.nominal, None)
+    design_controller(c, &loaded.plan.nominal, None, loaded.plan.sim.dt_s)
         .expect("design")
         .controller(loaded.plan.sim.dt_s)
         .expect("controller")

@@ -14,7 +14,8 @@
 //! ```
 
 use flexarm_control::analysis::{
-    FreqGrid, Margins, OpenLoop, Stability, check_admissible, plant_verdict,
+    FreqGrid, Margins, OpenLoop, SampledBand, Stability, check_admissible, omission_certificate,
+    plant_verdict, sampled_band,
 };
 use flexarm_control::analysis::{QTf, discrete_loop};
 use flexarm_control::design::{DesignParams, R0Hat, SmithDesign};
@@ -83,6 +84,33 @@ pub struct LoopAnalysis {
     pub verdict_replaced_modes: Vec<usize>,
     /// The small-gain certificate `max |T_r|·|F − 1|` (< 1) of that replacement.
     pub verdict_certificate: Option<f64>,
+    /// The modes above the Nyquist frequency left out of this (continuous) loop's plant, with
+    /// the certificate that its verdict holds for the full plant; `None` when the loop has
+    /// the whole nominal model.
+    pub omitted_above_nyquist: Option<AboveNyquist>,
+}
+
+/// The nominal modes a loop's analysis left out because they lie above the Nyquist
+/// frequency (`flexarm_control::analysis::sampled_band`).
+#[derive(Debug, Clone)]
+pub struct AboveNyquist {
+    /// What was omitted, and its effect below Nyquist.
+    pub band: SampledBand,
+    /// `max_ω |T_r(jω)|·|F(jω) − 1|` (< 1): the verdict on the reduced plant holds for the
+    /// full one.
+    pub certificate: f64,
+}
+
+impl AboveNyquist {
+    /// The note printed by `check`, `identify` and `run` and written to the JSON.
+    #[must_use]
+    pub fn note(&self) -> String {
+        format!(
+            "{}; the stability verdict holds for the full plant by small gain (max |T|·|F − 1| \
+             = {:.3e} < 1)",
+            self.band, self.certificate
+        )
+    }
 }
 
 /// One designed controller with its analysis on the nominal model.
@@ -256,15 +284,20 @@ impl ControllerDesign {
     }
 }
 
-/// Designs one planned controller from its model and analyses it on `nominal`.
+/// Designs one planned controller from its model and analyses it on `nominal`, as the loop
+/// sampled every `dt_s` sees it: a continuous controller's loop without the nominal modes
+/// above the Nyquist frequency `π/dt_s` when [`sampled_band`] omits them and the small-gain
+/// certificate holds (else on the whole nominal model, as the admissibility check allows).
 ///
 /// # Errors
 /// [`Error::Control`] naming the controller and, where known, the scene field: a design the
-/// control crate refuses, or a failed analysis.
+/// control crate refuses (the exact-delay analysis's admissibility among them), or a failed
+/// analysis.
 pub fn design_controller(
     c: &ControllerPlan,
     nominal: &PlantModel,
     identified: Option<&PlantModel>,
+    dt_s: f64,
 ) -> Result<ControllerDesign> {
     let ctx = || format!("controller[{}] `{}`", c.index, c.name);
     let fail = |what: &str, e: flexarm_control::Error| Error::Control {
@@ -273,6 +306,8 @@ pub fn design_controller(
         cause: e,
     };
     let model = c.design_model(nominal, identified);
+    // The plant the sampled loop resolves: the nominal modes above Nyquist left out.
+    let band = sampled_band(nominal, dt_s).map_err(|e| fail(": the sampled band", e))?;
     // Only the proposed design models R0, and only when it does not ignore the modes.
     let models_r0 = matches!(c.tuning, Tuning::Proposed(_)) && !c.ignore_flexible_modes;
     let reduced = if models_r0 {
@@ -294,8 +329,9 @@ pub fn design_controller(
                 epsilon_s: p.epsilon_s,
                 prefilter: p.prefilter,
             };
-            // Refuse what the exact-delay analysis cannot bound (named parameter and limit).
-            check_admissible(&params, nominal).map_err(|e| fail("", e))?;
+            // Refuse what the exact-delay analysis cannot bound (named parameter and limit),
+            // on the plant the analysed loop has.
+            check_admissible(&params, &band.model).map_err(|e| fail("", e))?;
             let design = SmithDesign::new(&params).map_err(|e| fail("", e))?;
             let c1 = design.c1();
             (DesignKind::Proposed(Box::new(design)), Some(c1))
@@ -332,24 +368,29 @@ pub fn design_controller(
     };
     let analysis = match (&kind, feedback) {
         (_, Some(feedback)) => {
-            let open_loop = OpenLoop::from_plant(nominal, &feedback)
-                .map_err(|e| fail(": open loop on the nominal model", e))?;
-            let (margins, _evaluations) = open_loop
-                .margins_adaptive(&FreqGrid::adaptive())
-                .map_err(|e| fail(": margins", e))?;
-            // Many modes: the verdict on the plant with its high modes replaced by 1,
-            // certified for the full plant by small gain (the expanded χ of a long chain is
-            // ill-conditioned).
-            let verdict =
-                plant_verdict(nominal, &feedback).map_err(|e| fail(": stability verdict", e))?;
-            Some(LoopAnalysis {
-                open_loop,
-                margins,
-                stability: verdict.stability,
-                sampled: false,
-                verdict_replaced_modes: verdict.replaced_modes,
-                verdict_certificate: verdict.certificate,
-            })
+            let reduced = continuous_loop(&band.model, &feedback).map_err(|(w, e)| fail(w, e))?;
+            let certificate = omission_certificate(&band, &feedback);
+            if !band.omits() {
+                Some(reduced)
+            } else if certificate < 1.0 {
+                Some(LoopAnalysis {
+                    omitted_above_nyquist: Some(AboveNyquist {
+                        band: band.clone(),
+                        certificate,
+                    }),
+                    ..reduced
+                })
+            } else {
+                // Not certified: the whole plant, within the limits the analysis resolves.
+                if let DesignKind::Proposed(d) = &kind {
+                    let why = format!(
+                        " (its nominal modes above Nyquist stay in the analysed loop: the \
+                         small-gain certificate of their omission is {certificate:.3e}, not < 1)"
+                    );
+                    check_admissible(d.params(), nominal).map_err(|e| fail(&why, e))?;
+                }
+                Some(continuous_loop(nominal, &feedback).map_err(|(w, e)| fail(w, e))?)
+            }
         }
         (DesignKind::DiscreteLti(s), None) => {
             let q = QTf::from_block(&s.feedback, s.delay_samples)
@@ -366,6 +407,7 @@ pub fn design_controller(
                 sampled: true,
                 verdict_replaced_modes: Vec::new(),
                 verdict_certificate: None,
+                omitted_above_nyquist: None,
             })
         }
         _ => None,
@@ -380,6 +422,31 @@ pub fn design_controller(
         torque_limit_nm: c.torque_limit_nm,
         analysis,
         tuned: None,
+    })
+}
+
+/// The analysis of a continuous controller's loop with `plant`: margins (adaptive grid) and
+/// the verdict (reduced and certified for many modes); the error with what failed.
+fn continuous_loop(
+    plant: &PlantModel,
+    feedback: &DelayTf,
+) -> std::result::Result<LoopAnalysis, (&'static str, flexarm_control::Error)> {
+    let open_loop = OpenLoop::from_plant(plant, feedback)
+        .map_err(|e| (": open loop on the nominal model", e))?;
+    let (margins, _evaluations) = open_loop
+        .margins_adaptive(&FreqGrid::adaptive())
+        .map_err(|e| (": margins", e))?;
+    // Many modes: the verdict on the plant with its high modes replaced by 1, certified for
+    // the full plant by small gain (the expanded χ of a long chain is ill-conditioned).
+    let verdict = plant_verdict(plant, feedback).map_err(|e| (": stability verdict", e))?;
+    Ok(LoopAnalysis {
+        open_loop,
+        margins,
+        stability: verdict.stability,
+        sampled: false,
+        verdict_replaced_modes: verdict.replaced_modes,
+        verdict_certificate: verdict.certificate,
+        omitted_above_nyquist: None,
     })
 }
 

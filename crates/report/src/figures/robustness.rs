@@ -26,7 +26,13 @@ pub fn robustness_figures(report: &SceneRun) -> Result<(Vec<Figure>, Value)> {
     }) else {
         return Ok((Vec::new(), Value::Null));
     };
-    let nominal = &report.ident.nominal;
+    // The plant the design's analysis used: the nominal model without the modes above
+    // Nyquist its loop analysis left out, if any.
+    let nominal = d
+        .analysis
+        .as_ref()
+        .and_then(|a| a.omitted_above_nyquist.as_ref())
+        .map_or(&report.ident.nominal, |o| &o.band.model);
     let controller = d.feedback()?;
     let vm = vm_map::compute(&VmMapStudy {
         family: nominal.clone(),

@@ -42,6 +42,9 @@ pub fn run(args: &CheckArgs) -> Result<u8> {
                     loaded.plan.cases.len(),
                     loaded.plan.expectations.len()
                 );
+                for note in loaded.plan.notes() {
+                    crate::outln!("    note: {note}");
+                }
                 // `check` never starts a program; say what `run` will need.
                 for (name, x) in loaded.plan.external_controllers() {
                     crate::outln!(

@@ -49,10 +49,9 @@ pub fn run(args: &IdentifyArgs) -> Result<u8> {
         bail!("interrupted: the experiment was stopped");
     };
     if args.json {
-        crate::outln!(
-            "{}",
-            serde_json::to_string(&pipeline::identification_json(&ident))?
-        );
+        let mut v = pipeline::identification_json(&ident);
+        v["notes"] = serde_json::json!(loaded.plan.notes());
+        crate::outln!("{}", serde_json::to_string(&v)?);
         return Ok(EXIT_OK);
     }
     crate::outln!(
@@ -61,6 +60,9 @@ pub fn run(args: &IdentifyArgs) -> Result<u8> {
         backend.as_str()
     );
     print_identification(&ident);
+    for note in loaded.plan.notes() {
+        crate::outln!("note: {note}");
+    }
     Ok(EXIT_OK)
 }
 

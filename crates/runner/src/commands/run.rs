@@ -314,6 +314,31 @@ pub fn to_json(scene_path: &Path, report: &SceneRun, mcap: &Path) -> Value {
     })
 }
 
+/// The nominal modes above Nyquist that the analysed loops left out (once), with each
+/// design's small-gain certificate.
+fn print_analysis_notes(r: &SceneRun) {
+    let omitted: Vec<(&str, &flexarm_scenario::design::AboveNyquist)> = r
+        .designs
+        .iter()
+        .filter_map(|d| {
+            let o = d.analysis.as_ref()?.omitted_above_nyquist.as_ref()?;
+            Some((d.name.as_str(), o))
+        })
+        .collect();
+    let Some((_, first)) = omitted.first() else {
+        return;
+    };
+    crate::outln!("  note: {}", first.band);
+    let certificates: Vec<String> = omitted
+        .iter()
+        .map(|(name, o)| format!("`{name}` max |T|·|F − 1| = {:.3e}", o.certificate))
+        .collect();
+    crate::outln!(
+        "  note: the stability verdicts hold for the full plant by small gain: {}",
+        certificates.join(", ")
+    );
+}
+
 /// A table value with `prec` decimals; from 1e6 on in scientific form (the columns hold
 /// nine characters: a 1e300 step's IAE printed 300 digits).
 fn fmt(x: Option<f64>, prec: usize) -> String {
@@ -459,6 +484,7 @@ fn print_tables(loaded: &LoadedScene, r: &SceneRun) {
             }
         );
     }
+    print_analysis_notes(r);
     crate::outln!();
     crate::outln!("Runs");
     crate::outln!(

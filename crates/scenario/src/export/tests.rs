@@ -65,7 +65,7 @@ fn designs() -> Vec<ControllerDesign> {
     let plan = &loaded.plan;
     plan.controllers
         .iter()
-        .map(|c| design_controller(c, &plan.nominal, None).expect("design"))
+        .map(|c| design_controller(c, &plan.nominal, None, plan.sim.dt_s).expect("design"))
         .collect()
 }
 

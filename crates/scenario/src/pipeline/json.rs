@@ -238,7 +238,9 @@ fn with_kind(kind: &str, v: Value) -> Value {
     Value::Object(map)
 }
 
-/// A design as JSON: the model, `b`, `c`, `d`, prefilter / tuning, margins, stability.
+/// A design as JSON: the model, `b`, `c`, `d`, prefilter / tuning, margins, stability, and
+/// `analysis_omitted_modes` (the nominal modes above Nyquist its analysed loop left out, their
+/// effect below Nyquist, the small-gain certificate and the note; `null` for the whole plant).
 #[must_use]
 pub fn design_json(d: &ControllerDesign) -> Value {
     let analysis = d.analysis.as_ref();
@@ -277,6 +279,16 @@ pub fn design_json(d: &ControllerDesign) -> Value {
             "index": m.index,
             "reason": m.to_string(),
         })).collect::<Vec<_>>(),
+        "analysis_omitted_modes": analysis
+            .and_then(|a| a.omitted_above_nyquist.as_ref())
+            .map_or(Value::Null, |o| json!({
+                "modes": o.band.omitted,
+                "nyquist_rad_s": o.band.nyquist_rad_s,
+                "max_magnitude_effect": o.band.max_magnitude_effect,
+                "max_phase_effect_deg": o.band.max_phase_effect_deg,
+                "certificate": o.certificate,
+                "note": o.note(),
+            })),
         "torque_limit_nm": num(d.torque_limit_nm),
         "margins": analysis.map(|a| value_of(&a.margins.summary())),
         "sampled_loop": analysis.map(|a| a.sampled),

@@ -218,12 +218,12 @@ pub fn design_one(
         (Some(t), _) => {
             let tuned =
                 crate::tune::tune_controller(c, t, &ident.nominal, identified, plan.sim.dt_s)?;
-            let mut d = design_controller(&tuned.plan, &ident.nominal, identified)?;
+            let mut d = design_controller(&tuned.plan, &ident.nominal, identified, plan.sim.dt_s)?;
             d.tuned = Some(Box::new(tuned));
             d
         }
         (None, Some(Some(d))) => d.clone(),
-        (None, _) => design_controller(c, &ident.nominal, identified)?,
+        (None, _) => design_controller(c, &ident.nominal, identified, plan.sim.dt_s)?,
     })
 }
 

@@ -245,7 +245,7 @@ pub(super) fn preflight(
         .iter()
         .map(|c| {
             delay_designable(c, nominal.delay_s)?;
-            let designed = design_controller(c, nominal, Some(nominal)).map_err(|e| {
+            let designed = design_controller(c, nominal, Some(nominal), dt_s).map_err(|e| {
                 Issue::new(
                     e.field()
                         .cloned()

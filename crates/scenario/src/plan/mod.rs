@@ -184,6 +184,28 @@ impl LoadedScene {
 }
 
 impl ScenePlan {
+    /// Notes on how the loops are analysed, printed by `check`, `identify` and `run`: the
+    /// nominal modes above the Nyquist frequency `π/dt` that the analysis of every continuous
+    /// controller's loop leaves out (`flexarm_control::analysis::sampled_band`); empty when
+    /// the analysis has the whole nominal model.
+    #[must_use]
+    pub fn notes(&self) -> Vec<String> {
+        let continuous = self.controllers.iter().any(|c| {
+            !matches!(
+                c.tuning,
+                Tuning::External(_) | Tuning::Lti(LtiPlan::Discrete(_))
+            )
+        });
+        match flexarm_control::analysis::sampled_band(&self.nominal, self.sim.dt_s) {
+            Ok(band) if continuous && band.omits() => vec![format!(
+                "{band}; each continuous controller's stability verdict is certified for the \
+                 full plant by small gain (`run --json`: designs[].analysis_omitted_modes), and \
+                 analysed on the whole plant where it is not"
+            )],
+            _ => Vec::new(),
+        }
+    }
+
     /// The external controllers (name, command): what `--allow-external` permits.
     pub fn external_controllers(&self) -> impl Iterator<Item = (&str, &ExternalPlan)> {
         self.controllers.iter().filter_map(|c| match &c.tuning {
