@@ -8,37 +8,61 @@
 //!                             (hub clamped → anti-resonances, hub free → resonances)
 //! ```
 //!
-//! # The discretisation (a Hencky bar chain with masses at the bar centres)
+//! # The discretisation (a Hencky bar chain, masses at the bar centres, a half bar at the tip)
 //!
-//! The link of length `L` is cut into `n` equal rigid bars of length `a = L/n`. Each bar
-//! carries the mass of its piece of beam, `ρA·a`, at its centre, with (almost) no rotary
-//! inertia of its own: the Euler–Bernoulli beam has no rotary inertia, and giving each bar a
-//! uniform rod's `m a²/12` makes every error about four times larger (measured at n = 4…32).
-//! The bending stiffness becomes rotational springs at the joints: `EI/a` between two bars
-//! (the beam's curvature `Δφ/a` around the joint: Hencky's chain), and `2EI/a` at the clamp,
-//! where the spring stands for half a bar of beam. A tip mass and a tip inertia are added to
-//! the last bar at its distal end.
+//! The link of length `L` is cut into `n` rigid bars: `n − 1` of length `a = L/(n − ½)` and a
+//! half bar of length `a/2` at the tip. Each bar carries the mass of its piece of beam,
+//! `ρA·a` (`ρA·a/2` for the half bar), at its centre, with (almost) no rotary inertia of its
+//! own: the Euler–Bernoulli beam has no rotary inertia, and giving each bar a uniform rod's
+//! `m a²/12` makes every error about four times larger (measured at n = 4…32). The bending
+//! stiffness becomes rotational springs at the joints: `EI/a` between two bars (Hencky's
+//! chain), and `2EI/a` at the clamp. A tip mass is added at the distal end of the half bar
+//! (the tip) and a tip inertia to the half bar.
 //!
-//! Measured convergence of the clamped-free frequencies (no tip mass), relative error of
-//! `ω̃1, ω̃2, ω̃3` against `(βk L)² √(EI/(ρA L⁴))`, `βk L = 1.8751, 4.6941, 7.8548`
-//! (test `beam_converges`):
+//! Why the half bar: read the chain as a quadrature of the beam's energies. A bar's angle is
+//! the beam's slope at one point: the first `n − 1` at their centres `(i − ½)a`, the half bar
+//! at the tip `x = L = (n − ½)a`; with the clamp's slope 0 at `x = 0` these points are spaced
+//! `a/2, a, …, a`, and every spring is `EI/h` for the spacing `h` of the two slopes it joins:
+//! `½ EI/h (Δφ)²` is the midpoint rule for `½∫EI w''²` over that cell, so the strain energy
+//! of all of `[0, L]` is integrated to `O(a²)`. The masses at the bar centres are the
+//! midpoint rule for `½∫ρA ẇ²`; the tip mass moves with the tip, and the tip inertia rotates
+//! with the half bar, i.e. with the slope at the tip: `½ M_t ẇ(L)² + ½ J_t ẇ'(L)²`, both to
+//! `O(a²)`. Every term of the Lagrangian being second order, so are the frequencies
+//! (Rayleigh's quotient is stationary at the modes). With `n` equal bars (this crate before
+//! issue 26) the last slope point is `L − a/2`: the tip inertia rotated with `w'(L − a/2)`
+//! and the strain energy of `[L − a/2, L]` was missing, two `O(a)` errors proportional to
+//! the tip curvature `w''(L)`, which is zero at a free tip but not under a tip inertia
+//! (`EI w''(L) = J_t ω² w'(L)`): first order with a tip inertia (third anti-resonance
+//! +4.97e-3, +2.05e-3, +1.07e-3, +5.49e-4 at n = 8, 16, 32, 64 for the third beam below,
+//! order ≈ 1). A separate zero-length tip body on a `2EI/a` spring is second order too, but
+//! adds a stiff degree of freedom (`√(2EI/(a J_t))`, 1e4–1e6 rad/s for small payloads) and
+//! an (n + 1)-th mode.
 //!
-//! | n | ω̃1 | ω̃2 | ω̃3 |
-//! |---|---|---|---|
-//! | 4 | −1.66e-2 | −6.36e-3 | +1.48e-1 |
-//! | 8 | −4.15e-3 | −3.45e-3 | +1.29e-2 |
-//! | 16 | −1.04e-3 | −9.35e-4 | +2.52e-3 |
-//! | 32 | −2.59e-4 | −2.38e-4 | +5.96e-4 |
+//! Measured convergence (test `beam_converges`; the reference is the continuum's frequency
+//! equation, solved there in its own form): the largest relative error of `ω̃1..3` (hub
+//! clamped) and `ω1..3` (hub free) of a 0.6 m link (EI = 1.38 N·m², ρA = 0.162 kg/m, hub
+//! 0.01 kg·m²), and the smallest observed order `log2(e_n / e_2n)` over those six
+//! frequencies between successive refinements:
 //!
-//! The order is 2.00 for the first mode and tends to 2 for the others. With a tip mass,
-//! tip inertia and hub, the n = 16 chain is within 0.22 % of a 160-element cubic-Hermite
-//! finite-element beam for the first three anti-resonances and resonances. For comparison,
-//! equal uniform rods with equal springs (what [`crate::BeamTargets`] builds; it is sized to a
-//! target frequency, not to material data) converge only as `O(1/n)` (−5.9 % at n = 16). See
-//! H. Hencky (1920), "Über die angenäherte Lösung von Stabilitätsproblemen im Raum mittels der
-//! elastischen Gelenkkette", *Der Eisenbau* 11, and C. M. Wang, H. Zhang, R. P. Gao,
-//! W. H. Duan, N. Challamel (2015), "Hencky bar-chain model for buckling and vibration of
-//! beams with elastic end restraints", *Int. J. Struct. Stab. Dyn.* 15.
+//! | beam | n = 8 | n = 16 | n = 32 | n = 64 | order 8→16, 16→32, 32→64 |
+//! |---|---|---|---|---|---|
+//! | no tip mass | 8.08e-3 | 1.66e-3 | 4.93e-4 | 1.35e-4 | 1.88, 1.74, 1.87 |
+//! | tip mass 0.02 kg, hub radius 0.02 m | 1.28e-2 | 2.82e-3 | 6.56e-4 | 1.58e-4 | 2.12, 2.06, 2.03 |
+//! | the same with a tip inertia 2e-5 kg·m² | 1.27e-2 | 2.79e-3 | 6.49e-4 | 1.56e-4 | 2.12, 2.06, 2.03 |
+//! | tip mass 0.1 kg, tip inertia 1e-3 kg·m², hub 0.05 kg·m² | 7.90e-3 | 1.78e-3 | 4.20e-4 | 1.02e-4 | 1.96, 2.04, 2.03 |
+//!
+//! The smallest orders without a payload are the third mode's, not yet asymptotic (1.94 from
+//! 64 to 128 bars). The equal-bar chain on the last beam: third anti-resonance +1.52e-1,
+//! +7.44e-2, +3.68e-2, +1.83e-2 at n = 8…64 (order 1.03, 1.02, 1.01).
+//!
+//! With a tip mass, tip inertia and hub, the n = 16 chain is within 0.3 % of a 160-element
+//! cubic-Hermite finite-element beam for the first three anti-resonances and resonances. For
+//! comparison, equal uniform rods with equal springs (what [`crate::BeamTargets`] builds; it
+//! is sized to a target frequency, not to material data) converge only as `O(1/n)` (−5.9 %
+//! at n = 16). See H. Hencky (1920), "Über die angenäherte Lösung von Stabilitätsproblemen
+//! im Raum mittels der elastischen Gelenkkette", *Der Eisenbau* 11, and C. M. Wang, H. Zhang,
+//! R. P. Gao, W. H. Duan, N. Challamel (2015), "Hencky bar-chain model for buckling and
+//! vibration of beams with elastic end restraints", *Int. J. Struct. Stab. Dyn.* 15.
 //!
 //! # Damping
 //!
@@ -79,7 +103,8 @@ pub struct BeamParams {
     pub flexural_rigidity_nm2: f64,
     /// Mass per length `ρA` (kg/m), > 0.
     pub mass_per_length_kg_m: f64,
-    /// Number of rigid bars `n` of the chain, in `1..=256`.
+    /// Number of rigid bars `n` of the chain, in `1..=256`: `n − 1` bars of `L/(n − ½)` and a
+    /// half bar at the tip (module docs).
     pub segments: usize,
     /// Payload mass at the tip (kg), ≥ 0.
     pub tip_mass_kg: f64,
@@ -173,17 +198,19 @@ impl BeamParams {
             0.0
         };
         let n = self.segments;
-        let a = self.length_m / n as f64;
-        let m = self.mass_per_length_kg_m * a;
+        // n − 1 bars of length a and a half bar at the tip: (n − 1/2) a = L (module docs).
+        let a = self.length_m / (n as f64 - 0.5);
         let ei = self.flexural_rigidity_nm2;
         let mut segments: Vec<SegmentParams> = (0..n)
             .map(|i| {
+                let len = if i + 1 == n { 0.5 * a } else { a };
+                let m = self.mass_per_length_kg_m * len;
                 let k = if i == 0 { 2.0 * ei / a } else { ei / a };
                 SegmentParams {
                     mass_kg: m,
-                    length_m: a,
-                    com_m: 0.5 * a,
-                    inertia_kg_m2: BAR_INERTIA_FRACTION * m * a * a,
+                    length_m: len,
+                    com_m: 0.5 * len,
+                    inertia_kg_m2: BAR_INERTIA_FRACTION * m * len * len,
                     joint_stiffness_nm_per_rad: k,
                     joint_damping_nms_per_rad: beta * k,
                 }
@@ -194,11 +221,12 @@ impl BeamParams {
                 what: "a beam of zero bars".into(),
             })?;
             let mt = self.tip_mass_kg;
+            let len = last.length_m;
             let total = last.mass_kg + mt;
-            let com = (last.mass_kg * last.com_m + mt * a) / total;
+            let com = (last.mass_kg * last.com_m + mt * len) / total;
             let inertia = last.inertia_kg_m2
                 + last.mass_kg * (last.com_m - com).powi(2)
-                + mt * (a - com).powi(2)
+                + mt * (len - com).powi(2)
                 + self.tip_inertia_kg_m2;
             last.mass_kg = total;
             last.com_m = com;

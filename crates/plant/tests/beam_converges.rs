@@ -1,12 +1,13 @@
 //! A link from material data: the bar chain's modes converge to the Euler–Bernoulli beam's.
 //!
-//! - No tip mass: the chain's anti-resonances (hub clamped) against the cantilever values
-//!   `(βk L)² √(EI/(ρA L⁴))`, at n = 4, 8, 16, 32, with the observed order of convergence.
+//! - Without and with a tip mass and a tip inertia: the chain's anti-resonances (hub clamped)
+//!   and resonances (hub free) against the Euler–Bernoulli continuum, whose frequency equation
+//!   is written here in its own (Krylov–Duncan) form and solved by bracketing, at n = 8, 16,
+//!   32, 64, with the observed order of convergence printed and asserted (second order).
 //! - With a tip mass, a tip inertia, a hub inertia and a hub radius: the chain (n = 16) and the
 //!   frequency-equation roots against an independent cubic-Hermite finite-element model of
 //!   the beam on its hub (160 elements, consistent mass matrix).
 
-use flexarm_plant::beam::CANTILEVER_BETA_L;
 use flexarm_plant::{BeamParams, LinearModel, PlantParams};
 use nalgebra::DMatrix;
 
@@ -40,36 +41,213 @@ fn chain_modes(beam: &BeamParams) -> (Vec<f64>, Vec<f64>) {
     )
 }
 
+/// The Krylov–Duncan functions `S, T, U, V` of `z = βx` (`S' = V, T' = S, U' = T, V' = U`).
+fn krylov(z: f64) -> [f64; 4] {
+    let (s, c) = z.sin_cos();
+    let (sh, ch) = (z.sinh(), z.cosh());
+    [
+        0.5 * (ch + c),
+        0.5 * (sh + s),
+        0.5 * (ch - c),
+        0.5 * (sh - s),
+    ]
+}
+
+/// The beam's frequency equation in the test's own form (not the crate's): with
+/// `W(x) = W0 S + W0'/β T + W0''/β² U + W0'''/β³ V`, the tip conditions
+/// `EI W''(L) = J_t ω² W'(L)` and `EI W'''(L) = −M_t ω² W(L)` (Hamilton's principle with the
+/// payload's kinetic energy `½ M_t ẇ(L)² + ½ J_t ẇ'(L)²`), and at the root either the clamp
+/// (`W0 = W0' = 0`: a 2 × 2 determinant in `W0'', W0'''`) or the free hub (`W0 = r θ`,
+/// `W0' = θ`, `J_h ω² θ + EI W0'' − r EI W0''' = 0`: 3 × 3 in `θ, W0'', W0'''`), as a
+/// function of `λ = βL`.
+fn frequency_equation(beam: &BeamParams, lambda: f64, hub: bool) -> f64 {
+    let (l, ei, ra) = (
+        beam.length_m,
+        beam.flexural_rigidity_nm2,
+        beam.mass_per_length_kg_m,
+    );
+    let (mt, jt) = (beam.tip_mass_kg, beam.tip_inertia_kg_m2);
+    let b = lambda / l;
+    let w2 = b.powi(4) * ei / ra;
+    let [s, t, u, v] = krylov(lambda);
+    // W, W', W'', W''' at the tip; columns for W0, W0', W0'', W0''' (the β powers inside).
+    let w = [s, t / b, u / (b * b), v / b.powi(3)];
+    let w1 = [b * v, s, t / b, u / (b * b)];
+    let w2x = [b * b * u, b * v, s, t / b];
+    let w3 = [b.powi(3) * t, b * b * u, b * v, s];
+    let moment: [f64; 4] = std::array::from_fn(|i| ei * w2x[i] - jt * w2 * w1[i]);
+    let shear: [f64; 4] = std::array::from_fn(|i| ei * w3[i] + mt * w2 * w[i]);
+    if !hub {
+        // Unknowns W0'', W0'''.
+        return moment[2] * shear[3] - moment[3] * shear[2];
+    }
+    let r = beam.hub_radius_m;
+    // Unknowns θ (W0 = r θ, W0' = θ), W0'', W0'''.
+    let m = nalgebra::Matrix3::new(
+        beam.hub_inertia_kg_m2 * w2,
+        ei,
+        -r * ei,
+        r * moment[0] + moment[1],
+        moment[2],
+        moment[3],
+        r * shear[0] + shear[1],
+        shear[2],
+        shear[3],
+    );
+    m.determinant()
+}
+
+/// The first `count` roots (rad/s) of [`frequency_equation`], bracketed on a scan of `λ` in
+/// steps of 1e-3 and bisected to round-off.
+fn reference_roots(beam: &BeamParams, count: usize, hub: bool) -> Vec<f64> {
+    let f = |x: f64| frequency_equation(beam, x, hub);
+    let to_w = |x: f64| {
+        (x / beam.length_m).powi(2)
+            * (beam.flexural_rigidity_nm2 / beam.mass_per_length_kg_m).sqrt()
+    };
+    let mut out = Vec::new();
+    let mut lo = 1e-2;
+    while out.len() < count && lo < 40.0 {
+        let hi = lo + 1e-3;
+        if f(lo).signum() != f(hi).signum() {
+            let (mut a, mut b) = (lo, hi);
+            for _ in 0..60 {
+                let mid = 0.5 * (a + b);
+                if f(mid).signum() == f(a).signum() {
+                    a = mid;
+                } else {
+                    b = mid;
+                }
+            }
+            out.push(to_w(0.5 * (a + b)));
+        }
+        lo = hi;
+    }
+    assert_eq!(out.len(), count, "roots of the frequency equation");
+    out
+}
+
 #[test]
-fn uniform_link_converges_to_the_cantilever_at_second_order() {
-    let scale = uniform(1).frequency_scale_rad_s();
-    let exact: Vec<f64> = CANTILEVER_BETA_L.iter().map(|b| b * b * scale).collect();
-    let ns = [4usize, 8, 16, 32];
-    let mut errors = Vec::new();
-    for n in ns {
-        let (anti, _) = chain_modes(&uniform(n));
-        let e: Vec<f64> = (0..3)
-            .map(|k| anti.get(k).map_or(f64::NAN, |w| w / exact[k] - 1.0))
-            .collect();
-        let shown: Vec<String> = e.iter().map(|x| format!("{x:+.3e}")).collect();
-        println!("n = {n:2}: relative errors of ω̃1..3 = {}", shown.join(", "));
-        errors.push(e);
+fn the_reference_frequency_equation_has_the_textbook_roots() {
+    // Clamped-free: 1 + cos λ cosh λ = 0, λ = 1.875104, 4.694091, 7.854757.
+    let beam = uniform(1);
+    let scale = beam.frequency_scale_rad_s();
+    for (w, bl) in
+        reference_roots(&beam, 3, false)
+            .iter()
+            .zip([1.875_104_07, 4.694_091_13, 7.854_757_44])
+    {
+        assert!((w / (bl * bl * scale) - 1.0).abs() < 1e-8, "{w}");
     }
-    for (k, &n16) in errors[2].iter().enumerate() {
-        assert!(n16.abs() < 0.01, "mode {}: {n16:e} at n = 16", k + 1);
+    // A tip mass equal to the link's mass: λ1 = 1.24792.
+    let tip = BeamParams {
+        tip_mass_kg: 0.6 * 0.162,
+        ..uniform(1)
+    };
+    let bl = (reference_roots(&tip, 1, false)[0] / scale).sqrt();
+    assert!((bl - 1.247_92).abs() < 2e-5, "{bl}");
+    // The crate's own frequency equation (its 4 × 4 and 5 × 5 determinants) agrees, with a
+    // tip mass, a tip inertia, a hub inertia and a hub radius.
+    for beam in payloads(16) {
+        let cont = beam.continuum_modes(3).expect("roots");
+        let anti = reference_roots(&beam, 3, false);
+        let res = reference_roots(&beam, 3, true);
+        for k in 0..3 {
+            assert!(
+                (cont.antiresonances_rad_s[k] / anti[k] - 1.0).abs() < 1e-8,
+                "{beam:?} anti-resonance {k}"
+            );
+            assert!(
+                (cont.resonances_rad_s[k] / res[k] - 1.0).abs() < 1e-8,
+                "{beam:?} resonance {k}"
+            );
+        }
     }
-    for (i, pair) in errors.windows(2).enumerate() {
-        let order: Vec<f64> = (0..3)
-            .map(|k| (pair[0][k] / pair[1][k]).abs().log2())
-            .collect();
-        println!("order n = {} → {}: {order:.2?}", ns[i], ns[i + 1]);
-    }
-    let order_first = (errors[2][0] / errors[3][0]).abs().log2();
-    assert!(order_first >= 1.8, "order {order_first}");
-    // The frequency equation gives the same cantilever values.
-    let cont = uniform(16).continuum_modes(3).expect("roots");
-    for (w, e) in cont.antiresonances_rad_s.iter().zip(&exact) {
-        assert!((w / e - 1.0).abs() < 1e-9, "{w} vs {e}");
+}
+
+/// The beams of the convergence test: no payload; a tip mass; a tip mass with a small and
+/// with a large tip inertia (with a hub radius; the last one on a heavier hub).
+fn payloads(segments: usize) -> [BeamParams; 4] {
+    let base = uniform(segments);
+    [
+        base,
+        BeamParams {
+            tip_mass_kg: 0.02,
+            hub_radius_m: 0.02,
+            ..base
+        },
+        BeamParams {
+            tip_mass_kg: 0.02,
+            tip_inertia_kg_m2: 2e-5,
+            hub_radius_m: 0.02,
+            ..base
+        },
+        BeamParams {
+            tip_mass_kg: 0.1,
+            tip_inertia_kg_m2: 1e-3,
+            hub_inertia_kg_m2: 0.05,
+            hub_radius_m: 0.02,
+            ..base
+        },
+    ]
+}
+
+#[test]
+fn the_chain_converges_at_second_order_with_and_without_a_tip_payload() {
+    let ns = [8usize, 16, 32, 64];
+    let names = [
+        "no tip mass",
+        "tip mass 0.02 kg",
+        "tip mass 0.02 kg, tip inertia 2e-5 kg·m²",
+        "tip mass 0.1 kg, tip inertia 1e-3 kg·m²",
+    ];
+    for (case, name) in names.iter().enumerate() {
+        let beam = payloads(1)[case];
+        let exact_anti = reference_roots(&beam, 3, false);
+        let exact_res = reference_roots(&beam, 3, true);
+        // errors[level]: ω̃1..3 then ω1..3, relative.
+        let mut errors: Vec<[f64; 6]> = Vec::new();
+        for n in ns {
+            let (anti, res) = chain_modes(&payloads(n)[case]);
+            let e: [f64; 6] = std::array::from_fn(|i| {
+                if i < 3 {
+                    anti[i] / exact_anti[i] - 1.0
+                } else {
+                    res[i - 3] / exact_res[i - 3] - 1.0
+                }
+            });
+            let shown: Vec<String> = e.iter().map(|x| format!("{x:+.3e}")).collect();
+            println!(
+                "{name}, n = {n:2}: ω̃1..3 {}; ω1..3 {}",
+                shown[..3].join(" "),
+                shown[3..].join(" ")
+            );
+            errors.push(e);
+        }
+        for (k, e16) in errors[1].iter().enumerate() {
+            assert!(e16.abs() < 0.01, "{name}: mode {k}: {e16:e} at n = 16");
+        }
+        for (i, pair) in errors.windows(2).enumerate() {
+            let order: [f64; 6] = std::array::from_fn(|k| (pair[0][k] / pair[1][k]).abs().log2());
+            println!(
+                "{name}, order n = {} → {}: ω̃1..3 {:.2?}; ω1..3 {:.2?}",
+                ns[i],
+                ns[i + 1],
+                &order[..3],
+                &order[3..]
+            );
+            // Second order: the finest refinement at ≥ 1.8 for every mode, the coarser ones
+            // at ≥ 1.6 (the third mode is not yet asymptotic at 8 bars).
+            let floor = if i + 2 == ns.len() { 1.8 } else { 1.6 };
+            for (k, o) in order.iter().enumerate() {
+                assert!(
+                    *o >= floor,
+                    "{name}: mode {k}, n = {} → {}: order {o:.3}",
+                    ns[i],
+                    ns[i + 1]
+                );
+            }
+        }
     }
 }
 
