@@ -128,7 +128,8 @@ pub struct SegmentSpec {
 
 /// `[arm.beam]`: a uniform flexible link from material data (Euler–Bernoulli beam), cut into
 /// a bar chain by the plant crate (`flexarm_plant::beam`: masses at the bar centres, springs
-/// `EI/a` and `2EI/a` at the clamp, material damping). Used alone: no other `[arm]` field.
+/// `EI/a` and `2EI/a` at the clamp, a half bar at the tip carrying the payload, material
+/// damping). Used alone: no other `[arm]` field.
 #[derive(Debug, Clone, PartialEq, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct BeamSpec {
@@ -138,7 +139,8 @@ pub struct BeamSpec {
     pub flexural_rigidity_nm2: f64,
     /// Mass per length ρA (kg/m), > 0.
     pub mass_per_length_kg_m: f64,
-    /// Number of rigid bars n of the chain, ≥ 1 (at most the backend's segment budget).
+    /// Number of rigid bars n of the chain (n − 1 equal bars and a half bar at the tip), ≥ 1
+    /// (at most the backend's segment budget).
     pub segments: u32,
     /// Payload mass at the tip (kg), ≥ 0 (default 0).
     pub tip_mass_kg: Option<f64>,
