@@ -21,6 +21,9 @@
 //!                      the same seeds and refinement, cell by cell (vm_refine)
 //! vm_map_checked                      … and every boundary cell re-checked by the verdict
 //! check_admissible(design, plant)     the parameter ranges the analysis resolves
+//! sampled_band(plant, dt)             the plant a loop sampled every dt resolves: modes above
+//!                      π/dt omitted (their effect below Nyquist measured), with
+//!                      omission_certificate(loop, band) transferring the verdict (small gain)
 //! ```
 //! Every loop is capped (evaluations, grid points, iterations) and reports
 //! [`Error::NotConverged`] at its cap, never a hang or an unbounded allocation.
@@ -127,6 +130,7 @@ mod limits;
 mod margins;
 mod reduced;
 mod robust;
+mod band;
 pub mod sampled;
 mod stability;
 mod vm_check;
@@ -143,6 +147,10 @@ pub use margins::{
 };
 pub use reduced::{PlantVerdict, VERDICT_MAX_MODES, plant_verdict};
 pub use robust::{RobustStability, robust_stability, robust_stability_with};
+pub use band::{
+    OMISSION_MAX_MAGNITUDE_EFFECT, OMISSION_MAX_PHASE_EFFECT_DEG, SampledBand,
+    omission_certificate, sampled_band,
+};
 pub use sampled::{
     DiscreteController, MAX_ROOT_SWEEPS, MAX_SAMPLED_ORDER, UNIT_CIRCLE_TOLERANCE,
     sampled_stability,
