@@ -53,6 +53,14 @@ pub trait Plant {
     fn reset(&mut self);
     /// Simulated time (s) since the last reset.
     fn time_s(&self) -> f64;
+    /// The true output that the last [`Plant::step`]'s measurement was taken of: the same
+    /// sample of the same (output-delayed) signal without the sensor's noise and
+    /// quantisation, i.e. what an ideal sensor would have returned (0 after a reset).
+    /// `None`, the default, for a plant whose measurement is exact (then it is its own true
+    /// output). Closed-loop metrics are computed on this signal ([`Sample::y_true`]).
+    fn true_output(&self) -> Option<f64> {
+        None
+    }
 }
 
 /// A test signal of time: reference or input disturbance.
@@ -476,6 +484,9 @@ pub struct Sample<'a> {
     pub r: f64,
     /// Measurement `y_k`.
     pub y: f64,
+    /// The true output `y_k` was measured from ([`Plant::true_output`]; `y` itself for a
+    /// plant with an exact measurement).
+    pub y_true: f64,
     /// Controller output `u_k` (after its limit).
     pub u: f64,
     /// Input disturbance `d(t_k)`.
@@ -530,6 +541,7 @@ pub fn run_closed_loop_observed<P: Plant + ?Sized, C: RealTimeController + ?Size
     let bound = scenario.divergence_bound;
     let bad = |v: f64| !v.is_finite() || v.abs() > bound;
     let mut y = 0.0;
+    let mut y_true = 0.0;
     for k in 0..samples {
         let t = k as f64 * dt;
         let r = scenario.reference.eval(t);
@@ -576,6 +588,7 @@ pub fn run_closed_loop_observed<P: Plant + ?Sized, C: RealTimeController + ?Size
             t_s: t,
             r,
             y,
+            y_true,
             u,
             d,
             signals: &scratch,
@@ -585,6 +598,7 @@ pub fn run_closed_loop_observed<P: Plant + ?Sized, C: RealTimeController + ?Size
             break;
         }
         y = plant.step(u + d);
+        y_true = plant.true_output().unwrap_or(y);
     }
     Ok(out)
 }

@@ -238,6 +238,14 @@ pub struct SensorParams {
     pub seed: u64,
 }
 
+impl SensorParams {
+    /// Whether the measurement is the true rate itself (no noise, no quantisation).
+    #[must_use]
+    pub fn is_exact(&self) -> bool {
+        self.noise_std_rad_s == 0.0 && self.quantum_rad_s == 0.0
+    }
+}
+
 impl Default for SensorParams {
     fn default() -> Self {
         Self {

@@ -8,6 +8,7 @@
 //!   y  = hub rate at t_k + dt                  (true, undelayed)
 //!   y  = sensor(y)                             (noise, quantisation)
 //!   return output_delay.push(y)                (d_out samples)
+//!   true_output() = output_delay'.push(hub rate)  (the same sample without the sensor)
 //! ```
 //! Sampled-data timing: the value returned by call `k` is the rate at `(k + 1 − d_out)·dt`,
 //! driven by commands held from `(j + d_in)·dt`. As a discrete system this is
@@ -54,6 +55,10 @@ pub struct ArmState {
 struct Io {
     input: DelayLine,
     output: DelayLine,
+    /// The true rate through the same output delay: the sample the last measurement was
+    /// taken of, without the sensor ([`Plant::true_output`]).
+    true_output: DelayLine,
+    last_true: f64,
     sensor: Sensor,
     steps: u64,
     dt_s: f64,
@@ -66,6 +71,8 @@ impl Io {
         Ok(Self {
             input: DelayLine::new(d_in),
             output: DelayLine::new(d_out),
+            true_output: DelayLine::new(d_out),
+            last_true: 0.0,
             sensor: Sensor::new(params.sensor),
             steps: 0,
             dt_s: params.sim.dt_s,
@@ -75,12 +82,15 @@ impl Io {
     fn finish(&mut self, true_rate: f64) -> f64 {
         self.steps += 1;
         let y = self.sensor.measure(true_rate);
+        self.last_true = self.true_output.push(true_rate);
         self.output.push(y)
     }
 
     fn reset(&mut self) {
         self.input.reset();
         self.output.reset();
+        self.true_output.reset();
+        self.last_true = 0.0;
         self.sensor.reset();
         self.steps = 0;
     }
@@ -152,6 +162,10 @@ impl RapierPlant {
 impl Plant for RapierPlant {
     fn dt_s(&self) -> f64 {
         self.params.sim.dt_s
+    }
+
+    fn true_output(&self) -> Option<f64> {
+        Some(self.io.last_true)
     }
 
     fn step(&mut self, torque_cmd_nm: f64) -> f64 {
@@ -274,6 +288,10 @@ impl LinearTwin {
 impl Plant for LinearTwin {
     fn dt_s(&self) -> f64 {
         self.params.sim.dt_s
+    }
+
+    fn true_output(&self) -> Option<f64> {
+        Some(self.io.last_true)
     }
 
     fn step(&mut self, torque_cmd_nm: f64) -> f64 {
@@ -419,6 +437,13 @@ impl Plant for AnyPlant {
         match self {
             Self::Rapier(p) => p.dt_s(),
             Self::Twin(p) => p.dt_s(),
+        }
+    }
+
+    fn true_output(&self) -> Option<f64> {
+        match self {
+            Self::Rapier(p) => p.true_output(),
+            Self::Twin(p) => p.true_output(),
         }
     }
 

@@ -8,6 +8,7 @@
 
 use flexarm_scenario::pipeline::SceneRun;
 use flexarm_scenario::plan::ScenePlan;
+use flexarm_scenario::verdict::LoopVerdict;
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -120,20 +121,19 @@ pub fn index_html(
         .map(|d| {
             let a = d.analysis.as_ref();
             let m = a.map(|a| &a.margins);
+            // An unstable loop's margins read "—", the verdict says why.
+            let v = a.map_or(LoopVerdict::continuous(None), LoopVerdict::of_analysis);
+            let cell = |x: Option<f64>| v.margin(x, |x| num(Some(x)));
             vec![
                 d.name.clone(),
                 d.kind.name().into(),
                 num(Some(d.model.gain)),
                 num(Some(d.model.delay_s)),
-                num(m.and_then(|m| m.gm())),
-                num(m.and_then(|m| m.pm_deg())),
-                num(m.and_then(|m| m.dm_s())),
-                num(m.map(|m| m.vector_margin)),
-                match a {
-                    None => "not analysed".into(),
-                    Some(a) if a.stability.is_stable() => "stable".into(),
-                    Some(_) => "UNSTABLE".into(),
-                },
+                cell(m.and_then(|m| m.gm())),
+                cell(m.and_then(|m| m.pm_deg())),
+                cell(m.and_then(|m| m.dm_s())),
+                cell(m.map(|m| m.vector_margin)),
+                v.verdict_text(),
             ]
         })
         .collect();
@@ -144,6 +144,12 @@ pub fn index_html(
         &rows,
     ));
     s.push_str("<h2>Runs</h2>\n");
+    if !plan.plant.sensor.is_exact() {
+        s.push_str(
+            "<p>Metrics of the true hub rate (before the sensor's noise and quantisation); \
+             those of the measured output are in report.json (<code>runs[].measured</code>).</p>\n",
+        );
+    }
     let rows: Vec<Vec<String>> = report
         .runs
         .iter()

@@ -302,6 +302,173 @@ fn four_segment_report_figures_are_readable() {
     check_report("four_segments.toml");
 }
 
+/// Every `<text>` of an SVG.
+fn svg_texts(svg: &str) -> Vec<String> {
+    let doc = roxmltree::Document::parse(svg).expect("svg parses");
+    doc.descendants()
+        .filter(|n| n.has_tag_name("text"))
+        .map(|n| {
+            n.descendants()
+                .filter(|d| d.is_text())
+                .filter_map(|d| d.text())
+                .collect()
+        })
+        .collect()
+}
+
+/// Frequencies in `lo..hi` where `f` changes sign, each refined by bisection, scanning
+/// `points` log-spaced samples (the truth of the crossings, computed here from the loop's
+/// frequency response alone).
+fn sign_changes(f: impl Fn(f64) -> f64, lo: f64, hi: f64, points: usize) -> Vec<f64> {
+    let w = |i: usize| lo * (hi / lo).powf(i as f64 / (points - 1) as f64);
+    let mut out = Vec::new();
+    for i in 1..points {
+        let (mut a, mut b) = (w(i - 1), w(i));
+        if f(a).signum() == f(b).signum() {
+            continue;
+        }
+        for _ in 0..80 {
+            let m = (a * b).sqrt();
+            if f(m).signum() == f(a).signum() {
+                a = m;
+            } else {
+                b = m;
+            }
+        }
+        out.push((a * b).sqrt());
+    }
+    out
+}
+
+/// The numbers following `prefix` in any of `texts` (e.g. "baseline: ωc " → 3.162).
+fn labelled(texts: &[String], prefix: &str) -> Vec<f64> {
+    texts
+        .iter()
+        .filter_map(|t| t.split(prefix).nth(1))
+        .filter_map(|rest| rest.split(' ').next()?.parse().ok())
+        .collect()
+}
+
+/// `scenes/two_segments.toml`: the baseline, which ignores the first mode below the drive
+/// pair, is unstable on this arm. Its Bode and Nyquist figures say UNSTABLE in the title,
+/// draw no margin for it, and mark every gain crossing |G| = 1 and every phase crossing
+/// (G real and negative) in the plotted band, found here by scanning G(jω) itself.
+#[test]
+fn unstable_baseline_figures_say_so_and_mark_every_crossing() {
+    let (loaded, report) = run("two_segments.toml");
+    let baseline = report
+        .designs
+        .iter()
+        .find(|d| d.name == "baseline")
+        .expect("baseline design");
+    let a = baseline.analysis.as_ref().expect("analysed");
+    assert!(!a.stability.is_stable(), "the baseline is unstable here");
+    // The instability is real: the baseline's runs do not stay bounded.
+    assert!(
+        report
+            .runs
+            .iter()
+            .filter(|r| r.controller == "baseline")
+            .all(|r| !r.stable),
+        "baseline runs"
+    );
+    let (figs, _) = figures(&loaded.plan, &report).expect("figures");
+    let fig = |file: &str| {
+        figs.iter()
+            .find(|f| f.file == file)
+            .unwrap_or_else(|| panic!("no {file}"))
+    };
+    let g = |w: f64| a.open_loop.freq_response(w);
+    let (lo, hi) = (1e-2, 1e3);
+    let gains = sign_changes(|w| g(w).norm() - 1.0, lo, hi, 400_000);
+    let phases: Vec<f64> = sign_changes(|w| g(w).im, lo, hi, 400_000)
+        .into_iter()
+        .filter(|&w| g(w).re < 0.0)
+        .collect();
+    assert!(
+        !gains.is_empty() && !phases.is_empty(),
+        "{gains:?} {phases:?}"
+    );
+    // Every crossing has its label, to the 4 significant digits of the label.
+    let matches = |found: &[f64], truth: &[f64], what: &str| {
+        assert_eq!(found.len(), truth.len(), "{what}: {found:?} vs {truth:?}");
+        for w in truth {
+            assert!(
+                found.iter().any(|x| (x - w).abs() <= 1e-3 * w),
+                "{what}: crossing at {w} rad/s not marked ({found:?})"
+            );
+        }
+    };
+    let mag = fig("bode-magnitude.svg");
+    let phase = fig("bode-phase.svg");
+    let nyquist = fig("nyquist.svg");
+    for f in [mag, phase, nyquist] {
+        check_svg(&f.file, &f.svg);
+        let texts = svg_texts(&f.svg);
+        assert!(
+            texts
+                .iter()
+                .any(|t| t.contains("UNSTABLE") && t.contains("“baseline”")),
+            "{}: no UNSTABLE in the title: {texts:?}",
+            f.file
+        );
+        // The baseline's margins are not shown as margins.
+        assert!(
+            !texts.iter().any(|t| t.starts_with("baseline: GM")
+                || t.starts_with("baseline: PM")
+                || t.starts_with("baseline: VM")),
+            "{}: a margin of the unstable loop: {texts:?}",
+            f.file
+        );
+    }
+    assert!(
+        mag.caption.contains("baseline: closed loop UNSTABLE"),
+        "{}",
+        mag.caption
+    );
+    matches(
+        &labelled(&svg_texts(&mag.svg), "baseline: ωc "),
+        &gains,
+        "gain crossings",
+    );
+    matches(
+        &labelled(&svg_texts(&phase.svg), "baseline: ω180 "),
+        &phases,
+        "phase crossings",
+    );
+    // The Nyquist plot marks those of its crossings inside its window [−3, 1] × [−1.8, 1.8],
+    // the phase crossings from |G| ≥ 0.1 (the smaller ones crowd the origin).
+    let inside = |w: &f64| {
+        let v = g(*w);
+        (-3.0..=1.0).contains(&v.re) && v.im.abs() <= 1.8
+    };
+    let texts = svg_texts(&nyquist.svg);
+    let g_in: Vec<f64> = gains.iter().copied().filter(inside).collect();
+    let p_in: Vec<f64> = phases
+        .iter()
+        .copied()
+        .filter(|w| inside(w) && g(*w).norm() >= 0.1)
+        .collect();
+    assert!(!g_in.is_empty() && !p_in.is_empty(), "{g_in:?} {p_in:?}");
+    matches(
+        &labelled(&texts, "baseline: ωc "),
+        &g_in,
+        "Nyquist gain crossings",
+    );
+    matches(
+        &labelled(&texts, "baseline: ω180 "),
+        &p_in,
+        "Nyquist phase crossings",
+    );
+    // The stable proposed design keeps its margins.
+    assert!(
+        svg_texts(&phase.svg)
+            .iter()
+            .any(|t| t.starts_with("proposed: PM")),
+        "the proposed design's PM"
+    );
+}
+
 #[test]
 fn long_numbers_are_found() {
     assert_eq!(

@@ -154,3 +154,121 @@ fn bad_flags_exit_2_naming_the_flag() {
         assert!(err.contains(flag), "{args:?}: {err}");
     }
 }
+
+/// One question, one answer: `analyze uncertainty --scene` studies the model `flexarm
+/// report` studies (the proposed design's identified model, not the paper's R0), states it,
+/// and gives the same verdicts as report.json, with the settings report.json states.
+#[test]
+fn scene_study_gives_the_reports_verdicts_on_the_same_model() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let rest = format!(
+        "{}[[case]]\nname = \"step\"\nkind = \"step\"\n",
+        common::both_controllers("identified")
+    );
+    let scene = common::write(
+        dir.path(),
+        "arm.toml",
+        &common::paper_scene("linear", 10.0, 1, Some(40), &rest),
+    );
+    let s = scene.to_str().expect("utf-8");
+    let out = dir.path().join("report");
+    let o = flexarm(&["report", s, "--out", out.to_str().expect("utf-8")]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let report: Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("report.json")).expect("report.json"),
+    )
+    .expect("json");
+    let u = &report["robustness"]["uncertainty"];
+    let settings = &u["settings"];
+    let flag = |k: &str| settings[k].to_string();
+    let (variation, mismatch, points, random, seed) = (
+        flag("variation"),
+        flag("mismatch"),
+        flag("freq_points"),
+        flag("random"),
+        flag("seed"),
+    );
+    let v = uncertainty(&[
+        "--scene",
+        s,
+        "--variation",
+        &variation,
+        "--mismatch",
+        &mismatch,
+        "--freq-points",
+        &points,
+        "--random",
+        &random,
+        "--seed",
+        &seed,
+    ]);
+    assert_eq!(
+        v["verdicts"], u["verdicts"],
+        "the same verdicts on the same model"
+    );
+    assert_eq!(v["verdicts"]["single"].as_array().map(Vec::len), Some(16));
+    assert_eq!(v["verdicts"]["mismatch"].as_array().map(Vec::len), Some(2));
+    // The model studied is the proposed design's model that ran, and it says so.
+    let model = &v["model"];
+    let design = report["designs"]
+        .as_array()
+        .expect("designs")
+        .iter()
+        .find(|d| d["name"] == "proposed")
+        .expect("proposed design");
+    assert_eq!(
+        model["parameters"], design["model"],
+        "P0 is the design's model"
+    );
+    let source = model["source"].as_str().expect("source");
+    assert!(
+        source.contains("identified model of “proposed”"),
+        "{source}"
+    );
+    // The scene's arm: ζ̃1 = ζ1·ω̃1/ω1 = 0.06·115/125 = 0.0552 (identified to a few %),
+    // not the paper's 0.22 that the flags' study uses (and states).
+    let zeta_of = |m: &Value| {
+        m["parameters"]["modes"][0]["antiresonance_damping"]
+            .as_f64()
+            .unwrap_or_else(|| panic!("no ζ̃1 in {m}"))
+    };
+    let zeta = zeta_of(model);
+    let zeta_arm = 0.06 * 115.0 / 125.0;
+    assert!((zeta - zeta_arm).abs() < 0.1 * zeta_arm, "ζ̃1 = {zeta}");
+    let flags = uncertainty(&[]);
+    let zeta_flags = zeta_of(&flags["model"]);
+    assert!((zeta_flags - 0.22).abs() < 1e-12, "{zeta_flags}");
+    assert!(
+        flags["model"]["source"]
+            .as_str()
+            .is_some_and(|s| s.contains("paper's model")),
+        "{}",
+        flags["model"]
+    );
+    // The report's captions state the model too.
+    let caption = report["figures"]
+        .as_array()
+        .expect("figures")
+        .iter()
+        .find(|f| f["file"] == "mismatch.svg")
+        .and_then(|f| f["caption"].as_str())
+        .expect("Fig. 12 caption");
+    assert!(
+        caption.contains("identified model of “proposed”") && caption.contains("ζ̃1 = "),
+        "{caption}"
+    );
+    // And the table of the scene study names it.
+    let o = flexarm(&["analyze", "uncertainty", "--scene", s]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let table = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        table.contains("P0 = the identified model of “proposed”"),
+        "{table}"
+    );
+    assert!(table.contains("ζ̃1 = "), "{table}");
+}

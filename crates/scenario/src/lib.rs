@@ -26,6 +26,7 @@ pub mod plan;
 pub mod scene;
 pub mod schema;
 pub mod tune;
+pub mod verdict;
 
 pub use error::{Error, Result};
 pub use plan::{LoadedScene, ScenePlan};

@@ -204,12 +204,14 @@ pub fn evaluation_json(e: &Evaluation) -> serde_json::Value {
         "feasible": e.feasible(),
         "stable": e.unstable_poles == Some(0),
         "unstable_poles": e.unstable_poles,
-        "margins": {
-            "vector": num(Some(e.vm)),
-            "gain": num(e.gm),
-            "phase_deg": num(e.pm_deg),
-            "delay_s": num(e.dm_s),
-        },
+        "margins": crate::verdict::LoopVerdict::continuous(e.unstable_poles).margins_json(
+            serde_json::json!({
+                "vector": num(Some(e.vm)),
+                "gain": num(e.gm),
+                "phase_deg": num(e.pm_deg),
+                "delay_s": num(e.dm_s),
+            })
+        ),
         "robust_variation_min_ratio": num(Some(e.robust_min_ratio)),
         "robust_variation_worst": e.robust_worst,
         "mismatch_ratio": num(Some(e.mismatch_ratio)),

@@ -10,6 +10,7 @@ use num_complex::Complex64;
 use flexarm_control::{Margins, OpenLoop};
 use flexarm_scenario::design::ControllerDesign;
 use flexarm_scenario::pipeline::SceneRun;
+use flexarm_scenario::verdict::LoopVerdict;
 
 use super::*;
 use crate::error::Result;
@@ -20,6 +21,35 @@ struct Loop<'a> {
     design: &'a ControllerDesign,
     open_loop: &'a OpenLoop,
     margins: &'a Margins,
+    /// Its closed-loop verdict: an unstable loop gets no margin lines, every crossing
+    /// marked instead, and UNSTABLE in the title.
+    verdict: LoopVerdict,
+}
+
+/// Phase crossings of an unstable loop with a smaller |G| are not marked on the Nyquist
+/// plot (they crowd the origin; the Bode phase plot marks every one).
+const NYQUIST_MIN_GAIN: f64 = 0.1;
+
+/// Labelled crossings per loop and kind on a figure of an unstable loop; further ones are
+/// drawn as unlabelled ticks (the caption counts them).
+const LABELLED_CROSSINGS: usize = 12;
+
+/// `" — UNSTABLE: “a” (2 poles in the right half-plane), …"` for the title of a figure
+/// showing unstable loops, empty when every loop is stable.
+fn unstable_title(ls: &[Loop<'_>]) -> String {
+    let bad: Vec<String> = ls
+        .iter()
+        .filter(|l| !l.verdict.margins_meaningful())
+        .map(|l| {
+            let why = l.verdict.poles().unwrap_or_else(|| "no verdict".into());
+            format!("{} ({why})", quoted(&l.design.name))
+        })
+        .collect();
+    if bad.is_empty() {
+        String::new()
+    } else {
+        format!(" — UNSTABLE: {}", bad.join(", "))
+    }
 }
 
 /// Every design's loop on the nominal model, as the design built it.
@@ -32,6 +62,7 @@ fn loops(report: &SceneRun) -> Vec<Loop<'_>> {
                 design: d,
                 open_loop: &a.open_loop,
                 margins: &a.margins,
+                verdict: LoopVerdict::of_analysis(a),
             })
         })
         .collect()
@@ -89,6 +120,88 @@ pub fn bode_figures(report: &SceneRun) -> Result<Vec<Figure>> {
             leaves_at = Some(leaves_at.map_or(ws[k], |w: f64| w.min(ws[k])));
         }
         let m = l.margins;
+        if !l.verdict.margins_meaningful() {
+            // No margin of an unstable loop: every crossing in the plotted band marked.
+            let in_band = |w: f64| (BODE_FREQ_RAD_S.0..=BODE_FREQ_RAD_S.1).contains(&w);
+            let gains: Vec<f64> = m
+                .gain_crossings
+                .iter()
+                .map(|c| c.freq_rad_s)
+                .filter(|&w| in_band(w))
+                .collect();
+            let phases: Vec<f64> = m
+                .phase_crossings
+                .iter()
+                .map(|c| c.freq_rad_s)
+                .filter(|&w| in_band(w))
+                .collect();
+            for (k, &w) in gains.iter().enumerate() {
+                let v = l.open_loop.freq_response(w);
+                let phase = phase_at(&ws, &ph, w, v).to_degrees();
+                if k < LABELLED_CROSSINGS {
+                    mag_markers.push(Marker {
+                        label: format!("{name}: ωc {} rad/s", sig(w)),
+                        x: w,
+                        y: 0.0,
+                        color: color(i),
+                    });
+                } else {
+                    mag_series.push(segment(vec![(w, -3.0), (w, 3.0)], color(i), 1.2));
+                }
+                ph_series.push(segment(
+                    vec![(w, phase - 8.0), (w, phase + 8.0)],
+                    color(i),
+                    1.2,
+                ));
+            }
+            for (k, &w) in phases.iter().enumerate() {
+                let v = l.open_loop.freq_response(w);
+                let phase = phase_at(&ws, &ph, w, v).to_degrees();
+                if k < LABELLED_CROSSINGS {
+                    ph_markers.push(Marker {
+                        label: format!("{name}: ω180 {} rad/s", sig(w)),
+                        x: w,
+                        y: phase,
+                        color: color(i),
+                    });
+                } else {
+                    ph_series.push(segment(
+                        vec![(w, phase - 8.0), (w, phase + 8.0)],
+                        color(i),
+                        1.2,
+                    ));
+                }
+                mag_series.push(segment(
+                    vec![(w, db(v) - 3.0), (w, db(v) + 3.0)],
+                    color(i),
+                    1.2,
+                ));
+            }
+            let list = |ws: &[f64]| {
+                if ws.is_empty() {
+                    "none".to_string()
+                } else {
+                    ws.iter().map(|&w| sig(w)).collect::<Vec<_>>().join(", ")
+                }
+            };
+            caption.push(format!(
+                "{name}: closed loop UNSTABLE ({}), so GM {}, PM {}, DM {}, VM {}; gain \
+                 crossings ωc at {} rad/s, phase crossings ω180 at {} rad/s (each marked{})",
+                l.verdict.poles().unwrap_or_default(),
+                l.verdict.margin(m.gm(), sig),
+                l.verdict.margin(m.pm_deg(), sig),
+                l.verdict.margin(m.dm_s(), sig),
+                l.verdict.margin(Some(m.vector_margin), sig),
+                list(&gains),
+                list(&phases),
+                if gains.len().max(phases.len()) > LABELLED_CROSSINGS {
+                    format!("; beyond the first {LABELLED_CROSSINGS} of a kind as a tick")
+                } else {
+                    String::new()
+                }
+            ));
+            continue;
+        }
         if let Some(pm) = &m.phase_margin {
             let w = pm.freq_rad_s;
             let phase = phase_at(&ws, &ph, w, l.open_loop.freq_response(w)).to_degrees();
@@ -153,15 +266,16 @@ pub fn bode_figures(report: &SceneRun) -> Result<Vec<Figure>> {
         true,
     ));
     let x = Axis::log10("frequency ω (rad/s)", BODE_FREQ_RAD_S.0, BODE_FREQ_RAD_S.1);
+    let unstable = unstable_title(&ls);
     let mut mag = LinePlot::new(
-        "Open loop G(jω) = P0(jω)·C(jω): magnitude",
+        &format!("Open loop G(jω) = P0(jω)·C(jω): magnitude{unstable}"),
         x.clone(),
         Axis::linear("|G(jω)| (dB)", mlo.min(-10.0), mhi.max(10.0)),
     );
     mag.series = mag_series;
     mag.markers = mag_markers;
     let mut phase = LinePlot::new(
-        "Open loop G(jω) = P0(jω)·C(jω): phase",
+        &format!("Open loop G(jω) = P0(jω)·C(jω): phase{unstable}"),
         x,
         Axis::degrees("∠G(jω) (°)", plo.min(-200.0), phi.max(0.0)),
     );
@@ -252,6 +366,60 @@ pub fn nyquist_figure(report: &SceneRun) -> Result<Figure> {
             width: 0.8,
             dash: Some("3 3".into()),
         });
+        if !l.verdict.margins_meaningful() {
+            // No vector margin of an unstable loop: its crossings of the unit circle (ωc)
+            // and of the negative real axis (ω180) in the Bode band and inside the window
+            // marked instead (phase crossings only from |G| ≥ NYQUIST_MIN_GAIN: the rest
+            // crowd the origin; the Bode phase plot marks them).
+            let inside = |v: Complex64| (-3.0..=1.0).contains(&v.re) && v.im.abs() <= 1.8;
+            let mut marked = 0usize;
+            let mut small = 0usize;
+            let crossings = l
+                .margins
+                .gain_crossings
+                .iter()
+                .map(|c| ("ωc", c.freq_rad_s));
+            let crossings = crossings.chain(
+                l.margins
+                    .phase_crossings
+                    .iter()
+                    .map(|c| ("ω180", c.freq_rad_s)),
+            );
+            for (kind, w) in crossings {
+                let v = l.open_loop.freq_response(w);
+                if w > BODE_FREQ_RAD_S.1 || !inside(v) {
+                    continue;
+                }
+                if kind == "ω180" && v.norm() < NYQUIST_MIN_GAIN {
+                    small += 1;
+                } else {
+                    markers.push(Marker {
+                        label: format!("{name}: {kind} {} rad/s", sig(w)),
+                        x: v.re,
+                        y: v.im,
+                        color: color(i),
+                    });
+                    marked += 1;
+                }
+            }
+            caption.push(format!(
+                "{name}: closed loop UNSTABLE ({}), no vector margin; its {marked} crossings \
+                 of the unit circle and the negative real axis up to {} rad/s inside the \
+                 window marked{}",
+                l.verdict.poles().unwrap_or_default(),
+                sig(BODE_FREQ_RAD_S.1),
+                if small > 0 {
+                    format!(
+                        " ({small} phase crossings with |G| < {} near the origin: see the \
+                         Bode phase plot)",
+                        sig(NYQUIST_MIN_GAIN)
+                    )
+                } else {
+                    String::new()
+                }
+            ));
+            continue;
+        }
         let vm = l.margins.vector_margin;
         let circle: Vec<(f64, f64)> = (0..=360)
             .map(|k| {
@@ -278,7 +446,10 @@ pub fn nyquist_figure(report: &SceneRun) -> Result<Figure> {
         caption.push(format!("{name}: VM {} at {} rad/s", sig(vm), sig(w)));
     }
     let mut plot = LinePlot::new(
-        "Nyquist plot near −1 with the vector-margin circles",
+        &format!(
+            "Nyquist plot near −1 with the vector-margin circles{}",
+            unstable_title(&ls)
+        ),
         Axis::linear("Re G(jω)", -3.0, 1.0),
         Axis::linear("Im G(jω)", -1.8, 1.8),
     );

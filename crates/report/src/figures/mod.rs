@@ -46,8 +46,6 @@ pub(crate) const BODE_POINTS: usize = 3000;
 pub(crate) const PHASE_FLOOR_DEG: f64 = -1080.0;
 /// Grid of the VM map in the report (gains × delays × frequencies).
 pub(crate) const VM_MAP_GRID: (usize, usize, usize) = (80, 80, 1500);
-/// Frequencies of test (23) in the uncertainty study of the report.
-pub(crate) const UNCERTAINTY_FREQ_POINTS: usize = 5000;
 /// Line colours, one per controller (then repeated).
 pub(crate) const COLORS: [&str; 6] = [
     "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b",
@@ -198,7 +196,7 @@ pub fn figures(plan: &ScenePlan, report: &SceneRun) -> Result<(Vec<Figure>, Valu
     let mut all = case_figures(plan, report)?;
     all.extend(bode_figures(report)?);
     all.push(nyquist_figure(report)?);
-    let (robust, numbers) = robustness_figures(report)?;
+    let (robust, numbers) = robustness_figures(plan, report)?;
     all.extend(robust);
     all.extend(ident_figures(report)?);
     all.extend(tuning_figures(report)?);

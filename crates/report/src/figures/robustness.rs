@@ -1,29 +1,30 @@
 //! The robustness figures of the first proposed design: the VM map and the uncertainty
-//! study, computed on the design and the nominal model of the run.
+//! study, computed on the design and the nominal model of the run. Each caption and the
+//! numbers for `report.json` state the model studied (its source and parameters).
 
 use serde_json::{Value, json};
 
 use flexarm_control::analysis::{FreqGrid, VmMapSpec};
-use flexarm_control::{BaselineTuning, SmithDesign};
-use flexarm_scenario::design::DesignKind;
 use flexarm_scenario::pipeline::SceneRun;
+use flexarm_scenario::plan::ScenePlan;
+use flexarm_scenario::verdict::LoopVerdict;
 
-use super::{Figure, UNCERTAINTY_FREQ_POINTS, VM_MAP_GRID, quoted, sig};
-use crate::error::{Error, Result};
-use crate::study::uncertainty::{self, UncertaintyStudy};
+use super::{Figure, VM_MAP_GRID, quoted, sig};
+use crate::error::Result;
+use crate::study::scene::{self, UncertaintySettings};
+use crate::study::uncertainty::{self, model_text};
 use crate::study::vm_map::{self, VmMapStudy};
 
 /// The robustness figures of the first proposed controller: the VM map over plant gain and
 /// delay and the uncertainty study (Figs. 7, 10 and 12), on the very controller that ran and
-/// the scene's nominal model (its own `R0`), with their numbers for `report.json`.
+/// the scene's nominal model (its own `R0`) for the map, the controller's design model for
+/// the uncertainty study ([`scene::uncertainty_study`], as `flexarm analyze uncertainty
+/// --scene` builds it), with their numbers for `report.json`.
 ///
 /// # Errors
 /// A study or figure that fails.
-pub fn robustness_figures(report: &SceneRun) -> Result<(Vec<Figure>, Value)> {
-    let Some((d, design)) = report.designs.iter().find_map(|d| match &d.kind {
-        DesignKind::Proposed(s) => Some((d, s)),
-        _ => None,
-    }) else {
+pub fn robustness_figures(plan: &ScenePlan, report: &SceneRun) -> Result<(Vec<Figure>, Value)> {
+    let Some((d, design)) = scene::first_proposed(&report.designs) else {
         return Ok((Vec::new(), Value::Null));
     };
     let nominal = &report.ident.nominal;
@@ -31,7 +32,7 @@ pub fn robustness_figures(report: &SceneRun) -> Result<(Vec<Figure>, Value)> {
     let vm = vm_map::compute(&VmMapStudy {
         family: nominal.clone(),
         nominal: nominal.clone(),
-        controller: controller.clone(),
+        controller,
         spec: VmMapSpec {
             gain_min: 1.0,
             gain_max: 60.0,
@@ -53,32 +54,18 @@ pub fn robustness_figures(report: &SceneRun) -> Result<(Vec<Figure>, Value)> {
             sig(d.model.delay_s)
         ),
     })?;
-    // Fig. 12: the same design parameters for the rigid model, and the baseline's default.
-    let mut rigid_params = design.params().clone();
-    rigid_params.r0_hat = None;
-    rigid_params.prefilter = flexarm_control::Prefilter::None;
-    let rigid = SmithDesign::new(&rigid_params)
-        .map_err(|e| Error::control("proposed design for the rigid model", e))?;
-    let baseline = BaselineTuning::default_for(d.model.gain, d.model.delay_s)
-        .and_then(|b| b.feedback_controller())
-        .map_err(|e| Error::control("baseline controller", e))?;
-    let unc = uncertainty::compute(&UncertaintyStudy {
-        nominal: d.model.clone(),
-        controller,
-        variation: 0.2,
-        random: 0,
-        seed: 1,
-        mismatch: 0.25,
-        grid: FreqGrid {
-            points: UNCERTAINTY_FREQ_POINTS,
-            ..FreqGrid::default()
-        },
-        rigid_controllers: vec![
-            ("proposed".to_string(), rigid.c1()),
-            ("baseline".to_string(), baseline),
-        ],
-        stop: None,
-    })?;
+    let settings = UncertaintySettings::REPORT;
+    let source = scene::model_source(plan, d, &report.ident, report.backend);
+    let unc = uncertainty::compute(&scene::uncertainty_study(
+        d,
+        design,
+        source.clone(),
+        &settings,
+        None,
+    )?)?;
+    let studied = format!("P0 = {source}: {}", model_text(&unc.nominal));
+    // The nominal loop's verdict: an unstable one has no vector margin to show.
+    let nominal_verdict = LoopVerdict::continuous(Some(vm.nominal_unstable_poles));
     let section = format!(
         "Robustness of {} (the nominal R0 as the plant family)",
         quoted(&d.name)
@@ -90,17 +77,19 @@ pub fn robustness_figures(report: &SceneRun) -> Result<(Vec<Figure>, Value)> {
             section: section.clone(),
             caption: format!(
                 "Vector margin of {} (K̂ = {}, T̂d = {} s) over plants K/s·R0·e^(−Td·s) \
-                 with the scene's nominal R0 ({} × {} grid, {} frequencies); VM = 0 is the \
-                 stability boundary; the scene's nominal point K = {}, Td = {} s has VM {}.",
+                 with the scene's nominal R0 (the plant's nominal model: {}) ({} × {} grid, {} \
+                 frequencies); VM = 0 is the stability boundary; the scene's nominal point K = \
+                 {}, Td = {} s has VM {}.",
                 quoted(&d.name),
                 sig(d.model.gain),
                 sig(d.model.delay_s),
+                model_text(nominal),
                 VM_MAP_GRID.0,
                 VM_MAP_GRID.1,
                 VM_MAP_GRID.2,
                 sig(nominal.gain),
                 sig(nominal.delay_s),
-                sig(vm.nominal_vm)
+                nominal_verdict.margin_or_note(Some(vm.nominal_vm), sig)
             ),
             svg: vm_map::to_svg(&vm)?,
         },
@@ -108,8 +97,10 @@ pub fn robustness_figures(report: &SceneRun) -> Result<(Vec<Figure>, Value)> {
             file: "uncertainty.svg".into(),
             section: section.clone(),
             caption: format!(
-                "Multiplicative perturbations |Δm(jω)| of ±20 % on each of the 8 parameters \
-                 against 1/|T0(jω)| (the paper's Fig. 10): {passed} of {} pass test (23).",
+                "Multiplicative perturbations |Δm(jω)| of ±{} % on each of the 8 parameters \
+                 against 1/|T0(jω)| (the paper's Fig. 10) on {studied}: {passed} of {} pass \
+                 test (23).",
+                sig(100.0 * settings.variation),
                 unc.perturbations.len()
             ),
             svg: uncertainty::fig10_svg(&unc)?,
@@ -118,7 +109,9 @@ pub fn robustness_figures(report: &SceneRun) -> Result<(Vec<Figure>, Value)> {
             file: "mismatch.svg".into(),
             section,
             caption: format!(
-                "Flexible modes unmodelled and K, Td +25 % (the paper's Fig. 12): {}.",
+                "Flexible modes unmodelled and K, Td +{} % (the paper's Fig. 12), the plant's \
+                 R0 that of {studied}: {}.",
+                sig(100.0 * settings.mismatch),
                 unc.mismatch
                     .iter()
                     .map(|m| format!(
@@ -135,14 +128,23 @@ pub fn robustness_figures(report: &SceneRun) -> Result<(Vec<Figure>, Value)> {
     let numbers = json!({
         "controller": d.name,
         "vm_map": {
+            "family": {
+                "source": "the plant's nominal model (its R0; K and Td on the grid)",
+                "text": model_text(nominal),
+                "parameters": flexarm_scenario::pipeline::model_json(nominal),
+            },
             "nominal_vm": vm.nominal_vm,
             "nominal_vm_map": vm.nominal_vm_map,
+            "closed_loop_stable": nominal_verdict.stable(),
+            "unstable_poles": vm.nominal_unstable_poles,
             "stable_fraction": vm.stable_fraction(),
             "boundary_disagreements": vm.disagreements().len(),
         },
         "uncertainty": {
+            "settings": settings.to_json(),
             "perturbations": unc.perturbations.len(),
             "passed": passed,
+            "verdicts": scene::verdicts_json(&unc),
             "mismatch": unc.mismatch.iter().map(|m| json!({
                 "controller": m.controller,
                 "passed": m.test.passed,

@@ -32,6 +32,10 @@ pub const MAX_RANDOM: usize = 10_000;
 pub struct UncertaintyStudy {
     /// The nominal plant `P0` (the controller's model).
     pub nominal: PlantModel,
+    /// Where `P0` comes from, in words (e.g. "the identified model of “proposed” …" or "the
+    /// paper's model with K̂, T̂d from the flags"): every output states it with
+    /// [`model_text`] of `nominal`.
+    pub model_source: String,
     /// The feedback controller `C` of the loop `P0·C`.
     pub controller: DelayTf,
     /// Relative variation v of each parameter, in (0, 1).
@@ -100,6 +104,8 @@ pub struct MismatchCase {
 pub struct UncertaintyReport {
     /// Nominal plant `P0` (the controller's model).
     pub nominal: PlantModel,
+    /// Where `P0` comes from ([`UncertaintyStudy::model_source`]).
+    pub model_source: String,
     /// Nominal loop `P0·C1`.
     pub open_loop: OpenLoop,
     /// Single-parameter cases (2 per parameter), then the random ones.
@@ -112,6 +118,31 @@ pub struct UncertaintyReport {
     pub variation: f64,
     /// The relative mismatch m of Fig. 12.
     pub relative_mismatch: f64,
+}
+
+/// The parameters of a model the study used, in words: `K = 20, Td = 0.2 s, ω0 = 95 rad/s,
+/// ζ0 = 0.15, ω̃1 = 115 rad/s, ζ̃1 = 0.05517, ω1 = 125 rad/s, ζ1 = 0.06` (4 significant
+/// digits; every mode, numbered from 1).
+#[must_use]
+pub fn model_text(m: &PlantModel) -> String {
+    let mut s = format!(
+        "K = {}, Td = {} s, ω0 = {} rad/s, ζ0 = {}",
+        fmt_sig(m.gain, 4),
+        fmt_sig(m.delay_s, 4),
+        fmt_sig(m.motor.freq_rad_s, 4),
+        fmt_sig(m.motor.damping, 4)
+    );
+    for (i, f) in m.modes.iter().enumerate() {
+        let n = i + 1;
+        s.push_str(&format!(
+            ", ω̃{n} = {} rad/s, ζ̃{n} = {}, ω{n} = {} rad/s, ζ{n} = {}",
+            fmt_sig(f.antiresonance_rad_s, 4),
+            fmt_sig(f.antiresonance_damping, 4),
+            fmt_sig(f.resonance_rad_s, 4),
+            fmt_sig(f.resonance_damping, 4)
+        ));
+    }
+    s
 }
 
 /// The model with each of the 8 parameters multiplied by its factor.
@@ -227,6 +258,7 @@ pub fn compute(study: &UncertaintyStudy) -> Result<UncertaintyReport> {
     }
     Ok(UncertaintyReport {
         nominal,
+        model_source: study.model_source.clone(),
         open_loop,
         perturbations,
         mismatch_plant,
@@ -419,9 +451,17 @@ pub fn fig12_svg(r: &UncertaintyReport) -> Result<String> {
     let (y0, y1) = decade_range(series.iter().flat_map(|s| s.points.iter().map(|p| p.1)));
     let mut plot = LinePlot::new(
         format!(
-            "Robust stability with unmodelled modes (K = {}, Td = {} s vs K̂ = {}, T̂d = {} s)",
+            "Robust stability with unmodelled modes (K = {}, Td = {} s{} vs K̂ = {}, T̂d = {} s)",
             fmt_sig(r.mismatch_plant.gain, 4),
             fmt_sig(r.mismatch_plant.delay_s, 4),
+            // The R0 of the plant: its first anti-resonance damping decides many verdicts.
+            r.mismatch_plant
+                .modes
+                .first()
+                .map_or_else(String::new, |f| format!(
+                    ", ζ̃1 = {}",
+                    fmt_sig(f.antiresonance_damping, 4)
+                )),
             fmt_sig(r.nominal.gain, 4),
             fmt_sig(r.nominal.delay_s, 4)
         ),

@@ -249,7 +249,8 @@ pub fn to_svg(r: &VmMapReport) -> Result<String> {
                 "nominal K = {}, Td = {} s, VM = {}",
                 fmt_sig(r.nominal.gain, 4),
                 fmt_sig(r.nominal.delay_s, 4),
-                fmt_sig(r.nominal_vm, 3)
+                flexarm_scenario::verdict::LoopVerdict::continuous(Some(r.nominal_unstable_poles))
+                    .margin_or_note(Some(r.nominal_vm), |v| fmt_sig(v, 3))
             ),
             x: r.nominal.gain,
             y: r.nominal.delay_s,

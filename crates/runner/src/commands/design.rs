@@ -21,6 +21,7 @@ use flexarm_control::design::{DesignParams, Prefilter, R0Hat, SmithDesign};
 use flexarm_control::metrics;
 use flexarm_control::realtime::{DiscreteSmith, SmithSpec};
 use flexarm_control::sim::{LinearLoop, Scenario};
+use flexarm_scenario::verdict::LoopVerdict;
 
 use crate::exit::EXIT_OK;
 
@@ -273,6 +274,7 @@ pub fn to_json(r: &DesignReport) -> Result<Value> {
         .collect();
     crossings.sort_by(|a, b| a.0.total_cmp(&b.0));
     let p = r.design.params();
+    let verdict = LoopVerdict::of(&r.stability, false);
     Ok(json!({
         "params": {
             "gain_hat": p.gain_hat, "delay_hat_s": p.delay_hat_s, "a": p.a, "e": p.e, "f": p.f,
@@ -283,7 +285,7 @@ pub fn to_json(r: &DesignReport) -> Result<Value> {
         "q": {"b": r.design.b(), "c": r.design.c(), "d": r.design.d()},
         "c0": {"zeros": complex_list(&c0.zeros), "poles": complex_list(&c0.poles), "gain": c0.gain},
         "prefilter_tau_s": num(r.design.prefilter_tau_s()),
-        "margins": {
+        "margins": verdict.margins_json(json!({
             "gain": num(m.gm()),
             "gain_db": num(m.gm_db()),
             "gain_freq_rad_s": num(m.gain_margin.map(|c| c.freq_rad_s)),
@@ -293,7 +295,7 @@ pub fn to_json(r: &DesignReport) -> Result<Value> {
             "vector": m.vector_margin,
             "vector_freq_rad_s": m.vector_margin_freq_rad_s,
             "crossings": crossings.into_iter().map(|(_, v)| v).collect::<Vec<_>>(),
-        },
+        })),
         "stable": r.stability.is_stable(),
         "unstable_poles": r.stability.unstable_poles,
         "setpoint": {
@@ -364,39 +366,42 @@ fn print_table(r: &DesignReport) -> Result<()> {
         fmt_opt(r.design.prefilter_tau_s(), " s")
     );
     crate::outln!();
+    // An unstable loop's margins read "— (unstable: …)" (crate `verdict`).
+    let v = LoopVerdict::of(&r.stability, false);
+    let value = |x: Option<f64>| v.margin_or_note(x, |x| fmt_opt(Some(x), ""));
     crate::outln!("  {:<16} {:>14} {:>14}", "margin", "value", "at (rad/s)");
     crate::outln!(
         "  {:<16} {:>14} {:>14}",
         "gain",
-        fmt_opt(m.gm(), ""),
+        value(m.gm()),
         fmt_opt(m.gain_margin.map(|c| c.freq_rad_s), "")
     );
-    crate::outln!(
-        "  {:<16} {:>14} {:>14}",
-        "gain (dB)",
-        fmt_opt(m.gm_db(), ""),
-        ""
-    );
+    crate::outln!("  {:<16} {:>14} {:>14}", "gain (dB)", value(m.gm_db()), "");
     crate::outln!(
         "  {:<16} {:>14} {:>14}",
         "phase (deg)",
-        fmt_opt(m.pm_deg(), ""),
+        value(m.pm_deg()),
         fmt_opt(m.phase_margin.map(|c| c.freq_rad_s), "")
     );
     crate::outln!(
         "  {:<16} {:>14} {:>14}",
         "delay (s)",
-        fmt_opt(m.dm_s(), ""),
+        value(m.dm_s()),
         fmt_opt(m.delay_margin.map(|c| c.freq_rad_s), "")
     );
     crate::outln!(
-        "  {:<16} {:>14.4} {:>14.4}",
+        "  {:<16} {:>14} {:>14.4}",
         "vector",
-        m.vector_margin,
+        value(Some(m.vector_margin)),
         m.vector_margin_freq_rad_s
     );
     crate::outln!();
-    crate::outln!("  crossings:");
+    match v.note() {
+        None => crate::outln!("  crossings:"),
+        Some(note) => {
+            crate::outln!("  crossings ({note}: the margins at them are not meaningful):")
+        }
+    }
     for c in &m.gain_crossings {
         crate::outln!(
             "    gain   at {:>10.4} rad/s   PM {:>8.3}°   DM {:.4} s",

@@ -24,6 +24,7 @@ use flexarm_scenario::LoadedScene;
 use flexarm_scenario::design::DesignKind;
 use flexarm_scenario::pipeline::{self, Phase, RunOptions, SceneRun};
 use flexarm_scenario::scene::CaseKind;
+use flexarm_scenario::verdict::LoopVerdict;
 
 use flexarm_scenario::log::{
     LogCompression, LogSink, McapLog, SignalEncoding, Tee, clean_stale_temps,
@@ -433,6 +434,8 @@ fn print_tables(loaded: &LoadedScene, r: &SceneRun) {
         };
         let a = d.analysis.as_ref();
         let m = a.map(|a| &a.margins);
+        // Margins of an unstable loop read "—", the verdict says why (crate `verdict`).
+        let v = a.map_or(LoopVerdict::continuous(None), LoopVerdict::of_analysis);
         crate::outln!(
             "  {:<18} {:<9} {:>8.4} {:>8.4} {:>8} {:>10} {:>7} {:>8} {:>8} {:>7}  {} (DM {} s; {}{})",
             d.name,
@@ -442,15 +445,11 @@ fn print_tables(loaded: &LoadedScene, r: &SceneRun) {
             b,
             c,
             dd,
-            fmt(m.and_then(|m| m.gm()), 3),
-            fmt(m.and_then(|m| m.pm_deg()), 2),
-            fmt(m.map(|m| m.vector_margin), 4),
-            match a {
-                None => "not analysed",
-                Some(a) if a.stability.is_stable() => "stable",
-                Some(_) => "UNSTABLE",
-            },
-            fmt(m.and_then(|m| m.dm_s()), 4),
+            v.margin(m.and_then(|m| m.gm()), |x| fmt(Some(x), 3)),
+            v.margin(m.and_then(|m| m.pm_deg()), |x| fmt(Some(x), 2)),
+            v.margin(m.map(|m| m.vector_margin), |x| fmt(Some(x), 4)),
+            v.verdict_text(),
+            v.margin(m.and_then(|m| m.dm_s()), |x| fmt(Some(x), 4)),
             extra,
             if d.ignores_flexible_modes {
                 "; flexible modes ignored"
@@ -509,6 +508,37 @@ fn print_tables(loaded: &LoadedScene, r: &SceneRun) {
                 ""
             }
         );
+    }
+    let sensor = &plan.plant.sensor;
+    if !sensor.is_exact() {
+        // The table above is of the true hub rate; the noisy measurement's own metrics.
+        crate::outln!(
+            "  (metrics of the true hub rate; on the measured output, sensor noise σ = {} \
+             rad/s, quantum {} rad/s:)",
+            sensor.noise_std_rad_s,
+            sensor.quantum_rad_s
+        );
+        for run in &r.runs {
+            let m = &run.measured;
+            crate::outln!(
+                "  {:<18} {:<22} {:<9} {:>10} {:>9} {:>8} {:>9} {:>9} {:>10} {:>11}",
+                run.controller,
+                run.case,
+                "measured",
+                fmt(m.settling_time_s, 3),
+                if run.kind == CaseKind::Step {
+                    format!("{} %", fmt(m.overshoot_pct, 2))
+                } else {
+                    "".into()
+                },
+                fmt(m.rise_time_s, 3),
+                fmt(m.iae, 4),
+                fmt(m.disturbance_peak, 4),
+                fmt(m.recovery_time_s, 2),
+                m.residual
+                    .map_or_else(|| "—".into(), |v| format!("{v:.3e}"))
+            );
+        }
     }
     crate::outln!();
     if r.expectations.is_empty() {

@@ -306,15 +306,17 @@ fn print_table(
         opt(b.disturbance_peak, ""),
         opt(b.disturbance_recovery_s, " s")
     );
+    // An unstable loop's margins read "— (unstable: …)" (flexarm_scenario::verdict).
+    let v = flexarm_scenario::verdict::LoopVerdict::continuous(b.unstable_poles);
     crate::outln!(
-        "  margins: VM {:.4} (≥ {}), GM {} (≥ {}), PM {} (≥ {}°), DM {}{}",
-        b.vm,
+        "  margins: VM {} (≥ {}), GM {} (≥ {}), PM {} (≥ {}°), DM {}{}",
+        v.margin_or_note(Some(b.vm), |x| format!("{x:.4}")),
         k.vm_min,
-        opt(b.gm, ""),
+        v.margin(b.gm, |x| opt(Some(x), "")),
         k.gm_min,
-        opt(b.pm_deg, "°"),
+        v.margin(b.pm_deg, |x| opt(Some(x), "°")),
         k.pm_min_deg,
-        opt(b.dm_s, " s"),
+        v.margin(b.dm_s, |x| opt(Some(x), " s")),
         if k.dm_min_s > 0.0 {
             format!(" (≥ {} s)", k.dm_min_s)
         } else {

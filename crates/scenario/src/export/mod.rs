@@ -187,7 +187,14 @@ pub fn spec_to_json(
         "design_parameters": design_parameters(design)?,
         "model": to_value(&design.model)?,
         "model_source": source.to_json(),
-        "margins": design.analysis.as_ref().map(|a| to_value(&a.margins.summary())).transpose()?,
+        "margins": design
+            .analysis
+            .as_ref()
+            .map(|a| {
+                to_value(&a.margins.summary())
+                    .map(|m| crate::verdict::LoopVerdict::of_analysis(a).margins_json(m))
+            })
+            .transpose()?,
         "stable": design.analysis.as_ref().map(|a| a.stability.is_stable()),
     }))
 }

@@ -207,6 +207,8 @@ fn replay_run(out: SourceWriter, run: &RunResult, kind: &str, index: usize, plan
             t_s: t,
             r: sim.r[k],
             y: sim.y[k],
+            // The log records the measurement; the true output is not kept in a trace.
+            y_true: sim.y[k],
             u: sim.u[k],
             d: sim.d[k],
             signals: &scratch,

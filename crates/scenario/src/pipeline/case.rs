@@ -41,8 +41,12 @@ pub struct RunResult {
     pub growing: bool,
     /// Stopped early by an interruption.
     pub interrupted: bool,
-    /// The metrics.
+    /// The metrics, of the true output (the hub rate the sensor measures, after the
+    /// measurement delay, before its noise and quantisation): what expectations judge.
     pub metrics: Metrics,
+    /// The same metrics of the measured output (noisy, quantised): equal to
+    /// [`Self::metrics`] for an exact sensor.
+    pub measured: Metrics,
     /// The sampled signals and how the loop ended (every kept sample is finite): every
     /// sample, or at most [`STREAMED_TRACE_SAMPLES`] evenly strided ones when the run
     /// streamed its log.
@@ -148,7 +152,10 @@ pub fn run_case_logged(
     let pose_stride = LogSettings::stride(pose_rate_hz, dt);
     let mut reported = 0usize;
     let stopped = || options.stop.is_some_and(|s| s.load(Ordering::Relaxed));
+    // Metrics of the true output; of the measurement too when the sensor alters it (one
+    // more fold per sample, no allocation).
     let mut metrics = MetricsStream::new(case);
+    let mut measured = (!params.sensor.is_exact()).then(|| MetricsStream::new(case));
     // A streamed run keeps a bounded, evenly strided trace (the log has the signals); the
     // metrics are folded from every sample either way.
     let keep = if log.is_some() {
@@ -163,7 +170,10 @@ pub fn run_case_logged(
         keep,
         |p, s| {
             let k = s.k;
-            metrics.push(s.t_s, s.y);
+            metrics.push(s.t_s, s.y_true);
+            if let Some(m) = measured.as_mut() {
+                m.push(s.t_s, s.y);
+            }
             if let Some(log) = log.as_mut() {
                 log.sample(s);
                 if log.wants_pose(k) {
@@ -211,10 +221,15 @@ pub fn run_case_logged(
         growing: false,
         interrupted,
         metrics: Metrics::default(),
+        measured: Metrics::default(),
         sim,
         poses,
     };
     let (m, growing) = metrics.finish(out.sim.diverged());
+    out.measured = match measured {
+        Some(s) => s.finish(out.sim.diverged()).0,
+        None => m.clone(),
+    };
     out.metrics = m;
     out.growing = growing;
     out.stable = designed.nominally_stable() && !out.sim.diverged() && !out.growing;

@@ -6,9 +6,10 @@ use flexarm_control::PlantModel;
 use flexarm_ident::{OrderRule, RelativeErrors};
 
 use super::ident_table::{IdentTable, ModeRow};
-use super::{Check, Expectation, IdentOutcome, RunResult};
+use super::{Check, Expectation, IdentOutcome, Metrics, RunResult};
 use crate::design::{ControllerDesign, DESIGN_BAND_RAD_S, DesignKind};
 use crate::scene::CaseKind;
+use crate::verdict::LoopVerdict;
 
 /// A finite number, else JSON `null` (a metric that does not apply or was not reached).
 pub(crate) fn num(x: Option<f64>) -> Value {
@@ -278,7 +279,10 @@ pub fn design_json(d: &ControllerDesign) -> Value {
             "reason": m.to_string(),
         })).collect::<Vec<_>>(),
         "torque_limit_nm": num(d.torque_limit_nm),
-        "margins": analysis.map(|a| value_of(&a.margins.summary())),
+        // The numbers as computed, with the verdict beside them (crate::verdict).
+        "margins": analysis.map(|a| {
+            LoopVerdict::of_analysis(a).margins_json(value_of(&a.margins.summary()))
+        }),
         "sampled_loop": analysis.map(|a| a.sampled),
         "stable": analysis.map(|a| a.stability.is_stable()),
         "unstable_poles": analysis.map(|a| a.stability.unstable_poles),
@@ -294,14 +298,9 @@ pub fn design_json(d: &ControllerDesign) -> Value {
     v
 }
 
-/// A run as the JSON object of `run --json` (`runs[]`).
-#[must_use]
-pub fn run_json(r: &RunResult) -> Value {
-    let m = &r.metrics;
+/// The metric keys of a run (of one output).
+fn metrics_json(m: &Metrics, kind: CaseKind) -> Value {
     json!({
-        "controller": r.controller,
-        "case": r.case,
-        "stable": r.stable,
         "settling_time_s": num(m.settling_time_s),
         "overshoot_pct": num(m.overshoot_pct),
         "rise_time_s": num(m.rise_time_s),
@@ -309,13 +308,37 @@ pub fn run_json(r: &RunResult) -> Value {
         "disturbance_peak": num(m.disturbance_peak),
         "disturbance_peak_time_s": num(m.disturbance_peak_time_s),
         "recovery_time_s": num(m.recovery_time_s),
-        "disturbance_residual": if r.kind == CaseKind::Step { Value::Null } else { num(m.residual) },
+        "disturbance_residual": if kind == CaseKind::Step { Value::Null } else { num(m.residual) },
         "residual": num(m.residual),
+    })
+}
+
+/// A run as the JSON object of `run --json` (`runs[]`): the metrics of the true output
+/// (the hub rate before the sensor's noise and quantisation; what expectations judge) at
+/// the top level, the same keys of the measured output under `measured` (equal for an
+/// exact sensor).
+#[must_use]
+pub fn run_json(r: &RunResult) -> Value {
+    let mut v = json!({
+        "controller": r.controller,
+        "case": r.case,
+        "stable": r.stable,
+    });
+    if let (Value::Object(map), Value::Object(metrics)) = (&mut v, metrics_json(&r.metrics, r.kind))
+    {
+        map.extend(metrics);
+    }
+    let rest = json!({
+        "measured": metrics_json(&r.measured, r.kind),
         "diverged": r.sim.diverged(),
         "diverged_at_s": num(r.diverged().map(|d| d.0)),
         "growing": r.growing,
         "interrupted": r.interrupted,
-    })
+    });
+    if let (Value::Object(map), Value::Object(rest)) = (&mut v, rest) {
+        map.extend(rest);
+    }
+    v
 }
 
 /// An expectation as JSON, typed: `name`, `controller`, `case`, `metric`, `op` (`<=`, `<`,

@@ -1,5 +1,8 @@
 //! Closed-loop metrics of one run: settling, overshoot, rise and IAE for a step; peak,
-//! recovery and residual for a disturbance; the growth flag of the stability rule.
+//! recovery and residual for a disturbance; the growth flag of the stability rule. A run
+//! folds them from the true output (the hub rate before the sensor's noise and
+//! quantisation, [`flexarm_control::sim::Sample::y_true`]) and, when the sensor alters the
+//! measurement, from the measured output too (`RunResult::measured`).
 
 use std::collections::VecDeque;
 
@@ -416,6 +419,7 @@ mod tests {
             growing: false,
             interrupted: false,
             metrics: Metrics::default(),
+            measured: Metrics::default(),
             sim: SimResult {
                 t_s: t,
                 r: vec![0.0; n],

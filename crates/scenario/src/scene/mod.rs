@@ -219,7 +219,11 @@ impl Delay {
     }
 }
 
-/// `[sensor]`: measurement noise and quantisation of the hub rate.
+/// `[sensor]`: measurement noise and quantisation of the hub rate. The controller sees the
+/// measured (noisy, quantised) rate; the run's metrics (settling, overshoot, rise, IAE, peak,
+/// recovery, residual) and the `[[expect]]` limits are of the true hub rate (the same
+/// delayed sample before the sensor), the measured output's are beside them (`run --json`:
+/// `runs[].measured`; the run table's `measured` rows).
 #[derive(Debug, Clone, PartialEq, Deserialize, Default, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Sensor {
@@ -521,7 +525,8 @@ fn one() -> f64 {
 }
 
 /// One `[[expect]]` rule: limits for the runs it selects (every controller and/or case when
-/// the selector is absent).
+/// the selector is absent). The limits judge the metrics of the true hub rate (before the
+/// sensor's noise and quantisation, see `[sensor]`), not those of the measured output.
 #[derive(Debug, Clone, PartialEq, Deserialize, Default, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Expect {

@@ -1,7 +1,10 @@
 //! `flexarm analyze uncertainty`: multiplicative perturbations against `1/|T0|` and the
 //! robust-stability test (23) (the paper's Figs. 10 and 12) for the controller the flags
-//! describe, with the paper's R0. The study itself is
-//! [`flexarm_report::study::uncertainty`].
+//! describe, with the paper's R0 (`PlantModel::paper`, ζ̃1 = 0.22); or, with `--scene FILE`,
+//! for a proposed controller of that scene on its design model (identified as `flexarm run`
+//! does), exactly as `flexarm report` studies it
+//! ([`flexarm_report::study::scene`]). Every output states the model studied: its source
+//! and parameters. The study itself is [`flexarm_report::study::uncertainty`].
 
 use std::path::{Path, PathBuf};
 
@@ -11,9 +14,13 @@ use serde_json::{Value, json};
 
 use flexarm_control::analysis::{FreqGrid, RobustStability};
 use flexarm_control::{BaselineTuning, PlantModel};
+use flexarm_plant::Backend;
+use flexarm_report::study::scene::{self, UncertaintySettings};
 use flexarm_report::study::uncertainty::{
-    PARAMETERS, UncertaintyReport, UncertaintyStudy, compute, fig10_svg, fig12_svg, verdict,
+    PARAMETERS, UncertaintyReport, UncertaintyStudy, compute, fig10_svg, fig12_svg, model_text,
+    verdict,
 };
+use flexarm_scenario::{LoadedScene, pipeline};
 
 use super::{ControllerArgs, num, write_file};
 use crate::exit::EXIT_OK;
@@ -41,6 +48,23 @@ pub struct UncertaintyArgs {
     /// The controller (its model K̂, T̂d with the paper's R0 is the nominal plant P0).
     #[command(flatten)]
     pub controller: ControllerArgs,
+    /// Study a proposed controller of this scene on its design model (identified, nominal
+    /// or explicit, as `flexarm run` designs it) instead of the flags' controller: the
+    /// study `flexarm report` draws (Figs. 10, 12) and writes to report.json.
+    #[arg(
+        long,
+        value_name = "FILE",
+        conflicts_with_all = ["gain_hat", "delay_hat_s", "a", "e", "f", "disturbance_freq_rad_s", "epsilon_s"]
+    )]
+    pub scene: Option<PathBuf>,
+    /// With --scene: the proposed controller to study (default: the scene's first proposed
+    /// one, as the report).
+    #[arg(long = "controller", value_name = "NAME", requires = "scene")]
+    pub controller_name: Option<String>,
+    /// With --scene: backend of the identification experiment (default: the scene's
+    /// `sim.backend`, as `flexarm run` and `flexarm report`).
+    #[arg(long, value_name = "rapier|linear", requires = "scene")]
+    pub backend: Option<Backend>,
     /// Write the Fig. 10 figure (every |Δm| and 1/|T0|) to this SVG file.
     #[arg(long, value_name = "FILE")]
     pub svg: Option<PathBuf>,
@@ -58,7 +82,15 @@ pub struct UncertaintyArgs {
 /// # Errors
 /// See [`super::run`].
 pub fn run(args: &UncertaintyArgs) -> Result<u8> {
-    let report = compute(&study(args)?).map_err(|e| match e {
+    let (study, controller) = match &args.scene {
+        Some(path) => {
+            check_freq_points(args)?;
+            let (s, c) = scene_study(args, path)?;
+            (s, Some(c))
+        }
+        None => (study(args)?, None),
+    };
+    let report = compute(&study).map_err(|e| match e {
         // The study names its parameters as the flags do, without the dashes.
         flexarm_report::Error::Invalid(m) => anyhow::anyhow!("--{m}"),
         other => anyhow::Error::from(other),
@@ -79,12 +111,97 @@ pub fn run(args: &UncertaintyArgs) -> Result<u8> {
         write_file("--svg-mismatch", path, &fig12_svg(&report)?)?;
     }
     if args.json {
-        let v = to_json(args, &report, args.svg.as_deref(), mismatch_svg.as_deref());
+        let mut v = to_json(args, &report, args.svg.as_deref(), mismatch_svg.as_deref());
+        if let Some(c) = &controller {
+            v["controller"] = c.clone();
+        }
         crate::outln!("{}", serde_json::to_string(&v)?);
     } else {
         print_table(args, &report);
     }
     Ok(EXIT_OK)
+}
+
+/// The study of `--scene`: identify as `flexarm run` does, design the chosen proposed
+/// controller, and build its study as `flexarm report` does (with the flags' settings), with
+/// the controller's JSON (name and design).
+///
+/// # Errors
+/// An invalid scene, no such (proposed) controller, a failed experiment or design.
+fn scene_study(args: &UncertaintyArgs, path: &Path) -> Result<(UncertaintyStudy, Value)> {
+    let loaded = LoadedScene::load_on(path, args.backend)?;
+    let plan = &loaded.plan;
+    let scene_text = path.display();
+    let backend = args.backend.unwrap_or(plan.sim.backend);
+    let stop = crate::commands::stop_flag();
+    let Some(ident) = pipeline::identify(plan, backend, Some(stop))
+        .map_err(|e| anyhow::anyhow!("{scene_text}: identification: {e}"))?
+    else {
+        bail!("interrupted: the identification experiment was stopped");
+    };
+    let proposed: Vec<usize> = plan
+        .controllers
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| matches!(c.tuning, flexarm_scenario::plan::Tuning::Proposed(_)))
+        .map(|(i, _)| i)
+        .collect();
+    let names = || {
+        plan.controllers
+            .iter()
+            .map(|c| c.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let index = match &args.controller_name {
+        None => *proposed.first().ok_or_else(|| {
+            anyhow::anyhow!(
+                "{scene_text}: no proposed controller to study (the scene has: {})",
+                names()
+            )
+        })?,
+        Some(name) => {
+            let i = plan
+                .controllers
+                .iter()
+                .position(|c| &c.name == name)
+                .ok_or_else(|| {
+                    anyhow::anyhow!(
+                        "--controller {name}: {scene_text} has no such controller (it has: {})",
+                        names()
+                    )
+                })?;
+            if !proposed.contains(&i) {
+                bail!(
+                    "--controller {name}: the uncertainty study needs a kind = \"proposed\" controller"
+                );
+            }
+            i
+        }
+    };
+    let design = pipeline::design_one(plan, &ident, index)
+        .map_err(|e| anyhow::anyhow!("{scene_text}: design: {e}"))?;
+    let Some((d, smith)) = scene::first_proposed(std::slice::from_ref(&design)) else {
+        bail!(
+            "{scene_text}: controller `{}` is not a proposed design",
+            design.name
+        );
+    };
+    let source = scene::model_source(plan, d, &ident, backend);
+    let settings = UncertaintySettings {
+        variation: args.variation,
+        random: args.random,
+        seed: args.seed,
+        mismatch: args.mismatch,
+        freq_points: args.freq_points,
+    };
+    let study = scene::uncertainty_study(d, smith, source, &settings, Some(stop))?;
+    let controller = json!({
+        "scene": scene_text.to_string(),
+        "name": d.name,
+        "design": pipeline::design_json(d)["design"].clone(),
+    });
+    Ok((study, controller))
 }
 
 /// Validates the flags and builds the study: the nominal plant is the controller's model
@@ -94,12 +211,7 @@ pub fn run(args: &UncertaintyArgs) -> Result<u8> {
 /// # Errors
 /// A flag out of range, named.
 pub fn study(args: &UncertaintyArgs) -> Result<UncertaintyStudy> {
-    if !(100..=1_000_000).contains(&args.freq_points) {
-        bail!(
-            "--freq-points = {}: must be in 100 ..= 1000000",
-            args.freq_points
-        );
-    }
+    check_freq_points(args)?;
     let c = &args.controller;
     let design = c.design(true)?;
     let rigid = c.design(false)?;
@@ -112,6 +224,10 @@ pub fn study(args: &UncertaintyArgs) -> Result<UncertaintyStudy> {
             delay_s: c.delay_hat_s,
             ..PlantModel::paper()
         },
+        model_source: "the paper's model (eqs. 17-18) with K̂ = --gain-hat, T̂d = --delay-hat \
+                       (not a scene's: use --scene FILE for the model a scene's controller \
+                       was designed on)"
+            .into(),
         controller: design.c1(),
         variation: args.variation,
         random: args.random,
@@ -127,6 +243,17 @@ pub fn study(args: &UncertaintyArgs) -> Result<UncertaintyStudy> {
         ],
         stop: Some(crate::commands::stop_flag()),
     })
+}
+
+/// `--freq-points` in range.
+fn check_freq_points(args: &UncertaintyArgs) -> Result<()> {
+    if !(100..=1_000_000).contains(&args.freq_points) {
+        bail!(
+            "--freq-points = {}: must be in 100 ..= 1000000",
+            args.freq_points
+        );
+    }
+    Ok(())
 }
 
 fn test_json(t: &RobustStability) -> Value {
@@ -169,6 +296,9 @@ pub fn to_json(
         "controller": args.controller.to_json(true),
         "variation": args.variation,
         "nominal_plant": {"gain": r.nominal.gain, "delay_s": r.nominal.delay_s},
+        // The model studied (source, parameters) and every verdict, in report.json's shape.
+        "model": scene::model_json(r),
+        "verdicts": scene::verdicts_json(r),
         "single": single_json,
         "all_single_passed": singles.clone().all(|p| p.test.passed),
         "random": {"seed": args.seed, "count": random_json.len(), "cases": random_json,
@@ -184,14 +314,14 @@ pub fn to_json(
 }
 
 fn print_table(args: &UncertaintyArgs, r: &UncertaintyReport) {
-    let c = &args.controller;
     crate::outln!(
-        "Test (23) |Δm(jω)| < 1/|T0(jω)|  controller K̂ = {}, T̂d = {} s (paper's R0 modelled), \
-         variation ±{} %",
-        c.gain_hat,
-        c.delay_hat_s,
+        "Test (23) |Δm(jω)| < 1/|T0(jω)|  controller K̂ = {}, T̂d = {} s, variation ±{} %",
+        r.nominal.gain,
+        r.nominal.delay_s,
         100.0 * args.variation
     );
+    crate::outln!("  P0 = {}", r.model_source);
+    crate::outln!("       {}", model_text(&r.nominal));
     crate::outln!();
     crate::outln!(
         "  {:<34} {:>8} {:>12} {:>16}",

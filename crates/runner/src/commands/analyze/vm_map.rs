@@ -223,6 +223,7 @@ pub fn to_json(args: &VmMapArgs, r: &VmMapReport) -> Value {
             "vm_freq_rad_s": r.nominal_vm_freq_rad_s,
             "vm_map_grid": num(r.nominal_vm_map),
             "stable": r.nominal_unstable_poles == 0,
+            "closed_loop_stable": r.nominal_unstable_poles == 0,
             "unstable_poles": r.nominal_unstable_poles,
             "nearest_grid_point": {
                 "gain": r.map.gains()[ni], "delay_s": r.map.delays_s()[nj],
@@ -271,19 +272,18 @@ fn print_table(args: &VmMapArgs, r: &VmMapReport) {
         r.spec.freqs.min_rad_s,
         r.spec.freqs.max_rad_s
     );
+    // An unstable nominal loop's VM reads "— (unstable: …)" (flexarm_scenario::verdict).
+    let v = flexarm_scenario::verdict::LoopVerdict::continuous(Some(r.nominal_unstable_poles));
+    let vm = |x: f64| v.margin_or_note(Some(x), |x| format!("{x:.4}"));
     crate::outln!(
-        "  nominal K = {}, Td = {} s: VM {:.4} at {:.3} rad/s (margins), {:.4} on the map's \
+        "  nominal K = {}, Td = {} s: VM {} at {:.3} rad/s (margins), {} on the map's \
          frequency grid, {}",
         r.nominal.gain,
         r.nominal.delay_s,
-        r.nominal_vm,
+        vm(r.nominal_vm),
         r.nominal_vm_freq_rad_s,
-        r.nominal_vm_map,
-        if r.nominal_unstable_poles == 0 {
-            "stable".to_string()
-        } else {
-            format!("UNSTABLE ({} poles)", r.nominal_unstable_poles)
-        }
+        vm(r.nominal_vm_map),
+        v.verdict_text()
     );
     crate::outln!(
         "  stable fraction {:.4} of {} points",
