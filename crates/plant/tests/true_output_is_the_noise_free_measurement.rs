@@ -6,7 +6,11 @@
 use flexarm_plant::{AnyPlant, Backend, Plant, PlantParams, SensorParams};
 
 fn command(k: usize) -> f64 {
-    if (k / 150) % 2 == 0 { 0.3 } else { -0.2 }
+    if (k / 150).is_multiple_of(2) {
+        0.3
+    } else {
+        -0.2
+    }
 }
 
 #[test]

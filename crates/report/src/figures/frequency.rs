@@ -268,14 +268,14 @@ pub fn bode_figures(report: &SceneRun) -> Result<Vec<Figure>> {
     let x = Axis::log10("frequency ω (rad/s)", BODE_FREQ_RAD_S.0, BODE_FREQ_RAD_S.1);
     let unstable = unstable_title(&ls);
     let mut mag = LinePlot::new(
-        &format!("Open loop G(jω) = P0(jω)·C(jω): magnitude{unstable}"),
+        format!("Open loop G(jω) = P0(jω)·C(jω): magnitude{unstable}"),
         x.clone(),
         Axis::linear("|G(jω)| (dB)", mlo.min(-10.0), mhi.max(10.0)),
     );
     mag.series = mag_series;
     mag.markers = mag_markers;
     let mut phase = LinePlot::new(
-        &format!("Open loop G(jω) = P0(jω)·C(jω): phase{unstable}"),
+        format!("Open loop G(jω) = P0(jω)·C(jω): phase{unstable}"),
         x,
         Axis::degrees("∠G(jω) (°)", plo.min(-200.0), phi.max(0.0)),
     );
@@ -446,7 +446,7 @@ pub fn nyquist_figure(report: &SceneRun) -> Result<Figure> {
         caption.push(format!("{name}: VM {} at {} rad/s", sig(vm), sig(w)));
     }
     let mut plot = LinePlot::new(
-        &format!(
+        format!(
             "Nyquist plot near −1 with the vector-margin circles{}",
             unstable_title(&ls)
         ),
