@@ -188,7 +188,9 @@ fn num(x: Option<f64>) -> serde_json::Value {
     }
 }
 
-/// One evaluated design as JSON: parameters, margins, tests (23), metrics.
+/// One evaluated design as JSON: parameters, margins, tests (23), metrics (on the nominal
+/// plant), the robust objective (`objective`: the worst over the nominal plant and its
+/// neighbours), the nominal one, their ratio and the objective on each neighbour.
 #[must_use]
 pub fn evaluation_json(e: &Evaluation) -> serde_json::Value {
     let tau = match e.params.prefilter {
@@ -219,6 +221,15 @@ pub fn evaluation_json(e: &Evaluation) -> serde_json::Value {
         "disturbance_peak": num(e.disturbance_peak),
         "disturbance_recovery_s": num(e.disturbance_recovery_s),
         "objective": num(e.objective),
+        "nominal_objective": num(e.nominal_objective),
+        "objective_worst_over_nominal": num(e.sensitivity()),
+        "neighbours": e.neighbours.iter().map(|n| serde_json::json!({
+            "gain_factor": n.gain_factor,
+            "delay_offset_samples": n.delay_offset_samples,
+            "delay_s": n.delay_s,
+            "objective": num(Some(n.objective)),
+            "over_nominal": num(e.nominal_objective.filter(|v| *v > 0.0).map(|v| n.objective / v)),
+        })).collect::<Vec<_>>(),
         "violations": e.violations.iter().map(|v| serde_json::json!({
             "constraint": v.constraint.name(), "value": num(Some(v.value)), "limit": v.limit,
         })).collect::<Vec<_>>(),
@@ -226,7 +237,7 @@ pub fn evaluation_json(e: &Evaluation) -> serde_json::Value {
     })
 }
 
-/// The spec as JSON (objective, constraints, bounds, seed, budget).
+/// The spec as JSON (objective, constraints, bounds, seed, budget, neighbourhood).
 #[must_use]
 pub fn spec_json(s: &TuneSpec) -> serde_json::Value {
     let c = &s.constraints;
@@ -244,6 +255,11 @@ pub fn spec_json(s: &TuneSpec) -> serde_json::Value {
         },
         "seed": s.seed,
         "max_evaluations": s.max_evaluations,
+        "neighbourhood": {
+            "gain": s.neighbourhood.gain_rel,
+            "delay_samples": s.neighbourhood.delay_samples,
+            "nominal_only": s.neighbourhood.is_empty(),
+        },
     })
 }
 

@@ -1,15 +1,16 @@
 //! One candidate `(a, e, f[, τ])`: the design, its constraints and (when they all hold) the
-//! objective on the discrete closed loop.
+//! objective on the discrete closed loop, on the nominal plant and on its neighbours (the
+//! robust objective, [`super::Neighbourhood`]).
 
 use num_complex::Complex64;
 
-use super::{Constraints, Objective, TuneProblem};
+use super::{Constraints, Neighbourhood, Objective, TuneProblem};
 use crate::analysis::{FreqGrid, OpenLoop, check_admissible, plant_tf, rigid_plant_tf};
 use crate::design::{DesignParams, Prefilter, SmithDesign};
 use crate::metrics;
 use crate::plant_model::PlantModel;
 use crate::realtime::{DiscreteSmith, SmithSpec};
-use crate::sim::{LinearLoop, Scenario};
+use crate::sim::{Keep, LinearLoop, Scenario, run_closed_loop_observed};
 
 /// Cost of an infeasible candidate: this plus its normalised violations (every feasible
 /// objective value is far below).
@@ -132,7 +133,14 @@ pub struct Evaluation {
     pub disturbance_peak: Option<f64>,
     /// Unit constant input disturbance: recovery time (s).
     pub disturbance_recovery_s: Option<f64>,
-    /// The objective's value, when the candidate is feasible and was simulated.
+    /// The objective on the nominal plant, when the candidate is feasible and was simulated.
+    pub nominal_objective: Option<f64>,
+    /// The objective on each neighbour of the nominal plant, in the order of
+    /// [`Neighbourhood::points`] (empty without neighbourhood or when not simulated).
+    pub neighbours: Vec<NeighbourObjective>,
+    /// The robust objective, minimised: the worst of the nominal objective and the
+    /// neighbours' (the nominal one without neighbourhood); when the candidate is feasible
+    /// and was simulated.
     pub objective: Option<f64>,
     /// The search's cost: the objective when feasible, else
     /// `INFEASIBLE_COST` + the normalised violations.
@@ -159,6 +167,25 @@ impl Evaluation {
             Constraint::RobustVariation => self.robust_min_ratio,
             Constraint::Mismatch => self.mismatch_ratio,
         }
+    }
+
+    /// The neighbour with the worst objective, if any is worse than the nominal plant.
+    #[must_use]
+    pub fn worst_neighbour(&self) -> Option<&NeighbourObjective> {
+        let nominal = self.nominal_objective?;
+        self.neighbours
+            .iter()
+            .filter(|n| n.objective > nominal)
+            .max_by(|a, b| a.objective.total_cmp(&b.objective))
+    }
+
+    /// The objective's sensitivity to the neighbourhood: robust (worst) over nominal
+    /// objective (1: no neighbour is worse; `None` when not simulated or the nominal
+    /// objective is not a positive finite number).
+    #[must_use]
+    pub fn sensitivity(&self) -> Option<f64> {
+        let (worst, nominal) = (self.objective?, self.nominal_objective?);
+        (nominal.is_finite() && nominal > 0.0).then(|| worst / nominal)
     }
 
     /// The constraints within `rel` (relative) of their limit: the active ones.
@@ -208,9 +235,84 @@ impl Evaluation {
             iae: None,
             disturbance_peak: None,
             disturbance_recovery_s: None,
+            nominal_objective: None,
+            neighbours: Vec::new(),
             objective: None,
             cost: INFEASIBLE_COST + 1e3,
         }
+    }
+}
+
+/// The objective on one neighbour of the nominal plant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NeighbourObjective {
+    /// Factor of the plant gain (1: unchanged).
+    pub gain_factor: f64,
+    /// Change of the plant delay in samples (0: unchanged).
+    pub delay_offset_samples: i64,
+    /// The plant delay (s).
+    pub delay_s: f64,
+    /// The objective on this plant (+∞ when its simulation diverged).
+    pub objective: f64,
+}
+
+/// A neighbour of the nominal plant, discretised.
+#[derive(Debug, Clone)]
+struct NeighbourLoop {
+    gain_factor: f64,
+    delay_offset_samples: i64,
+    delay_s: f64,
+    plant: LinearLoop,
+}
+
+/// The linear plants of the objective, discretised once per tuning run (the work every
+/// candidate shares): the nominal plant and its neighbours.
+#[derive(Debug, Clone)]
+pub(super) struct Plants {
+    nominal: LinearLoop,
+    neighbours: Vec<NeighbourLoop>,
+}
+
+impl Plants {
+    /// The exact-ZOH plants of `problem` and of the neighbours of `neighbourhood`.
+    ///
+    /// # Errors
+    /// [`crate::Error::InvalidParameter`]: `neighbourhood_delay_samples` when `Td − n·dt`
+    /// is not > 0, `delay_s` when the plant's delay is not a whole number of samples.
+    pub(super) fn new(problem: &TuneProblem, neighbourhood: &Neighbourhood) -> crate::Result<Self> {
+        let dt = problem.dt_s;
+        let nominal = LinearLoop::new(&problem.plant, dt)?;
+        let samples = nominal.delay_samples();
+        if neighbourhood.delay_samples >= samples {
+            return Err(crate::Error::invalid(
+                "neighbourhood_delay_samples",
+                neighbourhood.delay_samples as f64,
+                format!(
+                    "< the plant's delay in samples ({samples}: Td = {} s at dt = {dt} s)",
+                    problem.plant.delay_s
+                ),
+            ));
+        }
+        let mut neighbours = Vec::new();
+        for (gain_factor, offset) in neighbourhood.points() {
+            let mut p = problem.plant.clone();
+            p.gain *= gain_factor;
+            // A whole number of samples: the nominal count plus the offset, times dt.
+            p.delay_s = (samples as i64 + offset) as f64 * dt;
+            if offset == 0 {
+                p.delay_s = problem.plant.delay_s;
+            }
+            neighbours.push(NeighbourLoop {
+                gain_factor,
+                delay_offset_samples: offset,
+                delay_s: p.delay_s,
+                plant: LinearLoop::new(&p, dt)?,
+            });
+        }
+        Ok(Self {
+            nominal,
+            neighbours,
+        })
     }
 }
 
@@ -278,6 +380,7 @@ pub(super) enum Thoroughness {
 /// Evaluates one candidate.
 pub(super) fn evaluate(
     problem: &TuneProblem,
+    plants: &Plants,
     constraints: &Constraints,
     objective: Objective,
     params: DesignParams,
@@ -286,6 +389,7 @@ pub(super) fn evaluate(
 ) -> Evaluation {
     match evaluate_inner(
         problem,
+        plants,
         constraints,
         objective,
         &params,
@@ -299,6 +403,7 @@ pub(super) fn evaluate(
 
 fn evaluate_inner(
     problem: &TuneProblem,
+    plants: &Plants,
     c: &Constraints,
     objective: Objective,
     params: &DesignParams,
@@ -329,6 +434,8 @@ fn evaluate_inner(
         iae: None,
         disturbance_peak: None,
         disturbance_recovery_s: None,
+        nominal_objective: None,
+        neighbours: Vec::new(),
         objective: None,
         cost: 0.0,
     };
@@ -455,52 +562,45 @@ fn evaluate_inner(
         e.cost = INFEASIBLE_COST + e.violations.iter().map(Violation::amount).sum::<f64>();
         return Ok(e);
     }
-    simulate(problem, &design, objective, all_metrics, &mut e)?;
+    simulate(problem, plants, &design, objective, all_metrics, &mut e)?;
     Ok(e)
 }
 
 /// The discrete closed loop on the exact-ZOH linear plant: the set-point step (settling,
-/// overshoot, IAE) and / or the unit constant input disturbance (peak, recovery).
+/// overshoot, IAE) and / or the unit constant input disturbance (peak, recovery) on the
+/// nominal plant; then the objective's own response on every neighbour.
 fn simulate(
     problem: &TuneProblem,
+    plants: &Plants,
     design: &SmithDesign,
     objective: Objective,
     all_metrics: bool,
     e: &mut Evaluation,
 ) -> crate::Result<()> {
-    let step = all_metrics || matches!(objective, Objective::Settling | Objective::Iae);
-    let disturbance = all_metrics
-        || matches!(
-            objective,
-            Objective::DisturbancePeak | Objective::DisturbanceRecovery
-        );
-    let mut lp = LinearLoop::new(&problem.plant, problem.dt_s)?;
+    let on_step = matches!(objective, Objective::Settling | Objective::Iae);
+    let step = all_metrics || on_step;
+    let disturbance = all_metrics || !on_step;
+    let spec = SmithSpec::from_design(design);
+    let mut lp = plants.nominal.clone();
+    let mut trace = Trace::default();
     let mut diverged = false;
     if step {
-        let mut ctl = DiscreteSmith::new(&SmithSpec::from_design(design), problem.dt_s)?;
-        let run = lp.run(&mut ctl, &Scenario::setpoint_step(problem.duration_s))?;
-        if run.diverged() {
-            diverged = true;
-        } else {
-            e.settling_time_s = metrics::settling_time_s(&run.t_s, &run.y, 1.0, 0.02)?;
-            e.overshoot_pct = Some(metrics::overshoot_pct(&run.y, 0.0, 1.0)?);
-            e.iae = Some(metrics::iae(&run.t_s, &run.y, 1.0)?);
+        match step_response(problem, &spec, &mut lp, &mut trace)? {
+            None => diverged = true,
+            Some(m) => {
+                e.settling_time_s = m.settling_time_s;
+                e.overshoot_pct = Some(m.overshoot_pct);
+                e.iae = Some(m.iae);
+            }
         }
     }
     if disturbance && !diverged {
-        lp.reset();
-        let mut ctl = DiscreteSmith::new(&SmithSpec::from_design(design), problem.dt_s)?;
-        let run = lp.run(&mut ctl, &Scenario::input_step(problem.duration_s, 1.0))?;
-        if run.diverged() {
-            diverged = true;
-        } else {
-            let peak = metrics::peak_deviation(&run.t_s, &run.y, 0.0)?;
-            e.disturbance_peak = Some(peak.value);
-            e.disturbance_recovery_s = if peak.value > 0.0 {
-                metrics::recovery_time_s(&run.t_s, &run.y, 0.0, 0.02 * peak.value)?
-            } else {
-                Some(0.0)
-            };
+        match disturbance_response(problem, &spec, &mut lp, &mut trace)? {
+            None => diverged = true,
+            Some(m) => {
+                e.disturbance_peak = Some(m.peak);
+                e.disturbance_recovery_s = m.recovery_s;
+            }
         }
     }
     if diverged {
@@ -512,17 +612,160 @@ fn simulate(
         e.cost = INFEASIBLE_COST + 11.0;
         return Ok(());
     }
-    // A response that never settles costs twice the simulated time.
-    let never = 2.0 * problem.duration_s;
-    let value = match objective {
-        Objective::Settling => e.settling_time_s.unwrap_or(never),
-        Objective::Iae => e.iae.unwrap_or(f64::INFINITY),
-        Objective::DisturbancePeak => e.disturbance_peak.unwrap_or(f64::INFINITY),
-        Objective::DisturbanceRecovery => e.disturbance_recovery_s.unwrap_or(never),
-    };
-    e.objective = Some(value);
-    e.cost = value;
+    let nominal = objective_value(
+        problem,
+        objective,
+        e.settling_time_s,
+        e.iae,
+        e.disturbance_peak,
+        e.disturbance_recovery_s,
+    );
+    let mut worst = nominal;
+    for n in &plants.neighbours {
+        let mut lp = n.plant.clone();
+        let value = if on_step {
+            step_response(problem, &spec, &mut lp, &mut trace)?.map(|m| {
+                objective_value(
+                    problem,
+                    objective,
+                    m.settling_time_s,
+                    Some(m.iae),
+                    None,
+                    None,
+                )
+            })
+        } else {
+            disturbance_response(problem, &spec, &mut lp, &mut trace)?.map(|m| {
+                objective_value(problem, objective, None, None, Some(m.peak), m.recovery_s)
+            })
+        }
+        .unwrap_or(f64::INFINITY);
+        worst = worst.max(value);
+        e.neighbours.push(NeighbourObjective {
+            gain_factor: n.gain_factor,
+            delay_offset_samples: n.delay_offset_samples,
+            delay_s: n.delay_s,
+            objective: value,
+        });
+    }
+    e.nominal_objective = Some(nominal);
+    e.objective = Some(worst);
+    e.cost = worst;
     Ok(())
+}
+
+/// The objective's value from the metrics of one plant: a response that never settles costs
+/// twice the simulated time.
+fn objective_value(
+    problem: &TuneProblem,
+    objective: Objective,
+    settling_time_s: Option<f64>,
+    iae: Option<f64>,
+    disturbance_peak: Option<f64>,
+    disturbance_recovery_s: Option<f64>,
+) -> f64 {
+    let never = 2.0 * problem.duration_s;
+    match objective {
+        Objective::Settling => settling_time_s.unwrap_or(never),
+        Objective::Iae => iae.unwrap_or(f64::INFINITY),
+        Objective::DisturbancePeak => disturbance_peak.unwrap_or(f64::INFINITY),
+        Objective::DisturbanceRecovery => disturbance_recovery_s.unwrap_or(never),
+    }
+}
+
+/// Metrics of the unit set-point step.
+struct StepMetrics {
+    settling_time_s: Option<f64>,
+    overshoot_pct: f64,
+    iae: f64,
+}
+
+/// Metrics of the unit constant input disturbance.
+struct DisturbanceMetrics {
+    peak: f64,
+    recovery_s: Option<f64>,
+}
+
+/// The sample times and outputs of one run, the buffers reused by every run of a candidate.
+#[derive(Default)]
+struct Trace {
+    t_s: Vec<f64>,
+    y: Vec<f64>,
+}
+
+impl Trace {
+    /// Runs `scenario` on `lp` (the loop and the controller are reset first) keeping only
+    /// `t` and `y` (the values [`LinearLoop::run`] would keep: the same loop, without the
+    /// other signals); `false` when the run diverged.
+    fn run(
+        &mut self,
+        problem: &TuneProblem,
+        spec: &SmithSpec,
+        lp: &mut LinearLoop,
+        scenario: &Scenario,
+    ) -> crate::Result<bool> {
+        let mut ctl = DiscreteSmith::new(spec, problem.dt_s)?;
+        self.t_s.clear();
+        self.y.clear();
+        let (t_s, y) = (&mut self.t_s, &mut self.y);
+        let run = run_closed_loop_observed(lp, &mut ctl, scenario, Keep::AtMost(2), |_, s| {
+            t_s.push(s.t_s);
+            y.push(s.y);
+            std::ops::ControlFlow::Continue(())
+        })?;
+        Ok(!run.diverged())
+    }
+}
+
+/// The unit set-point step on `lp`; `None` when it diverged.
+fn step_response(
+    problem: &TuneProblem,
+    spec: &SmithSpec,
+    lp: &mut LinearLoop,
+    trace: &mut Trace,
+) -> crate::Result<Option<StepMetrics>> {
+    if !trace.run(
+        problem,
+        spec,
+        lp,
+        &Scenario::setpoint_step(problem.duration_s),
+    )? {
+        return Ok(None);
+    }
+    let (t, y) = (&trace.t_s, &trace.y);
+    Ok(Some(StepMetrics {
+        settling_time_s: metrics::settling_time_s(t, y, 1.0, 0.02)?,
+        overshoot_pct: metrics::overshoot_pct(y, 0.0, 1.0)?,
+        iae: metrics::iae(t, y, 1.0)?,
+    }))
+}
+
+/// The unit constant input disturbance on `lp`; `None` when it diverged.
+fn disturbance_response(
+    problem: &TuneProblem,
+    spec: &SmithSpec,
+    lp: &mut LinearLoop,
+    trace: &mut Trace,
+) -> crate::Result<Option<DisturbanceMetrics>> {
+    if !trace.run(
+        problem,
+        spec,
+        lp,
+        &Scenario::input_step(problem.duration_s, 1.0),
+    )? {
+        return Ok(None);
+    }
+    let (t, y) = (&trace.t_s, &trace.y);
+    let peak = metrics::peak_deviation(t, y, 0.0)?;
+    let recovery_s = if peak.value > 0.0 {
+        metrics::recovery_time_s(t, y, 0.0, 0.02 * peak.value)?
+    } else {
+        Some(0.0)
+    };
+    Ok(Some(DisturbanceMetrics {
+        peak: peak.value,
+        recovery_s,
+    }))
 }
 
 /// The candidate's design parameters: the base with `x = (a, e, f[, τ])`.

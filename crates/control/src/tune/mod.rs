@@ -3,19 +3,28 @@
 //!
 //! ```text
 //! TuneProblem { base DesignParams (model K̂, T̂d, R̂0, ωd, ε), plant P (nominal), dt, T }
-//! TuneSpec    { objective, constraints, bounds, seed, budget }
+//! TuneSpec    { objective, constraints, bounds, seed, budget, neighbourhood }
 //!   x = (a, e, f[, τ]) in log-scaled bounds  ─▶ evaluate (evaluate.rs):
 //!     SmithDesign ─ C1 ─▶ OpenLoop(P·C1): exact-delay margins (adaptive grid), verdict
 //!                      ─▶ test (23) for each parameter of P at ×(1 ± v)
 //!                      ─▶ test (23) for the K/Td mismatch: P0 = model (rigid when R̂ = 1),
 //!                         P = model with K̂(1 + m), T̂d(1 + m) and the plant's R0
 //!     only when every constraint holds: the discrete controller at dt on the exact-ZOH
-//!     linear plant (the simulation of `flexarm design`) ─▶ objective
+//!     linear plant (the simulation of `flexarm design`) ─▶ nominal objective
+//!       ─▶ the same on each neighbour (Neighbourhood: K·(1 ± g/2), K·(1 ± g), Td ± 1..n
+//!          samples; discretised once per run) ─▶ robust objective = the worst of them
 //!   search (search.rs): seeded Latin hypercube ─▶ Nelder–Mead (argmin) from the best
 //!     starts ─▶ polish; infeasible points cost 1e6 + their normalised violations
 //!   verify: the best feasible points, in order, re-checked on the dense grid of
 //!     `analyze uncertainty` until one passes
 //! ```
+//! The minimised objective is the **robust** one: the worst over the nominal plant and its
+//! neighbours ([`Neighbourhood`], default K ±1.5 %, ±3 % and Td ±1 sample). A cliff of the
+//! objective (the settling time jumps when the overshoot leaves the 2 % band) then lies at
+//! the edge of the neighbourhood, not at the nominal plant; [`Evaluation::neighbours`] and
+//! [`Evaluation::sensitivity`] (worst over nominal) report how much the objective moves
+//! over it. [`Neighbourhood::NONE`] tunes the nominal objective (the pre-robust result).
+//!
 //! Deterministic for a seed: the sampling is seeded, the local searches are independent and
 //! their results are merged in a fixed order whatever the thread schedule.
 
@@ -23,7 +32,7 @@ mod evaluate;
 mod search;
 
 pub use evaluate::perturbations;
-pub use evaluate::{Constraint, Evaluation, Violation};
+pub use evaluate::{Constraint, Evaluation, NeighbourObjective, Violation};
 pub use search::{TuneOutcome, evaluate_design, pareto, pareto_from, tune};
 
 use crate::design::DesignParams;
@@ -144,6 +153,98 @@ impl Constraints {
     }
 }
 
+/// The plants around the nominal one on which the objective is also evaluated: the
+/// **robust objective** is the worst value over the nominal plant and these neighbours.
+///
+/// A design tuned on the nominal plant alone sits where the objective is best, which for the
+/// settling time is often where the overshoot just reaches the 2 % band: a 1 % change of the
+/// plant then moves the response out of the band and the settling time jumps (+25 % on the
+/// paper's arm). The neighbours are the plant with its gain `K` at `K·(1 ± g/2)` and
+/// `K·(1 ± g)`, and its delay `Td` at `Td ± k·dt` for `k = 1 ..= n` (whole samples of the
+/// loop, as the linear plant needs), each changed alone; the controller, its model and the
+/// constraints stay those of the nominal plant. The neighbours are simulated only for a
+/// design that meets every constraint. The default, `g = 0.03` and `n = 1`, adds six
+/// simulations per feasible design.
+///
+/// The worst case over a neighbourhood sits on its edge (the optimum moves until the worst
+/// neighbour's overshoot reaches the band), so the default samples the gain at ±1.5 % and
+/// ±3 % for a design that holds at ±1 % and ±2 % with room to spare, not at the limit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Neighbourhood {
+    /// Relative change `g` of the plant gain, in `[0, 0.5]` (default 0.03; 0: not varied).
+    pub gain_rel: f64,
+    /// Largest change `n` of the plant delay in samples, in `0 ..= 20` (default 1; 0: not
+    /// varied); `Td − n·dt` must stay > 0.
+    pub delay_samples: usize,
+}
+
+/// Largest [`Neighbourhood::delay_samples`] accepted.
+pub const MAX_NEIGHBOURHOOD_DELAY_SAMPLES: usize = 20;
+
+impl Default for Neighbourhood {
+    fn default() -> Self {
+        Self {
+            gain_rel: 0.03,
+            delay_samples: 1,
+        }
+    }
+}
+
+impl Neighbourhood {
+    /// The nominal plant only (the objective of the nominal design).
+    pub const NONE: Self = Self {
+        gain_rel: 0.0,
+        delay_samples: 0,
+    };
+
+    /// Whether there is no neighbour (the objective is the nominal one).
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.gain_rel == 0.0 && self.delay_samples == 0
+    }
+
+    /// The neighbours as `(gain factor, delay change in samples)`, in this order: the gain
+    /// at `1 − g, 1 − g/2, 1 + g/2, 1 + g`, then the delay at `−1, +1, −2, +2, …` samples.
+    #[must_use]
+    pub fn points(&self) -> Vec<(f64, i64)> {
+        let mut out = Vec::new();
+        if self.gain_rel > 0.0 {
+            let g = self.gain_rel;
+            for factor in [1.0 - g, 1.0 - 0.5 * g, 1.0 + 0.5 * g, 1.0 + g] {
+                out.push((factor, 0));
+            }
+        }
+        for k in 1..=self.delay_samples as i64 {
+            out.push((1.0, -k));
+            out.push((1.0, k));
+        }
+        out
+    }
+
+    /// Checks the ranges.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming `neighbourhood_gain` or
+    /// `neighbourhood_delay_samples`.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.gain_rel.is_finite() && (0.0..=0.5).contains(&self.gain_rel)) {
+            return Err(Error::invalid(
+                "neighbourhood_gain",
+                self.gain_rel,
+                "in [0, 0.5]",
+            ));
+        }
+        if self.delay_samples > MAX_NEIGHBOURHOOD_DELAY_SAMPLES {
+            return Err(Error::invalid(
+                "neighbourhood_delay_samples",
+                self.delay_samples as f64,
+                format!("in 0 ..= {MAX_NEIGHBOURHOOD_DELAY_SAMPLES}"),
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// A closed interval `[lo, hi]` with `0 < lo ≤ hi` (searched on a log scale).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Range {
@@ -256,6 +357,9 @@ pub struct TuneSpec {
     /// Evaluation budget: at most this many designs per tuning run, the verification of the
     /// best candidates included (a trade-off curve makes one run per point); ≥ 20, default 600.
     pub max_evaluations: usize,
+    /// The plants of the robust objective besides the nominal one
+    /// ([`Neighbourhood::NONE`]: the nominal objective).
+    pub neighbourhood: Neighbourhood,
 }
 
 impl Default for TuneSpec {
@@ -266,6 +370,7 @@ impl Default for TuneSpec {
             bounds: Bounds::default(),
             seed: 1,
             max_evaluations: 600,
+            neighbourhood: Neighbourhood::default(),
         }
     }
 }
@@ -278,6 +383,7 @@ impl TuneSpec {
     pub fn validate(&self) -> Result<()> {
         self.constraints.validate()?;
         self.bounds.validate()?;
+        self.neighbourhood.validate()?;
         if !(20..=MAX_EVALUATIONS).contains(&self.max_evaluations) {
             return Err(Error::invalid(
                 "max_evaluations",

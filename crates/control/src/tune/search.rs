@@ -12,7 +12,7 @@ use std::collections::HashMap;
 use argmin::core::{CostFunction, Executor};
 use argmin::solver::neldermead::NelderMead;
 
-use super::evaluate::{Evaluation, Thoroughness, evaluate, params_at};
+use super::evaluate::{Evaluation, Plants, Thoroughness, evaluate, params_at};
 use super::{Constraint, Objective, Range, TuneProblem, TuneSpec};
 use crate::error::{Error, Result};
 use crate::rng::SplitMix64;
@@ -64,6 +64,7 @@ struct Ctx<'a> {
     spec: &'a TuneSpec,
     goal: Goal,
     ranges: Vec<Range>,
+    plants: Plants,
 }
 
 impl Ctx<'_> {
@@ -80,6 +81,7 @@ impl Ctx<'_> {
         let mut e = match self.goal {
             Goal::Objective(_) => evaluate(
                 self.problem,
+                &self.plants,
                 &self.spec.constraints,
                 objective,
                 params,
@@ -90,6 +92,7 @@ impl Ctx<'_> {
                 // Constraints only; the simulation is for the verified result.
                 let mut e = evaluate(
                     self.problem,
+                    &self.plants,
                     &self.spec.constraints,
                     objective,
                     params,
@@ -259,6 +262,7 @@ fn run(problem: &TuneProblem, spec: &TuneSpec, goal: Goal) -> Result<TuneOutcome
         spec,
         goal,
         ranges: spec.bounds.ranges(),
+        plants: Plants::new(problem, &spec.neighbourhood)?,
     };
     let d = ctx.ranges.len();
     // The budget is a hard cap: the verification of the best candidates (or the report of
@@ -505,6 +509,7 @@ pub fn evaluate_design(problem: &TuneProblem, spec: &TuneSpec, x: &[f64]) -> Res
         spec,
         goal: Goal::Objective(spec.objective),
         ranges: spec.bounds.ranges(),
+        plants: Plants::new(problem, &spec.neighbourhood)?,
     };
     if x.len() != ctx.ranges.len() {
         return Err(Error::invalid(

@@ -19,7 +19,15 @@ pub fn tuning_figures(report: &SceneRun) -> Result<Vec<Figure>> {
         let (Some(curve), Some(plan)) = (&t.pareto, &t.plan.tune) else {
             continue;
         };
-        let objective = plan.spec.objective.name();
+        // The tuned value is the robust objective: the worst over the plant's neighbourhood.
+        let objective = if plan.spec.neighbourhood.is_empty() {
+            plan.spec.objective.name().to_owned()
+        } else {
+            format!(
+                "{} (worst over K, Td neighbours)",
+                plan.spec.objective.name()
+            )
+        };
         let points: Vec<(f64, f64)> = curve
             .iter()
             .filter_map(|e| e.objective.map(|o| (e.vm, o)))
@@ -37,7 +45,7 @@ pub fn tuning_figures(report: &SceneRun) -> Result<Vec<Figure>> {
                 d.name
             ),
             x: Axis::linear("vector margin min |1 + G(jω)|", x0, x1),
-            y: Axis::linear(objective, y0, y1),
+            y: Axis::linear(objective.clone(), y0, y1),
             series: vec![Series {
                 label: Some(format!("{} designs, most robust to fastest", points.len())),
                 points,

@@ -4,8 +4,9 @@
 //! ```text
 //! SCENE ─ plan ─ controller (--controller, else the first proposed one)
 //!   ─ model: identified (the scene's experiment) | nominal | explicit, as `run`
-//!   ─ scenario::tune::problem ─ control::tune::{tune, pareto}
-//!   ─▶ table | --json; --write-scene OUT.toml (a copy with the tuned controller)
+//!   ─ scenario::tune::problem ─ control::tune::{tune, pareto}: the robust objective (worst
+//!     over the plant and its neighbours, K ±g/2, ±g and Td ±1..n samples; --nominal-only)
+//!   ─▶ table | --json (with the objective on every neighbour); --write-scene OUT.toml (a copy with the tuned controller)
 //!   infeasible ─▶ exit 2 naming the constraint and the best value reached
 //! ```
 
@@ -18,7 +19,7 @@ use serde_json::json;
 
 use flexarm_control::design::Prefilter;
 use flexarm_control::tune::{
-    Bounds, Constraints, Evaluation, Objective, Range, TuneSpec, pareto_from, tune,
+    Bounds, Constraints, Evaluation, Neighbourhood, Objective, Range, TuneSpec, pareto_from, tune,
 };
 use flexarm_plant::Backend;
 use flexarm_scenario::plan::{ControllerPlan, Tuning};
@@ -70,6 +71,25 @@ pub struct TuneArgs {
     /// (20 ..= 100000).
     #[arg(long = "max-evaluations", default_value_t = 600)]
     pub max_evaluations: usize,
+    /// Robust objective: relative change g of the plant gain, in [0, 0.5]; the objective is
+    /// the worst over the nominal plant and the plant with K·(1 ± g/2), K·(1 ± g) and Td ± 1
+    /// ..= --neighbourhood-delay-samples samples (each changed alone).
+    #[arg(long = "neighbourhood-gain", default_value_t = Neighbourhood::default().gain_rel)]
+    pub neighbourhood_gain: f64,
+    /// Robust objective: largest change of the plant delay in samples, in 0 ..= 20 and below
+    /// the plant's delay in samples.
+    #[arg(
+        long = "neighbourhood-delay-samples",
+        default_value_t = Neighbourhood::default().delay_samples
+    )]
+    pub neighbourhood_delay_samples: usize,
+    /// Tune the objective on the nominal plant only (no neighbourhood: the pre-robust
+    /// tuning, whose optimum may sit where a 1 % change of the plant moves the objective).
+    #[arg(
+        long = "nominal-only",
+        conflicts_with_all = ["neighbourhood_gain", "neighbourhood_delay_samples"]
+    )]
+    pub nominal_only: bool,
     /// Also N designs from the most robust to the fastest (VM vs the objective), 2 ..= 20.
     #[arg(long, value_name = "N")]
     pub pareto: Option<usize>,
@@ -144,19 +164,32 @@ pub fn spec(args: &TuneArgs) -> Result<TuneSpec> {
         bounds: parse_bounds(args.bounds.as_deref())?,
         seed: args.seed,
         max_evaluations: args.max_evaluations,
+        neighbourhood: if args.nominal_only {
+            Neighbourhood::NONE
+        } else {
+            Neighbourhood {
+                gain_rel: args.neighbourhood_gain,
+                delay_samples: args.neighbourhood_delay_samples,
+            }
+        },
     };
-    s.validate().map_err(|e| match &e {
-        flexarm_control::Error::InvalidParameter { name, .. } => {
-            anyhow!("--{}: {e}", name.replace('_', "-"))
-        }
-        _ => anyhow!("{e}"),
-    })?;
+    s.validate().map_err(flag_error)?;
     if let Some(n) = args.pareto
         && !(2..=20).contains(&n)
     {
         bail!("--pareto = {n}: must be in 2 ..= 20");
     }
     Ok(s)
+}
+
+/// A control error naming the flag of its parameter (`--neighbourhood-gain: …`).
+fn flag_error(e: flexarm_control::Error) -> anyhow::Error {
+    match &e {
+        flexarm_control::Error::InvalidParameter { name, .. } => {
+            anyhow!("--{}: {e}", name.replace('_', "-"))
+        }
+        _ => anyhow!("{e}"),
+    }
 }
 
 fn pick<'a>(plans: &'a [ControllerPlan], name: Option<&str>) -> Result<&'a ControllerPlan> {
@@ -200,7 +233,7 @@ pub fn run(args: &TuneArgs) -> Result<u8> {
         None
     };
     let pb = problem(c, &plan.nominal, identified.as_ref(), plan.sim.dt_s)?;
-    let outcome = tune(&pb, &spec)?;
+    let outcome = tune(&pb, &spec).map_err(flag_error)?;
     if !outcome.feasible {
         bail!("{}", infeasible_message(c, &spec, &outcome));
     }
@@ -224,8 +257,20 @@ pub fn run(args: &TuneArgs) -> Result<u8> {
         let mut v = tuned_json(&spec, &outcome, curve.as_deref());
         v["controller"] = json!(c.name);
         v["model"] = pipeline::model_json(&pb.plant);
+        // The controller's model (R̂0 from the modes the design band keeps): what a scene
+        // with `model = "explicit"` needs to run the tuned controller on another plant.
+        let r0 = pb.base.r0_hat.as_ref().map(|r| {
+            pipeline::model_json(&flexarm_control::PlantModel {
+                gain: pb.base.gain_hat,
+                delay_s: pb.base.delay_hat_s,
+                motor: r.motor,
+                modes: r.modes.clone(),
+            })
+        });
         v["design_model"] = json!({"gain": pb.base.gain_hat, "delay_s": pb.base.delay_hat_s,
-            "models_flexible_modes": pb.base.r0_hat.is_some()});
+            "models_flexible_modes": pb.base.r0_hat.is_some(),
+            "motor": r0.as_ref().map(|m| m["motor"].clone()),
+            "modes": r0.as_ref().map(|m| m["modes"].clone())});
         v["elapsed_s"] = json!(elapsed_s);
         v["write_scene"] = json!(args.write_scene.as_ref().map(|p| p.display().to_string()));
         crate::outln!("{}", serde_json::to_string_pretty(&v)?);
@@ -267,6 +312,61 @@ fn opt(x: Option<f64>, unit: &str) -> String {
     }
 }
 
+/// The objective's unit in the table.
+fn unit(o: Objective) -> &'static str {
+    match o {
+        Objective::Settling | Objective::DisturbanceRecovery => " s",
+        Objective::Iae | Objective::DisturbancePeak => "",
+    }
+}
+
+/// A neighbour of the nominal plant: `K ×0.97` or `Td −1 sample (0.199 s)`.
+fn neighbour_label(n: &flexarm_control::tune::NeighbourObjective) -> String {
+    if n.delay_offset_samples == 0 {
+        format!("K ×{}", n.gain_factor)
+    } else {
+        let k = n.delay_offset_samples;
+        format!(
+            "Td {}{} sample{} ({} s)",
+            if k < 0 { "−" } else { "+" },
+            k.unsigned_abs(),
+            if k.unsigned_abs() == 1 { "" } else { "s" },
+            n.delay_s
+        )
+    }
+}
+
+/// The robust objective: worst, nominal, their ratio and the value on every neighbour.
+fn print_robust(spec: &TuneSpec, b: &Evaluation) {
+    let u = unit(spec.objective);
+    if spec.neighbourhood.is_empty() {
+        crate::outln!(
+            "  {} on the nominal plant only (--nominal-only: no neighbourhood)",
+            spec.objective.name()
+        );
+        return;
+    }
+    crate::outln!(
+        "  robust {} (worst of the nominal plant and {} neighbours): {}, nominal {}, \
+         worst/nominal {}{}",
+        spec.objective.name(),
+        b.neighbours.len(),
+        opt(b.objective, u),
+        opt(b.nominal_objective, u),
+        opt(b.sensitivity(), ""),
+        b.worst_neighbour()
+            .map_or(String::new(), |n| format!(" (at {})", neighbour_label(n)))
+    );
+    crate::outln!(
+        "    neighbours: {}",
+        b.neighbours
+            .iter()
+            .map(|n| format!("{} {}", neighbour_label(n), opt(Some(n.objective), u)))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+}
+
 fn print_table(
     c: &ControllerPlan,
     spec: &TuneSpec,
@@ -301,6 +401,7 @@ fn print_table(
         opt(b.overshoot_pct, " %"),
         opt(b.iae, "")
     );
+    print_robust(spec, b);
     crate::outln!(
         "  unit input disturbance: peak {}, recovery {}",
         opt(b.disturbance_peak, ""),

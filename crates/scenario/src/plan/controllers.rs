@@ -443,7 +443,12 @@ pub(super) fn plans(scene: &Scene, nominal: &PlantModel) -> Result<Vec<Controlle
             if c.kind != ControllerKind::Proposed {
                 return Err(Issue::new(p("tune"), "applies to kind = \"proposed\" only"));
             }
-            planned.tune = Some(super::tune::tune_plan(t, &p("tune"))?);
+            planned.tune = Some(super::tune::tune_plan(
+                t,
+                &p("tune"),
+                nominal.delay_s,
+                this.sim.dt_s,
+            )?);
         }
         out.push(planned);
     }

@@ -1,14 +1,20 @@
 //! `controller[i].tune` → [`TunePlan`]: defaults from [`flexarm_control::tune`], every
 //! range checked with the field named.
 
-use flexarm_control::tune::{Bounds, Constraints, Objective, Range, TuneSpec};
+use flexarm_control::tune::{Bounds, Constraints, Neighbourhood, Objective, Range, TuneSpec};
 
 use crate::scene::tune::{TuneObjective, TuneScene};
 use crate::scene::{FieldPath, Issue};
 use crate::tune::TunePlan;
 
-/// The checked plan of a scene's `tune` table at `at` (`controller[i].tune`).
-pub(super) fn tune_plan(t: &TuneScene, at: &FieldPath) -> Result<TunePlan, Issue> {
+/// The checked plan of a scene's `tune` table at `at` (`controller[i].tune`), for a plant
+/// of delay `delay_s` sampled at `dt_s` (the delay neighbourhood must stay above 0).
+pub(super) fn tune_plan(
+    t: &TuneScene,
+    at: &FieldPath,
+    delay_s: f64,
+    dt_s: f64,
+) -> Result<TunePlan, Issue> {
     let d = Constraints::default();
     let constraints = Constraints {
         vm_min: t.vm_min.unwrap_or(d.vm_min),
@@ -28,6 +34,32 @@ pub(super) fn tune_plan(t: &TuneScene, at: &FieldPath) -> Result<TunePlan, Issue
         tau_s: t.bounds.tau_s.map(|[lo, hi]| Range::new(lo, hi)),
     };
     let defaults = TuneSpec::default();
+    if t.nominal_only {
+        for (set, name) in [
+            (t.neighbourhood_gain.is_some(), "neighbourhood_gain"),
+            (
+                t.neighbourhood_delay_samples.is_some(),
+                "neighbourhood_delay_samples",
+            ),
+        ] {
+            if set {
+                return Err(Issue::new(
+                    at.clone().then(name),
+                    "is set with nominal_only = true: choose one (nominal_only tunes \
+                     without neighbourhood)",
+                ));
+            }
+        }
+    }
+    let neighbourhood = if t.nominal_only {
+        Neighbourhood::NONE
+    } else {
+        let d = defaults.neighbourhood;
+        Neighbourhood {
+            gain_rel: t.neighbourhood_gain.unwrap_or(d.gain_rel),
+            delay_samples: t.neighbourhood_delay_samples.unwrap_or(d.delay_samples),
+        }
+    };
     let spec = TuneSpec {
         objective: match t.objective {
             TuneObjective::Settling => Objective::Settling,
@@ -39,6 +71,7 @@ pub(super) fn tune_plan(t: &TuneScene, at: &FieldPath) -> Result<TunePlan, Issue
         bounds,
         seed: t.seed.unwrap_or(defaults.seed),
         max_evaluations: t.max_evaluations.unwrap_or(defaults.max_evaluations),
+        neighbourhood,
     };
     spec.validate().map_err(|e| {
         let field = match &e {
@@ -50,6 +83,17 @@ pub(super) fn tune_plan(t: &TuneScene, at: &FieldPath) -> Result<TunePlan, Issue
         };
         Issue::new(field, e.to_string())
     })?;
+    let samples = (delay_s / dt_s).round();
+    if spec.neighbourhood.delay_samples as f64 >= samples {
+        return Err(Issue::new(
+            at.clone().then("neighbourhood_delay_samples"),
+            format!(
+                "is {}; must be below the plant's delay in samples ({samples}: Td = {delay_s} \
+                 s at dt_s = {dt_s} s)",
+                spec.neighbourhood.delay_samples
+            ),
+        ));
+    }
     if let Some(n) = t.pareto
         && !(2..=20).contains(&n)
     {

@@ -33,7 +33,10 @@ pub struct TuneBounds {
     pub tau_s: Option<[f64; 2]>,
 }
 
-/// `tune = { objective = "settling", vm_min = 0.6, … }`.
+/// `tune = { objective = "settling", vm_min = 0.6, … }`. The objective is robust: the worst
+/// over the nominal plant and its neighbours (K·(1 ± g/2), K·(1 ± g), Td ± 1 ..= n samples;
+/// default K ±1.5 %, ±3 %, Td ±1 sample), so the tuned design does not sit where a 1 %
+/// change of the plant moves the settling time; `nominal_only = true` tunes the nominal one.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Default, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct TuneScene {
@@ -59,6 +62,17 @@ pub struct TuneScene {
     pub seed: Option<u64>,
     /// Evaluation budget, in 20 ..= 100000 (default 600).
     pub max_evaluations: Option<usize>,
+    /// Robust objective: relative change g of the plant gain, in [0, 0.5] (default 0.03):
+    /// the objective is the worst over the nominal plant and the plant with K·(1 ± g/2),
+    /// K·(1 ± g) and Td ± 1 ..= `neighbourhood_delay_samples` samples.
+    pub neighbourhood_gain: Option<f64>,
+    /// Robust objective: largest change of the plant delay in samples, in 0 ..= 20 and below
+    /// the plant's delay in samples (default 1).
+    pub neighbourhood_delay_samples: Option<usize>,
+    /// Tune the objective on the nominal plant only (no neighbourhood; default false; not
+    /// with `neighbourhood_gain` or `neighbourhood_delay_samples`).
+    #[serde(default)]
+    pub nominal_only: bool,
     /// Also the trade-off curve of this many designs (2 ..= 20), drawn by `flexarm report`.
     pub pareto: Option<usize>,
 }

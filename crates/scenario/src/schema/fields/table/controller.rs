@@ -1,7 +1,7 @@
 //! The `[[controller]]` rows: the fields of every controller kind, then `[controller.tune]`.
 
 use crate::schema::fields::FieldDefault::{Number, Serde, Text};
-use crate::schema::fields::Range::{Any, NonNegative, OpenUnit, Positive};
+use crate::schema::fields::Range::{Any, Between, NonNegative, OpenUnit, Positive};
 use crate::schema::fields::{FieldRef, f, with_unit};
 use flexarm_control::baseline::{DEFAULT_N, DEFAULT_TR_S};
 use flexarm_control::design::{
@@ -357,6 +357,29 @@ pub(super) const CONTROLLER: &[FieldRef] = &[
         Text("600"),
         "20 ..= 100000 designs, a hard cap per tuning run (verification included)",
         "600",
+    ),
+    f(
+        "controller[].tune.neighbourhood_gain",
+        Between(0.0, 0.5),
+        Text("0.03"),
+        "robust objective: the worst over the nominal plant and the plant with K·(1 ± g/2), \
+         K·(1 ± g) and Td ± 1 ..= `neighbourhood_delay_samples` samples (0: K not varied)",
+        "0.03",
+    ),
+    f(
+        "controller[].tune.neighbourhood_delay_samples",
+        Between(0.0, 20.0),
+        Text("1"),
+        "robust objective: largest change of Td in samples, below Td/`sim.dt_s` (0: Td not \
+         varied)",
+        "1",
+    ),
+    f(
+        "controller[].tune.nominal_only",
+        Any,
+        Text("false"),
+        "tune on the nominal plant only (no neighbourhood; not with the two fields above)",
+        "false",
     ),
     f(
         "controller[].tune.pareto",
