@@ -69,9 +69,47 @@ pub enum Error {
         /// What was being solved.
         what: String,
     },
+    /// The best optimum of a fit has a parameter at the bound of its range (a damping at
+    /// the transform's limit, a mode's frequency outside the excited lines): the data did
+    /// not fix it, so the model at this order is not identified.
+    #[error(
+        "the {n_modes}-mode fit did not identify {}: {} (χ² {chi2:.4e}); the model at this order is not identified",
+        modes_text(modes),
+        parameters.join(", ")
+    )]
+    AtBound {
+        /// Flexible modes fitted.
+        n_modes: usize,
+        /// The modes (1-based, as in the table's `mode k`) with a parameter at its bound
+        /// (`0` for the drive pair).
+        modes: Vec<usize>,
+        /// Each parameter at its bound, with its value and the bound, in words.
+        parameters: Vec<String>,
+        /// The weighted cost of that optimum.
+        chi2: f64,
+    },
     /// An error from the control crate (model validation, polynomial roots, …).
     #[error(transparent)]
     Control(#[from] flexarm_control::Error),
+}
+
+/// `mode 3`, `modes 2 and 3`, `the drive pair and mode 1` (`0` is the drive pair).
+fn modes_text(modes: &[usize]) -> String {
+    let names: Vec<String> = modes
+        .iter()
+        .map(|&k| {
+            if k == 0 {
+                "the drive pair".to_owned()
+            } else {
+                format!("mode {k}")
+            }
+        })
+        .collect();
+    match names.as_slice() {
+        [] => "every mode".to_owned(),
+        [one] => one.clone(),
+        [init @ .., last] => format!("{} and {last}", init.join(", ")),
+    }
 }
 
 /// `Result` with [`Error`].

@@ -44,6 +44,8 @@ pub use experiment::{
     MAX_TRANSIENT_PERIODS, Record, STOP_POLL_SAMPLES, TRANSIENT_DECAY, run, run_until,
     slowest_decay_rate_per_s, transient_periods,
 };
-pub use fit::{FitOptions, FitQuality, Identified, StdErrors, canonical, fit};
+pub use fit::{
+    FitOptions, FitQuality, Identified, StdErrors, at_bound, canonical, fit, fit_continuing,
+};
 pub use frf::{Frf, FrfOptions, Snr, estimate};
 pub use order::{ModelOrder, OrderRule, OrderSelection, OrderTrial, fit_order};

@@ -7,10 +7,16 @@
 //!        else the smallest BIC = χ² + p·ln(2·lines)
 //! ```
 //! The search stops one order after the first that reaches the noise floor (that order is
-//! reported as the alternative that did not improve enough to matter).
+//! reported as the alternative that did not improve enough to matter). Each order is
+//! continued from the fit below it ([`crate::fit::fit_continuing`]). An order whose fit
+//! failed (no valid optimum, or a parameter at a bound: [`crate::Error::AtBound`]) is never
+//! chosen; when the chosen order is above the noise floor and a higher order failed,
+//! [`OrderSelection::warnings`] says so, naming what the failed order left unidentified.
 
 use crate::error::{Error, Result};
-use crate::fit::{FitOptions, Identified, fit};
+use flexarm_control::PlantModel;
+
+use crate::fit::{FitOptions, Identified, fit_continuing};
 use crate::frf::Frf;
 
 /// How many flexible modes to fit.
@@ -66,6 +72,9 @@ pub struct OrderSelection {
     pub rule: OrderRule,
     /// Every order tried, in increasing order.
     pub tried: Vec<OrderTrial>,
+    /// What the caller must tell the user: the chosen order is above the noise floor and
+    /// a higher order failed (which, and why). Empty when the choice is clean.
+    pub warnings: Vec<String>,
 }
 
 /// The χ²/dof a right model stays below (mean 1, standard deviation √(2/dof); four of them).
@@ -80,13 +89,14 @@ pub fn noise_floor_reduced_chi2(dof: usize) -> f64 {
 /// As [`fit`] for [`ModelOrder::Fixed`]; for [`ModelOrder::Auto`], the first error when no
 /// order could be fitted.
 pub fn fit_order(frf: &Frf, options: &FitOptions, order: ModelOrder) -> Result<OrderSelection> {
-    let run = |n: usize| {
-        fit(
+    let run = |n: usize, lower: Option<&PlantModel>| {
+        fit_continuing(
             frf,
             &FitOptions {
                 n_modes: n,
                 ..options.clone()
             },
+            lower,
         )
     };
     let trial = |n: usize, r: &Result<Identified>| {
@@ -114,13 +124,14 @@ pub fn fit_order(frf: &Frf, options: &FitOptions, order: ModelOrder) -> Result<O
     };
     match order {
         ModelOrder::Fixed(n) => {
-            let r = run(n);
+            let r = run(n, None);
             let t = trial(n, &r);
             Ok(OrderSelection {
                 identified: r?,
                 n_modes: n,
                 rule: OrderRule::Fixed,
                 tried: vec![t],
+                warnings: Vec::new(),
             })
         }
         ModelOrder::Auto { max_modes } => {
@@ -132,7 +143,12 @@ pub fn fit_order(frf: &Frf, options: &FitOptions, order: ModelOrder) -> Result<O
                 if floor_at.is_some_and(|f| n > f + 1) {
                     break;
                 }
-                let r = run(n);
+                let lower = n
+                    .checked_sub(1)
+                    .and_then(|k| fits.get(k))
+                    .and_then(Option::as_ref)
+                    .map(|id: &Identified| &id.model);
+                let r = run(n, lower);
                 let t = trial(n, &r);
                 if t.at_noise_floor && floor_at.is_none() {
                     floor_at = Some(n);
@@ -163,6 +179,30 @@ pub fn fit_order(frf: &Frf, options: &FitOptions, order: ModelOrder) -> Result<O
                     }
                 }
             };
+            let warnings = if tried.get(n).is_some_and(|t| t.at_noise_floor) {
+                Vec::new()
+            } else {
+                tried
+                    .iter()
+                    .filter(|t| t.n_modes > n)
+                    .filter_map(|t| {
+                        t.error.as_ref().map(|e| {
+                            format!(
+                                "modes = \"auto\" fell back to {n} mode(s), whose χ²/dof {} is above \
+                                 the noise floor {:.3}: the {}-mode fit failed ({e}); what that \
+                                 order would fit is left out of the model",
+                                tried[n]
+                                    .reduced_chi2
+                                    .map_or_else(|| "—".to_owned(), |v| format!("{v:.4e}")),
+                                noise_floor_reduced_chi2(
+                                    (2 * frf.len()).saturating_sub(tried[n].parameters)
+                                ),
+                                t.n_modes
+                            )
+                        })
+                    })
+                    .collect()
+            };
             let identified =
                 fits.get_mut(n)
                     .and_then(Option::take)
@@ -174,6 +214,7 @@ pub fn fit_order(frf: &Frf, options: &FitOptions, order: ModelOrder) -> Result<O
                 n_modes: n,
                 rule,
                 tried,
+                warnings,
             })
         }
     }
@@ -183,7 +224,6 @@ pub fn fit_order(frf: &Frf, options: &FitOptions, order: ModelOrder) -> Result<O
 mod tests {
     use super::*;
     use crate::excitation::{Multisine, MultisineSpec};
-    use flexarm_control::PlantModel;
 
     #[test]
     fn auto_order_finds_the_paper_plants_one_mode() {
@@ -213,6 +253,43 @@ mod tests {
             est.iter()
                 .all(|e| e.std_err.is_finite() && e.std_err >= 0.0),
             "{est:?}"
+        );
+    }
+
+    /// A second mode whose resonance lies above the lines (its anti-resonance inside): the
+    /// two-mode fit can only place it beyond the data, so it fails at the bound; the largest
+    /// order that fits is chosen, above the noise floor, and the selection says so (here the
+    /// one-mode fit also puts a pole beyond the lines to follow the notch: it fails too).
+    #[test]
+    fn auto_falls_back_below_a_failed_order_and_warns() {
+        let mut truth = PlantModel::paper();
+        truth.modes.push(flexarm_control::FlexMode {
+            antiresonance_rad_s: 300.0,
+            antiresonance_damping: 0.03,
+            resonance_rad_s: 360.0,
+            resonance_damping: 0.03,
+        });
+        let w: Vec<f64> = (1..=200).map(|i| 0.5 * 1.03275f64.powi(i)).collect();
+        assert!(w[199] > 300.0 && w[199] < 330.0, "{}", w[199]);
+        let frf = Frf::from_model(&truth, &w, Some(1e-3)).expect("frf");
+        let sel = fit_order(
+            &frf,
+            &FitOptions::default(),
+            ModelOrder::Auto { max_modes: 2 },
+        )
+        .expect("fit");
+        let n = sel.n_modes;
+        assert!(n < 2, "{:?}", sel.tried);
+        assert!(!sel.tried[n].at_noise_floor);
+        let e = sel.tried[2].error.as_deref().expect("the 2-mode fit fails");
+        assert!(e.contains("did not identify mode 2"), "{e}");
+        assert_eq!(sel.warnings.len(), 2 - n, "{:?}", sel.warnings);
+        let last = sel.warnings.last().expect("a warning");
+        assert!(
+            last.contains(&format!("fell back to {n} mode(s)"))
+                && last.contains("the 2-mode fit failed")
+                && last.contains("did not identify mode 2"),
+            "{last}"
         );
     }
 }

@@ -37,7 +37,7 @@ const HALF_POWER: f64 = 0.346_573_590_279_972_6;
 /// Local extrema of `l` (index, is-peak), alternating, pruned until every adjacent pair (and
 /// each end extremum against the band edge) differs by more than the larger of the two
 /// thresholds.
-fn extrema(l: &[f64], thr: &[f64]) -> Vec<(usize, bool)> {
+pub(super) fn extrema(l: &[f64], thr: &[f64]) -> Vec<(usize, bool)> {
     let n = l.len();
     let mut ext: Vec<(usize, bool)> = Vec::new();
     for i in 1..n.saturating_sub(1) {

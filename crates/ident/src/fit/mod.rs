@@ -11,10 +11,13 @@
 //!        θ = [ln K, Td, ln ω0, s(ζ0), (ln ω̃k, s(ζ̃k), ln ωk, s(ζk))…]
 //!     ─▶ only if no start reached the noise floor (χ²/dof, see crate::order): the linear
 //!        stage (sk.rs: a delay profile of Sanathanan–Koerner fits) as further starts
-//!     ─▶ only if still no valid (interlaced) optimum: continuation, the fit with one mode
-//!        fewer plus a mode at each of its three largest weighted residuals
-//!     ─▶ lowest valid optimum: PlantModel, standard errors s²(JᵀJ)⁻¹ (a parameter the
-//!        residuals do not depend on, e.g. a damping at its bound, gets σ = ∞), fit quality
+//!     ─▶ only if still no valid optimum free of bounds at the noise floor: continuation
+//!        (search.rs), the fit with one mode fewer (given by the order search, or fitted)
+//!        plus the pair it misses: from the peaks and notches of G/M(n−1) and at its three
+//!        largest weighted residuals, several dampings and pair spacings
+//!     ─▶ lowest valid optimum with no parameter at a bound (search::at_bound): PlantModel,
+//!        standard errors s²(JᵀJ)⁻¹ (a parameter the residuals do not depend on gets
+//!        σ = ∞), fit quality; if every valid optimum is at a bound: Error::AtBound
 //! ```
 //! The integrator is fixed in the structure, so `K` comes out directly. Log parameters keep
 //! frequencies positive; `s(x) = ζmin + (ζmax − ζmin)/(1 + e^{−x})` keeps dampings in
@@ -119,7 +122,10 @@ pub struct Identified {
 }
 
 mod features;
+mod search;
 mod sk;
+
+pub use search::{DAMPING_AT_LOWER_BOUND, DAMPING_AT_UPPER_BOUND, at_bound};
 
 const N_BASE: usize = 4;
 
@@ -245,8 +251,37 @@ impl Problem<'_> {
 /// [`Error::Inconsistent`]/[`Error::NonFinite`] for a malformed response or too few lines
 /// for the parameters; [`Error::InvalidParameter`] for bad options;
 /// [`Error::NotConverged`] when no start converges to a valid [`PlantModel`] (interlaced
-/// modes `ω̃1 < ω1 < ω̃2 < …`, the drive pair anywhere, dampings in (0, 1)).
+/// modes `ω̃1 < ω1 < ω̃2 < …`, the drive pair anywhere, dampings in (0, 1));
+/// [`Error::AtBound`] when every valid optimum has a parameter at a bound ([`at_bound`]):
+/// the order is not identified, naming the mode.
 pub fn fit(frf: &Frf, options: &FitOptions) -> Result<Identified> {
+    fit_continuing(frf, options, None)
+}
+
+/// The optima found so far: the lowest without a parameter at a bound, and the lowest with.
+#[derive(Default)]
+struct Best {
+    ok: Option<(lm::LmReport, PlantModel)>,
+    bound: Option<(lm::LmReport, PlantModel, Vec<(usize, String)>)>,
+}
+
+impl Best {
+    /// Whether the search can stop: a valid optimum at the noise floor.
+    fn good(&self, floor_chi2: f64) -> bool {
+        self.ok.as_ref().is_some_and(|(rep, _)| rep.cost <= floor_chi2)
+    }
+}
+
+/// [`fit`], with the fit of one mode fewer (`lower`, if the caller has it: the order search
+/// does) for the continuation; without it the continuation fits it when needed.
+///
+/// # Errors
+/// As [`fit`].
+pub fn fit_continuing(
+    frf: &Frf,
+    options: &FitOptions,
+    lower: Option<&PlantModel>,
+) -> Result<Identified> {
     frf.validate()?;
     let n_modes = options.n_modes;
     let p = N_BASE + 4 * n_modes;
@@ -293,9 +328,11 @@ pub fn fit(frf: &Frf, options: &FitOptions) -> Result<Identified> {
     let mut fd = vec![1e-6; p];
     fd[1] = 1e-7;
     let fd = DVector::from_vec(fd);
-    let mut best: Option<(lm::LmReport, PlantModel)> = None;
+    let mut best = Best::default();
     let mut first_error = None;
     let mut profile = Vec::new();
+    let dof = 2 * lines - p;
+    let floor_chi2 = crate::order::noise_floor_reduced_chi2(dof) * dof as f64;
     match &options.initial {
         Some(init) => {
             if init.modes.len() != n_modes {
@@ -328,11 +365,7 @@ pub fn fit(frf: &Frf, options: &FitOptions) -> Result<Identified> {
                 &mut first_error,
             );
             // The linear stage only when the shape-based starts did not reach the noise floor.
-            let floor = crate::order::noise_floor_reduced_chi2(2 * lines - p);
-            if best
-                .as_ref()
-                .is_none_or(|(rep, _)| rep.cost / (2 * lines - p) as f64 > floor)
-            {
+            if !best.good(floor_chi2) {
                 let (starts, prof) = sk::initial_candidates(&mut problem, options)?;
                 profile = prof;
                 refine_all(
@@ -344,27 +377,63 @@ pub fn fit(frf: &Frf, options: &FitOptions) -> Result<Identified> {
                     &mut first_error,
                 );
             }
-            // Continuation, when neither stage found a valid model: the fit with one mode
-            // fewer, plus a mode where it misses the data most.
-            if best.is_none() && n_modes > 1 {
-                let starts = continuation_starts(frf, options, &problem.weight);
-                refine_all(
-                    &mut problem,
-                    &starts,
-                    &fd,
-                    options,
-                    &mut best,
-                    &mut first_error,
-                );
+            // Continuation, when neither stage reached the noise floor with a model free of
+            // bounds: the fit with one mode fewer, plus the pair it misses.
+            if !best.good(floor_chi2) && n_modes >= 1 {
+                let owned;
+                let lower = match lower {
+                    Some(l) => Some(l),
+                    None => {
+                        owned = fit(
+                            frf,
+                            &FitOptions {
+                                n_modes: n_modes - 1,
+                                initial: None,
+                                ..options.clone()
+                            },
+                        )
+                        .ok();
+                        owned.as_ref().map(|id| &id.model)
+                    }
+                };
+                if let Some(lower) = lower.filter(|l| l.modes.len() + 1 == n_modes) {
+                    let starts = search::continuation_starts(
+                        frf,
+                        &problem.weight,
+                        lower,
+                        options.drive_hint_rad_s,
+                    );
+                    refine_all(
+                        &mut problem,
+                        &starts,
+                        &fd,
+                        options,
+                        &mut best,
+                        &mut first_error,
+                    );
+                }
             }
         }
     }
-    let Some((rep, model)) = best else {
-        return Err(first_error.unwrap_or(Error::NotConverged {
-            iterations: 0,
-            cost: f64::NAN,
-            reason: "no start point".into(),
-        }));
+    let (rep, model) = match (best.ok, best.bound) {
+        (Some(ok), _) => ok,
+        (None, Some((rep, _, bound))) => {
+            let mut modes: Vec<usize> = bound.iter().map(|b| b.0).collect();
+            modes.dedup();
+            return Err(Error::AtBound {
+                n_modes,
+                modes,
+                parameters: bound.into_iter().map(|b| b.1).collect(),
+                chi2: rep.cost,
+            });
+        }
+        (None, None) => {
+            return Err(first_error.unwrap_or(Error::NotConverged {
+                iterations: 0,
+                cost: f64::NAN,
+                reason: "no start point".into(),
+            }));
+        }
     };
     // Re-evaluate at the sorted model so the Jacobian's layout matches the returned model.
     let x_opt = pack(&model);
@@ -374,7 +443,6 @@ pub fn fit(frf: &Frf, options: &FitOptions) -> Result<Identified> {
         jacobian_at(&mut problem, &x_opt, &fd)?
     };
     let chi2 = rep.cost;
-    let dof = 2 * lines - p;
     let s2 = chi2 / dof as f64;
     let std_err = std_errors(&model, &jac, s2);
     problem
@@ -405,62 +473,14 @@ pub fn fit(frf: &Frf, options: &FitOptions) -> Result<Identified> {
     })
 }
 
-/// Start points for `n` modes from the valid fit with `n − 1` modes: one extra mode (zeros
-/// 5 % below, poles 5 % above, ζ 0.05) at each of the three lines where that fit's weighted
-/// residual peaks, where it interlaces with the other modes.
-fn continuation_starts(frf: &Frf, options: &FitOptions, weight: &[f64]) -> Vec<PlantModel> {
-    let fewer = FitOptions {
-        n_modes: options.n_modes - 1,
-        initial: None,
-        ..options.clone()
-    };
-    let Ok(base) = fit(frf, &fewer) else {
-        return Vec::new();
-    };
-    let mut m = vec![Complex64::new(0.0, 0.0); frf.len()];
-    model::response_into(&base.model, &frf.freq_rad_s, frf.dt_s, &mut m);
-    let mut order: Vec<(f64, f64)> = m
-        .iter()
-        .zip(&frf.response)
-        .zip(weight)
-        .zip(&frf.freq_rad_s)
-        .map(|(((mi, g), w), &f)| ((mi - g).norm() * w, f))
-        .collect();
-    order.sort_by(|a, b| b.0.total_cmp(&a.0));
-    let mut starts: Vec<PlantModel> = Vec::new();
-    let mut used: Vec<f64> = Vec::new();
-    for &(_, w) in &order {
-        if starts.len() == 3 {
-            break;
-        }
-        if used.iter().any(|u| (w / u).ln().abs() < 0.1) {
-            continue;
-        }
-        used.push(w);
-        let mut start = base.model.clone();
-        start.modes.push(FlexMode {
-            antiresonance_rad_s: w / 1.05,
-            antiresonance_damping: 0.05,
-            resonance_rad_s: w * 1.05,
-            resonance_damping: 0.05,
-        });
-        start
-            .modes
-            .sort_by(|a, b| a.resonance_rad_s.total_cmp(&b.resonance_rad_s));
-        if start.validate().is_ok() {
-            starts.push(start);
-        }
-    }
-    starts
-}
-
-/// Levenberg–Marquardt from each start; the lowest valid (interlaced) optimum goes to `best`.
+/// Levenberg–Marquardt from each start; the lowest valid (interlaced) optimum goes to `best`
+/// (to `best.bound` when a parameter is at a bound).
 fn refine_all(
     problem: &mut Problem<'_>,
     starts: &[PlantModel],
     fd: &DVector<f64>,
     options: &FitOptions,
-    best: &mut Option<(lm::LmReport, PlantModel)>,
+    best: &mut Best,
     first_error: &mut Option<Error>,
 ) {
     let m = 2 * problem.frf.len();
@@ -483,8 +503,13 @@ fn refine_all(
                     });
                     continue;
                 };
-                if best.as_ref().is_none_or(|(b, _)| rep.cost < b.cost) {
-                    *best = Some((rep, m));
+                let bound = at_bound(&m, problem.frf);
+                if bound.is_empty() {
+                    if best.ok.as_ref().is_none_or(|(b, _)| rep.cost < b.cost) {
+                        best.ok = Some((rep, m));
+                    }
+                } else if best.bound.as_ref().is_none_or(|(b, _, _)| rep.cost < b.cost) {
+                    best.bound = Some((rep, m, bound));
                 }
             }
             Err(e) => {

@@ -177,3 +177,152 @@ pub fn designed_for(nominal: &PlantModel, periods: usize, seed: u64) -> Multisin
     })
     .expect("valid excitation")
 }
+
+/// A random beam link (`flexarm_plant::BeamParams`: a Hencky bar chain), its nominal model
+/// and how many of its modes an experiment at 1 ms can excite and fit (at most three).
+///
+/// Documented ranges of [`random_beam`] (uniform in log unless noted):
+/// * a strip of steel, aluminium or brass (E 200 / 69 / 100 GPa, ρ 7850 / 2700 / 8500
+///   kg/m³, in turn), length 0.3–1 m, width 10–40 mm, thickness 1–4 mm (EI = E b h³/12,
+///   ρA = ρ b h), 8–32 bars (uniform integer);
+/// * hub inertia 0.5–5 × the link's inertia about the hub, hub radius 0–20 mm (uniform);
+/// * a tip mass (every second beam) of 0.1–1 × the link's mass, with a tip inertia (every
+///   second of those) of `m_t (5–20 mm)²`;
+/// * material damping: first-resonance damping ratio 0.005–0.03;
+/// * drive pair ζ0 0.1–0.5 (uniform), ω0 30–400 rad/s;
+/// * delays 0.1 + 0.1 s, dt 1 ms.
+///
+/// Draws are rejected unless the first anti-resonance is at least 3 rad/s, every fitted
+/// factor has ζ ≤ 0.3, the drive is at least 8 % from every fitted mode frequency and
+/// consecutive fitted modes (a resonance and the next anti-resonance) are at least 4 % apart. The fitted modes: the lowest ones
+/// whose factors have `ω(1 + ζ) ≤ 0.8·π/dt` (what the scene plan can excite) and `ζ ≤ 0.3`
+/// (the documented resonant range), at most 3.
+pub fn random_beam(seed: u64) -> (PlantParams, PlantModel, usize) {
+    use flexarm_plant::BeamParams;
+    let mut rng = SplitMix64::new(seed);
+    let materials = [(200e9, 7850.0), (69e9, 2700.0), (100e9, 8500.0)];
+    let cap = 0.8 * std::f64::consts::PI / 1e-3;
+    for attempt in 0..10_000u64 {
+        let (e, rho) = materials[((seed + attempt) % 3) as usize];
+        let length = log_uniform(&mut rng, 0.3, 1.0);
+        let b = log_uniform(&mut rng, 0.01, 0.04);
+        let h = log_uniform(&mut rng, 0.001, 0.004);
+        let rho_a = rho * b * h;
+        let link_j = rho_a * length.powi(3) / 3.0;
+        let tip = seed % 2 == 1;
+        let tip_mass = if tip {
+            log_uniform(&mut rng, 0.1, 1.0) * rho_a * length
+        } else {
+            0.0
+        };
+        let tip_inertia = if tip && seed % 4 == 3 {
+            tip_mass * log_uniform(&mut rng, 0.005, 0.02).powi(2)
+        } else {
+            0.0
+        };
+        let beam = BeamParams {
+            length_m: length,
+            flexural_rigidity_nm2: e * b * h.powi(3) / 12.0,
+            mass_per_length_kg_m: rho_a,
+            segments: 8 + (rng.next_f64() * 25.0) as usize,
+            tip_mass_kg: tip_mass,
+            tip_inertia_kg_m2: tip_inertia,
+            hub_inertia_kg_m2: log_uniform(&mut rng, 0.5, 5.0) * link_j,
+            hub_radius_m: uniform(&mut rng, 0.0, 0.02),
+            damping_ratio: log_uniform(&mut rng, 0.005, 0.03),
+        };
+        let zeta0 = uniform(&mut rng, 0.1, 0.5);
+        let w0 = log_uniform(&mut rng, 30.0, 400.0);
+        let Ok(arm) = beam.bar_chain() else { continue };
+        let params = PlantParams {
+            arm,
+            motor: MotorParams {
+                freq_rad_s: w0,
+                damping: zeta0,
+                torque_limit_nm: None,
+            },
+            delay: DelayParams::default(),
+            ..PlantParams::default()
+        };
+        let Ok(nominal) = LinearModel::new(&params).and_then(|m| m.nominal_model()) else {
+            continue;
+        };
+        let ok = |p: flexarm_control::PolePair| {
+            p.damping <= 0.3 && p.freq_rad_s * (1.0 + p.damping) <= cap
+        };
+        let n_fit = nominal
+            .modes
+            .iter()
+            .take_while(|m| ok(m.antiresonance()) && ok(m.resonance()))
+            .count()
+            .min(3);
+        if n_fit == 0 {
+            continue;
+        }
+        let fitted: Vec<_> = nominal.modes[..n_fit].to_vec();
+        let f: Vec<f64> = fitted
+            .iter()
+            .flat_map(|m| [m.antiresonance_rad_s, m.resonance_rad_s])
+            .collect();
+        let fine = f[0] >= 3.0
+            && fitted
+                .iter()
+                .all(|m| m.antiresonance_damping <= 0.3 && m.resonance_damping <= 0.3)
+            && fitted
+                .windows(2)
+                .all(|p| p[1].antiresonance_rad_s > 1.04 * p[0].resonance_rad_s)
+            && f.iter().all(|w| (w0 / w).ln().abs() >= 0.08f64.ln_1p());
+        if !fine {
+            continue;
+        }
+        return (params, nominal, n_fit);
+    }
+    panic!("no admissible beam for seed {seed}");
+}
+
+/// The experiment the scene plan designs for the first `n_fit` modes of `nominal`
+/// (`flexarm_scenario`'s `plan/ident.rs`, restated here): log-spaced lines over
+/// `[0.5, hi]` with `hi` 1.3 × the highest fitted frequency (at least 1000 rad/s, at most
+/// 0.8·π/dt), `lines/2` of them, plus `lines/2` dense lines (at least 6 per factor) within
+/// ±2ζ (1–30 %) of the drive and every fitted factor, a period of at least
+/// `2π/(ζω)` of the sharpest fitted factor (two lines in its half-power band; 12.567–100 s),
+/// one transient + `periods` measured periods.
+pub fn planned(nominal: &PlantModel, n_fit: usize, lines: usize, periods: usize, seed: u64) -> Multisine {
+    let cap = 0.8 * std::f64::consts::PI / 1e-3;
+    let mut factors = vec![nominal.motor];
+    for m in &nominal.modes[..n_fit] {
+        factors.push(m.antiresonance());
+        factors.push(m.resonance());
+    }
+    let top = factors.iter().skip(1).map(|f| f.freq_rad_s).fold(0.0, f64::max);
+    let hi = (1.3 * top).clamp(1000.0, cap);
+    factors.retain(|f| f.freq_rad_s <= hi);
+    let per = (lines / 2 / factors.len()).max(6);
+    let dense = factors
+        .iter()
+        .map(|f| DenseBand {
+            center_rad_s: f.freq_rad_s,
+            half_width_rel: (2.0 * f.damping).clamp(0.01, 0.3),
+            n_lines: per,
+        })
+        .collect();
+    let sharpest = factors
+        .iter()
+        .skip(1)
+        .map(|f| f.damping * f.freq_rad_s)
+        .fold(f64::INFINITY, f64::min);
+    let period_s = (2.0 * std::f64::consts::PI / sharpest).clamp(12.567, 100.0);
+    Multisine::new(MultisineSpec {
+        dt_s: 1e-3,
+        period_s,
+        band_lo_rad_s: 0.5,
+        band_hi_rad_s: hi,
+        n_lines: lines - lines / 2,
+        dense,
+        periods,
+        transient_periods: flexarm_ident::transient_periods(nominal, period_s),
+        seed,
+        ..MultisineSpec::default()
+    })
+    .expect("valid excitation")
+}

@@ -1,0 +1,220 @@
+//! Issue 26's acceptance: every mode the fit asks for is identified, on random physical arms
+//! and random beams (bar chains from material data), with the experiment the scene plan
+//! designs for the modes it fits (`common::arms::planned`).
+//!
+//! * 30 seeded random arms (`common::arms::random_arm`: 1–4 segments cycling, the drive
+//!   below, between and above the modes in turn) and 10 random beams
+//!   (`common::arms::random_beam`: 8–32 bars, steel / aluminium / brass, with and without tip
+//!   mass and tip inertia; the fitted modes are those the plan can excite at 1 ms, at most 3),
+//!   linear twin, noise-free: every frequency within 1 %, damping within 10 %, K within
+//!   0.5 % and the delay within 1 ms of the simulated arm's own model (the nominal model:
+//!   the twin is its exact zero-order hold), computed in the test from the arm's parameters.
+//! * At 30 dB SNR (12 arms, 4 beams at two modes): at least 95 % of the estimates within
+//!   3 σ of it.
+//! * On rapier: one arm and one beam in the normal tier; four arms and two beams behind
+//!   `#[ignore]` (the long tier: `cargo test -p flexarm-ident --test
+//!   identifies_arms_and_beams -- --ignored`).
+//!
+//! Each test prints the worst errors per arm and the identification time (estimate + fit).
+
+mod common;
+
+use std::time::Instant;
+
+use common::acceptance::{arm_for, noise_for_snr, outside};
+use common::arms::{planned, random_arm, random_beam};
+use flexarm_control::PlantModel;
+use flexarm_ident::{
+    Comparison, FitOptions, FrfOptions, Identified, ModelOrder, Multisine, estimate, fit_order,
+    run,
+};
+use flexarm_plant::{LinearTwin, Plant, PlantParams, RapierPlant};
+
+/// One arm to identify: its parameters, its own model and how many modes to fit.
+struct Case {
+    what: String,
+    params: PlantParams,
+    truth: PlantModel,
+    n_fit: usize,
+}
+
+fn arm_case(seed: u64) -> Case {
+    let (segments, drive) = arm_for(seed);
+    let (params, truth) = random_arm(7000 + seed, segments, drive);
+    Case {
+        what: format!("arm {seed}: {segments} segment(s), drive {drive:?}"),
+        n_fit: truth.modes.len(),
+        params,
+        truth,
+    }
+}
+
+fn beam_case(seed: u64) -> Case {
+    let (params, truth, n_fit) = random_beam(8000 + seed);
+    Case {
+        what: format!(
+            "beam {seed}: {} bars, {} of {} modes fitted",
+            params.arm.segments.len(),
+            n_fit,
+            truth.modes.len()
+        ),
+        params,
+        truth,
+        n_fit,
+    }
+}
+
+/// Worst relative error of the frequencies, the dampings and K, and the delay error (s).
+fn worst(cmp: &Comparison) -> [f64; 4] {
+    let mut w = [0.0f64; 4];
+    for row in &cmp.rows {
+        let (k, e) = match row.name.as_str() {
+            "delay_s" => (3, row.abs_err.abs()),
+            "gain" => (2, row.rel_err.abs()),
+            n if n.ends_with("damping") => (1, row.rel_err.abs()),
+            _ => (0, row.rel_err.abs()),
+        };
+        w[k] = w[k].max(e);
+    }
+    w
+}
+
+fn identify<P: Plant>(plant: &mut P, ms: &Multisine, case: &Case) -> (Identified, f64) {
+    let record = run(plant, ms).expect("experiment");
+    let t0 = Instant::now();
+    let frf = estimate(&record, &FrfOptions::default()).expect("estimate");
+    let sel = fit_order(
+        &frf,
+        &FitOptions {
+            drive_hint_rad_s: Some(case.params.motor.freq_rad_s),
+            ..FitOptions::default()
+        },
+        ModelOrder::Fixed(case.n_fit),
+    )
+    .unwrap_or_else(|e| panic!("{}: {e}\ntruth {}", case.what, case.truth));
+    (sel.identified, t0.elapsed().as_secs_f64())
+}
+
+fn noise_free(cases: &[Case]) {
+    let mut failures = Vec::new();
+    println!(
+        "{:<44} {:>9} {:>9} {:>9} {:>9} {:>8}",
+        "arm", "freq", "damping", "K", "Td (s)", "fit (s)"
+    );
+    for case in cases {
+        let ms = planned(&case.truth, case.n_fit, 240, 2, 11);
+        let mut twin = LinearTwin::new(&case.params).expect("twin");
+        let (id, secs) = identify(&mut twin, &ms, case);
+        let cmp = Comparison::new(&id, &case.truth);
+        let w = worst(&cmp);
+        println!(
+            "{:<44} {:>9.2e} {:>9.2e} {:>9.2e} {:>9.2e} {:>8.3}",
+            case.what, w[0], w[1], w[2], w[3], secs
+        );
+        let bad = outside(&cmp, &case.what);
+        if !bad.is_empty() {
+            println!("{cmp}\ntruth {}", case.truth);
+        }
+        failures.extend(bad);
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
+}
+
+#[test]
+fn thirty_random_arms_noise_free_on_the_twin() {
+    let cases: Vec<Case> = (0..30).map(arm_case).collect();
+    noise_free(&cases);
+}
+
+#[test]
+fn ten_random_beams_noise_free_on_the_twin() {
+    let cases: Vec<Case> = (0..10).map(beam_case).collect();
+    noise_free(&cases);
+}
+
+/// 30 dB SNR (`noise_for_snr`) on 12 arms and 4 beams: at least 95 % of the estimates within
+/// 3 σ of the arm's own model.
+#[test]
+fn thirty_db_snr_estimates_within_three_sigma() {
+    // The beams' third mode is left out here: its pole–zero pair is nearly cancelled at the
+    // hub (0.05–0.3 % apart), a signature below this noise (see the README's limits).
+    let beams = (0..4).map(beam_case).map(|mut c| {
+        c.n_fit = c.n_fit.min(2);
+        c.truth.modes.truncate(c.n_fit);
+        c
+    });
+    let cases: Vec<Case> = (0..12).map(arm_case).chain(beams).collect();
+    let (mut within, mut total) = (0usize, 0usize);
+    for (i, case) in cases.iter().enumerate() {
+        let ms = planned(&case.truth, case.n_fit, 240, 6, 21 + i as u64);
+        let mut params = case.params.clone();
+        params.sensor.noise_std_rad_s = noise_for_snr(&params, &ms, 30.0);
+        params.sensor.seed = 300 + i as u64;
+        let mut twin = LinearTwin::new(&params).expect("twin");
+        let (id, _) = identify(&mut twin, &ms, case);
+        let cmp = Comparison::new(&id, &case.truth);
+        let n_within = cmp.rows.iter().filter(|r| r.sigmas() < 3.0).count();
+        println!(
+            "{}: {n_within} of {} within 3 σ; χ²/dof {:.3}",
+            case.what,
+            cmp.rows.len(),
+            id.quality.reduced_chi2
+        );
+        if n_within < cmp.rows.len() {
+            println!("{cmp}");
+        }
+        within += n_within;
+        total += cmp.rows.len();
+    }
+    let fraction = within as f64 / total as f64;
+    println!("|err|/σ < 3 for {within} of {total} ({:.1} %)", 100.0 * fraction);
+    assert!(fraction >= 0.95, "only {:.1} % within 3 σ", 100.0 * fraction);
+}
+
+fn on_rapier(cases: &[Case]) {
+    let mut failures = Vec::new();
+    for case in cases {
+        let ms = planned(&case.truth, case.n_fit, 240, 2, 31);
+        let t0 = Instant::now();
+        let mut arm = RapierPlant::new(&case.params).expect("rapier arm");
+        let (id, secs) = identify(&mut arm, &ms, case);
+        let cmp = Comparison::new(&id, &case.truth);
+        let w = worst(&cmp);
+        println!(
+            "rapier {}: worst freq {:.2e}, damping {:.2e}, K {:.2e}, Td {:.2e} s; \
+             experiment + fit {:.1} s (fit {secs:.3} s)",
+            case.what,
+            w[0],
+            w[1],
+            w[2],
+            w[3],
+            t0.elapsed().as_secs_f64()
+        );
+        let bad = outside(&cmp, &case.what);
+        if !bad.is_empty() {
+            println!("{cmp}");
+        }
+        failures.extend(bad);
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
+}
+
+/// The normal tier's rapier sample: one arm and one beam.
+#[test]
+fn one_arm_and_one_beam_on_rapier() {
+    on_rapier(&[arm_case(5), beam_case(0)]);
+}
+
+/// The long tier: four arms (1–4 segments, every drive position) and two beams on rapier.
+#[test]
+#[ignore = "long tier: rapier experiments of four arms and two beams"]
+fn four_arms_and_two_beams_on_rapier() {
+    on_rapier(&[
+        arm_case(0),
+        arm_case(5),
+        arm_case(10),
+        arm_case(3),
+        beam_case(1),
+        beam_case(2),
+    ]);
+}
