@@ -11,7 +11,7 @@
 //!   the twin is its exact zero-order hold), computed in the test from the arm's parameters.
 //! * At 30 dB SNR (12 arms, 4 beams at two modes): at least 95 % of the estimates within
 //!   3 σ of it.
-//! * On rapier: one arm and one beam in the normal tier; four arms and two beams behind
+//! * On rapier: one arm in the normal tier; four arms and two beams behind
 //!   `#[ignore]` (the long tier: `cargo test -p flexarm-ident --test
 //!   identifies_arms_and_beams -- --ignored`).
 //!
@@ -25,8 +25,7 @@ use common::acceptance::{arm_for, noise_for_snr, outside};
 use common::arms::{planned, random_arm, random_beam};
 use flexarm_control::PlantModel;
 use flexarm_ident::{
-    Comparison, FitOptions, FrfOptions, Identified, ModelOrder, Multisine, estimate, fit_order,
-    run,
+    Comparison, FitOptions, FrfOptions, Identified, ModelOrder, Multisine, estimate, fit_order, run,
 };
 use flexarm_plant::{LinearTwin, Plant, PlantParams, RapierPlant};
 
@@ -167,8 +166,15 @@ fn thirty_db_snr_estimates_within_three_sigma() {
         total += cmp.rows.len();
     }
     let fraction = within as f64 / total as f64;
-    println!("|err|/σ < 3 for {within} of {total} ({:.1} %)", 100.0 * fraction);
-    assert!(fraction >= 0.95, "only {:.1} % within 3 σ", 100.0 * fraction);
+    println!(
+        "|err|/σ < 3 for {within} of {total} ({:.1} %)",
+        100.0 * fraction
+    );
+    assert!(
+        fraction >= 0.95,
+        "only {:.1} % within 3 σ",
+        100.0 * fraction
+    );
 }
 
 fn on_rapier(cases: &[Case]) {
@@ -199,10 +205,11 @@ fn on_rapier(cases: &[Case]) {
     assert!(failures.is_empty(), "{failures:#?}");
 }
 
-/// The normal tier's rapier sample: one arm and one beam.
+/// The normal tier's rapier sample: one two-segment arm (a beam's bar chain of 8–32 bars
+/// over periods of up to 100 s is the long tier's).
 #[test]
-fn one_arm_and_one_beam_on_rapier() {
-    on_rapier(&[arm_case(5), beam_case(0)]);
+fn one_arm_on_rapier() {
+    on_rapier(&[arm_case(5)]);
 }
 
 /// The long tier: four arms (1–4 segments, every drive position) and two beams on rapier.

@@ -164,13 +164,14 @@ fn auto_order_needs_the_lines_of_its_smallest_trial() {
 
 #[test]
 fn the_check_counts_the_distinct_lines_the_run_gets() {
-    // three_segments.toml asks for 120 lines; the excitation (and so the FRF) has 90: the
-    // low log-spaced lines round to the same harmonics of the 10 s period.
+    // three_segments.toml asks for 120 lines; the excitation (and so the FRF) has 111: the
+    // low log-spaced lines (half of them, the other half dense around the drive and the
+    // fitted modes) round to the same harmonics of the 10 s period.
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/three_segments.toml");
     let loaded = LoadedScene::load(&p).unwrap_or_else(|e| panic!("{e}"));
     let spec = loaded.plan.ident.expect("experiment").excitation;
     let ms = flexarm_ident::Multisine::shared(spec).expect("excitation");
-    assert_eq!(ms.harmonics().len(), 90);
+    assert_eq!(ms.harmonics().len(), 111);
     // A band of six harmonics (2..=7 of 2π/10 s): 8 lines asked for are 6 lines, too few
     // for one mode (4·1 + 4 = 8); the count asked for alone passed before.
     let narrow = BASE
@@ -201,11 +202,21 @@ fn the_check_counts_the_distinct_lines_the_run_gets() {
 
 #[test]
 fn dense_lines_go_only_around_what_the_band_holds_on_either_side() {
-    // Band above the drive pair (ω0 = 95): only the mode's dense lines.
+    // Band above the drive pair (ω0 = 95): only the mode's dense lines, around its
+    // anti-resonance (115 rad/s) and resonance (125 rad/s).
     let above = accepted(&BASE.replace("[0.5, 400.0]", "[100.0, 400.0]"));
     let spec = above.plan.ident.expect("experiment").excitation;
-    assert_eq!(spec.dense.len(), 1, "{:?}", spec.dense);
-    assert!((spec.dense[0].center_rad_s - 120.0).abs() < 1e-9);
+    assert_eq!(spec.dense.len(), 2, "{:?}", spec.dense);
+    assert!(
+        (spec.dense[0].center_rad_s - 115.0).abs() < 1e-6,
+        "{:?}",
+        spec.dense
+    );
+    assert!(
+        (spec.dense[1].center_rad_s - 125.0).abs() < 1e-6,
+        "{:?}",
+        spec.dense
+    );
     // Above both: none, every line log-spaced.
     let far = accepted(&BASE.replace("[0.5, 400.0]", "[200.0, 400.0]"));
     let spec = far.plan.ident.expect("experiment").excitation;
@@ -218,11 +229,17 @@ fn dense_lines_go_only_around_what_the_band_holds_on_either_side() {
     );
     let spec = below.plan.ident.expect("experiment").excitation;
     assert!(spec.dense.is_empty() && spec.n_lines == 80, "{spec:?}");
-    // Inside: both, a quarter of the lines each.
+    // Inside: the drive, the anti-resonance and the resonance, a sixth of the lines each
+    // (half of them dense), the other half log-spaced.
     let inside = accepted(BASE);
     let spec = inside.plan.ident.expect("experiment").excitation;
-    assert_eq!(spec.dense.len(), 2);
-    assert!(spec.dense.iter().all(|d| d.n_lines == 20));
+    assert_eq!(spec.dense.len(), 3);
+    assert!(
+        spec.dense.iter().all(|d| d.n_lines == 13),
+        "{:?}",
+        spec.dense
+    );
+    assert_eq!(spec.n_lines, 40);
 }
 
 #[test]

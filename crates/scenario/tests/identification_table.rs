@@ -64,16 +64,25 @@ fn paper_scene_on_rapier_is_within_five_sigma_of_the_simulated_arm() {
 /// The physical-form arms on rapier, noise-free: within 5 σ of the simulated plant too. Two
 /// biases had put them at 14 σ: the three-segment arm's first mode (`ζω` ≈ 1/s) left
 /// `e^{-10}` of its start-up transient in the first measured 10 s period (now the plan drops
-/// as many periods as the slowest pole needs to decay by 1e-12: three here, two for the
-/// two-segment arm), and the chains' geometric
+/// as many periods as the slowest pole needs to decay by 1e-12), and the chains' geometric
 /// nonlinearity (joints off the hub axis) grows with the square of the torque (the scenes
 /// now excite at 0.002 N·m instead of 0.02).
 #[test]
 fn physical_arms_on_rapier_are_within_five_sigma_of_the_simulated_arm() {
-    for (name, transient) in [("two_segments.toml", 2), ("three_segments.toml", 3)] {
+    for name in ["two_segments.toml", "three_segments.toml"] {
         let loaded = scene(name);
         let spec = &loaded.plan.ident.as_ref().expect("experiment").excitation;
-        assert_eq!(spec.transient_periods, transient, "{name}");
+        // As many whole periods as the slowest pole needs to decay by 1e-12 after the delay
+        // (the period is planned from the modes: two lines per half-power band).
+        let nominal = &loaded.plan.nominal;
+        let rate = flexarm_ident::slowest_decay_rate_per_s(nominal).expect("a decaying pole");
+        let needed_s = nominal.delay_s + (1e12f64).ln() / rate;
+        let t = spec.transient_periods as f64;
+        assert!(
+            t * spec.period_s >= needed_s && (t - 1.0) * spec.period_s < needed_s,
+            "{name}: {t} periods of {} s for {needed_s} s",
+            spec.period_s
+        );
         let ident = identify(&loaded, Backend::Rapier);
         let worst = assert_consistent(name, &ident, 5.0);
         eprintln!("{name} rapier: max err/σ {worst:.3}\n{}", ident.table);

@@ -268,7 +268,9 @@ struct Best {
 impl Best {
     /// Whether the search can stop: a valid optimum at the noise floor.
     fn good(&self, floor_chi2: f64) -> bool {
-        self.ok.as_ref().is_some_and(|(rep, _)| rep.cost <= floor_chi2)
+        self.ok
+            .as_ref()
+            .is_some_and(|(rep, _)| rep.cost <= floor_chi2)
     }
 }
 
@@ -508,7 +510,11 @@ fn refine_all(
                     if best.ok.as_ref().is_none_or(|(b, _)| rep.cost < b.cost) {
                         best.ok = Some((rep, m));
                     }
-                } else if best.bound.as_ref().is_none_or(|(b, _, _)| rep.cost < b.cost) {
+                } else if best
+                    .bound
+                    .as_ref()
+                    .is_none_or(|(b, _, _)| rep.cost < b.cost)
+                {
                     best.bound = Some((rep, m, bound));
                 }
             }

@@ -206,12 +206,18 @@ mod tests {
         assert_eq!(b[0].0, 0);
         assert!(b[0].1.contains("motor.damping") && b[0].1.contains("lower bound"));
         assert_eq!(b[1].0, 1);
-        assert!(b[1].1.contains("modes[0].resonance_damping = 0.9800 at the upper bound"));
+        assert!(
+            b[1].1
+                .contains("modes[0].resonance_damping = 0.9800 at the upper bound")
+        );
         let mut far = PlantModel::paper();
         far.modes[0].resonance_rad_s = 900.0;
         let b = at_bound(&far, &frf);
         assert_eq!(b.len(), 1, "{b:?}");
-        assert!(b[0].1.contains("outside the excited lines [5.0000, 500.0000]"));
+        assert!(
+            b[0].1
+                .contains("outside the excited lines [5.0000, 500.0000]")
+        );
     }
 
     #[test]

@@ -287,14 +287,24 @@ pub fn random_beam(seed: u64) -> (PlantParams, PlantModel, usize) {
 /// ±2ζ (1–30 %) of the drive and every fitted factor, a period of at least
 /// `2π/(ζω)` of the sharpest fitted factor (two lines in its half-power band; 12.567–100 s),
 /// one transient + `periods` measured periods.
-pub fn planned(nominal: &PlantModel, n_fit: usize, lines: usize, periods: usize, seed: u64) -> Multisine {
+pub fn planned(
+    nominal: &PlantModel,
+    n_fit: usize,
+    lines: usize,
+    periods: usize,
+    seed: u64,
+) -> Multisine {
     let cap = 0.8 * std::f64::consts::PI / 1e-3;
     let mut factors = vec![nominal.motor];
     for m in &nominal.modes[..n_fit] {
         factors.push(m.antiresonance());
         factors.push(m.resonance());
     }
-    let top = factors.iter().skip(1).map(|f| f.freq_rad_s).fold(0.0, f64::max);
+    let top = factors
+        .iter()
+        .skip(1)
+        .map(|f| f.freq_rad_s)
+        .fold(0.0, f64::max);
     let hi = (1.3 * top).clamp(1000.0, cap);
     factors.retain(|f| f.freq_rad_s <= hi);
     let per = (lines / 2 / factors.len()).max(6);

@@ -69,6 +69,10 @@ pub struct ParameterRow {
     /// `|identified − reference|/σ`, σ floored at [`ROUND_OFF_REL`]`·|reference|`; `None`
     /// when σ is not finite (see [`IdentTable::undetermined`]).
     pub err_sigmas: Option<f64>,
+    /// Whether `err_sigmas` divides by the round-off floor rather than σ (σ below
+    /// [`ROUND_OFF_REL`]`·|reference|`); the table then prints the floor, marked, in the σ
+    /// column, so that `err/σ` is the ratio of the printed columns.
+    pub sigma_floored: bool,
     /// For an `[arm.beam]` link: the continuum beam's value (its frequency equation; the
     /// material damping `β ω/2` for the dampings), of which `nominal` is the bar chain's.
     pub continuum: Option<f64>,
@@ -263,6 +267,8 @@ impl IdentTable {
                 err_sigmas: fit
                     .filter(|(_, e)| e.is_finite())
                     .map(|(v, e)| sigmas(v - r, e.max(ROUND_OFF_REL * r.abs()))),
+                sigma_floored: fit
+                    .is_some_and(|(_, e)| e.is_finite() && e < ROUND_OFF_REL * r.abs()),
                 continuum: None,
             });
         };
@@ -438,9 +444,20 @@ impl fmt::Display for IdentTable {
                 },
                 r.reference,
                 opt(r.identified, 12, 6, false),
-                opt(r.std_err, 10, 2, true),
+                if r.sigma_floored {
+                    format!("{:>9.2e}ʳ", ROUND_OFF_REL * r.reference.abs())
+                } else {
+                    opt(r.std_err, 10, 2, true)
+                },
                 opt(r.err, 10, 2, true),
                 opt(r.err_sigmas, 8, 2, false),
+            )?;
+        }
+        if self.rows.iter().any(|r| r.sigma_floored) {
+            writeln!(
+                f,
+                "ʳ the fit's σ is below the reference's round-off ({ROUND_OFF_REL:.0e} of its \
+                 value): the σ column shows that floor, and err/σ divides by it"
             )?;
         }
         if self.rows.iter().any(|r| r.continuum.is_some()) {

@@ -33,6 +33,10 @@ pub struct IdentOutcome {
     pub snr: Option<Snr>,
     /// Nominal, simulated plant's own and identified values, per parameter and per mode.
     pub table: IdentTable,
+    /// What the user must be told: the plan's notes (modes left out because they cannot be
+    /// excited, a raised band edge, a capped period) and the order search's warnings (an
+    /// `"auto"` order that fell back below a failed one).
+    pub notes: Vec<String>,
 }
 
 impl IdentOutcome {
@@ -55,6 +59,7 @@ impl IdentOutcome {
             order: None,
             snr: None,
             table,
+            notes: Vec::new(),
         }
     }
 
@@ -126,6 +131,7 @@ pub fn identify(
         Some(&identified),
     );
     let table = with_continuum(plan, table);
+    let notes = id.notes.iter().chain(&order.warnings).cloned().collect();
     Ok(Some(IdentOutcome {
         nominal,
         identified: Some(identified),
@@ -134,6 +140,7 @@ pub fn identify(
         order: Some(order),
         snr: frf.snr(),
         table,
+        notes,
     }))
 }
 

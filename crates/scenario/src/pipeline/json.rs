@@ -47,7 +47,8 @@ pub fn relative_error_json(identified: &PlantModel, nominal: &PlantModel) -> Val
 /// (which nominal modes a design's `R̂0` keeps and why the others are omitted);
 /// `design_modes_identified` (the same for the identified model that `model = "identified"`
 /// designs use, with each mode's nominal index and the nominal modes not fitted; `null`
-/// without an experiment).
+/// without an experiment); `notes` (what the plan left out or changed, and the order
+/// search's warnings).
 #[must_use]
 pub fn identification_json(ident: &IdentOutcome) -> Value {
     let identified = ident.identified_model();
@@ -88,6 +89,7 @@ pub fn identification_json(ident: &IdentOutcome) -> Value {
             "max_db": num(Some(s.max_db)),
         })),
         "undetermined": t.undetermined(),
+        "notes": ident.notes,
         "design_modes": design_modes_json(&ident.nominal),
         "design_modes_identified": ident
             .identified
@@ -137,6 +139,7 @@ fn parameters_json(t: &IdentTable) -> Value {
                 "err": num(r.err),
                 "err_rel": num(r.err_rel),
                 "err_sigmas": num(r.err_sigmas),
+                "sigma_floored": r.sigma_floored,
                 "continuum": num(r.continuum),
             })
         })
