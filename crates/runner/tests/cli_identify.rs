@@ -173,3 +173,120 @@ fn the_snr_follows_the_sensor_noise() {
         "{text}"
     );
 }
+
+/// The paper's plant in the transfer-function form with a second mode `MODE2` and the
+/// identification `IDENT` (linear twin, noise-free unless the scene adds a sensor).
+fn two_mode_scene(mode2: &str, ident: &str) -> String {
+    format!(
+        "description = \"two modes\"\n[sim]\ndt_s = 0.001\nduration_s = 5.0\nseed = 1\n\
+         backend = \"linear\"\n[arm]\ngain = 20.0\n[[arm.mode]]\nantiresonance_rad_s = 115.0\n\
+         antiresonance_damping = 0.05\nresonance_rad_s = 125.0\nresonance_damping = 0.06\n\
+         [[arm.mode]]\n{mode2}\n[motor]\nfreq_rad_s = 95.0\ndamping = 0.15\n[delay]\n\
+         input_s = 0.1\noutput_s = 0.1\n[identification]\nmode = \"experiment\"\n{ident}\n\
+         [[controller]]\nkind = \"proposed\"\nname = \"proposed\"\nmodel = \"identified\"\n\
+         [[case]]\nname = \"step\"\nkind = \"step\"\n"
+    )
+}
+
+/// A mode above the band the sample rate allows (2800 rad/s at dt 1 ms: above
+/// 0.8·π/dt = 2513 rad/s) is reported, left out of the order and never fitted: `modes = 2`
+/// fits one mode, exit 0, and the design from the identified model uses that one.
+#[test]
+fn a_mode_the_sample_rate_cannot_excite_is_left_out_with_a_note() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = dir.path().join("above.toml");
+    let text = two_mode_scene(
+        "antiresonance_rad_s = 2700.0\nantiresonance_damping = 0.05\nresonance_rad_s = 2800.0\n\
+         resonance_damping = 0.05",
+        "band_rad_s = [0.5, 400.0]\nlines = 80\nperiods = 3\namplitude_nm = 0.05\nmodes = 2\n",
+    );
+    std::fs::write(&p, text).expect("write");
+    let o = flexarm(&["identify", p.to_str().expect("utf-8")]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{out}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    for w in [
+        "note: mode 2 (zeros ω 2700.000 rad/s, ζ 0.0500; poles ω 2800.000 rad/s, ζ 0.0500) \
+         cannot be excited at dt_s = 0.001",
+        "left out of the order, never fitted, and the design does not model it",
+        "order: 1 flexible mode(s), fixed by the scene",
+        "mode 2: resonant; zeros ω 2700.000 rad/s, ζ 0.0500; poles ω 2800.000 rad/s, ζ 0.0500; not fitted",
+        "design model, from the identified model: every mode (1) is used for design",
+    ] {
+        assert!(out.contains(w), "`{w}` missing in\n{out}");
+    }
+    let v = common::success_json(&["identify", p.to_str().expect("utf-8"), "--json"]);
+    assert_eq!(
+        v["identified"]["modes"].as_array().map(Vec::len),
+        Some(1),
+        "{v}"
+    );
+    assert!(
+        v["notes"][0].as_str().is_some_and(|n| n.contains("mode 2")),
+        "{v}"
+    );
+}
+
+/// A fixed order whose fit ends with a parameter at its bound is refused: exit 2, naming
+/// the mode (here mode 1 of the paper arm lies below the band, so the fit can only put its
+/// anti-resonance outside the excited lines), and `run` designs nothing from it.
+#[test]
+fn a_fixed_order_at_a_bound_exits_2_naming_the_mode() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = dir.path().join("bound.toml");
+    let text = two_mode_scene(
+        "antiresonance_rad_s = 600.0\nantiresonance_damping = 0.05\nresonance_rad_s = 650.0\n\
+         resonance_damping = 0.05",
+        "band_rad_s = [200.0, 1000.0]\nlines = 80\nperiods = 3\namplitude_nm = 0.05\nmodes = 2\n",
+    );
+    std::fs::write(&p, text).expect("write");
+    for cmd in ["identify", "run"] {
+        let o = flexarm(&[cmd, p.to_str().expect("utf-8")]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(
+            o.status.code(),
+            Some(2),
+            "{cmd}: {err}{}",
+            String::from_utf8_lossy(&o.stdout)
+        );
+        assert!(
+            err.contains("the 2-mode fit did not identify mode 1")
+                && err.contains("outside the excited lines"),
+            "{cmd}: {err}"
+        );
+    }
+}
+
+/// The table's σ column shows the round-off floor, marked, where the fit's σ is below it
+/// (noise-free twin), so `err/σ` is the ratio of the printed columns.
+#[test]
+fn the_round_off_floor_is_shown_as_such() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = dir.path().join("id.toml");
+    std::fs::write(&p, scene()).expect("write");
+    let o = flexarm(&["identify", p.to_str().expect("utf-8")]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0), "{out}");
+    let v = common::success_json(&["identify", p.to_str().expect("utf-8"), "--json"]);
+    let rows = v["parameters"].as_array().expect("parameters");
+    let floored = rows.iter().filter(|r| r["sigma_floored"] == true).count();
+    if floored > 0 {
+        assert!(
+            out.contains("ʳ the fit's σ is below the reference's round-off"),
+            "{out}"
+        );
+        // Every floored row: the printed σ is the floor, err/σ = |err|/floor.
+        for r in rows.iter().filter(|r| r["sigma_floored"] == true) {
+            let floor = 1e-10 * r["reference"].as_f64().expect("reference").abs();
+            let e = r["err"].as_f64().expect("err").abs();
+            let s = r["err_sigmas"].as_f64().expect("err/σ");
+            assert!((s - e / floor).abs() <= 1e-9 * s.max(1.0), "{r}");
+        }
+    } else {
+        assert!(!out.contains('ʳ'), "{out}");
+    }
+}

@@ -64,6 +64,16 @@ pub fn run(args: &IdentifyArgs) -> Result<u8> {
     Ok(EXIT_OK)
 }
 
+/// Whether the measurement's noise is negligible: every line's SNR at least
+/// [`NOISE_FREE_SNR_DB`] (σ̂ at round-off, or zero), as on a noise-free record.
+fn noise_free(s: &flexarm_ident::Snr) -> bool {
+    s.exact_lines == s.lines || s.min_db >= NOISE_FREE_SNR_DB
+}
+
+/// An SNR above which the per-line noise estimate is round-off, not noise (a double's
+/// relative precision is about 2e-16, −313 dB; a noisy record is far below 120 dB).
+const NOISE_FREE_SNR_DB: f64 = 120.0;
+
 /// The identification table (nominal, simulated plant, shift, identified, σ, err/σ against
 /// the simulated plant), every mode, the measurement's SNR, the order chosen with the alternatives tried, the fit's
 /// quality and which modes a design uses.
@@ -125,15 +135,25 @@ pub(crate) fn print_identification(ident: &pipeline::IdentOutcome) {
             id.quality.iterations
         );
     }
+    for note in &ident.notes {
+        crate::outln!("note: {note}");
+    }
     let undetermined = ident.table.undetermined();
     if !undetermined.is_empty() {
+        let cause = if ident.snr.as_ref().is_some_and(noise_free) {
+            "the records are noise-free, so noise is not the cause: the model at this order \
+             does not fit the arm there (a mode the order leaves out, or a pair the data do not \
+             show in the band); change identification.modes, or widen band_rad_s to where that \
+             mode responds"
+        } else {
+            "the experiment is probably too weak for this noise: raise identification.periods \
+             or lines first (more averaging), or narrow band_rad_s to where the arm responds; \
+             raise amplitude_nm only on the linear backend (on rapier the chain's nonlinearity \
+             biases the fit by the square of the amplitude)"
+        };
         crate::outln!(
             "warning: the data do not determine {} (σ = ∞: the fit ended where the residuals \
-             do not depend on it, e.g. a damping at its bound); the experiment is probably too \
-             weak for this noise: raise identification.periods or lines first (more \
-             averaging), or narrow band_rad_s to where the arm responds; raise amplitude_nm \
-             only on the linear backend (on rapier the chain's nonlinearity biases the fit by \
-             the square of the amplitude)",
+             do not depend on it); {cause}",
             undetermined.join(", ")
         );
     }
@@ -145,5 +165,32 @@ pub(crate) fn print_identification(ident: &pipeline::IdentOutcome) {
             pipeline::design_modes_json(ident.identified_model())["summary"].as_str()
     {
         crate::outln!("design model, from the identified model: {summary}");
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn snr(lines: usize, exact_lines: usize, min_db: f64) -> flexarm_ident::Snr {
+        flexarm_ident::Snr {
+            lines,
+            exact_lines,
+            min_db,
+            min_freq_rad_s: 1.0,
+            median_db: min_db + 10.0,
+            max_db: min_db + 20.0,
+        }
+    }
+
+    /// "Too weak for this noise" is only said where there is noise: a record whose every
+    /// line is exact or at round-off (the noise-free twin: 261–312 dB) is noise-free, one at
+    /// 30–60 dB is not.
+    #[test]
+    fn noise_free_records_are_told_apart_from_noisy_ones() {
+        assert!(noise_free(&snr(88, 0, 261.4)));
+        assert!(noise_free(&snr(88, 88, f64::INFINITY)));
+        assert!(!noise_free(&snr(88, 0, 30.0)));
+        assert!(!noise_free(&snr(88, 40, 60.0)));
     }
 }
