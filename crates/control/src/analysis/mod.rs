@@ -123,6 +123,7 @@
 //! so the stability verdict sees every mode of the interconnection (including the ones a
 //! Smith predictor hides from `G`) and does not rely on the margins.
 
+mod band;
 pub mod discrete;
 mod extrema;
 mod jw;
@@ -130,7 +131,6 @@ mod limits;
 mod margins;
 mod reduced;
 mod robust;
-mod band;
 pub mod sampled;
 mod stability;
 mod vm_check;
@@ -138,6 +138,10 @@ mod vm_map;
 mod vm_refine;
 mod vm_rows;
 
+pub use band::{
+    OMISSION_MAX_MAGNITUDE_EFFECT, OMISSION_MAX_PHASE_EFFECT_DEG, SampledBand,
+    omission_certificate, sampled_band,
+};
 pub use discrete::{QTf, discrete_block_loop, discrete_loop, plant_zoh};
 pub use limits::{
     MAX_DELAY_S, MAX_DYNAMICS_FREQ_RAD_S, MAX_FREQ_DELAY_PRODUCT_RAD, check_admissible,
@@ -147,10 +151,6 @@ pub use margins::{
 };
 pub use reduced::{PlantVerdict, VERDICT_MAX_MODES, plant_verdict};
 pub use robust::{RobustStability, robust_stability, robust_stability_with};
-pub use band::{
-    OMISSION_MAX_MAGNITUDE_EFFECT, OMISSION_MAX_PHASE_EFFECT_DEG, SampledBand,
-    omission_certificate, sampled_band,
-};
 pub use sampled::{
     DiscreteController, MAX_ROOT_SWEEPS, MAX_SAMPLED_ORDER, UNIT_CIRCLE_TOLERANCE,
     sampled_stability,

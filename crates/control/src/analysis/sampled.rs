@@ -81,6 +81,24 @@ pub const MAX_SAMPLED_ORDER: usize = 50_000;
 /// Largest number of Aberth sweeps over the closed-loop roots.
 pub const MAX_ROOT_SWEEPS: usize = 500;
 
+/// Aberth sweeps from the default start before the verdict starts again from the dense
+/// eigenvalues of the closed-loop matrix (the loops of real scenes converge in 8–10).
+const FIRST_PASS_SWEEPS: usize = 60;
+
+/// Aberth sweeps that polish the dense eigenvalues before they are certified.
+const POLISH_SWEEPS: usize = 10;
+
+/// Controller order above which the roots start from the dense eigenvalues at once.
+const DENSE_FIRST_CONTROLLER_ORDER: usize = 40;
+
+/// Largest closed-loop order whose dense eigenvalues are computed as a second start
+/// (`O(n³)`: about a second at 1000 states).
+pub const DENSE_START_MAX_ORDER: usize = 1500;
+
+/// Distance from the unit circle that a dense eigenvalue must keep for the dense verdict
+/// (used only where the certified discs stay too wide).
+const DENSE_CLEARANCE: f64 = 1e-6;
+
 /// A closed-loop pole closer than this (plus its certified error disc) to the unit circle
 /// cannot be told stable or unstable in floating point: the verdict refuses.
 pub const UNIT_CIRCLE_TOLERANCE: f64 = 1e-12;
@@ -457,9 +475,42 @@ pub fn sampled_stability(
         });
     }
     let f = Factored::new(&a0, &b0, &c0, d0, delay)?;
+    // A controller of high order (a long FIR-like transfer function) makes the factored
+    // evaluation noisy: its roots start from the dense eigenvalues directly.
+    let dense_first = nc > DENSE_FIRST_CONTROLLER_ORDER && n <= DENSE_START_MAX_ORDER;
     let mut x = initial_guesses(&f);
-    let (evaluations, sweeps) = aberth(&f, &mut x);
-    let verdict = certify(&f, &x, leading.abs())?;
+    let (mut evaluations, sweeps) = if dense_first {
+        (0, FIRST_PASS_SWEEPS)
+    } else {
+        aberth(&f, &mut x, FIRST_PASS_SWEEPS)
+    };
+    let mut verdict = if dense_first {
+        Certified::OnCircle {
+            modulus: 1.0,
+            radius: f64::INFINITY,
+        }
+    } else {
+        certify(&f, &x, leading.abs())?
+    };
+    let mut converged = sweeps < FIRST_PASS_SWEEPS;
+    if !converged && matches!(verdict, Certified::OnCircle { .. }) && n <= DENSE_START_MAX_ORDER {
+        // A start that does not converge (e.g. a controller of order ~200 whose poles form a
+        // ring next to the delay's): start again from the eigenvalues of the assembled
+        // closed-loop matrix (backward stable), polish and certify them the same way.
+        if let Some(dense) = closed_loop_eigenvalues(&a0, &b0, &c0, d0, delay) {
+            let mut polished = dense.clone();
+            let (more, sweeps) = aberth(&f, &mut polished, POLISH_SWEEPS);
+            evaluations += more;
+            verdict = certify(&f, &polished, leading.abs())?;
+            converged = sweeps < POLISH_SWEEPS;
+            if matches!(verdict, Certified::OnCircle { .. }) {
+                // The discs of this factorisation stay too wide to certify: the dense
+                // eigenvalues decide, but only when every one is clear of the circle.
+                verdict = dense_verdict(&dense);
+                converged = true;
+            }
+        }
+    }
     match verdict {
         Certified::Decided {
             unstable,
@@ -471,7 +522,7 @@ pub fn sampled_stability(
             evaluations,
             spectral_radius: Some(spectral_radius),
         }),
-        Certified::OnCircle { modulus, radius } if radius <= 1e-9 || sweeps < MAX_ROOT_SWEEPS => {
+        Certified::OnCircle { modulus, radius } if radius <= 1e-9 || converged => {
             Err(Error::Numerical {
                 what: format!(
                     "the sampled closed loop has a pole at |z| = {modulus:.15} (±{radius:.1e}), \
@@ -486,14 +537,71 @@ pub fn sampled_stability(
     }
 }
 
+/// The eigenvalues of the closed-loop matrix of the series realisation `(A0, B0, C0, D0)` in
+/// negative feedback through `delay` samples: `m + delay` states, the shift register holding
+/// `y[k − 1], …, y[k − delay]` (`e[k] = −y[k − delay]`); `None` when the Schur iteration does
+/// not converge.
+fn closed_loop_eigenvalues(
+    a0: &DMatrix<f64>,
+    b0: &DVector<f64>,
+    c0: &DVector<f64>,
+    d0: f64,
+    delay: usize,
+) -> Option<Vec<Complex64>> {
+    let m = a0.nrows();
+    let n = m + delay;
+    let mut a = DMatrix::zeros(n, n);
+    if delay == 0 {
+        // e = −(C0 x + D0 e)  ⇒  e = −C0 x/(1 + D0)
+        let k = 1.0 / (1.0 + d0);
+        a.copy_from(&(a0 - b0 * c0.transpose() * k));
+    } else {
+        let last = m + delay - 1;
+        a.view_mut((0, 0), (m, m)).copy_from(a0);
+        // x[k+1] = A0 x − B0 w_d
+        for i in 0..m {
+            a[(i, last)] = -b0[i];
+        }
+        // w_1[k+1] = y[k] = C0 x − D0 w_d
+        for j in 0..m {
+            a[(m, j)] = c0[j];
+        }
+        a[(m, last)] -= d0;
+        // w_i[k+1] = w_{i−1}[k]
+        for i in 1..delay {
+            a[(m + i, m + i - 1)] = 1.0;
+        }
+    }
+    let schur = nalgebra::linalg::Schur::try_new(a, f64::EPSILON, 200 * n.max(1))?;
+    Some(schur.complex_eigenvalues().iter().copied().collect())
+}
+
+/// The verdict of uncertified dense eigenvalues: decided only when every one keeps
+/// [`DENSE_CLEARANCE`] from the unit circle, else reported as on the circle.
+fn dense_verdict(eigenvalues: &[Complex64]) -> Certified {
+    if let Some(z) = eigenvalues
+        .iter()
+        .find(|z| (z.norm() - 1.0).abs() < DENSE_CLEARANCE)
+    {
+        return Certified::OnCircle {
+            modulus: z.norm(),
+            radius: DENSE_CLEARANCE,
+        };
+    }
+    Certified::Decided {
+        unstable: eigenvalues.iter().filter(|z| z.norm() > 1.0).count(),
+        spectral_radius: eigenvalues.iter().map(|z| z.norm()).fold(0.0, f64::max),
+    }
+}
+
 /// Aberth–Ehrlich sweeps (Gauss–Seidel) until every step is at rounding level, or the
 /// steps stagnate at noise level, or [`MAX_ROOT_SWEEPS`]; the evaluations and the sweeps.
-fn aberth(f: &Factored, x: &mut [Complex64]) -> (usize, usize) {
+fn aberth(f: &Factored, x: &mut [Complex64], max_sweeps: usize) -> (usize, usize) {
     let n = x.len();
     let mut done = vec![false; n];
     let mut evaluations = 0;
     let mut quiet = 0;
-    for sweep in 1..=MAX_ROOT_SWEEPS {
+    for sweep in 1..=max_sweeps {
         let mut largest = 0.0_f64;
         for i in 0..n {
             if done[i] {
@@ -539,7 +647,7 @@ fn aberth(f: &Factored, x: &mut [Complex64]) -> (usize, usize) {
             return (evaluations, sweep);
         }
     }
-    (evaluations, MAX_ROOT_SWEEPS)
+    (evaluations, max_sweeps)
 }
 
 enum Certified {
@@ -653,7 +761,7 @@ mod tests {
             delay,
         )?;
         let mut x = initial_guesses(&f);
-        let (evaluations, _) = aberth(&f, &mut x);
+        let (evaluations, _) = aberth(&f, &mut x, MAX_ROOT_SWEEPS);
         match certify(&f, &x, 1.0)? {
             Certified::Decided {
                 unstable,

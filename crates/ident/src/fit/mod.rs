@@ -258,11 +258,14 @@ pub fn fit(frf: &Frf, options: &FitOptions) -> Result<Identified> {
     fit_continuing(frf, options, None)
 }
 
+/// The modes (index, parameter) of an optimum that sit at a bound.
+type AtBoundModes = Vec<(usize, String)>;
+
 /// The optima found so far: the lowest without a parameter at a bound, and the lowest with.
 #[derive(Default)]
 struct Best {
     ok: Option<(lm::LmReport, PlantModel)>,
-    bound: Option<(lm::LmReport, PlantModel, Vec<(usize, String)>)>,
+    bound: Option<(lm::LmReport, PlantModel, AtBoundModes)>,
 }
 
 impl Best {
