@@ -56,6 +56,15 @@
 //! The verdict converges in 8–10 sweeps on these loops; at 5000 samples the quadratic
 //! Ehrlich sums dominate (≈ 0.8 s), still ≈ 1000× below the dense eigen-solve.
 //!
+//! **Second start.** A controller of high order (`scenes/baseline_tf.toml`: a transfer
+//! function of order 201, whose poles form a ring next to the delay's roots) makes the
+//! factored evaluation noisy and Aberth stall (500 sweeps, 83 s, no verdict). Above
+//! controller order 40, or when the first pass has not converged in 60 sweeps, the roots
+//! start from the eigenvalues of the assembled closed-loop matrix (real Schur, at most
+//! [`DENSE_START_MAX_ORDER`] states), are polished for 10 sweeps and certified as above;
+//! where the discs stay too wide the dense eigenvalues (backward stable) decide, and only
+//! when every one keeps 1e-6 from the unit circle. `check` of that scene: 2.8 s.
+//!
 //! [`MAX_SAMPLED_ORDER`] and [`MAX_ROOT_SWEEPS`] are safety nets far above real scenes (the
 //! shipped ones have 200-sample delays); reaching one is reported as
 //! [`Error::NotConverged`], naming the cap. At the order cap (50 000 states) a verdict would
