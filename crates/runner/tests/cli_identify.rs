@@ -210,7 +210,7 @@ fn a_mode_the_sample_rate_cannot_excite_is_left_out_with_a_note() {
         String::from_utf8_lossy(&o.stderr)
     );
     for w in [
-        "note: mode 2 (zeros ω 2700.000 rad/s, ζ 0.0500; poles ω 2800.000 rad/s, ζ 0.0500) \
+        "note: mode 2 (zeros ω 2700.000 rad/s, ζ 0.0500, poles ω 2800.000 rad/s, ζ 0.0500) \
          cannot be excited at dt_s = 0.001",
         "left out of the order, never fitted, and the design does not model it",
         "order: 1 flexible mode(s), fixed by the scene",
@@ -232,8 +232,8 @@ fn a_mode_the_sample_rate_cannot_excite_is_left_out_with_a_note() {
 }
 
 /// A fixed order whose fit ends with a parameter at its bound is refused: exit 2, naming
-/// the mode (here mode 1 of the paper arm lies below the band, so the fit can only put its
-/// anti-resonance outside the excited lines), and `run` designs nothing from it.
+/// the mode (here mode 1 of the paper arm lies below the band, so the fit cannot place it:
+/// its damping ends at the fit's bound), and `run` designs nothing from it.
 #[test]
 fn a_fixed_order_at_a_bound_exits_2_naming_the_mode() {
     let dir = tempfile::tempdir().expect("tempdir");
@@ -255,7 +255,8 @@ fn a_fixed_order_at_a_bound_exits_2_naming_the_mode() {
         );
         assert!(
             err.contains("the 2-mode fit did not identify mode 1")
-                && err.contains("outside the excited lines"),
+                && err.contains("at the lower bound")
+                && err.contains("the model at this order is not identified"),
             "{cmd}: {err}"
         );
     }
