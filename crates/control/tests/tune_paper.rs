@@ -30,8 +30,10 @@ fn problem() -> TuneProblem {
 /// The nominal objective (no neighbourhood): the values of the tuning before the robust
 /// objective, kept as they were (the robust default is tested below).
 fn spec() -> TuneSpec {
-    let mut s = TuneSpec::default();
-    s.neighbourhood = Neighbourhood::NONE;
+    let mut s = TuneSpec {
+        neighbourhood: Neighbourhood::NONE,
+        ..TuneSpec::default()
+    };
     s.constraints.pm_min_deg = 45.0;
     s.constraints.gm_min = 2.5;
     s

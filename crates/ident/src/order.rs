@@ -86,7 +86,7 @@ pub fn noise_floor_reduced_chi2(dof: usize) -> f64 {
 /// Fits `frf` at the order `order` asks for (`options.n_modes` is ignored).
 ///
 /// # Errors
-/// As [`fit`] for [`ModelOrder::Fixed`]; for [`ModelOrder::Auto`], the first error when no
+/// As [`crate::fit::fit`] for [`ModelOrder::Fixed`]; for [`ModelOrder::Auto`], the first error when no
 /// order could be fitted.
 pub fn fit_order(frf: &Frf, options: &FitOptions, order: ModelOrder) -> Result<OrderSelection> {
     let run = |n: usize, lower: Option<&PlantModel>| {
