@@ -63,6 +63,17 @@ fn python() -> bool {
     ok
 }
 
+/// Two numbers to `tol` (relative to max(1, |value|)); anything else exactly.
+fn same_value(x: &serde_json::Value, y: &serde_json::Value, tol: f64, what: &str) {
+    match (x.as_f64(), y.as_f64()) {
+        (Some(x), Some(y)) => assert!(
+            (x - y).abs() <= tol * x.abs().max(1.0),
+            "{what} = {x} vs {y}"
+        ),
+        _ => assert_eq!(x, y, "{what}"),
+    }
+}
+
 /// Compares every metric of two runs (same case) to `tol` (relative to max(1, |value|)).
 fn same_metrics(r: &SceneRun, a: &str, b: &str, tol: f64) {
     for ra in r.runs.iter().filter(|x| x.controller == a) {
@@ -80,13 +91,20 @@ fn same_metrics(r: &SceneRun, a: &str, b: &str, tol: f64) {
                 continue;
             }
             let y = &vb[k];
-            match (x.as_f64(), y.as_f64()) {
-                (Some(x), Some(y)) => assert!(
-                    (x - y).abs() <= tol * x.abs().max(1.0),
-                    "{a} vs {b}, case {}: {k} = {x} vs {y}",
-                    ra.case
-                ),
-                _ => assert_eq!(x, y, "{a} vs {b}, case {}: {k}", ra.case),
+            // The measured output's metrics (a noisy or quantised sensor) to the same tolerance.
+            match (x.as_object(), y.as_object()) {
+                (Some(mx), Some(my)) => {
+                    assert_eq!(mx.len(), my.len(), "{a} vs {b}, case {}: {k}", ra.case);
+                    for (mk, x) in mx {
+                        same_value(
+                            x,
+                            &my[mk],
+                            tol,
+                            &format!("{a} vs {b}, case {}: {k}.{mk}", ra.case),
+                        );
+                    }
+                }
+                _ => same_value(x, y, tol, &format!("{a} vs {b}, case {}: {k}", ra.case)),
             }
         }
         assert_eq!(ra.stable, rb.stable);
