@@ -50,7 +50,15 @@ pub fn run(args: &IdentifyArgs) -> Result<u8> {
     };
     if args.json {
         let mut v = pipeline::identification_json(&ident);
-        v["notes"] = serde_json::json!(loaded.plan.notes());
+        // The experiment's notes (modes left out of the fit), then the plan's (modes left
+        // out of the analysed loop).
+        let notes: Vec<String> = ident
+            .notes
+            .iter()
+            .cloned()
+            .chain(loaded.plan.notes())
+            .collect();
+        v["notes"] = serde_json::json!(notes);
         crate::outln!("{}", serde_json::to_string(&v)?);
         return Ok(EXIT_OK);
     }
