@@ -27,7 +27,7 @@ fn scene() -> String {
         "linear",
         3.0,
         3,
-        Some(8),
+        Some(12),
         &format!(
             "{}[[case]]\nname = \"step\"\nkind = \"step\"\n",
             common::both_controllers("nominal")
