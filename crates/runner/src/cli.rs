@@ -62,12 +62,13 @@ pub fn main() -> ExitCode {
         Ok(cli) => cli,
         Err(err) => {
             // clap prints help/version to stdout with exit 0, usage errors to stderr with 2.
-            let code = if err.use_stderr() {
+            // Help or version that cannot be written (`--help > /dev/full`) is a failure too.
+            let printed = err.print();
+            let code = if err.use_stderr() || printed.is_err() {
                 EXIT_ERROR
             } else {
                 EXIT_OK
             };
-            let _ = err.print();
             return ExitCode::from(code);
         }
     };
@@ -76,11 +77,12 @@ pub fn main() -> ExitCode {
     let stop = commands::stop_flag();
     let outcome = run(cli);
     let interrupted = stop.load(std::sync::atomic::Ordering::SeqCst);
-    // A closed stdout (`| head`) is a normal end; any other write failure is an error.
-    if let Some(e) = crate::output::take_error() {
-        if e.kind() == std::io::ErrorKind::BrokenPipe {
-            return ExitCode::from(EXIT_OK);
-        }
+    // A closed stdout (`| head`) stops the output, never the verdict: the work's own exit
+    // code stands (a failed expectation is still 1, an error still 2). Any other write
+    // failure is an error.
+    if let Some(e) = crate::output::take_error()
+        && e.kind() != std::io::ErrorKind::BrokenPipe
+    {
         crate::errln!("error: cannot write to standard output: {e}");
         return ExitCode::from(EXIT_ERROR);
     }

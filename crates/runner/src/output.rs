@@ -1,8 +1,9 @@
 //! Standard output and error that never panic: `outln!`/`out!` write to stdout, `errln!` to
 //! stderr, and the first failure is remembered instead of aborting the command. At the end
-//! [`crate::cli::main`] maps it: a closed stdout (`flexarm … | head`) ends quietly with exit 0,
-//! as ripgrep does; any other write failure is exit 2 with a message on stderr (if it can
-//! still be written).
+//! [`crate::cli::main`] maps it: a closed stdout (`flexarm … | head`) ends quietly with the
+//! work's own exit code (0, or 1 for a failed expectation, 2 for an error: the pipe may stop
+//! the output, not change the verdict); any other write failure is exit 2 with a message on
+//! stderr (if it can still be written).
 
 use std::io::{self, Write};
 use std::sync::Mutex;

@@ -171,3 +171,62 @@ fn a_missing_scene_names_its_cause_once() {
     assert_eq!(stderr.matches("(os error 2)").count(), 1, "{stderr}");
     assert_eq!(stderr.lines().count(), 1, "{stderr}");
 }
+
+/// A closed stdout stops the output, never the verdict (`flexarm run … | head -1` with a
+/// failed expectation is exit 1, not 0); help or version that cannot be written is exit 2.
+#[test]
+fn a_closed_stdout_keeps_the_exit_code_of_the_work() {
+    let paper = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/paper.toml");
+    let text = std::fs::read_to_string(&paper).expect("paper.toml");
+    // The proposed step settles in ~7.2 s: a 0.5 s bound fails.
+    let failing = text.replacen("settling_time_max_s = 7.7", "settling_time_max_s = 0.5", 1);
+    assert_ne!(failing, text, "paper.toml's proposed settling bound moved");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let scene = dir.path().join("failing.toml");
+    std::fs::write(&scene, failing).expect("write scene");
+    let scene = scene.to_str().expect("utf-8");
+    let exit_with_closed_stdout = |args: &[&str]| {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_flexarm"))
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("spawn");
+        drop(child.stdout.take());
+        let done = child.wait_with_output().expect("wait");
+        (
+            done.status.code(),
+            String::from_utf8_lossy(&done.stderr).into_owned(),
+        )
+    };
+    // Open, a pipe that closes at once: the same verdict as with a reader.
+    let open = flexarm(&["run", scene, "--backend", "linear", "--no-log"]);
+    assert_eq!(
+        open.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&open.stderr)
+    );
+    let (code, stderr) =
+        exit_with_closed_stdout(&["run", scene, "--backend", "linear", "--no-log"]);
+    assert_eq!(code, Some(1), "{stderr}");
+    let (code, stderr) = exit_with_closed_stdout(&["check", "no/such/scene.toml"]);
+    assert_eq!(code, Some(2), "{stderr}");
+    // A successful command with a closed stdout is still 0.
+    let (code, stderr) = exit_with_closed_stdout(&["check", paper.to_str().expect("utf-8")]);
+    assert_eq!(code, Some(0), "{stderr}");
+    if Path::new("/dev/full").exists() {
+        for flag in ["--help", "--version"] {
+            let full = std::fs::OpenOptions::new()
+                .write(true)
+                .open("/dev/full")
+                .expect("/dev/full");
+            let p = Command::new(env!("CARGO_BIN_EXE_flexarm"))
+                .arg(flag)
+                .stdout(full)
+                .output()
+                .expect("runs");
+            assert_eq!(p.status.code(), Some(2), "{flag} into /dev/full");
+        }
+    }
+}
