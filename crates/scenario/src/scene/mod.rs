@@ -39,6 +39,7 @@
 //! ```
 
 pub mod location;
+mod pair;
 pub mod tune;
 
 use std::path::{Path, PathBuf};
@@ -255,6 +256,8 @@ pub struct Identification {
     #[serde(default)]
     pub mode: IdentMode,
     /// Excited band `[lo, hi]` (rad/s), `0 < lo < hi`.
+    #[serde(default, deserialize_with = "pair::option_pair")]
+    #[schemars(with = "Option<[f64; 2]>", transform = pair::no_null_default)]
     pub band_rad_s: Option<[f64; 2]>,
     /// Number of excited lines, ≥ 1: log-spaced over the band, a quarter each placed densely
     /// around the nominal drive pair and first mode when they lie inside the band; lines

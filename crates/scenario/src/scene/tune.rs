@@ -24,12 +24,20 @@ pub enum TuneObjective {
 #[serde(deny_unknown_fields)]
 pub struct TuneBounds {
     /// `a` (default [0.2, 5]).
+    #[serde(default, deserialize_with = "super::pair::option_pair")]
+    #[schemars(with = "Option<[f64; 2]>", transform = super::pair::no_null_default)]
     pub a: Option<[f64; 2]>,
     /// `e` (default [0.5, 10]).
+    #[serde(default, deserialize_with = "super::pair::option_pair")]
+    #[schemars(with = "Option<[f64; 2]>", transform = super::pair::no_null_default)]
     pub e: Option<[f64; 2]>,
     /// `f` (default [0.5, 20]).
+    #[serde(default, deserialize_with = "super::pair::option_pair")]
+    #[schemars(with = "Option<[f64; 2]>", transform = super::pair::no_null_default)]
     pub f: Option<[f64; 2]>,
     /// Prefilter τ (s).
+    #[serde(default, deserialize_with = "super::pair::option_pair")]
+    #[schemars(with = "Option<[f64; 2]>", transform = super::pair::no_null_default)]
     pub tau_s: Option<[f64; 2]>,
 }
 
