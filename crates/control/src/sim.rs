@@ -205,6 +205,21 @@ impl Scenario {
             divergence_bound: Self::DEFAULT_BOUND,
         }
     }
+
+    /// The checks [`run_closed_loop`] makes of a scenario before it starts, at step `dt_s`
+    /// (a plan can refuse a scenario the loop would refuse, before any work); returns the
+    /// sample count ([`sample_count`]).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for a divergence bound that is not finite and > 0 (a
+    /// huge amplitude scales it past `f64`), a non-finite signal parameter, or a duration
+    /// [`sample_count`] refuses.
+    pub fn check(&self, dt_s: f64) -> Result<usize> {
+        check_positive("divergence_bound", self.divergence_bound)?;
+        self.reference.validate("reference")?;
+        self.disturbance.validate("disturbance")?;
+        sample_count(self.duration_s, dt_s)
+    }
 }
 
 /// How a run ended.
@@ -516,10 +531,7 @@ pub fn run_closed_loop_observed<P: Plant + ?Sized, C: RealTimeController + ?Size
             format!("equal to the plant's dt_s = {dt}"),
         ));
     }
-    check_positive("divergence_bound", scenario.divergence_bound)?;
-    scenario.reference.validate("reference")?;
-    scenario.disturbance.validate("disturbance")?;
-    let samples = sample_count(scenario.duration_s, dt)?;
+    let samples = scenario.check(dt)?;
     let (cap, mut stride) = match keep {
         Keep::All => (samples, 1usize),
         Keep::AtMost(n) => (n.max(2).min(samples), 1usize),

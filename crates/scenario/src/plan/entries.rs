@@ -96,6 +96,38 @@ pub(super) fn cases(scene: &Scene, sim: &SimPlan) -> Result<Vec<CasePlan>, Issue
             c.freq_rad_s.unwrap_or(0.0),
             duration,
         );
+        // The closed loop's own checks, so `check` refuses what `run` would (e.g. an
+        // amplitude whose divergence bound overflows, more samples than the loop runs).
+        if let Err(e) = scenario.check(sim.dt_s) {
+            let field = match &e {
+                flexarm_control::Error::InvalidParameter { name, .. } if name == "duration_s" => {
+                    if c.duration_s.is_some() {
+                        p("duration_s")
+                    } else {
+                        FieldPath::key("sim").then("duration_s")
+                    }
+                }
+                flexarm_control::Error::InvalidParameter { name, .. }
+                    if name == "divergence_bound" =>
+                {
+                    return Err(Issue::new(
+                        p("amplitude"),
+                        format!(
+                            "is {:e}; the run's divergence bound {:e} × |amplitude| must be \
+                             finite, so |amplitude| must be at most {:e}",
+                            c.amplitude,
+                            Scenario::DEFAULT_BOUND,
+                            f64::MAX / Scenario::DEFAULT_BOUND
+                        ),
+                    ));
+                }
+                _ => p("amplitude"),
+            };
+            return Err(Issue::new(
+                field,
+                format!("the closed loop refuses it: {e}"),
+            ));
+        }
         out.push(CasePlan {
             name: c.name.clone(),
             kind: c.kind,

@@ -11,7 +11,7 @@ pub(super) const CASE_EXPECT: &[FieldRef] = &[
     f("case[].kind", Any, Serde, "", "\"sine_disturbance\""),
     with_unit(
         "rad/s (step) or N·m (disturbance)",
-        f("case[].amplitude", Any, Serde, "finite", "1.0"),
+        f("case[].amplitude", Any, Serde, "finite, |amplitude| ≤ 1.797e302", "1.0"),
     ),
     f(
         "case[].start_s",
