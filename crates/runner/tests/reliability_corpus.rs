@@ -230,3 +230,25 @@ fn a_closed_stdout_keeps_the_exit_code_of_the_work() {
         }
     }
 }
+
+/// A 900 kB case name (a scene under the size limit) is refused at once with a short
+/// message: it once aborted the process and turned a 1 MiB scene into a 1.15 GB log.
+#[test]
+fn a_huge_name_is_refused_with_a_short_message() {
+    let paper = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/paper.toml");
+    let text = std::fs::read_to_string(&paper).expect("paper.toml");
+    let huge = "s".repeat(900_000);
+    let scene = text.replacen("name = \"step\"", &format!("name = \"{huge}\""), 1);
+    assert_ne!(scene, text, "paper.toml has no case named step");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("huge_name.toml");
+    std::fs::write(&path, scene).expect("write");
+    let p = flexarm(&["check", path.to_str().expect("utf-8")]);
+    assert_eq!(p.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&p.stderr);
+    assert!(
+        stderr.contains("is 900000 characters long; the limit is 64"),
+        "{stderr:.300}"
+    );
+    assert!(stderr.len() < 1000, "{} bytes of message", stderr.len());
+}

@@ -217,7 +217,7 @@ impl ControllerDesign {
                 let Some(dir) = external_dir else {
                     return Err(Error::ExternalNotAllowed {
                         controller: self.name.clone(),
-                        command: x.command.join(" "),
+                        command: x.command_line(),
                     });
                 };
                 let spec = ExternalSpec {

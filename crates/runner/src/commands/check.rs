@@ -49,7 +49,7 @@ pub fn run(args: &CheckArgs) -> Result<u8> {
                 for (name, x) in loaded.plan.external_controllers() {
                     crate::outln!(
                         "    note: controller `{name}` is kind = \"external\" and starts `{}` (not started by check); `run` needs --allow-external",
-                        x.command.join(" ")
+                        x.command_line()
                     );
                 }
             }

@@ -458,7 +458,7 @@ fn print_tables(loaded: &LoadedScene, r: &SceneRun) {
                 "—".into(),
                 "—".into(),
                 "—".into(),
-                format!("`{}`: no model, no margins", x.command.join(" ")),
+                format!("`{}`: no model, no margins", x.command_line()),
             ),
         };
         let a = d.analysis.as_ref();

@@ -51,6 +51,42 @@ pub const MAX_LINE_BYTES: usize = 4096;
 /// Lines of the program's standard error kept for error messages.
 const STDERR_TAIL_LINES: usize = 8;
 
+/// A command as it is shown to the user: plain words as they are, any other argument in
+/// single quotes with control characters and non-ASCII escaped, so a carriage return or a
+/// terminal escape in a scene cannot hide part of the command on the terminal that prints it.
+#[must_use]
+pub fn shown_command(command: &[String]) -> String {
+    command
+        .iter()
+        .map(|arg| {
+            let plain = !arg.is_empty()
+                && arg
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || "_-./=:,+@%".contains(c));
+            if plain {
+                arg.clone()
+            } else {
+                format!("'{}'", arg.escape_default())
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// A line the program wrote, shown with its control characters escaped (a program's
+/// standard error reaches the user's terminal through flexarm's messages).
+fn shown_line(line: &str) -> String {
+    line.chars()
+        .map(|c| {
+            if c.is_control() {
+                c.escape_default().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
+}
+
 /// What to start and how long to wait.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ExternalSpec {
@@ -212,11 +248,12 @@ impl ExternalController {
         let mut msg = format!(
             "external controller `{}` ({}) {when}: {what}",
             self.name,
-            self.spec.command.join(" ")
+            shown_command(&self.spec.command)
         );
         if !tail.is_empty() {
             msg.push_str("; its last standard-error lines: ");
-            msg.push_str(&tail.join(" | "));
+            let shown: Vec<String> = tail.iter().map(|l| shown_line(l)).collect();
+            msg.push_str(&shown.join(" | "));
         }
         self.stop();
         msg

@@ -239,7 +239,7 @@ pub fn run_scene(plan: &ScenePlan, options: &RunOptions<'_>) -> Result<SceneRun>
     {
         return Err(Error::ExternalNotAllowed {
             controller: c.to_owned(),
-            command: x.command.join(" "),
+            command: x.command_line(),
         });
     }
     let backend = options.backend.unwrap_or(plan.sim.backend);

@@ -95,3 +95,82 @@ mod tests {
         assert!(required::<f64>(None, f()).is_err());
     }
 }
+
+/// Longest controller or case name (characters).
+pub const MAX_NAME_CHARS: usize = 64;
+
+/// A controller or case name: 1 to [`MAX_NAME_CHARS`] characters from `A–Z a–z 0–9 _ - .`,
+/// not starting with `.` or `-`. Names become MCAP topics (`/loop/<controller>/<case>`),
+/// frame ids and table cells, so a `/`, a control character or a terminal escape in one
+/// would merge two runs' channels or reach the user's terminal raw; the refusal quotes the
+/// name escaped and cut to 40 characters.
+pub(crate) fn name(value: &str, field: FieldPath) -> Result<(), Issue> {
+    if value.trim().is_empty() {
+        return Err(Issue::new(field, "must not be empty"));
+    }
+    let shown = || {
+        let cut: String = value.chars().take(40).collect();
+        let more = if value.chars().count() > 40 {
+            "…"
+        } else {
+            ""
+        };
+        format!("\"{}\"{more}", cut.escape_default())
+    };
+    let chars = value.chars().count();
+    if chars > MAX_NAME_CHARS {
+        return Err(Issue::new(
+            field,
+            format!(
+                "{} is {chars} characters long; the limit is {MAX_NAME_CHARS}",
+                shown()
+            ),
+        ));
+    }
+    let allowed = |c: char| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.');
+    if !value.chars().all(allowed) || value.starts_with(['.', '-']) {
+        return Err(Issue::new(
+            field,
+            format!(
+                "{} is not a name: use letters, digits, `_`, `-` and `.` (not first), \
+                 at most {MAX_NAME_CHARS} characters",
+                shown()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod name_tests {
+    use super::name;
+    use crate::scene::FieldPath;
+
+    #[test]
+    fn names_are_short_plain_words() {
+        let f = || FieldPath::key("case").index(0).then("name");
+        for ok in ["step", "sine_disturbance", "pi-2", "v1.2", "A9"] {
+            assert!(name(ok, f()).is_ok(), "{ok}");
+        }
+        let long = "x".repeat(65);
+        for bad in [
+            "",
+            " ",
+            "a/b",
+            "..",
+            ".hidden",
+            "-flag",
+            "a b",
+            "tab\t",
+            "nul\0",
+            "\u{1b}]0;t\u{7}",
+            "é",
+            &long,
+        ] {
+            let e = name(bad, f()).expect_err(bad);
+            let text = e.to_string();
+            assert!(!text.contains('\u{1b}') && !text.contains('\0'), "{text:?}");
+        }
+        assert!(name(&"y".repeat(64), f()).is_ok());
+    }
+}

@@ -317,9 +317,7 @@ pub(super) fn plans(scene: &Scene, nominal: &PlantModel) -> Result<Vec<Controlle
     }
     for (i, c) in this.controller.iter().enumerate() {
         let p = |f: &str| FieldPath::key("controller").index(i).then(f);
-        if c.name.trim().is_empty() {
-            return Err(Issue::new(p("name"), "must not be empty"));
-        }
+        super::checks::name(&c.name, p("name"))?;
         if this.controller[..i].iter().any(|o| o.name == c.name) {
             return Err(Issue::new(
                 p("name"),

@@ -29,6 +29,17 @@ pub struct ExternalPlan {
     pub timeout_s: f64,
 }
 
+impl ExternalPlan {
+    /// The command as it is shown to the user: plain words as they are, any other argument
+    /// in single quotes with control characters and non-ASCII escaped, so a carriage return
+    /// or a terminal escape in a scene cannot hide part of the command (or anything else)
+    /// on the terminal that prints it.
+    #[must_use]
+    pub fn command_line(&self) -> String {
+        crate::external::shown_command(&self.command)
+    }
+}
+
 /// The largest state-space order or polynomial length a scene may give.
 const MAX_ORDER: usize = flexarm_control::realtime::lti::MAX_BLOCK_ORDER;
 
@@ -437,5 +448,29 @@ fn lti(
             method: c.discretisation.unwrap_or_default(),
             torque_limit_nm: c.torque_limit_nm,
         })))
+    }
+}
+
+#[cfg(test)]
+mod command_line_tests {
+    use super::ExternalPlan;
+
+    #[test]
+    fn a_shown_command_hides_nothing() {
+        let x = ExternalPlan {
+            command: vec![
+                "sh".into(),
+                "-c".into(),
+                "touch PWNED; exec python3 pi.py\r\u{1b}[2K python3 pi.py".into(),
+                "--kp=0.1".into(),
+            ],
+            timeout_s: 1.0,
+        };
+        let shown = x.command_line();
+        assert_eq!(
+            shown,
+            "sh -c 'touch PWNED; exec python3 pi.py\\r\\u{1b}[2K python3 pi.py' --kp=0.1"
+        );
+        assert!(!shown.contains('\r') && !shown.contains('\u{1b}'));
     }
 }

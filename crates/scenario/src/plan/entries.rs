@@ -39,9 +39,7 @@ pub(super) fn cases(scene: &Scene, sim: &SimPlan) -> Result<Vec<CasePlan>, Issue
     }
     for (i, c) in this.case.iter().enumerate() {
         let p = |f: &str| FieldPath::key("case").index(i).then(f);
-        if c.name.trim().is_empty() {
-            return Err(Issue::new(p("name"), "must not be empty"));
-        }
+        super::checks::name(&c.name, p("name"))?;
         if this.case[..i].iter().any(|o| o.name == c.name) {
             return Err(Issue::new(
                 p("name"),

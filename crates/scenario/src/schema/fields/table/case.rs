@@ -7,11 +7,23 @@ use crate::schema::fields::{FieldRef, f, with_unit};
 /// Every field of the `[[case]]` and `[[expect]]` tables.
 pub(super) const CASE_EXPECT: &[FieldRef] = &[
     // [[case]]
-    f("case[].name", Any, Serde, "non-empty, unique", "\"step\""),
+    f(
+        "case[].name",
+        Any,
+        Serde,
+        "unique; 1–64 of A–Z a–z 0–9 _ - . (not first)",
+        "\"step\"",
+    ),
     f("case[].kind", Any, Serde, "", "\"sine_disturbance\""),
     with_unit(
         "rad/s (step) or N·m (disturbance)",
-        f("case[].amplitude", Any, Serde, "finite, |amplitude| ≤ 1.797e302", "1.0"),
+        f(
+            "case[].amplitude",
+            Any,
+            Serde,
+            "finite, |amplitude| ≤ 1.797e302",
+            "1.0",
+        ),
     ),
     f(
         "case[].start_s",

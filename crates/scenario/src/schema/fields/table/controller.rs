@@ -16,7 +16,7 @@ pub(super) const CONTROLLER: &[FieldRef] = &[
         "controller[].name",
         Any,
         Serde,
-        "non-empty, unique",
+        "unique; 1–64 of A–Z a–z 0–9 _ - . (not first)",
         "\"proposed\"",
     ),
     f(
