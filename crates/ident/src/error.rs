@@ -88,6 +88,22 @@ pub enum Error {
         /// The weighted cost of that optimum.
         chi2: f64,
     },
+    /// The best optimum is free of bounds, but the data do not resolve some of its modes
+    /// (`crate::fit::mode_significance`: removing the mode does not raise χ² significantly,
+    /// or its frequency's σ is too large): the model at this order is not identified.
+    #[error(
+        "the {n_modes}-mode fit did not resolve {}: {}; the model at this order is not identified",
+        modes_text(modes),
+        reasons.join("; ")
+    )]
+    NotResolved {
+        /// Flexible modes fitted.
+        n_modes: usize,
+        /// The modes (1-based) the data do not resolve.
+        modes: Vec<usize>,
+        /// Per mode, why (`mode k: …`).
+        reasons: Vec<String>,
+    },
     /// An error from the control crate (model validation, polynomial roots, …).
     #[error(transparent)]
     Control(#[from] flexarm_control::Error),

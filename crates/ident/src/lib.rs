@@ -8,6 +8,8 @@
 //!   ──▶ frf::estimate  (lines averaged over periods, σ per line)       ──▶ Frf
 //!   ──▶ fit::fit       (delay profile + linear SK start + LM on the weighted complex
 //!                       residual, exact ZOH-sampled model)              ──▶ Identified
+//!   ──▶ order::fit_order (fixed or "auto" order; every mode tested: removing it must raise
+//!                         χ² significantly, fit::mode_significance, else it is refused)
 //!   ──▶ compare::Comparison (identified vs nominal, per parameter)
 //! ```
 //! The identified model is a [`flexarm_control::PlantModel`], ready for the design.
@@ -45,7 +47,8 @@ pub use experiment::{
     slowest_decay_rate_per_s, transient_periods,
 };
 pub use fit::{
-    FitOptions, FitQuality, Identified, StdErrors, at_bound, canonical, fit, fit_continuing,
+    FitOptions, FitQuality, Identified, ModeSignificance, StdErrors, at_bound, canonical, fit,
+    fit_continuing, mode_significance,
 };
 pub use frf::{Frf, FrfOptions, Snr, estimate};
 pub use order::{ModelOrder, OrderRule, OrderSelection, OrderTrial, fit_order};

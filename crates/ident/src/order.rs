@@ -6,17 +6,23 @@
 //!                (≤ 1 + 4·√(2/dof), what a right model gives for the measured σ),
 //!        else the smallest BIC = χ² + p·ln(2·lines)
 //! ```
+//! Every order's optimum is also tested mode by mode ([`crate::fit::mode_significance`]:
+//! the F-test of the fit without the mode, and each frequency's relative σ): an order with
+//! a mode the data do not resolve is [`crate::Error::NotResolved`] — refused at a fixed
+//! order, never chosen by `"auto"`, which names the mode in its warnings when it chooses a
+//! lower order.
+//!
 //! The search stops one order after the first that reaches the noise floor (that order is
 //! reported as the alternative that did not improve enough to matter). Each order is
 //! continued from the fit below it ([`crate::fit::fit_continuing`]). An order whose fit
 //! failed (no valid optimum, or a parameter at a bound: [`crate::Error::AtBound`]) is never
-//! chosen; when the chosen order is above the noise floor and a higher order failed,
-//! [`OrderSelection::warnings`] says so, naming what the failed order left unidentified.
+//! chosen; when a higher order failed, [`OrderSelection::warnings`] says so, naming what the
+//! failed order left unidentified (and whether the chosen order is above the noise floor).
 
 use crate::error::{Error, Result};
 use flexarm_control::PlantModel;
 
-use crate::fit::{FitOptions, Identified, fit_continuing};
+use crate::fit::{FitOptions, Identified, ModeSignificance, fit_continuing, mode_significance};
 use crate::frf::Frf;
 
 /// How many flexible modes to fit.
@@ -72,8 +78,9 @@ pub struct OrderSelection {
     pub rule: OrderRule,
     /// Every order tried, in increasing order.
     pub tried: Vec<OrderTrial>,
-    /// What the caller must tell the user: the chosen order is above the noise floor and
-    /// a higher order failed (which, and why). Empty when the choice is clean.
+    /// What the caller must tell the user: a higher order than the chosen one failed (which,
+    /// why, and whether the chosen order is above the noise floor). Empty when the choice is
+    /// clean.
     pub warnings: Vec<String>,
 }
 
@@ -85,19 +92,45 @@ pub fn noise_floor_reduced_chi2(dof: usize) -> f64 {
 
 /// Fits `frf` at the order `order` asks for (`options.n_modes` is ignored).
 ///
+/// Every fitted order's modes are tested ([`crate::fit::mode_significance`]): an order with a
+/// mode the data do not resolve is refused ([`ModelOrder::Fixed`]) or never chosen
+/// ([`ModelOrder::Auto`], which names the mode in [`OrderSelection::warnings`] when it
+/// chooses a lower order).
+///
 /// # Errors
-/// As [`crate::fit::fit`] for [`ModelOrder::Fixed`]; for [`ModelOrder::Auto`], the first error when no
-/// order could be fitted.
+/// As [`crate::fit::fit`] for [`ModelOrder::Fixed`], and [`Error::NotResolved`] naming the
+/// modes the data do not resolve; for [`ModelOrder::Auto`], the first error when no order
+/// could be fitted.
 pub fn fit_order(frf: &Frf, options: &FitOptions, order: ModelOrder) -> Result<OrderSelection> {
-    let run = |n: usize, lower: Option<&PlantModel>| {
-        fit_continuing(
-            frf,
-            &FitOptions {
+    let opts = |n: usize| FitOptions {
+        n_modes: n,
+        ..options.clone()
+    };
+    // The fit at `n` modes and its modes' significance; an optimum with an unresolved mode
+    // is `Error::NotResolved` (the fit itself is kept for the continuation of `n + 1`).
+    let run = |n: usize, lower: Option<&PlantModel>| -> (Result<Identified>, Option<Identified>) {
+        let id = match fit_continuing(frf, &opts(n), lower) {
+            Ok(id) => id,
+            Err(e) => return (Err(e), None),
+        };
+        let sig = match mode_significance(frf, &opts(n), &id) {
+            Ok(sig) => sig,
+            Err(e) => return (Err(e), Some(id)),
+        };
+        let bad: Vec<&ModeSignificance> = sig.iter().filter(|s| !s.resolved()).collect();
+        if bad.is_empty() {
+            (Ok(id), None)
+        } else {
+            let e = Error::NotResolved {
                 n_modes: n,
-                ..options.clone()
-            },
-            lower,
-        )
+                modes: bad.iter().map(|s| s.mode).collect(),
+                reasons: bad
+                    .iter()
+                    .map(|s| format!("mode {}: {}", s.mode, s.reason()))
+                    .collect(),
+            };
+            (Err(e), Some(id))
+        }
     };
     let trial = |n: usize, r: &Result<Identified>| {
         let parameters = 4 + 4 * n;
@@ -124,7 +157,7 @@ pub fn fit_order(frf: &Frf, options: &FitOptions, order: ModelOrder) -> Result<O
     };
     match order {
         ModelOrder::Fixed(n) => {
-            let r = run(n, None);
+            let (r, _) = run(n, None);
             let t = trial(n, &r);
             Ok(OrderSelection {
                 identified: r?,
@@ -137,6 +170,9 @@ pub fn fit_order(frf: &Frf, options: &FitOptions, order: ModelOrder) -> Result<O
         ModelOrder::Auto { max_modes } => {
             let mut tried = Vec::new();
             let mut fits: Vec<Option<Identified>> = Vec::new();
+            // Every optimum free of bounds, resolved or not: the continuation's start.
+            let mut lowers: Vec<Option<PlantModel>> = Vec::new();
+            let mut unresolved: Vec<usize> = Vec::new();
             let mut first_error: Option<Error> = None;
             let mut floor_at: Option<usize> = None;
             for n in 0..=max_modes {
@@ -145,18 +181,24 @@ pub fn fit_order(frf: &Frf, options: &FitOptions, order: ModelOrder) -> Result<O
                 }
                 let lower = n
                     .checked_sub(1)
-                    .and_then(|k| fits.get(k))
-                    .and_then(Option::as_ref)
-                    .map(|id: &Identified| &id.model);
-                let r = run(n, lower);
+                    .and_then(|k| lowers.get(k))
+                    .and_then(Option::as_ref);
+                let (r, kept) = run(n, lower);
                 let t = trial(n, &r);
                 if t.at_noise_floor && floor_at.is_none() {
                     floor_at = Some(n);
                 }
                 tried.push(t);
                 match r {
-                    Ok(id) => fits.push(Some(id)),
+                    Ok(id) => {
+                        lowers.push(Some(id.model.clone()));
+                        fits.push(Some(id));
+                    }
                     Err(e) => {
+                        if matches!(e, Error::NotResolved { .. }) {
+                            unresolved.push(n);
+                        }
+                        lowers.push(kept.map(|id| id.model));
                         first_error.get_or_insert(e);
                         fits.push(None);
                     }
@@ -179,30 +221,40 @@ pub fn fit_order(frf: &Frf, options: &FitOptions, order: ModelOrder) -> Result<O
                     }
                 }
             };
-            let warnings = if tried.get(n).is_some_and(|t| t.at_noise_floor) {
-                Vec::new()
-            } else {
-                tried
-                    .iter()
-                    .filter(|t| t.n_modes > n)
-                    .filter_map(|t| {
-                        t.error.as_ref().map(|e| {
-                            format!(
-                                "modes = \"auto\" fell back to {n} mode(s), whose χ²/dof {} is above \
-                                 the noise floor {:.3}: the {}-mode fit failed ({e}); what that \
-                                 order would fit is left out of the model",
-                                tried[n]
-                                    .reduced_chi2
-                                    .map_or_else(|| "—".to_owned(), |v| format!("{v:.4e}")),
-                                noise_floor_reduced_chi2(
-                                    (2 * frf.len()).saturating_sub(tried[n].parameters)
-                                ),
-                                t.n_modes
-                            )
-                        })
+            // Every higher order that failed is named: the text says whether the chosen
+            // order is above the noise floor (a fall-back) or at it.
+            let at_floor = tried.get(n).is_some_and(|t| t.at_noise_floor);
+            let warnings: Vec<String> = tried
+                .iter()
+                .filter(|t| t.n_modes > n)
+                .filter_map(|t| {
+                    let e = t.error.as_ref()?;
+                    let k = t.n_modes;
+                    Some(if unresolved.contains(&k) {
+                        format!(
+                            "modes = \"auto\" chose {n} mode(s): {e}; what the {k}-mode fit \
+                             would add is left out of the model"
+                        )
+                    } else if at_floor {
+                        format!(
+                            "modes = \"auto\" chose {n} mode(s), at the noise floor: the {k}-mode \
+                             fit failed ({e}); what that order would fit is left out of the model"
+                        )
+                    } else {
+                        format!(
+                            "modes = \"auto\" fell back to {n} mode(s), whose χ²/dof {} is above \
+                             the noise floor {:.3}: the {k}-mode fit failed ({e}); what that \
+                             order would fit is left out of the model",
+                            tried[n]
+                                .reduced_chi2
+                                .map_or_else(|| "—".to_owned(), |v| format!("{v:.4e}")),
+                            noise_floor_reduced_chi2(
+                                (2 * frf.len()).saturating_sub(tried[n].parameters)
+                            ),
+                        )
                     })
-                    .collect()
-            };
+                })
+                .collect();
             let identified =
                 fits.get_mut(n)
                     .and_then(Option::take)
@@ -290,6 +342,56 @@ mod tests {
                 && last.contains("the 2-mode fit failed")
                 && last.contains("did not identify mode 2"),
             "{last}"
+        );
+    }
+    /// A second pair nearly cancelled (zero and pole 0.05 % apart) under 5 % noise per line:
+    /// the two-mode optimum is free of bounds but removing its second mode does not raise
+    /// χ² significantly, so the fixed order is refused naming mode 2, and `"auto"` chooses
+    /// one mode with a warning naming it. The paper's mode is resolved (p far below 1e-3).
+    #[test]
+    fn a_mode_below_the_noise_is_refused_by_name() {
+        let mut truth = PlantModel::paper();
+        truth.modes.push(flexarm_control::FlexMode {
+            antiresonance_rad_s: 300.0,
+            antiresonance_damping: 0.02,
+            resonance_rad_s: 300.15,
+            resonance_damping: 0.02,
+        });
+        let w: Vec<f64> = (0..300).map(|i| 1.0 * 1.02f64.powi(i)).collect();
+        let mut frf = Frf::from_model(&truth, &w, Some(1e-3)).expect("frf");
+        let mut rng = flexarm_control::SplitMix64::new(5);
+        for (g, s) in frf.response.iter_mut().zip(frf.std_err.iter_mut()) {
+            *s = 0.05 * g.norm();
+            let n = num_complex::Complex64::new(rng.next_normal(), rng.next_normal());
+            *g += n * (*s * std::f64::consts::FRAC_1_SQRT_2);
+        }
+        let one = fit_order(&frf, &FitOptions::default(), ModelOrder::Fixed(1)).expect("1 mode");
+        let sig = mode_significance(&frf, &FitOptions::default(), &one.identified).expect("sig");
+        assert!(sig[0].resolved() && sig[0].p_value < 1e-12, "{sig:?}");
+        let e = fit_order(&frf, &FitOptions::default(), ModelOrder::Fixed(2))
+            .expect_err("mode 2 is not resolved");
+        match &e {
+            Error::NotResolved { modes, .. } => assert_eq!(modes, &[2], "{e}"),
+            other => panic!("{other}"),
+        }
+        let text = e.to_string();
+        assert!(
+            text.contains("the 2-mode fit did not resolve mode 2"),
+            "{text}"
+        );
+        let sel = fit_order(
+            &frf,
+            &FitOptions::default(),
+            ModelOrder::Auto { max_modes: 2 },
+        )
+        .expect("auto");
+        assert_eq!(sel.n_modes, 1, "{:?}", sel.tried);
+        assert!(
+            sel.warnings
+                .iter()
+                .any(|w| w.contains("chose 1 mode(s)") && w.contains("did not resolve mode 2")),
+            "{:?}",
+            sel.warnings
         );
     }
 }

@@ -9,8 +9,9 @@
 //!   linear twin, noise-free: every frequency within 1 %, damping within 10 %, K within
 //!   0.5 % and the delay within 1 ms of the simulated arm's own model (the nominal model:
 //!   the twin is its exact zero-order hold), computed in the test from the arm's parameters.
-//! * At 30 dB SNR (12 arms, 4 beams at two modes): at least 95 % of the estimates within
-//!   3 σ of it.
+//! * At 30 dB SNR (12 arms, 4 beams with every mode the plan keeps, up to three): every mode
+//!   the data do not resolve refused by name (and left out by `"auto"` with a warning naming
+//!   it), and at least 95 % of the reported estimates within 3 σ of the arm's own model.
 //! * On rapier: one arm in the normal tier; four arms and two beams behind
 //!   `#[ignore]` (the long tier: `cargo test -p flexarm-ident --test
 //!   identifies_arms_and_beams -- --ignored`).
@@ -25,7 +26,8 @@ use common::acceptance::{arm_for, noise_for_snr, outside};
 use common::arms::{planned, random_arm, random_beam};
 use flexarm_control::PlantModel;
 use flexarm_ident::{
-    Comparison, FitOptions, FrfOptions, Identified, ModelOrder, Multisine, estimate, fit_order, run,
+    Comparison, Error, FitOptions, FrfOptions, Identified, ModelOrder, Multisine, OrderSelection,
+    estimate, fit_order, run,
 };
 use flexarm_plant::{LinearTwin, Plant, PlantParams, RapierPlant};
 
@@ -131,31 +133,119 @@ fn ten_random_beams_noise_free_on_the_twin() {
     noise_free(&cases);
 }
 
-/// 30 dB SNR (`noise_for_snr`) on 12 arms and 4 beams: at least 95 % of the estimates within
-/// 3 σ of the arm's own model.
+/// Fits `case` at its fixed order (`Err` as the library returns it).
+fn try_fixed<P: Plant>(
+    plant: &mut P,
+    ms: &Multisine,
+    case: &Case,
+    order: ModelOrder,
+) -> Result<OrderSelection, Error> {
+    let record = run(plant, ms).expect("experiment");
+    let frf = estimate(&record, &FrfOptions::default()).expect("estimate");
+    fit_order(
+        &frf,
+        &FitOptions {
+            drive_hint_rad_s: Some(case.params.motor.freq_rad_s),
+            ..FitOptions::default()
+        },
+        order,
+    )
+}
+
+/// 30 dB SNR (`noise_for_snr`) on 12 arms and 4 beams, every mode the plan keeps asked for
+/// (up to three for the beams, whose third pole–zero pair is nearly cancelled at the hub,
+/// 0.05–0.3 % apart): a mode the data do not resolve is refused by name at the fixed order
+/// (`Error::NotResolved`, or `Error::AtBound`), and `"auto"` then leaves it out with a
+/// warning naming it. Of the estimates reported (the fixed order's, else `"auto"`'s), at
+/// least 95 % lie within 3 σ of the arm's own model (its first modes).
 #[test]
 fn thirty_db_snr_estimates_within_three_sigma() {
-    // The beams' third mode is left out here: its pole–zero pair is nearly cancelled at the
-    // hub (0.05–0.3 % apart), a signature below this noise (see the README's limits).
-    let beams = (0..4).map(beam_case).map(|mut c| {
-        c.n_fit = c.n_fit.min(2);
-        c.truth.modes.truncate(c.n_fit);
-        c
-    });
-    let cases: Vec<Case> = (0..12).map(arm_case).chain(beams).collect();
-    let (mut within, mut total) = (0usize, 0usize);
+    let cases: Vec<Case> = (0..12).map(arm_case).chain((0..4).map(beam_case)).collect();
+    let (mut within, mut total, mut refused) = (0usize, 0usize, Vec::new());
     for (i, case) in cases.iter().enumerate() {
         let ms = planned(&case.truth, case.n_fit, 240, 6, 21 + i as u64);
         let mut params = case.params.clone();
         params.sensor.noise_std_rad_s = noise_for_snr(&params, &ms, 30.0);
         params.sensor.seed = 300 + i as u64;
         let mut twin = LinearTwin::new(&params).expect("twin");
-        let (id, _) = identify(&mut twin, &ms, case);
-        let cmp = Comparison::new(&id, &case.truth);
+        let fixed = try_fixed(&mut twin, &ms, case, ModelOrder::Fixed(case.n_fit));
+        let id = match fixed {
+            Ok(sel) => sel.identified,
+            Err(e @ (Error::NotResolved { .. } | Error::AtBound { .. })) => {
+                let (Error::NotResolved { modes, .. } | Error::AtBound { modes, .. }) = &e else {
+                    unreachable!()
+                };
+                let text = e.to_string();
+                assert!(
+                    !modes.is_empty(),
+                    "{}: refusal names no mode: {text}",
+                    case.what
+                );
+                for k in modes {
+                    let name = if *k == 0 {
+                        "the drive pair".to_owned()
+                    } else {
+                        format!("mode {k}")
+                    };
+                    assert!(text.contains(&name), "{}: {name} not in {text}", case.what);
+                }
+                println!("{}: {}-mode fit refused: {text}", case.what, case.n_fit);
+                // `"auto"` up to the same order: the largest order it can resolve, naming
+                // what it leaves out.
+                let mut twin = LinearTwin::new(&params).expect("twin");
+                let sel = try_fixed(
+                    &mut twin,
+                    &ms,
+                    case,
+                    ModelOrder::Auto {
+                        max_modes: case.n_fit,
+                    },
+                )
+                .unwrap_or_else(|e| panic!("{}: auto: {e}", case.what));
+                assert!(
+                    sel.n_modes < case.n_fit,
+                    "{}: auto chose the refused order",
+                    case.what
+                );
+                // Every order above the chosen one that was tried failed and is named.
+                for t in sel.tried.iter().filter(|t| t.n_modes > sel.n_modes) {
+                    let k = t.n_modes;
+                    let named = sel
+                        .warnings
+                        .iter()
+                        .any(|w| w.contains(&format!("the {k}-mode fit")));
+                    assert!(
+                        t.error.is_some() && named,
+                        "{}: the {k}-mode order dropped without a warning naming it: {:?} {:?}",
+                        case.what,
+                        sel.tried,
+                        sel.warnings
+                    );
+                }
+                assert!(
+                    !sel.warnings.is_empty(),
+                    "{}: auto dropped modes silently: {:?}",
+                    case.what,
+                    sel.tried
+                );
+                println!(
+                    "  auto: {} mode(s); {}",
+                    sel.n_modes,
+                    sel.warnings.join(" | ")
+                );
+                refused.push(format!("{}: {:?}", case.what, modes));
+                sel.identified
+            }
+            Err(e) => panic!("{}: {e}\ntruth {}", case.what, case.truth),
+        };
+        let mut truth = case.truth.clone();
+        truth.modes.truncate(id.model.modes.len());
+        let cmp = Comparison::new(&id, &truth);
         let n_within = cmp.rows.iter().filter(|r| r.sigmas() < 3.0).count();
         println!(
-            "{}: {n_within} of {} within 3 σ; χ²/dof {:.3}",
+            "{}: {} mode(s) reported, {n_within} of {} within 3 σ; χ²/dof {:.3}",
             case.what,
+            id.model.modes.len(),
             cmp.rows.len(),
             id.quality.reduced_chi2
         );
@@ -167,7 +257,7 @@ fn thirty_db_snr_estimates_within_three_sigma() {
     }
     let fraction = within as f64 / total as f64;
     println!(
-        "|err|/σ < 3 for {within} of {total} ({:.1} %)",
+        "|err|/σ < 3 for {within} of {total} ({:.1} %); refused by name: {refused:?}",
         100.0 * fraction
     );
     assert!(

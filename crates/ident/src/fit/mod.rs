@@ -123,9 +123,14 @@ pub struct Identified {
 
 mod features;
 mod search;
+mod significance;
 mod sk;
 
 pub use search::{DAMPING_AT_LOWER_BOUND, DAMPING_AT_UPPER_BOUND, at_bound};
+pub use significance::{
+    MAX_REL_FREQ_SIGMA, ModeSignificance, SAME_MODE_REL, SIGNIFICANCE_P, f_survival_4,
+    mode_significance,
+};
 
 const N_BASE: usize = 4;
 
@@ -245,6 +250,32 @@ impl Problem<'_> {
     }
 }
 
+/// The weight of each line: `1/max(σ/√2, floor·|G|)`. `std_err` is the complex standard
+/// error; real and imaginary parts each carry σ/√2, so that χ² ≈ dof for a right model and a
+/// right noise estimate.
+fn weights(frf: &Frf, options: &FitOptions) -> Vec<f64> {
+    frf.response
+        .iter()
+        .zip(&frf.std_err)
+        .map(|(g, s)| {
+            1.0 / (s * std::f64::consts::FRAC_1_SQRT_2)
+                .max(options.noise_floor_rel * g.norm())
+                .max(1e-300)
+        })
+        .collect()
+}
+
+/// The weighted cost `χ² = Σ r²` of `model` on `frf` (the fit's weights).
+pub(crate) fn chi2_of(frf: &Frf, options: &FitOptions, model: &PlantModel) -> f64 {
+    let mut problem = Problem {
+        frf,
+        weight: weights(frf, options),
+        n_modes: model.modes.len(),
+        scratch: vec![Complex64::new(0.0, 0.0); frf.len()],
+    };
+    problem.cost(model)
+}
+
 /// Fits `K/s · R0(s) · e^{-Td s}` with `options.n_modes` flexible modes to `frf`.
 ///
 /// # Errors
@@ -311,18 +342,7 @@ pub fn fit_continuing(
             "finite and >= 0",
         ));
     }
-    let weight: Vec<f64> = frf
-        .response
-        .iter()
-        .zip(&frf.std_err)
-        // `std_err` is the complex standard error; real and imaginary parts each carry
-        // σ/√2, so that χ² ≈ dof for a right model and a right noise estimate.
-        .map(|(g, s)| {
-            1.0 / (s * std::f64::consts::FRAC_1_SQRT_2)
-                .max(options.noise_floor_rel * g.norm())
-                .max(1e-300)
-        })
-        .collect();
+    let weight = weights(frf, options);
     let mut problem = Problem {
         frf,
         weight,
