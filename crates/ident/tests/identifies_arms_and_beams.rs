@@ -14,7 +14,8 @@
 //!   it), and at least 95 % of the reported estimates within 3 σ of the arm's own model.
 //! * On rapier: one arm in the normal tier; four arms and two beams behind
 //!   `#[ignore]` (the long tier: `cargo test -p flexarm-ident --test
-//!   identifies_arms_and_beams -- --ignored`).
+//!   identifies_arms_and_beams -- --ignored`), with the same tolerances against the rapier
+//!   arm's own model (its integrator's exact sampled response, fitted in the model form).
 //!
 //! Each test prints the worst errors per arm and the identification time (estimate + fit).
 
@@ -26,10 +27,10 @@ use common::acceptance::{arm_for, noise_for_snr, outside};
 use common::arms::{planned, random_arm, random_beam};
 use flexarm_control::PlantModel;
 use flexarm_ident::{
-    Comparison, Error, FitOptions, FrfOptions, Identified, ModelOrder, Multisine, OrderSelection,
-    estimate, fit_order, run,
+    Comparison, Error, FitOptions, Frf, FrfOptions, Identified, ModelOrder, Multisine,
+    OrderSelection, estimate, fit, fit_order, run,
 };
-use flexarm_plant::{LinearTwin, Plant, PlantParams, RapierPlant};
+use flexarm_plant::{LinearModel, LinearTwin, Plant, PlantParams, RapierPlant};
 
 /// One arm to identify: its parameters, its own model and how many modes to fit.
 struct Case {
@@ -267,6 +268,43 @@ fn thirty_db_snr_estimates_within_three_sigma() {
     );
 }
 
+/// The rapier arm's own model at the experiment's lines: its exact sampled response
+/// (`LinearModel::simulated_response`: the arm as rapier's integrator steps it, the drive's
+/// hand-over, the delay lines; from the matrices, no simulation) put in the model form by the
+/// same fit at the same order, started from the integrator's modes
+/// (`LinearModel::simulated_model`, or the nominal ones when a top mode of a fine chain
+/// makes that model unrepresentable). The integrator shifts the modes from the continuous
+/// ones by about `ζωh/2` (e.g. −1.7 % on a beam's third mode at ζ 0.18, 431 rad/s).
+fn rapier_reference(case: &Case, ms: &Multisine) -> PlantModel {
+    let lm = LinearModel::new(&case.params).expect("linear model");
+    let sim = &case.params.sim;
+    let mut start = lm
+        .simulated_model(sim)
+        .ok()
+        .filter(|m| m.modes.len() >= case.n_fit)
+        .unwrap_or_else(|| case.truth.clone());
+    start.modes.truncate(case.n_fit);
+    start.delay_s = case.truth.delay_s;
+    let lines = ms.freq_rad_s();
+    let mut frf = Frf::from_model(&start, &lines, Some(sim.dt_s)).expect("lines");
+    frf.response = lm
+        .simulated_response(sim, &lines)
+        .expect("exact sampled response");
+    fit(
+        &frf,
+        &FitOptions {
+            n_modes: case.n_fit,
+            initial: Some(start),
+            drive_hint_rad_s: Some(case.params.motor.freq_rad_s),
+            ..FitOptions::default()
+        },
+    )
+    .unwrap_or_else(|e| panic!("{}: reference fit: {e}", case.what))
+    .model
+}
+
+/// On rapier: the acceptance's tolerances against the rapier arm's own model
+/// ([`rapier_reference`]); the errors against the continuous nominal are printed beside.
 fn on_rapier(cases: &[Case]) {
     let mut failures = Vec::new();
     for case in cases {
@@ -274,16 +312,23 @@ fn on_rapier(cases: &[Case]) {
         let t0 = Instant::now();
         let mut arm = RapierPlant::new(&case.params).expect("rapier arm");
         let (id, secs) = identify(&mut arm, &ms, case);
-        let cmp = Comparison::new(&id, &case.truth);
+        let reference = rapier_reference(case, &ms);
+        let cmp = Comparison::new(&id, &reference);
         let w = worst(&cmp);
+        let wn = worst(&Comparison::new(&id, &case.truth));
         println!(
-            "rapier {}: worst freq {:.2e}, damping {:.2e}, K {:.2e}, Td {:.2e} s; \
+            "rapier {}: worst freq {:.2e}, damping {:.2e}, K {:.2e}, Td {:.2e} s \
+             (against the nominal: {:.2e}, {:.2e}, {:.2e}, {:.2e} s); \
              experiment + fit {:.1} s (fit {secs:.3} s)",
             case.what,
             w[0],
             w[1],
             w[2],
             w[3],
+            wn[0],
+            wn[1],
+            wn[2],
+            wn[3],
             t0.elapsed().as_secs_f64()
         );
         let bad = outside(&cmp, &case.what);
@@ -303,6 +348,10 @@ fn one_arm_on_rapier() {
 }
 
 /// The long tier: four arms (1–4 segments, every drive position) and two beams on rapier.
+/// The beams are 7 (14 bars, three modes fitted) and 3 (17 bars, two): beams 1 and 4 (14
+/// and 15 bars) diverge on rapier at the default 4 substeps (hub rate ~1e297 within the
+/// first second; stable at 16, four times slower), and the 27–32-bar beams take ~3 s of
+/// rapier per simulated second.
 #[test]
 #[ignore = "long tier: rapier experiments of four arms and two beams"]
 fn four_arms_and_two_beams_on_rapier() {
@@ -311,7 +360,7 @@ fn four_arms_and_two_beams_on_rapier() {
         arm_case(5),
         arm_case(10),
         arm_case(3),
-        beam_case(1),
-        beam_case(2),
+        beam_case(7),
+        beam_case(3),
     ]);
 }
