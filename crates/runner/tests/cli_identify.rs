@@ -291,3 +291,50 @@ fn the_round_off_floor_is_shown_as_such() {
         assert!(!out.contains('ʳ'), "{out}");
     }
 }
+
+/// A mode the data do not resolve is refused by name: the paper arm with a second pair
+/// nearly cancelled (zero and pole 0.05 % apart) under sensor noise. `modes = 2` exits 2
+/// naming mode 2 (removing it does not raise χ² significantly); `modes = "auto"` exits 0
+/// with one mode and a note naming the refused mode.
+#[test]
+fn a_mode_the_data_do_not_resolve_is_refused_by_name() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mode2 = "antiresonance_rad_s = 300.0\nantiresonance_damping = 0.02\n\
+                 resonance_rad_s = 300.15\nresonance_damping = 0.02";
+    let ident = |modes: &str| {
+        format!(
+            "band_rad_s = [0.5, 400.0]\nlines = 120\nperiods = 3\namplitude_nm = 0.05\n\
+             modes = {modes}\n"
+        )
+    };
+    let noisy = |text: String| format!("{text}[sensor]\nnoise_std_rad_s = 1e-4\n");
+    let fixed = dir.path().join("fixed.toml");
+    std::fs::write(&fixed, noisy(two_mode_scene(mode2, &ident("2")))).expect("write");
+    let o = flexarm(&["identify", fixed.to_str().expect("utf-8")]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "{err}{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    assert!(
+        err.contains("the 2-mode fit did not resolve mode 2")
+            && err.contains("removing it raises χ² only")
+            && err.contains("the model at this order is not identified"),
+        "{err}"
+    );
+    let auto = dir.path().join("auto.toml");
+    std::fs::write(&auto, noisy(two_mode_scene(mode2, &ident("\"auto\"")))).expect("write");
+    let v = common::success_json(&["identify", auto.to_str().expect("utf-8"), "--json"]);
+    assert_eq!(v["order"]["n_modes"], 1, "{}", v["order"]);
+    let notes = v["notes"].as_array().expect("notes");
+    assert!(
+        notes.iter().any(|n| {
+            n.as_str().is_some_and(|n| {
+                n.contains("chose 1 mode(s)") && n.contains("did not resolve mode 2")
+            })
+        }),
+        "{notes:?}"
+    );
+}
