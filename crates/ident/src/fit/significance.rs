@@ -10,7 +10,7 @@
 //!   resolved ⇔ p_k ≤ SIGNIFICANCE_P and both frequencies' σ/ω ≤ MAX_REL_FREQ_SIGMA
 //! ```
 //! `χ²₋ₖ` is the lower of the model without the pair before the refit and the refit's
-//! optimum, the latter only when it is free of bounds and kept the other modes where they
+//! optimum (at most [`DROP_ONE_ITERATIONS`] LM iterations), the latter only when it is free of bounds and kept the other modes where they
 //! were (each frequency within [`SAME_MODE_REL`]): a refit that moves another pair into the
 //! removed one's place fits without that other pair, and would make a real mode look
 //! redundant beside a spurious one. [`crate::fit_order`] refuses a fixed order with an
@@ -22,6 +22,7 @@ use flexarm_control::PlantModel;
 use super::{FitOptions, Identified, chi2_of, fit_continuing};
 use crate::error::{Error, Result};
 use crate::frf::Frf;
+use crate::lm::LmOptions;
 
 /// A mode is significant when removing it raises χ² by more than chance would with this
 /// probability (the F-test's p-value).
@@ -98,6 +99,15 @@ pub fn f_survival_4(f: f64, dof: usize) -> f64 {
     (ln_tail.exp() * (1.0 + b * x)).clamp(0.0, 1.0)
 }
 
+/// The most LM iterations of a drop-one refit: removing a mode the data do not show leaves
+/// the others almost at their optimum (a few iterations); removing one they need makes LM
+/// wander, and its χ² stays far above the threshold either way.
+pub const DROP_ONE_ITERATIONS: usize = 40;
+
+/// A drop-one refit stops when a step lowers χ² by less than this, relative: the F-test
+/// needs χ²₋ₖ to a few digits, not to round-off.
+pub const DROP_ONE_FTOL: f64 = 1e-8;
+
 /// A drop-one refit keeps the other modes when each of their frequencies moved by at most
 /// this much (relative, in log).
 pub const SAME_MODE_REL: f64 = 0.05;
@@ -135,6 +145,11 @@ pub fn mode_significance(
                 &FitOptions {
                     n_modes: n - 1,
                     initial: Some(without.clone()),
+                    lm: LmOptions {
+                        max_iterations: DROP_ONE_ITERATIONS,
+                        ftol: DROP_ONE_FTOL,
+                        ..options.lm
+                    },
                     ..options.clone()
                 },
                 None,
