@@ -338,3 +338,32 @@ fn a_mode_the_data_do_not_resolve_is_refused_by_name() {
         "{notes:?}"
     );
 }
+
+/// With sensor noise, `err/σ` is the ratio of the printed `err` and `σ` columns on every row
+/// (none at the round-off floor), and the noise-free diagnosis is not given.
+#[test]
+fn a_noisy_records_err_over_sigma_is_the_ratio_of_its_columns() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = dir.path().join("noisy.toml");
+    std::fs::write(
+        &p,
+        format!("{}\n[sensor]\nnoise_std_rad_s = 1e-4\n", scene()),
+    )
+    .expect("write");
+    let v = common::success_json(&["identify", p.to_str().expect("utf-8"), "--json"]);
+    let rows = v["parameters"].as_array().expect("parameters");
+    assert_eq!(rows.len(), 8, "{v}");
+    for r in rows {
+        assert_eq!(r["sigma_floored"], false, "{r}");
+        let e = r["err"].as_f64().expect("err").abs();
+        let s = r["std_err"].as_f64().expect("σ");
+        let ratio = r["err_sigmas"].as_f64().expect("err/σ");
+        assert!(
+            s > 0.0 && (ratio - e / s).abs() <= 1e-9 * ratio.max(1.0),
+            "{r}"
+        );
+    }
+    let o = flexarm(&["identify", p.to_str().expect("utf-8")]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(!out.contains("noise-free") && !out.contains('ʳ'), "{out}");
+}
