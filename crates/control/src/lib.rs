@@ -81,7 +81,6 @@ pub mod samples;
 pub mod sim;
 pub mod ss;
 pub mod tf;
-pub mod tune;
 
 pub use analysis::{FreqGrid, Margins, OpenLoop, Stability};
 pub use baseline::BaselineTuning;

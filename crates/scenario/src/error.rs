@@ -23,6 +23,16 @@ pub enum Error {
         /// The control crate's error.
         cause: flexarm_control::Error,
     },
+    /// Tuning a controller failed (an invalid spec or plant, an infeasible request).
+    #[error("{context}: {cause}")]
+    Tune {
+        /// What was being done, e.g. "controller\[0\] `proposed`: tuning".
+        context: String,
+        /// The scene field the failure is about, when one is known.
+        field: Option<FieldPath>,
+        /// The tuning crate's error.
+        cause: flexarm_tune::Error,
+    },
     /// The plant could not be built or stepped.
     #[error("{context}: {cause}")]
     Plant {
@@ -92,7 +102,7 @@ impl Error {
     #[must_use]
     pub fn field(&self) -> Option<&FieldPath> {
         match self {
-            Self::Control { field, .. } => field.as_ref(),
+            Self::Control { field, .. } | Self::Tune { field, .. } => field.as_ref(),
             _ => None,
         }
     }

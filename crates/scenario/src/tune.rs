@@ -1,5 +1,5 @@
 //! Tuning a planned proposed controller: the scene's model (identified, nominal or explicit,
-//! as for `run`) and the plant's nominal model → [`flexarm_control::tune`] → the same
+//! as for `run`) and the plant's nominal model → [`flexarm_tune`] → the same
 //! controller plan with the tuned `a`, `e`, `f` (and τ).
 //!
 //! ```text
@@ -7,11 +7,16 @@
 //!   TuneProblem { base, plant: nominal, dt: scene's, duration: 40 s (as `flexarm design`) }
 //!   ─▶ tune / pareto ─▶ TuneOutcome ─▶ tuned ControllerPlan (a, e, f; prefilter τ if tuned)
 //! ```
+//!
+//! This glue is the scenario layer's, not `flexarm-tune`'s: it reads the controller plan
+//! (its model choice, the design band's modes, the scene's sample time), reports with the
+//! scene's fields and writes the JSON with the scenario's margin rule
+//! ([`crate::verdict::LoopVerdict`]); the tuner knows only the design and the plant.
 
 use flexarm_control::PlantModel;
 use flexarm_control::design::{DesignParams, Prefilter, R0Hat};
 use flexarm_control::reduction::design_modes;
-use flexarm_control::tune::{Evaluation, TuneOutcome, TuneProblem, TuneSpec, pareto_from, tune};
+use flexarm_tune::{Evaluation, TuneOutcome, TuneProblem, TuneSpec, pareto_from, tune};
 
 use crate::design::DESIGN_BAND_RAD_S;
 use crate::error::{Error, Result};
@@ -145,7 +150,7 @@ pub fn infeasible_message(c: &ControllerPlan, spec: &TuneSpec, o: &TuneOutcome) 
 /// Tunes one planned controller.
 ///
 /// # Errors
-/// See [`problem`]; [`Error::Control`] for an invalid spec or an infeasible request (the
+/// See [`problem`]; [`Error::Tune`] for an invalid spec or an infeasible request (the
 /// message names the constraint and the best value reached).
 pub fn tune_controller(
     c: &ControllerPlan,
@@ -154,7 +159,7 @@ pub fn tune_controller(
     identified: Option<&PlantModel>,
     dt_s: f64,
 ) -> Result<Tuned> {
-    let fail = |e: flexarm_control::Error| Error::Control {
+    let fail = |e: flexarm_tune::Error| Error::Tune {
         context: format!("controller[{}] `{}`: tuning", c.index, c.name),
         field: Some(
             crate::scene::FieldPath::key("controller")
@@ -166,7 +171,7 @@ pub fn tune_controller(
     let pb = problem(c, nominal, identified, dt_s)?;
     let outcome = tune(&pb, &plan.spec).map_err(fail)?;
     if !outcome.feasible {
-        return Err(fail(flexarm_control::Error::Infeasible {
+        return Err(fail(flexarm_tune::Error::Infeasible {
             reason: infeasible_message(c, &plan.spec, &outcome),
         }));
     }
@@ -243,7 +248,7 @@ pub fn evaluation_json(e: &Evaluation) -> serde_json::Value {
 #[must_use]
 pub fn spec_json(s: &TuneSpec) -> serde_json::Value {
     let c = &s.constraints;
-    let r = |r: flexarm_control::tune::Range| serde_json::json!([r.lo, r.hi]);
+    let r = |r: flexarm_tune::Range| serde_json::json!([r.lo, r.hi]);
     serde_json::json!({
         "objective": s.objective.name(),
         "constraints": {

@@ -4,7 +4,7 @@
 //! ```text
 //! SCENE ─ plan ─ controller (--controller, else the first proposed one)
 //!   ─ model: identified (the scene's experiment) | nominal | explicit, as `run`
-//!   ─ scenario::tune::problem ─ control::tune::{tune, pareto}: the robust objective (worst
+//!   ─ scenario::tune::problem ─ flexarm_tune::{tune, pareto}: the robust objective (worst
 //!     over the plant and its neighbours, K ±g/2, ±g and Td ±1..n samples; --nominal-only)
 //!   ─▶ table | --json (with the objective on every neighbour); --write-scene OUT.toml (a copy with the tuned controller)
 //!   infeasible ─▶ exit 2 naming the constraint and the best value reached
@@ -18,13 +18,13 @@ use clap::Args;
 use serde_json::json;
 
 use flexarm_control::design::Prefilter;
-use flexarm_control::tune::{
-    Bounds, Constraints, Evaluation, Neighbourhood, Objective, Range, TuneSpec, pareto_from, tune,
-};
 use flexarm_plant::Backend;
 use flexarm_scenario::plan::{ControllerPlan, Tuning};
 use flexarm_scenario::tune::{infeasible_message, problem, tuned_json};
 use flexarm_scenario::{LoadedScene, pipeline};
+use flexarm_tune::{
+    Bounds, Constraints, Evaluation, Neighbourhood, Objective, Range, TuneSpec, pareto_from, tune,
+};
 
 use crate::exit::EXIT_OK;
 
@@ -182,13 +182,11 @@ pub fn spec(args: &TuneArgs) -> Result<TuneSpec> {
     Ok(s)
 }
 
-/// A control error naming the flag of its parameter (`--neighbourhood-gain: …`).
-fn flag_error(e: flexarm_control::Error) -> anyhow::Error {
-    match &e {
-        flexarm_control::Error::InvalidParameter { name, .. } => {
-            anyhow!("--{}: {e}", name.replace('_', "-"))
-        }
-        _ => anyhow!("{e}"),
+/// A tuning error naming the flag of its parameter (`--neighbourhood-gain: …`).
+fn flag_error(e: flexarm_tune::Error) -> anyhow::Error {
+    match e.parameter() {
+        Some(name) => anyhow!("--{}: {e}", name.replace('_', "-")),
+        None => anyhow!("{e}"),
     }
 }
 
@@ -321,7 +319,7 @@ fn unit(o: Objective) -> &'static str {
 }
 
 /// A neighbour of the nominal plant: `K ×0.97` or `Td −1 sample (0.199 s)`.
-fn neighbour_label(n: &flexarm_control::tune::NeighbourObjective) -> String {
+fn neighbour_label(n: &flexarm_tune::NeighbourObjective) -> String {
     if n.delay_offset_samples == 0 {
         format!("K ×{}", n.gain_factor)
     } else {
@@ -370,7 +368,7 @@ fn print_robust(spec: &TuneSpec, b: &Evaluation) {
 fn print_table(
     c: &ControllerPlan,
     spec: &TuneSpec,
-    o: &flexarm_control::tune::TuneOutcome,
+    o: &flexarm_tune::TuneOutcome,
     curve: Option<&[Evaluation]>,
     elapsed_s: f64,
 ) {

@@ -1,7 +1,7 @@
-//! `controller[i].tune` → [`TunePlan`]: defaults from [`flexarm_control::tune`], every
+//! `controller[i].tune` → [`TunePlan`]: defaults from [`flexarm_tune`], every
 //! range checked with the field named.
 
-use flexarm_control::tune::{Bounds, Constraints, Neighbourhood, Objective, Range, TuneSpec};
+use flexarm_tune::{Bounds, Constraints, Neighbourhood, Objective, Range, TuneSpec};
 
 use crate::scene::tune::{TuneObjective, TuneScene};
 use crate::scene::{FieldPath, Issue};
@@ -75,7 +75,7 @@ pub(super) fn tune_plan(
     };
     spec.validate().map_err(|e| {
         let field = match &e {
-            flexarm_control::Error::InvalidParameter { name, .. } => match name.split_once('.') {
+            flexarm_tune::Error::InvalidParameter { name, .. } => match name.split_once('.') {
                 Some((range, _)) => at.clone().then("bounds").then(range),
                 None => at.clone().then(name),
             },

@@ -15,7 +15,7 @@ use argmin::solver::neldermead::NelderMead;
 use super::evaluate::{Evaluation, Plants, Thoroughness, evaluate, params_at};
 use super::{Constraint, Objective, Range, TuneProblem, TuneSpec};
 use crate::error::{Error, Result};
-use crate::rng::SplitMix64;
+use flexarm_control::rng::SplitMix64;
 
 /// Global samples per tuned dimension.
 const SAMPLES_PER_DIM: usize = 16;
@@ -243,7 +243,7 @@ fn u_of(ctx: &Ctx<'_>, e: &Evaluation) -> Vec<f64> {
     let mut x = vec![p.a, p.e, p.f];
     if ctx.ranges.len() > 3 {
         x.push(match p.prefilter {
-            crate::design::Prefilter::TimeConstant { tau_s } => tau_s,
+            flexarm_control::design::Prefilter::TimeConstant { tau_s } => tau_s,
             _ => ctx.ranges[3].lo,
         });
     }
@@ -275,7 +275,7 @@ fn run(problem: &TuneProblem, spec: &TuneSpec, goal: Goal) -> Result<TuneOutcome
     // The base design's own point (the scene's or the paper's values), when in the box.
     let base = &problem.base;
     let mut x0 = vec![base.a, base.e, base.f];
-    if let (Some(r), crate::design::Prefilter::TimeConstant { tau_s }) =
+    if let (Some(r), flexarm_control::design::Prefilter::TimeConstant { tau_s }) =
         (ctx.ranges.get(3), base.prefilter)
     {
         x0.push(tau_s.clamp(r.lo, r.hi));
@@ -348,7 +348,7 @@ fn finish(ctx: &Ctx<'_>, history: Vec<Evaluation>, reserve: usize) -> Result<Tun
     feasible.sort_by(|a, b| a.cost.total_cmp(&b.cost));
     let x_of = |e: &Evaluation| {
         let mut x = vec![e.params.a, e.params.e, e.params.f];
-        if let (true, crate::design::Prefilter::TimeConstant { tau_s }) =
+        if let (true, flexarm_control::design::Prefilter::TimeConstant { tau_s }) =
             (ctx.ranges.len() > 3, e.params.prefilter)
         {
             x.push(tau_s);
@@ -427,8 +427,9 @@ fn finish(ctx: &Ctx<'_>, history: Vec<Evaluation>, reserve: usize) -> Result<Tun
 /// Tunes `(a, e, f[, τ])` of `problem` for `spec`.
 ///
 /// # Errors
-/// [`Error::InvalidParameter`] for an invalid problem or spec. An infeasible request is not
-/// an error: see [`TuneOutcome::feasible`] and [`TuneOutcome::binding`].
+/// [`Error::InvalidParameter`] for an invalid problem or spec ([`Error::Control`] for an
+/// invalid plant or one whose delay is not a whole number of samples). An infeasible
+/// request is not an error: see [`TuneOutcome::feasible`] and [`TuneOutcome::binding`].
 pub fn tune(problem: &TuneProblem, spec: &TuneSpec) -> Result<TuneOutcome> {
     run(problem, spec, Goal::Objective(spec.objective))
 }
@@ -499,8 +500,8 @@ pub fn pareto_from(
 /// constraint of `spec` on the dense grid, every metric (a grid search or a re-check).
 ///
 /// # Errors
-/// [`Error::InvalidParameter`] for an invalid problem or spec, or an `x` whose length is
-/// not the number of tuned parameters.
+/// As [`tune`] for an invalid problem or spec; [`Error::InvalidParameter`] for an `x`
+/// whose length is not the number of tuned parameters.
 pub fn evaluate_design(problem: &TuneProblem, spec: &TuneSpec, x: &[f64]) -> Result<Evaluation> {
     problem.validate()?;
     spec.validate()?;

@@ -1,5 +1,9 @@
+//! # flexarm-tune
+//!
 //! Tuning the paper's design: choose `a`, `e`, `f` (and the prefilter τ) for the best
-//! closed-loop response that keeps the robustness asked for.
+//! closed-loop response that keeps the robustness asked for. Its own crate because of its
+//! optimiser ([`argmin`]): only the scenario layer and the runner tune, so the pure math of
+//! `flexarm-control` (and every crate that needs only it) builds without it.
 //!
 //! ```text
 //! TuneProblem { base DesignParams (model K̂, T̂d, R̂0, ωd, ε), plant P (nominal), dt, T }
@@ -28,6 +32,7 @@
 //! Deterministic for a seed: the sampling is seeded, the local searches are independent and
 //! their results are merged in a fixed order whatever the thread schedule.
 
+pub mod error;
 mod evaluate;
 mod search;
 
@@ -35,9 +40,10 @@ pub use evaluate::perturbations;
 pub use evaluate::{Constraint, Evaluation, NeighbourObjective, Violation};
 pub use search::{TuneOutcome, evaluate_design, pareto, pareto_from, tune};
 
-use crate::design::DesignParams;
-use crate::error::{Error, Result};
-use crate::plant_model::PlantModel;
+pub use error::{Error, Result};
+
+use flexarm_control::design::DesignParams;
+use flexarm_control::plant_model::PlantModel;
 
 /// What the tuning minimises.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -414,11 +420,12 @@ impl TuneProblem {
     /// checked per candidate).
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] naming the field.
+    /// [`Error::InvalidParameter`] naming the field; [`Error::Control`] for an invalid
+    /// plant (naming its field).
     pub fn validate(&self) -> Result<()> {
         self.plant.validate()?;
-        crate::error::check_positive("dt_s", self.dt_s)?;
-        crate::error::check_positive("duration_s", self.duration_s)?;
+        error::check_positive("dt_s", self.dt_s)?;
+        error::check_positive("duration_s", self.duration_s)?;
         if self.duration_s < 10.0 * self.dt_s {
             return Err(Error::invalid(
                 "duration_s",

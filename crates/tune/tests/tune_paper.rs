@@ -10,9 +10,7 @@ use flexarm_control::PlantModel;
 use flexarm_control::design::{DEFAULT_EPSILON_S, DesignParams, SmithDesign};
 use flexarm_control::realtime::{DiscreteSmith, RealTimeController, SmithSpec};
 use flexarm_control::sim::LinearLoop;
-use flexarm_control::tune::{
-    Constraint, Neighbourhood, TuneProblem, TuneSpec, evaluate_design, tune,
-};
+use flexarm_tune::{Constraint, Neighbourhood, TuneProblem, TuneSpec, evaluate_design, tune};
 
 fn problem() -> TuneProblem {
     let plant = PlantModel::paper();

@@ -5,12 +5,12 @@
 use num_complex::Complex64;
 
 use super::{Constraints, Neighbourhood, Objective, TuneProblem};
-use crate::analysis::{FreqGrid, OpenLoop, check_admissible, plant_tf, rigid_plant_tf};
-use crate::design::{DesignParams, Prefilter, SmithDesign};
-use crate::metrics;
-use crate::plant_model::PlantModel;
-use crate::realtime::{DiscreteSmith, SmithSpec};
-use crate::sim::{Keep, LinearLoop, Scenario, run_closed_loop_observed};
+use flexarm_control::analysis::{FreqGrid, OpenLoop, check_admissible, plant_tf, rigid_plant_tf};
+use flexarm_control::design::{DesignParams, Prefilter, SmithDesign};
+use flexarm_control::metrics;
+use flexarm_control::plant_model::PlantModel;
+use flexarm_control::realtime::{DiscreteSmith, SmithSpec};
+use flexarm_control::sim::{Keep, LinearLoop, Scenario, run_closed_loop_observed};
 
 /// Cost of an infeasible candidate: this plus its normalised violations (every feasible
 /// objective value is far below).
@@ -278,7 +278,8 @@ impl Plants {
     ///
     /// # Errors
     /// [`crate::Error::InvalidParameter`]: `neighbourhood_delay_samples` when `Td − n·dt`
-    /// is not > 0, `delay_s` when the plant's delay is not a whole number of samples.
+    /// is not > 0; [`crate::Error::Control`]: `delay_s` when the plant's delay is not a
+    /// whole number of samples.
     pub(super) fn new(problem: &TuneProblem, neighbourhood: &Neighbourhood) -> crate::Result<Self> {
         let dt = problem.dt_s;
         let nominal = LinearLoop::new(&problem.plant, dt)?;
@@ -359,13 +360,13 @@ pub fn perturbations(plant: &PlantModel, v: f64) -> Vec<(String, PlantModel)> {
 }
 
 /// The frequencies of test (23): `points` log-spaced over the default band, refined (as
-/// [`crate::analysis::robust_stability_with`] does) when `refine_delay_s > 0`.
-fn test_freqs(points: usize, refine_delay_s: f64) -> crate::Result<Vec<f64>> {
+/// [`flexarm_control::analysis::robust_stability_with`] does) when `refine_delay_s > 0`.
+fn test_freqs(points: usize, refine_delay_s: f64) -> flexarm_control::Result<Vec<f64>> {
     let grid = FreqGrid {
         points,
         ..FreqGrid::default()
     };
-    crate::analysis::refined_frequencies(&grid, refine_delay_s)
+    flexarm_control::analysis::refined_frequencies(&grid, refine_delay_s)
 }
 
 /// How thoroughly test (23) is evaluated.
@@ -409,7 +410,7 @@ fn evaluate_inner(
     params: &DesignParams,
     thoroughness: Thoroughness,
     all_metrics: bool,
-) -> crate::Result<Evaluation> {
+) -> flexarm_control::Result<Evaluation> {
     check_admissible(params, &problem.plant)?;
     let design = SmithDesign::new(params)?;
     let c1 = design.c1();
@@ -540,9 +541,9 @@ fn evaluate_inner(
             ..FreqGrid::default()
         };
         let test = if verify {
-            crate::analysis::robust_stability(&nominal, &p0, &perturbed, &grid)?
+            flexarm_control::analysis::robust_stability(&nominal, &p0, &perturbed, &grid)?
         } else {
-            crate::analysis::robust_stability_with(
+            flexarm_control::analysis::robust_stability_with(
                 &nominal,
                 |w| perturbed.freq_response(w) / p0.freq_response(w) - 1.0,
                 &grid,
@@ -576,7 +577,7 @@ fn simulate(
     objective: Objective,
     all_metrics: bool,
     e: &mut Evaluation,
-) -> crate::Result<()> {
+) -> flexarm_control::Result<()> {
     let on_step = matches!(objective, Objective::Settling | Objective::Iae);
     let step = all_metrics || on_step;
     let disturbance = all_metrics || !on_step;
@@ -703,7 +704,7 @@ impl Trace {
         spec: &SmithSpec,
         lp: &mut LinearLoop,
         scenario: &Scenario,
-    ) -> crate::Result<bool> {
+    ) -> flexarm_control::Result<bool> {
         let mut ctl = DiscreteSmith::new(spec, problem.dt_s)?;
         self.t_s.clear();
         self.y.clear();
@@ -723,7 +724,7 @@ fn step_response(
     spec: &SmithSpec,
     lp: &mut LinearLoop,
     trace: &mut Trace,
-) -> crate::Result<Option<StepMetrics>> {
+) -> flexarm_control::Result<Option<StepMetrics>> {
     if !trace.run(
         problem,
         spec,
@@ -746,7 +747,7 @@ fn disturbance_response(
     spec: &SmithSpec,
     lp: &mut LinearLoop,
     trace: &mut Trace,
-) -> crate::Result<Option<DisturbanceMetrics>> {
+) -> flexarm_control::Result<Option<DisturbanceMetrics>> {
     if !trace.run(
         problem,
         spec,
