@@ -15,7 +15,8 @@
 //!
 //! The normal tier checks [`NORMAL_CASES`] = 500 loops (≈ 11 s of CPU, almost all of it the
 //! dense eigenvalues of the truth); a larger campaign of [`FULL_CASES`] with another seed is
-//! `#[ignore]`d (`cargo test -p flexarm-control --test analysis_sampled_verdict -- --ignored`).
+//! `#[ignore]`d, the long tier
+//! (`cargo test -p flexarm-control --test tests analysis_sampled_verdict -- --ignored`).
 
 use flexarm_control::analysis::{QTf, discrete_block_loop, discrete_loop};
 use flexarm_control::realtime::DiscreteBlock;

@@ -1,7 +1,7 @@
 //! Bad input never panics: a record shorter than two periods, a band above the Nyquist
 //! frequency, zero excitation and NaN in the data are typed errors.
 
-mod common;
+use crate::common;
 
 use flexarm_control::PlantModel;
 use flexarm_ident::{

@@ -12,12 +12,12 @@
 //! * At 30 dB SNR (12 arms, 4 beams at two modes): at least 95 % of the estimates within
 //!   3 σ of it.
 //! * On rapier: one arm in the normal tier; four arms and two beams behind
-//!   `#[ignore]` (the long tier: `cargo test -p flexarm-ident --test
+//!   `#[ignore]` (the long tier: `cargo test -p flexarm-ident --test tests
 //!   identifies_arms_and_beams -- --ignored`).
 //!
 //! Each test prints the worst errors per arm and the identification time (estimate + fit).
 
-mod common;
+use crate::common;
 
 use std::time::Instant;
 

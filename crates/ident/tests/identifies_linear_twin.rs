@@ -3,7 +3,7 @@
 //! 0.1 ms; at about 30 dB SNR frequencies are within 1 %, dampings within 10 %, K within 1 %,
 //! the delay within 1 ms, and the nominal values lie inside the reported ±3σ.
 
-mod common;
+use crate::common;
 
 use flexarm_ident::{Comparison, FitOptions, FrfOptions, estimate, fit, run};
 use flexarm_plant::{LinearModel, LinearTwin, PlantParams};

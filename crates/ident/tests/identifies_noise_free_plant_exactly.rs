@@ -1,7 +1,7 @@
 //! On noise-free sampled data of the paper's plant (one mode), every parameter comes out
 //! within 0.1 % and the delay within 0.1 ms.
 
-mod common;
+use crate::common;
 
 use flexarm_control::PlantModel;
 use flexarm_ident::{Comparison, FitOptions, FrfOptions, estimate, fit, run};

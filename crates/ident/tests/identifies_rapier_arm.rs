@@ -3,7 +3,7 @@
 //! mode, the first resonance and anti-resonance within 2 %. A controller designed from the
 //! identified one-segment model has margins within 5 % of the one designed from the nominal.
 
-mod common;
+use crate::common;
 
 use flexarm_control::PlantModel;
 use flexarm_control::analysis::{FreqGrid, OpenLoop};

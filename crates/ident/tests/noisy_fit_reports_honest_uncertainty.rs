@@ -1,7 +1,7 @@
 //! With sensor noise at about 30 dB SNR, frequencies are within 1 %, dampings within 10 %,
 //! K within 1 %, the delay within 1 ms, and the true values lie inside ±3σ.
 
-mod common;
+use crate::common;
 
 use flexarm_control::PlantModel;
 use flexarm_ident::{Comparison, FitOptions, FrfOptions, estimate, fit, run};

@@ -25,7 +25,7 @@
 //! SNR: `20·log10(rms(y)/σ)` with `y` the noise-free hub-rate response (of the linear
 //! twin) over the measured periods and `σ` the sensor's white-noise standard deviation.
 
-mod common;
+use crate::common;
 
 use common::acceptance::{arm_for, assert_design_stable, noise_for_snr, outside};
 use common::arms::{designed_for, random_arm};

@@ -6,7 +6,7 @@
 //! `z·H(z)`, since `step` returns the rate at the end of the sample); it differs from the
 //! continuous `P(jω)` only by the hold, `sinc(ωdt/2)·e^{+jωdt/2}`, which is also checked.
 
-mod common;
+use crate::common;
 
 use common::{Multisine, measure};
 use flexarm_plant::linear::discrete_freq_response;

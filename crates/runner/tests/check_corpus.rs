@@ -4,7 +4,7 @@
 //! `run` on the same file refuses it with the same line before any simulation, writing no
 //! log.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 

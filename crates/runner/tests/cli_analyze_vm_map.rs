@@ -6,7 +6,7 @@
 
 use serde_json::Value;
 
-mod common;
+use crate::common;
 
 use common::{assert_well_formed_svg, flexarm, num, success_json};
 

@@ -2,23 +2,9 @@
 //! each); an invalid scene gives one error line with file:line:col and exit 2, while the
 //! valid scenes given with it are still reported.
 
-use std::path::PathBuf;
+use crate::common;
 
-mod common;
-
-use common::flexarm;
-
-fn shipped_scenes() -> Vec<PathBuf> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenes");
-    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
-        .expect("scenes/")
-        .filter_map(Result::ok)
-        .map(|e| e.path())
-        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
-        .collect();
-    v.sort();
-    v
-}
+use common::{flexarm, shipped_scenes};
 
 #[test]
 fn every_shipped_scene_is_valid() {

@@ -15,7 +15,7 @@ use flexarm_control::realtime::RealTimeController;
 use flexarm_scenario::LoadedScene;
 use flexarm_scenario::design::design_controller;
 
-mod common;
+use crate::common;
 
 use common::flexarm;
 

@@ -9,7 +9,7 @@
 
 use serde_json::Value;
 
-mod common;
+use crate::common;
 
 use common::{flexarm, write};
 

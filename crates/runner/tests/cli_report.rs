@@ -7,7 +7,7 @@ use std::collections::BTreeSet;
 
 use serde_json::Value;
 
-mod common;
+use crate::common;
 
 use common::{assert_well_formed_svg, flexarm, write};
 

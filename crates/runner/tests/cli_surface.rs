@@ -8,7 +8,7 @@ use std::path::Path;
 use clap::CommandFactory;
 use serde_json::Value;
 
-mod common;
+use crate::common;
 
 use common::flexarm;
 

@@ -7,7 +7,7 @@
 
 use serde_json::Value;
 
-mod common;
+use crate::common;
 
 use common::{flexarm, num, success_json};
 

@@ -5,7 +5,7 @@
 //! `closed_loop_stable: false` beside them, and the simulated runs confirm the verdict; the
 //! same for `design` on a plant far off its model.
 
-mod common;
+use crate::common;
 
 use common::{flexarm, paper_design_args, success_json, write};
 

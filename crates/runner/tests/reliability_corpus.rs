@@ -6,7 +6,7 @@
 //! `file:line:col` before any work. Inputs that are not files of the corpus (a file larger
 //! than the limit, `/dev/zero`, a full stdout) are made here.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};

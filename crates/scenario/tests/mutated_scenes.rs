@@ -9,6 +9,7 @@
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
 
+use crate::common::shipped_scenes as shipped;
 use flexarm_control::SplitMix64;
 use flexarm_plant::Backend;
 use flexarm_scenario::LoadedScene;
@@ -16,24 +17,8 @@ use flexarm_scenario::pipeline::{RunOptions, design_json, run_json, run_scene};
 use flexarm_scenario::plan::budget;
 use flexarm_scenario::scene::SceneError;
 
-/// Mutations per shipped scene (7 scenes: 2,100 cases).
+/// Mutations per shipped scene (15 scenes: 4,500 cases).
 const PER_SCENE: usize = 300;
-
-fn shipped() -> Vec<(PathBuf, String)> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes");
-    let mut v: Vec<(PathBuf, String)> = std::fs::read_dir(&dir)
-        .expect("scenes/")
-        .filter_map(Result::ok)
-        .map(|e| e.path())
-        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
-        .map(|p| {
-            let t = std::fs::read_to_string(&p).expect("read");
-            (p, t)
-        })
-        .collect();
-    v.sort();
-    v
-}
 
 const EXTREMES: [&str; 14] = [
     "0",

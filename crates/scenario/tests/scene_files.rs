@@ -3,15 +3,12 @@
 
 use std::path::{Path, PathBuf};
 
+use crate::common::scenes_dir;
 use flexarm_scenario::LoadedScene;
 use flexarm_scenario::scene::{Backend, CaseKind, ControllerKind, ModelSource, Prefilter, Scene};
 
 fn load(path: PathBuf) -> LoadedScene {
     LoadedScene::load(&path).unwrap_or_else(|e| panic!("{e}"))
-}
-
-fn scenes_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes")
 }
 
 #[test]

@@ -1,7 +1,8 @@
 //! The scene JSON Schema and reference (`flexarm_scenario::schema`) against the code and the
 //! shipped files:
-//! - `docs/scenes.md` and `docs/scene.schema.json` are what the code generates (regenerate:
-//!   `FLEXARM_REGENERATE_DOCS=1 cargo test -p flexarm-scenario --test scene_schema`);
+//! - `docs/scenes.md` and `docs/scene.schema.json` are what the code generates, compared in
+//!   memory (regenerate: `cargo run -p flexarm -- schema --markdown > docs/scenes.md` and
+//!   `cargo run -p flexarm -- schema > docs/scene.schema.json`);
 //! - every field of the format has a row in the reference table, and every row a field;
 //! - every range of the table is the plan's: a value just outside it is refused naming the
 //!   field;
@@ -11,33 +12,14 @@
 //!   expectations hold.
 
 use std::collections::BTreeSet;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
+use crate::common::{root_dir, shipped_scenes};
 use flexarm_scenario::LoadedScene;
 use flexarm_scenario::pipeline::{Phase, RunOptions, run_scene};
 use flexarm_scenario::scene::SceneError;
 use flexarm_scenario::schema::{self, fields};
 use serde_json::Value;
-
-fn root_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn shipped_scenes() -> Vec<(PathBuf, String)> {
-    let mut v: Vec<(PathBuf, String)> = std::fs::read_dir(root_dir().join("scenes"))
-        .expect("scenes/")
-        .filter_map(Result::ok)
-        .map(|e| e.path())
-        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
-        .map(|p| {
-            let t = std::fs::read_to_string(&p).expect("read");
-            (p, t)
-        })
-        .collect();
-    v.sort();
-    assert!(v.len() >= 5, "the shipped scenes");
-    v
-}
 
 fn validator() -> jsonschema::Validator {
     jsonschema::validator_for(&schema::json_schema()).expect("the schema is a valid JSON Schema")
@@ -52,19 +34,14 @@ fn errors(v: &jsonschema::Validator, instance: &Value) -> Vec<String> {
     v.iter_errors(instance).map(|e| e.to_string()).collect()
 }
 
-/// Compares a generated file with the shipped one (or writes it when regenerating).
+/// Compares a generated file with the shipped one, in memory (the test never writes into the
+/// tree); a stale file fails with the command that regenerates it.
 fn fresh(relative: &str, generated: &str) {
     let path = root_dir().join(relative);
-    if std::env::var_os("FLEXARM_REGENERATE_DOCS").is_some() {
-        std::fs::write(&path, generated).expect("write the regenerated file");
-        return;
-    }
     let shipped = std::fs::read_to_string(&path).unwrap_or_default();
     assert!(
         shipped == generated,
-        "{relative} is stale: regenerate it with \
-         `FLEXARM_REGENERATE_DOCS=1 cargo test -p flexarm-scenario --test scene_schema` \
-         (or `flexarm schema{}`)",
+        "{relative} is stale: regenerate it with `cargo run -p flexarm -- schema{}`",
         if relative.ends_with(".md") {
             " --markdown > docs/scenes.md"
         } else {

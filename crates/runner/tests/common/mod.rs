@@ -1,7 +1,7 @@
 //! Helpers shared by the runner's integration tests: run the real `flexarm` binary, read the
 //! JSON it prints, write scene files, and check that an SVG is a well-formed document.
 
-// Each test file is its own crate and uses a subset of these helpers.
+// `cli_live` (its own test binary) uses a subset of these helpers.
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
@@ -35,6 +35,19 @@ pub fn num(v: &Value, path: &str) -> f64 {
         .fold(v, |v, k| &v[k])
         .as_f64()
         .unwrap_or_else(|| panic!("{path} is not a number in {v}"))
+}
+
+/// Every shipped scene `scenes/*.toml`, sorted.
+pub fn shipped_scenes() -> Vec<PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes");
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .expect("scenes/")
+        .filter_map(Result::ok)
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    v.sort();
+    v
 }
 
 /// Writes `text` to `dir/name` and returns the path.

@@ -21,7 +21,7 @@ pub fn markdown() -> String {
          <!-- Generated from the scene structs (crates/scenario/src/scene) and the plan's \
          reference table (crates/scenario/src/schema/fields.rs) by `flexarm schema --markdown`; \
          do not edit. A test fails when this file is stale; regenerate it with \
-         `FLEXARM_REGENERATE_DOCS=1 cargo test -p flexarm-scenario --test scene_schema`. -->\n\n",
+         `cargo run -p flexarm -- schema --markdown > docs/scenes.md`. -->\n\n",
     );
     s.push_str(
         "A scene is one TOML file: the arm, its drive, delays and sensor, the identification \

@@ -13,8 +13,8 @@
 //!
 //! A new scene field appears in both by itself (name, type, description); the test
 //! `tests/scene_schema.rs` fails until it has a row in the table, and until the shipped
-//! `docs/scenes.md` and `docs/scene.schema.json` are regenerated
-//! (`FLEXARM_REGENERATE_DOCS=1 cargo test -p flexarm-scenario --test scene_schema`).
+//! `docs/scenes.md` and `docs/scene.schema.json` are regenerated (`flexarm schema --markdown >
+//! docs/scenes.md`, `flexarm schema > docs/scene.schema.json`; the test compares in memory).
 
 pub mod fields;
 mod markdown;
