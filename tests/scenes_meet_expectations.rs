@@ -54,7 +54,31 @@ fn assert_meets(path: &Path, backend: Backend) {
         "{} on {backend:?}: {failed:#?}",
         path.display()
     );
-    assert!(!report.expectations.is_empty() || scene.plan.expectations.is_empty());
+    // Every rule of the file is checked (a scene without rules would pass vacuously): the plan
+    // holds one rule per `[[expect]]` table of the text, each answered by at least one entry,
+    // and every entry is about a run the scene made.
+    let text = std::fs::read_to_string(path).expect("read the scene");
+    let tables = text.lines().filter(|l| l.trim() == "[[expect]]").count();
+    assert!(tables > 0, "{} has no [[expect]] rule", path.display());
+    assert_eq!(scene.plan.expectations.len(), tables, "{}", path.display());
+    assert!(
+        report.expectations.len() >= tables,
+        "{}: {} entries for {tables} rules",
+        path.display(),
+        report.expectations.len()
+    );
+    for e in &report.expectations {
+        assert!(
+            report
+                .runs
+                .iter()
+                .any(|r| Some(&r.controller) == e.controller.as_ref()
+                    && Some(&r.case) == e.case.as_ref()),
+            "{}: `{}` is about no run of the scene",
+            path.display(),
+            e.name
+        );
+    }
     assert!(
         report.all_ok(),
         "{}: all_ok disagrees with the entries",
