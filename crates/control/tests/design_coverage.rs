@@ -23,6 +23,10 @@
 //! length is measured, not predicted: the run goes on in blocks of two periods until the
 //! response has converged or its envelope stops decreasing (see [`sine_run`]). No design
 //! with a stable nominal loop is left out.
+//!
+//! **Tiers.** The 10 000 designs are the long tier (`coverage_chunk_*`, `#[ignore]`d; `.ci/run`
+//! runs them with `-- --ignored`); the normal tier's `coverage_sample` checks every
+//! [`SAMPLE_STRIDE`]-th design of each chunk (1 000, the same draws).
 
 use std::f64::consts::PI;
 
@@ -39,6 +43,9 @@ use flexarm_control::{PlantModel, SplitMix64};
 
 /// Designs per test function (four functions, run in parallel by the test harness).
 const DESIGNS: usize = 2_500;
+/// The normal tier's coverage sample: design `i` of each chunk when `i % SAMPLE_STRIDE == 0`
+/// (the long tier, `#[ignore]`d, checks every design).
+const SAMPLE_STRIDE: usize = 10;
 const RESIDUAL_EVERY: usize = 25;
 const DT_S: f64 = 1e-3;
 const SEED: u64 = 0x5EED_C0DE;
@@ -444,33 +451,48 @@ fn check_option(name: &str, i: usize, ours: Option<f64>, crate_value: Option<f64
 
 // ---------------------------------------------------------------- the test
 
+/// The normal tier: every [`SAMPLE_STRIDE`]-th design of the four chunks.
 #[test]
+fn coverage_sample() {
+    for k in 0..4 {
+        coverage_chunk(k, SAMPLE_STRIDE);
+    }
+}
+
+#[test]
+#[ignore = "long tier: 2,500 designs (cargo test -- --ignored)"]
 fn coverage_chunk_0() {
-    coverage_chunk(0);
+    coverage_chunk(0, 1);
 }
 
 #[test]
+#[ignore = "long tier: 2,500 designs (cargo test -- --ignored)"]
 fn coverage_chunk_1() {
-    coverage_chunk(1);
+    coverage_chunk(1, 1);
 }
 
 #[test]
+#[ignore = "long tier: 2,500 designs (cargo test -- --ignored)"]
 fn coverage_chunk_2() {
-    coverage_chunk(2);
+    coverage_chunk(2, 1);
 }
 
 #[test]
+#[ignore = "long tier: 2,500 designs (cargo test -- --ignored)"]
 fn coverage_chunk_3() {
-    coverage_chunk(3);
+    coverage_chunk(3, 1);
 }
 
-/// Every design of chunk `k` (seed `SEED + k`) is produced and agrees with the independent
-/// evaluation; see the module docs.
-fn coverage_chunk(k: u64) {
+/// Every `stride`-th design of chunk `k` (seed `SEED + k`; all of them drawn) is produced and
+/// agrees with the independent evaluation; see the module docs.
+fn coverage_chunk(k: u64, stride: usize) {
     let mut rng = SplitMix64::new(SEED + k);
     let mut stable = 0;
     for i in 0..DESIGNS {
         let dr = draw(&mut rng);
+        if i % stride != 0 {
+            continue;
+        }
         let p = params(&dr);
         let design = SmithDesign::new(&p).unwrap_or_else(|e| panic!("design {i} {dr:?}: {e}"));
         let dt_ok = DiscreteSmith::from_design(&design, DT_S, None);
@@ -518,7 +540,10 @@ fn coverage_chunk(k: u64) {
         );
         stable += usize::from(z == 0);
     }
-    eprintln!("chunk {k}: {DESIGNS} designs, {stable} stable on their plant");
+    eprintln!(
+        "chunk {k}: {} designs, {stable} stable on their plant",
+        DESIGNS.div_ceil(stride)
+    );
 }
 
 // ---------------------------------------------------------------- discrete residual

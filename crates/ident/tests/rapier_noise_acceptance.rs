@@ -24,6 +24,9 @@
 //!
 //! SNR: `20·log10(rms(y)/σ)` with `y` the noise-free hub-rate response (of the linear
 //! twin) over the measured periods and `σ` the sensor's white-noise standard deviation.
+//!
+//! Tiers: the ten arms are the long tier (`#[ignore]`d; `.ci/run` runs it with
+//! `-- --ignored`); the normal tier runs a fixed sample of them with the same assertions.
 
 use crate::common;
 
@@ -35,6 +38,10 @@ use flexarm_plant::{LinearModel, PlantParams, RapierPlant};
 
 /// Measured periods after the transient one.
 const MEASURED_PERIODS: usize = 4;
+
+/// The normal tier runs the arms of seeds `0, SAMPLE_STRIDE, 2·SAMPLE_STRIDE, …` (the long
+/// tier, `#[ignore]`d, all ten).
+const SAMPLE_STRIDE: usize = 5;
 
 /// The identify table's reference (see the module doc).
 fn reference(params: &PlantParams, ms: &Multisine, options: &FitOptions) -> PlantModel {
@@ -56,12 +63,25 @@ fn reference(params: &PlantParams, ms: &Multisine, options: &FitOptions) -> Plan
     .model
 }
 
+/// The normal tier: a fixed sample of the ten arms, every [`SAMPLE_STRIDE`]-th seed.
 #[test]
+fn thirty_db_snr_on_a_sample_of_the_random_arms_on_rapier() {
+    thirty_db_snr_on_rapier((0..10u64).step_by(SAMPLE_STRIDE));
+}
+
+/// The long tier: all ten arms.
+#[test]
+#[ignore = "long tier: ten rapier experiments (cargo test -- --ignored)"]
 fn thirty_db_snr_on_ten_random_arms_on_rapier() {
+    thirty_db_snr_on_rapier(0..10u64);
+}
+
+/// The acceptance above on the arms of `seeds`.
+fn thirty_db_snr_on_rapier(seeds: impl Iterator<Item = u64>) {
     let (mut within, mut within_nominal, mut total) = (0usize, 0usize, 0usize);
     let mut worst_sigmas = 0.0f64;
     let mut failures = Vec::new();
-    for seed in 0..10u64 {
+    for seed in seeds {
         let (segments, drive) = arm_for(seed);
         let (mut params, nominal) = random_arm(3000 + seed, segments, drive);
         let ms = designed_for(&nominal, MEASURED_PERIODS, 1 + seed);

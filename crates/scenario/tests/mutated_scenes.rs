@@ -5,6 +5,10 @@
 //!
 //! The time bound is asserted through the budget (no wall clock): an accepted plan simulates
 //! at most `sim.max_samples` closed-loop samples and bounded identification records.
+//!
+//! Tiers: the whole campaign ([`PER_SCENE`] mutations of every shipped scene) is the long
+//! tier (`#[ignore]`d; `.ci/run` runs it with `-- --ignored`); the normal tier checks a fixed
+//! sample of the same seeded cases, every [`SAMPLE_STRIDE`]-th mutation of each scene.
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
@@ -19,6 +23,10 @@ use flexarm_scenario::scene::SceneError;
 
 /// Mutations per shipped scene (15 scenes: 4,500 cases).
 const PER_SCENE: usize = 300;
+
+/// The normal tier checks mutation `n` of each scene when `n % SAMPLE_STRIDE == 0` (the
+/// mutations are drawn for every `n`, so the sample is a subset of the long tier's cases).
+const SAMPLE_STRIDE: usize = 20;
 
 const EXTREMES: [&str; 14] = [
     "0",
@@ -142,14 +150,31 @@ fn run_one(name: &Path, mutated: &str, loaded: &LoadedScene) -> (bool, String) {
     }
 }
 
+/// The normal tier: every [`SAMPLE_STRIDE`]-th case of the campaign.
 #[test]
+fn a_fixed_sample_of_mutated_scenes_never_panics_and_accepted_ones_run() {
+    campaign(SAMPLE_STRIDE);
+}
+
+/// The long tier: every case.
+#[test]
+#[ignore = "long tier: 4,500 mutated scenes (cargo test -- --ignored)"]
 fn mutated_scenes_never_panic_and_accepted_ones_run() {
+    campaign(1);
+}
+
+/// Plans mutation `n` of each shipped scene for every `n % stride == 0` (all of them drawn,
+/// in order, from one seeded stream) and runs the accepted ones.
+fn campaign(stride: usize) {
     let mut rng = SplitMix64::new(20261215);
     let (mut refused, mut accepted, mut ran, mut run_errors) = (0usize, 0usize, 0usize, 0usize);
     let mut to_run = Vec::new();
     for (path, text) in shipped() {
         for n in 0..PER_SCENE {
             let mutated = mutate(&text, &mut rng);
+            if n % stride != 0 {
+                continue;
+            }
             let name = PathBuf::from(format!("{}#{n}", path.display()));
             let planned = catch_unwind(AssertUnwindSafe(|| {
                 LoadedScene::from_text(mutated.clone(), &name)
@@ -227,6 +252,6 @@ fn mutated_scenes_never_panic_and_accepted_ones_run() {
         refused + accepted
     );
     assert_eq!(ran + run_errors, accepted);
-    assert!(refused + accepted >= 2000);
+    assert!(refused + accepted >= 2000 / stride);
     assert!(refused > 0 && accepted > 0);
 }
