@@ -13,13 +13,13 @@
 //!   the data do not resolve refused by name (and left out by `"auto"` with a warning naming
 //!   it), and at least 95 % of the reported estimates within 3 σ of the arm's own model.
 //! * On rapier: one arm in the normal tier; four arms and two beams behind
-//!   `#[ignore]` (the long tier: `cargo test -p flexarm-ident --test
+//!   `#[ignore]` (the long tier: `cargo test -p flexarm-ident --test tests
 //!   identifies_arms_and_beams -- --ignored`), with the same tolerances against the rapier
 //!   arm's own model (its integrator's exact sampled response, fitted in the model form).
 //!
 //! Each test prints the worst errors per arm and the identification time (estimate + fit).
 
-mod common;
+use crate::common;
 
 use std::time::Instant;
 
