@@ -156,7 +156,26 @@ fn coefficients(v: &[f64], field: FieldPath) -> Result<(), Issue> {
             format!("is {x}; must be finite"),
         ));
     }
+    if let Some((k, x)) = v
+        .iter()
+        .enumerate()
+        .find(|(_, x)| x.abs() > MAX_COEFFICIENT)
+    {
+        return Err(Issue::new(field.index(k), too_large(*x)));
+    }
     Ok(())
+}
+
+/// Largest magnitude of a controller coefficient or matrix entry. Far beyond any realisable
+/// controller; above it the analysis's products and polynomial values overflow `f64` and
+/// the loop's verdict would be a slow refusal instead of a clear one.
+pub const MAX_COEFFICIENT: f64 = 1e100;
+
+fn too_large(x: f64) -> String {
+    format!(
+        "is {x:e}; coefficients must be at most {MAX_COEFFICIENT:e} in magnitude (the \
+         analysis's products would overflow)"
+    )
 }
 
 /// A continuous transfer function from descending coefficients, proper and with a
@@ -235,6 +254,9 @@ fn matrix(v: Option<&Numbers>, field: FieldPath) -> Result<DMatrix<f64>, Issue> 
                     "must be finite",
                 ));
             }
+            if x.abs() > MAX_COEFFICIENT {
+                return Err(Issue::new(field.clone().index(i).index(j), too_large(*x)));
+            }
             m[(i, j)] = *x;
         }
     }
@@ -271,6 +293,9 @@ fn vector(v: Option<&Numbers>, n: usize, field: FieldPath) -> Result<DVector<f64
     }
     if flat.iter().any(|x| !x.is_finite()) {
         return Err(Issue::new(field, "must be finite"));
+    }
+    if let Some(x) = flat.iter().find(|x| x.abs() > MAX_COEFFICIENT) {
+        return Err(Issue::new(field, too_large(*x)));
     }
     Ok(DVector::from_vec(flat))
 }
@@ -386,6 +411,9 @@ fn lti(
         let d = c.d.unwrap_or(0.0);
         if !d.is_finite() {
             return Err(Issue::new(p("d"), "must be finite"));
+        }
+        if d.abs() > MAX_COEFFICIENT {
+            return Err(Issue::new(p("d"), too_large(d)));
         }
         Some((a, b, cv, d))
     } else {
