@@ -4,16 +4,25 @@
 //! Frf ─▶ for n = 0, 1, …, max: fit(n modes) ─▶ OrderTrial { χ², χ²/dof, BIC, error }
 //!     ─▶ chosen: the smallest n whose χ²/dof reaches the noise floor
 //!                (≤ 1 + 4·√(2/dof), what a right model gives for the measured σ),
+//!                then n + 1, n + 2, … while each is at the floor too and lowers the
+//!                BIC by more than [`BIC_STRONG_EVIDENCE`] (a mode left in the residual),
 //!        else the smallest BIC = χ² + p·ln(2·lines)
 //! ```
+//! The step past the first order at the floor matters where the floor is not the noise:
+//! on a noise-free record σ is floored at a fraction of |G| (round-off), and a nearly
+//! cancelling pole–zero pair can sit below that floor while the next order fits the record
+//! exactly (a 4-segment chain: 3 modes at χ²/dof 0.86, 4 modes at 6.6e-20, BIC 474 → 122).
+//! On a noisy record a right model's next order lowers χ² by about 4 (χ² with 4 degrees of
+//! freedom), so its BIC rises by `4·ln(2·lines) − 4 ≈ 20`: lowering it by more than 10
+//! instead has probability ≈ 5e-7.
 //! Every order's optimum is also tested mode by mode ([`crate::fit::mode_significance`]:
 //! the F-test of the fit without the mode, and each frequency's relative σ): an order with
 //! a mode the data do not resolve is [`crate::Error::NotResolved`] — refused at a fixed
 //! order, never chosen by `"auto"`, which names the mode in its warnings when it chooses a
 //! lower order.
 //!
-//! The search stops one order after the first that reaches the noise floor (that order is
-//! reported as the alternative that did not improve enough to matter). Each order is
+//! The search stops one order after the chosen one (that order is reported as the
+//! alternative that did not improve enough to matter). Each order is
 //! continued from the fit below it ([`crate::fit::fit_continuing`]). An order whose fit
 //! failed (no valid optimum, or a parameter at a bound: [`crate::Error::AtBound`]) is never
 //! chosen; when a higher order failed, [`OrderSelection::warnings`] says so, naming what the
@@ -44,6 +53,9 @@ pub enum OrderRule {
     Fixed,
     /// The smallest order whose reduced χ² reached the noise floor.
     NoiseFloor,
+    /// An order above the smallest one at the noise floor: each order up to it is at the
+    /// floor too and lowers the BIC by more than [`BIC_STRONG_EVIDENCE`].
+    NoiseFloorBic,
     /// No order reached the floor: the smallest Bayesian information criterion.
     Bic,
 }
@@ -83,6 +95,10 @@ pub struct OrderSelection {
     /// clean.
     pub warnings: Vec<String>,
 }
+
+/// How much an order above the first one at the noise floor must lower the BIC to be chosen
+/// instead ("very strong" evidence on the Kass–Raftery scale).
+pub const BIC_STRONG_EVIDENCE: f64 = 10.0;
 
 /// The χ²/dof a right model stays below (mean 1, standard deviation √(2/dof); four of them).
 #[must_use]
@@ -175,8 +191,10 @@ pub fn fit_order(frf: &Frf, options: &FitOptions, order: ModelOrder) -> Result<O
             let mut unresolved: Vec<usize> = Vec::new();
             let mut first_error: Option<Error> = None;
             let mut floor_at: Option<usize> = None;
+            // The order chosen so far among those at the floor (see the module docs).
+            let mut chosen: Option<usize> = None;
             for n in 0..=max_modes {
-                if floor_at.is_some_and(|f| n > f + 1) {
+                if chosen.is_some_and(|c| n > c + 1) {
                     break;
                 }
                 let lower = n
@@ -187,6 +205,14 @@ pub fn fit_order(frf: &Frf, options: &FitOptions, order: ModelOrder) -> Result<O
                 let t = trial(n, &r);
                 if t.at_noise_floor && floor_at.is_none() {
                     floor_at = Some(n);
+                    chosen = Some(n);
+                } else if let Some(c) = chosen.filter(|&c| n == c + 1 && t.at_noise_floor) {
+                    let lower_bic = tried.get(c).and_then(|l: &OrderTrial| l.bic);
+                    if let (Some(b), Some(lb)) = (t.bic, lower_bic)
+                        && b < lb - BIC_STRONG_EVIDENCE
+                    {
+                        chosen = Some(n);
+                    }
                 }
                 tried.push(t);
                 match r {
@@ -204,9 +230,10 @@ pub fn fit_order(frf: &Frf, options: &FitOptions, order: ModelOrder) -> Result<O
                     }
                 }
             }
-            let (n, rule) = match floor_at {
-                Some(n) => (n, OrderRule::NoiseFloor),
-                None => {
+            let (n, rule) = match (floor_at, chosen) {
+                (Some(f), Some(c)) if c > f => (c, OrderRule::NoiseFloorBic),
+                (Some(n), _) => (n, OrderRule::NoiseFloor),
+                (None, _) => {
                     let best = tried
                         .iter()
                         .filter_map(|t| t.bic.map(|b| (t.n_modes, b)))
@@ -394,4 +421,44 @@ mod tests {
             sel.warnings
         );
     }
+
+    /// Noise-free, a second pair nearly cancelling (zero and pole 0.06 % apart, ζ 0.1): its
+    /// signature is below the σ floor the fit puts on a noise-free record, so the 1-mode fit
+    /// is "at the noise floor"; the 2-mode fit is exact and lowers the BIC by far more than
+    /// [`BIC_STRONG_EVIDENCE`]: `"auto"` chooses it, with its rule.
+    #[test]
+    fn auto_goes_past_the_floor_where_the_next_order_is_exact() {
+        let mut truth = PlantModel::paper();
+        truth.modes.push(flexarm_control::FlexMode {
+            antiresonance_rad_s: GAP_ZERO_RAD_S,
+            antiresonance_damping: 0.1,
+            resonance_rad_s: GAP_POLE_RAD_S,
+            resonance_damping: 0.1,
+        });
+        let w: Vec<f64> = (0..240).map(|i| 1.0 * 1.026f64.powi(i)).collect();
+        let frf = Frf::from_model(&truth, &w, Some(1e-3)).expect("frf");
+        let sel = fit_order(
+            &frf,
+            &FitOptions::default(),
+            ModelOrder::Auto { max_modes: 3 },
+        )
+        .expect("auto");
+        eprintln!("{:?}", sel.tried);
+        assert!(sel.tried[1].at_noise_floor, "{:?}", sel.tried);
+        assert_eq!(sel.n_modes, 2, "{:?}", sel.tried);
+        assert_eq!(sel.rule, OrderRule::NoiseFloorBic);
+        let (b1, b2) = (sel.tried[1].bic.unwrap(), sel.tried[2].bic.unwrap());
+        assert!(b2 < b1 - BIC_STRONG_EVIDENCE, "{b1} {b2}");
+        let m = &sel.identified.model.modes[1];
+        assert!(
+            (m.resonance_rad_s / GAP_POLE_RAD_S - 1.0).abs() < 1e-6,
+            "{m:?}"
+        );
+        assert!(
+            (m.antiresonance_rad_s / GAP_ZERO_RAD_S - 1.0).abs() < 1e-6,
+            "{m:?}"
+        );
+    }
+    const GAP_ZERO_RAD_S: f64 = 345.6;
+    const GAP_POLE_RAD_S: f64 = 345.8;
 }

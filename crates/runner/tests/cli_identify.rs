@@ -367,3 +367,94 @@ fn a_noisy_records_err_over_sigma_is_the_ratio_of_its_columns() {
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(!out.contains("noise-free") && !out.contains('ʳ'), "{out}");
 }
+
+/// The issue's 4-segment chain (drive pair below the modes, 240 lines, noise-free on the
+/// twin): its fourth pair (zero and pole 0.06 % apart) is below the σ floor of a noise-free
+/// record, so the 3-mode fit is "at the noise floor"; the 4-mode fit is exact and lowers the
+/// BIC far more than 10: `"auto"` returns all four modes, within 1e-3 of the simulated arm.
+#[test]
+fn auto_returns_every_mode_of_a_noise_free_four_segment_chain() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let segment = |k: f64, c: f64| {
+        format!(
+            "[[arm.segment]]\nmass_kg = 0.1\nlength_m = 0.2\ninertia_kg_m2 = 0.000333\n\
+             joint_stiffness_nm_per_rad = {k}\njoint_damping_nms_per_rad = {c}\n"
+        )
+    };
+    let text = format!(
+        "[sim]\ndt_s = 0.001\nsubsteps = 4\nduration_s = 5.0\nseed = 3\nbackend = \"linear\"\n\
+         [arm]\nhub_inertia_kg_m2 = 0.01\n{}{}{}{}\
+         [motor]\nfreq_rad_s = 30.0\ndamping = 0.3\n[delay]\ninput_s = 0.02\noutput_s = 0.03\n\
+         [identification]\nmode = \"experiment\"\nband_rad_s = [1.0, 500.0]\nlines = 240\n\
+         periods = 3\namplitude_nm = 0.002\nmodes = \"auto\"\nseed = 11\n\
+         [[controller]]\nkind = \"proposed\"\nname = \"proposed\"\nmodel = \"identified\"\n\
+         [[case]]\nname = \"step\"\nkind = \"step\"\n",
+        segment(30.0, 0.018),
+        segment(20.0, 0.012),
+        segment(15.0, 0.009),
+        segment(10.0, 0.006),
+    );
+    let p = dir.path().join("chain4.toml");
+    std::fs::write(&p, text).expect("write");
+    let v = common::success_json(&["identify", p.to_str().expect("utf-8"), "--json"]);
+    let order = &v["order"];
+    assert_eq!(order["n_modes"], 4, "{order}");
+    assert_eq!(order["rule"], "noise_floor_bic", "{order}");
+    let tried = order["tried"].as_array().expect("tried");
+    assert_eq!(tried[3]["at_noise_floor"], true, "{order}");
+    let bic = |k: usize| tried[k]["bic"].as_f64().expect("bic");
+    assert!(bic(4) < bic(3) - 10.0, "{order}");
+    let (sim, id) = (&v["simulated"], &v["identified"]);
+    let rel = |a: &Value, b: &Value| {
+        (a.as_f64().expect("number") / b.as_f64().expect("number") - 1.0).abs()
+    };
+    assert!(rel(&id["gain"], &sim["gain"]) < 1e-3, "{id} {sim}");
+    for m in 0..4 {
+        for f in [
+            "antiresonance_rad_s",
+            "antiresonance_damping",
+            "resonance_rad_s",
+            "resonance_damping",
+        ] {
+            let e = rel(&id["modes"][m][f], &sim["modes"][m][f]);
+            assert!(e < 1e-3, "modes[{m}].{f}: {e:e}");
+        }
+    }
+}
+
+/// The issue's steel strip (0.8 m × 25 mm × 3 mm, 16 bars, hub 0.05 kg·m²) with
+/// `modes = 3`: the third pair was fitted 373.6 rad/s, ζ̃3 0.98 (at the bound) against
+/// 422.5 rad/s, ζ̃3 0.21. Now it exits 0 with every frequency within 1 % and every damping
+/// within 10 % of the simulated arm.
+#[test]
+fn the_steel_strip_reproducer_fits_its_third_mode() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let text = "[sim]\ndt_s = 0.001\nsubsteps = 4\nduration_s = 4.0\nseed = 3\n\
+                backend = \"linear\"\n[arm.beam]\nlength_m = 0.8\nflexural_rigidity_nm2 = 11.25\n\
+                mass_per_length_kg_m = 0.58875\nsegments = 16\nhub_inertia_kg_m2 = 0.05\n\
+                damping_ratio = 0.02\n[motor]\nfreq_rad_s = 95.0\ndamping = 0.15\n\
+                [delay]\ninput_s = 0.1\noutput_s = 0.1\n[identification]\n\
+                mode = \"experiment\"\nband_rad_s = [0.5, 300.0]\nlines = 120\nperiods = 3\n\
+                amplitude_nm = 0.05\nmodes = 3\nseed = 7\n[[controller]]\nkind = \"proposed\"\n\
+                name = \"proposed\"\nmodel = \"identified\"\n[[case]]\nname = \"step\"\n\
+                kind = \"step\"\namplitude = 1.0\n";
+    let p = dir.path().join("steel16.toml");
+    std::fs::write(&p, text).expect("write");
+    let v = common::success_json(&["identify", p.to_str().expect("utf-8"), "--json"]);
+    let (sim, id) = (&v["simulated"], &v["identified"]);
+    let rel = |a: &Value, b: &Value| {
+        (a.as_f64().expect("number") / b.as_f64().expect("number") - 1.0).abs()
+    };
+    for m in 0..3 {
+        for (f, tol) in [
+            ("antiresonance_rad_s", 0.01),
+            ("resonance_rad_s", 0.01),
+            ("antiresonance_damping", 0.1),
+            ("resonance_damping", 0.1),
+        ] {
+            let e = rel(&id["modes"][m][f], &sim["modes"][m][f]);
+            assert!(e < tol, "modes[{m}].{f}: {e:e} ({id} {sim})");
+        }
+    }
+    assert!(rel(&id["gain"], &sim["gain"]) < 5e-3, "{id} {sim}");
+}

@@ -115,6 +115,10 @@ pub(crate) fn print_identification(ident: &pipeline::IdentOutcome) {
         let rule = match o.rule {
             flexarm_ident::OrderRule::Fixed => "fixed by the scene",
             flexarm_ident::OrderRule::NoiseFloor => "the smallest order at the noise floor",
+            flexarm_ident::OrderRule::NoiseFloorBic => {
+                "at the noise floor, past the smallest such order: each added mode lowered \
+                 the BIC by more than 10"
+            }
             flexarm_ident::OrderRule::Bic => "no order at the noise floor: the smallest BIC",
         };
         crate::outln!("order: {} flexible mode(s), {rule}", o.n_modes);

@@ -69,6 +69,7 @@ pub fn identification_json(ident: &IdentOutcome) -> Value {
             "rule": match o.rule {
                 OrderRule::Fixed => "fixed",
                 OrderRule::NoiseFloor => "noise_floor",
+                OrderRule::NoiseFloorBic => "noise_floor_bic",
                 OrderRule::Bic => "bic",
             },
             "tried": o.tried.iter().map(|t| json!({
