@@ -458,3 +458,32 @@ fn the_steel_strip_reproducer_fits_its_third_mode() {
     }
     assert!(rel(&id["gain"], &sim["gain"]) < 5e-3, "{id} {sim}");
 }
+
+/// A stiff 8-bar steel strip on a light hub, on rapier at one substep: the integrator
+/// diverges (the record reaches ~1e180 rad/s, finite). The fit used to fail on it with an
+/// optimiser message; now the experiment is refused as a diverged simulation, naming the
+/// field to raise.
+#[test]
+fn a_diverged_rapier_experiment_is_named_with_the_field_to_raise() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let text = "[sim]\ndt_s = 0.001\nsubsteps = 1\nduration_s = 4.0\nseed = 3\n\
+                backend = \"rapier\"\n[arm.beam]\nlength_m = 0.8\nflexural_rigidity_nm2 = 11.25\n\
+                mass_per_length_kg_m = 0.58875\nsegments = 8\nhub_inertia_kg_m2 = 0.005\n\
+                damping_ratio = 0.02\n[motor]\nfreq_rad_s = 95.0\ndamping = 0.15\n\
+                [delay]\ninput_s = 0.1\noutput_s = 0.1\n[identification]\n\
+                mode = \"experiment\"\nband_rad_s = [0.5, 300.0]\nlines = 40\nperiods = 3\n\
+                amplitude_nm = 0.05\nmodes = 1\nseed = 7\n[[controller]]\nkind = \"proposed\"\n\
+                name = \"proposed\"\nmodel = \"identified\"\n[[case]]\nname = \"step\"\n\
+                kind = \"step\"\namplitude = 1.0\n";
+    let p = dir.path().join("diverges.toml");
+    std::fs::write(&p, text).expect("write");
+    let o = flexarm(&["identify", p.to_str().expect("utf-8")]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("identification experiment: the simulated arm diverged")
+            && err.contains("× its linear model's at the excited lines")
+            && err.contains("`sim.substeps` = 1: raise it"),
+        "{err}"
+    );
+}

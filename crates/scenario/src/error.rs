@@ -49,6 +49,33 @@ pub enum Error {
         /// The identification crate's error.
         cause: flexarm_ident::Error,
     },
+    /// The identification experiment's response is not the arm's: the simulation diverged,
+    /// or its hub does not follow the torque (see `pipeline::identify::DIVERGED_RATIO`).
+    #[error(
+        "identification experiment: the simulated arm {}: its measured response is {} × its \
+         linear model's at the excited lines (median; a sound simulation agrees within a few \
+         per cent){}",
+        if *ratio > 1.0 { "diverged" } else { "does not follow the torque" },
+        if *ratio == 0.0 || !ratio.is_finite() {
+            format!("{ratio}")
+        } else {
+            format!("{ratio:.3e}")
+        },
+        if matches!(backend, flexarm_plant::Backend::Rapier) {
+            format!("; rapier's integrator fails on this arm at `sim.substeps` = {substeps}: \
+                     raise it (stiff, fine chains need more)")
+        } else {
+            String::new()
+        }
+    )]
+    Diverged {
+        /// The backend that ran the experiment.
+        backend: flexarm_plant::Backend,
+        /// Median over the lines of |measured| / |model|.
+        ratio: f64,
+        /// The scene's `sim.substeps`.
+        substeps: usize,
+    },
     /// The MCAP log could not be written.
     #[error("{}: cannot write the log: {cause}", path.display())]
     Log {

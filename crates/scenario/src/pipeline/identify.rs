@@ -112,6 +112,13 @@ pub fn identify(
     };
     let frf = flexarm_ident::estimate(&record, &FrfOptions::default())
         .map_err(|e| Error::ident("FRF estimate", e))?;
+    if let Some(ratio) = divergence_ratio(&frf, &nominal) {
+        return Err(Error::Diverged {
+            backend,
+            ratio,
+            substeps: plan.sim.substeps,
+        });
+    }
     let order = flexarm_ident::fit_order(&frf, &id.fit, id.order)
         .map_err(|e| Error::ident("model fit", e))?;
     let identified = order.identified.clone();
@@ -144,10 +151,72 @@ pub fn identify(
     }))
 }
 
+/// How far a measured response may stray from the nominal model's (median over the lines of
+/// `|Ĝ| / |G|`) before the simulation is declared diverged. The nominal model is the analytic
+/// model of the same arm: a stable simulation agrees with it to a few per cent (rapier's
+/// integrator shifts modes by ~1 %), so a factor of 1000 is never modelling error.
+pub const DIVERGED_RATIO: f64 = 1e3;
+
+/// `Some(median |Ĝ|/|G|)` when the measured response is not finite or strays from the
+/// nominal model's by more than a factor [`DIVERGED_RATIO`] either way (a simulation that
+/// diverged, or one whose hub does not follow the torque), else `None`.
+fn divergence_ratio(frf: &flexarm_ident::Frf, nominal: &PlantModel) -> Option<f64> {
+    // The continuous response: at the lines (below 0.8 of Nyquist) the hold changes the
+    // magnitude by less than a factor 2, far inside the threshold.
+    let mut ratios: Vec<f64> = frf
+        .response
+        .iter()
+        .zip(&frf.freq_rad_s)
+        .map(|(m, &w)| (m.norm(), nominal.freq_response(w).norm()))
+        .filter(|&(_, g)| g > 0.0)
+        .map(|(m, g)| m / g)
+        .collect();
+    if ratios.is_empty() {
+        return None;
+    }
+    if ratios.iter().any(|r| !r.is_finite()) {
+        return Some(f64::INFINITY);
+    }
+    ratios.sort_by(f64::total_cmp);
+    let median = ratios[ratios.len() / 2];
+    (median > DIVERGED_RATIO || median < 1.0 / DIVERGED_RATIO).then_some(median)
+}
+
 /// The `[arm.beam]` link's continuum modes beside the chain's, when the arm is one.
 fn with_continuum(plan: &ScenePlan, table: IdentTable) -> IdentTable {
     match &plan.continuum {
         Some(c) => table.with_continuum(c),
         None => table,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The nominal model's own (sampled) response, and ten times it, are not diverged; the
+    /// same response 1e-4 or 1e6 times as large, or with a non-finite line, is.
+    #[test]
+    fn a_response_far_above_the_model_is_a_divergence() {
+        let model = PlantModel::paper();
+        let w: Vec<f64> = (0..100).map(|i| 0.5 * 1.05f64.powi(i)).collect();
+        let mut frf = flexarm_ident::Frf::from_model(&model, &w, Some(1e-3)).expect("frf");
+        assert_eq!(divergence_ratio(&frf, &model), None);
+        for g in &mut frf.response {
+            *g *= 10.0;
+        }
+        assert_eq!(divergence_ratio(&frf, &model), None);
+        for g in &mut frf.response {
+            *g *= 1e-5;
+        }
+        let r = divergence_ratio(&frf, &model).expect("does not follow");
+        assert!((r / 1e-4 - 1.0).abs() < 1e-4, "{r}");
+        for g in &mut frf.response {
+            *g *= 1e10;
+        }
+        let r = divergence_ratio(&frf, &model).expect("diverged");
+        assert!((r / 1e6 - 1.0).abs() < 1e-4, "{r}");
+        frf.response[3] *= f64::INFINITY;
+        assert_eq!(divergence_ratio(&frf, &model), Some(f64::INFINITY));
     }
 }
