@@ -163,95 +163,104 @@ fn mutated_scenes_never_panic_and_accepted_ones_run() {
     campaign(1);
 }
 
-/// Plans mutation `n` of each shipped scene for every `n % stride == 0` (all of them drawn,
-/// in order, from one seeded stream) and runs the accepted ones.
+/// What one mutated scene did.
+enum Outcome {
+    /// Refused with a located error.
+    Refused,
+    /// Accepted; its runs finished.
+    Ran,
+    /// Accepted; its run ended in a clean error.
+    RunError,
+}
+
+/// Plans `mutated` (never a panic; a located refusal or a plan inside the budget) and runs
+/// an accepted plan on the linear backend. Panics naming the case on any violation.
+fn check_one(name: &Path, mutated: &str) -> Outcome {
+    let planned = catch_unwind(AssertUnwindSafe(|| {
+        LoadedScene::from_text(mutated.to_owned(), name)
+    }));
+    let Ok(planned) = planned else {
+        panic!("planning panicked on {}:\n{mutated}", name.display());
+    };
+    let loaded = match planned {
+        Ok(l) => l,
+        Err(SceneError::Invalid { line, column, .. }) => {
+            assert!(
+                line >= 1 && column >= 1,
+                "{}: unlocated error",
+                name.display()
+            );
+            return Outcome::Refused;
+        }
+        Err(e) => panic!("{}: not a located error: {e}", name.display()),
+    };
+    // The budget holds for every accepted plan.
+    let plan = &loaded.plan;
+    assert!(
+        plan.total_samples() <= plan.sim.max_samples,
+        "{}",
+        name.display()
+    );
+    assert!(plan.sim.substeps <= budget::MAX_SUBSTEPS as usize);
+    assert!(plan.plant.arm.segments.len() <= budget::MAX_SEGMENTS);
+    if run_one(name, mutated, &loaded).0 {
+        Outcome::Ran
+    } else {
+        Outcome::RunError
+    }
+}
+
+/// Draws mutation `n` of each shipped scene in order from one seeded stream (every `n`, so
+/// a sample is a subset of the whole campaign's cases), and for every `n % stride == 0`
+/// plans it and runs the accepted ones ([`check_one`]), on one worker per core.
 fn campaign(stride: usize) {
     let mut rng = SplitMix64::new(20261215);
-    let (mut refused, mut accepted, mut ran, mut run_errors) = (0usize, 0usize, 0usize, 0usize);
-    let mut to_run = Vec::new();
+    let mut cases = Vec::new();
     for (path, text) in shipped() {
         for n in 0..PER_SCENE {
             let mutated = mutate(&text, &mut rng);
-            if n % stride != 0 {
-                continue;
+            if n % stride == 0 {
+                cases.push((PathBuf::from(format!("{}#{n}", path.display())), mutated));
             }
-            let name = PathBuf::from(format!("{}#{n}", path.display()));
-            let planned = catch_unwind(AssertUnwindSafe(|| {
-                LoadedScene::from_text(mutated.clone(), &name)
-            }));
-            let Ok(planned) = planned else {
-                panic!(
-                    "planning panicked on mutation {n} of {}:\n{mutated}",
-                    path.display()
-                );
-            };
-            let loaded = match planned {
-                Ok(l) => l,
-                Err(SceneError::Invalid { line, column, .. }) => {
-                    assert!(
-                        line >= 1 && column >= 1,
-                        "{}: unlocated error",
-                        name.display()
-                    );
-                    refused += 1;
-                    continue;
-                }
-                Err(e) => panic!("{}: not a located error: {e}", name.display()),
-            };
-            accepted += 1;
-            // The budget holds for every accepted plan.
-            let plan = &loaded.plan;
-            assert!(
-                plan.total_samples() <= plan.sim.max_samples,
-                "{}",
-                name.display()
-            );
-            assert!(plan.sim.substeps <= budget::MAX_SUBSTEPS as usize);
-            assert!(plan.plant.arm.segments.len() <= budget::MAX_SEGMENTS);
-            to_run.push((name, mutated, loaded));
         }
     }
-    // Every accepted mutation runs on the linear backend (two workers).
+    let workers = std::thread::available_parallelism().map_or(2, |n| n.get().clamp(1, 8));
     let next = std::sync::atomic::AtomicUsize::new(0);
-    let results: Vec<(bool, String)> = std::thread::scope(|scope| {
-        let workers: Vec<_> = (0..2)
+    let results: Vec<Outcome> = std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..workers)
             .map(|_| {
                 scope.spawn(|| {
                     let mut out = Vec::new();
                     loop {
                         let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                        let Some((name, mutated, loaded)) = to_run.get(i) else {
+                        let Some((name, mutated)) = cases.get(i) else {
                             break;
                         };
-                        out.push(run_one(name, mutated, loaded));
+                        out.push(check_one(name, mutated));
                     }
                     out
                 })
             })
             .collect();
-        workers
+        handles
             .into_iter()
-            .flat_map(|w| {
-                w.join()
-                    .unwrap_or_else(|_| vec![(false, "panicked".into())])
+            .flat_map(|h| {
+                h.join()
+                    .unwrap_or_else(|_| panic!("a mutated scene failed (its message is above)"))
             })
             .collect()
     });
-    for (ok, message) in &results {
-        if *ok {
-            ran += 1;
-        } else if message == "panicked" {
-            panic!("a run panicked");
-        } else {
-            run_errors += 1;
-        }
-    }
+    let count = |f: fn(&Outcome) -> bool| results.iter().filter(|o| f(o)).count();
+    let refused = count(|o| matches!(o, Outcome::Refused));
+    let ran = count(|o| matches!(o, Outcome::Ran));
+    let run_errors = count(|o| matches!(o, Outcome::RunError));
+    let accepted = ran + run_errors;
     println!(
         "{} mutations: {refused} refused with a location, {accepted} accepted; \
          {ran} of their runs finished, {run_errors} ended in a clean error",
         refused + accepted
     );
-    assert_eq!(ran + run_errors, accepted);
+    assert_eq!(refused + accepted, cases.len());
     assert!(refused + accepted >= 2000 / stride);
     assert!(refused > 0 && accepted > 0);
 }
