@@ -8,10 +8,11 @@ use std::sync::Mutex;
 use flexarm_plant::{AnyPlant, Backend, Plant};
 use flexarm_scenario::LoadedScene;
 use flexarm_scenario::log::{
-    self, FRAME_TRANSFORMS, LogSettings, LogSink, McapLog, MemorySink, RunInfo, RunLogger,
-    SignalEncoding, merge, source,
+    self, FRAME_TRANSFORMS, LogSink, McapLog, MemorySink, RunInfo, RunLogger, merge, source,
 };
 use flexarm_scenario::pipeline::{RunOptions, run_scene};
+use flexarm_scenario::plan::LogSettings;
+use flexarm_scenario::scene::SignalEncoding;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use serde_json::Value;
 

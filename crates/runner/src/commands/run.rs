@@ -26,9 +26,8 @@ use flexarm_scenario::pipeline::{self, Phase, RunOptions, SceneRun};
 use flexarm_scenario::scene::CaseKind;
 use flexarm_scenario::verdict::LoopVerdict;
 
-use flexarm_scenario::log::{
-    LogCompression, LogSink, McapLog, SignalEncoding, Tee, clean_stale_temps,
-};
+use flexarm_scenario::log::{LogSink, McapLog, Tee, clean_stale_temps};
+use flexarm_scenario::scene::{LogCompression, SignalEncoding};
 
 use super::progress::SceneProgress;
 use super::{OutDir, THREADS, stop_flag};

@@ -3,49 +3,9 @@
 //! fields, which Foxglove decodes natively) or JSON (`jsonschema`/`json`).
 //! See the performance section of [`crate::log`] for the comparison.
 
-use serde::{Deserialize, Serialize};
-
 use super::flat::FlatSchema;
 use super::sink::ChannelSpec;
-
-/// How flat numeric records are encoded.
-#[derive(
-    Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema,
-)]
-#[serde(rename_all = "lowercase")]
-pub enum SignalEncoding {
-    /// One JSON object per record (`{"t":0.005,"r":1.0,…}`), schema `jsonschema`.
-    Json,
-    /// One protobuf message of `double` fields per record, schema a `FileDescriptorSet`
-    /// (the default; the poses are then protobuf `foxglove.FrameTransforms`).
-    #[default]
-    Protobuf,
-}
-
-impl SignalEncoding {
-    /// `json` or `protobuf`.
-    #[must_use]
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Self::Json => "json",
-            Self::Protobuf => "protobuf",
-        }
-    }
-}
-
-impl std::str::FromStr for SignalEncoding {
-    type Err = String;
-
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "json" => Ok(Self::Json),
-            "protobuf" => Ok(Self::Protobuf),
-            other => Err(format!(
-                "unknown log encoding `{other}` (expected json or protobuf)"
-            )),
-        }
-    }
-}
+use crate::scene::SignalEncoding;
 
 /// A [`FlatSchema`] with its encoding: builds the channel and encodes records fast (no
 /// intermediate JSON value). Values must be finite (the caller guarantees it: kept samples

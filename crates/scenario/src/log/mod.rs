@@ -107,7 +107,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use serde_json::Value;
 
-pub use encode::{FlatEncoder, SignalEncoding};
+pub use encode::FlatEncoder;
 pub use flat::{FlatRecordError, FlatSchema};
 pub use foxglove::{
     FRAME_TRANSFORMS, FRAME_TRANSFORMS_SCHEMA, FramePose, LinkShape, SCENE_UPDATE,
@@ -115,14 +115,13 @@ pub use foxglove::{
     frame_transforms_json_into, frame_transforms_protobuf_into, scene_update_schema, timestamp,
 };
 pub use producer::{
-    DEFAULT_POSE_RATE_HZ, DEFAULT_SIGNAL_RATE_HZ, LogSettings, RUN_SPACING_M, RunInfo, RunLogger,
-    chain_transforms, log_identification, run_frames,
+    RUN_SPACING_M, RunInfo, RunLogger, chain_transforms, log_identification, run_frames,
 };
 pub use sink::{ChannelSpec, LogSink, MemorySink, SinkChannel, Tee};
 pub use stream::{MergeStats, SourceReader, SourceWriter, merge, source};
 pub use writer::{
-    ChannelId, FinishedLog, LogCompression, MESSAGE_ENCODING, McapLog, McapLogError,
-    SCHEMA_ENCODING, clean_stale_temps, interrupted_path, temp_path_for,
+    ChannelId, FinishedLog, MESSAGE_ENCODING, McapLog, McapLogError, SCHEMA_ENCODING,
+    clean_stale_temps, interrupted_path, temp_path_for,
 };
 
 use flexarm_control::sim::Sample;
@@ -132,13 +131,13 @@ use crate::design::{ControllerDesign, DesignKind};
 use crate::pipeline::{
     IdentOutcome, RunResult, SceneRun, design_json, expectation_json, model_json, run_json,
 };
-use crate::plan::{LoadedScene, ScenePlan};
+use crate::plan::{DEFAULT_SIGNAL_RATE_HZ, LoadedScene, ScenePlan};
 
 /// JSON schema of the `/expectations` message (one at the end of the log).
 pub const EXPECTATIONS_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","title":"flexarm.Expectations","type":"object","properties":{"interrupted":{"type":"boolean"},"expectations":{"type":"array","items":{"type":"object","description":"one checked expectation: name, ok, value, limit","properties":{"name":{"type":"string"},"ok":{"type":"boolean"}},"required":["name","ok"]}}},"required":["interrupted","expectations"]}"#;
 
 /// Default rate at which the loop signals are logged (Hz); the plan's
-/// [`LogSettings::signal_rate_hz`] decides.
+/// [`LogSettings::signal_rate_hz`](crate::plan::LogSettings::signal_rate_hz) decides.
 pub const LOOP_RATE_HZ: f64 = DEFAULT_SIGNAL_RATE_HZ;
 
 /// Flattens a JSON value into `prefix.key` → string (numbers as JSON text).

@@ -18,7 +18,7 @@ use flexarm_ident::Record;
 use flexarm_plant::PlantParams;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
-use super::encode::{FlatEncoder, SignalEncoding};
+use super::encode::FlatEncoder;
 use super::flat::FlatSchema;
 use super::foxglove::{
     FRAME_TRANSFORMS, FRAME_TRANSFORMS_SCHEMA, FramePose, LinkShape, SCENE_UPDATE,
@@ -27,75 +27,12 @@ use super::foxglove::{
 };
 use super::sink::ChannelSpec;
 use super::stream::{SourceChannel, SourceWriter};
-use super::writer::{LogCompression, McapLogError, Result};
-
-/// Default rate of the loop signals in the log (Hz).
-pub const DEFAULT_SIGNAL_RATE_HZ: f64 = 200.0;
-/// Default rate of the arm poses in the log (Hz).
-pub const DEFAULT_POSE_RATE_HZ: f64 = 50.0;
+use super::writer::{McapLogError, Result};
+use crate::plan::LogSettings;
+use crate::scene::SignalEncoding;
 
 /// Distance between the arms of consecutive runs in the 3D view (m).
 pub const RUN_SPACING_M: f64 = 1.0;
-
-/// What the log records and how (scene `[log]`, overridden by command-line flags).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LogSettings {
-    /// Loop-signal rate (Hz); logged every `round(1/(rate·dt))` samples.
-    pub signal_rate_hz: f64,
-    /// Arm-pose rate (Hz).
-    pub pose_rate_hz: f64,
-    /// Encoding of the loop signals, the identification samples and the arm poses.
-    pub encoding: SignalEncoding,
-    /// Compression of the log's chunks.
-    pub compression: LogCompression,
-}
-
-impl Default for LogSettings {
-    fn default() -> Self {
-        Self {
-            signal_rate_hz: DEFAULT_SIGNAL_RATE_HZ,
-            pose_rate_hz: DEFAULT_POSE_RATE_HZ,
-            encoding: SignalEncoding::default(),
-            compression: LogCompression::default(),
-        }
-    }
-}
-
-impl LogSettings {
-    /// Checks the rates against the loop's sample time: each in `(0, 1/dt_s]` Hz. Returns
-    /// the offending field (`signal_rate_hz` or `pose_rate_hz`) and why.
-    ///
-    /// # Errors
-    /// `(field, message)` for a rate out of range.
-    pub fn check(&self, dt_s: f64) -> Result<(), (&'static str, String)> {
-        let max = 1.0 / dt_s;
-        for (field, v) in [
-            ("signal_rate_hz", self.signal_rate_hz),
-            ("pose_rate_hz", self.pose_rate_hz),
-        ] {
-            if !(v.is_finite() && v > 0.0 && v <= max * (1.0 + 1e-9)) {
-                return Err((
-                    field,
-                    format!(
-                        "is {v} Hz; must be in (0, {max}] Hz (at most the loop's sample rate 1/dt_s)"
-                    ),
-                ));
-            }
-        }
-        Ok(())
-    }
-
-    /// Samples between two logged values at `rate_hz` with sample time `dt_s` (at least 1).
-    #[must_use]
-    pub fn stride(rate_hz: f64, dt_s: f64) -> usize {
-        let s = (1.0 / (rate_hz * dt_s)).round();
-        if s.is_finite() && s >= 1.0 {
-            s as usize
-        } else {
-            1
-        }
-    }
-}
 
 pub(crate) fn ns(t_s: f64) -> u64 {
     (t_s * 1e9).round().max(0.0) as u64

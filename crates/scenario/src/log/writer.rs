@@ -36,6 +36,7 @@ use std::path::{Path, PathBuf};
 use serde_json::Value;
 
 use super::sink::{ChannelSpec, SinkChannel};
+use crate::scene::LogCompression;
 
 mod buffered;
 mod error;
@@ -46,53 +47,6 @@ use buffered::Pending;
 pub use error::{McapLogError, Result};
 use file::McapFile;
 pub use temp::{clean_stale_temps, interrupted_path, temp_path_for};
-
-/// How the log's chunks are compressed (scene `[log] compression`, `--log-compression`).
-#[derive(
-    Debug,
-    Clone,
-    Copy,
-    Default,
-    PartialEq,
-    Eq,
-    serde::Serialize,
-    serde::Deserialize,
-    schemars::JsonSchema,
-)]
-#[serde(rename_all = "lowercase")]
-pub enum LogCompression {
-    /// zstd (level 1): files 2.5–3.6× (protobuf) or 4.4–6.3× (JSON) smaller; compressing
-    /// costs about as much CPU as the linear simulation itself.
-    Zstd,
-    /// Chunks stored uncompressed (the default): the fastest write, the largest file.
-    #[default]
-    None,
-}
-
-impl LogCompression {
-    /// `zstd` or `none`.
-    #[must_use]
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Self::Zstd => "zstd",
-            Self::None => "none",
-        }
-    }
-}
-
-impl std::str::FromStr for LogCompression {
-    type Err = String;
-
-    fn from_str(s: &str) -> std::result::Result<Self, Self::Err> {
-        match s {
-            "zstd" => Ok(Self::Zstd),
-            "none" => Ok(Self::None),
-            other => Err(format!(
-                "unknown log compression `{other}` (expected zstd or none)"
-            )),
-        }
-    }
-}
 
 /// The `library` field of the files' MCAP header.
 const LIBRARY: &str = concat!("flexarm-scenario ", env!("CARGO_PKG_VERSION"));

@@ -16,8 +16,8 @@ use super::{RunOptions, TICK_SAMPLES};
 use crate::design::ControllerDesign;
 use crate::design::DesignKind;
 use crate::error::{Error, Result};
-use crate::log::{LogSettings, RunInfo, RunLogger, SourceWriter};
-use crate::plan::{CasePlan, ScenePlan};
+use crate::log::{RunInfo, RunLogger, SourceWriter};
+use crate::plan::{CasePlan, LogSettings, ScenePlan};
 use crate::scene::CaseKind;
 
 /// At most this many samples are kept in [`RunResult::sim`] of a run that streamed its log

@@ -67,8 +67,8 @@ pub const GROWTH_FLOOR: f64 = 1e-3;
 pub const RESIDUAL_WINDOW_S: f64 = 10.0;
 
 /// Default rate at which arm poses are kept for the log (Hz); the plan's
-/// [`LogSettings::pose_rate_hz`](crate::log::LogSettings) decides.
-pub const POSE_RATE_HZ: f64 = crate::log::DEFAULT_POSE_RATE_HZ;
+/// [`LogSettings::pose_rate_hz`](crate::plan::LogSettings) decides.
+pub const POSE_RATE_HZ: f64 = crate::plan::DEFAULT_POSE_RATE_HZ;
 
 /// At most this many (controller, case) runs are streamed to a log, each in its own thread;
 /// a scene with more runs simulates them on the worker pool, keeps their samples and

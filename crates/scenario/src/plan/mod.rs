@@ -28,6 +28,7 @@ mod controllers;
 mod custom;
 mod entries;
 mod ident;
+mod log;
 mod tune;
 
 use std::path::{Path, PathBuf};
@@ -41,9 +42,9 @@ pub use controllers::{
 };
 pub use entries::CasePlan;
 pub use ident::{AUTO_MAX_MODES, IdentPlan, MIN_PERIOD_S, MIN_PERIODS};
+pub use log::{DEFAULT_POSE_RATE_HZ, DEFAULT_SIGNAL_RATE_HZ, LogSettings};
 
 use crate::design::ControllerDesign;
-use crate::log::LogSettings;
 use crate::scene::{
     Backend, CaseKind, Expect, FieldPath, Issue, Scene, SceneError, read_scene_text,
 };
@@ -282,7 +283,7 @@ impl ScenePlan {
         )?;
         let expectations = entries::expectations(scene)?;
         let preflight = controllers::preflight(&controllers, &nominal, sim.dt_s)?;
-        let log = log_settings(&scene.log, sim.dt_s)?;
+        let log = log::log_settings(&scene.log, sim.dt_s)?;
         Ok(Self {
             description: scene.description.clone(),
             sim,
@@ -630,19 +631,4 @@ pub(crate) fn case_scenario(
 /// linear loop's signals scale with the amplitude.
 pub(crate) fn divergence_bound(amplitude: f64) -> f64 {
     Scenario::DEFAULT_BOUND * amplitude.abs().max(1.0)
-}
-
-/// `[log]`: each rate in (0, 1/dt] (the loop runs at 1/dt; a stride of whole samples).
-fn log_settings(section: &crate::scene::LogSection, dt_s: f64) -> Result<LogSettings, Issue> {
-    let d = LogSettings::default();
-    let settings = LogSettings {
-        signal_rate_hz: section.signal_rate_hz.unwrap_or(d.signal_rate_hz),
-        pose_rate_hz: section.pose_rate_hz.unwrap_or(d.pose_rate_hz),
-        encoding: section.encoding.unwrap_or(d.encoding),
-        compression: section.compression.unwrap_or(d.compression),
-    };
-    settings
-        .check(dt_s)
-        .map_err(|(field, msg)| Issue::new(FieldPath::key("log").then(field), msg))?;
-    Ok(settings)
 }

@@ -39,6 +39,7 @@
 //! ```
 
 pub mod location;
+mod log;
 mod pair;
 pub mod tune;
 
@@ -49,6 +50,7 @@ use serde::Deserialize;
 
 use location::toml_error;
 pub use location::{FieldPath, Issue, PathStep};
+pub use log::{LogCompression, SignalEncoding};
 
 /// A scene file that could not be read, parsed or validated.
 #[derive(Debug, thiserror::Error)]
@@ -601,9 +603,9 @@ pub struct LogSection {
     pub pose_rate_hz: Option<f64>,
     /// Encoding of the loop signals, identification samples and arm poses: `protobuf`
     /// (default) or `json`.
-    pub encoding: Option<crate::log::SignalEncoding>,
+    pub encoding: Option<SignalEncoding>,
     /// Compression of the log's chunks: `none` (default) or `zstd`.
-    pub compression: Option<crate::log::LogCompression>,
+    pub compression: Option<LogCompression>,
 }
 
 impl Scene {
