@@ -3,7 +3,6 @@
 
 use std::path::PathBuf;
 
-use crate::log::McapLogError;
 use crate::scene::{FieldPath, SceneError};
 
 /// Everything that can go wrong while planning, running or logging a scene.
@@ -54,8 +53,9 @@ pub enum Error {
     Log {
         /// The log file.
         path: PathBuf,
-        /// The writer's error.
-        cause: McapLogError,
+        /// The writer's error (the log's `McapLogError`, boxed: the scenario's error type does
+        /// not depend on the log).
+        cause: Box<dyn std::error::Error + Send + Sync>,
     },
     /// A file or folder could not be read or written.
     #[error("{}: {what}: {cause}", path.display())]

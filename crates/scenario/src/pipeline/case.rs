@@ -141,7 +141,7 @@ pub fn run_case_logged(
             Some(
                 RunLogger::new(writer, &info, params, settings).map_err(|cause| Error::Log {
                     path: "(log stream)".into(),
-                    cause,
+                    cause: Box::new(cause),
                 })?,
             )
         }

@@ -344,7 +344,7 @@ pub fn run_scene(plan: &ScenePlan, options: &RunOptions<'_>) -> Result<SceneRun>
         crate::log::replay(plan, &ident, &designs, &runs, &mut *guard, options.stop).map_err(
             |cause| Error::Log {
                 path: "(log stream)".into(),
-                cause,
+                cause: Box::new(cause),
             },
         )?;
     }
@@ -407,6 +407,6 @@ fn stream_runs(
     });
     merged.map(|_| ()).map_err(|cause| Error::Log {
         path: "(log stream)".into(),
-        cause,
+        cause: Box::new(cause),
     })
 }
