@@ -20,19 +20,10 @@ use flexarm_tune::{Evaluation, TuneOutcome, TuneProblem, TuneSpec, pareto_from, 
 
 use crate::design::DESIGN_BAND_RAD_S;
 use crate::error::{Error, Result};
-use crate::plan::{ControllerPlan, Tuning};
+use crate::plan::{ControllerPlan, TunePlan, Tuning};
 
 /// Length of the simulated step of the objective (s): the default of `flexarm design`.
 pub const TUNE_DURATION_S: f64 = 40.0;
-
-/// What a scene's `tune = { … }` asks for.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TunePlan {
-    /// Objective, constraints, bounds, seed and budget.
-    pub spec: TuneSpec,
-    /// `pareto = N`: also the trade-off curve of N designs (for `flexarm report`).
-    pub pareto: Option<usize>,
-}
 
 /// The tuning problem of a proposed controller.
 ///

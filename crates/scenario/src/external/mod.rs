@@ -30,17 +30,13 @@ use flexarm_control::realtime::RealTimeController;
 mod lines;
 use lines::{Line, Lines};
 
+use crate::plan::shown_command;
+
 /// The protocol version flexarm speaks.
 pub const PROTOCOL_VERSION: u32 = 1;
 
 /// Time the program has to answer the hello line (s).
 pub const START_TIMEOUT_S: f64 = 2.5;
-
-/// Default time the program has to answer one sample (s).
-pub const DEFAULT_SAMPLE_TIMEOUT_S: f64 = 1.0;
-
-/// Largest allowed sample timeout (s): every failure is reported within 5 s.
-pub const MAX_SAMPLE_TIMEOUT_S: f64 = 4.0;
 
 /// Time a program has to exit after `end` before it is killed (s).
 pub const EXIT_GRACE_S: f64 = 0.5;
@@ -50,28 +46,6 @@ pub const MAX_LINE_BYTES: usize = 4096;
 
 /// Lines of the program's standard error kept for error messages.
 const STDERR_TAIL_LINES: usize = 8;
-
-/// A command as it is shown to the user: plain words as they are, any other argument in
-/// single quotes with control characters and non-ASCII escaped, so a carriage return or a
-/// terminal escape in a scene cannot hide part of the command on the terminal that prints it.
-#[must_use]
-pub fn shown_command(command: &[String]) -> String {
-    command
-        .iter()
-        .map(|arg| {
-            let plain = !arg.is_empty()
-                && arg
-                    .chars()
-                    .all(|c| c.is_ascii_alphanumeric() || "_-./=:,+@%".contains(c));
-            if plain {
-                arg.clone()
-            } else {
-                format!("'{}'", arg.escape_default())
-            }
-        })
-        .collect::<Vec<_>>()
-        .join(" ")
-}
 
 /// A line the program wrote, shown with its control characters escaped (a program's
 /// standard error reaches the user's terminal through flexarm's messages).
@@ -92,7 +66,8 @@ fn shown_line(line: &str) -> String {
 pub struct ExternalSpec {
     /// Program and arguments (`command[0]` is looked up on `PATH`).
     pub command: Vec<String>,
-    /// Time the program has to answer one sample (s), in `(0, MAX_SAMPLE_TIMEOUT_S]`.
+    /// Time the program has to answer one sample (s), in
+    /// (0, [`MAX_SAMPLE_TIMEOUT_S`](crate::plan::MAX_SAMPLE_TIMEOUT_S)].
     pub timeout_s: f64,
     /// Working directory of the program (the scene file's folder).
     pub dir: PathBuf,

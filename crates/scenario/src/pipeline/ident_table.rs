@@ -31,11 +31,11 @@
 
 use std::fmt;
 
-use flexarm_control::{FlexMode, PlantModel, PolePair};
+use flexarm_control::{FlexMode, PlantModel};
 use flexarm_ident::{FitOptions, Frf, Identified, Multisine, StdErrors};
 use flexarm_plant::{Backend, LinearModel};
 
-use crate::plan::ScenePlan;
+use crate::plan::{ScenePlan, describe_pair};
 
 /// The relative round-off of the reference (its ZOH, eigen- and fit computations): `err/σ`
 /// divides by at least this fraction of the reference value. A noise-free fit on the exact
@@ -401,15 +401,6 @@ fn sigmas(err: f64, std_err: f64) -> f64 {
     if err == 0.0 { 0.0 } else { err.abs() / std_err }
 }
 
-/// A factor as text: `ω …, ζ …` or `real −a, −b rad/s`.
-#[must_use]
-pub fn describe_pair(p: PolePair) -> String {
-    match p.real_roots() {
-        Some((a, b)) => format!("real {a:.1}, {b:.1} rad/s"),
-        None => format!("ω {:.3} rad/s, ζ {:.4}", p.freq_rad_s, p.damping),
-    }
-}
-
 impl fmt::Display for IdentTable {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(f, "{}", self.reference_text)?;
@@ -503,6 +494,7 @@ impl fmt::Display for IdentTable {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use flexarm_control::PolePair;
 
     #[test]
     fn fitted_modes_are_matched_by_nearest_resonance() {

@@ -43,7 +43,7 @@ use flexarm_plant::Backend;
 pub use case::{RunResult, STREAMED_TRACE_SAMPLES, run_case, run_case_logged};
 pub use expect::{Check, Expectation, Op, check_expectations};
 pub use ident_table::{
-    IdentTable, ModeRow, ParameterRow, ROUND_OFF_REL, describe_pair, reference_model, simulated_arm,
+    IdentTable, ModeRow, ParameterRow, ROUND_OFF_REL, reference_model, simulated_arm,
 };
 pub use identify::{IdentOutcome, identify};
 pub use json::{

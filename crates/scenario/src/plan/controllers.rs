@@ -102,7 +102,7 @@ pub struct ControllerPlan {
     /// The kind and its parameters.
     pub tuning: Tuning,
     /// `tune = { … }`: tune the proposed design before the run.
-    pub tune: Option<crate::tune::TunePlan>,
+    pub tune: Option<super::TunePlan>,
 }
 
 impl ControllerPlan {

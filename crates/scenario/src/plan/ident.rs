@@ -13,12 +13,21 @@
 //!        excitable modes and the distinct excited lines determine
 //! ```
 
-use flexarm_control::PlantModel;
+use flexarm_control::{PlantModel, PolePair};
 use flexarm_ident::{DenseBand, FitOptions, ModelOrder, MultisineSpec};
 
 use super::checks::{positive, required};
 use super::{SimPlan, budget};
 use crate::scene::{FieldPath, FitModes, IdentMode, Issue, Scene};
+
+/// A factor as text: `ω …, ζ …` or `real −a, −b rad/s`.
+#[must_use]
+pub fn describe_pair(p: PolePair) -> String {
+    match p.real_roots() {
+        Some((a, b)) => format!("real {a:.1}, {b:.1} rad/s"),
+        None => format!("ω {:.3} rad/s, ζ {:.4}", p.freq_rad_s, p.damping),
+    }
+}
 
 /// Shortest excitation period (s).
 pub const MIN_PERIOD_S: f64 = 10.0;
@@ -91,8 +100,8 @@ fn asked_modes(nominal: &PlantModel, count: usize, fixed: bool, cap: f64, dt_s: 
                  Nyquist frequency) or it is too damped (ζ ≥ {}) to be fitted; it is left \
                  out of the order, never fitted, and the design does not model it",
                 k + 1,
-                crate::pipeline::describe_pair(m.antiresonance()),
-                crate::pipeline::describe_pair(m.resonance()),
+                describe_pair(m.antiresonance()),
+                describe_pair(m.resonance()),
                 cap,
                 flexarm_ident::fit::DAMPING_AT_UPPER_BOUND
             ));

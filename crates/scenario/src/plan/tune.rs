@@ -5,7 +5,15 @@ use flexarm_tune::{Bounds, Constraints, Neighbourhood, Objective, Range, TuneSpe
 
 use crate::scene::tune::{TuneObjective, TuneScene};
 use crate::scene::{FieldPath, Issue};
-use crate::tune::TunePlan;
+
+/// What a scene's `tune = { … }` asks for.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TunePlan {
+    /// Objective, constraints, bounds, seed and budget.
+    pub spec: TuneSpec,
+    /// `pareto = N`: also the trade-off curve of N designs (for `flexarm report`).
+    pub pareto: Option<usize>,
+}
 
 /// The checked plan of a scene's `tune` table at `at` (`controller[i].tune`), for a plant
 /// of delay `delay_s` sampled at `dt_s` (the delay neighbourhood must stay above 0).
