@@ -128,10 +128,11 @@ use flexarm_control::sim::Sample;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 
 use crate::design::{ControllerDesign, DesignKind};
+use crate::load::LoadedScene;
 use crate::pipeline::{
     IdentOutcome, RunResult, SceneRun, design_json, expectation_json, model_json, run_json,
 };
-use crate::plan::{DEFAULT_SIGNAL_RATE_HZ, LoadedScene, ScenePlan};
+use crate::plan::{DEFAULT_SIGNAL_RATE_HZ, ScenePlan};
 
 /// JSON schema of the `/expectations` message (one at the end of the log).
 pub const EXPECTATIONS_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","title":"flexarm.Expectations","type":"object","properties":{"interrupted":{"type":"boolean"},"expectations":{"type":"array","items":{"type":"object","description":"one checked expectation: name, ok, value, limit","properties":{"name":{"type":"string"},"ok":{"type":"boolean"}},"required":["name","ok"]}}},"required":["interrupted","expectations"]}"#;

@@ -397,8 +397,7 @@ mod tests {
     fn plan_case(kind: &str) -> CasePlan {
         let text = include_str!("../../../../scenes/paper.toml")
             .replace("duration_s = 60.0", "duration_s = 30.0");
-        let loaded =
-            crate::plan::LoadedScene::from_text(text, Path::new("paper.toml")).expect("plan");
+        let loaded = crate::LoadedScene::from_text(text, Path::new("paper.toml")).expect("plan");
         loaded
             .plan
             .cases

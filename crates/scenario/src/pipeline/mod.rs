@@ -176,8 +176,8 @@ impl SceneRun {
     }
 }
 
-/// Designs every controller of a plan from an identification outcome (the designs made by
-/// the plan's checks are reused). `stop` is polled between controllers (each takes
+/// Designs every controller of a plan from an identification outcome, each as
+/// [`design_one`] (the load stage's check designed them too, and kept none). `stop` is polled between controllers (each takes
 /// milliseconds): `Ok(None)` when it was raised.
 ///
 /// # Errors
@@ -198,7 +198,7 @@ pub fn design_all(
 }
 
 /// Designs the plan's controller number `index` as [`design_all`] (and so the run) does:
-/// tuned when the scene asks for it, else the plan's check's design or a fresh one.
+/// tuned when the scene asks for it, else from its plan.
 ///
 /// # Errors
 /// As [`design_controller`]; [`Error::Export`] for an `index` out of range.
@@ -207,23 +207,22 @@ pub fn design_one(
     ident: &IdentOutcome,
     index: usize,
 ) -> Result<ControllerDesign> {
-    let (Some(c), pre) = (plan.controllers.get(index), plan.preflight.get(index)) else {
+    let Some(c) = plan.controllers.get(index) else {
         return Err(Error::Export {
             message: format!("no controller number {index}"),
         });
     };
     let identified = ident.identified.as_ref().map(|i| &i.model);
-    Ok(match (&c.tune, pre) {
+    Ok(match &c.tune {
         // `tune = { … }`: the tuned parameters, designed as any controller.
-        (Some(t), _) => {
+        Some(t) => {
             let tuned =
                 crate::tune::tune_controller(c, t, &ident.nominal, identified, plan.sim.dt_s)?;
             let mut d = design_controller(&tuned.plan, &ident.nominal, identified, plan.sim.dt_s)?;
             d.tuned = Some(Box::new(tuned));
             d
         }
-        (None, Some(Some(d))) => d.clone(),
-        (None, _) => design_controller(c, &ident.nominal, identified, plan.sim.dt_s)?,
+        None => design_controller(c, &ident.nominal, identified, plan.sim.dt_s)?,
     })
 }
 

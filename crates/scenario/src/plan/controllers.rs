@@ -1,6 +1,6 @@
 //! `[[controller]]` → [`ControllerPlan`]: names unique, the model source and its overrides,
 //! the kind's own parameters with their defaults (from [`flexarm_control::design`] and
-//! [`flexarm_control::baseline`]), and the preflight designs.
+//! [`flexarm_control::baseline`]). The designs are checked by the design stage, not here.
 
 use flexarm_control::design::{
     DEFAULT_A, DEFAULT_DISTURBANCE_FREQ_RAD_S, DEFAULT_E, DEFAULT_EPSILON_S, DEFAULT_F,
@@ -12,7 +12,6 @@ use flexarm_control::{Error as ControlError, FlexMode, PlantModel, PolePair};
 pub use super::custom::ExternalPlan;
 
 use super::checks::{non_negative, open_unit, opt, positive, required};
-use crate::design::{ControllerDesign, design_controller};
 use crate::scene::{
     Controller, ControllerKind, FieldPath, IdentMode, Issue, ModelSource, Prefilter, Scene,
 };
@@ -230,80 +229,6 @@ fn plan_of(
         tuning,
         tune: None,
     })
-}
-
-/// Designs every controller whose model is known before the identification, analyses it on
-/// the nominal model and builds its discrete controller at `dt_s`, so that `check` finds an
-/// infeasible design. An `identified` controller is designed on the nominal model too (the
-/// model the identification recovers), and that design is not kept.
-pub(super) fn preflight(
-    plans: &[ControllerPlan],
-    nominal: &PlantModel,
-    dt_s: f64,
-) -> Result<Vec<Option<ControllerDesign>>, Issue> {
-    plans
-        .iter()
-        .map(|c| {
-            delay_designable(c, nominal.delay_s)?;
-            let designed = design_controller(c, nominal, Some(nominal), dt_s).map_err(|e| {
-                Issue::new(
-                    e.field()
-                        .cloned()
-                        .unwrap_or_else(|| FieldPath::key("controller").index(c.index)),
-                    e.to_string(),
-                )
-            })?;
-            // An external controller is a program: the plan never starts it.
-            if matches!(c.tuning, Tuning::External(_)) {
-                return Ok((c.model != ModelPlan::Identified).then_some(designed));
-            }
-            designed.controller(dt_s).map_err(|e| {
-                Issue::new(
-                    e.field()
-                        .cloned()
-                        .unwrap_or_else(|| FieldPath::key("controller").index(c.index)),
-                    e.to_string(),
-                )
-            })?;
-            Ok((c.model != ModelPlan::Identified).then_some(designed))
-        })
-        .collect()
-}
-
-/// The proposed and baseline designs need a model delay `T̂d > 0` (the predictor's delay,
-/// the baseline's dead time): `delay_hat_s = 0` is refused there, and so is a zero total
-/// plant delay when the controller takes the plant's (no `delay_hat_s`), each naming the
-/// field the scene wrote.
-fn delay_designable(c: &ControllerPlan, plant_delay_s: f64) -> Result<(), Issue> {
-    let kind = match c.tuning {
-        Tuning::Proposed(_) => "proposed",
-        Tuning::Baseline(_) => "baseline",
-        _ => return Ok(()),
-    };
-    let index = c.index;
-    match c.delay_hat_s {
-        Some(td) if td <= 0.0 => Err(Issue::new(
-            FieldPath::key("controller")
-                .index(index)
-                .then("delay_hat_s"),
-            format!(
-                "is 0; must be > 0 for kind = \"{kind}\": its design needs a model delay \
-                 (controller `{}`)",
-                c.name
-            ),
-        )),
-        None if plant_delay_s == 0.0 => Err(Issue::new(
-            FieldPath::key("delay"),
-            format!(
-                "the total delay input_s + output_s is 0 s, and controller[{index}] `{}` \
-                 (kind = \"{kind}\") is designed with the plant's delay: its design needs a \
-                 model delay > 0; give [delay] a delay of at least one sample, or the \
-                 controller delay_hat_s > 0",
-                c.name
-            ),
-        )),
-        _ => Ok(()),
-    }
 }
 
 pub(super) fn plans(scene: &Scene, nominal: &PlantModel) -> Result<Vec<ControllerPlan>, Issue> {

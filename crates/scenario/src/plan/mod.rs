@@ -10,11 +10,18 @@
 //!                                        ├ controllers[i]  model source + design parameters
 //!                                        ├ cases[k]   control::sim::Scenario + sample count
 //!                                        ├ expect[j]  typed rules (names resolved)
-//!                                        └ preflight  every design that does not wait for the
-//!                                                     identification, with margins and verdict,
-//!                                                     and its discrete controller at dt
+//!                                        ├ (the design stage's check: every controller
+//!                                        │  designed, with margins and verdict, and its
+//!                                        │  discrete controller at dt; no design is kept)
+//!                                        └ log        LogSettings: rates, encoding, compression
 //! any Issue ─ locate(text, file) ─▶ SceneError::Invalid "<file>:<line>:<col>: `<field>`: …"
 //! ```
+//!
+//! The plan is plain data and imports only the scene format: no design, pipeline or log.
+//! `ScenePlan::new` and `LoadedScene` are defined by the load stage above the design (the
+//! crate's `load` module), which hands its design check to `ScenePlan::build`; the log
+//! settings' types are the scene's (`[log]`) and the plan's ([`LogSettings`]), and the log
+//! reads them.
 //!
 //! Defaults live in the crate that owns the concept: design defaults in
 //! [`flexarm_control::design`] and [`flexarm_control::baseline`], the excitation's and the
@@ -31,8 +38,6 @@ mod ident;
 mod log;
 mod tune;
 
-use std::path::{Path, PathBuf};
-
 use flexarm_control::sim::Scenario;
 use flexarm_control::{PlantModel, PolePair, sim::Signal};
 use flexarm_plant::{DelayParams, LinearModel, MotorParams, PlantParams, SensorParams, SimParams};
@@ -46,10 +51,7 @@ pub use ident::{AUTO_MAX_MODES, IdentPlan, MIN_PERIOD_S, MIN_PERIODS, describe_p
 pub use log::{DEFAULT_POSE_RATE_HZ, DEFAULT_SIGNAL_RATE_HZ, LogSettings};
 pub use tune::TunePlan;
 
-use crate::design::ControllerDesign;
-use crate::scene::{
-    Backend, CaseKind, Expect, FieldPath, Issue, Scene, SceneError, read_scene_text,
-};
+use crate::scene::{Backend, CaseKind, Expect, FieldPath, Issue, Scene};
 use checks::{non_negative, open_unit, opt, positive, whole_samples};
 
 /// `[sim]`, checked.
@@ -96,94 +98,6 @@ pub struct ScenePlan {
     pub expectations: Vec<Expect>,
     /// What the log records: rates and encoding (`[log]`).
     pub log: LogSettings,
-    /// Designs that do not depend on the identification (model `nominal` or `explicit`),
-    /// made while checking; `None` for `identified` ones.
-    pub(crate) preflight: Vec<Option<ControllerDesign>>,
-}
-
-/// A scene file read, parsed and planned.
-#[derive(Debug, Clone)]
-pub struct LoadedScene {
-    /// The file as given.
-    pub path: PathBuf,
-    /// Its text (attached to the log).
-    pub text: String,
-    /// The parsed format.
-    pub scene: Scene,
-    /// The plan.
-    pub plan: ScenePlan,
-}
-
-impl LoadedScene {
-    /// Reads, parses and plans a scene file.
-    ///
-    /// # Errors
-    /// [`SceneError::Io`] if it cannot be read; [`SceneError::Invalid`] with `file:line:col`
-    /// and the field for any syntax, range, cross-reference or model-level problem.
-    pub fn load(path: &Path) -> Result<Self, SceneError> {
-        let text = read_scene_text(path)?;
-        Self::from_text(text, path)
-    }
-
-    /// Parses and plans scene text; `path` names the file in messages.
-    ///
-    /// # Errors
-    /// As [`LoadedScene::load`].
-    pub fn from_text(text: String, path: &Path) -> Result<Self, SceneError> {
-        Self::from_text_inner(text, path, None)
-    }
-
-    /// [`LoadedScene::load`] for a run on `backend` (a `--backend` flag; `None`: the
-    /// scene's own `sim.backend`): the backend-dependent checks (the segment limits, the
-    /// transfer-function form's refusal of rapier) are those of the backend that will run,
-    /// and the plan's `sim.backend` is it.
-    ///
-    /// # Errors
-    /// As [`LoadedScene::load`].
-    pub fn load_on(path: &Path, backend: Option<Backend>) -> Result<Self, SceneError> {
-        let text = read_scene_text(path)?;
-        Self::from_text_inner(text, path, backend)
-    }
-
-    /// [`LoadedScene::from_text`] for a run on `backend`, as [`LoadedScene::load_on`].
-    ///
-    /// # Errors
-    /// As [`LoadedScene::load`].
-    pub fn from_text_on(
-        text: String,
-        path: &Path,
-        backend: Option<Backend>,
-    ) -> Result<Self, SceneError> {
-        Self::from_text_inner(text, path, backend)
-    }
-
-    /// Checks that the scene can run on `backend` (a `--backend` override): the
-    /// transfer-function form refuses rapier, located at its `[[arm.mode]]`.
-    ///
-    /// # Errors
-    /// [`SceneError::Invalid`] with `file:line:col` and the field.
-    pub fn check_backend(&self, backend: Backend) -> Result<(), SceneError> {
-        match self.plan.backend_issue(backend, "--backend rapier") {
-            Some(issue) => Err(issue.locate(&self.text, &self.path)),
-            None => Ok(()),
-        }
-    }
-
-    fn from_text_inner(
-        text: String,
-        path: &Path,
-        backend: Option<Backend>,
-    ) -> Result<Self, SceneError> {
-        let scene = Scene::parse(&text, path)?;
-        let plan =
-            ScenePlan::on_backend(&scene, backend).map_err(|issue| issue.locate(&text, path))?;
-        Ok(Self {
-            path: path.to_path_buf(),
-            text,
-            scene,
-            plan,
-        })
-    }
 }
 
 impl ScenePlan {
@@ -217,24 +131,23 @@ impl ScenePlan {
         })
     }
 
-    /// Checks a parsed scene and builds its plan, including the model-level checks: the
-    /// plant crate's parameter validation, the nominal model, and every design (with its
-    /// margins, stability verdict and discrete controller) that does not wait for the
-    /// identification.
+    /// Checks a parsed scene and builds its plan on `backend` (a `--backend` flag; `None`:
+    /// the scene's `sim.backend`): every range, cross-reference and model-level check (the
+    /// plant crate's parameter validation, the nominal model); the limits that depend on the
+    /// backend are checked against it, and `sim.backend` of the plan is it.
+    ///
+    /// The plan holds no design: `check_designs` is the design stage's check of the
+    /// controllers (`ScenePlan::new` passes it), called with the controllers, the nominal
+    /// model and `dt_s` after the expectations and before `[log]`, so that the first issue of
+    /// a scene is the same whichever stage finds it.
     ///
     /// # Errors
     /// The first [`Issue`] found, naming the field.
-    pub fn new(scene: &Scene) -> Result<Self, Issue> {
-        Self::on_backend(scene, None)
-    }
-
-    /// [`ScenePlan::new`] for a run on `backend` (a `--backend` flag; `None`: the scene's
-    /// `sim.backend`): the limits that depend on the backend are checked against it, and
-    /// `sim.backend` of the plan is it.
-    ///
-    /// # Errors
-    /// As [`ScenePlan::new`].
-    pub fn on_backend(scene: &Scene, backend: Option<Backend>) -> Result<Self, Issue> {
+    pub(crate) fn build(
+        scene: &Scene,
+        backend: Option<Backend>,
+        check_designs: impl FnOnce(&[ControllerPlan], &PlantModel, f64) -> Result<(), Issue>,
+    ) -> Result<Self, Issue> {
         let mut sim = sim_plan(scene)?;
         let given_by = match backend {
             Some(b) => {
@@ -284,7 +197,7 @@ impl ScenePlan {
             FieldPath::key("sim").then("duration_s"),
         )?;
         let expectations = entries::expectations(scene)?;
-        let preflight = controllers::preflight(&controllers, &nominal, sim.dt_s)?;
+        check_designs(&controllers, &nominal, sim.dt_s)?;
         let log = log::log_settings(&scene.log, sim.dt_s)?;
         Ok(Self {
             description: scene.description.clone(),
@@ -298,7 +211,6 @@ impl ScenePlan {
             cases,
             expectations,
             log,
-            preflight,
         })
     }
 

@@ -60,7 +60,7 @@ impl fmt::Display for FieldPath {
 }
 
 /// A validation problem: the field and what is allowed (located in the text by
-/// [`crate::plan::LoadedScene::load`]).
+/// [`crate::LoadedScene::load`]).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Issue {
     /// The offending field.
