@@ -18,8 +18,9 @@
 //!                                                      file (an observer of the pipeline)
 //! ```
 //!
-//! Imports point down this tree as far as the plan: `plan` imports only `scene` (which takes
-//! its file-size limit from `plan::budget` and its schema helpers from `schema`). The plan
+//! Imports point down this tree as far as the plan: `plan` imports only `scene` and the
+//! crate's [`Error`] (whose module imports only `scene`); `scene` takes its file-size limit
+//! from `plan::budget` and its schema helpers from `schema`. The plan
 //! holds no design; the `[log]` settings' types live in `scene` (`SignalEncoding`,
 //! `LogCompression`) and `plan` (`LogSettings`), where the log reads them; the crate's
 //! `Error` holds the log's error boxed. Above the plan sit `design` (with `tune` and

@@ -17,7 +17,8 @@
 //! any Issue ─ locate(text, file) ─▶ SceneError::Invalid "<file>:<line>:<col>: `<field>`: …"
 //! ```
 //!
-//! The plan is plain data and imports only the scene format: no design, pipeline or log.
+//! The plan is plain data and imports only the scene format (and the crate's error type): no
+//! design, pipeline or log.
 //! `ScenePlan::new` and `LoadedScene` are defined by the load stage above the design (the
 //! crate's `load` module), which hands its design check to `ScenePlan::build`; the log
 //! settings' types are the scene's (`[log]`) and the plan's ([`LogSettings`]), and the log
