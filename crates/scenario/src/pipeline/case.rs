@@ -16,8 +16,8 @@ use super::{RunOptions, TICK_SAMPLES};
 use crate::design::ControllerDesign;
 use crate::design::DesignKind;
 use crate::error::{Error, Result};
-use crate::log::{LogSettings, RunInfo, RunLogger, SourceWriter};
-use crate::plan::{CasePlan, ScenePlan};
+use crate::log::{RunInfo, RunLogger, SourceWriter};
+use crate::plan::{CasePlan, LogSettings, ScenePlan};
 use crate::scene::CaseKind;
 
 /// At most this many samples are kept in [`RunResult::sim`] of a run that streamed its log
@@ -141,7 +141,7 @@ pub fn run_case_logged(
             Some(
                 RunLogger::new(writer, &info, params, settings).map_err(|cause| Error::Log {
                     path: "(log stream)".into(),
-                    cause,
+                    cause: Box::new(cause),
                 })?,
             )
         }
