@@ -447,7 +447,8 @@ mod tests {
         assert!(sel.tried[1].at_noise_floor, "{:?}", sel.tried);
         assert_eq!(sel.n_modes, 2, "{:?}", sel.tried);
         assert_eq!(sel.rule, OrderRule::NoiseFloorBic);
-        let (b1, b2) = (sel.tried[1].bic.unwrap(), sel.tried[2].bic.unwrap());
+        let bic = |k: usize| sel.tried[k].bic.expect("a fitted order");
+        let (b1, b2) = (bic(1), bic(2));
         assert!(b2 < b1 - BIC_STRONG_EVIDENCE, "{b1} {b2}");
         let m = &sel.identified.model.modes[1];
         assert!(

@@ -179,7 +179,7 @@ fn divergence_ratio(frf: &flexarm_ident::Frf, nominal: &PlantModel) -> Option<f6
     }
     ratios.sort_by(f64::total_cmp);
     let median = ratios[ratios.len() / 2];
-    (median > DIVERGED_RATIO || median < 1.0 / DIVERGED_RATIO).then_some(median)
+    (!(1.0 / DIVERGED_RATIO..=DIVERGED_RATIO).contains(&median)).then_some(median)
 }
 
 /// The `[arm.beam]` link's continuum modes beside the chain's, when the arm is one.
