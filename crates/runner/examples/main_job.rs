@@ -38,7 +38,8 @@ fn main() -> anyhow::Result<()> {
     }
 
     // 3. Design every controller from its model; margins on the nominal model.
-    let designs = design_all(plan, &ident, None)?.ok_or_else(|| anyhow::anyhow!("stopped"))?;
+    let designs = design_all(plan, &ident, &loaded.designs, None)?
+        .ok_or_else(|| anyhow::anyhow!("stopped"))?;
     for d in &designs {
         if let Some(a) = &d.analysis {
             println!(

@@ -328,7 +328,7 @@ fn an_identified_design_is_exported_as_the_run_designs_it() {
         .iter()
         .position(|c| c.name == "proposed")
         .expect("there");
-    let design = pipeline::design_one(plan, &ident, index).expect("design");
+    let design = pipeline::design_one(plan, &ident, &loaded.designs, index).expect("design");
     let identified = &ident.identified.as_ref().expect("an experiment").model;
     assert_eq!(&design.model, identified);
     assert_eq!(doc["model"]["gain"].as_f64(), Some(identified.gain));

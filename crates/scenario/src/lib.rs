@@ -10,7 +10,7 @@
 //!                       └ design           a planned controller → design, margins, verdict
 //!                           └ load::LoadedScene, ScenePlan::new
 //!                                          the plan, with every controller designed once as
-//!                                          a check (the designs are not kept)
+//!                                          a check (kept beside it: RunOptions::designs)
 //!                               └ pipeline::run_scene  identify → design → closed loops
 //!                                                      → metrics → expectations
 //!                                   └ log::write       MCAP: loop signals, poses,

@@ -14,15 +14,17 @@
 //! any Issue ─ locate(text, file) ─▶ SceneError::Invalid "<file>:<line>:<col>: `<field>`: …"
 //! ```
 //!
-//! The designs made here are not kept: the pipeline designs from the plan again
-//! ([`crate::pipeline::design_one`]), with the same result.
+//! The designs of the controllers whose model is known before the identification are kept
+//! beside the plan ([`LoadedScene::designs`]): the pipeline reuses them
+//! ([`crate::pipeline::RunOptions::designs`]) instead of designing again (a long discrete
+//! transfer function's analysis takes seconds).
 
 use std::path::{Path, PathBuf};
 
 use flexarm_control::PlantModel;
 
-use crate::design::design_controller;
-use crate::plan::{ControllerPlan, ScenePlan, Tuning};
+use crate::design::{ControllerDesign, design_controller};
+use crate::plan::{ControllerPlan, ModelPlan, ScenePlan, Tuning};
 use crate::scene::{Backend, FieldPath, Issue, Scene, SceneError, read_scene_text};
 
 /// A scene file read, parsed and planned.
@@ -36,6 +38,10 @@ pub struct LoadedScene {
     pub scene: Scene,
     /// The plan.
     pub plan: ScenePlan,
+    /// The load stage's designs, per controller of the plan: `Some` for each one designed
+    /// on the nominal model and not tuned (what the pipeline would design again), `None`
+    /// for an `identified` or tuned one.
+    pub designs: Vec<Option<ControllerDesign>>,
 }
 
 impl LoadedScene {
@@ -99,13 +105,18 @@ impl LoadedScene {
         backend: Option<Backend>,
     ) -> Result<Self, SceneError> {
         let scene = Scene::parse(&text, path)?;
-        let plan =
-            ScenePlan::on_backend(&scene, backend).map_err(|issue| issue.locate(&text, path))?;
+        let mut designs = Vec::new();
+        let plan = ScenePlan::build(&scene, backend, |c, nominal, dt_s| {
+            designs = preflight(c, nominal, dt_s)?;
+            Ok(())
+        })
+        .map_err(|issue| issue.locate(&text, path))?;
         Ok(Self {
             path: path.to_path_buf(),
             text,
             scene,
             plan,
+            designs,
         })
     }
 }
@@ -129,32 +140,42 @@ impl ScenePlan {
     /// # Errors
     /// As [`ScenePlan::new`].
     pub fn on_backend(scene: &Scene, backend: Option<Backend>) -> Result<Self, Issue> {
-        Self::build(scene, backend, preflight)
+        Self::build(scene, backend, |c, nominal, dt_s| {
+            preflight(c, nominal, dt_s).map(drop)
+        })
     }
 }
 
-/// Designs every controller whose model is known before the identification, analyses it on
-/// the nominal model and builds its discrete controller at `dt_s`, so that `check` finds an
-/// infeasible design. An `identified` controller is designed on the nominal model too (the
-/// model the identification recovers). No design is kept.
-fn preflight(plans: &[ControllerPlan], nominal: &PlantModel, dt_s: f64) -> Result<(), Issue> {
-    for c in plans {
-        delay_designable(c, nominal.delay_s)?;
-        let issue = |e: crate::Error| {
-            Issue::new(
-                e.field()
-                    .cloned()
-                    .unwrap_or_else(|| FieldPath::key("controller").index(c.index)),
-                e.to_string(),
-            )
-        };
-        let designed = design_controller(c, nominal, Some(nominal), dt_s).map_err(issue)?;
-        // An external controller is a program: the check never starts it.
-        if !matches!(c.tuning, Tuning::External(_)) {
-            designed.controller(dt_s).map_err(issue)?;
-        }
-    }
-    Ok(())
+/// Designs every controller on the nominal model, analyses it and builds its discrete
+/// controller at `dt_s`, so that `check` finds an infeasible design (an `identified`
+/// controller too: the nominal model is the model the identification recovers). Returns,
+/// per controller, the design the pipeline would make again: `Some` for one on the nominal
+/// (or an explicit) model that is not tuned, `None` otherwise.
+fn preflight(
+    plans: &[ControllerPlan],
+    nominal: &PlantModel,
+    dt_s: f64,
+) -> Result<Vec<Option<ControllerDesign>>, Issue> {
+    plans
+        .iter()
+        .map(|c| {
+            delay_designable(c, nominal.delay_s)?;
+            let issue = |e: crate::Error| {
+                Issue::new(
+                    e.field()
+                        .cloned()
+                        .unwrap_or_else(|| FieldPath::key("controller").index(c.index)),
+                    e.to_string(),
+                )
+            };
+            let designed = design_controller(c, nominal, Some(nominal), dt_s).map_err(issue)?;
+            // An external controller is a program: the check never starts it.
+            if !matches!(c.tuning, Tuning::External(_)) {
+                designed.controller(dt_s).map_err(issue)?;
+            }
+            Ok((c.model != ModelPlan::Identified && c.tune.is_none()).then_some(designed))
+        })
+        .collect()
 }
 
 /// The proposed and baseline designs need a model delay `T̂d > 0` (the predictor's delay,

@@ -128,8 +128,8 @@ pub fn run(args: &ExportArgs) -> Result<u8> {
             ModelSource::Explicit,
         ),
     };
-    let design =
-        pipeline::design_one(plan, &ident, index).with_context(|| format!("{scene}: design"))?;
+    let design = pipeline::design_one(plan, &ident, &loaded.designs, index)
+        .with_context(|| format!("{scene}: design"))?;
     let dt_s = plan.sim.dt_s;
     let spec = export::exportable(&design, dt_s)?;
     let out = OutDir::prepare(&args.out_dir)?;

@@ -98,6 +98,7 @@ pub fn run(args: &ReportArgs) -> Result<u8> {
         phase: Some(&phase),
         log: None,
         external_dir: args.allow_external.then_some(scene_dir.as_path()),
+        designs: &loaded.designs,
     };
     let result = report(args, &loaded, &options, stop, &bar);
     bar.finish();

@@ -237,6 +237,7 @@ fn run_all(
                 phase: Some(&phase),
                 log: streamed.then_some(&tee as &std::sync::Mutex<dyn LogSink>),
                 external_dir: args.allow_external.then_some(scene_dir.as_path()),
+                designs: &loaded.designs,
             };
             pipeline::run_scene(plan, &options)
                 .with_context(|| format!("{}: run failed", scene_path.display()))?

@@ -103,6 +103,10 @@ pub struct RunOptions<'a> {
     /// The user allowed external controllers (`--allow-external`): their programs run in
     /// this folder (the scene file's). `None`: a scene with one is refused before any work.
     pub external_dir: Option<&'a std::path::Path>,
+    /// The load stage's designs of this same plan ([`crate::LoadedScene::designs`]): each
+    /// `Some` is used instead of designing that controller again. Empty: every controller
+    /// is designed.
+    pub designs: &'a [Option<ControllerDesign>],
 }
 
 /// A stage of [`run_scene`], announced through [`RunOptions::phase`].
@@ -177,14 +181,16 @@ impl SceneRun {
 }
 
 /// Designs every controller of a plan from an identification outcome, each as
-/// [`design_one`] (the load stage's check designed them too, and kept none). `stop` is polled between controllers (each takes
-/// milliseconds): `Ok(None)` when it was raised.
+/// [`design_one`] (reusing the load stage's designs `pre` of the same plan, see
+/// [`RunOptions::designs`]). `stop` is polled between controllers: `Ok(None)` when it was
+/// raised.
 ///
 /// # Errors
 /// As [`design_controller`].
 pub fn design_all(
     plan: &ScenePlan,
     ident: &IdentOutcome,
+    pre: &[Option<ControllerDesign>],
     stop: Option<&AtomicBool>,
 ) -> Result<Option<Vec<ControllerDesign>>> {
     let mut designs = Vec::with_capacity(plan.controllers.len());
@@ -192,19 +198,21 @@ pub fn design_all(
         if stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
             return Ok(None);
         }
-        designs.push(design_one(plan, ident, index)?);
+        designs.push(design_one(plan, ident, pre, index)?);
     }
     Ok(Some(designs))
 }
 
 /// Designs the plan's controller number `index` as [`design_all`] (and so the run) does:
-/// tuned when the scene asks for it, else from its plan.
+/// tuned when the scene asks for it, else `pre[index]` when the load stage kept that design
+/// of this same plan ([`crate::LoadedScene::designs`]; `&[]`: none), else from its plan.
 ///
 /// # Errors
 /// As [`design_controller`]; [`Error::Export`] for an `index` out of range.
 pub fn design_one(
     plan: &ScenePlan,
     ident: &IdentOutcome,
+    pre: &[Option<ControllerDesign>],
     index: usize,
 ) -> Result<ControllerDesign> {
     let Some(c) = plan.controllers.get(index) else {
@@ -222,7 +230,10 @@ pub fn design_one(
             d.tuned = Some(Box::new(tuned));
             d
         }
-        None => design_controller(c, &ident.nominal, identified, plan.sim.dt_s)?,
+        None => match pre.get(index) {
+            Some(Some(d)) => d.clone(),
+            _ => design_controller(c, &ident.nominal, identified, plan.sim.dt_s)?,
+        },
     })
 }
 
@@ -264,7 +275,7 @@ pub fn run_scene(plan: &ScenePlan, options: &RunOptions<'_>) -> Result<SceneRun>
         )));
     };
     announce(Phase::Design);
-    let Some(designs) = design_all(plan, &ident, options.stop)? else {
+    let Some(designs) = design_all(plan, &ident, options.designs, options.stop)? else {
         return Ok(interrupted(ident));
     };
     let jobs: Vec<(usize, usize)> = (0..designs.len())

@@ -179,7 +179,7 @@ fn scene_study(args: &UncertaintyArgs, path: &Path) -> Result<(UncertaintyStudy,
             i
         }
     };
-    let design = pipeline::design_one(plan, &ident, index)
+    let design = pipeline::design_one(plan, &ident, &loaded.designs, index)
         .map_err(|e| anyhow::anyhow!("{scene_text}: design: {e}"))?;
     let Some((d, smith)) = scene::first_proposed(std::slice::from_ref(&design)) else {
         bail!(

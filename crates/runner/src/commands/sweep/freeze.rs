@@ -98,7 +98,7 @@ pub fn freeze(
     let Some(ident) = pipeline::identify(&plan, backend, Some(stop))? else {
         return Ok(None);
     };
-    let Some(designs) = pipeline::design_all(&plan, &ident, Some(stop))? else {
+    let Some(designs) = pipeline::design_all(&plan, &ident, &[], Some(stop))? else {
         return Ok(None);
     };
     let mut tree = base.clone();
