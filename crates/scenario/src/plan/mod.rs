@@ -12,7 +12,8 @@
 //!                                        ├ expect[j]  typed rules (names resolved)
 //!                                        ├ (the design stage's check: every controller
 //!                                        │  designed, with margins and verdict, and its
-//!                                        │  discrete controller at dt; no design is kept)
+//!                                        │  discrete controller at dt; the designs are kept
+//!                                        │  beside the plan, in LoadedScene::designs)
 //!                                        └ log        LogSettings: rates, encoding, compression
 //! any Issue ─ locate(text, file) ─▶ SceneError::Invalid "<file>:<line>:<col>: `<field>`: …"
 //! ```
