@@ -282,6 +282,8 @@ fn misbehaving_external_programs_end_the_run_within_five_seconds() {
         ("nan", "must be finite"),
         ("silent", "at the hello"),
         ("version", "flexarm-controller 1"),
+        ("twice", "more than one line for an earlier one"),
+        ("twice_apart", "more than one line for an earlier one"),
     ] {
         let plan = bad_scene(mode);
         let start = Instant::now();
@@ -305,7 +307,20 @@ fn misbehaving_external_programs_end_the_run_within_five_seconds() {
         assert!(took < Duration::from_secs(5), "{mode}: took {took:?}");
         assert!(message.contains("external_pi"), "{mode}: {message}");
         assert!(message.contains(says), "{mode}: {message}");
-        if mode != "silent" && mode != "version" {
+        if mode == "twice" {
+            // Both lines came in one read: seen before the very next request.
+            assert!(message.contains("at sample 4 "), "{mode}: {message}");
+        } else if mode == "twice_apart" {
+            // Seen at a later request (a look at the pipe every 64 samples, or a read that
+            // got two lines at once), never before the fault.
+            let sample: u64 = message
+                .split("at sample ")
+                .nth(1)
+                .and_then(|r| r.split(' ').next())
+                .and_then(|n| n.parse().ok())
+                .unwrap_or_else(|| panic!("{mode}: no sample in {message}"));
+            assert!(sample >= 4, "{mode}: {message}");
+        } else if mode != "silent" && mode != "version" {
             assert!(message.contains("at sample 3"), "{mode}: {message}");
         }
         if mode == "exit" {

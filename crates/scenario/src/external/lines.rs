@@ -112,6 +112,25 @@ mod poll_reader {
                 }
             }
         }
+
+        /// What the program wrote that nobody asked for yet: the bytes already read past
+        /// the last line taken, or, when there are none and `look`, what a read that does
+        /// not wait finds (`None`: nothing). `look` costs one `poll(2)` with a zero timeout
+        /// (about 4 µs on a 19 µs pipe round trip), so the caller asks for it now and then.
+        pub(in crate::external) fn unrequested(&mut self, look: bool) -> Option<String> {
+            if look && self.pending.is_empty() && !self.closed {
+                let mut fds = [PollFd::new(&self.out, PollFlags::IN)];
+                if matches!(poll(&mut fds, Some(&Timespec::default())), Ok(n) if n > 0) {
+                    let mut chunk = [0u8; 1024];
+                    match self.out.read(&mut chunk) {
+                        Ok(0) => self.closed = true,
+                        Ok(n) => self.pending.extend_from_slice(&chunk[..n]),
+                        Err(_) => {}
+                    }
+                }
+            }
+            (!self.pending.is_empty()).then(|| String::from_utf8_lossy(&self.pending).into_owned())
+        }
     }
 }
 
@@ -130,6 +149,9 @@ mod thread_reader {
     /// The program's output, read by a thread into a channel (see the module docs).
     pub(in crate::external) struct Lines {
         lines: Receiver<Line>,
+        /// A line [`Lines::unrequested`] received that is not text (the end, an error):
+        /// given by the next [`Lines::next`].
+        held: Option<Line>,
     }
 
     impl Lines {
@@ -161,14 +183,33 @@ mod thread_reader {
                     }
                 }
             });
-            Self { lines }
+            Self { lines, held: None }
         }
 
         pub(in crate::external) fn next(&mut self, timeout: Duration) -> Line {
+            if let Some(line) = self.held.take() {
+                return line;
+            }
             match self.lines.recv_timeout(timeout) {
                 Ok(line) => line,
                 Err(RecvTimeoutError::Timeout) => Line::Timeout,
                 Err(RecvTimeoutError::Disconnected) => Line::Closed,
+            }
+        }
+
+        /// A line the program wrote that nobody asked for yet, if one has arrived (`look`
+        /// does not matter: the reader thread has read it already).
+        pub(in crate::external) fn unrequested(&mut self, _look: bool) -> Option<String> {
+            if self.held.is_some() {
+                return None;
+            }
+            match self.lines.try_recv() {
+                Ok(Line::Text(t)) => Some(t),
+                Ok(other) => {
+                    self.held = Some(other);
+                    None
+                }
+                Err(_) => None,
             }
         }
     }

@@ -283,6 +283,10 @@ impl Drop for ExternalController {
     }
 }
 
+/// How often (in samples) the pipe is polled for lines nobody asked for (see
+/// `ExternalController::step`).
+const UNREQUESTED_POLL_SAMPLES: u64 = 64;
+
 fn short(s: &str) -> String {
     let t = s.trim_end();
     if t.chars().count() > 80 {
@@ -298,6 +302,20 @@ impl RealTimeController for ExternalController {
             return f64::NAN;
         }
         use std::fmt::Write as _;
+        // The protocol is one answer line per request: anything already written before
+        // this request is a second line of an earlier answer. What was read with the last
+        // answer is checked every sample (free); the pipe itself every
+        // `UNREQUESTED_POLL_SAMPLES` samples (a syscall). A program that writes two lines
+        // per answer is caught within that many samples (a stray line read as the next
+        // answer shifts every answer by one until then).
+        let look = self.sample.is_multiple_of(UNREQUESTED_POLL_SAMPLES);
+        if let Some(extra) = self.lines.as_mut().and_then(|l| l.unrequested(look)) {
+            return self.fail(&format!(
+                "wrote {:?} before it was asked for this sample: more than one line for an \
+                 earlier one (the protocol is one line per sample)",
+                short(&extra)
+            ));
+        }
         let t = self.sample as f64 * self.dt_s;
         self.line.clear();
         let _ = writeln!(self.line, "{t:e} {r:e} {y:e}");
