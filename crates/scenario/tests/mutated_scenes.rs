@@ -112,15 +112,17 @@ fn all_finite(v: &serde_json::Value) -> bool {
     }
 }
 
-/// Runs one accepted mutation: `(finished, message)`; a panic or a non-finite JSON number
-/// fails the test.
-fn run_one(name: &Path, mutated: &str, loaded: &LoadedScene) -> (bool, String) {
+/// Runs one accepted mutation as `flexarm run` does (with the load stage's designs): whether
+/// it finished (else it ended in a clean error); a panic or a non-finite JSON number fails
+/// the test.
+fn run_one(name: &Path, mutated: &str, loaded: &LoadedScene) -> bool {
     let outcome = catch_unwind(AssertUnwindSafe(|| {
         run_scene(
             &loaded.plan,
             &RunOptions {
                 backend: Some(Backend::Linear),
                 threads: 1,
+                designs: &loaded.designs,
                 ..RunOptions::default()
             },
         )
@@ -144,9 +146,9 @@ fn run_one(name: &Path, mutated: &str, loaded: &LoadedScene) -> (bool, String) {
                     name.display()
                 );
             }
-            (true, String::new())
+            true
         }
-        Err(e) => (false, e.to_string()),
+        Err(_) => false,
     }
 }
 
@@ -203,7 +205,7 @@ fn check_one(name: &Path, mutated: &str) -> Outcome {
     );
     assert!(plan.sim.substeps <= budget::MAX_SUBSTEPS as usize);
     assert!(plan.plant.arm.segments.len() <= budget::MAX_SEGMENTS);
-    if run_one(name, mutated, &loaded).0 {
+    if run_one(name, mutated, &loaded) {
         Outcome::Ran
     } else {
         Outcome::RunError
