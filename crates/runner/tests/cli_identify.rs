@@ -405,10 +405,7 @@ fn auto_returns_every_mode_of_a_noise_free_four_segment_chain() {
     let bic = |k: usize| tried[k]["bic"].as_f64().expect("bic");
     assert!(bic(4) < bic(3) - 10.0, "{order}");
     let (sim, id) = (&v["simulated"], &v["identified"]);
-    let rel = |a: &Value, b: &Value| {
-        (a.as_f64().expect("number") / b.as_f64().expect("number") - 1.0).abs()
-    };
-    assert!(rel(&id["gain"], &sim["gain"]) < 1e-3, "{id} {sim}");
+    assert!(rel_err(&id["gain"], &sim["gain"]) < 1e-3, "{id} {sim}");
     for m in 0..4 {
         for f in [
             "antiresonance_rad_s",
@@ -416,7 +413,7 @@ fn auto_returns_every_mode_of_a_noise_free_four_segment_chain() {
             "resonance_rad_s",
             "resonance_damping",
         ] {
-            let e = rel(&id["modes"][m][f], &sim["modes"][m][f]);
+            let e = rel_err(&id["modes"][m][f], &sim["modes"][m][f]);
             assert!(e < 1e-3, "modes[{m}].{f}: {e:e}");
         }
     }
@@ -429,22 +426,11 @@ fn auto_returns_every_mode_of_a_noise_free_four_segment_chain() {
 #[test]
 fn the_steel_strip_reproducer_fits_its_third_mode() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let text = "[sim]\ndt_s = 0.001\nsubsteps = 4\nduration_s = 4.0\nseed = 3\n\
-                backend = \"linear\"\n[arm.beam]\nlength_m = 0.8\nflexural_rigidity_nm2 = 11.25\n\
-                mass_per_length_kg_m = 0.58875\nsegments = 16\nhub_inertia_kg_m2 = 0.05\n\
-                damping_ratio = 0.02\n[motor]\nfreq_rad_s = 95.0\ndamping = 0.15\n\
-                [delay]\ninput_s = 0.1\noutput_s = 0.1\n[identification]\n\
-                mode = \"experiment\"\nband_rad_s = [0.5, 300.0]\nlines = 120\nperiods = 3\n\
-                amplitude_nm = 0.05\nmodes = 3\nseed = 7\n[[controller]]\nkind = \"proposed\"\n\
-                name = \"proposed\"\nmodel = \"identified\"\n[[case]]\nname = \"step\"\n\
-                kind = \"step\"\namplitude = 1.0\n";
+    let text = steel_strip("linear", 4, 16, 0.05, 120, 3);
     let p = dir.path().join("steel16.toml");
     std::fs::write(&p, text).expect("write");
     let v = common::success_json(&["identify", p.to_str().expect("utf-8"), "--json"]);
     let (sim, id) = (&v["simulated"], &v["identified"]);
-    let rel = |a: &Value, b: &Value| {
-        (a.as_f64().expect("number") / b.as_f64().expect("number") - 1.0).abs()
-    };
     for m in 0..3 {
         for (f, tol) in [
             ("antiresonance_rad_s", 0.01),
@@ -452,11 +438,11 @@ fn the_steel_strip_reproducer_fits_its_third_mode() {
             ("antiresonance_damping", 0.1),
             ("resonance_damping", 0.1),
         ] {
-            let e = rel(&id["modes"][m][f], &sim["modes"][m][f]);
+            let e = rel_err(&id["modes"][m][f], &sim["modes"][m][f]);
             assert!(e < tol, "modes[{m}].{f}: {e:e} ({id} {sim})");
         }
     }
-    assert!(rel(&id["gain"], &sim["gain"]) < 5e-3, "{id} {sim}");
+    assert!(rel_err(&id["gain"], &sim["gain"]) < 5e-3, "{id} {sim}");
 }
 
 /// A stiff 8-bar steel strip on a light hub, on rapier at one substep: the integrator
@@ -466,15 +452,7 @@ fn the_steel_strip_reproducer_fits_its_third_mode() {
 #[test]
 fn a_diverged_rapier_experiment_is_named_with_the_field_to_raise() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let text = "[sim]\ndt_s = 0.001\nsubsteps = 1\nduration_s = 4.0\nseed = 3\n\
-                backend = \"rapier\"\n[arm.beam]\nlength_m = 0.8\nflexural_rigidity_nm2 = 11.25\n\
-                mass_per_length_kg_m = 0.58875\nsegments = 8\nhub_inertia_kg_m2 = 0.005\n\
-                damping_ratio = 0.02\n[motor]\nfreq_rad_s = 95.0\ndamping = 0.15\n\
-                [delay]\ninput_s = 0.1\noutput_s = 0.1\n[identification]\n\
-                mode = \"experiment\"\nband_rad_s = [0.5, 300.0]\nlines = 40\nperiods = 3\n\
-                amplitude_nm = 0.05\nmodes = 1\nseed = 7\n[[controller]]\nkind = \"proposed\"\n\
-                name = \"proposed\"\nmodel = \"identified\"\n[[case]]\nname = \"step\"\n\
-                kind = \"step\"\namplitude = 1.0\n";
+    let text = steel_strip("rapier", 1, 8, 0.005, 40, 1);
     let p = dir.path().join("diverges.toml");
     std::fs::write(&p, text).expect("write");
     let o = flexarm(&["identify", p.to_str().expect("utf-8")]);
@@ -486,4 +464,32 @@ fn a_diverged_rapier_experiment_is_named_with_the_field_to_raise() {
             && err.contains("`sim.substeps` = 1: raise it"),
         "{err}"
     );
+}
+
+/// The issue's steel strip (0.8 m × 25 mm × 3 mm: EI 11.25 N·m², ρA 0.58875 kg/m) as a bar
+/// chain of `bars` on a hub of `hub_kg_m2`, identified with `lines` lines and `modes` modes.
+fn steel_strip(
+    backend: &str,
+    substeps: u32,
+    bars: usize,
+    hub_kg_m2: f64,
+    lines: usize,
+    modes: usize,
+) -> String {
+    format!(
+        "[sim]\ndt_s = 0.001\nsubsteps = {substeps}\nduration_s = 4.0\nseed = 3\n\
+         backend = \"{backend}\"\n[arm.beam]\nlength_m = 0.8\nflexural_rigidity_nm2 = 11.25\n\
+         mass_per_length_kg_m = 0.58875\nsegments = {bars}\nhub_inertia_kg_m2 = {hub_kg_m2}\n\
+         damping_ratio = 0.02\n[motor]\nfreq_rad_s = 95.0\ndamping = 0.15\n\
+         [delay]\ninput_s = 0.1\noutput_s = 0.1\n[identification]\n\
+         mode = \"experiment\"\nband_rad_s = [0.5, 300.0]\nlines = {lines}\nperiods = 3\n\
+         amplitude_nm = 0.05\nmodes = {modes}\nseed = 7\n[[controller]]\nkind = \"proposed\"\n\
+         name = \"proposed\"\nmodel = \"identified\"\n[[case]]\nname = \"step\"\n\
+         kind = \"step\"\namplitude = 1.0\n"
+    )
+}
+
+/// `|a / b − 1|` of two JSON numbers.
+fn rel_err(a: &Value, b: &Value) -> f64 {
+    (a.as_f64().expect("number") / b.as_f64().expect("number") - 1.0).abs()
 }

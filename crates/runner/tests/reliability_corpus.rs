@@ -137,29 +137,34 @@ fn a_full_stdout_is_exit_2_and_a_closed_one_exit_0() {
     // A reader that closes at once (`| head -c 0`). The output (2,000 random perturbations as
     // JSON, several hundred kB) is far larger than a pipe's buffer, so writing it must meet
     // the closed pipe whatever the timing.
+    let (code, stderr) = exit_with_closed_stdout(&[
+        "analyze",
+        "uncertainty",
+        "--random",
+        "2000",
+        "--freq-points",
+        "1000",
+        "--json",
+    ]);
+    assert!(stderr.is_empty(), "{stderr}");
+    assert_eq!(code, Some(0));
+}
+
+/// Runs flexarm with `args` and its stdout a pipe closed before it writes: the exit code
+/// and stderr.
+fn exit_with_closed_stdout(args: &[&str]) -> (Option<i32>, String) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_flexarm"))
-        .args([
-            "analyze",
-            "uncertainty",
-            "--random",
-            "2000",
-            "--freq-points",
-            "1000",
-            "--json",
-        ])
+        .args(args)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .expect("spawn");
     drop(child.stdout.take());
     let done = child.wait_with_output().expect("wait");
-    assert!(
-        done.stderr.is_empty(),
-        "{}",
-        String::from_utf8_lossy(&done.stderr)
-    );
-    let status = done.status;
-    assert_eq!(status.code(), Some(0));
+    (
+        done.status.code(),
+        String::from_utf8_lossy(&done.stderr).into_owned(),
+    )
 }
 
 /// Each cause is printed once (the library errors carry their cause in their own message).
@@ -185,20 +190,6 @@ fn a_closed_stdout_keeps_the_exit_code_of_the_work() {
     let scene = dir.path().join("failing.toml");
     std::fs::write(&scene, failing).expect("write scene");
     let scene = scene.to_str().expect("utf-8");
-    let exit_with_closed_stdout = |args: &[&str]| {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_flexarm"))
-            .args(args)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("spawn");
-        drop(child.stdout.take());
-        let done = child.wait_with_output().expect("wait");
-        (
-            done.status.code(),
-            String::from_utf8_lossy(&done.stderr).into_owned(),
-        )
-    };
     // Open, a pipe that closes at once: the same verdict as with a reader.
     let open = flexarm(&["run", scene, "--backend", "linear", "--no-log"]);
     assert_eq!(
