@@ -25,7 +25,7 @@ fn assert_meets(path: &Path, backend: Backend) {
     let scene = LoadedScene::load(path).expect("valid scene");
     // The shipped external-controller scene runs its Python program: the test allows it
     // (as `flexarm run --allow-external` does), in the scene's folder.
-    let dir = flexarm_scenario::external::scene_dir(path);
+    let dir = flexarm_external::scene_dir(path);
     let report = run_scene(
         &scene.plan,
         &RunOptions {

@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use flexarm_control::realtime::{DiscretePid, PidSpec, RealTimeController};
-use flexarm_scenario::external::{ExternalController, ExternalSpec};
+use flexarm_external::{ExternalController, ExternalSpec};
 
 fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")

@@ -26,9 +26,9 @@ use flexarm_control::realtime::{
 };
 use flexarm_control::reduction::{OmittedMode, design_modes};
 use flexarm_control::{BaselineTuning, DelayTf, PlantModel};
+use flexarm_external::{ExternalController, ExternalSpec};
 
 use crate::error::{Error, Result};
-use crate::external::{ExternalController, ExternalSpec};
 use crate::plan::{ControllerPlan, ExternalPlan, LtiPlan, Tuning};
 
 /// The band over which an omitted (over-damped) mode's effect on `R0` is reported (rad/s):
@@ -226,8 +226,11 @@ impl ControllerDesign {
                     dir: dir.to_path_buf(),
                 };
                 Box::new(
-                    ExternalController::start(&self.name, &spec, dt_s)
-                        .map_err(|message| Error::External { message })?,
+                    ExternalController::start(&self.name, &spec, dt_s).map_err(|e| {
+                        Error::External {
+                            message: e.to_string(),
+                        }
+                    })?,
                 )
             }
         })

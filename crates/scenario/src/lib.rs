@@ -34,7 +34,6 @@
 pub mod design;
 pub mod error;
 pub mod export;
-pub mod external;
 pub mod load;
 pub mod log;
 pub mod pipeline;

@@ -23,7 +23,7 @@ fn scene(name: &str) -> PathBuf {
 
 fn run(path: &Path, backend: Backend, allow: bool) -> Result<SceneRun, Error> {
     let loaded = LoadedScene::load(path).expect("valid scene");
-    let dir = flexarm_scenario::external::scene_dir(path);
+    let dir = flexarm_external::scene_dir(path);
     run_scene(
         &loaded.plan,
         &RunOptions {

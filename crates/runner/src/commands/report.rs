@@ -89,7 +89,7 @@ pub fn run(args: &ReportArgs) -> Result<u8> {
     );
     let tick = |n: u64| bar.tick(n);
     let phase = |p: Phase<'_>| bar.phase(p);
-    let scene_dir = flexarm_scenario::external::scene_dir(&args.scene);
+    let scene_dir = flexarm_external::scene_dir(&args.scene);
     let options = RunOptions {
         backend: args.backend,
         threads: THREADS,

@@ -217,7 +217,7 @@ fn run_all(
                     .with_context(|| format!("{}: cannot write the log", scene_path.display()))?,
             )
         };
-        let scene_dir = flexarm_scenario::external::scene_dir(scene_path);
+        let scene_dir = flexarm_external::scene_dir(scene_path);
         let mut live_sink = live.map(LiveServer::scene_sink);
         let report = {
             let mut sinks: Vec<&mut dyn LogSink> = Vec::new();

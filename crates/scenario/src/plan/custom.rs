@@ -18,34 +18,13 @@ use nalgebra::{DMatrix, DVector};
 use super::checks::{in_range, non_negative, opt, positive, whole_samples};
 use super::controllers::{LtiPlan, Tuning};
 use crate::scene::{Controller, ControllerKind, FieldPath, Issue, Numbers, Prefilter};
+use flexarm_external::shown_command;
 
 /// Default time the program has to answer one sample (s).
 pub const DEFAULT_SAMPLE_TIMEOUT_S: f64 = 1.0;
 
 /// Largest allowed sample timeout (s): every failure is reported within 5 s.
 pub const MAX_SAMPLE_TIMEOUT_S: f64 = 4.0;
-
-/// A command as it is shown to the user: plain words as they are, any other argument in
-/// single quotes with control characters and non-ASCII escaped, so a carriage return or a
-/// terminal escape in a scene cannot hide part of the command on the terminal that prints it.
-#[must_use]
-pub fn shown_command(command: &[String]) -> String {
-    command
-        .iter()
-        .map(|arg| {
-            let plain = !arg.is_empty()
-                && arg
-                    .chars()
-                    .all(|c| c.is_ascii_alphanumeric() || "_-./=:,+@%".contains(c));
-            if plain {
-                arg.clone()
-            } else {
-                format!("'{}'", arg.escape_default())
-            }
-        })
-        .collect::<Vec<_>>()
-        .join(" ")
-}
 
 /// An external controller's command and timeout.
 #[derive(Debug, Clone, PartialEq)]

@@ -11,10 +11,10 @@
 //! flexarm → program   end       (stdin closed; the program exits; killed after 0.5 s)
 //! ```
 //!
-//! A scene file never starts a program by itself: [`crate::pipeline::RunOptions`]'s
+//! A scene file never starts a program by itself: the scenario's `RunOptions`'s
 //! `allow_external` (the runner's `--allow-external`) must be set. Every failure — the
 //! program cannot start, does not answer within the timeout, exits, answers with a line
-//! that is not one finite number — stops the run with [`crate::Error::External`] naming the
+//! that is not one finite number — stops the run with the scenario's `Error::External` naming the
 //! controller, the sample and the last lines the program wrote to its standard error. The
 //! process is always waited for (killed first if it does not end), so none is left behind.
 
@@ -27,10 +27,14 @@ use std::time::{Duration, Instant};
 
 use flexarm_control::realtime::RealTimeController;
 
+mod command;
+mod error;
 mod lines;
+mod start;
 use lines::{Line, Lines};
 
-use crate::plan::shown_command;
+pub use command::shown_command;
+pub use error::Error;
 
 /// The protocol version flexarm speaks.
 pub const PROTOCOL_VERSION: u32 = 1;
@@ -67,7 +71,7 @@ pub struct ExternalSpec {
     /// Program and arguments (`command[0]` is looked up on `PATH`).
     pub command: Vec<String>,
     /// Time the program has to answer one sample (s), in
-    /// (0, [`MAX_SAMPLE_TIMEOUT_S`](crate::plan::MAX_SAMPLE_TIMEOUT_S)].
+    /// (0, the scenario plan's `MAX_SAMPLE_TIMEOUT_S`].
     pub timeout_s: f64,
     /// Working directory of the program (the scene file's folder).
     pub dir: PathBuf,
@@ -103,7 +107,7 @@ impl ExternalController {
     /// # Errors
     /// A message naming the controller: the program cannot start, or does not answer the
     /// hello with `flexarm-controller 1` within [`START_TIMEOUT_S`].
-    pub fn start(name: &str, spec: &ExternalSpec, dt_s: f64) -> Result<Self, String> {
+    fn open(name: &str, spec: &ExternalSpec, dt_s: f64) -> Result<Self, String> {
         let Some((program, args)) = spec.command.split_first() else {
             return Err(format!("external controller `{name}`: empty command"));
         };

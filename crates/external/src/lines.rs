@@ -66,14 +66,14 @@ mod poll_reader {
     use super::{Line, take_line};
 
     /// The program's output, read by the calling thread (see the module docs).
-    pub(in crate::external) struct Lines {
+    pub(crate) struct Lines {
         out: ChildStdout,
         pending: Vec<u8>,
         closed: bool,
     }
 
     impl Lines {
-        pub(in crate::external) fn new(out: ChildStdout) -> Self {
+        pub(crate) fn new(out: ChildStdout) -> Self {
             Self {
                 out,
                 pending: Vec::with_capacity(256),
@@ -82,7 +82,7 @@ mod poll_reader {
         }
 
         /// The next line, waiting at most `timeout` for it.
-        pub(in crate::external) fn next(&mut self, timeout: Duration) -> Line {
+        pub(crate) fn next(&mut self, timeout: Duration) -> Line {
             let deadline = Instant::now() + timeout;
             let mut chunk = [0u8; 1024];
             loop {
@@ -117,7 +117,7 @@ mod poll_reader {
         /// the last line taken, or, when there are none and `look`, what a read that does
         /// not wait finds (`None`: nothing). `look` costs one `poll(2)` with a zero timeout
         /// (about 4 µs on a 19 µs pipe round trip), so the caller asks for it now and then.
-        pub(in crate::external) fn unrequested(&mut self, look: bool) -> Option<String> {
+        pub(crate) fn unrequested(&mut self, look: bool) -> Option<String> {
             if look && self.pending.is_empty() && !self.closed {
                 let mut fds = [PollFd::new(&self.out, PollFlags::IN)];
                 if matches!(poll(&mut fds, Some(&Timespec::default())), Ok(n) if n > 0) {
@@ -147,7 +147,7 @@ mod thread_reader {
     use super::{Line, take_line};
 
     /// The program's output, read by a thread into a channel (see the module docs).
-    pub(in crate::external) struct Lines {
+    pub(crate) struct Lines {
         lines: Receiver<Line>,
         /// A line [`Lines::unrequested`] received that is not text (the end, an error):
         /// given by the next [`Lines::next`].
@@ -155,7 +155,7 @@ mod thread_reader {
     }
 
     impl Lines {
-        pub(in crate::external) fn new(mut out: ChildStdout) -> Self {
+        pub(crate) fn new(mut out: ChildStdout) -> Self {
             let (tx, lines) = channel();
             std::thread::spawn(move || {
                 let mut pending = Vec::new();
@@ -186,7 +186,7 @@ mod thread_reader {
             Self { lines, held: None }
         }
 
-        pub(in crate::external) fn next(&mut self, timeout: Duration) -> Line {
+        pub(crate) fn next(&mut self, timeout: Duration) -> Line {
             if let Some(line) = self.held.take() {
                 return line;
             }
@@ -199,7 +199,7 @@ mod thread_reader {
 
         /// A line the program wrote that nobody asked for yet, if one has arrived (`look`
         /// does not matter: the reader thread has read it already).
-        pub(in crate::external) fn unrequested(&mut self, _look: bool) -> Option<String> {
+        pub(crate) fn unrequested(&mut self, _look: bool) -> Option<String> {
             if self.held.is_some() {
                 return None;
             }
