@@ -121,10 +121,10 @@ fn the_json_round_trips_into_the_same_controller() {
         export(file, name, "json", dir.path());
         let text = std::fs::read_to_string(dir.path().join(format!("{name}.json"))).expect("json");
         let doc: serde_json::Value = serde_json::from_str(&text).expect("valid JSON");
-        assert_eq!(doc["format"], flexarm_scenario::export::FORMAT);
+        assert_eq!(doc["format"], flexarm_export::FORMAT);
         assert_eq!(doc["dt_s"], 0.001);
         assert!(doc["model"]["gain"].is_number(), "{name}: the model");
-        let mut back = flexarm_scenario::export::controller_from_json(&doc).expect("reads back");
+        let mut back = flexarm_export::controller_from_json(&doc).expect("reads back");
         let want = drive(reference(file, name).as_mut(), &u_in);
         let got = drive(back.as_mut(), &u_in);
         // The workspace parses floats with serde_json's `float_roundtrip`: the coefficients
@@ -344,7 +344,7 @@ fn an_identified_design_is_exported_as_the_run_designs_it() {
             .as_mut(),
         &u_in,
     );
-    let mut back = flexarm_scenario::export::controller_from_json(&doc).expect("reads back");
+    let mut back = flexarm_export::controller_from_json(&doc).expect("reads back");
     assert_eq!(want, drive(back.as_mut(), &u_in));
 }
 

@@ -21,11 +21,12 @@ use flexarm_control::analysis::{
 };
 use flexarm_control::design::{DesignParams, R0Hat, SmithDesign};
 use flexarm_control::realtime::{
-    BaselineDiscrete, ContinuousLti, DiscreteBaseline, DiscreteLti, DiscretePid, DiscreteSmith,
-    LtiSpec, PidSpec, RealTimeController, SmithDiscrete, SmithSpec,
+    ContinuousLti, DiscreteBaseline, DiscreteLti, DiscretePid, DiscreteSmith, LtiSpec, PidSpec,
+    RealTimeController, SmithSpec,
 };
 use flexarm_control::reduction::{OmittedMode, design_modes};
 use flexarm_control::{BaselineTuning, DelayTf, PlantModel};
+use flexarm_export::ExportSpec;
 use flexarm_external::{ExternalController, ExternalSpec};
 
 use crate::error::{Error, Result};
@@ -469,17 +470,4 @@ fn continuous_loop(
         verdict_certificate: verdict.certificate,
         omitted_above_nyquist: None,
     })
-}
-
-/// A linear discrete controller as `flexarm export` writes it.
-#[derive(Debug, Clone, PartialEq)]
-pub enum ExportSpec {
-    /// A PID (its discrete coefficients follow from the parameters and `dt`).
-    Pid(PidSpec),
-    /// A transfer function or state space, discretised.
-    Lti(LtiSpec),
-    /// The proposed design's discrete controller, block by block.
-    Proposed(SmithDiscrete),
-    /// The baseline's discrete controller.
-    Baseline(BaselineDiscrete),
 }

@@ -124,6 +124,19 @@ pub enum Error {
     },
 }
 
+/// The export's errors, with the messages they had as this crate's own.
+impl From<flexarm_export::Error> for Error {
+    fn from(e: flexarm_export::Error) -> Self {
+        match e {
+            flexarm_export::Error::Control { context, cause } => Self::control(context, cause),
+            flexarm_export::Error::Export { message } => Self::Export { message },
+            other => Self::Export {
+                message: other.to_string(),
+            },
+        }
+    }
+}
+
 impl Error {
     /// The scene field this error is about, when known.
     #[must_use]

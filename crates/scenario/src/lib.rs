@@ -33,7 +33,7 @@
 
 pub mod design;
 pub mod error;
-pub mod export;
+pub mod exported;
 pub mod load;
 pub mod log;
 pub mod pipeline;

@@ -6,6 +6,7 @@ mod common;
 
 mod arm_damping_and_ties;
 mod custom_controllers;
+mod export;
 mod fuzz_findings;
 mod identification_table;
 mod log_stream;

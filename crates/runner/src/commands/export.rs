@@ -4,8 +4,8 @@
 //! ```text
 //! SCENE ─ plan ─ [identify as `run` does, if the controller's model is identified]
 //!       ─ pipeline::design_one (tuned if the scene asks, as `run`)
-//!       ─ export::exportable (discretised once)
-//!       ─ export::spec_to_json (json) | export::to_c (c) ─▶ DIR
+//!       ─ exported::exportable (discretised once), exported::exported (the design's facts)
+//!       ─ flexarm_export::spec_to_json (json) | flexarm_export::to_c (c) ─▶ DIR
 //! ```
 //!
 //! A controller designed on the identified model waits for the scene's identification
@@ -18,11 +18,11 @@ use std::time::Instant;
 use anyhow::{Context, Result, anyhow, bail};
 use clap::{Args, ValueEnum};
 
+use flexarm_export::ModelSource;
 use flexarm_plant::Backend;
-use flexarm_scenario::export::ModelSource;
 use flexarm_scenario::pipeline::IdentOutcome;
 use flexarm_scenario::plan::ModelPlan;
-use flexarm_scenario::{LoadedScene, export, pipeline};
+use flexarm_scenario::{LoadedScene, exported, pipeline};
 
 use super::OutDir;
 use crate::exit::EXIT_OK;
@@ -131,12 +131,17 @@ pub fn run(args: &ExportArgs) -> Result<u8> {
     let design = pipeline::design_one(plan, &ident, &loaded.designs, index)
         .with_context(|| format!("{scene}: design"))?;
     let dt_s = plan.sim.dt_s;
-    let spec = export::exportable(&design, dt_s)?;
+    let spec = exported::exportable(&design, dt_s)?;
     let out = OutDir::prepare(&args.out_dir)?;
     let result = (|| -> Result<Vec<PathBuf>> {
         match args.format {
             Format::Json => {
-                let doc = export::spec_to_json(&design, &spec, dt_s, &source)?;
+                let doc = flexarm_export::spec_to_json(
+                    &exported::exported(&design)?,
+                    &spec,
+                    dt_s,
+                    &source,
+                )?;
                 let text = serde_json::to_string_pretty(&doc)? + "\n";
                 Ok(vec![write(
                     &args.out_dir,
@@ -145,7 +150,7 @@ pub fn run(args: &ExportArgs) -> Result<u8> {
                 )?])
             }
             Format::C => {
-                let (h, src) = export::to_c(&c.name, &spec, dt_s)?;
+                let (h, src) = flexarm_export::to_c(&c.name, &spec, dt_s)?;
                 Ok(vec![
                     write(&args.out_dir, &format!("{}.h", c.name), &h)?,
                     write(&args.out_dir, &format!("{}.c", c.name), &src)?,

@@ -1,11 +1,19 @@
+//! # flexarm-export
+//!
 //! `flexarm export`: the discrete controller a run would use, as JSON (any language) and as
 //! dependency-free C99 (`NAME.h`, `NAME.c`: `NAME_init`, `NAME_reset`, `NAME_step`, no
 //! allocation).
 //!
 //! ```text
-//! ControllerDesign ─ discrete_spec(dt) ─▶ ExportSpec ─┬─ to_json ──▶ NAME.json ─ from_json ─▶ same controller
-//!                                                     └─ to_c ────▶ NAME.h + NAME.c
+//! ControllerDesign ─ discrete_spec(dt) ─▶ ExportSpec ─┬─ spec_to_json ──▶ NAME.json ─ from_json ─▶ same controller
+//!   (the scenario's)  ─ exported ─▶ ExportedDesign ───┘
+//!                                         ExportSpec ─── to_c ─────────▶ NAME.h + NAME.c
 //! ```
+//!
+//! The crate sits below the scenario layer: it takes control's discrete controllers
+//! ([`ExportSpec`]) and plain facts about their design ([`ExportedDesign`], which the
+//! scenario fills in from its `ControllerDesign`), so reading a document back and writing C
+//! need neither the scenario nor the plant.
 //!
 //! The JSON holds `format` (= [`FORMAT`]), the controller's name, `dt_s`, the discrete
 //! controller exactly as the run steps it (`controller`), the design (`design`: the same
@@ -31,8 +39,12 @@
 
 mod c;
 mod c_builtin;
+mod design;
+mod error;
 
 pub use c::to_c;
+pub use design::{DesignKind, ExportSpec, ExportedDesign};
+pub use error::{Error, Result};
 
 use flexarm_control::realtime::{
     BaselineDiscrete, DiscreteBaseline, DiscreteLti, DiscretePid, DiscreteSmith, LtiSpec, PidSpec,
@@ -40,9 +52,6 @@ use flexarm_control::realtime::{
 };
 use flexarm_control::tf::Tf;
 use serde_json::{Value, json};
-
-use crate::design::{ControllerDesign, DesignKind, ExportSpec};
-use crate::error::{Error, Result};
 
 /// The export format's name and version.
 pub const FORMAT: &str = "flexarm-controller-export/2";
@@ -117,8 +126,8 @@ fn c0_discretisation(disturbance_freq_rad_s: Option<f64>) -> &'static str {
 }
 
 /// What a built-in design was computed from (besides the model), for the JSON.
-fn design_parameters(design: &ControllerDesign) -> Result<Value> {
-    Ok(match &design.kind {
+fn design_parameters(design: &ExportedDesign<'_>) -> Result<Value> {
+    Ok(match design.kind {
         DesignKind::Proposed(d) => json!({
             "params": to_value(d.params())?,
             "c0_s": tf_json(&d.c0()),
@@ -134,27 +143,17 @@ fn design_parameters(design: &ControllerDesign) -> Result<Value> {
             "m_s": tf_json(&t.m()),
             "m_discretisation": "tustin",
         }),
-        _ => Value::Null,
+        DesignKind::Other => Value::Null,
     })
 }
 
-/// The JSON document of a designed controller at `dt_s`, designed on a model from
-/// `source`.
-///
-/// # Errors
-/// [`Error::Export`] for an external program (no discrete controller to write); the
-/// discretisation's errors.
-pub fn to_json(design: &ControllerDesign, dt_s: f64, source: &ModelSource) -> Result<Value> {
-    spec_to_json(design, &exportable(design, dt_s)?, dt_s, source)
-}
-
-/// As [`to_json`], with the design's discrete controller `spec` at `dt_s` already built
-/// ([`exportable`]).
+/// The JSON document of a designed controller whose discrete controller at `dt_s` is
+/// `spec`, designed on a model from `source`.
 ///
 /// # Errors
 /// A PID's coefficients the control crate refuses; a value that does not serialise.
 pub fn spec_to_json(
-    design: &ControllerDesign,
+    design: &ExportedDesign<'_>,
     spec: &ExportSpec,
     dt_s: f64,
     source: &ModelSource,
@@ -183,34 +182,13 @@ pub fn spec_to_json(
         "name": design.name,
         "dt_s": dt_s,
         "controller": controller,
-        "design": crate::pipeline::design_json(design),
+        "design": design.design_json,
         "design_parameters": design_parameters(design)?,
         "model": to_value(&design.model)?,
         "model_source": source.to_json(),
-        "margins": design
-            .analysis
-            .as_ref()
-            .map(|a| {
-                to_value(&a.margins.summary())
-                    .map(|m| crate::verdict::LoopVerdict::of_analysis(a).margins_json(m))
-            })
-            .transpose()?,
-        "stable": design.analysis.as_ref().map(|a| a.stability.is_stable()),
+        "margins": design.margins_json,
+        "stable": design.stable,
     }))
-}
-
-/// The discrete controller of a design, or why there is none.
-///
-/// # Errors
-/// [`Error::Export`] for an external program; the discretisation's errors.
-pub fn exportable(design: &ControllerDesign, dt_s: f64) -> Result<ExportSpec> {
-    design.discrete_spec(dt_s)?.ok_or_else(|| {
-        invalid(format!(
-            "controller `{}` is kind \"{}\": an external program has no discrete controller to export (export writes proposed, baseline, pid, transfer_function and state_space controllers)",
-            design.name,
-            design.kind.name()
-        ))
-    })
 }
 
 fn to_value<T: serde::Serialize>(v: &T) -> Result<Value> {

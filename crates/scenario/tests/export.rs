@@ -1,10 +1,17 @@
+//! The export of the scenario's designs (the tests of `flexarm-export` that need a scene):
+//! the document of each built-in design, read back bit for bit, and its C code.
+
 use std::path::Path;
 
-use serde_json::json;
+use serde_json::{Value, json};
 
-use super::*;
-use crate::LoadedScene;
-use crate::design::design_controller;
+use flexarm_control::realtime::RealTimeController;
+use flexarm_export::{
+    ExportSpec, FORMAT, FORMAT_V1, ModelSource, controller_from_json, spec_from_json, to_c,
+};
+use flexarm_scenario::LoadedScene;
+use flexarm_scenario::design::{ControllerDesign, design_controller};
+use flexarm_scenario::exported::{exportable, to_json};
 
 /// A scene with the proposed design (prefilter, ωd, a torque limit) and the baseline on a
 /// whole-sample and a fractional-sample window (`delay_hat_s`), then the proposed design
@@ -133,14 +140,6 @@ fn the_json_holds_the_window_prefilter_and_design_parameters() {
         .expect("number");
     assert!((frac - 0.5).abs() < 1e-9, "{frac}");
     assert_eq!(b["design_parameters"]["tuning"]["theta_s"], 0.2005);
-}
-
-/// `C0` is designed in discrete time with a disturbance frequency (as every built-in
-/// design has), else held (ZOH), as `DiscreteSmith::new` does.
-#[test]
-fn the_c0_discretisation_follows_the_disturbance_frequency() {
-    assert!(c0_discretisation(Some(1.5)).starts_with("designed in discrete time"));
-    assert_eq!(c0_discretisation(None), "zoh");
 }
 
 #[test]
