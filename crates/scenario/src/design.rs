@@ -30,12 +30,9 @@ use flexarm_export::ExportSpec;
 use flexarm_external::{ExternalController, ExternalSpec};
 
 use crate::error::{Error, Result};
-use crate::plan::{ControllerPlan, ExternalPlan, LtiPlan, Tuning};
-
-/// The band over which an omitted (over-damped) mode's effect on `R0` is reported (rad/s):
-/// well above every loop crossover of the shipped designs (a few rad/s) and below the arm's
-/// first flexible mode of the paper (115 rad/s).
-pub const DESIGN_BAND_RAD_S: f64 = 100.0;
+use crate::plan::{ControllerPlan, DESIGN_BAND_RAD_S, ExternalPlan, LtiPlan, Tuning};
+use crate::tune::Tuned;
+use crate::verdict::LoopVerdict;
 
 /// What a controller was designed as.
 #[derive(Debug, Clone)]
@@ -92,6 +89,15 @@ pub struct LoopAnalysis {
     pub omitted_above_nyquist: Option<AboveNyquist>,
 }
 
+// Here rather than in `verdict.rs`, which knows only the control crate's `Stability`.
+impl LoopVerdict {
+    /// The verdict of a design's loop on the nominal model.
+    #[must_use]
+    pub fn of_analysis(a: &LoopAnalysis) -> Self {
+        Self::of(&a.stability, a.sampled)
+    }
+}
+
 /// The nominal modes a loop's analysis left out because they lie above the Nyquist
 /// frequency (`flexarm_control::analysis::sampled_band`).
 #[derive(Debug, Clone)]
@@ -145,7 +151,7 @@ pub struct ControllerDesign {
     /// Indices (in `model.modes`) of the modes `R̂0` models.
     pub design_modes: Vec<usize>,
     /// The modes `R̂0` leaves out (over-damped), each with its effect on `R0` below
-    /// [`DESIGN_BAND_RAD_S`].
+    /// [`DESIGN_BAND_RAD_S`](crate::plan::DESIGN_BAND_RAD_S).
     pub omitted_modes: Vec<OmittedMode>,
     /// The design.
     pub kind: DesignKind,
@@ -156,7 +162,7 @@ pub struct ControllerDesign {
     /// for an external controller (a program has no model to analyse).
     pub analysis: Option<LoopAnalysis>,
     /// When the scene asked for tuning (`tune = { … }`): the search's result.
-    pub tuned: Option<Box<crate::tune::Tuned>>,
+    pub tuned: Option<Box<Tuned>>,
 }
 
 impl ControllerDesign {

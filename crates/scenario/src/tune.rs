@@ -18,9 +18,8 @@ use flexarm_control::design::{DesignParams, Prefilter, R0Hat};
 use flexarm_control::reduction::design_modes;
 use flexarm_tune::{Evaluation, TuneOutcome, TuneProblem, TuneSpec, pareto_from, tune};
 
-use crate::design::DESIGN_BAND_RAD_S;
 use crate::error::{Error, Result};
-use crate::plan::{ControllerPlan, TunePlan, Tuning};
+use crate::plan::{ControllerPlan, DESIGN_BAND_RAD_S, TunePlan, Tuning};
 
 /// Length of the simulated step of the objective (s): the default of `flexarm design`.
 pub const TUNE_DURATION_S: f64 = 40.0;

@@ -18,8 +18,6 @@
 use flexarm_control::analysis::Stability;
 use serde_json::{Value, json};
 
-use crate::design::LoopAnalysis;
-
 /// The closed-loop verdict that governs how a loop's margins read.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct LoopVerdict {
@@ -38,12 +36,6 @@ impl LoopVerdict {
             unstable_poles: Some(stability.unstable_poles),
             sampled,
         }
-    }
-
-    /// The verdict of a design's loop on the nominal model.
-    #[must_use]
-    pub fn of_analysis(a: &LoopAnalysis) -> Self {
-        Self::of(&a.stability, a.sampled)
     }
 
     /// From a count of unstable poles (`None`: no verdict) of a continuous loop.

@@ -7,7 +7,8 @@ use flexarm_ident::{OrderRule, RelativeErrors};
 
 use super::ident_table::{IdentTable, ModeRow};
 use super::{Check, Expectation, IdentOutcome, Metrics, RunResult};
-use crate::design::{ControllerDesign, DESIGN_BAND_RAD_S, DesignKind};
+use crate::design::{ControllerDesign, DesignKind};
+use crate::plan::DESIGN_BAND_RAD_S;
 use crate::scene::CaseKind;
 use crate::verdict::LoopVerdict;
 

@@ -104,6 +104,12 @@ pub struct ControllerPlan {
     pub tune: Option<super::TunePlan>,
 }
 
+/// The band whose modes the proposed design's `R̂0` models (the design and the tuner reduce
+/// the model to it) and over which an omitted (over-damped) mode's effect on `R0` is
+/// reported (rad/s): well above every loop crossover of the shipped designs (a few rad/s)
+/// and below the arm's first flexible mode of the paper (115 rad/s).
+pub const DESIGN_BAND_RAD_S: f64 = 100.0;
+
 impl ControllerPlan {
     /// The model this controller is designed from, given the identified one (or `None` when
     /// no experiment ran): its source, then `gain_hat` / `delay_hat_s`.

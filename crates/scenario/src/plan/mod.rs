@@ -45,7 +45,8 @@ use flexarm_control::{PlantModel, PolePair, sim::Signal};
 use flexarm_plant::{DelayParams, LinearModel, MotorParams, PlantParams, SensorParams, SimParams};
 
 pub use controllers::{
-    BaselineOverrides, ControllerPlan, ExternalPlan, LtiPlan, ModelPlan, ProposedTuning, Tuning,
+    BaselineOverrides, ControllerPlan, DESIGN_BAND_RAD_S, ExternalPlan, LtiPlan, ModelPlan,
+    ProposedTuning, Tuning,
 };
 pub use custom::{DEFAULT_SAMPLE_TIMEOUT_S, MAX_SAMPLE_TIMEOUT_S};
 pub use entries::CasePlan;
