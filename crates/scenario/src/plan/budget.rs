@@ -4,7 +4,7 @@
 //!
 //! | size | limit | why |
 //! |---|---|---|
-//! | scene file | [`MAX_SCENE_BYTES`] | a scene is a page of text, not a data file |
+//! | scene file | [`MAX_SCENE_BYTES`](crate::scene::MAX_SCENE_BYTES) (read by the scene) | a scene is a page of text, not a data file |
 //! | arm segments | [`MAX_SEGMENTS`] (linear), [`MAX_RAPIER_SEGMENTS`] (rapier) | the chain's eigen-analysis is O(n³); rapier's step grows with n |
 //! | physics sub-steps | [`MAX_SUBSTEPS`] | rapier time per sample |
 //! | delays | [`MAX_DELAY_SAMPLES`] samples each | delay-line memory, the margins' frequency grid |
@@ -19,8 +19,6 @@
 use super::SimPlan;
 use crate::scene::{FieldPath, Issue};
 
-/// Largest scene file read (bytes).
-pub const MAX_SCENE_BYTES: u64 = 1 << 20;
 /// Most arm segments on the linear backend.
 pub const MAX_SEGMENTS: usize = 64;
 /// Most arm segments on the rapier backend.

@@ -41,6 +41,7 @@
 pub mod location;
 mod log;
 mod pair;
+mod schema_with;
 pub mod tune;
 
 use std::path::{Path, PathBuf};
@@ -99,7 +100,7 @@ pub struct Sim {
     pub seed: u64,
     /// `"rapier"` (default) or `"linear"`.
     #[serde(default)]
-    #[schemars(schema_with = "crate::schema::backend_schema")]
+    #[schemars(schema_with = "crate::scene::schema_with::backend_schema")]
     pub backend: Backend,
     /// Work budget: closed-loop samples over every (controller, case) run, ≥ 1 (default
     /// 1e7, about 1 GB of kept signals); raise it for a longer study.
@@ -275,7 +276,7 @@ pub struct Identification {
     /// Number of flexible modes to fit, ≥ 0, or `"auto"` (the default): chosen from the
     /// measured response (see [`FitModes`]).
     #[serde(default)]
-    #[schemars(schema_with = "crate::schema::fit_modes_schema")]
+    #[schemars(schema_with = "crate::scene::schema_with::fit_modes_schema")]
     pub modes: FitModes,
     /// Seed of the phases and the noise (default: `sim.seed`).
     pub seed: Option<u64>,
@@ -439,7 +440,7 @@ pub struct Controller {
     pub epsilon_s: Option<f64>,
     /// Proposed: `"auto"` (default), `"none"` or τ (s) > 0.
     #[serde(default)]
-    #[schemars(schema_with = "crate::schema::prefilter_schema")]
+    #[schemars(schema_with = "crate::scene::schema_with::prefilter_schema")]
     pub prefilter: Prefilter,
     /// Torque limit applied by the controller (N·m), > 0.
     pub torque_limit_nm: Option<f64>,
@@ -487,7 +488,7 @@ pub struct Controller {
     pub discrete: bool,
     /// Continuous transfer function / state space: `"zoh"` (default) or `"tustin"`.
     #[serde(default)]
-    #[schemars(schema_with = "crate::schema::discretisation_schema")]
+    #[schemars(schema_with = "crate::scene::schema_with::discretisation_schema")]
     pub discretisation: Option<Discretisation>,
     /// External: the program and its arguments, run in the scene file's folder.
     pub command: Option<Vec<String>>,
@@ -630,16 +631,20 @@ impl Scene {
     }
 }
 
+/// Largest scene file read (bytes): a scene is a page of text, not a data file (one limit
+/// of the plan's work budget, `plan::budget`, kept where the file is read).
+pub const MAX_SCENE_BYTES: u64 = 1 << 20;
+
 /// Reads a scene file as UTF-8 text.
 ///
-/// At most [`crate::plan::budget::MAX_SCENE_BYTES`] are read: a larger input (or an endless
+/// At most [`MAX_SCENE_BYTES`] are read: a larger input (or an endless
 /// one such as `/dev/zero`) is refused, as is text that is not UTF-8 (with the byte offset).
 ///
 /// # Errors
 /// [`SceneError::Io`] naming the file.
 pub fn read_scene_text(path: &Path) -> Result<String, SceneError> {
     use std::io::Read as _;
-    let limit = crate::plan::budget::MAX_SCENE_BYTES;
+    let limit = MAX_SCENE_BYTES;
     let io = |cause| SceneError::Io {
         path: path.to_path_buf(),
         cause,
