@@ -18,15 +18,17 @@
 //!                                                      file (an observer of the pipeline)
 //! ```
 //!
-//! Imports point down this tree as far as the plan: `plan` imports only `scene` and the
-//! crate's [`Error`] (whose module imports only `scene`); `scene` takes its file-size limit
-//! from `plan::budget` and its schema helpers from `schema`. The plan
+//! Imports point down this tree as far as the plan: `scene` imports no other module of the
+//! crate (its file-size limit and its `schema_with` helpers are its own); `plan` imports
+//! only `scene` and the crate's [`Error`] (whose module imports only `scene`). The plan
 //! holds no design; the `[log]` settings' types live in `scene` (`SignalEncoding`,
 //! `LogCompression`) and `plan` (`LogSettings`), where the log reads them; the crate's
-//! `Error` holds the log's error boxed. Above the plan sit `design` (with `tune` and
-//! `external`, which import the plan), `load`, then the pipeline. Still circular there: the
-//! design and `tune` import each other, and so do the pipeline and the log (the pipeline
-//! streams into the log's sinks and producers, the log replays the pipeline's results).
+//! `Error` holds the log's error boxed. Above the plan sit `tune` (a planned controller →
+//! tuned plan), `design` (which imports `tune` and `verdict`; neither imports it; it starts
+//! external programs through `flexarm-external`), `load`, then the pipeline; `exported`
+//! hands a design to `flexarm-export` as plain data. Still circular: the pipeline and the
+//! log (the pipeline streams into the log's sinks and producers, the log replays the
+//! pipeline's results). The workspace test `import_circles` checks the folders' imports.
 //!
 //! `flexarm check` stops after loading, `flexarm run` goes to the log: every error a scene's
 //! content can cause is raised while loading.
