@@ -21,20 +21,18 @@ use flexarm_control::analysis::{
 };
 use flexarm_control::design::{DesignParams, R0Hat, SmithDesign};
 use flexarm_control::realtime::{
-    BaselineDiscrete, ContinuousLti, DiscreteBaseline, DiscreteLti, DiscretePid, DiscreteSmith,
-    LtiSpec, PidSpec, RealTimeController, SmithDiscrete, SmithSpec,
+    ContinuousLti, DiscreteBaseline, DiscreteLti, DiscretePid, DiscreteSmith, LtiSpec, PidSpec,
+    RealTimeController, SmithSpec,
 };
 use flexarm_control::reduction::{OmittedMode, design_modes};
 use flexarm_control::{BaselineTuning, DelayTf, PlantModel};
+use flexarm_export::ExportSpec;
+use flexarm_external::{ExternalController, ExternalSpec};
 
 use crate::error::{Error, Result};
-use crate::external::{ExternalController, ExternalSpec};
-use crate::plan::{ControllerPlan, ExternalPlan, LtiPlan, Tuning};
-
-/// The band over which an omitted (over-damped) mode's effect on `R0` is reported (rad/s):
-/// well above every loop crossover of the shipped designs (a few rad/s) and below the arm's
-/// first flexible mode of the paper (115 rad/s).
-pub const DESIGN_BAND_RAD_S: f64 = 100.0;
+use crate::plan::{ControllerPlan, DESIGN_BAND_RAD_S, ExternalPlan, LtiPlan, Tuning};
+use crate::tune::Tuned;
+use crate::verdict::LoopVerdict;
 
 /// What a controller was designed as.
 #[derive(Debug, Clone)]
@@ -91,6 +89,15 @@ pub struct LoopAnalysis {
     pub omitted_above_nyquist: Option<AboveNyquist>,
 }
 
+// Here rather than in `verdict.rs`, which knows only the control crate's `Stability`.
+impl LoopVerdict {
+    /// The verdict of a design's loop on the nominal model.
+    #[must_use]
+    pub fn of_analysis(a: &LoopAnalysis) -> Self {
+        Self::of(&a.stability, a.sampled)
+    }
+}
+
 /// The nominal modes a loop's analysis left out because they lie above the Nyquist
 /// frequency (`flexarm_control::analysis::sampled_band`).
 #[derive(Debug, Clone)]
@@ -144,7 +151,7 @@ pub struct ControllerDesign {
     /// Indices (in `model.modes`) of the modes `R̂0` models.
     pub design_modes: Vec<usize>,
     /// The modes `R̂0` leaves out (over-damped), each with its effect on `R0` below
-    /// [`DESIGN_BAND_RAD_S`].
+    /// [`DESIGN_BAND_RAD_S`](crate::plan::DESIGN_BAND_RAD_S).
     pub omitted_modes: Vec<OmittedMode>,
     /// The design.
     pub kind: DesignKind,
@@ -155,7 +162,7 @@ pub struct ControllerDesign {
     /// for an external controller (a program has no model to analyse).
     pub analysis: Option<LoopAnalysis>,
     /// When the scene asked for tuning (`tune = { … }`): the search's result.
-    pub tuned: Option<Box<crate::tune::Tuned>>,
+    pub tuned: Option<Box<Tuned>>,
 }
 
 impl ControllerDesign {
@@ -226,8 +233,11 @@ impl ControllerDesign {
                     dir: dir.to_path_buf(),
                 };
                 Box::new(
-                    ExternalController::start(&self.name, &spec, dt_s)
-                        .map_err(|message| Error::External { message })?,
+                    ExternalController::start(&self.name, &spec, dt_s).map_err(|e| {
+                        Error::External {
+                            message: e.to_string(),
+                        }
+                    })?,
                 )
             }
         })
@@ -466,17 +476,4 @@ fn continuous_loop(
         verdict_certificate: verdict.certificate,
         omitted_above_nyquist: None,
     })
-}
-
-/// A linear discrete controller as `flexarm export` writes it.
-#[derive(Debug, Clone, PartialEq)]
-pub enum ExportSpec {
-    /// A PID (its discrete coefficients follow from the parameters and `dt`).
-    Pid(PidSpec),
-    /// A transfer function or state space, discretised.
-    Lti(LtiSpec),
-    /// The proposed design's discrete controller, block by block.
-    Proposed(SmithDiscrete),
-    /// The baseline's discrete controller.
-    Baseline(BaselineDiscrete),
 }
