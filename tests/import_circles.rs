@@ -386,15 +386,15 @@ fn imports(files: &[(PathBuf, String)]) -> Vec<Import> {
                 } else {
                     reexports.get(&t).cloned()
                 };
-                if let (Some(to), Some(from)) = (to, file_mod.first()) {
-                    if to != *from {
-                        out.push(Import {
-                            from: from.clone(),
-                            to,
-                            file: p.display().to_string(),
-                            line,
-                        });
-                    }
+                if let (Some(to), Some(from)) = (to, file_mod.first())
+                    && to != *from
+                {
+                    out.push(Import {
+                        from: from.clone(),
+                        to,
+                        file: p.display().to_string(),
+                        line,
+                    });
                 }
             }
             i = i.max(next);
