@@ -151,7 +151,7 @@ pub struct ControllerDesign {
     /// Indices (in `model.modes`) of the modes `R̂0` models.
     pub design_modes: Vec<usize>,
     /// The modes `R̂0` leaves out (over-damped), each with its effect on `R0` below
-    /// [`DESIGN_BAND_RAD_S`](crate::plan::DESIGN_BAND_RAD_S).
+    /// [`DESIGN_BAND_RAD_S`].
     pub omitted_modes: Vec<OmittedMode>,
     /// The design.
     pub kind: DesignKind,
