@@ -85,7 +85,7 @@ fn main() -> anyhow::Result<()> {
     if let Some(dir) = out.parent() {
         std::fs::create_dir_all(dir)?;
     }
-    let log = flexarm_scenario::log::write(&out, &loaded, &report, None)?;
+    let log = flexarm_scenario::logging::write(&out, &loaded, &report, None)?;
     println!(
         "{} expectation(s) failed; MCAP {} ({} messages)",
         failed,

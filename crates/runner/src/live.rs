@@ -45,7 +45,7 @@ use anyhow::{Context as _, Result, bail};
 use foxglove::websocket::{ChannelView, Client, ServerListener};
 use foxglove::{ChannelBuilder, Context, PartialMetadata, RawChannel, Schema, WebSocketServer};
 
-use flexarm_scenario::log::{ChannelSpec, LogSink, McapLogError, SinkChannel};
+use flexarm_log::{ChannelSpec, LogSink, McapLogError, SinkChannel};
 
 /// The default `--live` address: loopback only.
 pub const DEFAULT_ADDR: &str = "127.0.0.1:8765";
@@ -217,7 +217,7 @@ impl std::fmt::Debug for LiveSink {
 }
 
 impl LiveSink {
-    /// The id the next channel gets (for [`flexarm_scenario::log::write_records`]).
+    /// The id the next channel gets (for [`flexarm_scenario::logging::write_records`]).
     #[must_use]
     pub fn next_channel(&self) -> SinkChannel {
         SinkChannel(u32::try_from(self.channels.len()).unwrap_or(u32::MAX))

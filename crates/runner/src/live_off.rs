@@ -6,7 +6,7 @@ use std::sync::atomic::AtomicBool;
 
 use anyhow::{Result, bail};
 
-use flexarm_scenario::log::{ChannelSpec, LogSink, McapLogError, SinkChannel};
+use flexarm_log::{ChannelSpec, LogSink, McapLogError, SinkChannel};
 
 /// The default `--live` address: loopback only.
 pub const DEFAULT_ADDR: &str = "127.0.0.1:8765";

@@ -1,7 +1,7 @@
 //! An interrupted `flexarm run` never loses a log: SIGINT (and SIGTERM, SIGHUP) at any time
 //! of `run scenes/paper.toml` into a folder that holds a complete log leaves that log
 //! byte-identical and exits 2 (a run that finished before the signal exits 0 and rewrites the
-//! same bytes: the log is deterministic); the partial log goes to `paper.interrupted.mcap`;
+//! same bytes: the log is deterministic); the partial log goes to `paper.mcap.interrupted`;
 //! no temporary file survives the next run. Signals are sent with `kill`.
 
 use std::path::Path;

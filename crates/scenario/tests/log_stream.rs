@@ -5,12 +5,13 @@
 use std::path::Path;
 use std::sync::Mutex;
 
+use flexarm_log::{
+    self as log, FRAME_TRANSFORMS, LogSink, McapLog, MemorySink, RunInfo, RunLogger, merge, source,
+};
 use flexarm_plant::{AnyPlant, Backend, Plant};
 use flexarm_scenario::LoadedScene;
-use flexarm_scenario::log::{
-    self, FRAME_TRANSFORMS, LogSink, McapLog, MemorySink, RunInfo, RunLogger, merge, source,
-};
-use flexarm_scenario::pipeline::{RunOptions, run_scene};
+use flexarm_scenario::logging::{self, LogObserver, run_log_options};
+use flexarm_scenario::pipeline::{Observer, RunOptions, run_scene};
 use flexarm_scenario::plan::LogSettings;
 use flexarm_scenario::scene::SignalEncoding;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
@@ -37,16 +38,17 @@ fn scene(duration_s: f64, segments: usize, log_section: &str) -> LoadedScene {
     LoadedScene::from_text(text, Path::new("short.toml")).expect("scene plans")
 }
 
-fn run<'s>(
+fn run(
     loaded: &LoadedScene,
-    sink: Option<&'s Mutex<dyn LogSink + 's>>,
+    sink: Option<&mut dyn LogSink>,
 ) -> flexarm_scenario::pipeline::SceneRun {
+    let observer = sink.map(|s| Mutex::new(LogObserver::new(s)));
     run_scene(
         &loaded.plan,
         &RunOptions {
             backend: Some(Backend::Linear),
             threads: 2,
-            log: sink,
+            log: observer.as_ref().map(|o| o as &Mutex<dyn Observer>),
             ..RunOptions::default()
         },
     )
@@ -56,9 +58,8 @@ fn run<'s>(
 #[test]
 fn streamed_messages_equal_the_replayed_ones_in_time_order() {
     let loaded = scene(3.0, 1, "");
-    let streamed = Mutex::new(MemorySink::default());
-    let report = run(&loaded, Some(&streamed));
-    let streamed = streamed.into_inner().expect("sink");
+    let mut streamed = MemorySink::default();
+    let report = run(&loaded, Some(&mut streamed));
     assert!(
         report.runs.iter().all(|r| r.poses.is_empty()),
         "poses not kept when streamed"
@@ -66,7 +67,7 @@ fn streamed_messages_equal_the_replayed_ones_in_time_order() {
 
     let stored = run(&loaded, None);
     let mut replayed = MemorySink::default();
-    log::replay(
+    logging::replay(
         &loaded.plan,
         &stored.ident,
         &stored.designs,
@@ -109,9 +110,8 @@ fn log_rates_follow_the_scene_and_are_checked() {
         "\n[log]\nsignal_rate_hz = 50.0\npose_rate_hz = 10.0\n",
     );
     assert_eq!(loaded.plan.log.signal_rate_hz, 50.0);
-    let sink = Mutex::new(MemorySink::default());
-    run(&loaded, Some(&sink));
-    let sink = sink.into_inner().expect("sink");
+    let mut sink = MemorySink::default();
+    run(&loaded, Some(&mut sink));
     let id = sink
         .channels
         .iter()
@@ -147,9 +147,8 @@ fn log_rates_follow_the_scene_and_are_checked() {
 #[test]
 fn protobuf_loop_records_hold_the_logged_doubles() {
     let loaded = scene(1.0, 1, "\n[log]\nencoding = \"protobuf\"\n");
-    let sink = Mutex::new(MemorySink::default());
-    let report = run(&loaded, Some(&sink));
-    let sink = sink.into_inner().expect("sink");
+    let mut sink = MemorySink::default();
+    let report = run(&loaded, Some(&mut sink));
     let id = sink
         .channels
         .iter()
@@ -211,7 +210,8 @@ fn the_frame_chain_composes_to_the_rapier_bodies_world_poses() {
             signal_names: &[],
             index: 2,
         };
-        let mut logger = RunLogger::new(w, &info, params, settings).expect("logger");
+        let options = run_log_options(settings, params.sim.dt_s);
+        let mut logger = RunLogger::new(w, &info, params, &options).expect("logger");
         logger.pose(0.3, &world);
         logger.finish();
         let mut sink = MemorySink::default();
@@ -302,10 +302,9 @@ fn a_streamed_mcap_reads_back_with_expectations_at_the_end() {
     let loaded = scene(2.0, 1, "");
     let dir = tempfile::tempdir().expect("tempdir");
     let path = dir.path().join("short.mcap");
-    let sink = Mutex::new(McapLog::create(&path).expect("create"));
-    let report = run(&loaded, Some(&sink));
-    let log = sink.into_inner().expect("log");
-    let done = log::finish(log, &path, &loaded, &report, None).expect("finish");
+    let mut log = McapLog::create(&path).expect("create");
+    let report = run(&loaded, Some(&mut log));
+    let done = logging::finish(log, &path, &loaded, &report, None).expect("finish");
     assert_eq!(done.path, path);
     let bytes = std::fs::read(&path).expect("read");
     let mut last = 0;

@@ -9,7 +9,6 @@ mod custom_controllers;
 mod fuzz_findings;
 mod identification_table;
 mod log_stream;
-mod mcap_log_roundtrip;
 mod mutated_scenes;
 mod noisy_sensor_metrics;
 mod scene_files;

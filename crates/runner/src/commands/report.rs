@@ -135,7 +135,7 @@ fn report(
             .scene
             .file_stem()
             .map_or_else(|| "scene".into(), |s| s.to_string_lossy().into_owned());
-        let log = flexarm_scenario::log::write(
+        let log = flexarm_scenario::logging::write(
             &args.out_dir.join(format!("{stem}.mcap")),
             loaded,
             &report,

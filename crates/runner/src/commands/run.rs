@@ -22,11 +22,12 @@ use serde_json::{Value, json};
 use flexarm_plant::Backend;
 use flexarm_scenario::LoadedScene;
 use flexarm_scenario::design::DesignKind;
-use flexarm_scenario::pipeline::{self, Phase, RunOptions, SceneRun};
+use flexarm_scenario::pipeline::{self, Observer, Phase, RunOptions, SceneRun};
 use flexarm_scenario::scene::CaseKind;
 use flexarm_scenario::verdict::LoopVerdict;
 
-use flexarm_scenario::log::{LogSink, McapLog, Tee, clean_stale_temps};
+use flexarm_log::{LogSink, Tee, clean_stale_temps};
+use flexarm_scenario::logging::{self, LogObserver};
 use flexarm_scenario::scene::{LogCompression, SignalEncoding};
 
 use super::progress::SceneProgress;
@@ -213,7 +214,7 @@ fn run_all(
             None
         } else {
             Some(
-                McapLog::create_with(mcap, plan.log.compression)
+                logging::create(mcap, plan)
                     .with_context(|| format!("{}: cannot write the log", scene_path.display()))?,
             )
         };
@@ -228,14 +229,15 @@ fn run_all(
                 sinks.push(l);
             }
             let streamed = !sinks.is_empty();
-            let tee = std::sync::Mutex::new(Tee(sinks));
+            let mut tee = Tee(sinks);
+            let observer = std::sync::Mutex::new(LogObserver::new(&mut tee));
             let options = RunOptions {
                 backend: args.backend,
                 threads: THREADS,
                 stop: Some(stop),
                 progress: Some(&tick),
                 phase: Some(&phase),
-                log: streamed.then_some(&tee as &std::sync::Mutex<dyn LogSink>),
+                log: streamed.then_some(&observer as &std::sync::Mutex<dyn Observer>),
                 external_dir: args.allow_external.then_some(scene_dir.as_path()),
                 designs: &loaded.designs,
             };
@@ -248,20 +250,13 @@ fn run_all(
         if let Some(mut l) = live_sink {
             let (next, end_ns) = (l.next_channel(), l.last_time_ns());
             let interrupted = report.interrupted || stop.load(Ordering::SeqCst);
-            flexarm_scenario::log::write_records(
-                &mut l,
-                next,
-                end_ns,
-                loaded,
-                &report,
-                interrupted,
-            )
-            .with_context(|| format!("{}: live stream", scene_path.display()))?;
+            logging::write_records(&mut l, next, end_ns, loaded, &report, interrupted)
+                .with_context(|| format!("{}: live stream", scene_path.display()))?;
         }
         let log = match mcap_log {
-            Some(log) => flexarm_scenario::log::finish(log, mcap, loaded, &report, Some(stop))
+            Some(log) => logging::finish(log, mcap, loaded, &report, Some(stop))
                 .with_context(|| format!("{}: cannot write the log", scene_path.display()))?,
-            None => flexarm_scenario::log::FinishedLog {
+            None => flexarm_log::FinishedLog {
                 path: PathBuf::from("(no log)"),
                 size_bytes: 0,
                 message_count: 0,

@@ -177,6 +177,6 @@ pub fn protobuf_of_json_poses(v: &serde_json::Value) -> Vec<u8> {
         })
         .collect();
     let mut out = Vec::new();
-    flexarm_scenario::log::frame_transforms_protobuf_into(&mut out, time_ns, &poses);
+    flexarm_log::frame_transforms_protobuf_into(&mut out, time_ns, &poses);
     out
 }

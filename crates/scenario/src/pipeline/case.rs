@@ -2,8 +2,8 @@
 //! ([`flexarm_control::sim::run_closed_loop`], whose divergence convention keeps finite
 //! samples only), arm poses at the plan's log pose rate, progress and the stop flag every
 //! [`TICK_SAMPLES`](super::TICK_SAMPLES) samples, then the metrics. With a
-//! [`RunLogger`] the loop signals and poses go to the log as they are produced (and the
-//! poses are not kept in the result).
+//! [`RunRecorder`] the loop signals and poses go to the observer (the log) as they are
+//! produced (and the poses are not kept in the result).
 
 use std::ops::ControlFlow;
 use std::sync::atomic::Ordering;
@@ -12,11 +12,10 @@ use flexarm_control::sim::{Keep, Outcome, SimResult, run_closed_loop_observed};
 use flexarm_plant::Backend;
 
 use super::metrics::{Metrics, MetricsStream};
+use super::observer::{RunRecorder, RunStart, run_kind};
 use super::{RunOptions, TICK_SAMPLES};
 use crate::design::ControllerDesign;
-use crate::design::DesignKind;
 use crate::error::{Error, Result};
-use crate::log::{RunInfo, RunLogger, SourceWriter};
 use crate::plan::{CasePlan, LogSettings, ScenePlan};
 use crate::scene::CaseKind;
 
@@ -103,7 +102,7 @@ pub fn run_case(
     )
 }
 
-/// [`run_case`] that streams the run's loop signals and poses into `log = (source, run
+/// [`run_case`] that streams the run's loop signals and poses into `log = (recorder, run
 /// index)` while it runs, at the rates of `settings` (the poses are then not kept); without
 /// a log the poses are kept at `settings.pose_rate_hz`.
 ///
@@ -116,7 +115,7 @@ pub fn run_case_logged(
     case: &CasePlan,
     options: &RunOptions<'_>,
     settings: &LogSettings,
-    log: Option<(SourceWriter, usize)>,
+    log: Option<(Box<dyn RunRecorder + '_>, usize)>,
 ) -> Result<RunResult> {
     let params = &plan.plant;
     let dt = params.sim.dt_s;
@@ -124,26 +123,19 @@ pub fn run_case_logged(
     let mut controller = designed.controller_in(dt, options.external_dir)?;
     let pose_rate_hz = settings.pose_rate_hz;
     let mut log = match log {
-        Some((writer, index)) => {
-            let info = RunInfo {
+        Some((mut recorder, index)) => {
+            let run = RunStart {
                 controller: &designed.name,
                 case: &case.name,
-                kind: match designed.kind {
-                    DesignKind::Proposed(_) => "Proposed",
-                    DesignKind::Baseline(_) => "Baseline",
-                    DesignKind::Pid(_) => "Pid",
-                    DesignKind::ContinuousLti(_) | DesignKind::DiscreteLti(_) => "Lti",
-                    DesignKind::External(_) => "External",
-                },
+                kind: run_kind(&designed.kind),
                 signal_names: controller.signal_names(),
                 index,
             };
-            Some(
-                RunLogger::new(writer, &info, params, settings).map_err(|cause| Error::Log {
-                    path: "(log stream)".into(),
-                    cause: Box::new(cause),
-                })?,
-            )
+            recorder.started(&run).map_err(|cause| Error::Log {
+                path: "(log stream)".into(),
+                cause,
+            })?;
+            Some(recorder)
         }
         None => None,
     };
@@ -204,7 +196,7 @@ pub fn run_case_logged(
         });
     }
     if let Some(log) = log {
-        log.finish();
+        log.finished();
     }
     drop(controller);
     if let Some(progress) = options.progress {

@@ -1,5 +1,5 @@
 //! The scenario pipeline: a [`ScenePlan`] → identification → designs → closed-loop runs →
-//! metrics → expectations (→ MCAP log, see [`crate::log`]).
+//! metrics → expectations; observers (the MCAP log) hear of it through [`Observer`].
 //!
 //! ```text
 //! ScenePlan ─ plant: PlantParams, nominal: PlantModel (made once, by the plan)
@@ -32,10 +32,10 @@ mod ident_table;
 mod identify;
 mod json;
 mod metrics;
+mod observer;
 
 use std::sync::Mutex;
 
-use crate::log::{LogSink, log_identification, merge, source};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use flexarm_plant::Backend;
@@ -51,6 +51,7 @@ pub use json::{
     model_json, relative_error_json, run_json,
 };
 pub use metrics::Metrics;
+pub use observer::{Observer, ObserverError, RunRecorder, RunStart, Streams, run_kind};
 
 use crate::design::{ControllerDesign, design_controller};
 use crate::error::{Error, Result};
@@ -92,14 +93,14 @@ pub struct RunOptions<'a> {
     /// Called when a stage starts (progress bar); runs are announced from the worker thread
     /// that starts them.
     pub phase: Option<&'a (dyn Fn(Phase<'_>) + Sync)>,
-    /// Stream the log into this sink while the runs are simulated (the identification
-    /// samples, every run's loop signals and poses, in log-time order; see
-    /// [`crate::log::stream`]). Every (controller, case) run then has its own thread
-    /// (`threads` is ignored) and the runs' poses are not kept in the results (beyond
-    /// [`MAX_STREAMED_RUNS`] runs: the pool, then a replay into the sink). The metadata
-    /// and attachments are written afterwards by [`crate::log::finish`] /
-    /// [`crate::log::write_records`].
-    pub log: Option<&'a Mutex<dyn LogSink + 'a>>,
+    /// Report the runs to this observer while they are simulated (the MCAP log streams the
+    /// identification samples, every run's loop signals and poses, in log-time order; see
+    /// [`Observer`]). Every (controller, case) run then has its own thread (`threads` is
+    /// ignored) and the runs' poses are not kept in the results (beyond
+    /// [`MAX_STREAMED_RUNS`] runs: the pool, then [`Observer::runs_finished`]). The log's
+    /// metadata and attachments are written afterwards by [`crate::logging::finish`] /
+    /// [`crate::logging::write_records`].
+    pub log: Option<&'a Mutex<dyn Observer + 'a>>,
     /// The user allowed external controllers (`--allow-external`): their programs run in
     /// this folder (the scene file's). `None`: a scene with one is refused before any work.
     pub external_dir: Option<&'a std::path::Path>,
@@ -238,7 +239,7 @@ pub fn design_one(
 }
 
 /// Runs a whole scene: identify, design, every (controller, case) in closed loop, metrics,
-/// expectations. Writing the log is [`crate::log::write`]. A raised `options.stop` ends the
+/// expectations. Writing the log is [`crate::logging::write`]. A raised `options.stop` ends the
 /// stage in progress (experiment, design, loops) and returns an interrupted run.
 ///
 /// # Errors
@@ -349,14 +350,14 @@ pub fn run_scene(plan: &ScenePlan, options: &RunOptions<'_>) -> Result<SceneRun>
     if interrupted && !stopped() {
         return Err(Error::Incomplete);
     }
-    if let (Some(sink), None) = (options.log, streaming) {
-        let mut guard = sink.lock().map_err(|_| Error::ThreadPanicked)?;
-        crate::log::replay(plan, &ident, &designs, &runs, &mut *guard, options.stop).map_err(
-            |cause| Error::Log {
+    if let (Some(observer), None) = (options.log, streaming) {
+        let mut guard = observer.lock().map_err(|_| Error::ThreadPanicked)?;
+        guard
+            .runs_finished(plan, &ident, &designs, &runs, options.stop)
+            .map_err(|cause| Error::Log {
                 path: "(log stream)".into(),
-                cause: Box::new(cause),
-            },
-        )?;
+                cause,
+            })?;
     }
     let expectations = check_expectations(plan, &runs);
     Ok(SceneRun {
@@ -369,8 +370,8 @@ pub fn run_scene(plan: &ScenePlan, options: &RunOptions<'_>) -> Result<SceneRun>
     })
 }
 
-/// The streaming schedule: one source per producer (the identification record, each run),
-/// every run in its own thread, the merge into `sink` in this thread.
+/// The streaming schedule: one recorder per run, every run in its own thread, the
+/// observer's delivery (the log's merge) in this thread.
 #[allow(clippy::too_many_arguments)]
 fn stream_runs(
     plan: &ScenePlan,
@@ -380,20 +381,28 @@ fn stream_runs(
     jobs: &[(usize, usize)],
     results: &[Mutex<Option<Result<RunResult>>>],
     options: &RunOptions<'_>,
-    sink: &Mutex<dyn LogSink + '_>,
+    observer: &Mutex<dyn Observer + '_>,
 ) -> Result<()> {
-    let settings = plan.log;
-    let mut guard = sink.lock().map_err(|_| Error::ThreadPanicked)?;
-    let merged = std::thread::scope(|s| {
-        let mut readers = Vec::with_capacity(jobs.len() + 1);
-        if let Some(rec) = &ident.record {
-            let (w, r) = source();
-            readers.push(r);
-            s.spawn(move || log_identification(w, rec, settings.encoding));
-        }
-        for (j, &(c, k)) in jobs.iter().enumerate() {
-            let (w, r) = source();
-            readers.push(r);
+    let log_error = |cause| Error::Log {
+        path: "(log stream)".into(),
+        cause,
+    };
+    let mut guard = observer.lock().map_err(|_| Error::ThreadPanicked)?;
+    let Streams { recorders, deliver } = guard
+        .runs_started(plan, ident, jobs.len())
+        .map_err(log_error)?;
+    if recorders.len() != jobs.len() {
+        return Err(log_error(
+            format!(
+                "the observer returned {} recorders for {} runs",
+                recorders.len(),
+                jobs.len()
+            )
+            .into(),
+        ));
+    }
+    let delivered = std::thread::scope(|s| {
+        for ((j, &(c, k)), recorder) in jobs.iter().enumerate().zip(recorders) {
             let (design, case, slot) = (&designs[c], &plan.cases[k], &results[j]);
             s.spawn(move || {
                 if options.stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
@@ -405,18 +414,15 @@ fn stream_runs(
                     design,
                     case,
                     options,
-                    &settings,
-                    Some((w, j)),
+                    &plan.log,
+                    Some((recorder, j)),
                 );
                 if let Ok(mut slot) = slot.lock() {
                     *slot = Some(r);
                 }
             });
         }
-        merge(readers, &mut *guard)
+        deliver()
     });
-    merged.map(|_| ()).map_err(|cause| Error::Log {
-        path: "(log stream)".into(),
-        cause: Box::new(cause),
-    })
+    delivered.map_err(log_error)
 }

@@ -83,3 +83,16 @@ pub(super) fn log_settings(section: &LogSection, dt_s: f64) -> Result<LogSetting
         .map_err(|(field, msg)| Issue::new(FieldPath::key("log").then(field), msg))?;
     Ok(settings)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::LogSettings;
+
+    #[test]
+    fn strides_round_and_never_reach_zero() {
+        assert_eq!(LogSettings::stride(200.0, 0.001), 5);
+        assert_eq!(LogSettings::stride(50.0, 0.001), 20);
+        assert_eq!(LogSettings::stride(5000.0, 0.001), 1);
+        assert_eq!(LogSettings::stride(0.0, 0.001), 1);
+    }
+}

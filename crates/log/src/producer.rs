@@ -1,6 +1,6 @@
 //! The producers of the scene log: [`RunLogger`] turns one (controller, case) run's samples
 //! and poses into messages while the loop runs, [`log_identification`] the identification
-//! record; both write to a [`SourceWriter`]. [`LogSettings`] are the rates and the encoding.
+//! record; both write to a [`SourceWriter`]. [`RunLogOptions`] are the strides and the encoding.
 //!
 //! **Frame tree** of a run (`<run>` = `<controller>/<case>`), each transform relative to its
 //! parent, so Foxglove shows the arm as one kinematic chain:
@@ -28,8 +28,7 @@ use super::foxglove::{
 use super::sink::ChannelSpec;
 use super::stream::{SourceChannel, SourceWriter};
 use super::writer::{McapLogError, Result};
-use crate::plan::LogSettings;
-use crate::scene::SignalEncoding;
+use crate::options::{Encoding, RunLogOptions};
 
 /// Distance between the arms of consecutive runs in the 3D view (m).
 pub const RUN_SPACING_M: f64 = 1.0;
@@ -121,7 +120,7 @@ pub struct RunLogger {
     tip_length_m: f64,
     signal_stride: usize,
     pose_stride: usize,
-    encoding: SignalEncoding,
+    encoding: Encoding,
     r_filtered: Option<usize>,
     values: Vec<f64>,
 }
@@ -136,9 +135,8 @@ impl RunLogger {
         mut out: SourceWriter,
         run: &RunInfo<'_>,
         params: &PlantParams,
-        settings: &LogSettings,
+        settings: &RunLogOptions,
     ) -> Result<Self> {
-        let dt = params.sim.dt_s;
         let internal: Vec<String> = run.signal_names.iter().map(|n| format!("c_{n}")).collect();
         let mut fields: Vec<&str> = vec!["t", "r", "r_filtered", "y", "u", "d", "e"];
         fields.extend(internal.iter().map(String::as_str));
@@ -148,10 +146,10 @@ impl RunLogger {
             out.channel(signals.channel(&format!("/loop/{}/{}", run.controller, run.case)));
         let tf_topic = format!("/arm/{}/{}/tf", run.controller, run.case);
         let tf_ch = out.channel(match settings.encoding {
-            SignalEncoding::Json => {
+            Encoding::Json => {
                 ChannelSpec::json(&tf_topic, FRAME_TRANSFORMS, FRAME_TRANSFORMS_SCHEMA)
             }
-            SignalEncoding::Protobuf => {
+            Encoding::Protobuf => {
                 ChannelSpec::protobuf(&tf_topic, FRAME_TRANSFORMS, &frame_transforms_descriptor())
             }
         });
@@ -186,8 +184,8 @@ impl RunLogger {
             frames,
             offset_y: RUN_SPACING_M * run.index as f64,
             tip_length_m,
-            signal_stride: LogSettings::stride(settings.signal_rate_hz, dt),
-            pose_stride: LogSettings::stride(settings.pose_rate_hz, dt),
+            signal_stride: settings.signal_stride.max(1),
+            pose_stride: settings.pose_stride.max(1),
             encoding: settings.encoding,
             r_filtered: run.signal_names.iter().position(|n| *n == "r_filtered"),
             values: vec![0.0; fields.len()],
@@ -235,8 +233,8 @@ impl RunLogger {
         let t = ns(t_s);
         let encoding = self.encoding;
         self.out.message_with(self.tf_ch, t, |out| match encoding {
-            SignalEncoding::Json => frame_transforms_json_into(out, t, &poses),
-            SignalEncoding::Protobuf => frame_transforms_protobuf_into(out, t, &poses),
+            Encoding::Json => frame_transforms_json_into(out, t, &poses),
+            Encoding::Protobuf => frame_transforms_protobuf_into(out, t, &poses),
         });
     }
 
@@ -247,7 +245,7 @@ impl RunLogger {
 }
 
 /// Streams the identification record (`/identification`, every sample) into `out`.
-pub fn log_identification(mut out: SourceWriter, rec: &Record, encoding: SignalEncoding) {
+pub fn log_identification(mut out: SourceWriter, rec: &Record, encoding: Encoding) {
     let schema = FlatSchema::new(
         "flexarm.IdentificationSample",
         &["t", "torque_nm", "rate_rad_s"],
@@ -278,14 +276,6 @@ pub fn log_identification(mut out: SourceWriter, rec: &Record, encoding: SignalE
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn strides_round_and_never_reach_zero() {
-        assert_eq!(LogSettings::stride(200.0, 0.001), 5);
-        assert_eq!(LogSettings::stride(50.0, 0.001), 20);
-        assert_eq!(LogSettings::stride(5000.0, 0.001), 1);
-        assert_eq!(LogSettings::stride(0.0, 0.001), 1);
-    }
 
     #[test]
     fn the_chain_composes_back_to_the_world_poses() {

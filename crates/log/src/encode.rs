@@ -1,11 +1,16 @@
 //! Encodings of the flat numeric records (loop signals, identification samples): protobuf
 //! (`protobuf`, the default: a binary `FileDescriptorSet` with one message of `double`
-//! fields, which Foxglove decodes natively) or JSON (`jsonschema`/`json`).
-//! See the performance section of [`crate::log`] for the comparison.
+//! fields, which Foxglove decodes natively) or JSON (`jsonschema`/`json`). The protobuf
+//! records are written with `prost`'s field encoders and the descriptors are `prost-types`
+//! messages. See the encoding section of [`crate`] for the comparison.
+
+use prost::Message as _;
+use prost_types::field_descriptor_proto::{Label, Type};
+use prost_types::{DescriptorProto, FieldDescriptorProto, FileDescriptorProto, FileDescriptorSet};
 
 use super::flat::FlatSchema;
 use super::sink::ChannelSpec;
-use crate::scene::SignalEncoding;
+use crate::options::Encoding;
 
 /// A [`FlatSchema`] with its encoding: builds the channel and encodes records fast (no
 /// intermediate JSON value). Values must be finite (the caller guarantees it: kept samples
@@ -13,32 +18,28 @@ use crate::scene::SignalEncoding;
 #[derive(Debug, Clone)]
 pub struct FlatEncoder {
     schema: FlatSchema,
-    encoding: SignalEncoding,
-    /// JSON: `{"t":`, `,"r":`, … ; protobuf: the tag bytes of each field.
+    encoding: Encoding,
+    /// JSON: `{"t":`, `,"r":`, … (protobuf needs none: field `i` is number `i + 1`).
     prefixes: Vec<Vec<u8>>,
 }
 
 impl FlatEncoder {
     /// An encoder for `schema` in `encoding`.
     #[must_use]
-    pub fn new(schema: FlatSchema, encoding: SignalEncoding) -> Self {
-        let prefixes = schema
-            .fields
-            .iter()
-            .enumerate()
-            .map(|(i, f)| match encoding {
-                SignalEncoding::Json => {
+    pub fn new(schema: FlatSchema, encoding: Encoding) -> Self {
+        let prefixes = match encoding {
+            Encoding::Json => schema
+                .fields
+                .iter()
+                .enumerate()
+                .map(|(i, f)| {
                     let sep = if i == 0 { "{" } else { "," };
                     let key = serde_json::to_string(f).unwrap_or_else(|_| format!("\"{f}\""));
                     format!("{sep}{key}:").into_bytes()
-                }
-                SignalEncoding::Protobuf => {
-                    let mut tag = Vec::new();
-                    varint(&mut tag, ((i as u64 + 1) << 3) | 1);
-                    tag
-                }
-            })
-            .collect();
+                })
+                .collect(),
+            Encoding::Protobuf => Vec::new(),
+        };
         Self {
             schema,
             encoding,
@@ -56,10 +57,10 @@ impl FlatEncoder {
     #[must_use]
     pub fn channel(&self, topic: &str) -> ChannelSpec {
         match self.encoding {
-            SignalEncoding::Json => {
+            Encoding::Json => {
                 ChannelSpec::json(topic, &self.schema.name, &self.schema.json_schema())
             }
-            SignalEncoding::Protobuf => {
+            Encoding::Protobuf => {
                 ChannelSpec::protobuf(topic, &self.schema.name, &file_descriptor_set(&self.schema))
             }
         }
@@ -70,8 +71,8 @@ impl FlatEncoder {
     #[must_use]
     pub fn encode(&self, values: &[f64]) -> Vec<u8> {
         let mut out = Vec::with_capacity(match self.encoding {
-            SignalEncoding::Json => 24 * values.len() + 2,
-            SignalEncoding::Protobuf => 10 * values.len(),
+            Encoding::Json => 24 * values.len() + 2,
+            Encoding::Protobuf => 10 * values.len(),
         });
         self.encode_into(values, &mut out);
         out
@@ -79,39 +80,25 @@ impl FlatEncoder {
 
     /// [`encode`](Self::encode) appending to `out` (the streaming hot path: no allocation).
     pub fn encode_into(&self, values: &[f64], out: &mut Vec<u8>) {
-        for (prefix, v) in self.prefixes.iter().zip(values) {
-            out.extend_from_slice(prefix);
-            match self.encoding {
-                SignalEncoding::Json => {
+        let values = &values[..values.len().min(self.schema.fields.len())];
+        match self.encoding {
+            Encoding::Json => {
+                for (prefix, v) in self.prefixes.iter().zip(values) {
+                    out.extend_from_slice(prefix);
                     // serde_json's float format (ryu), as the JSON value path writes it.
                     let _ = serde_json::to_writer(&mut *out, v);
                 }
-                SignalEncoding::Protobuf => out.extend_from_slice(&v.to_le_bytes()),
+                out.push(b'}');
+            }
+            Encoding::Protobuf => {
+                // Every field written, zeros included (prost's field encoder writes what it
+                // is given; proto3 readers accept explicit defaults).
+                for (tag, v) in (1u32..).zip(values) {
+                    prost::encoding::double::encode(tag, v, out);
+                }
             }
         }
-        if self.encoding == SignalEncoding::Json {
-            out.push(b'}');
-        }
     }
-}
-
-pub(crate) fn varint(out: &mut Vec<u8>, mut v: u64) {
-    while v >= 0x80 {
-        out.push((v as u8) | 0x80);
-        v >>= 7;
-    }
-    out.push(v as u8);
-}
-
-pub(crate) fn len_delimited(out: &mut Vec<u8>, field: u64, bytes: &[u8]) {
-    varint(out, (field << 3) | 2);
-    varint(out, bytes.len() as u64);
-    out.extend_from_slice(bytes);
-}
-
-pub(crate) fn varint_field(out: &mut Vec<u8>, field: u64, v: u64) {
-    varint(out, field << 3);
-    varint(out, v);
 }
 
 /// The binary `google.protobuf.FileDescriptorSet` of one proto3 message named after the
@@ -122,64 +109,58 @@ pub fn file_descriptor_set(schema: &FlatSchema) -> Vec<u8> {
         .name
         .rsplit_once('.')
         .unwrap_or(("", schema.name.as_str()));
-    let fields: Vec<DescriptorField<'_>> = (1..)
+    let fields = (1..)
         .zip(&schema.fields)
-        .map(|(number, f)| (f.as_str(), number, LABEL_OPTIONAL, TYPE_DOUBLE, None))
+        // json_name kept as written (the JSON log's keys).
+        .map(|(number, f)| field(f, number, Label::Optional, Type::Double, None, true))
         .collect();
     let file_name = format!("{}.proto", schema.name.replace('.', "/"));
-    // json_name kept as written (the JSON log's keys).
-    let file = file_descriptor(&file_name, package, &[], message, &fields, true);
-    let mut set = Vec::new();
-    len_delimited(&mut set, 1, &file);
-    set
+    let file = file_descriptor(&file_name, package, &[], message, fields);
+    FileDescriptorSet { file: vec![file] }.encode_to_vec()
 }
 
-/// `FieldDescriptorProto.Label` `LABEL_OPTIONAL`.
-pub(crate) const LABEL_OPTIONAL: u64 = 1;
-/// `FieldDescriptorProto.Type` `TYPE_DOUBLE`.
-pub(crate) const TYPE_DOUBLE: u64 = 1;
-
-/// One field of a message descriptor: name, number, label, type, type name (message fields).
-pub(crate) type DescriptorField<'a> = (&'a str, u64, u64, u64, Option<&'a str>);
+/// A `FieldDescriptorProto`: name, number, label, type, the type name of a message field,
+/// and (`json_name`) the name again as its `json_name`.
+pub(crate) fn field(
+    name: &str,
+    number: i32,
+    label: Label,
+    ty: Type,
+    type_name: Option<&str>,
+    json_name: bool,
+) -> FieldDescriptorProto {
+    FieldDescriptorProto {
+        name: Some(name.into()),
+        number: Some(number),
+        label: Some(label.into()),
+        r#type: Some(ty.into()),
+        type_name: type_name.map(Into::into),
+        json_name: json_name.then(|| name.into()),
+        ..FieldDescriptorProto::default()
+    }
+}
 
 /// A proto3 `FileDescriptorProto` named `name` (package omitted when empty) that imports
-/// `deps` and holds the one message `message` with `fields`; `json_names` also writes each
-/// field's `json_name` as its name.
+/// `deps` and holds the one message `message` with `fields`.
 pub(crate) fn file_descriptor(
     name: &str,
     package: &str,
     deps: &[&str],
     message: &str,
-    fields: &[DescriptorField<'_>],
-    json_names: bool,
-) -> Vec<u8> {
-    let mut descriptor = Vec::new(); // DescriptorProto
-    len_delimited(&mut descriptor, 1, message.as_bytes());
-    for (fname, number, label, ty, type_name) in fields {
-        let mut field = Vec::new(); // FieldDescriptorProto
-        len_delimited(&mut field, 1, fname.as_bytes());
-        varint_field(&mut field, 3, *number);
-        varint_field(&mut field, 4, *label);
-        varint_field(&mut field, 5, *ty);
-        if let Some(t) = type_name {
-            len_delimited(&mut field, 6, t.as_bytes());
-        }
-        if json_names {
-            len_delimited(&mut field, 10, fname.as_bytes());
-        }
-        len_delimited(&mut descriptor, 2, &field);
+    fields: Vec<FieldDescriptorProto>,
+) -> FileDescriptorProto {
+    FileDescriptorProto {
+        name: Some(name.into()),
+        package: (!package.is_empty()).then(|| package.into()),
+        dependency: deps.iter().map(|d| (*d).into()).collect(),
+        message_type: vec![DescriptorProto {
+            name: Some(message.into()),
+            field: fields,
+            ..DescriptorProto::default()
+        }],
+        syntax: Some("proto3".into()),
+        ..FileDescriptorProto::default()
     }
-    let mut out = Vec::new(); // FileDescriptorProto
-    len_delimited(&mut out, 1, name.as_bytes());
-    if !package.is_empty() {
-        len_delimited(&mut out, 2, package.as_bytes());
-    }
-    for d in deps {
-        len_delimited(&mut out, 3, d.as_bytes());
-    }
-    len_delimited(&mut out, 4, &descriptor);
-    len_delimited(&mut out, 12, b"proto3");
-    out
 }
 
 #[cfg(test)]
@@ -193,7 +174,7 @@ mod tests {
     #[test]
     fn json_records_equal_the_value_path() {
         let s = schema();
-        let enc = FlatEncoder::new(s.clone(), SignalEncoding::Json);
+        let enc = FlatEncoder::new(s.clone(), Encoding::Json);
         for values in [[0.005, 1.0], [-1.5e-12, 123_456.789], [0.0, -0.0]] {
             let fast = enc.encode(&values);
             let slow = serde_json::to_vec(&s.record(&values).expect("record")).expect("json");
@@ -206,7 +187,7 @@ mod tests {
 
     #[test]
     fn protobuf_records_are_tagged_doubles() {
-        let enc = FlatEncoder::new(schema(), SignalEncoding::Protobuf);
+        let enc = FlatEncoder::new(schema(), Encoding::Protobuf);
         let bytes = enc.encode(&[0.5, -2.0]);
         assert_eq!(bytes.len(), 18);
         assert_eq!(bytes[0], 0x09); // field 1, wire type 1 (64-bit)
@@ -227,7 +208,7 @@ mod tests {
     #[test]
     fn varints_are_little_endian_base_128() {
         let mut v = Vec::new();
-        varint(&mut v, 300);
+        prost::encoding::encode_varint(300, &mut v);
         assert_eq!(v, [0xac, 0x02]);
     }
 }

@@ -346,7 +346,7 @@ fn head(input: &mut Input, sink: &mut dyn LogSink, stats: &mut MergeStats) -> Re
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::log::sink::MemorySink;
+    use crate::sink::MemorySink;
 
     fn spec(topic: &str) -> ChannelSpec {
         ChannelSpec::json(topic, "s", "{}")

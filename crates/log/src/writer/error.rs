@@ -16,15 +16,15 @@ pub enum McapLogError {
         /// The underlying error.
         cause: std::io::Error,
     },
-    /// The MCAP writer failed.
-    #[error("MCAP log {}: {what}: {cause}", path.display())]
+    /// The MCAP writer (the `mcap` crate) failed.
+    #[error("MCAP log {}: {what}: {}", path.display(), describe(cause))]
     Mcap {
         /// The temporary file being written.
         path: PathBuf,
         /// What was being done.
         what: String,
         /// The underlying error.
-        cause: std::io::Error,
+        cause: mcap::McapError,
     },
     /// A message holds a non-finite number (or a `null`, which is how NaN/inf arrive).
     #[error(
@@ -86,5 +86,46 @@ pub enum McapLogError {
     },
 }
 
+/// The text of a writer error: an I/O error's own message (the `mcap` crate's `Io` variant
+/// says only "I/O error from writing, …").
+fn describe(e: &mcap::McapError) -> String {
+    match e {
+        mcap::McapError::Io(io) => io.to_string(),
+        other => other.to_string(),
+    }
+}
+
+/// Refuses a string, map or schema whose length MCAP cannot store (a `u32` prefix).
+pub(super) fn fits_u32(what: &str, n: usize) -> std::io::Result<()> {
+    if u32::try_from(n).is_ok() {
+        Ok(())
+    } else {
+        Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            format!("{what} is {n} bytes; an MCAP record holds at most 4294967295"),
+        ))
+    }
+}
+
 /// `Result` with [`McapLogError`].
 pub type Result<T, E = McapLogError> = std::result::Result<T, E>;
+
+#[cfg(test)]
+mod tests {
+    use super::fits_u32;
+
+    #[test]
+    fn a_length_mcap_cannot_store_is_refused_not_saturated() {
+        assert!(fits_u32("a topic", 0).is_ok());
+        assert!(fits_u32("a topic", u32::MAX as usize).is_ok());
+        #[cfg(target_pointer_width = "64")]
+        {
+            let e = fits_u32("a topic", u32::MAX as usize + 1).expect_err("too long");
+            assert_eq!(e.kind(), std::io::ErrorKind::InvalidInput);
+            assert_eq!(
+                e.to_string(),
+                "a topic is 4294967296 bytes; an MCAP record holds at most 4294967295"
+            );
+        }
+    }
+}

@@ -125,8 +125,8 @@ mod tests {
         let s = FlatSchema::new("flexarm.Loop", &["t", "y"]).expect("schema");
         let schema: Value = serde_json::from_str(&s.json_schema()).expect("json");
         let rec = s.record(&[0.5, 1.0]).expect("record");
-        crate::log::foxglove::tests::conforms(&schema, &rec, "").expect("conforms");
-        assert!(crate::log::foxglove::tests::conforms(&schema, &json!({"t": 0.5}), "").is_err());
+        crate::foxglove::tests::conforms(&schema, &rec, "").expect("conforms");
+        assert!(crate::foxglove::tests::conforms(&schema, &json!({"t": 0.5}), "").is_err());
         assert_eq!(
             s.record(&[f64::NAN, 1.0]),
             Err(FlatRecordError::NonFinite("t".into()))

@@ -5,16 +5,16 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use flexarm_scenario::log::{
+use flexarm_log::{
     FRAME_TRANSFORMS, FRAME_TRANSFORMS_SCHEMA, FlatSchema, McapLog, McapLogError, SCENE_UPDATE,
-    arm_scene_update, frame_transforms, scene_update_schema, temp_path_for,
+    arm_scene_update, frame_transforms, scene_update_schema,
 };
 
 const MS: u64 = 1_000_000;
 
 /// Writes two overlaid runs (logged one after the other, both from t = 0), poses and scene,
 /// metadata and the scene attachment.
-fn write_example(path: &Path) -> flexarm_scenario::log::FinishedLog {
+fn write_example(path: &Path) -> flexarm_log::FinishedLog {
     let mut log = McapLog::create(path).expect("create");
     let loop_schema =
         FlatSchema::new("flexarm.LoopSignals", &["t", "r", "y", "u"]).expect("schema");
@@ -84,13 +84,12 @@ fn write_example(path: &Path) -> flexarm_scenario::log::FinishedLog {
     .expect("metadata");
     log.attach("scene.toml", "application/toml", b"[sim]\ndt_s = 0.001\n")
         .expect("attach");
-    assert!(
-        temp_path_for(path).exists(),
-        "written to the temporary path"
-    );
+    let tmp = log.temp_path().to_path_buf();
+    assert!(tmp.exists(), "written to the temporary path");
+    assert_eq!(tmp.parent(), path.parent(), "beside the final path");
     assert!(!path.exists(), "nothing at the final path before finish()");
     let finished = log.finish().expect("finish");
-    assert!(!temp_path_for(path).exists());
+    assert!(!tmp.exists());
     finished
 }
 
@@ -235,6 +234,7 @@ fn nan_and_infinity_are_refused_with_the_field_named() {
 fn unfinished_log_leaves_no_file() {
     let dir = tempfile::tempdir().expect("tempdir");
     let path = dir.path().join("dropped.mcap");
+    let tmp;
     {
         let mut log = McapLog::create(&path).expect("create");
         let schema = FlatSchema::new("flexarm.Loop", &["t"]).expect("schema");
@@ -245,11 +245,12 @@ fn unfinished_log_leaves_no_file() {
             log.log_flat(ch, k, &schema, &[k as f64]).expect("log");
         }
         log.flush_until(500).expect("flush");
-        assert!(temp_path_for(&path).exists());
+        tmp = log.temp_path().to_path_buf();
+        assert!(tmp.exists());
         // dropped here, e.g. because the run failed
     }
     assert!(!path.exists(), "no file at the final path");
-    assert!(!temp_path_for(&path).exists(), "temporary file removed");
+    assert!(!tmp.exists(), "temporary file removed");
     assert_eq!(std::fs::read_dir(dir.path()).expect("dir").count(), 0);
 }
 
@@ -261,9 +262,10 @@ fn finish_error_leaves_no_file() {
     std::fs::create_dir(&path).expect("mkdir");
     std::fs::write(path.join("keep"), b"x").expect("write");
     let log = McapLog::create(&path).expect("create");
+    let tmp = log.temp_path().to_path_buf();
     let err = log.finish().expect_err("rename onto a directory fails");
     assert!(matches!(err, McapLogError::Io { .. }), "{err}");
-    assert!(!temp_path_for(&path).exists(), "temporary file removed");
+    assert!(!tmp.exists(), "temporary file removed");
     assert!(path.is_dir(), "the final path is untouched");
 }
 

@@ -2,7 +2,8 @@
 //! rename finish.
 //!
 //! ```text
-//! McapLog::create_with(path, compression)   writes to temp_path_for(path) (`<path>.<pid>.tmp`)
+//! McapLog::create_with(path, compression)   writes to a new temporary file beside `path`
+//!                                           (`.<name>.<pid>.<random>.tmp`, O_EXCL)
 //!   .channel_spec(spec) / .channel(..)      once per topic (deduplicated by topic)
 //!   .write_now(ch, time_ns, bytes)          the streamed path: encoded messages, in time order
 //!   .log(..) / .log_flat(..) / .flush_until  the buffered path (module `buffered`): values
@@ -21,35 +22,56 @@
 //! written, a message with an earlier log time is refused ([`McapLogError::OutOfOrder`]).
 //!
 //! ## Files
-//! The records are serialised by the `file` module; whole chunks are compressed (or
-//! stored, [`LogCompression::None`]) in a thread of their own. Temporary and interrupted
-//! paths, and the clean-up of stale temporary files, are in the `temp` module.
+//! The records are written by the `mcap` crate's [`mcap::Writer`] (MCAP v0: chunks of
+//! [`CHUNK_BYTES`] with their message indexes, stored or zstd level [`ZSTD_LEVEL`], then the
+//! summary with statistics, chunk, metadata and attachment indexes, and every CRC), through a
+//! 64 KiB `BufWriter`, in a thread of its own (the `thread` module: the caller only batches
+//! the messages). Chunks are written straight to the file (a chunk's header is patched when
+//! it closes), so memory does not grow with the log. The output is a function of the calls
+//! only (chunk boundaries by size, ids in registration order, single-threaded zstd), so a
+//! seeded scene gives the same bytes. Temporary and interrupted paths, and the clean-up of stale
+//! temporary files, are in the `temp` module.
 //!
 //! ## Schemas
 //! Flat numeric records (loop signals) use a [`FlatSchema`](super::FlatSchema); the
 //! Foxglove well-known schemas and messages are in [`super::foxglove`].
 
+use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::fs::File;
+use std::io::BufWriter;
 use std::path::{Path, PathBuf};
+
+use tempfile::TempPath;
 
 use serde_json::Value;
 
 use super::sink::{ChannelSpec, SinkChannel};
-use crate::scene::LogCompression;
+use crate::options::Compression;
 
 mod buffered;
 mod error;
-mod file;
 mod temp;
+mod thread;
 
 use buffered::Pending;
+use error::fits_u32;
 pub use error::{McapLogError, Result};
-use file::McapFile;
-pub use temp::{clean_stale_temps, interrupted_path, temp_path_for};
+pub use temp::{clean_stale_temps, interrupted_path};
+use thread::WriterThread;
 
 /// The `library` field of the files' MCAP header.
+/// (The name of the crate that wrote the logs first: kept, so the files stay byte-identical.)
 const LIBRARY: &str = concat!("flexarm-scenario ", env!("CARGO_PKG_VERSION"));
+
+/// Target uncompressed size of a chunk (bytes): a chunk is closed once it exceeds this.
+pub const CHUNK_BYTES: u64 = 1 << 20;
+/// zstd level of the chunks ([`Compression::Zstd`]): faster than the default level 3 and
+/// no larger on these logs (`benches/README.md`).
+pub const ZSTD_LEVEL: u32 = 1;
+/// zstd worker threads of the `mcap` writer: none (it compresses in the writer thread), so
+/// the compressed bytes do not depend on the machine's core count.
+const ZSTD_THREADS: u32 = 0;
 
 /// Schema encoding of every channel written here.
 pub const SCHEMA_ENCODING: &str = "jsonschema";
@@ -85,7 +107,9 @@ pub struct FinishedLog {
 pub struct McapLog {
     final_path: PathBuf,
     tmp_path: PathBuf,
-    writer: Option<McapFile>,
+    /// The temporary file (removed when dropped); `None` once renamed.
+    temp: Option<TempPath>,
+    writer: Option<WriterThread>,
     channels: Vec<ChannelInfo>,
     by_topic: BTreeMap<String, usize>,
     schemas: BTreeMap<String, (u16, &'static str, Vec<u8>)>,
@@ -110,34 +134,53 @@ impl std::fmt::Debug for McapLog {
 
 impl McapLog {
     /// Starts a log that will appear at `final_path` when [`finish`](Self::finish) succeeds,
-    /// its chunks compressed as [`LogCompression::default`] (uncompressed).
-    /// Writes to [`temp_path_for`]`(final_path)`; the parent folder must exist.
+    /// its chunks compressed as [`Compression::default`] (uncompressed).
+    /// Writes to a new temporary file with an unpredictable name in `final_path`'s folder
+    /// (which must exist), created so that a planted file or symlink is never opened.
     ///
     /// # Errors
     /// [`McapLogError::Io`] if the temporary file cannot be created, [`McapLogError::Mcap`] if
     /// the header cannot be written (the temporary file is then removed).
     pub fn create(final_path: impl AsRef<Path>) -> Result<Self> {
-        Self::create_with(final_path, LogCompression::default())
+        Self::create_with(final_path, Compression::default())
     }
 
     /// [`create`](Self::create) with the chunks compressed as `compression` says.
     ///
     /// # Errors
     /// As [`create`](Self::create).
-    pub fn create_with(final_path: impl AsRef<Path>, compression: LogCompression) -> Result<Self> {
+    pub fn create_with(final_path: impl AsRef<Path>, compression: Compression) -> Result<Self> {
         let final_path = final_path.as_ref().to_path_buf();
-        let tmp_path = temp_path_for(&final_path);
-        let file = File::create(&tmp_path).map_err(|source| McapLogError::Io {
-            path: tmp_path.clone(),
-            what: "cannot create the temporary file",
-            cause: source,
-        })?;
-        // zstd at level 1 (file::ZSTD_LEVEL): on the loop signals it is faster than the
-        // default level 3 and the files are no larger (the `log` module's performance section).
-        match McapFile::new(file, "", LIBRARY, compression) {
+        let (file, temp) = temp::create_temp(&final_path)?;
+        Self::start(final_path, temp, file, compression)
+    }
+
+    /// Writes the header to `file` (opened at `temp`), which the log will rename to
+    /// `final_path`.
+    fn start(
+        final_path: PathBuf,
+        temp: TempPath,
+        file: File,
+        compression: Compression,
+    ) -> Result<Self> {
+        let options = mcap::WriteOptions::new()
+            .profile("")
+            .library(LIBRARY)
+            .chunk_size(Some(CHUNK_BYTES))
+            .compression(match compression {
+                Compression::Zstd => Some(mcap::Compression::Zstd),
+                Compression::None => None,
+            })
+            .compression_level(ZSTD_LEVEL)
+            .compression_threads(ZSTD_THREADS);
+        let started = mcap::Writer::with_options(BufWriter::with_capacity(1 << 16, file), options)
+            .and_then(|w| WriterThread::start(w).map_err(mcap::McapError::Io));
+        let tmp_path = temp.to_path_buf();
+        match started {
             Ok(writer) => Ok(Self {
                 final_path,
                 tmp_path,
+                temp: Some(temp),
                 writer: Some(writer),
                 channels: Vec::new(),
                 by_topic: BTreeMap::new(),
@@ -149,7 +192,7 @@ impl McapLog {
                 message_count: 0,
             }),
             Err(source) => {
-                let _ = std::fs::remove_file(&tmp_path);
+                drop(temp);
                 Err(McapLogError::Mcap {
                     path: tmp_path,
                     what: "cannot write the MCAP header".into(),
@@ -177,7 +220,7 @@ impl McapLog {
         &self.tmp_path
     }
 
-    fn writer(&mut self) -> Result<&mut McapFile> {
+    fn writer(&mut self) -> Result<&mut WriterThread> {
         match self.writer.as_mut() {
             Some(w) => Ok(w),
             None => Err(McapLogError::Invalid {
@@ -187,7 +230,7 @@ impl McapLog {
         }
     }
 
-    fn mcap_err(&self, what: String) -> impl FnOnce(std::io::Error) -> McapLogError + use<> {
+    fn mcap_err(&self, what: String) -> impl FnOnce(mcap::McapError) -> McapLogError + use<> {
         let path = self.tmp_path.clone();
 
         move |source| McapLogError::Mcap {
@@ -195,6 +238,16 @@ impl McapLog {
             what,
             cause: source,
         }
+    }
+
+    /// Refuses a string, map or schema whose length an MCAP record cannot store (a `u32`
+    /// prefix) before it reaches the writer.
+    fn fits(&self, what: &str, n: usize, doing: &str) -> Result<()> {
+        fits_u32(what, n).map_err(|e| McapLogError::Mcap {
+            path: self.tmp_path.clone(),
+            what: doing.into(),
+            cause: mcap::McapError::Io(e),
+        })
     }
 
     /// Registers (once) the channel `topic` with the JSON schema `json_schema` named
@@ -250,7 +303,10 @@ impl McapLog {
                 });
             }
             None => {
-                let err = self.mcap_err(format!("cannot add schema `{schema_name}`"));
+                let what = format!("cannot add schema `{schema_name}`");
+                self.fits("a schema name", schema_name.len(), &what)?;
+                self.fits("a schema", spec.schema.len(), &what)?;
+                let err = self.mcap_err(what);
                 let id = self
                     .writer()?
                     .add_schema(schema_name, spec.schema_encoding, &spec.schema)
@@ -262,7 +318,9 @@ impl McapLog {
                 id
             }
         };
-        let err = self.mcap_err(format!("cannot add channel `{topic}`"));
+        let what = format!("cannot add channel `{topic}`");
+        self.fits("a topic", topic.len(), &what)?;
+        let err = self.mcap_err(what);
         let mcap_id = self
             .writer()?
             .add_channel(schema_id, topic, spec.message_encoding)
@@ -344,7 +402,13 @@ impl McapLog {
                 reason: "the log has already been finished or abandoned".into(),
             });
         };
-        if let Err(source) = writer.message(info.mcap_id, sequence, time_ns, data) {
+        let header = mcap::records::MessageHeader {
+            channel_id: info.mcap_id,
+            sequence,
+            log_time: time_ns,
+            publish_time: time_ns,
+        };
+        if let Err(source) = writer.message(header, data) {
             return Err(McapLogError::Mcap {
                 path: self.tmp_path.clone(),
                 what: format!("cannot write a message on `{}`", info.topic),
@@ -381,8 +445,16 @@ impl McapLog {
     /// # Errors
     /// [`McapLogError::Mcap`] if the record cannot be written.
     pub fn metadata(&mut self, name: &str, map: BTreeMap<String, String>) -> Result<()> {
-        let err = self.mcap_err(format!("cannot write metadata `{name}`"));
-        self.writer()?.metadata(name, &map).map_err(err)
+        let what = format!("cannot write metadata `{name}`");
+        self.fits("a metadata name", name.len(), &what)?;
+        let entries: usize = map.iter().map(|(k, v)| 8 + k.len() + v.len()).sum();
+        self.fits("a metadata map", entries, &what)?;
+        let err = self.mcap_err(what);
+        let record = mcap::records::Metadata {
+            name: name.into(),
+            metadata: map,
+        };
+        self.writer()?.metadata(record).map_err(err)
     }
 
     /// Writes an attachment (e.g. the scene file, `media_type = "application/toml"`).
@@ -390,10 +462,18 @@ impl McapLog {
     /// # Errors
     /// [`McapLogError::Mcap`] if the record cannot be written.
     pub fn attach(&mut self, name: &str, media_type: &str, bytes: &[u8]) -> Result<()> {
-        let err = self.mcap_err(format!("cannot write attachment `{name}`"));
-        self.writer()?
-            .attach(0, 0, name, media_type, bytes)
-            .map_err(err)
+        let what = format!("cannot write attachment `{name}`");
+        self.fits("an attachment name", name.len(), &what)?;
+        self.fits("an attachment media type", media_type.len(), &what)?;
+        let err = self.mcap_err(what);
+        let attachment = mcap::Attachment {
+            log_time: 0,
+            create_time: 0,
+            name: name.into(),
+            media_type: media_type.into(),
+            data: Cow::Owned(bytes.to_vec()),
+        };
+        self.writer()?.attach(attachment).map_err(err)
     }
 
     /// Flushes the buffer in time order, writes the summary and renames the file to the
@@ -423,12 +503,28 @@ impl McapLog {
         // a partial file at the final path, and a log lost to a power cut is re-created bit
         // for bit by running the scene again; syncing cost 6 ms (60 s scene) to 25 ms (600 s)
         // of a 60–360 ms run.
-        let file = writer.finish().map_err(err)?;
+        // The writer's `Drop` would finish silently and swallow an error: finish here, then
+        // take the stream back and flush it (its errors are the summary's too).
+        let mut writer = writer
+            .finish()
+            .map_err(self.mcap_err("cannot write the messages".into()))?;
+        writer.finish().map_err(err)?;
+        let flushed = writer.into_inner().into_inner();
+        let file = flushed.map_err(|e| McapLogError::Mcap {
+            path: self.tmp_path.clone(),
+            what: "cannot write the summary".into(),
+            cause: mcap::McapError::Io(e.into_error()),
+        })?;
+        // Renamed while still open (and locked), so another process's clean-up never sees
+        // an unlocked finished file; a final path that is not a regular file is refused.
+        let Some(temp) = self.temp.take() else {
+            return Err(McapLogError::Invalid {
+                name: "self",
+                reason: "the log's temporary file is gone".into(),
+            });
+        };
+        temp::persist(temp, &self.final_path)?;
         drop(file);
-        std::fs::rename(&self.tmp_path, &self.final_path).map_err(io(
-            "cannot rename the temporary file to the final path",
-            &self.final_path,
-        ))?;
         let size_bytes = std::fs::metadata(&self.final_path)
             .map_err(io("cannot stat the finished file", &self.final_path))?
             .len();
@@ -444,12 +540,10 @@ impl McapLog {
 impl Drop for McapLog {
     /// A log dropped without a successful [`McapLog::finish`] removes its temporary file.
     fn drop(&mut self) {
-        // Dropping the writer stops its compression thread and closes the file without a
-        // summary.
+        // Stops the writer thread and closes the file without a summary.
         drop(self.writer.take());
-        if self.tmp_path.exists() {
-            let _ = std::fs::remove_file(&self.tmp_path);
-        }
+        // Dropping the temporary path removes the file (never a symlink's target).
+        drop(self.temp.take());
     }
 }
 

@@ -12,73 +12,61 @@
 //! foxglove/FrameTransforms.proto   FrameTransforms { repeated FrameTransform transforms = 1; }
 //! ```
 //!
-//! Every field is written, zeros included (proto3 readers accept explicit defaults, and a
-//! quaternion read with a missing `w` would be the zero quaternion). The same poses give the
-//! same bytes. `.ci/check_mcap.py` decodes these messages with the embedded descriptor and
-//! checks the descriptor against the official `.proto` files.
+//! The descriptors are `prost-types` messages and the message is written with `prost`'s
+//! field encoders, every field written, zeros included (proto3 readers accept explicit
+//! defaults, and a quaternion read with a missing `w` would be the zero quaternion). The same
+//! poses give the same bytes. `.ci/check_mcap.py` decodes these messages with the embedded
+//! descriptor and checks the descriptor against the official `.proto` files.
+
+use prost::Message as _;
+use prost::encoding::{self, WireType, encode_key, encode_varint, encoded_len_varint, key_len};
+use prost_types::FileDescriptorSet;
+use prost_types::field_descriptor_proto::{Label, Type};
 
 use super::FramePose;
-use crate::log::encode::{DescriptorField, file_descriptor, len_delimited, varint, varint_field};
-
-/// `FieldDescriptorProto.Type` and `.Label` values used here.
-mod ty {
-    pub(crate) use crate::log::encode::{LABEL_OPTIONAL as OPTIONAL, TYPE_DOUBLE as DOUBLE};
-    pub const INT64: u64 = 3;
-    pub const INT32: u64 = 5;
-    pub const STRING: u64 = 9;
-    pub const MESSAGE: u64 = 11;
-    pub const REPEATED: u64 = 3;
-}
-
-fn file(
-    name: &str,
-    package: &str,
-    deps: &[&str],
-    message: &str,
-    fields: &[DescriptorField<'_>],
-) -> Vec<u8> {
-    file_descriptor(name, package, deps, message, fields, false)
-}
+use crate::encode::{field, file_descriptor};
 
 /// The binary `FileDescriptorSet` of `foxglove.FrameTransforms` (dependencies first).
 #[must_use]
 pub fn frame_transforms_descriptor() -> Vec<u8> {
-    use ty::{DOUBLE, INT32, INT64, MESSAGE, OPTIONAL, REPEATED, STRING};
-    let files = [
-        file(
+    use Label::{Optional, Repeated};
+    use Type::{Double, Int32, Int64, Message, String};
+    let f = |name, number, label, ty, type_name| field(name, number, label, ty, type_name, false);
+    let file = [
+        file_descriptor(
             "google/protobuf/timestamp.proto",
             "google.protobuf",
             &[],
             "Timestamp",
-            &[
-                ("seconds", 1, OPTIONAL, INT64, None),
-                ("nanos", 2, OPTIONAL, INT32, None),
+            vec![
+                f("seconds", 1, Optional, Int64, None),
+                f("nanos", 2, Optional, Int32, None),
             ],
         ),
-        file(
+        file_descriptor(
             "foxglove/Vector3.proto",
             "foxglove",
             &[],
             "Vector3",
-            &[
-                ("x", 1, OPTIONAL, DOUBLE, None),
-                ("y", 2, OPTIONAL, DOUBLE, None),
-                ("z", 3, OPTIONAL, DOUBLE, None),
+            vec![
+                f("x", 1, Optional, Double, None),
+                f("y", 2, Optional, Double, None),
+                f("z", 3, Optional, Double, None),
             ],
         ),
-        file(
+        file_descriptor(
             "foxglove/Quaternion.proto",
             "foxglove",
             &[],
             "Quaternion",
-            &[
-                ("x", 1, OPTIONAL, DOUBLE, None),
-                ("y", 2, OPTIONAL, DOUBLE, None),
-                ("z", 3, OPTIONAL, DOUBLE, None),
-                ("w", 4, OPTIONAL, DOUBLE, None),
+            vec![
+                f("x", 1, Optional, Double, None),
+                f("y", 2, Optional, Double, None),
+                f("z", 3, Optional, Double, None),
+                f("w", 4, Optional, Double, None),
             ],
         ),
-        file(
+        file_descriptor(
             "foxglove/FrameTransform.proto",
             "foxglove",
             &[
@@ -87,100 +75,94 @@ pub fn frame_transforms_descriptor() -> Vec<u8> {
                 "google/protobuf/timestamp.proto",
             ],
             "FrameTransform",
-            &[
-                (
+            vec![
+                f(
                     "timestamp",
                     1,
-                    OPTIONAL,
-                    MESSAGE,
+                    Optional,
+                    Message,
                     Some(".google.protobuf.Timestamp"),
                 ),
-                ("parent_frame_id", 2, OPTIONAL, STRING, None),
-                ("child_frame_id", 3, OPTIONAL, STRING, None),
-                (
+                f("parent_frame_id", 2, Optional, String, None),
+                f("child_frame_id", 3, Optional, String, None),
+                f(
                     "translation",
                     4,
-                    OPTIONAL,
-                    MESSAGE,
+                    Optional,
+                    Message,
                     Some(".foxglove.Vector3"),
                 ),
-                (
+                f(
                     "rotation",
                     5,
-                    OPTIONAL,
-                    MESSAGE,
+                    Optional,
+                    Message,
                     Some(".foxglove.Quaternion"),
                 ),
             ],
         ),
-        file(
+        file_descriptor(
             "foxglove/FrameTransforms.proto",
             "foxglove",
             &["foxglove/FrameTransform.proto"],
             "FrameTransforms",
-            &[(
+            vec![f(
                 "transforms",
                 1,
-                REPEATED,
-                MESSAGE,
+                Repeated,
+                Message,
                 Some(".foxglove.FrameTransform"),
             )],
         ),
     ];
-    let mut set = Vec::new();
-    for f in &files {
-        len_delimited(&mut set, 1, f);
-    }
-    set
+    FileDescriptorSet { file: file.into() }.encode_to_vec()
 }
 
-fn varint_len(mut v: u64) -> usize {
-    let mut n = 1;
-    while v >= 0x80 {
-        v >>= 7;
-        n += 1;
-    }
-    n
+/// Encoded length of a length-delimited field `tag` whose contents are `len` bytes.
+fn delimited_len(tag: u32, len: usize) -> usize {
+    key_len(tag) + encoded_len_varint(len as u64) + len
 }
 
-/// Length of a length-delimited field (tag, length, body) with a body of `len` bytes
-/// (field numbers below 16: one tag byte).
-fn field_len(len: usize) -> usize {
-    1 + varint_len(len as u64) + len
+/// The key and length of a length-delimited field `tag` (its `len` bytes follow).
+fn delimited(out: &mut Vec<u8>, tag: u32, len: usize) {
+    encode_key(tag, WireType::LengthDelimited, out);
+    encode_varint(len as u64, out);
 }
 
+/// `x = 1, y = 2, …` as `double` fields, every one written (zeros included).
 fn doubles(out: &mut Vec<u8>, values: &[f64]) {
-    for (i, v) in values.iter().enumerate() {
-        out.push((((i as u8) + 1) << 3) | 1);
-        out.extend_from_slice(&v.to_le_bytes());
+    for (tag, v) in (1u32..).zip(values) {
+        encoding::double::encode(tag, v, out);
     }
 }
 
 /// A `foxglove.FrameTransforms` message in protobuf, one transform per pose, all stamped
 /// `time_ns`, appended to `out` (the pose stream's hot path: no allocation).
 pub fn frame_transforms_protobuf_into(out: &mut Vec<u8>, time_ns: u64, poses: &[FramePose<'_>]) {
-    let seconds = time_ns / 1_000_000_000;
-    let nanos = time_ns % 1_000_000_000;
-    let stamp_len = 1 + varint_len(seconds) + 1 + varint_len(nanos);
+    // A u64 of nanoseconds has at most 1.8e10 seconds: always an i64.
+    let seconds = i64::try_from(time_ns / 1_000_000_000).unwrap_or(i64::MAX);
+    let nanos = i32::try_from(time_ns % 1_000_000_000).unwrap_or(0);
+    let stamp_len =
+        encoding::int64::encoded_len(1, &seconds) + encoding::int32::encoded_len(2, &nanos);
+    let vector_len = 3 * encoding::double::encoded_len(1, &0.0);
+    let quaternion_len = 4 * encoding::double::encoded_len(1, &0.0);
     for (parent, child, t, q) in poses {
-        let body = field_len(stamp_len)
-            + field_len(parent.len())
-            + field_len(child.len())
-            + field_len(27)
-            + field_len(36);
-        varint(out, (1 << 3) | 2);
-        varint(out, body as u64);
-        varint(out, (1 << 3) | 2);
-        varint(out, stamp_len as u64);
-        varint_field(out, 1, seconds);
-        varint_field(out, 2, nanos);
-        len_delimited(out, 2, parent.as_bytes());
-        len_delimited(out, 3, child.as_bytes());
-        varint(out, (4 << 3) | 2);
-        varint(out, 27);
+        let body = delimited_len(1, stamp_len)
+            + delimited_len(2, parent.len())
+            + delimited_len(3, child.len())
+            + delimited_len(4, vector_len)
+            + delimited_len(5, quaternion_len);
+        delimited(out, 1, body);
+        delimited(out, 1, stamp_len);
+        encoding::int64::encode(1, &seconds, out);
+        encoding::int32::encode(2, &nanos, out);
+        delimited(out, 2, parent.len());
+        out.extend_from_slice(parent.as_bytes());
+        delimited(out, 3, child.len());
+        out.extend_from_slice(child.as_bytes());
+        delimited(out, 4, vector_len);
         doubles(out, t);
-        varint(out, (5 << 3) | 2);
-        varint(out, 36);
+        delimited(out, 5, quaternion_len);
         doubles(out, q);
     }
 }
