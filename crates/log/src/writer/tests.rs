@@ -159,9 +159,7 @@ fn stale_temporary_files_of_dead_processes_are_removed() {
         std::fs::write(p, b"x").expect("write");
     }
     // Current names: one a killed process left (nobody holds its lock), one being written.
-    let abandoned = dir
-        .path()
-        .join(format!(".a.mcap.4294967295.abcdefabcdef.tmp"));
+    let abandoned = dir.path().join(".a.mcap.4294967295.abcdefabcdef.tmp");
     std::fs::write(&abandoned, b"x").expect("write");
     let (_held, live) = temp::create_temp(&final_path).expect("live");
     let (_held_twin, live_twin) =

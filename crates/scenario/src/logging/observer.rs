@@ -38,7 +38,7 @@ impl<'s> LogObserver<'s> {
 /// One run's recorder: the source until the run starts, then its [`RunLogger`].
 enum RunSource<'p> {
     Waiting(SourceWriter, &'p ScenePlan),
-    Logging(RunLogger),
+    Logging(Box<RunLogger>),
     Done,
 }
 
@@ -57,7 +57,7 @@ impl RunRecorder for Recorder<'_> {
             index: run.index,
         };
         let options = run_log_options(&plan.log, plan.plant.sim.dt_s);
-        self.0 = RunSource::Logging(RunLogger::new(out, &info, &plan.plant, &options)?);
+        self.0 = RunSource::Logging(Box::new(RunLogger::new(out, &info, &plan.plant, &options)?));
         Ok(())
     }
 
