@@ -17,7 +17,7 @@
 //! `sources × (QUEUE_BATCHES + 2) × BATCH_MESSAGES × message size`, whatever the duration.
 //! Because the merge needs the next message of **every** source, all sources must make
 //! progress at the same time: each one runs in its own thread (a pool that runs sources one
-//! after another would deadlock, and [`crate::pipeline::run_scene`] therefore runs every
+//! after another would deadlock, and the scenario pipeline therefore runs every
 //! (controller, case) in its own thread when it streams a log).
 //!
 //! **Failure.** A producer error travels in the stream and ends the merge with it. A sink
