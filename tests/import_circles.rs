@@ -15,16 +15,6 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
-/// Circles that are being removed on another branch, each with its reason. The lead removes
-/// an entry when that branch merges; nothing else may be added here.
-const KNOWN_CIRCLES: &[(&str, &[&str], &str)] = &[(
-    "scenario",
-    &["log", "pipeline"],
-    // The pipeline streams into the log's sinks and producers and the log replays the
-    // pipeline's results; the log moves to its own crate (flexarm-log) on another branch.
-    "the log moves to its own crate",
-)];
-
 /// An import of one top-level module by another: where it is written.
 #[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
 struct Import {
@@ -524,12 +514,6 @@ fn no_import_circle_spans_more_than_one_module_folder_in_any_crate() {
         let src = sources(&dir.join("src"));
         assert!(!src.is_empty(), "{}", dir.display());
         for (spans, inside) in folder_circles(&src) {
-            let known = KNOWN_CIRCLES.iter().any(|(k, members, _)| {
-                *k == krate && spans.iter().map(String::as_str).eq(members.iter().copied())
-            });
-            if known {
-                continue;
-            }
             let lines: Vec<String> = inside
                 .iter()
                 .map(|i| format!("    {} → {} ({}:{})", i.from, i.to, i.file, i.line))
