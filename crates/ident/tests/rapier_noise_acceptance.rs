@@ -6,11 +6,11 @@
 //! `|err|/σ` measured against the simulated arm's own response is below 3 for at least 95 %
 //! of the parameters.
 //!
-//! The reference of `err/σ` is the one of the identify table
-//! (`flexarm_scenario::pipeline::ident_table::reference_model`): the rapier plant's exact
-//! sampled response ([`LinearModel::simulated_response`]: the arm as its integrator steps
-//! it, the drive's mean-torque hand-over, the delay lines; computed from the matrices, no
-//! simulation) at the excited lines, put in the model form by the same fit at the same
+//! The reference of `err/σ` is the one of the identify table (computed by the scenario
+//! layer's identification stage, `flexarm_scenario::pipeline::References`): the rapier
+//! plant's exact sampled response ([`LinearModel::simulated_response`]: the arm as its
+//! integrator steps it, the drive's mean-torque hand-over, the delay lines; computed from
+//! the matrices, no simulation) at the excited lines, put in the model form by the same fit at the same
 //! order, started from [`LinearModel::simulated_model`].
 //!
 //! The arms are those of the twin's 30 dB test (`identifies_any_arm.rs`, seeds 3000–3009),

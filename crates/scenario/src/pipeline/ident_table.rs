@@ -5,37 +5,22 @@
 //! over-damped real pole/zero pair) and which fitted mode it was matched with.
 //!
 //! ```text
-//! nominal PlantModel (continuous, every mode) ───────────────┐
-//! simulated arm: LinearModel::simulated_model (integrator) ──┼─▶ IdentTable { rows[], modes[] }
-//! reference: the simulated plant's exact sampled response ───┤
-//!            in the model form (rapier: see below)           │
-//! Identified (model ± σ), if an experiment ran ──────────────┘
+//! nominal PlantModel (continuous, every mode) ──────────┐
+//! References (the stage's: simulated arm, reference, ───┼─▶ IdentTable { rows[], modes[] }
+//!             continuum link; see identify/reference.rs) │          └─▶ Display, JSON
+//! Identified (model ± σ), if an experiment ran ──────────┘
 //! ```
-//! On the linear backend the plant is the exact-ZOH twin of the continuous model: the
-//! simulated arm and the reference are the nominal model (shift 0). On rapier the arm's
-//! modes are those of its integrator ([`flexarm_plant::LinearModel::simulated_model`]:
-//! resonances lower by about `ζωh/2` relative); the plant a noise-free experiment measures
-//! also has the drive's mean-torque hand-over ([`flexarm_plant::LinearModel::simulated_response`],
-//! a factor of order `(ω dt)²` that is not of the model form). So `err/σ` is measured
-//! against the *reference*: that exact sampled response, computed from the matrices (no
-//! simulation, no noise) at the excited lines, put in the model form by the same fit at the
-//! same order. The difference between reference and simulated arm is the hand-over's
-//! imprint on the parameters. A fitted mode is matched with the nominal mode of nearest
-//! resonance (each nominal mode at most once).
-//!
-//! Not in the reference, so kept out of the experiment instead: the start-up transient (the
-//! plan drops the periods the slowest pole needs, [`flexarm_ident::transient_periods`]) and
-//! the rapier chain's geometric nonlinearity (joints off the hub axis), whose bias grows
-//! with the square of the excitation's amplitude (the physical-arm scenes excite at
-//! 0.002 N·m: noise-free `err/σ` 0.29 there, 14 at 0.02 N·m).
+//! The table computes no model: it lays the values it is given out in rows (shift, error
+//! and `err/σ` against the reference) and formats them. A fitted mode is matched with the
+//! nominal mode of nearest resonance (each nominal mode at most once).
 
 use std::fmt;
 
 use flexarm_control::{FlexMode, PlantModel};
-use flexarm_ident::{FitOptions, Frf, Identified, Multisine, StdErrors};
-use flexarm_plant::{Backend, LinearModel};
+use flexarm_ident::{Identified, StdErrors};
 
-use crate::plan::{ScenePlan, describe_pair};
+use super::identify::reference::References;
+use crate::plan::describe_pair;
 
 /// The relative round-off of the reference (its ZOH, eigen- and fit computations): `err/σ`
 /// divides by at least this fraction of the reference value. A noise-free fit on the exact
@@ -108,96 +93,6 @@ pub struct IdentTable {
     pub modes: Vec<ModeRow>,
 }
 
-/// The simulated arm's model on `backend` (integrator modes on rapier, the nominal model
-/// on the linear twin) and a sentence saying what it is. When the integrator's model cannot
-/// be formed (hub friction, a step too long for a mode), the nominal one with the reason.
-#[must_use]
-pub fn simulated_arm(plan: &ScenePlan, backend: Backend) -> (PlantModel, String) {
-    let nominal = &plan.nominal;
-    let params = &plan.plant;
-    if backend == Backend::Linear || plan.transfer_function.is_some() {
-        return (
-            nominal.clone(),
-            "linear twin: the exact zero-order hold of the continuous model (no shift)".into(),
-        );
-    }
-    match LinearModel::new(params).and_then(|m| m.simulated_model(&params.sim)) {
-        Ok(m) if m.modes.len() == nominal.modes.len() => (
-            PlantModel {
-                delay_s: nominal.delay_s,
-                ..m
-            },
-            format!(
-                "rapier arm as its integrator steps it (dt_s = {}, {} substeps), computed from \
-                 the integrator's discrete map",
-                params.sim.dt_s, params.sim.substeps
-            ),
-        ),
-        Ok(_) => (
-            nominal.clone(),
-            "continuous nominal (the integrator's model has another number of modes)".into(),
-        ),
-        Err(e) => (
-            nominal.clone(),
-            format!("continuous nominal (the integrator's model cannot be formed: {e})"),
-        ),
-    }
-}
-
-/// The reference of an identification at `n_modes` on `backend`: on rapier the exact
-/// sampled response of the plant ([`LinearModel::simulated_response`]) at the plan's
-/// excited lines, fitted in the model form (started from the simulated arm's model);
-/// otherwise, or when that cannot be formed, `simulated` itself. Returns the model and
-/// a sentence.
-#[must_use]
-pub fn reference_model(
-    plan: &ScenePlan,
-    backend: Backend,
-    simulated: &PlantModel,
-    fit: &FitOptions,
-    n_modes: usize,
-) -> (PlantModel, String) {
-    let fallback = |why: String| (simulated.clone(), why);
-    if backend == Backend::Linear || plan.transfer_function.is_some() {
-        return fallback("the simulated arm".into());
-    }
-    let Some(id) = &plan.ident else {
-        return fallback("the simulated arm (no experiment)".into());
-    };
-    let lines = match Multisine::shared(id.excitation.clone()) {
-        Ok(ms) => ms.freq_rad_s(),
-        Err(e) => return fallback(format!("the simulated arm (no excitation: {e})")),
-    };
-    let exact =
-        LinearModel::new(&plan.plant).and_then(|m| m.simulated_response(&plan.plant.sim, &lines));
-    let response = match exact {
-        Ok(r) => r,
-        Err(e) => return fallback(format!("the simulated arm (no exact response: {e})")),
-    };
-    let mut frf = match Frf::from_model(simulated, &lines, Some(plan.sim.dt_s)) {
-        Ok(f) => f,
-        Err(e) => return fallback(format!("the simulated arm ({e})")),
-    };
-    frf.response = response;
-    let mut start = simulated.clone();
-    start.modes.truncate(n_modes);
-    let options = FitOptions {
-        n_modes,
-        initial: (start.modes.len() == n_modes).then_some(start),
-        ..fit.clone()
-    };
-    match flexarm_ident::fit(&frf, &options) {
-        Ok(r) => (
-            r.model,
-            "the rapier plant's exact sampled response (integrator arm, the drive's mean-torque \
-             hand-over, delay lines; computed from the matrices, no simulation) at the excited \
-             lines, in the model form"
-                .into(),
-        ),
-        Err(e) => fallback(format!("the simulated arm (the reference fit failed: {e})")),
-    }
-}
-
 /// For each fitted mode, the nominal mode of nearest resonance (log distance), each nominal
 /// mode used once.
 fn match_modes(identified: &[FlexMode], nominal: &[FlexMode]) -> Vec<Option<usize>> {
@@ -237,71 +132,76 @@ const MODE_FIELDS: [&str; 4] = [
 ];
 
 impl IdentTable {
-    /// The table of `nominal` against `simulated` and, if given, the fit.
+    /// The table of `nominal` against the stage's references and, if given, the fit.
     #[must_use]
     pub fn new(
         nominal: &PlantModel,
-        simulated: &PlantModel,
-        reference: &PlantModel,
-        reference_text: String,
+        references: &References,
         identified: Option<&Identified>,
     ) -> Self {
+        let simulated = &references.simulated;
+        let reference = &references.reference;
         let matched = identified.map_or_else(
             || vec![None; nominal.modes.len()],
             |id| match_modes(&id.model.modes, &nominal.modes),
         );
         let ref_matched = match_modes(&reference.modes, &nominal.modes);
         let mut rows = Vec::new();
-        let mut push = |name: String, n: f64, s: f64, r: f64, fit: Option<(f64, f64)>| {
-            let err = fit.map(|(v, _)| v - r);
-            rows.push(ParameterRow {
-                name,
-                nominal: n,
-                simulated: s,
-                shift_rel: (n != 0.0).then(|| s / n - 1.0),
-                reference: r,
-                identified: fit.map(|(v, _)| v),
-                std_err: fit.map(|(_, e)| e),
-                err,
-                err_rel: err.filter(|_| r != 0.0).map(|e| e / r.abs()),
-                err_sigmas: fit
-                    .filter(|(_, e)| e.is_finite())
-                    .map(|(v, e)| sigmas(v - r, e.max(ROUND_OFF_REL * r.abs()))),
-                sigma_floored: fit
-                    .is_some_and(|(_, e)| e.is_finite() && e < ROUND_OFF_REL * r.abs()),
-                continuum: None,
-            });
-        };
+        let mut push =
+            |name: String, [n, s, r]: [f64; 3], fit: Option<(f64, f64)>, continuum: Option<f64>| {
+                let err = fit.map(|(v, _)| v - r);
+                rows.push(ParameterRow {
+                    name,
+                    nominal: n,
+                    simulated: s,
+                    shift_rel: (n != 0.0).then(|| s / n - 1.0),
+                    reference: r,
+                    identified: fit.map(|(v, _)| v),
+                    std_err: fit.map(|(_, e)| e),
+                    err,
+                    err_rel: err.filter(|_| r != 0.0).map(|e| e / r.abs()),
+                    err_sigmas: fit
+                        .filter(|(_, e)| e.is_finite())
+                        .map(|(v, e)| sigmas(v - r, e.max(ROUND_OFF_REL * r.abs()))),
+                    sigma_floored: fit
+                        .is_some_and(|(_, e)| e.is_finite() && e < ROUND_OFF_REL * r.abs()),
+                    continuum,
+                });
+            };
         let fit = |f: fn(&PlantModel, &StdErrors) -> (f64, f64)| {
             identified.map(|id| f(&id.model, &id.std_err))
         };
         push(
             "gain".into(),
-            nominal.gain,
-            simulated.gain,
-            reference.gain,
+            [nominal.gain, simulated.gain, reference.gain],
             fit(|m, s| (m.gain, s.gain)),
+            None,
         );
         push(
             "delay_s".into(),
-            nominal.delay_s,
-            simulated.delay_s,
-            reference.delay_s,
+            [nominal.delay_s, simulated.delay_s, reference.delay_s],
             fit(|m, s| (m.delay_s, s.delay_s)),
+            None,
         );
         push(
             "motor.freq_rad_s".into(),
-            nominal.motor.freq_rad_s,
-            simulated.motor.freq_rad_s,
-            reference.motor.freq_rad_s,
+            [
+                nominal.motor.freq_rad_s,
+                simulated.motor.freq_rad_s,
+                reference.motor.freq_rad_s,
+            ],
             fit(|m, s| (m.motor.freq_rad_s, s.motor.freq_rad_s)),
+            None,
         );
         push(
             "motor.damping".into(),
-            nominal.motor.damping,
-            simulated.motor.damping,
-            reference.motor.damping,
+            [
+                nominal.motor.damping,
+                simulated.motor.damping,
+                reference.motor.damping,
+            ],
             fit(|m, s| (m.motor.damping, s.motor.damping)),
+            None,
         );
         let mut modes = Vec::new();
         for (k, n) in nominal.modes.iter().enumerate() {
@@ -318,10 +218,9 @@ impl IdentTable {
             for (j, field) in MODE_FIELDS.iter().enumerate() {
                 push(
                     format!("modes[{k}].{field}"),
-                    mode_values(n)[j],
-                    mode_values(&s)[j],
-                    mode_values(&r)[j],
+                    [mode_values(n)[j], mode_values(&s)[j], mode_values(&r)[j]],
                     fitted.map(|(v, e)| (v[j], e[j])),
+                    references.continuum.get(k).and_then(|c| c[j]),
                 );
             }
             modes.push(ModeRow {
@@ -333,39 +232,12 @@ impl IdentTable {
             });
         }
         Self {
-            reference_text,
+            reference_text: references.text.clone(),
             simulated: simulated.clone(),
             reference: reference.clone(),
             rows,
             modes,
         }
-    }
-
-    /// The continuum link's modes beside the chain's (an `[arm.beam]` arm): fills
-    /// [`ParameterRow::continuum`] for the first modes.
-    #[must_use]
-    pub fn with_continuum(mut self, c: &flexarm_plant::ContinuumModes) -> Self {
-        for r in &mut self.rows {
-            let Some(rest) = r.name.strip_prefix("modes[") else {
-                continue;
-            };
-            let Some((k, field)) = rest.split_once("].") else {
-                continue;
-            };
-            let Ok(k) = k.parse::<usize>() else {
-                continue;
-            };
-            let anti = c.antiresonances_rad_s.get(k).copied();
-            let res = c.resonances_rad_s.get(k).copied();
-            r.continuum = match field {
-                "antiresonance_rad_s" => anti,
-                "resonance_rad_s" => res,
-                "antiresonance_damping" => anti.map(|w| c.damping_at(w)),
-                "resonance_damping" => res.map(|w| c.damping_at(w)),
-                _ => None,
-            };
-        }
-        self
     }
 
     /// The row of parameter `name`.
@@ -518,13 +390,38 @@ mod tests {
         let nominal = PlantModel::paper();
         let mut sim = nominal.clone();
         sim.modes[0].resonance_rad_s *= 1.0 - 1e-3;
-        let t = IdentTable::new(&nominal, &sim, &sim, "test".into(), None);
+        let refs = References {
+            simulated: sim.clone(),
+            reference: sim,
+            text: "test".into(),
+            continuum: Vec::new(),
+        };
+        let t = IdentTable::new(&nominal, &refs, None);
         assert_eq!(t.rows.len(), 8);
         let r = t.row("modes[0].resonance_rad_s").expect("row");
         assert!((r.shift_rel.expect("shift") + 1e-3).abs() < 1e-12);
         assert!(r.identified.is_none() && r.err_sigmas.is_none());
         assert_eq!(t.max_err_sigmas(), None);
         assert!(t.to_string().contains("resonant"));
+    }
+
+    /// The continuum link's values are the stage's, laid out per mode field and printed
+    /// beside the chain's; the table computes none.
+    #[test]
+    fn continuum_values_handed_in_are_laid_out_per_mode_field() {
+        let nominal = PlantModel::paper();
+        let mut refs = References::nominal(&nominal);
+        refs.continuum = vec![[Some(110.0), None, Some(130.0), Some(0.07)]];
+        let t = IdentTable::new(&nominal, &refs, None);
+        let c = |name: &str| t.row(name).expect("row").continuum;
+        assert_eq!(c("modes[0].antiresonance_rad_s"), Some(110.0));
+        assert_eq!(c("modes[0].antiresonance_damping"), None);
+        assert_eq!(c("modes[0].resonance_rad_s"), Some(130.0));
+        assert_eq!(c("modes[0].resonance_damping"), Some(0.07));
+        assert_eq!(c("gain"), None);
+        let text = t.to_string();
+        assert!(text.contains("continuum link"), "{text}");
+        assert!(text.contains("continuum   130.000000"), "{text}");
     }
 
     /// A parameter with an infinite or NaN σ is listed as undetermined and gets no `err/σ`
@@ -562,7 +459,7 @@ mod tests {
             delay_profile: Vec::new(),
             sampled: true,
         };
-        let t = IdentTable::new(&nominal, &nominal, &nominal, "test".into(), Some(&id));
+        let t = IdentTable::new(&nominal, &References::nominal(&nominal), Some(&id));
         assert_eq!(
             t.undetermined(),
             vec!["gain", "modes[0].antiresonance_damping"]

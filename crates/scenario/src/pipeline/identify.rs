@@ -2,7 +2,10 @@
 //! with the identification seed) is driven by the planned multisine, its FRF estimated and
 //! `K/s · R0 · e^{-Td s}` fitted at the planned order (fixed, or chosen from the data with
 //! [`flexarm_ident::fit_order`]); the result is compared with the nominal model and with the
-//! model the simulated plant itself has ([`IdentTable`]).
+//! model the simulated plant itself has. The stage computes every reference of that
+//! comparison once ([`reference`]: the simulated arm, the exact sampled response in model
+//! form, the continuum link's modes) and hands them to the table ([`IdentTable`]) as plain
+//! values.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -13,7 +16,11 @@ use flexarm_plant::Backend;
 use crate::error::{Error, Result};
 use crate::plan::ScenePlan;
 
-use super::ident_table::{IdentTable, reference_model, simulated_arm};
+use super::ident_table::IdentTable;
+
+pub mod reference;
+
+use reference::{References, SimulatedArm};
 
 /// The nominal model and, with `[identification] mode = "experiment"`, the identified one.
 #[derive(Debug, Clone)]
@@ -44,13 +51,7 @@ impl IdentOutcome {
     /// column is the nominal model).
     #[must_use]
     pub fn nominal_only(nominal: PlantModel) -> Self {
-        let table = IdentTable::new(
-            &nominal,
-            &nominal,
-            &nominal,
-            "continuous nominal".into(),
-            None,
-        );
+        let table = IdentTable::new(&nominal, &References::nominal(&nominal), None);
         Self {
             nominal,
             identified: None,
@@ -83,16 +84,9 @@ pub fn identify(
 ) -> Result<Option<IdentOutcome>> {
     plan.require_backend(backend)?;
     let nominal = plan.nominal.clone();
-    let (simulated, arm_text) = simulated_arm(plan, backend);
+    let arm = SimulatedArm::new(plan, backend);
     let Some(id) = &plan.ident else {
-        let table = IdentTable::new(
-            &nominal,
-            &simulated,
-            &simulated,
-            format!("simulated: {arm_text}"),
-            None,
-        );
-        let table = with_continuum(plan, table);
+        let table = IdentTable::new(&nominal, &arm.references(plan), None);
         return Ok(Some(IdentOutcome {
             table,
             ..IdentOutcome::nominal_only(nominal)
@@ -123,21 +117,13 @@ pub fn identify(
         .map_err(|e| Error::ident("model fit", e))?;
     let identified = order.identified.clone();
     let comparison = Comparison::new(&identified, &nominal);
-    let (reference, ref_text) = reference_model(
+    let references = arm.references_of_fit(
         plan,
-        backend,
-        &simulated,
+        &ms.freq_rad_s(),
         &id.fit,
         identified.model.modes.len(),
     );
-    let table = IdentTable::new(
-        &nominal,
-        &simulated,
-        &reference,
-        format!("simulated: {arm_text}\nreference (err/σ): {ref_text}"),
-        Some(&identified),
-    );
-    let table = with_continuum(plan, table);
+    let table = IdentTable::new(&nominal, &references, Some(&identified));
     let notes = id.notes.iter().chain(&order.warnings).cloned().collect();
     Ok(Some(IdentOutcome {
         nominal,
@@ -180,14 +166,6 @@ fn divergence_ratio(frf: &flexarm_ident::Frf, nominal: &PlantModel) -> Option<f6
     ratios.sort_by(f64::total_cmp);
     let median = ratios[ratios.len() / 2];
     (!(1.0 / DIVERGED_RATIO..=DIVERGED_RATIO).contains(&median)).then_some(median)
-}
-
-/// The `[arm.beam]` link's continuum modes beside the chain's, when the arm is one.
-fn with_continuum(plan: &ScenePlan, table: IdentTable) -> IdentTable {
-    match &plan.continuum {
-        Some(c) => table.with_continuum(c),
-        None => table,
-    }
 }
 
 #[cfg(test)]

@@ -42,9 +42,8 @@ use flexarm_plant::Backend;
 
 pub use case::{RunResult, STREAMED_TRACE_SAMPLES, run_case, run_case_logged};
 pub use expect::{Check, Expectation, Op, check_expectations};
-pub use ident_table::{
-    IdentTable, ModeRow, ParameterRow, ROUND_OFF_REL, reference_model, simulated_arm,
-};
+pub use ident_table::{IdentTable, ModeRow, ParameterRow, ROUND_OFF_REL};
+pub use identify::reference::References;
 pub use identify::{IdentOutcome, identify};
 pub use json::{
     design_json, design_modes_json, design_modes_summary, expectation_json, identification_json,
