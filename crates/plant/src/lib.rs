@@ -14,13 +14,8 @@
 //!                 ─▶ sensor (noise, quantisation) ─▶ output delay ─▶ returned
 //! ```
 //!
-//! Speed (`cargo bench -p flexarm-plant`, one full `step` with delay line and motor, dt = 1 ms,
-//! 4 substeps, 2-core 2 GHz machine, quiet): rapier n = 1: 12.4–13.0 µs (77–81× real time),
-//! n = 4: 31.8 µs (31×), n = 8: 83 µs (12×); linear twin n = 1: 26 ns (38 000×), n = 8:
-//! 148 ns (6 800×). The bare [`arm::RapierArm`] step takes 12.2 µs, so flexarm's own code
-//! (motor, delay lines, sensor: ≈ 20 ns) is noise; the rest is rapier's multibody solver
-//! (callgrind: ≈ 90 k instructions for n = 1, 44 % assembling the mass matrix and its two LU
-//! factorisations once per substep, over three links: the fixed ground root, hub and segment).
+//! Its speed (rapier and the linear twin per step, `cargo bench -p flexarm-plant`) is in the
+//! workspace's `benches/README.md`, section *Analysis*.
 //!
 //! ```
 //! use flexarm_plant::{LinearModel, Plant, PlantParams, RapierPlant};

@@ -42,19 +42,8 @@
 //! pass. The dense alternative, the eigenvalues of the `(m + d) × (m + d)` closed-loop
 //! matrix, is `O((m + d)³)`.
 //!
-//! Measured (criterion, `cargo bench -p flexarm-control --bench sampled -- --warm-up-time 1
-//! --measurement-time 3`, the paper's plant with the discrete PI
-//! `(0.0500125 − 0.05 q)/(1 − q)` at dt = 1 ms; 2 cores shared with other builds, load ≈ 8,
-//! so compare within a row; the former verdict run back to back from the parent commit):
-//!
-//! | `discrete_loop` (margins' loop + verdict), delay | former argument-principle count | this verdict | dense eigenvalues of the same closed loop (bare reference) |
-//! |---|---|---|---|
-//! | 200 samples (the paper), 207 states | 7.35 ms | 4.28 ms | 59.5–61.9 ms |
-//! | 500 samples, 507 states | 46.5 ms | 17.3 ms | 0.92–1.03 s |
-//! | 5000 samples, 5007 states | 4.18 s | 0.83 s | (≈ 15–20 min by the n³ rule; not run) |
-//!
-//! The verdict converges in 8–10 sweeps on these loops; at 5000 samples the quadratic
-//! Ehrlich sums dominate (≈ 0.8 s), still ≈ 1000× below the dense eigen-solve.
+//! Measured figures (this verdict against the former count and dense eigenvalues) are in
+//! the workspace's `benches/README.md`, section *Analysis*.
 //!
 //! **Second start.** A controller of high order (`scenes/baseline_tf.toml`: a transfer
 //! function of order 201, whose poles form a ring next to the delay's roots) makes the
