@@ -21,8 +21,12 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::{Context, Result};
 
-/// Worker threads of the closed-loop runs (the machine has two cores).
-pub const THREADS: usize = 2;
+/// The machine's cores ([`std::thread::available_parallelism`], 1 when it cannot tell): the
+/// worker threads of the closed-loop runs and a sweep's default pool.
+#[must_use]
+pub fn cores() -> usize {
+    std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
+}
 
 /// The flag raised by SIGINT, SIGTERM or SIGHUP (the handler is installed once per process):
 /// every long loop polls it, and an interrupted command exits 2.
@@ -107,5 +111,13 @@ mod tests {
             0,
             "the write probe is removed"
         );
+    }
+
+    /// The closed-loop runs use as many threads as the machine has cores (not a constant).
+    #[test]
+    fn the_run_threads_are_the_machines_cores() {
+        let machine = std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get);
+        assert_eq!(cores(), machine);
+        assert!(cores() >= 1);
     }
 }

@@ -33,7 +33,7 @@ use flexarm_scenario::pipeline::{self, Phase, RunOptions};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use super::progress::SceneProgress;
-use super::{OutDir, THREADS, stop_flag};
+use super::{OutDir, cores, stop_flag};
 use crate::exit::{EXIT_EXPECTATION_FAILED, EXIT_OK};
 
 /// Flags of `flexarm report`.
@@ -92,7 +92,7 @@ pub fn run(args: &ReportArgs) -> Result<u8> {
     let scene_dir = flexarm_scenario::external::scene_dir(&args.scene);
     let options = RunOptions {
         backend: args.backend,
-        threads: THREADS,
+        threads: cores(),
         stop: Some(stop),
         progress: Some(&tick),
         phase: Some(&phase),

@@ -4,7 +4,7 @@
 //! ```text
 //! every SCENE ─ LoadedScene::load: read, parse, plan (all of them first: a bad scene stops
 //!                before any work, with the same errors as `flexarm check`)
-//!   └─ per scene: pipeline::run_scene (identify → design → runs on 2 threads → metrics →
+//!   └─ per scene: pipeline::run_scene (identify → design → runs, one thread per core → metrics →
 //!                 expectations) ─ log::write (DIR/<scene stem>.mcap) ─ print
 //! exit 0: every expectation holds · 1: one failed · 2: error or Ctrl-C (the log is still
 //! finished and readable, with the runs cut where they stopped)
@@ -30,7 +30,7 @@ use flexarm_scenario::log::{LogSink, McapLog, Tee, clean_stale_temps};
 use flexarm_scenario::scene::{LogCompression, SignalEncoding};
 
 use super::progress::SceneProgress;
-use super::{OutDir, THREADS, stop_flag};
+use super::{OutDir, cores, stop_flag};
 use crate::exit::{EXIT_EXPECTATION_FAILED, EXIT_OK};
 use crate::live::{LiveOptions, LiveServer};
 
@@ -231,7 +231,7 @@ fn run_all(
             let tee = std::sync::Mutex::new(Tee(sinks));
             let options = RunOptions {
                 backend: args.backend,
-                threads: THREADS,
+                threads: cores(),
                 stop: Some(stop),
                 progress: Some(&tick),
                 phase: Some(&phase),

@@ -329,7 +329,7 @@ pub fn run(args: &SweepArgs) -> Result<u8> {
     if args.threads == Some(0) {
         bail!("--threads is 0; must be ≥ 1");
     }
-    let cores = std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get);
+    let cores = super::cores();
     if let Some(t) = args.threads
         && t > MAX_THREADS_PER_CORE * cores
     {

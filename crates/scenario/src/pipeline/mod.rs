@@ -7,7 +7,7 @@
 //!   │                                                                   Comparison (vs nominal)
 //!   ├─ controllers ─ model (identified | nominal | explicit) + overrides
 //!   │        ─▶ SmithDesign / BaselineTuning ─▶ margins + stability on the nominal model
-//!   ├─ cases × controllers ─ fresh plant, closed loop at dt (2 threads, ordered):
+//!   ├─ cases × controllers ─ fresh plant, closed loop at dt (RunOptions::threads, ordered):
 //!   │        y ─▶ controller.step(r, y) ─▶ u ─(+ d)─▶ plant.step ─▶ y   (divergence guard)
 //!   │        ─▶ Metrics (settling, overshoot, rise, IAE | peak, recovery, residual; stability)
 //!   └─ expectations ─▶ Expectation { name, metric, check (typed), ok }
