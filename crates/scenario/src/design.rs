@@ -16,8 +16,8 @@
 
 use flexarm_control::analysis::discrete_block_loop;
 use flexarm_control::analysis::{
-    FreqGrid, Margins, OpenLoop, SampledBand, Stability, check_admissible, omission_certificate,
-    plant_verdict, sampled_band,
+    LoopStep, Margins, OpenLoop, SampledBand, Stability, check_admissible, loop_analysis,
+    omission_certificate, sampled_band,
 };
 use flexarm_control::design::{DesignParams, R0Hat, SmithDesign};
 use flexarm_control::realtime::{
@@ -449,21 +449,21 @@ fn continuous_loop(
     plant: &PlantModel,
     feedback: &DelayTf,
 ) -> std::result::Result<LoopAnalysis, (&'static str, flexarm_control::Error)> {
-    let open_loop = OpenLoop::from_plant(plant, feedback)
-        .map_err(|e| (": open loop on the nominal model", e))?;
-    let (margins, _evaluations) = open_loop
-        .margins_adaptive(&FreqGrid::adaptive())
-        .map_err(|e| (": margins", e))?;
-    // Many modes: the verdict on the plant with its high modes replaced by 1, certified for
-    // the full plant by small gain (the expanded χ of a long chain is ill-conditioned).
-    let verdict = plant_verdict(plant, feedback).map_err(|e| (": stability verdict", e))?;
+    let a = loop_analysis(plant, feedback).map_err(|(step, e)| {
+        let what = match step {
+            LoopStep::OpenLoop => ": open loop on the nominal model",
+            LoopStep::Margins => ": margins",
+            LoopStep::Verdict => ": stability verdict",
+        };
+        (what, e)
+    })?;
     Ok(LoopAnalysis {
-        open_loop,
-        margins,
-        stability: verdict.stability,
+        open_loop: a.open_loop,
+        margins: a.margins,
+        stability: a.verdict.stability,
         sampled: false,
-        verdict_replaced_modes: verdict.replaced_modes,
-        verdict_certificate: verdict.certificate,
+        verdict_replaced_modes: a.verdict.replaced_modes,
+        verdict_certificate: a.verdict.certificate,
         omitted_above_nyquist: None,
     })
 }

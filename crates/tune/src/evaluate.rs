@@ -5,7 +5,9 @@
 use num_complex::Complex64;
 
 use super::{Constraints, Neighbourhood, Objective, TuneProblem};
-use flexarm_control::analysis::{FreqGrid, OpenLoop, check_admissible, plant_tf, rigid_plant_tf};
+use flexarm_control::analysis::{
+    FreqGrid, OpenLoop, check_admissible, loop_analysis, plant_tf, rigid_plant_tf,
+};
 use flexarm_control::design::{DesignParams, Prefilter, SmithDesign};
 use flexarm_control::metrics;
 use flexarm_control::plant_model::PlantModel;
@@ -414,9 +416,9 @@ fn evaluate_inner(
     check_admissible(params, &problem.plant)?;
     let design = SmithDesign::new(params)?;
     let c1 = design.c1();
-    let ol = OpenLoop::from_plant(&problem.plant, &c1)?;
-    let (margins, _) = ol.margins_adaptive(&FreqGrid::adaptive())?;
-    let unstable = ol.stability()?.unstable_poles;
+    let analysis = loop_analysis(&problem.plant, &c1).map_err(|(_, e)| e)?;
+    let (ol, margins) = (analysis.open_loop, analysis.margins);
+    let unstable = analysis.verdict.stability.unstable_poles;
     let mut e = Evaluation {
         params: params.clone(),
         prefilter_tau_s: design.prefilter_tau_s(),

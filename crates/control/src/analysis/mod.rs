@@ -62,7 +62,9 @@ pub use limits::{
 pub use margins::{
     GainCrossing, MAX_ADAPTIVE_EVALUATIONS, MAX_GRID_POINTS, MarginSummary, Margins, PhaseCrossing,
 };
-pub use reduced::{PlantVerdict, VERDICT_MAX_MODES, plant_verdict};
+pub use reduced::{
+    ContinuousLoop, LoopStep, PlantVerdict, VERDICT_MAX_MODES, loop_analysis, plant_verdict,
+};
 pub use robust::{RobustStability, robust_stability, robust_stability_with};
 pub use sampled::{
     DiscreteController, MAX_ROOT_SWEEPS, MAX_SAMPLED_ORDER, UNIT_CIRCLE_TOLERANCE,

@@ -18,8 +18,8 @@
 //! 1e-3 rad/s to 100 × the highest mode) refined around every replaced mode (±5 dampings,
 //! 201 points each side); when it fails, the full plant's verdict is used.
 
-use super::{OpenLoop, Stability};
-use crate::error::Result;
+use super::{FreqGrid, Margins, OpenLoop, Stability};
+use crate::error::{Error, Result};
 use crate::plant_model::PlantModel;
 use crate::quasi::DelayTf;
 
@@ -46,9 +46,22 @@ pub struct PlantVerdict {
 /// # Errors
 /// As [`OpenLoop::from_plant`] and [`OpenLoop::stability`].
 pub fn plant_verdict(plant: &PlantModel, controller: &DelayTf) -> Result<PlantVerdict> {
+    verdict_of(plant, controller, None)
+}
+
+/// [`plant_verdict`], with the full loop already formed when the caller has it.
+fn verdict_of(
+    plant: &PlantModel,
+    controller: &DelayTf,
+    open_loop: Option<&OpenLoop>,
+) -> Result<PlantVerdict> {
     let full = || -> Result<PlantVerdict> {
+        let stability = match open_loop {
+            Some(ol) => ol.stability()?,
+            None => OpenLoop::from_plant(plant, controller)?.stability()?,
+        };
         Ok(PlantVerdict {
-            stability: OpenLoop::from_plant(plant, controller)?.stability()?,
+            stability,
             replaced_modes: Vec::new(),
             certificate: None,
         })
@@ -74,6 +87,64 @@ pub fn plant_verdict(plant: &PlantModel, controller: &DelayTf) -> Result<PlantVe
         stability: reduced_loop.stability()?,
         replaced_modes: replaced,
         certificate: Some(certificate),
+    })
+}
+
+/// The step of [`loop_analysis`] that failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LoopStep {
+    /// Forming `G = P·C` ([`OpenLoop::from_plant`]).
+    OpenLoop,
+    /// The margins ([`OpenLoop::margins_adaptive`]).
+    Margins,
+    /// The closed-loop verdict ([`plant_verdict`]).
+    Verdict,
+}
+
+impl std::fmt::Display for LoopStep {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::OpenLoop => "open loop",
+            Self::Margins => "margins",
+            Self::Verdict => "stability verdict",
+        })
+    }
+}
+
+/// A continuous controller's loop with a plant, analysed: the open loop, its margins and
+/// the closed-loop verdict.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ContinuousLoop {
+    /// `G = P·C`.
+    pub open_loop: OpenLoop,
+    /// Every crossing and margin, from the adaptive grid ([`FreqGrid::adaptive`]).
+    pub margins: Margins,
+    /// The verdict, reduced and certified for many modes ([`plant_verdict`]).
+    pub verdict: PlantVerdict,
+}
+
+/// The one sequence every continuous loop is judged by (the design stage, `flexarm design`,
+/// the tuner): `G = P·C`, its margins on the adaptive grid ([`FreqGrid::adaptive`]: the
+/// dense grid's crossings and values to 1e-6 relative at a tenth of the cost), then the
+/// verdict ([`plant_verdict`]: on the full loop up to [`VERDICT_MAX_MODES`] modes, reduced
+/// and certified beyond).
+///
+/// # Errors
+/// The step that failed and its error.
+pub fn loop_analysis(
+    plant: &PlantModel,
+    controller: &DelayTf,
+) -> std::result::Result<ContinuousLoop, (LoopStep, Error)> {
+    let open_loop = OpenLoop::from_plant(plant, controller).map_err(|e| (LoopStep::OpenLoop, e))?;
+    let (margins, _evaluations) = open_loop
+        .margins_adaptive(&FreqGrid::adaptive())
+        .map_err(|e| (LoopStep::Margins, e))?;
+    let verdict =
+        verdict_of(plant, controller, Some(&open_loop)).map_err(|e| (LoopStep::Verdict, e))?;
+    Ok(ContinuousLoop {
+        open_loop,
+        margins,
+        verdict,
     })
 }
 
@@ -142,5 +213,31 @@ mod tests {
         }
         let unstable = plant_verdict(&p, &d.c1().scale(4.0)).expect("verdict");
         assert!(!unstable.stability.is_stable());
+    }
+
+    /// The one sequence: the adaptive margins of `P·C`, then the verdict of
+    /// [`plant_verdict`] (full loop for few modes, reduced and certified for many).
+    #[test]
+    fn the_loop_analysis_is_margins_then_the_plant_verdict() {
+        let model = PlantModel::paper();
+        let d = SmithDesign::new(&DesignParams::for_plant(&model)).expect("design");
+        for p in [model.clone(), long_chain(6)] {
+            let a = loop_analysis(&p, &d.c1()).expect("analysis");
+            let ol = OpenLoop::from_plant(&p, &d.c1()).expect("loop");
+            let (margins, _) = ol.margins_adaptive(&FreqGrid::adaptive()).expect("margins");
+            assert_eq!(a.open_loop, ol);
+            assert_eq!(a.margins, margins);
+            assert_eq!(a.verdict, plant_verdict(&p, &d.c1()).expect("verdict"));
+        }
+        assert!(
+            loop_analysis(&long_chain(6), &d.c1()).is_ok_and(|a| a.verdict.certificate.is_some())
+        );
+        let bad = PlantModel {
+            gain: -1.0,
+            ..model
+        };
+        let (step, _) = loop_analysis(&bad, &d.c1()).expect_err("a negative gain");
+        assert_eq!(step, LoopStep::OpenLoop);
+        assert_eq!(LoopStep::Verdict.to_string(), "stability verdict");
     }
 }

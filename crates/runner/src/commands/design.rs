@@ -16,7 +16,7 @@ use num_complex::Complex64;
 use serde_json::{Value, json};
 
 use flexarm_control::PlantModel;
-use flexarm_control::analysis::{FreqGrid, Margins, OpenLoop, Stability};
+use flexarm_control::analysis::{Margins, Stability, loop_analysis};
 use flexarm_control::design::{DesignParams, Prefilter, R0Hat, SmithDesign};
 use flexarm_control::metrics;
 use flexarm_control::realtime::{DiscreteSmith, SmithSpec};
@@ -167,13 +167,11 @@ pub fn compute(args: &DesignArgs) -> Result<DesignReport> {
         _ => anyhow::anyhow!("--plant-delay: {e}"),
     })?;
 
-    let open_loop = OpenLoop::from_plant(&plant, &design.c1()).context("open loop")?;
-    // The adaptive grid: the dense grid's crossings and values to 1e-6 relative (tested on
-    // the shipped scenes' loops and 1,000 random designs) at a tenth of the cost.
-    let (margins, _evaluations) = open_loop
-        .margins_adaptive(&FreqGrid::adaptive())
-        .context("margins")?;
-    let stability = open_loop.stability().context("stability verdict")?;
+    // The one sequence of every continuous loop: margins on the adaptive grid, then the verdict.
+    let analysis = loop_analysis(&plant, &design.c1())
+        .map_err(|(step, e)| anyhow::Error::new(e).context(step.to_string()))?;
+    let margins = analysis.margins;
+    let stability = analysis.verdict.stability;
 
     let mut controller = DiscreteSmith::new(&SmithSpec::from_design(&design), args.dt_s)
         .map_err(|e| anyhow::anyhow!("--dt: {e}"))?;
