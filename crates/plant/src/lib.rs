@@ -33,7 +33,6 @@
 
 pub mod arm;
 pub mod beam;
-pub mod delay;
 pub mod error;
 pub mod linear;
 pub mod motor;

@@ -18,9 +18,6 @@
 
 use crate::error::{Error, Result, check_non_negative, check_positive};
 
-/// Re-exported under their old paths; the sizing itself lives in [`crate::sizing`].
-pub use crate::sizing::{BeamTargets, OneSegmentTargets};
-
 /// One rigid segment of the chain and the compliant joint at its proximal end.
 ///
 /// The segment's frame has its origin at that joint and its x axis along the segment.

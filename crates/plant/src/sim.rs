@@ -28,12 +28,12 @@ use nalgebra::Isometry3;
 
 use crate::Plant;
 use crate::arm::{RapierArm, planar_poses};
-use crate::delay::DelayLine;
 use crate::error::Result;
 use crate::linear::{LinearModel, StateLayout};
 use crate::motor::Motor;
 use crate::params::PlantParams;
 use crate::sensor::Sensor;
+use flexarm_control::delay::DelayLine;
 
 /// The true (undelayed, noise-free) state of the arm at the current sample instant.
 #[derive(Debug, Clone, PartialEq)]

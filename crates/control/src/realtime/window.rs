@@ -20,13 +20,10 @@
 use crate::error::{Error, Result};
 use crate::samples::WholeSamplesError;
 
-/// Relative tolerance under which `T/dt` counts as a whole number of samples (the one rule
-/// of [`crate::samples`]).
-pub use crate::samples::WHOLE_SAMPLE_TOL;
-
 /// Splits a duration into whole samples and a fractional remainder in `[0, 1)`.
 ///
-/// `T/dt` within [`WHOLE_SAMPLE_TOL`] of an integer is rounded to it (fraction 0).
+/// `T/dt` within [`WHOLE_SAMPLE_TOL`](crate::samples::WHOLE_SAMPLE_TOL) of an integer is
+/// rounded to it (fraction 0).
 ///
 /// # Errors
 /// [`Error::InvalidParameter`] for a non-positive or non-finite `dt_s`, a negative or

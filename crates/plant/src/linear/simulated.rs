@@ -294,7 +294,8 @@ impl LinearModel {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::params::{ArmParams, BeamTargets, PlantParams};
+    use crate::params::{ArmParams, PlantParams};
+    use crate::sizing::BeamTargets;
     use flexarm_control::StateSpace;
 
     /// The measured shifts of the paper arm's resonance at dt = 1 ms.

@@ -9,7 +9,7 @@ use flexarm_control::design::{
 use flexarm_control::realtime::{ContinuousLti, LtiSpec, PidSpec};
 use flexarm_control::{Error as ControlError, FlexMode, PlantModel, PolePair};
 
-pub use super::custom::ExternalPlan;
+use super::custom::ExternalPlan;
 
 use super::checks::{non_negative, open_unit, opt, positive, required};
 use crate::scene::{

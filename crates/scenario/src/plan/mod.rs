@@ -45,9 +45,9 @@ use flexarm_control::{PlantModel, PolePair, sim::Signal};
 use flexarm_plant::{DelayParams, LinearModel, MotorParams, PlantParams, SensorParams, SimParams};
 
 pub use controllers::{
-    BaselineOverrides, ControllerPlan, ExternalPlan, LtiPlan, ModelPlan, ProposedTuning, Tuning,
+    BaselineOverrides, ControllerPlan, LtiPlan, ModelPlan, ProposedTuning, Tuning,
 };
-pub use custom::{DEFAULT_SAMPLE_TIMEOUT_S, MAX_SAMPLE_TIMEOUT_S, shown_command};
+pub use custom::{DEFAULT_SAMPLE_TIMEOUT_S, ExternalPlan, MAX_SAMPLE_TIMEOUT_S, shown_command};
 pub use entries::CasePlan;
 pub use ident::{AUTO_MAX_MODES, IdentPlan, MIN_PERIOD_S, MIN_PERIODS, describe_pair};
 pub use log::{DEFAULT_POSE_RATE_HZ, DEFAULT_SIGNAL_RATE_HZ, LogSettings};
