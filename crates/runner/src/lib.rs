@@ -12,4 +12,5 @@ pub mod live;
 #[cfg(not(feature = "live"))]
 #[path = "live_off.rs"]
 pub mod live;
+pub mod live_options;
 pub mod output;

@@ -47,27 +47,13 @@ use foxglove::{ChannelBuilder, Context, PartialMetadata, RawChannel, Schema, Web
 
 use flexarm_scenario::log::{ChannelSpec, LogSink, McapLogError, SinkChannel};
 
-/// The default `--live` address: loopback only.
-pub const DEFAULT_ADDR: &str = "127.0.0.1:8765";
+use crate::live_options::LiveOptions;
 
 /// Messages queued per client before the oldest are dropped.
 pub const MESSAGE_BACKLOG: usize = 65_536;
 
 /// How often the waits look at the stop flag.
 const POLL: Duration = Duration::from_millis(50);
-
-/// What `--live`, `--realtime`, `--speed`, `--live-wait-client` and `--live-linger` ask for.
-#[derive(Debug, Clone, Copy)]
-pub struct LiveOptions {
-    /// Where the server listens (port 0: any free port, printed on stderr).
-    pub addr: SocketAddr,
-    /// Simulated seconds per wall-clock second; `None`: as fast as it runs.
-    pub speed: Option<f64>,
-    /// Hold each scene's first message until a client has subscribed.
-    pub wait_client: bool,
-    /// Seconds the server stays open after the last scene.
-    pub linger_s: f64,
-}
 
 /// Counts the subscriptions (clients × channels) and wakes the waiters.
 #[derive(Default)]

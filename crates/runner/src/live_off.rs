@@ -1,28 +1,13 @@
 //! `flexarm run --live` in a flexarm built without the cargo feature `live`: the same flags,
 //! and a clear error saying how to get the server.
 
-use std::net::SocketAddr;
 use std::sync::atomic::AtomicBool;
 
 use anyhow::{Result, bail};
 
 use flexarm_scenario::log::{ChannelSpec, LogSink, McapLogError, SinkChannel};
 
-/// The default `--live` address: loopback only.
-pub const DEFAULT_ADDR: &str = "127.0.0.1:8765";
-
-/// What `--live`, `--realtime`, `--speed`, `--live-wait-client` and `--live-linger` ask for.
-#[derive(Debug, Clone, Copy)]
-pub struct LiveOptions {
-    /// Where the server would listen.
-    pub addr: SocketAddr,
-    /// Simulated seconds per wall-clock second; `None`: as fast as it runs.
-    pub speed: Option<f64>,
-    /// Hold each scene's first message until a client has subscribed.
-    pub wait_client: bool,
-    /// Seconds the server stays open after the last scene.
-    pub linger_s: f64,
-}
+use crate::live_options::LiveOptions;
 
 /// No server in this build (the type has no values).
 #[derive(Debug)]

@@ -32,7 +32,8 @@ use flexarm_scenario::scene::{LogCompression, SignalEncoding};
 use super::progress::SceneProgress;
 use super::{OutDir, cores, stop_flag};
 use crate::exit::{EXIT_EXPECTATION_FAILED, EXIT_OK};
-use crate::live::{LiveOptions, LiveServer};
+use crate::live::LiveServer;
+use crate::live_options::{DEFAULT_ADDR, LiveOptions};
 
 /// Flags of `flexarm run`.
 #[derive(Debug, Args)]
@@ -77,7 +78,7 @@ pub struct RunArgs {
         long,
         value_name = "ADDR",
         num_args = 0..=1,
-        default_missing_value = "127.0.0.1:8765"
+        default_missing_value = DEFAULT_ADDR
     )]
     pub live: Option<std::net::SocketAddr>,
     /// With --live: pace the simulation to wall-clock time (= --speed 1).
