@@ -187,6 +187,9 @@ pub struct Neighbourhood {
 /// Largest [`Neighbourhood::delay_samples`] accepted.
 pub const MAX_NEIGHBOURHOOD_DELAY_SAMPLES: usize = 20;
 
+/// The largest relative change `g` of the plant gain in a neighbourhood.
+pub const MAX_NEIGHBOURHOOD_GAIN_REL: f64 = 0.5;
+
 impl Default for Neighbourhood {
     fn default() -> Self {
         Self {
@@ -233,11 +236,13 @@ impl Neighbourhood {
     /// [`Error::InvalidParameter`] naming `neighbourhood_gain` or
     /// `neighbourhood_delay_samples`.
     pub fn validate(&self) -> Result<()> {
-        if !(self.gain_rel.is_finite() && (0.0..=0.5).contains(&self.gain_rel)) {
+        if !(self.gain_rel.is_finite()
+            && (0.0..=MAX_NEIGHBOURHOOD_GAIN_REL).contains(&self.gain_rel))
+        {
             return Err(Error::invalid(
                 "neighbourhood_gain",
                 self.gain_rel,
-                "in [0, 0.5]",
+                format!("in [0, {MAX_NEIGHBOURHOOD_GAIN_REL}]"),
             ));
         }
         if self.delay_samples > MAX_NEIGHBOURHOOD_DELAY_SAMPLES {

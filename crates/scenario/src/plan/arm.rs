@@ -28,6 +28,10 @@ pub(crate) const UNDAMPED_WHY: &str = " (> 0: with no damping the arm's modes ar
 /// lightly damped metal strip; 0 is refused, see [`UNDAMPED_WHY`]).
 pub(crate) const DEFAULT_BEAM_DAMPING_RATIO: f64 = 0.02;
 
+/// `[arm] length_m` of the target form when the scene omits it (only the drawing depends
+/// on it).
+pub(crate) const DEFAULT_TARGET_LENGTH_M: f64 = 0.5;
+
 /// The transfer-function form's `(K, modes)`, `None` for the other forms.
 ///
 /// # Errors
@@ -214,7 +218,7 @@ pub(crate) fn arm_params(arm: &Arm, backend: flexarm_plant::Backend) -> Result<A
                     p("segments"),
                     &super::budget::on_backend("the number of segments", backend),
                 )?;
-                let length_m = this.length_m.unwrap_or(0.5);
+                let length_m = this.length_m.unwrap_or(DEFAULT_TARGET_LENGTH_M);
                 positive(length_m, p("length_m"))?;
                 let sized = if segments <= 1 {
                     ArmParams::from_one_segment_targets(&OneSegmentTargets {

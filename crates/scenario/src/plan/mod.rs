@@ -44,6 +44,7 @@ use flexarm_control::sim::Scenario;
 use flexarm_control::{PlantModel, PolePair, sim::Signal};
 use flexarm_plant::{DelayParams, LinearModel, MotorParams, PlantParams, SensorParams, SimParams};
 
+pub(crate) use arm::{DEFAULT_BEAM_DAMPING_RATIO, DEFAULT_TARGET_LENGTH_M};
 pub use controllers::{
     BaselineOverrides, ControllerPlan, LtiPlan, ModelPlan, ProposedTuning, Tuning,
 };

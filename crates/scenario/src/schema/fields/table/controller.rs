@@ -7,6 +7,7 @@ use flexarm_control::baseline::{DEFAULT_N, DEFAULT_TR_S};
 use flexarm_control::design::{
     DEFAULT_A, DEFAULT_DISTURBANCE_FREQ_RAD_S, DEFAULT_E, DEFAULT_EPSILON_S, DEFAULT_F,
 };
+use flexarm_tune::{MAX_NEIGHBOURHOOD_DELAY_SAMPLES, MAX_NEIGHBOURHOOD_GAIN_REL};
 
 /// Every field of a `[[controller]]` table.
 pub(super) const CONTROLLER: &[FieldRef] = &[
@@ -360,7 +361,7 @@ pub(super) const CONTROLLER: &[FieldRef] = &[
     ),
     f(
         "controller[].tune.neighbourhood_gain",
-        Between(0.0, 0.5),
+        Between(0.0, MAX_NEIGHBOURHOOD_GAIN_REL),
         Text("0.03"),
         "robust objective: the worst over the nominal plant and the plant with K·(1 ± g/2), \
          K·(1 ± g) and Td ± 1 ..= `neighbourhood_delay_samples` samples (0: K not varied)",
@@ -368,7 +369,7 @@ pub(super) const CONTROLLER: &[FieldRef] = &[
     ),
     f(
         "controller[].tune.neighbourhood_delay_samples",
-        Between(0.0, 20.0),
+        Between(0.0, MAX_NEIGHBOURHOOD_DELAY_SAMPLES as f64),
         Text("1"),
         "robust objective: largest change of Td in samples, below Td/`sim.dt_s` (0: Td not \
          varied)",

@@ -4,6 +4,10 @@
 use crate::plan::budget::{
     DEFAULT_MAX_SAMPLES, MAX_EXCITATION_NM, MAX_FIT_MODES, MAX_LINES, MAX_SEGMENTS, MAX_SUBSTEPS,
 };
+use crate::plan::{
+    DEFAULT_BEAM_DAMPING_RATIO, DEFAULT_POSE_RATE_HZ, DEFAULT_SIGNAL_RATE_HZ,
+    DEFAULT_TARGET_LENGTH_M, MIN_PERIODS,
+};
 use crate::schema::fields::FieldDefault::{Number, Serde, Text};
 use crate::schema::fields::Range::{
     Any, AtLeast, Between, NonNegative, OpenUnit, Positive, PositiveAtMost, PositiveItems,
@@ -117,7 +121,13 @@ pub(super) const SCENE: &[FieldRef] = &[
         "target form; at most 32 on the rapier backend",
         "4",
     ),
-    f("arm.length_m", Positive, Number(0.5), "target form", "0.5"),
+    f(
+        "arm.length_m",
+        Positive,
+        Number(DEFAULT_TARGET_LENGTH_M),
+        "target form",
+        "0.5",
+    ),
     // [arm], transfer-function form
     f(
         "arm.mode[].antiresonance_rad_s",
@@ -201,7 +211,7 @@ pub(super) const SCENE: &[FieldRef] = &[
     f(
         "arm.beam.damping_ratio",
         OpenUnit,
-        Number(0.02),
+        Number(DEFAULT_BEAM_DAMPING_RATIO),
         "the link's first-resonance damping, stiffness-proportional: every mode has ζ = ζ1·ω/ω1",
         "0.02",
     ),
@@ -211,7 +221,7 @@ pub(super) const SCENE: &[FieldRef] = &[
         f(
             "log.signal_rate_hz",
             Positive,
-            Number(200.0),
+            Number(DEFAULT_SIGNAL_RATE_HZ),
             "at most the sample rate 1/`sim.dt_s`",
             "200.0",
         ),
@@ -221,7 +231,7 @@ pub(super) const SCENE: &[FieldRef] = &[
         f(
             "log.pose_rate_hz",
             Positive,
-            Number(50.0),
+            Number(DEFAULT_POSE_RATE_HZ),
             "at most the sample rate 1/`sim.dt_s`",
             "50.0",
         ),
@@ -301,7 +311,7 @@ pub(super) const SCENE: &[FieldRef] = &[
     ),
     f(
         "identification.periods",
-        AtLeast(3.0),
+        AtLeast(MIN_PERIODS as f64),
         Serde,
         "experiment (required there); one period is dropped as transient and the noise \
          estimate needs two measured ones; the record is at most 1e7 samples",
