@@ -28,95 +28,8 @@
 //! Every loop is capped (evaluations, grid points, iterations) and reports
 //! [`Error::NotConverged`] at its cap, never a hang or an unbounded allocation.
 //!
-//! # Performance
-//!
-//! Criterion (`cargo bench -p flexarm-control --bench analysis`), old = the code before the
-//! adaptive grid (commit 06943f6), new = this code, run back to back on the same machine,
-//! which was heavily loaded (load average ≈ 10 on 2 cores, so absolute times are ≈ 3×
-//! those of an idle machine; compare within a row):
-//!
-//! | paper loop, per call                           | old      | new      |
-//! |------------------------------------------------|----------|----------|
-//! | design + all-crossing margins + verdict        | 8.16 ms  | 0.676 ms (12×; dense grid with the new verdict: 5.07 ms) |
-//! | stability verdict alone (ε = 0 / ε = 1e-4)     | —        | 58 µs / 103 µs |
-//! | VM map 200 × 200 × 2000 (kernel, ε = 0)        | 374 ms   | 339 ms   |
-//! | VM map + boundary re-check (ε = 0 / ε = 1e-4)  | —        | 477 ms / 534 ms |
-//!
-//! The adaptive margins evaluate `G(jω)` ≈ 2 200 times for the paper loop (1 200 samples,
-//! ≈ 1 000 in the refinement of its 96 phase crossings) instead of ≈ 25 000. For the record,
-//! the figures quoted by the issue on an idle machine: old 2.80 ms per design + margins +
-//! verdict, python-control `stability_margins` with Padé(3) 1.92 ms, the numpy 20k-grid
-//! oracle 2.04 ms (12× faster puts the new code near 0.23 ms); VM map kernel 71 ms against
-//! a floor of ≈ 10 ms, a numpy script on the same grid 0.38–0.41 s. The boundary re-check
-//! used to take ≈ 5 ms per cell with the full verdict (1.08 s for 339 cells at ε = 1e-4);
-//! [`vm_map_checked`] shares the roots of `χ`'s terms across cells and the verdict skips
-//! every interval where the delay-free term provably dominates.
-//!
-//! **Issue 13, items 4–5** (this code; measured on the same 2-core machine while it ran eight
-//! builds, load average ≈ 23, so wall times are ≈ 10× those of an idle machine and only the
-//! ratios and the CPU times mean something):
-//!
-//! | paper figure / `flexarm analyze vm-map` defaults (ε = 1e-4, 200 × 200 × 2000, 2.4e4 rad/s) | baseline | this code |
-//! |---|---|---|
-//! | VM map kernel, wall, same run (`vm_map_direct` vs [`vm_map`]) | 1.04–1.50 s | 0.44–0.56 s (2.6×) |
-//! | whole command, CPU (user) time, 3 runs | numpy peer `benches/peers/vm_map_numpy.py`: 1.95–2.22 s (+0.5 s sys) | 0.17 s (≈ 13×) |
-//! | `flexarm design`: margins of the paper loop, wall, same run | dense 20k grid 2.06–2.28 ms | adaptive 0.31–0.39 ms; verdict 0.07 ms |
-//! | criterion: design + all-crossing margins + verdict (load ≈ 23) | dense 46.9 ms | adaptive 4.92 ms (9.5×) |
-//!
-//! The criterion pair scales with the issue's idle dense figure (2.80 ms) to ≈ 0.29 ms per
-//! call for the adaptive grid, under the 0.5 ms target; `flexarm design` now uses it.
-//!
-//! **Idle machine** (load < 1.8, 2 cores, the same build, one session; criterion medians,
-//! whole commands medians of 3 with `/usr/bin/time`):
-//!
-//! | figure | baseline, same run | this code |
-//! |---|---|---|
-//! | design + all-crossing margins + verdict, paper loop | dense 20k grid 1.774 ms | adaptive 0.293 ms (6.1×; target ≤ 0.5 ms) |
-//! | stability verdict (ε = 0 / ε = 1e-4) | — | 23.2 µs / 48.8 µs |
-//! | VM map kernel 200 × 200 × 2000 (ε = 0 / ε = 1e-4) | direct kernel 92.0 / 93.9 ms | pruned 40.2 / 39.0 ms (floor ≈ 20 ms on this machine, see below) |
-//! | VM map + boundary re-check (ε = 0 / ε = 1e-4) | — | 66.3 / 71.1 ms |
-//! | `flexarm analyze vm-map`, defaults, whole process | numpy peer `benches/peers/vm_map_numpy.py` with stability counts 1.98–2.20 s; `--vm-only` 0.77–0.88 s | 0.10 s (≥ 7.7× the VM-only peer) |
-//!
-//! The VM-only numpy run (`--vm-only`: the same loop and grid as the peer, `min_ω |χ|/|D|` per row,
-//! vectorised over the frequencies and the gains, no stability count) is the issue's kind of
-//! peer; it is 2× slower here than the 0.38–0.41 s the issue quotes, so this machine is ≈ 2×
-//! slower than the issue's: its ≈ 10 ms floor is ≈ 20 ms here, and the kernel's 39–40 ms is
-//! ≈ 2× of that.
-//!
-//! The pruned kernel ([`vm_map`], module `vm_rows`) finds the sign changes of `Im χ` by
-//! bisection over the gains (`Im χ` is monotone in K at each ω), computes the VM only for the
-//! stable gains and skips a frequency for a block of 8 gains when the parabola
-//! `|1 + K c|² = 1 + 2K Re c + K²|c|²` bounds it above the block's current minima; its
-//! unstable-pole counts are those of the direct kernel bit for bit and its VM equal to 1e-12
-//! (test). The numpy peer agrees to 3.0e-14 in VM and in every count. On the issue's
-//! machine (direct kernel 71 ms, floor ≈ 10 ms) the same-run ratio (39/94) puts the pruned
-//! kernel at ≈ 30 ms, within 4× of the floor. The boundary re-check (339 cells, the cached full
-//! verdict) is now the larger part of the command: a cheap certified winding bound
-//! (absolute-coefficient bounds on `|χ'|` per grid step, bisecting where they fail) was
-//! tried and certified none of the 339 cells (the bounds are too pessimistic near the
-//! lightly damped factors), so it is not used.
-//!
-//! **Issue 25, item 2: the true extrema** (module `extrema`, used by [`OpenLoop::margins`],
-//! [`OpenLoop::margins_adaptive`] — hence `design`, `run`, `report`, `tune` and the sampled
-//! loop of a discrete controller — and by every cell of [`vm_map`] through `vm_refine`). The
-//! map's 2000 frequencies missed the dip of `|1 + G|` beside the poles at `±jωd`: at
-//! K = 1, Td = 0.539 s it read 0.1524 where the truth is 0.0630; on the default map 941 of
-//! 27,610 stable cells were high by more than 1e-3, 281 by more than 0.01 (never low: a
-//! sampled value is attained). Same session, 2-core machine loaded by other builds (load
-//! ≈ 9), 6 alternating runs of `flexarm analyze vm-map` with default flags:
-//!
-//! | whole process | before (the sampled minimum) | this code |
-//! |---|---|---|
-//! | user CPU | 0.14–0.16 s | 0.19–0.20 s (≈ 1.35×) |
-//! | wall | 0.49–0.60 s | 0.67–0.78 s |
-//!
-//! Of the map itself (CPU per default map, test build, same load): the kernels ≈ 0.07 s,
-//! the candidate minima ≈ 0.03 s (the gains at which a frequency is a sampled local minimum
-//! are an interval, `|1 + Kc| ≥ 1 − K|c|` drops the aliased delay ripple), their refinement
-//! ≈ 0.03 s (33,017 minima of 27,610 stable cells, ≈ 5 evaluations each). These figures were
-//! taken with Brent's tolerances at 1e-9 (frequency) and 1e-10 (value); they are now 1e-11
-//! and 1e-13 (a near-boundary VM of 2e-5 needs them to 1e-6 relative, `design_coverage`),
-//! which adds a few evaluations per refined minimum (not re-measured).
+//! Benchmark figures (margins, verdict, VM map, against the numpy peer) are kept in the
+//! workspace's `benches/README.md`, section *Analysis*.
 //!
 //! Every frequency response is evaluated with `e^{-jωT}` exactly (no Padé). The closed loop's
 //! characteristic quasi-polynomial `χ = D + N` is formed from the blocks without cancellation,
@@ -149,7 +62,9 @@ pub use limits::{
 pub use margins::{
     GainCrossing, MAX_ADAPTIVE_EVALUATIONS, MAX_GRID_POINTS, MarginSummary, Margins, PhaseCrossing,
 };
-pub use reduced::{PlantVerdict, VERDICT_MAX_MODES, plant_verdict};
+pub use reduced::{
+    ContinuousLoop, LoopStep, PlantVerdict, VERDICT_MAX_MODES, loop_analysis, plant_verdict,
+};
 pub use robust::{RobustStability, robust_stability, robust_stability_with};
 pub use sampled::{
     DiscreteController, MAX_ROOT_SWEEPS, MAX_SAMPLED_ORDER, UNIT_CIRCLE_TOLERANCE,

@@ -4,7 +4,7 @@
 //! ```text
 //! every SCENE ─ LoadedScene::load: read, parse, plan (all of them first: a bad scene stops
 //!                before any work, with the same errors as `flexarm check`)
-//!   └─ per scene: pipeline::run_scene (identify → design → runs on 2 threads → metrics →
+//!   └─ per scene: pipeline::run_scene (identify → design → runs, one thread per core → metrics →
 //!                 expectations) ─ log::write (DIR/<scene stem>.mcap) ─ print
 //! exit 0: every expectation holds · 1: one failed · 2: error or Ctrl-C (the log is still
 //! finished and readable, with the runs cut where they stopped)
@@ -31,9 +31,10 @@ use flexarm_scenario::logging::{self, LogObserver};
 use flexarm_scenario::scene::{LogCompression, SignalEncoding};
 
 use super::progress::SceneProgress;
-use super::{OutDir, THREADS, stop_flag};
+use super::{OutDir, cores, stop_flag};
 use crate::exit::{EXIT_EXPECTATION_FAILED, EXIT_OK};
-use crate::live::{LiveOptions, LiveServer};
+use crate::live::LiveServer;
+use crate::live_options::{DEFAULT_ADDR, LiveOptions};
 
 /// Flags of `flexarm run`.
 #[derive(Debug, Args)]
@@ -78,7 +79,7 @@ pub struct RunArgs {
         long,
         value_name = "ADDR",
         num_args = 0..=1,
-        default_missing_value = "127.0.0.1:8765"
+        default_missing_value = DEFAULT_ADDR
     )]
     pub live: Option<std::net::SocketAddr>,
     /// With --live: pace the simulation to wall-clock time (= --speed 1).
@@ -233,7 +234,7 @@ fn run_all(
             let observer = std::sync::Mutex::new(LogObserver::new(&mut tee));
             let options = RunOptions {
                 backend: args.backend,
-                threads: THREADS,
+                threads: cores(),
                 stop: Some(stop),
                 progress: Some(&tick),
                 phase: Some(&phase),
