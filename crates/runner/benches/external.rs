@@ -60,7 +60,7 @@ fn bench(c: &mut Criterion) {
             timeout_s: 4.0,
             dir: repo(),
         };
-        let Ok(mut ext) = ExternalController::start(name, &spec, 1e-3) else {
+        let Ok(mut ext) = ExternalController::start(name, &spec, 1e-3, None) else {
             println!("{name} skipped: the program does not start");
             continue;
         };

@@ -14,6 +14,8 @@
 //!   └ Tuning::External ─ no model of the program: no analysis (runs only)
 //! ```
 
+use std::sync::atomic::AtomicBool;
+
 use flexarm_control::analysis::discrete_block_loop;
 use flexarm_control::analysis::{
     FreqGrid, Margins, OpenLoop, SampledBand, Stability, check_admissible, omission_certificate,
@@ -164,7 +166,7 @@ impl ControllerDesign {
     /// # Errors
     /// [`Error::Control`] for a design that cannot be realised at `dt_s`.
     pub fn controller(&self, dt_s: f64) -> Result<Box<dyn RealTimeController + Send>> {
-        self.controller_in(dt_s, None)
+        self.controller_in(dt_s, None, None)
     }
 
     /// Whether the analysis says the nominal loop is stable (`true` without an analysis).
@@ -176,16 +178,18 @@ impl ControllerDesign {
     }
 
     /// A fresh discrete controller at `dt_s`; an external controller's program is started
-    /// (in `external_dir`) only when `external_dir` is given, i.e. the user allowed it.
+    /// (in `external_dir`) only when `external_dir` is given, i.e. the user allowed it, and
+    /// its waits on the program give up when `stop` is raised.
     ///
     /// # Errors
     /// As [`Self::controller`]; [`Error::ExternalNotAllowed`] for an external controller
     /// without `external_dir`; [`Error::External`] when its program does not start.
-    pub fn controller_in(
+    pub fn controller_in<'a>(
         &self,
         dt_s: f64,
         external_dir: Option<&std::path::Path>,
-    ) -> Result<Box<dyn RealTimeController + Send>> {
+        stop: Option<&'a AtomicBool>,
+    ) -> Result<Box<dyn RealTimeController + Send + 'a>> {
         Ok(match &self.kind {
             DesignKind::Proposed(d) => Box::new(self.smith(d, dt_s)?),
             DesignKind::Baseline(t) => Box::new(self.baseline(t, dt_s)?),
@@ -226,7 +230,7 @@ impl ControllerDesign {
                     dir: dir.to_path_buf(),
                 };
                 Box::new(
-                    ExternalController::start(&self.name, &spec, dt_s)
+                    ExternalController::start(&self.name, &spec, dt_s, stop)
                         .map_err(|message| Error::External { message })?,
                 )
             }

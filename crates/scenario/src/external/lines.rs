@@ -20,6 +20,9 @@ pub(super) enum Line {
     Failed(String),
     /// Nothing complete within the timeout.
     Timeout,
+    /// The stop flag was raised while waiting (it is looked at every
+    /// [`STOP_POLL_S`](super::pipe::STOP_POLL_S)).
+    Stopped,
 }
 
 /// Where a finished line ends in `pending` (one past its `\n`), or the verdict that the
@@ -59,10 +62,12 @@ pub(super) use poll_reader::Lines;
 mod poll_reader {
     use std::io::{ErrorKind, Read};
     use std::process::ChildStdout;
+    use std::sync::atomic::AtomicBool;
     use std::time::{Duration, Instant};
 
     use rustix::event::{PollFd, PollFlags, Timespec, poll};
 
+    use super::super::pipe::{slice, stopped};
     use super::{Line, take_line};
 
     /// The program's output, read by the calling thread (see the module docs).
@@ -81,15 +86,23 @@ mod poll_reader {
             }
         }
 
-        /// The next line, waiting at most `timeout` for it.
-        pub(in crate::external) fn next(&mut self, timeout: Duration) -> Line {
+        /// The next line, waiting at most `timeout` for it and giving up when `stop` is
+        /// raised.
+        pub(in crate::external) fn next(
+            &mut self,
+            timeout: Duration,
+            stop: Option<&AtomicBool>,
+        ) -> Line {
             let deadline = Instant::now() + timeout;
             let mut chunk = [0u8; 1024];
             loop {
                 if let Some(line) = take_line(&mut self.pending, self.closed) {
                     return line;
                 }
-                let left = deadline.saturating_duration_since(Instant::now());
+                if stopped(stop) {
+                    return Line::Stopped;
+                }
+                let left = slice(deadline);
                 if left.is_zero() {
                     return Line::Timeout;
                 }
@@ -141,9 +154,11 @@ pub(super) use thread_reader::Lines;
 mod thread_reader {
     use std::io::Read;
     use std::process::ChildStdout;
+    use std::sync::atomic::AtomicBool;
     use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
-    use std::time::Duration;
+    use std::time::{Duration, Instant};
 
+    use super::super::pipe::{slice, stopped};
     use super::{Line, take_line};
 
     /// The program's output, read by a thread into a channel (see the module docs).
@@ -186,14 +201,28 @@ mod thread_reader {
             Self { lines, held: None }
         }
 
-        pub(in crate::external) fn next(&mut self, timeout: Duration) -> Line {
+        pub(in crate::external) fn next(
+            &mut self,
+            timeout: Duration,
+            stop: Option<&AtomicBool>,
+        ) -> Line {
             if let Some(line) = self.held.take() {
                 return line;
             }
-            match self.lines.recv_timeout(timeout) {
-                Ok(line) => line,
-                Err(RecvTimeoutError::Timeout) => Line::Timeout,
-                Err(RecvTimeoutError::Disconnected) => Line::Closed,
+            let deadline = Instant::now() + timeout;
+            loop {
+                if stopped(stop) {
+                    return Line::Stopped;
+                }
+                let wait = slice(deadline);
+                if wait.is_zero() {
+                    return Line::Timeout;
+                }
+                match self.lines.recv_timeout(wait) {
+                    Ok(line) => return line,
+                    Err(RecvTimeoutError::Timeout) => {}
+                    Err(RecvTimeoutError::Disconnected) => return Line::Closed,
+                }
             }
         }
 
@@ -268,17 +297,49 @@ mod tests {
         };
         let (mut child, mut lines) = spawn("printf 1; sleep 0.05; printf '2\\n3'");
         let t = Duration::from_secs(2);
-        assert!(matches!(lines.next(t), Line::Text(s) if s == "12\n"));
-        assert!(matches!(lines.next(t), Line::Text(s) if s == "3"));
-        assert!(matches!(lines.next(t), Line::Closed));
+        assert!(matches!(lines.next(t, None), Line::Text(s) if s == "12\n"));
+        assert!(matches!(lines.next(t, None), Line::Text(s) if s == "3"));
+        assert!(matches!(lines.next(t, None), Line::Closed));
         child.wait().expect("wait");
         let (mut child, mut lines) = spawn("sleep 1");
         let start = std::time::Instant::now();
         assert!(matches!(
-            lines.next(Duration::from_millis(100)),
+            lines.next(Duration::from_millis(100), None),
             Line::Timeout
         ));
         assert!(start.elapsed() < Duration::from_millis(900));
+        child.kill().expect("kill");
+        child.wait().expect("wait");
+    }
+
+    /// A wait as long as the longest sample timeout ends soon after the stop flag rises
+    /// (it is looked at between slices of the wait), not at the timeout.
+    #[cfg(unix)]
+    #[test]
+    fn a_raised_stop_flag_ends_the_wait_for_a_line() {
+        use std::process::{Command, Stdio};
+        use std::sync::atomic::{AtomicBool, Ordering};
+        let mut child = Command::new("sh")
+            .args(["-c", "sleep 10"])
+            .stdout(Stdio::piped())
+            .spawn()
+            .expect("sh");
+        let mut lines = Lines::new(child.stdout.take().expect("stdout"));
+        let stop = AtomicBool::new(false);
+        let start = std::time::Instant::now();
+        let line = std::thread::scope(|s| {
+            s.spawn(|| {
+                std::thread::sleep(Duration::from_millis(150));
+                stop.store(true, Ordering::Relaxed);
+            });
+            lines.next(Duration::from_secs(8), Some(&stop))
+        });
+        assert!(matches!(line, Line::Stopped));
+        let took = start.elapsed();
+        assert!(
+            took >= Duration::from_millis(150) && took < Duration::from_secs(4),
+            "{took:?}"
+        );
         child.kill().expect("kill");
         child.wait().expect("wait");
     }

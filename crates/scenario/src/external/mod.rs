@@ -8,7 +8,8 @@
 //! flexarm → program   <t_s> <r> <y>                              (one line per sample)
 //! program → flexarm   <u>                                        (within the sample timeout)
 //! flexarm → program   reset     program → flexarm   ok           (before a further run)
-//! flexarm → program   end       (stdin closed; the program exits; killed after 0.5 s)
+//! flexarm → program   end       (stdin closed; the program exits; its process group gets
+//!                                SIGTERM after 0.5 s, SIGKILL 0.5 s later)
 //! ```
 //!
 //! A scene file never starts a program by itself: [`crate::pipeline::RunOptions`]'s
@@ -16,12 +17,20 @@
 //! program cannot start, does not answer within the timeout, exits, answers with a line
 //! that is not one finite number — stops the run with [`crate::Error::External`] naming the
 //! controller, the sample and the last lines the program wrote to its standard error. The
-//! process is always waited for (killed first if it does not end), so none is left behind.
+//! program runs in its own process group, ended as a whole (see [`pipe`]), and is always
+//! waited for, so nothing it started is left behind.
+//!
+//! No wait is unbounded: a write to a program that stops reading its input ends at the
+//! sample timeout like a missing answer, and every wait gives up within
+//! [`STOP_POLL_S`](pipe::STOP_POLL_S) of the stop flag (SIGINT) being raised. A controller
+//! stopped that way reports no failure: the sample in flight gets u = 0, the closed loop
+//! sees the flag and ends the run as interrupted, and the program is ended.
 
 use std::collections::VecDeque;
-use std::io::{BufRead, BufReader, Read, Write};
+use std::io::{BufRead, BufReader, Read};
 use std::path::{Path, PathBuf};
-use std::process::{Child, ChildStdin, Command, Stdio};
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::AtomicBool;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -29,6 +38,8 @@ use flexarm_control::realtime::RealTimeController;
 
 mod lines;
 use lines::{Line, Lines};
+pub mod pipe;
+use pipe::{Input, WriteError};
 
 use crate::plan::shown_command;
 
@@ -73,21 +84,25 @@ pub struct ExternalSpec {
     pub dir: PathBuf,
 }
 
-/// A running external controller (see the module docs).
-pub struct ExternalController {
+/// A running external controller (see the module docs), stopped early by the stop flag it
+/// borrows.
+pub struct ExternalController<'a> {
     name: String,
     spec: ExternalSpec,
     dt_s: f64,
     child: Option<Child>,
-    stdin: Option<ChildStdin>,
+    stdin: Option<Input>,
     lines: Option<Lines>,
     stderr_tail: Arc<Mutex<VecDeque<String>>>,
     sample: u64,
     failure: Option<String>,
+    /// The stop flag rose while waiting on the program: it has been ended.
+    interrupted: bool,
+    stop: Option<&'a AtomicBool>,
     line: String,
 }
 
-impl std::fmt::Debug for ExternalController {
+impl std::fmt::Debug for ExternalController<'_> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("ExternalController")
             .field("name", &self.name)
@@ -97,17 +112,23 @@ impl std::fmt::Debug for ExternalController {
     }
 }
 
-impl ExternalController {
-    /// Starts the program and exchanges the hello lines.
+impl<'a> ExternalController<'a> {
+    /// Starts the program (in a process group of its own) and exchanges the hello lines;
+    /// every wait on the program from here on gives up when `stop` is raised.
     ///
     /// # Errors
     /// A message naming the controller: the program cannot start, or does not answer the
-    /// hello with `flexarm-controller 1` within [`START_TIMEOUT_S`].
-    pub fn start(name: &str, spec: &ExternalSpec, dt_s: f64) -> Result<Self, String> {
+    /// hello with `flexarm-controller 1` within [`START_TIMEOUT_S`] (or `stop` rose).
+    pub fn start(
+        name: &str,
+        spec: &ExternalSpec,
+        dt_s: f64,
+        stop: Option<&'a AtomicBool>,
+    ) -> Result<Self, String> {
         let Some((program, args)) = spec.command.split_first() else {
             return Err(format!("external controller `{name}`: empty command"));
         };
-        let mut child = Command::new(program)
+        let mut child = pipe::own_group(&mut Command::new(program))
             .args(args)
             .current_dir(&spec.dir)
             .stdin(Stdio::piped())
@@ -121,7 +142,15 @@ impl ExternalController {
                     spec.dir.display()
                 )
             })?;
-        let stdin = child.stdin.take();
+        let stdin = match child.stdin.take().map(Input::new).transpose() {
+            Ok(stdin) => stdin,
+            Err(e) => {
+                pipe::end_group(&mut child, Duration::ZERO);
+                return Err(format!(
+                    "external controller `{name}`: cannot set up its input pipe: {e}"
+                ));
+            }
+        };
         let lines = child.stdout.take().map(Lines::new);
         let stderr_tail = Arc::new(Mutex::new(VecDeque::new()));
         if let Some(err) = child.stderr.take() {
@@ -151,15 +180,16 @@ impl ExternalController {
             stderr_tail,
             sample: 0,
             failure: None,
+            interrupted: false,
+            stop,
             line: String::with_capacity(96),
         };
         let hello = format!(
             "flexarm {PROTOCOL_VERSION} dt_s={dt_s:e} controller={} inputs=t_s,r,y outputs=u\n",
             name.replace(char::is_whitespace, "_")
         );
-        let answer = me
-            .send(&hello)
-            .and_then(|()| me.receive(Duration::from_secs_f64(START_TIMEOUT_S)));
+        let start = Duration::from_secs_f64(START_TIMEOUT_S);
+        let answer = me.send(&hello, start).and_then(|()| me.receive(start));
         match answer {
             Ok(a) if a.trim() == format!("flexarm-controller {PROTOCOL_VERSION}") => Ok(me),
             Ok(a) => Err(me.describe(
@@ -173,26 +203,36 @@ impl ExternalController {
         }
     }
 
-    fn send(&mut self, text: &str) -> Result<(), String> {
+    /// Writes `text` to the program within `timeout` (see [`pipe`]).
+    fn send(&mut self, text: &str, timeout: Duration) -> Result<(), String> {
         let Some(stdin) = self.stdin.as_mut() else {
             return Err("its input is closed".into());
         };
-        stdin
-            .write_all(text.as_bytes())
-            .and_then(|()| stdin.flush())
-            .map_err(|e| format!("cannot write to it ({e}); it has probably exited"))
+        match stdin.write_all(text.as_bytes(), Instant::now() + timeout, self.stop) {
+            Ok(()) => Ok(()),
+            Err(WriteError::Timeout) => Err(format!(
+                "does not read its input: a line could not be written within {} s (the pipe \
+                 is full)",
+                timeout.as_secs_f64()
+            )),
+            Err(WriteError::Stopped) => Err(INTERRUPTED.into()),
+            Err(WriteError::Failed(e)) => {
+                Err(format!("cannot write to it ({e}); it has probably exited"))
+            }
+        }
     }
 
     fn receive(&mut self, timeout: Duration) -> Result<String, String> {
         let Some(lines) = self.lines.as_mut() else {
             return Err("its output is closed".into());
         };
-        match lines.next(timeout) {
+        match lines.next(timeout, self.stop) {
             Line::Text(t) => Ok(t),
             Line::TooLong => Err(format!("wrote a line longer than {MAX_LINE_BYTES} bytes")),
             Line::Closed => Err(format!("exited ({})", self.exit_status())),
             Line::Failed(e) => Err(format!("cannot read its output: {e}")),
             Line::Timeout => Err(format!("did not answer within {} s", timeout.as_secs_f64())),
+            Line::Stopped => Err(INTERRUPTED.into()),
         }
     }
 
@@ -244,11 +284,21 @@ impl ExternalController {
         f64::NAN
     }
 
-    /// Ends the program: `end`, stdin closed, killed after [`EXIT_GRACE_S`], always waited for.
+    /// Whether `error` (of [`Self::send`] or [`Self::receive`]) is the stop flag's; then
+    /// the program is ended and the controller marked interrupted.
+    fn interrupted_by(&mut self, error: &str) -> bool {
+        if error == INTERRUPTED {
+            self.interrupted = true;
+            self.stop();
+        }
+        self.interrupted
+    }
+
+    /// Ends the program: `end` (if the pipe takes it at once), stdin closed, its process
+    /// group ended after [`EXIT_GRACE_S`] ([`pipe::end_group`]), always waited for.
     fn stop(&mut self) {
         if let Some(mut stdin) = self.stdin.take() {
-            let _ = stdin.write_all(b"end\n");
-            let _ = stdin.flush();
+            let _ = stdin.write_all(b"end\n", Instant::now(), None);
         }
         // Nobody reads the output from here on: closed, a program still writing gets a
         // broken pipe instead of blocking on a full one through the grace time.
@@ -256,18 +306,7 @@ impl ExternalController {
         let Some(mut child) = self.child.take() else {
             return;
         };
-        let until = Instant::now() + Duration::from_secs_f64(EXIT_GRACE_S);
-        loop {
-            match child.try_wait() {
-                Ok(Some(_)) => return,
-                Ok(None) if Instant::now() < until => {
-                    std::thread::sleep(Duration::from_millis(2));
-                }
-                _ => break,
-            }
-        }
-        let _ = child.kill();
-        let _ = child.wait();
+        pipe::end_group(&mut child, Duration::from_secs_f64(EXIT_GRACE_S));
     }
 
     /// The process id (while running).
@@ -277,11 +316,15 @@ impl ExternalController {
     }
 }
 
-impl Drop for ExternalController {
+impl Drop for ExternalController<'_> {
     fn drop(&mut self) {
         self.stop();
     }
 }
+
+/// What [`ExternalController::send`] and [`ExternalController::receive`] answer when the
+/// stop flag ended the wait.
+const INTERRUPTED: &str = "interrupted";
 
 /// How often (in samples) the pipe is polled for lines nobody asked for (see
 /// `ExternalController::step`).
@@ -296,10 +339,13 @@ fn short(s: &str) -> String {
     }
 }
 
-impl RealTimeController for ExternalController {
+impl RealTimeController for ExternalController<'_> {
     fn step(&mut self, r: f64, y: f64) -> f64 {
         if self.failure.is_some() {
             return f64::NAN;
+        }
+        if self.interrupted {
+            return 0.0;
         }
         use std::fmt::Write as _;
         // The protocol is one answer line per request: anything already written before
@@ -320,12 +366,15 @@ impl RealTimeController for ExternalController {
         self.line.clear();
         let _ = writeln!(self.line, "{t:e} {r:e} {y:e}");
         let line = std::mem::take(&mut self.line);
-        let sent = self.send(&line);
+        let timeout = Duration::from_secs_f64(self.spec.timeout_s);
+        let sent = self.send(&line, timeout);
         self.line = line;
         if let Err(e) = sent {
+            if self.interrupted_by(&e) {
+                return 0.0;
+            }
             return self.fail(&e);
         }
-        let timeout = Duration::from_secs_f64(self.spec.timeout_s);
         let u = match self.receive(timeout) {
             Ok(a) => match a.trim().parse::<f64>() {
                 Ok(u) if u.is_finite() => u,
@@ -337,6 +386,7 @@ impl RealTimeController for ExternalController {
                     ));
                 }
             },
+            Err(e) if self.interrupted_by(&e) => return 0.0,
             Err(e) => return self.fail(&e),
         };
         self.sample += 1;
@@ -344,12 +394,13 @@ impl RealTimeController for ExternalController {
     }
 
     fn reset(&mut self) {
-        if self.failure.is_some() || self.sample == 0 {
+        if self.failure.is_some() || self.interrupted || self.sample == 0 {
             return;
         }
+        let timeout = Duration::from_secs_f64(self.spec.timeout_s);
         let answer = self
-            .send("reset\n")
-            .and_then(|()| self.receive(Duration::from_secs_f64(self.spec.timeout_s)));
+            .send("reset\n", timeout)
+            .and_then(|()| self.receive(timeout));
         match answer {
             Ok(a) if a.trim() == "ok" => self.sample = 0,
             Ok(a) => {
@@ -359,7 +410,9 @@ impl RealTimeController for ExternalController {
                 ));
             }
             Err(e) => {
-                self.fail(&format!("at reset: {e}"));
+                if !self.interrupted_by(&e) {
+                    self.fail(&format!("at reset: {e}"));
+                }
             }
         }
     }
