@@ -123,8 +123,10 @@ pub fn run<P: Plant + ?Sized>(plant: &mut P, excitation: &Multisine) -> Result<R
     })
 }
 
-/// [`run`], asking `stop(k)` every [`STOP_POLL_SAMPLES`] samples whether to end the
+/// [`run`], asking `stop(k)` before every sample but the first whether to end the
 /// experiment early (e.g. on a signal): then `Ok(None)`, and the partial data is dropped.
+/// Every sample, not every thousandth: a stiff arm's samples can be slow, and a signal must
+/// be honoured within one of them.
 ///
 /// # Errors
 /// As [`run`].
@@ -146,7 +148,7 @@ pub fn run_until<P: Plant + ?Sized>(
     let torque_nm = excitation.signal();
     let mut rate_rad_s = Vec::with_capacity(torque_nm.len());
     for (k, &u) in torque_nm.iter().enumerate() {
-        if k % STOP_POLL_SAMPLES == 0 && k > 0 && stop(k) {
+        if k > 0 && stop(k) {
             return Ok(None);
         }
         let y = plant.step(u);
@@ -168,9 +170,6 @@ pub fn run_until<P: Plant + ?Sized>(
     )
     .map(Some)
 }
-
-/// How often (in samples) [`run_until`] asks whether to stop.
-pub const STOP_POLL_SAMPLES: usize = 1000;
 
 /// The factor by which the slowest pole's free response must have decayed before the
 /// measured periods start (see [`transient_periods`]).

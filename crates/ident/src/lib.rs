@@ -43,8 +43,8 @@ pub use compare::{Comparison, Estimate, ParamRow, RelativeErrors, estimates};
 pub use error::{Error, Result};
 pub use excitation::{DenseBand, Multisine, MultisineSpec, log_chirp};
 pub use experiment::{
-    MAX_TRANSIENT_PERIODS, Record, STOP_POLL_SAMPLES, TRANSIENT_DECAY, run, run_until,
-    slowest_decay_rate_per_s, transient_periods,
+    MAX_TRANSIENT_PERIODS, Record, TRANSIENT_DECAY, run, run_until, slowest_decay_rate_per_s,
+    transient_periods,
 };
 pub use fit::{
     FitOptions, FitQuality, Identified, ModeSignificance, StdErrors, at_bound, canonical, fit,

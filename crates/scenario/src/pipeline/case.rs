@@ -1,7 +1,9 @@
 //! One (controller, case) run on a fresh plant: the workspace's one closed loop
 //! ([`flexarm_control::sim::run_closed_loop`], whose divergence convention keeps finite
-//! samples only), arm poses at the plan's log pose rate, progress and the stop flag every
-//! [`TICK_SAMPLES`](super::TICK_SAMPLES) samples, then the metrics. With a
+//! samples only), arm poses at the plan's log pose rate, progress every
+//! [`TICK_SAMPLES`](super::TICK_SAMPLES) samples and the stop flag every sample (one relaxed
+//! load: a slow sample — an external controller answering in 50 ms, a stiff rapier arm —
+//! must not delay an interrupt by a thousand of them), then the metrics. With a
 //! [`RunLogger`] the loop signals and poses go to the log as they are produced (and the
 //! poses are not kept in the result).
 
@@ -121,7 +123,7 @@ pub fn run_case_logged(
     let params = &plan.plant;
     let dt = params.sim.dt_s;
     let mut plant = plan.new_plant(params, backend)?;
-    let mut controller = designed.controller_in(dt, options.external_dir)?;
+    let mut controller = designed.controller_in(dt, options.external_dir, options.stop)?;
     let pose_rate_hz = settings.pose_rate_hz;
     let mut log = match log {
         Some((writer, index)) => {
@@ -190,9 +192,9 @@ pub fn run_case_logged(
                     progress(TICK_SAMPLES as u64);
                 }
                 reported += TICK_SAMPLES;
-                if stopped() {
-                    return ControlFlow::Break(());
-                }
+            }
+            if stopped() {
+                return ControlFlow::Break(());
             }
             ControlFlow::Continue(())
         },

@@ -75,7 +75,7 @@ pub const POSE_RATE_HZ: f64 = crate::plan::DEFAULT_POSE_RATE_HZ;
 /// replays them into the log afterwards (memory then grows with the duration).
 pub const MAX_STREAMED_RUNS: usize = 64;
 
-/// How often (in samples) a run looks at the stop flag and reports progress.
+/// How often (in samples) a run reports progress (it looks at the stop flag every sample).
 pub(crate) const TICK_SAMPLES: usize = 1000;
 
 /// Options of [`run_scene`] beyond the scene itself.
