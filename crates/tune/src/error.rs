@@ -24,6 +24,10 @@ pub enum Error {
         /// Why.
         reason: String,
     },
+    /// The stop flag was raised ([`crate::tune_with_stop`]): the search ended early, with no
+    /// result.
+    #[error("interrupted: the tuning was stopped")]
+    Interrupted,
     /// An error from the control crate (the plant's validation, its discretisation).
     #[error(transparent)]
     Control(#[from] flexarm_control::Error),

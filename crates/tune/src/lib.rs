@@ -38,7 +38,9 @@ mod search;
 
 pub use evaluate::perturbations;
 pub use evaluate::{Constraint, Evaluation, NeighbourObjective, Violation};
-pub use search::{TuneOutcome, evaluate_design, pareto, pareto_from, tune};
+pub use search::{
+    TuneOutcome, evaluate_design, pareto, pareto_from, pareto_from_with_stop, tune, tune_with_stop,
+};
 
 pub use error::{Error, Result};
 

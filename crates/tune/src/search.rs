@@ -5,9 +5,14 @@
 //! The coordinates are `u ∈ [0, 1]^d` (log scale of each range); a simplex vertex outside
 //! the box is evaluated at its projection plus a penalty on the excursion, so the simplex
 //! is pulled back. Every evaluation is cached by its parameters and recorded.
+//!
+//! A stop flag ([`tune_with_stop`]) is looked at before every evaluation: once it is raised
+//! no design is evaluated any more (a Nelder–Mead run sees +∞ and ends) and the run returns
+//! [`Error::Interrupted`] instead of a result.
 
 use std::cell::RefCell;
 use std::collections::HashMap;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use argmin::core::{CostFunction, Executor};
 use argmin::solver::neldermead::NelderMead;
@@ -65,9 +70,24 @@ struct Ctx<'a> {
     goal: Goal,
     ranges: Vec<Range>,
     plants: Plants,
+    stop: Option<&'a AtomicBool>,
 }
 
 impl Ctx<'_> {
+    /// Whether the stop flag is raised.
+    fn stopped(&self) -> bool {
+        self.stop.is_some_and(|s| s.load(Ordering::Relaxed))
+    }
+
+    /// [`Error::Interrupted`] once the stop flag is raised.
+    fn check_stop(&self) -> Result<()> {
+        if self.stopped() {
+            Err(Error::Interrupted)
+        } else {
+            Ok(())
+        }
+    }
+
     fn x_of(&self, u: &[f64]) -> Vec<f64> {
         self.ranges.iter().zip(u).map(|(r, &ui)| r.at(ui)).collect()
     }
@@ -142,7 +162,7 @@ impl<'a> Log<'a> {
         let x = self.ctx.x_of(&clamped);
         let key: Vec<u64> = x.iter().map(|v| v.to_bits()).collect();
         let cached = self.seen.borrow().get(&key).copied();
-        if cached.is_none() && self.evaluations.borrow().len() >= self.cap {
+        if cached.is_none() && (self.evaluations.borrow().len() >= self.cap || self.ctx.stopped()) {
             return f64::INFINITY;
         }
         let cost = cached.unwrap_or_else(|| {
@@ -178,7 +198,8 @@ fn latin_hypercube(n: usize, d: usize, rng: &mut SplitMix64) -> Vec<Vec<f64>> {
     pts
 }
 
-/// Evaluates points on worker threads; the results are in the order of the points.
+/// Evaluates points on worker threads; the results are in the order of the points (fewer
+/// once the stop flag is raised).
 fn evaluate_all(ctx: &Ctx<'_>, points: &[Vec<f64>]) -> Vec<Evaluation> {
     let t = threads().min(points.len()).max(1);
     let chunk = points.len().div_ceil(t).max(1);
@@ -188,6 +209,7 @@ fn evaluate_all(ctx: &Ctx<'_>, points: &[Vec<f64>]) -> Vec<Evaluation> {
             .map(|part| {
                 s.spawn(move || {
                     part.iter()
+                        .take_while(|_| !ctx.stopped())
                         .map(|u| ctx.evaluate(&ctx.x_of(u), Thoroughness::Search, false))
                         .collect::<Vec<_>>()
                 })
@@ -254,7 +276,12 @@ fn u_of(ctx: &Ctx<'_>, e: &Evaluation) -> Vec<f64> {
         .collect()
 }
 
-fn run(problem: &TuneProblem, spec: &TuneSpec, goal: Goal) -> Result<TuneOutcome> {
+fn run(
+    problem: &TuneProblem,
+    spec: &TuneSpec,
+    goal: Goal,
+    stop: Option<&AtomicBool>,
+) -> Result<TuneOutcome> {
     problem.validate()?;
     spec.validate()?;
     let ctx = Ctx {
@@ -263,6 +290,7 @@ fn run(problem: &TuneProblem, spec: &TuneSpec, goal: Goal) -> Result<TuneOutcome
         goal,
         ranges: spec.bounds.ranges(),
         plants: Plants::new(problem, &spec.neighbourhood)?,
+        stop,
     };
     let d = ctx.ranges.len();
     // The budget is a hard cap: the verification of the best candidates (or the report of
@@ -297,6 +325,7 @@ fn run(problem: &TuneProblem, spec: &TuneSpec, goal: Goal) -> Result<TuneOutcome
         );
     }
     let mut history = evaluate_all(&ctx, &points);
+    ctx.check_stop()?;
     // Local stage: the best distinct starts, one thread each.
     let mut order: Vec<usize> = (0..history.len()).collect();
     order.sort_by(|&a, &b| history[a].cost.total_cmp(&history[b].cost));
@@ -331,12 +360,14 @@ fn run(problem: &TuneProblem, spec: &TuneSpec, goal: Goal) -> Result<TuneOutcome
     for l in locals {
         history.extend(l);
     }
+    ctx.check_stop()?;
     // Polish the best with a small simplex.
     if let Some(best) = history.iter().min_by(|a, b| a.cost.total_cmp(&b.cost)) {
         let u = u_of(&ctx, best);
         let left = budget.saturating_sub(history.len());
         history.extend(local(&ctx, &u, POLISH_SIMPLEX, left));
     }
+    ctx.check_stop()?;
     finish(&ctx, history, reserve)
 }
 
@@ -356,6 +387,7 @@ fn finish(ctx: &Ctx<'_>, history: Vec<Evaluation>, reserve: usize) -> Result<Tun
         x
     };
     for cand in feasible.iter().take(reserve - 1) {
+        ctx.check_stop()?;
         let v = ctx.evaluate(&x_of(cand), Thoroughness::Verify, true);
         evaluations += 1;
         if v.feasible() {
@@ -413,6 +445,7 @@ fn finish(ctx: &Ctx<'_>, history: Vec<Evaluation>, reserve: usize) -> Result<Tun
         };
         (c, best)
     });
+    ctx.check_stop()?;
     let best = ctx.evaluate(&x_of(closest), Thoroughness::Verify, false);
     evaluations += 1;
     Ok(TuneOutcome {
@@ -431,7 +464,20 @@ fn finish(ctx: &Ctx<'_>, history: Vec<Evaluation>, reserve: usize) -> Result<Tun
 /// invalid plant or one whose delay is not a whole number of samples). An infeasible
 /// request is not an error: see [`TuneOutcome::feasible`] and [`TuneOutcome::binding`].
 pub fn tune(problem: &TuneProblem, spec: &TuneSpec) -> Result<TuneOutcome> {
-    run(problem, spec, Goal::Objective(spec.objective))
+    tune_with_stop(problem, spec, None)
+}
+
+/// [`tune`], looking at `stop` before every evaluation (a signal handler's flag).
+///
+/// # Errors
+/// As [`tune`]; [`Error::Interrupted`] once `stop` is raised (no result: the search did not
+/// finish).
+pub fn tune_with_stop(
+    problem: &TuneProblem,
+    spec: &TuneSpec,
+    stop: Option<&AtomicBool>,
+) -> Result<TuneOutcome> {
+    run(problem, spec, Goal::Objective(spec.objective), stop)
 }
 
 /// The trade-off between robustness and the objective: `n ≥ 2` designs from the most
@@ -460,10 +506,24 @@ pub fn pareto_from(
     n: usize,
     fastest: TuneOutcome,
 ) -> Result<Vec<Evaluation>> {
+    pareto_from_with_stop(problem, spec, n, fastest, None)
+}
+
+/// [`pareto_from`], looking at `stop` before every evaluation of every run.
+///
+/// # Errors
+/// As [`pareto_from`]; [`Error::Interrupted`] once `stop` is raised.
+pub fn pareto_from_with_stop(
+    problem: &TuneProblem,
+    spec: &TuneSpec,
+    n: usize,
+    fastest: TuneOutcome,
+    stop: Option<&AtomicBool>,
+) -> Result<Vec<Evaluation>> {
     if !(2..=20).contains(&n) {
         return Err(Error::invalid("pareto", n as f64, "in 2 ..= 20"));
     }
-    let robust = run(problem, spec, Goal::MaxVm)?;
+    let robust = run(problem, spec, Goal::MaxVm, stop)?;
     if !(fastest.feasible && robust.feasible) {
         let (c, v) = fastest
             .binding
@@ -487,7 +547,7 @@ pub fn pareto_from(
         let level = vm_fast + (vm_robust - vm_fast) * k as f64 / (n - 1) as f64;
         let mut s = *spec;
         s.constraints.vm_min = s.constraints.vm_min.max(level);
-        let r = tune(problem, &s)?;
+        let r = tune_with_stop(problem, &s, stop)?;
         if r.feasible {
             out.push(r.best);
         }
@@ -511,6 +571,7 @@ pub fn evaluate_design(problem: &TuneProblem, spec: &TuneSpec, x: &[f64]) -> Res
         goal: Goal::Objective(spec.objective),
         ranges: spec.bounds.ranges(),
         plants: Plants::new(problem, &spec.neighbourhood)?,
+        stop: None,
     };
     if x.len() != ctx.ranges.len() {
         return Err(Error::invalid(

@@ -4,13 +4,20 @@
 //! floor names the constraint and the best VM found. With the default constraints the
 //! robust objective's design settles within 10 % of its nominal settling time on the plant
 //! with K ±1 %, ±2 % and Td ±1 sample, each simulated here on its own plant; the nominal
-//! optimum does not.
+//! optimum does not. A raised stop flag ends a search (and a trade-off curve) with
+//! `Interrupted` and no result.
 
 use flexarm_control::PlantModel;
 use flexarm_control::design::{DEFAULT_EPSILON_S, DesignParams, SmithDesign};
 use flexarm_control::realtime::{DiscreteSmith, RealTimeController, SmithSpec};
 use flexarm_control::sim::LinearLoop;
-use flexarm_tune::{Constraint, Neighbourhood, TuneProblem, TuneSpec, evaluate_design, tune};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use flexarm_tune::{
+    Constraint, Error, Neighbourhood, TuneProblem, TuneSpec, evaluate_design,
+    pareto_from_with_stop, tune, tune_with_stop,
+};
 
 fn problem() -> TuneProblem {
     let plant = PlantModel::paper();
@@ -203,4 +210,32 @@ fn the_default_tuned_design_survives_a_small_change_of_the_plant() {
         "nominal optimum: {old_low} s at K ×0.99 vs {old_nominal} s"
     );
     assert!(old.best.neighbours.is_empty() && old.best.sensitivity() == Some(1.0));
+}
+
+/// The stop flag is looked at before every evaluation: raised before the search, nothing is
+/// evaluated; raised while it runs (50 ms into a search of 600 designs), the search ends
+/// with `Interrupted` instead of a result; the trade-off curve's runs too.
+#[test]
+fn a_raised_stop_flag_ends_the_search_without_a_result() {
+    let (p, s) = (problem(), spec());
+    let raised = AtomicBool::new(true);
+    assert!(matches!(
+        tune_with_stop(&p, &s, Some(&raised)),
+        Err(Error::Interrupted)
+    ));
+    let stop = AtomicBool::new(false);
+    let during = std::thread::scope(|scope| {
+        scope.spawn(|| {
+            std::thread::sleep(Duration::from_millis(50));
+            stop.store(true, Ordering::Relaxed);
+        });
+        tune_with_stop(&p, &s, Some(&stop))
+    });
+    assert!(matches!(during, Err(Error::Interrupted)), "{during:?}");
+    let lowered = AtomicBool::new(false);
+    let fastest = tune_with_stop(&p, &s, Some(&lowered)).expect("an unraised flag: a result");
+    assert!(matches!(
+        pareto_from_with_stop(&p, &s, 3, fastest, Some(&raised)),
+        Err(Error::Interrupted)
+    ));
 }

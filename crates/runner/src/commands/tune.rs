@@ -23,7 +23,8 @@ use flexarm_scenario::plan::{ControllerPlan, Tuning};
 use flexarm_scenario::tune::{infeasible_message, problem, tuned_json};
 use flexarm_scenario::{LoadedScene, pipeline};
 use flexarm_tune::{
-    Bounds, Constraints, Evaluation, Neighbourhood, Objective, Range, TuneSpec, pareto_from, tune,
+    Bounds, Constraints, Evaluation, Neighbourhood, Objective, Range, TuneSpec,
+    pareto_from_with_stop, tune_with_stop,
 };
 
 use crate::exit::EXIT_OK;
@@ -190,6 +191,9 @@ fn flag_error(e: flexarm_tune::Error) -> anyhow::Error {
     }
 }
 
+/// What an interrupted search says: no final output is written (exit 2).
+const INTERRUPTED: &str = "interrupted: the tuning was stopped; nothing was written";
+
 fn pick<'a>(plans: &'a [ControllerPlan], name: Option<&str>) -> Result<&'a ControllerPlan> {
     let proposed = |c: &&ControllerPlan| matches!(c.tuning, Tuning::Proposed(_));
     match name {
@@ -231,14 +235,27 @@ pub fn run(args: &TuneArgs) -> Result<u8> {
         None
     };
     let pb = problem(c, &plan.nominal, identified.as_ref(), plan.sim.dt_s)?;
-    let outcome = tune(&pb, &spec).map_err(flag_error)?;
+    // The search looks at the stop flag before every evaluation; an interrupted one has no
+    // result, so neither the table nor `--write-scene` is written.
+    let stop = super::stop_flag();
+    let interrupted = |e: flexarm_tune::Error| match e {
+        flexarm_tune::Error::Interrupted => anyhow!(INTERRUPTED),
+        e => flag_error(e),
+    };
+    let outcome = tune_with_stop(&pb, &spec, Some(stop)).map_err(interrupted)?;
     if !outcome.feasible {
         bail!("{}", infeasible_message(c, &spec, &outcome));
     }
     let curve: Option<Vec<Evaluation>> = match args.pareto {
-        Some(n) => Some(pareto_from(&pb, &spec, n, outcome.clone())?),
+        Some(n) => Some(
+            pareto_from_with_stop(&pb, &spec, n, outcome.clone(), Some(stop))
+                .map_err(interrupted)?,
+        ),
         None => None,
     };
+    if stop.load(std::sync::atomic::Ordering::SeqCst) {
+        bail!(INTERRUPTED);
+    }
     let elapsed_s = start.elapsed().as_secs_f64();
     if let Some(out) = &args.write_scene {
         let text = std::fs::read_to_string(&args.scene)
