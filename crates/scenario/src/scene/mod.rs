@@ -630,10 +630,64 @@ impl Scene {
     }
 }
 
+/// Opens `path` for reading without blocking on a FIFO, and refuses anything but a regular
+/// file (naming its type and the limit, `limit` bytes).
+fn open_regular(path: &Path, limit: u64) -> std::io::Result<std::fs::File> {
+    let mut options = std::fs::OpenOptions::new();
+    options.read(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt as _;
+        // Without it, opening a FIFO waits for a writer; on a regular file it changes nothing.
+        options.custom_flags(rustix::fs::OFlags::NONBLOCK.bits() as i32);
+    }
+    let file = options.open(path)?;
+    let kind = file.metadata()?.file_type();
+    if kind.is_file() {
+        return Ok(file);
+    }
+    Err(std::io::Error::new(
+        std::io::ErrorKind::InvalidInput,
+        format!(
+            "not a regular file ({}); a scene file is a regular file no larger than {limit} \
+             bytes",
+            file_kind(&kind)
+        ),
+    ))
+}
+
+/// The name of a file type in messages (`a FIFO`, `a directory`, …).
+pub(crate) fn file_kind(kind: &std::fs::FileType) -> &'static str {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt as _;
+        if kind.is_fifo() {
+            return "a FIFO";
+        }
+        if kind.is_socket() {
+            return "a socket";
+        }
+        if kind.is_char_device() {
+            return "a character device";
+        }
+        if kind.is_block_device() {
+            return "a block device";
+        }
+    }
+    if kind.is_dir() {
+        "a directory"
+    } else {
+        "not a regular file"
+    }
+}
+
 /// Reads a scene file as UTF-8 text.
 ///
-/// At most [`crate::plan::budget::MAX_SCENE_BYTES`] are read: a larger input (or an endless
-/// one such as `/dev/zero`) is refused, as is text that is not UTF-8 (with the byte offset).
+/// Only a regular file is read: a FIFO, socket or device is refused before any read (a FIFO
+/// is opened without waiting for a writer, which would block forever and deaf to signals;
+/// an endless device such as `/dev/zero` would only end at the size limit). At most
+/// [`crate::plan::budget::MAX_SCENE_BYTES`] are read: a larger file is refused, as is text
+/// that is not UTF-8 (with the byte offset).
 ///
 /// # Errors
 /// [`SceneError::Io`] naming the file.
@@ -644,7 +698,7 @@ pub fn read_scene_text(path: &Path) -> Result<String, SceneError> {
         path: path.to_path_buf(),
         cause,
     };
-    let file = std::fs::File::open(path).map_err(io)?;
+    let file = open_regular(path, limit).map_err(io)?;
     let mut bytes = Vec::new();
     file.take(limit + 1).read_to_end(&mut bytes).map_err(io)?;
     if bytes.len() as u64 > limit {
