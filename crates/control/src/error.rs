@@ -47,6 +47,13 @@ pub enum Error {
         /// What failed.
         what: String,
     },
+    /// A stop flag (a signal handler's) was raised: the computation ended early, with no
+    /// result (e.g. [`crate::analysis::vm_map_checked_with_stop`]).
+    #[error("interrupted: {what} was stopped")]
+    Interrupted {
+        /// What was stopped.
+        what: String,
+    },
     /// An iterative procedure hit its iteration, evaluation or size cap before finishing
     /// (the inputs are outside the range the analysis can resolve; see
     /// [`crate::analysis::check_admissible`]).

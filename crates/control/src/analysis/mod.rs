@@ -156,8 +156,8 @@ pub use sampled::{
     sampled_stability,
 };
 pub use stability::{MAX_VERDICT_EVALUATIONS, Stability, rhp_zeros, rhp_zeros_capped};
-pub use vm_check::{BoundaryCheck, CheckedVmMap, vm_map_checked};
-pub use vm_map::{VmMap, VmMapSpec, vm_map, vm_map_direct};
+pub use vm_check::{BoundaryCheck, CheckedVmMap, vm_map_checked, vm_map_checked_with_stop};
+pub use vm_map::{STOP_POLL_FREQS, VmMap, VmMapSpec, vm_map, vm_map_direct, vm_map_with_stop};
 
 use num_complex::Complex64;
 

@@ -11,10 +11,13 @@
 //! to the generic verdict on the assembled `χ`, so the answer is always the one of
 //! [`super::OpenLoop::stability`] for that plant.
 
+use std::sync::atomic::AtomicBool;
+
 use num_complex::Complex64;
 
 use super::stability::{MAX_VERDICT_EVALUATIONS, Retarded, rhp_zeros, verdict};
-use super::{OpenLoop, VmMap, VmMapSpec, vm_map};
+use super::vm_map::{stopped, vm_map_with_stop};
+use super::{OpenLoop, VmMap, VmMapSpec};
 use crate::error::{Error, Result};
 use crate::plant_model::PlantModel;
 use crate::poly::Poly;
@@ -80,7 +83,22 @@ pub fn vm_map_checked(
     controller: &DelayTf,
     spec: &VmMapSpec,
 ) -> Result<CheckedVmMap> {
-    let map = vm_map(plant, controller, spec)?;
+    vm_map_checked_with_stop(plant, controller, spec, None)
+}
+
+/// [`vm_map_checked`], looking at `stop` during the map
+/// ([`super::vm_map_with_stop`]) and before every boundary cell's verdict: a map within
+/// the largest documented grid can take hours, and a signal must end it.
+///
+/// # Errors
+/// As [`vm_map_checked`]; [`Error::Interrupted`] once `stop` is raised.
+pub fn vm_map_checked_with_stop(
+    plant: &PlantModel,
+    controller: &DelayTf,
+    spec: &VmMapSpec,
+    stop: Option<&AtomicBool>,
+) -> Result<CheckedVmMap> {
+    let map = vm_map_with_stop(plant, controller, spec, stop)?;
     let unit = PlantModel {
         gain: 1.0,
         delay_s: 0.0,
@@ -100,7 +118,14 @@ pub fn vm_map_checked(
                 let (map, family) = (&map, &family);
                 scope.spawn(move || {
                     part.iter()
-                        .map(|&(i, j)| check_cell(map, family, i, j))
+                        .map(|&(i, j)| {
+                            if stopped(stop) {
+                                return Err(Error::Interrupted {
+                                    what: "the VM map's boundary check".into(),
+                                });
+                            }
+                            check_cell(map, family, i, j)
+                        })
                         .collect::<Result<Vec<_>>>()
                 })
             })

@@ -20,6 +20,7 @@
 //! the tests check it against the adaptive verdict [`super::rhp_zeros`].
 
 use std::f64::consts::PI;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use num_complex::Complex64;
 
@@ -206,7 +207,29 @@ pub(super) struct Precomputed {
 /// non-retarded loop or when the highest frequency of the spec is below the frequency from
 /// which the delay-free term of `χ` provably dominates (extend `spec.freqs.max_rad_s`).
 pub fn vm_map(plant: &PlantModel, controller: &DelayTf, spec: &VmMapSpec) -> Result<VmMap> {
-    map_with(plant, controller, spec, Kernel::Pruned)
+    map_with(plant, controller, spec, Kernel::Pruned, None)
+}
+
+/// [`vm_map`], looking at `stop` before every row and every [`STOP_POLL_FREQS`]
+/// frequencies of a row.
+///
+/// # Errors
+/// As [`vm_map`]; [`Error::Interrupted`] once `stop` is raised.
+pub fn vm_map_with_stop(
+    plant: &PlantModel,
+    controller: &DelayTf,
+    spec: &VmMapSpec,
+    stop: Option<&AtomicBool>,
+) -> Result<VmMap> {
+    map_with(plant, controller, spec, Kernel::Pruned, stop)
+}
+
+/// How many frequencies of a row are visited between two looks at the stop flag.
+pub const STOP_POLL_FREQS: usize = 4096;
+
+/// Whether the stop flag (if any) is raised.
+pub(super) fn stopped(stop: Option<&AtomicBool>) -> bool {
+    stop.is_some_and(|s| s.load(Ordering::Relaxed))
 }
 
 /// [`vm_map`] evaluated directly at every (K, Td, ω): the reference of the pruned kernel
@@ -216,7 +239,7 @@ pub fn vm_map(plant: &PlantModel, controller: &DelayTf, spec: &VmMapSpec) -> Res
 /// # Errors
 /// As [`vm_map`].
 pub fn vm_map_direct(plant: &PlantModel, controller: &DelayTf, spec: &VmMapSpec) -> Result<VmMap> {
-    map_with(plant, controller, spec, Kernel::Direct)
+    map_with(plant, controller, spec, Kernel::Direct, None)
 }
 
 /// Which per-row kernel fills the map.
@@ -234,6 +257,7 @@ fn map_with(
     controller: &DelayTf,
     spec: &VmMapSpec,
     kernel: Kernel,
+    stop: Option<&AtomicBool>,
 ) -> Result<VmMap> {
     spec.validate()?;
     let unit = PlantModel {
@@ -271,11 +295,17 @@ fn map_with(
             scope.spawn(move || match kernel {
                 Kernel::Direct => fill_rows(pre, gains, rows, step_s, vm_chunk, un_chunk),
                 Kernel::Pruned => {
-                    super::vm_rows::fill_rows_pruned(pre, gains, rows, step_s, vm_chunk, un_chunk);
+                    let out = (vm_chunk, un_chunk);
+                    super::vm_rows::fill_rows_pruned(pre, gains, rows, step_s, out, stop);
                 }
             });
         }
     });
+    if stopped(stop) {
+        return Err(Error::Interrupted {
+            what: "the VM map".into(),
+        });
+    }
     Ok(VmMap {
         gains,
         delays_s: delays,

@@ -20,7 +20,9 @@
 //! from the direct one only if a skipped frequency is below the bound by more than the
 //! slack, far beyond the rounding of either (the tests compare the two maps).
 
-use super::vm_map::{Precomputed, unstable_count};
+use std::sync::atomic::AtomicBool;
+
+use super::vm_map::{Precomputed, STOP_POLL_FREQS, stopped, unstable_count};
 use num_complex::Complex64;
 
 /// Gains per block of the VM pruning.
@@ -54,8 +56,8 @@ pub(super) fn fill_rows_pruned(
     gains: &[f64],
     rows: &[f64],
     step_s: f64,
-    vm: &mut [f64],
-    unstable: &mut [u32],
+    (vm, unstable): (&mut [f64], &mut [u32]),
+    stop: Option<&AtomicBool>,
 ) {
     let Some(&first) = rows.first() else {
         return;
@@ -83,6 +85,9 @@ pub(super) fn fill_rows_pruned(
     // (−∞ when it has none: never evaluated).
     let mut block_max = vec![f64::NEG_INFINITY; blocks];
     for (r, &delay_s) in rows.iter().enumerate() {
+        if stopped(stop) {
+            return;
+        }
         for k in 0..m {
             let b = pre.n1[k] * rot[k];
             br[k] = b.re;
@@ -176,6 +181,9 @@ pub(super) fn fill_rows_pruned(
             visit(i, false);
         }
         for i in 0..m {
+            if i % STOP_POLL_FREQS == 0 && stopped(stop) {
+                return;
+            }
             if i % SEED_STRIDE != 0 {
                 visit(i, true);
             }

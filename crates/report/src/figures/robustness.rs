@@ -59,6 +59,7 @@ pub fn robustness_figures(plan: &ScenePlan, report: &SceneRun) -> Result<(Vec<Fi
             sig(d.model.gain),
             sig(d.model.delay_s)
         ),
+        stop: None,
     })?;
     let settings = UncertaintySettings::REPORT;
     let source = scene::model_source(plan, d, &report.ident, report.backend);

@@ -10,7 +10,11 @@
 //!   └ boundary points (a 4-neighbour of the other verdict): OpenLoop::stability must agree
 //! ```
 
-use flexarm_control::analysis::{FreqGrid, OpenLoop, VmMap, VmMapSpec, vm_map, vm_map_checked};
+use std::sync::atomic::AtomicBool;
+
+use flexarm_control::analysis::{
+    FreqGrid, OpenLoop, VmMap, VmMapSpec, vm_map, vm_map_checked_with_stop,
+};
 use flexarm_control::{DelayTf, Error as ControlError, PlantModel};
 
 use crate::error::{Error, Result};
@@ -39,6 +43,9 @@ pub struct VmMapStudy {
     pub auto_freq_max: bool,
     /// Title suffix naming the controller in the figure.
     pub label: String,
+    /// When set (a signal handler's flag), the map stops early and [`compute`] returns
+    /// [`Error::Interrupted`].
+    pub stop: Option<&'static AtomicBool>,
 }
 
 /// A map cell next to the stability boundary whose verdict was re-checked (the control
@@ -97,7 +104,8 @@ impl VmMapReport {
 ///
 /// # Errors
 /// [`Error::Control`] naming the parameter: an invalid grid or plant, a map whose highest
-/// frequency is too low, a failed verdict.
+/// frequency is too low, a failed verdict; [`Error::Interrupted`] once the study's stop
+/// flag is raised.
 pub fn compute(study: &VmMapStudy) -> Result<VmMapReport> {
     let ctl = |what: &'static str| move |e: ControlError| Error::control(what, e);
     study.spec.validate().map_err(ctl("grid"))?;
@@ -107,8 +115,9 @@ pub fn compute(study: &VmMapStudy) -> Result<VmMapReport> {
     // The map and the re-check of every boundary cell by the full verdict, in one pass that
     // shares the roots of χ's terms.
     let checked = loop {
-        match vm_map_checked(&study.family, c, &spec) {
+        match vm_map_checked_with_stop(&study.family, c, &spec, study.stop) {
             Ok(checked) => break checked,
+            Err(ControlError::Interrupted { .. }) => return Err(Error::Interrupted),
             Err(ControlError::Infeasible { .. })
                 if study.auto_freq_max && spec.freqs.max_rad_s < MAX_AUTO_FREQ_RAD_S =>
             {

@@ -89,7 +89,14 @@ pub struct VmMapArgs {
 /// See [`super::run`].
 pub fn run(args: &VmMapArgs) -> Result<u8> {
     let study = study(args)?;
-    let report = compute(&study)?;
+    // The map honours the stop flag (a grid within the flags' ranges can take hours); an
+    // interrupted map writes nothing.
+    let report = match compute(&study) {
+        Err(flexarm_report::Error::Interrupted) => {
+            bail!("interrupted: the VM map was stopped; nothing was written")
+        }
+        r => r?,
+    };
     if let Some(path) = &args.csv {
         write_file("--csv", path, &to_csv(&report.map))?;
     }
@@ -153,6 +160,7 @@ pub fn study(args: &VmMapArgs) -> Result<VmMapStudy> {
         controller: design.c1(),
         spec,
         auto_freq_max: args.freq_max_rad_s.is_none(),
+        stop: Some(crate::commands::stop_flag()),
         label: format!(
             "controller K̂ = {}, T̂d = {} s{}",
             args.controller.gain_hat,
