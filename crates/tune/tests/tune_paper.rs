@@ -232,10 +232,15 @@ fn a_raised_stop_flag_ends_the_search_without_a_result() {
         tune_with_stop(&p, &s, Some(&stop))
     });
     assert!(matches!(during, Err(Error::Interrupted)), "{during:?}");
+    // A small search (the smallest budget) for the curve's starting point.
+    let small = TuneSpec {
+        max_evaluations: 20,
+        ..s
+    };
     let lowered = AtomicBool::new(false);
-    let fastest = tune_with_stop(&p, &s, Some(&lowered)).expect("an unraised flag: a result");
+    let fastest = tune_with_stop(&p, &small, Some(&lowered)).expect("an unraised flag: a result");
     assert!(matches!(
-        pareto_from_with_stop(&p, &s, 3, fastest, Some(&raised)),
+        pareto_from_with_stop(&p, &small, 3, fastest, Some(&raised)),
         Err(Error::Interrupted)
     ));
 }
