@@ -16,6 +16,7 @@ mod cli_export;
 mod cli_fine_chains;
 mod cli_identify;
 mod cli_interrupt;
+mod cli_no_hang;
 mod cli_report;
 mod cli_run;
 mod cli_sampled_verdict;
