@@ -26,6 +26,12 @@
 //! `--live-linger S` keeps the server open S seconds after the last scene. Ctrl-C ends both
 //! waits and the pacing.
 //!
+//! **Shutdown.** At the end of the run (and after Ctrl-C) the server stops and its
+//! connections get [`SHUTDOWN_GRACE_S`] to close; one that does not — a TCP connection that
+//! never completes the WebSocket handshake, which the SDK waits on without a timeout — is
+//! abandoned, so no client can keep `flexarm` from exiting. Messages go to stderr through
+//! `errln!`: a full or closed stderr is ignored as in the default build, never a panic.
+//!
 //! **Protocol.** The SDK 0.30 negotiates the WebSocket subprotocol `foxglove.sdk.v1` (or
 //! `foxglove.sdk.v1.1`), not the older `foxglove.websocket.v1`; the Foxglove app speaks it.
 //!
@@ -55,6 +61,9 @@ pub const MESSAGE_BACKLOG: usize = 65_536;
 
 /// How often the waits look at the stop flag.
 const POLL: Duration = Duration::from_millis(50);
+
+/// Time the server's connections get to close when it stops (s); past it they are abandoned.
+pub const SHUTDOWN_GRACE_S: f64 = 1.0;
 
 /// What `--live`, `--realtime`, `--speed`, `--live-wait-client` and `--live-linger` ask for.
 #[derive(Debug, Clone, Copy)]
@@ -139,7 +148,7 @@ impl LiveServer {
             .start_blocking()
             .with_context(|| format!("--live {}: cannot start the server", options.addr))?;
         let local_addr = SocketAddr::new(options.addr.ip(), handle.port());
-        eprintln!("live: Foxglove WebSocket server on ws://{local_addr}");
+        crate::errln!("live: Foxglove WebSocket server on ws://{local_addr}");
         Ok(Self {
             ctx,
             handle: Some(handle),
@@ -165,12 +174,14 @@ impl LiveServer {
         }
     }
 
-    /// Keeps the server open for `--live-linger` seconds (or until Ctrl-C), then stops it.
+    /// Keeps the server open for `--live-linger` seconds (or until Ctrl-C), then stops it,
+    /// waiting at most [`SHUTDOWN_GRACE_S`] for its connections to close.
     pub fn close(mut self) {
         if self.options.linger_s > 0.0 {
-            eprintln!(
+            crate::errln!(
                 "live: keeping ws://{} open for {} s",
-                self.local_addr, self.options.linger_s
+                self.local_addr,
+                self.options.linger_s
             );
             sleep_until(
                 Instant::now() + Duration::from_secs_f64(self.options.linger_s),
@@ -178,8 +189,28 @@ impl LiveServer {
             );
         }
         if let Some(h) = self.handle.take() {
-            h.stop().wait_blocking();
+            stop_within(h, Duration::from_secs_f64(SHUTDOWN_GRACE_S));
         }
+    }
+}
+
+/// Stops the server and waits at most `grace` for its tasks. The SDK's wait has no
+/// deadline and a connection stuck in its handshake never ends, so the wait runs on a
+/// thread of its own that is left behind past `grace` (the process is about to exit).
+fn stop_within(handle: foxglove::WebSocketServerHandle, grace: Duration) {
+    let shutdown = handle.stop();
+    let (done, finished) = std::sync::mpsc::channel();
+    let waiter = std::thread::Builder::new()
+        .name("live-shutdown".into())
+        .spawn(move || {
+            shutdown.wait_blocking();
+            let _ = done.send(());
+        });
+    if waiter.is_ok() && finished.recv_timeout(grace).is_err() {
+        crate::errln!(
+            "live: a connection did not close within {} s; abandoned",
+            grace.as_secs_f64()
+        );
     }
 }
 
@@ -234,7 +265,7 @@ impl LiveSink {
         if !self.options.wait_client || self.subs.count.load(Ordering::SeqCst) > 0 {
             return;
         }
-        eprintln!("live: waiting for a client to subscribe (--live-wait-client)");
+        crate::errln!("live: waiting for a client to subscribe (--live-wait-client)");
         let mut guard = self.subs.lock.lock().unwrap_or_else(|e| e.into_inner());
         while self.subs.count.load(Ordering::SeqCst) == 0 && !self.stop.load(Ordering::Relaxed) {
             guard = match self.subs.changed.wait_timeout(guard, POLL) {

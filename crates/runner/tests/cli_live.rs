@@ -3,6 +3,8 @@
 //! Foxglove WebSocket protocol with inline schemas) receives the server info and the
 //! advertised channels (the MCAP log's topics), subscribes to a loop channel and receives
 //! every message of it, with the same log times and bytes (hence the same `y`) as the MCAP.
+//! A TCP connection that never completes the WebSocket handshake does not keep the run from
+//! exiting (nor SIGINT from ending it), and a full stderr is no panic.
 
 use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader};
@@ -243,4 +245,125 @@ fn a_bad_speed_exits_2_before_opening_a_port() {
         "{err}"
     );
     assert!(!err.contains("ws://"), "no server was started: {err}");
+}
+
+/// Starts `run --live 127.0.0.1:0` on the test scene with `extra` flags; the child and its
+/// announced address (read from stderr by a thread that then keeps draining it).
+fn live_run(dir: &std::path::Path, extra: &[&str]) -> (std::process::Child, String) {
+    let scene_path = common::write(dir, "live.toml", &scene());
+    let out = dir.join("out");
+    let mut args = vec![
+        "run".to_owned(),
+        scene_path.to_str().expect("utf-8").to_owned(),
+        "--out".to_owned(),
+        out.to_str().expect("utf-8").to_owned(),
+        "--live".to_owned(),
+        "127.0.0.1:0".to_owned(),
+    ];
+    args.extend(extra.iter().map(|s| (*s).to_owned()));
+    let mut child = Command::new(env!("CARGO_BIN_EXE_flexarm"))
+        .args(&args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("flexarm starts");
+    let stderr = child.stderr.take().expect("stderr");
+    let (tx, rx) = mpsc::channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            if let Some(addr) = line.strip_prefix("live: Foxglove WebSocket server on ws://") {
+                let _ = tx.send(addr.to_owned());
+            }
+        }
+    });
+    let addr = rx
+        .recv_timeout(Duration::from_secs(120))
+        .expect("the server announces its address");
+    (child, addr)
+}
+
+/// Waits at most `limit` for `child` (killed and failed past it); its status and the time.
+fn wait_within(
+    child: &mut std::process::Child,
+    limit: Duration,
+) -> (std::process::ExitStatus, Duration) {
+    let start = std::time::Instant::now();
+    loop {
+        if let Some(s) = child.try_wait().expect("try_wait") {
+            return (s, start.elapsed());
+        }
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("flexarm run --live still running after {limit:?} (killed)");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// An idle TCP connection that never sends its WebSocket handshake: the run still ends by
+/// itself (exit 0) within the shutdown grace, where it used to wait for that connection
+/// forever, deaf to SIGINT.
+#[test]
+fn an_idle_connection_does_not_keep_the_run_from_exiting() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let (mut child, addr) = live_run(dir.path(), &["--speed", "10"]);
+    let idle = TcpStream::connect(&addr).expect("connect");
+    let (status, took) = wait_within(&mut child, Duration::from_secs(60));
+    assert!(status.success(), "{status}");
+    // 3 s of simulation at 10× is 0.3 s; the grace is 1 s.
+    assert!(took < Duration::from_secs(20), "{took:?}");
+    drop(idle);
+}
+
+/// The same idle connection and a long linger: SIGINT ends the command at once (exit 0:
+/// the runs had finished), the connection abandoned after the grace.
+#[test]
+fn sigint_ends_a_live_run_held_by_an_idle_connection() {
+    if !std::path::Path::new("/bin/kill").exists()
+        && !std::path::Path::new("/usr/bin/kill").exists()
+    {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tempdir");
+    let (mut child, addr) = live_run(dir.path(), &["--live-linger", "600"]);
+    let idle = TcpStream::connect(&addr).expect("connect");
+    std::thread::sleep(Duration::from_millis(1500));
+    let _ = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status();
+    let (status, took) = wait_within(&mut child, Duration::from_secs(60));
+    assert!(
+        matches!(status.code(), Some(0 | 2)),
+        "exit {status} after SIGINT"
+    );
+    assert!(took < Duration::from_secs(5), "{took:?} after SIGINT");
+    drop(idle);
+}
+
+/// `2>/dev/full`: the live server's messages cannot be written; that is no panic (101),
+/// the run's own exit code stands (0), as in the default build.
+#[test]
+fn a_full_stderr_is_no_panic() {
+    let full = match std::fs::OpenOptions::new().write(true).open("/dev/full") {
+        Ok(f) => f,
+        Err(_) => return,
+    };
+    let dir = tempfile::tempdir().expect("tempdir");
+    let scene_path = common::write(dir.path(), "live.toml", &scene());
+    let out = dir.path().join("out");
+    let status = Command::new(env!("CARGO_BIN_EXE_flexarm"))
+        .args([
+            "run",
+            scene_path.to_str().expect("utf-8"),
+            "--out",
+            out.to_str().expect("utf-8"),
+            "--live",
+            "127.0.0.1:0",
+        ])
+        .stdout(Stdio::null())
+        .stderr(full)
+        .status()
+        .expect("flexarm runs");
+    assert_eq!(status.code(), Some(0), "{status}");
 }
