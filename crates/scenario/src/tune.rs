@@ -16,7 +16,9 @@
 use flexarm_control::PlantModel;
 use flexarm_control::design::{DesignParams, Prefilter, R0Hat};
 use flexarm_control::reduction::design_modes;
-use flexarm_tune::{Evaluation, TuneOutcome, TuneProblem, TuneSpec, pareto_from, tune};
+use flexarm_tune::{
+    Evaluation, TuneOutcome, TuneProblem, TuneSpec, pareto_from_with_stop, tune_with_stop,
+};
 
 use crate::design::DESIGN_BAND_RAD_S;
 use crate::error::{Error, Result};
@@ -138,17 +140,19 @@ pub fn infeasible_message(c: &ControllerPlan, spec: &TuneSpec, o: &TuneOutcome) 
     }
 }
 
-/// Tunes one planned controller.
+/// Tunes one planned controller; `stop` is looked at before every evaluation.
 ///
 /// # Errors
 /// See [`problem`]; [`Error::Tune`] for an invalid spec or an infeasible request (the
-/// message names the constraint and the best value reached).
+/// message names the constraint and the best value reached), and with
+/// [`flexarm_tune::Error::Interrupted`] once `stop` is raised.
 pub fn tune_controller(
     c: &ControllerPlan,
     plan: &TunePlan,
     nominal: &PlantModel,
     identified: Option<&PlantModel>,
     dt_s: f64,
+    stop: Option<&std::sync::atomic::AtomicBool>,
 ) -> Result<Tuned> {
     let fail = |e: flexarm_tune::Error| Error::Tune {
         context: format!("controller[{}] `{}`: tuning", c.index, c.name),
@@ -160,14 +164,16 @@ pub fn tune_controller(
         cause: e,
     };
     let pb = problem(c, nominal, identified, dt_s)?;
-    let outcome = tune(&pb, &plan.spec).map_err(fail)?;
+    let outcome = tune_with_stop(&pb, &plan.spec, stop).map_err(fail)?;
     if !outcome.feasible {
         return Err(fail(flexarm_tune::Error::Infeasible {
             reason: infeasible_message(c, &plan.spec, &outcome),
         }));
     }
     let curve = match plan.pareto {
-        Some(n) => Some(pareto_from(&pb, &plan.spec, n, outcome.clone()).map_err(fail)?),
+        Some(n) => {
+            Some(pareto_from_with_stop(&pb, &plan.spec, n, outcome.clone(), stop).map_err(fail)?)
+        }
         None => None,
     };
     Ok(Tuned {

@@ -8,6 +8,7 @@ mod arm_damping_and_ties;
 mod custom_controllers;
 mod fuzz_findings;
 mod identification_table;
+mod interrupts;
 mod log_stream;
 mod mcap_log_roundtrip;
 mod mutated_scenes;

@@ -182,8 +182,8 @@ impl SceneRun {
 
 /// Designs every controller of a plan from an identification outcome, each as
 /// [`design_one`] (reusing the load stage's designs `pre` of the same plan, see
-/// [`RunOptions::designs`]). `stop` is polled between controllers: `Ok(None)` when it was
-/// raised.
+/// [`RunOptions::designs`]). `stop` is polled between controllers and by a scene's tuning
+/// before every evaluation: `Ok(None)` when it was raised.
 ///
 /// # Errors
 /// As [`design_controller`].
@@ -198,7 +198,14 @@ pub fn design_all(
         if stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
             return Ok(None);
         }
-        designs.push(design_one(plan, ident, pre, index)?);
+        match design_one_with_stop(plan, ident, pre, index, stop) {
+            Ok(d) => designs.push(d),
+            Err(Error::Tune {
+                cause: flexarm_tune::Error::Interrupted,
+                ..
+            }) => return Ok(None),
+            Err(e) => return Err(e),
+        }
     }
     Ok(Some(designs))
 }
@@ -215,6 +222,21 @@ pub fn design_one(
     pre: &[Option<ControllerDesign>],
     index: usize,
 ) -> Result<ControllerDesign> {
+    design_one_with_stop(plan, ident, pre, index, None)
+}
+
+/// [`design_one`], its tuning (if any) ended by `stop` ([`flexarm_tune::tune_with_stop`]).
+///
+/// # Errors
+/// As [`design_one`]; [`Error::Tune`] with [`flexarm_tune::Error::Interrupted`] once `stop`
+/// is raised during a tuning.
+pub fn design_one_with_stop(
+    plan: &ScenePlan,
+    ident: &IdentOutcome,
+    pre: &[Option<ControllerDesign>],
+    index: usize,
+    stop: Option<&AtomicBool>,
+) -> Result<ControllerDesign> {
     let Some(c) = plan.controllers.get(index) else {
         return Err(Error::Export {
             message: format!("no controller number {index}"),
@@ -224,8 +246,8 @@ pub fn design_one(
     Ok(match &c.tune {
         // `tune = { … }`: the tuned parameters, designed as any controller.
         Some(t) => {
-            let tuned =
-                crate::tune::tune_controller(c, t, &ident.nominal, identified, plan.sim.dt_s)?;
+            let dt_s = plan.sim.dt_s;
+            let tuned = crate::tune::tune_controller(c, t, &ident.nominal, identified, dt_s, stop)?;
             let mut d = design_controller(&tuned.plan, &ident.nominal, identified, plan.sim.dt_s)?;
             d.tuned = Some(Box::new(tuned));
             d
