@@ -71,13 +71,13 @@ impl CheckedVmMap {
     }
 }
 
-/// [`vm_map`], then every cell that has a 4-neighbour of the other verdict is re-checked
-/// with the adaptive verdict of [`OpenLoop::stability`] for the plant
+/// [`vm_map`](super::vm_map()), then every cell that has a 4-neighbour of the other
+/// verdict is re-checked with the adaptive verdict of [`OpenLoop::stability`] for the plant
 /// `K/s · R0 · e^{-Td s}` of that cell (roots of `χ`'s terms shared by all cells).
 ///
 /// # Errors
-/// See [`vm_map`]; a verdict error other than [`Error::Numerical`] (a pole on the axis,
-/// reported as `None`) is returned.
+/// See [`vm_map`](super::vm_map()); a verdict error other than [`Error::Numerical`] (a pole
+/// on the axis, reported as `None`) is returned.
 pub fn vm_map_checked(
     plant: &PlantModel,
     controller: &DelayTf,
