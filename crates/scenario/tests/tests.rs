@@ -9,6 +9,7 @@ mod custom_controllers;
 mod export;
 mod fuzz_findings;
 mod identification_table;
+mod interrupts;
 mod log_stream;
 mod mutated_scenes;
 mod noisy_sensor_metrics;

@@ -11,10 +11,13 @@
 //! to the generic verdict on the assembled `χ`, so the answer is always the one of
 //! [`super::OpenLoop::stability`] for that plant.
 
+use std::sync::atomic::AtomicBool;
+
 use num_complex::Complex64;
 
 use super::stability::{MAX_VERDICT_EVALUATIONS, Retarded, rhp_zeros, verdict};
-use super::{OpenLoop, VmMap, VmMapSpec, vm_map};
+use super::vm_map::{stopped, vm_map_with_stop};
+use super::{OpenLoop, VmMap, VmMapSpec};
 use crate::error::{Error, Result};
 use crate::plant_model::PlantModel;
 use crate::poly::Poly;
@@ -68,19 +71,34 @@ impl CheckedVmMap {
     }
 }
 
-/// [`vm_map`], then every cell that has a 4-neighbour of the other verdict is re-checked
-/// with the adaptive verdict of [`OpenLoop::stability`] for the plant
+/// [`vm_map`](super::vm_map()), then every cell that has a 4-neighbour of the other
+/// verdict is re-checked with the adaptive verdict of [`OpenLoop::stability`] for the plant
 /// `K/s · R0 · e^{-Td s}` of that cell (roots of `χ`'s terms shared by all cells).
 ///
 /// # Errors
-/// See [`vm_map`]; a verdict error other than [`Error::Numerical`] (a pole on the axis,
-/// reported as `None`) is returned.
+/// See [`vm_map`](super::vm_map()); a verdict error other than [`Error::Numerical`] (a pole
+/// on the axis, reported as `None`) is returned.
 pub fn vm_map_checked(
     plant: &PlantModel,
     controller: &DelayTf,
     spec: &VmMapSpec,
 ) -> Result<CheckedVmMap> {
-    let map = vm_map(plant, controller, spec)?;
+    vm_map_checked_with_stop(plant, controller, spec, None)
+}
+
+/// [`vm_map_checked`], looking at `stop` during the map
+/// ([`super::vm_map_with_stop`]) and before every boundary cell's verdict: a map within
+/// the largest documented grid can take hours, and a signal must end it.
+///
+/// # Errors
+/// As [`vm_map_checked`]; [`Error::Interrupted`] once `stop` is raised.
+pub fn vm_map_checked_with_stop(
+    plant: &PlantModel,
+    controller: &DelayTf,
+    spec: &VmMapSpec,
+    stop: Option<&AtomicBool>,
+) -> Result<CheckedVmMap> {
+    let map = vm_map_with_stop(plant, controller, spec, stop)?;
     let unit = PlantModel {
         gain: 1.0,
         delay_s: 0.0,
@@ -100,7 +118,14 @@ pub fn vm_map_checked(
                 let (map, family) = (&map, &family);
                 scope.spawn(move || {
                     part.iter()
-                        .map(|&(i, j)| check_cell(map, family, i, j))
+                        .map(|&(i, j)| {
+                            if stopped(stop) {
+                                return Err(Error::Interrupted {
+                                    what: "the VM map's boundary check".into(),
+                                });
+                            }
+                            check_cell(map, family, i, j)
+                        })
                         .collect::<Result<Vec<_>>>()
                 })
             })
