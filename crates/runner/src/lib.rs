@@ -7,6 +7,7 @@
 pub mod cli;
 pub mod commands;
 pub mod exit;
+pub mod files;
 #[cfg(feature = "live")]
 pub mod live;
 #[cfg(not(feature = "live"))]

@@ -148,10 +148,10 @@ fn flag_error(e: &Error) -> anyhow::Error {
     anyhow!("{flag}: {e}")
 }
 
-/// Writes a text file, naming the flag in the error.
+/// Writes a text file whole or not at all ([`crate::files::write_atomic`]), naming the flag
+/// in the error.
 fn write_file(flag: &str, path: &std::path::Path, text: &str) -> Result<()> {
-    std::fs::write(path, text)
-        .map_err(|e| anyhow!("{flag} {}: cannot write the file: {e}", path.display()))
+    crate::files::write_atomic(path, text.as_bytes()).map_err(|e| anyhow!("{flag}: {e:#}"))
 }
 
 /// `Some(v)` if finite, else JSON `null`.

@@ -63,6 +63,30 @@ pub fn main_page() -> Result<String> {
     String::from_utf8(page).context("the man page is not UTF-8")
 }
 
+/// Every page `clap_mangen::generate_to` writes (`flexarm.1` and one per visible
+/// subcommand, recursively), as (file name, roff) rendered in memory.
+///
+/// # Errors
+/// Rendering failed (it writes to memory only).
+pub fn pages() -> Result<Vec<(String, Vec<u8>)>> {
+    fn collect(cmd: clap::Command, out: &mut Vec<(String, Vec<u8>)>) -> Result<()> {
+        for sub in cmd.get_subcommands().filter(|s| !s.is_hide_set()).cloned() {
+            collect(sub, out)?;
+        }
+        let man = clap_mangen::Man::new(cmd);
+        let mut page = Vec::new();
+        man.render(&mut page)
+            .context("cannot render the man pages")?;
+        out.push((man.get_filename(), page));
+        Ok(())
+    }
+    let mut cmd = Cli::command().disable_help_subcommand(true);
+    cmd.build();
+    let mut out = Vec::new();
+    collect(cmd, &mut out)?;
+    Ok(out)
+}
+
 /// Prints the main page, or writes every page into `--out`.
 ///
 /// # Errors
@@ -73,8 +97,12 @@ pub fn man(args: &ManArgs) -> Result<u8> {
         Some(dir) => {
             std::fs::create_dir_all(dir)
                 .with_context(|| format!("cannot create the folder {}", dir.display()))?;
-            clap_mangen::generate_to(Cli::command(), dir)
-                .with_context(|| format!("cannot write the man pages to {}", dir.display()))?;
+            // Every page rendered in memory and staged: all of them appear, or none.
+            let mut staged = crate::files::Staged::new(dir)?;
+            for (name, page) in pages()? {
+                staged.write(&name, &page)?;
+            }
+            staged.commit()?;
             crate::outln!("man pages written to {}", dir.display());
         }
     }

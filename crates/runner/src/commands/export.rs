@@ -12,7 +12,7 @@
 //! experiment (on the scene's backend, or `--backend`): export runs it first, saying so on
 //! stderr with its duration, and names the model's source in the JSON (`model_source`).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, Result, anyhow, bail};
@@ -55,18 +55,6 @@ pub struct ExportArgs {
     /// (default: the scene's `[sim] backend`, as `flexarm run`).
     #[arg(long, value_name = "rapier|linear")]
     pub backend: Option<Backend>,
-}
-
-fn write(dir: &Path, file: &str, text: &str) -> Result<PathBuf> {
-    let path = dir.join(file);
-    let tmp = dir.join(format!(".{file}.{}.tmp", std::process::id()));
-    std::fs::write(&tmp, text)
-        .and_then(|()| std::fs::rename(&tmp, &path))
-        .map_err(|e| {
-            let _ = std::fs::remove_file(&tmp);
-            anyhow!("cannot write {}: {e}", path.display())
-        })?;
-    Ok(path)
 }
 
 /// Runs `flexarm export`.
@@ -133,25 +121,22 @@ pub fn run(args: &ExportArgs) -> Result<u8> {
     let dt_s = plan.sim.dt_s;
     let spec = export::exportable(&design, dt_s)?;
     let out = OutDir::prepare(&args.out_dir)?;
+    // The files (one, or the .h/.c pair) appear together or not at all.
     let result = (|| -> Result<Vec<PathBuf>> {
+        let mut staged = crate::files::Staged::new(&args.out_dir)?;
         match args.format {
             Format::Json => {
                 let doc = export::spec_to_json(&design, &spec, dt_s, &source)?;
                 let text = serde_json::to_string_pretty(&doc)? + "\n";
-                Ok(vec![write(
-                    &args.out_dir,
-                    &format!("{}.json", c.name),
-                    &text,
-                )?])
+                staged.write(&format!("{}.json", c.name), text.as_bytes())?;
             }
             Format::C => {
                 let (h, src) = export::to_c(&c.name, &spec, dt_s)?;
-                Ok(vec![
-                    write(&args.out_dir, &format!("{}.h", c.name), &h)?,
-                    write(&args.out_dir, &format!("{}.c", c.name), &src)?,
-                ])
+                staged.write(&format!("{}.h", c.name), h.as_bytes())?;
+                staged.write(&format!("{}.c", c.name), src.as_bytes())?;
             }
         }
+        staged.commit()
     })();
     match result {
         Ok(paths) => {

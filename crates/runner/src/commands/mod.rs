@@ -56,15 +56,14 @@ impl OutDir {
             path: path.to_path_buf(),
             created,
         };
-        let probe = path.join(format!(".flexarm-write-test.{}", std::process::id()));
-        if let Err(e) = std::fs::write(&probe, b"") {
+        // An unpredictable, O_EXCL name: a link planted in the folder is never followed.
+        if let Err(e) = crate::files::probe_dir(path) {
             out.discard_if_empty();
             return Err(anyhow::anyhow!(
                 "the output folder {} is not writable: {e}",
                 path.display()
             ));
         }
-        let _ = std::fs::remove_file(&probe);
         Ok(out)
     }
 

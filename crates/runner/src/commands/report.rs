@@ -15,11 +15,13 @@
 //!   ├─ [identification] FRF estimate at the excited lines vs identified and nominal models
 //!   │                   ─▶ ident-magnitude.svg, ident-phase.svg
 //!   └─ index.html (figures + captions + metric tables), report.json, [<stem>.mcap]
+//! every file staged in a temporary folder inside DIR, renamed into DIR once all are written
+//! (crate::files::Staged): a failed or interrupted report leaves DIR as it was
 //! ```
 //!
 //! Exit codes as `flexarm run`: 0 every expectation holds, 1 one failed, 2 error.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::Args;
@@ -35,6 +37,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use super::progress::SceneProgress;
 use super::{OutDir, THREADS, stop_flag};
 use crate::exit::{EXIT_EXPECTATION_FAILED, EXIT_OK};
+use crate::files::Staged;
 
 /// Flags of `flexarm report`.
 #[derive(Debug, Args)]
@@ -54,24 +57,6 @@ pub struct ReportArgs {
     /// Also write the MCAP log of the runs as `DIR/<scene stem>.mcap`.
     #[arg(long)]
     pub mcap: bool,
-}
-
-/// Writes `dir/name` atomically: a temporary file in the same folder, synced, then renamed;
-/// on failure the temporary file is removed and no partial file is left.
-fn write(dir: &Path, name: &str, text: &str) -> Result<PathBuf> {
-    use std::io::Write as _;
-    let path = dir.join(name);
-    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
-    let written = std::fs::File::create(&tmp).and_then(|mut f| {
-        f.write_all(text.as_bytes())?;
-        f.sync_all()
-    });
-    let renamed = written.and_then(|()| std::fs::rename(&tmp, &path));
-    if let Err(e) = renamed {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(anyhow::anyhow!("cannot write {}: {e}", path.display()));
-    }
-    Ok(path)
 }
 
 /// Runs `flexarm report`.
@@ -126,8 +111,11 @@ fn report(
     if stop.load(Ordering::SeqCst) {
         anyhow::bail!("interrupted: no report was written");
     }
+    // Every file is written into a staging folder inside DIR and renamed into DIR only
+    // once all are written: a failure (a full disk, a signal) leaves DIR as it was.
+    let mut staged = Staged::new(&args.out_dir)?;
     for f in &figs {
-        write(&args.out_dir, &f.file, &f.svg)?;
+        staged.write(&f.file, f.svg.as_bytes())?;
     }
     bar.message("writing");
     let mcap = if args.mcap {
@@ -135,19 +123,16 @@ fn report(
             .scene
             .file_stem()
             .map_or_else(|| "scene".into(), |s| s.to_string_lossy().into_owned());
-        let log = flexarm_scenario::log::write(
-            &args.out_dir.join(format!("{stem}.mcap")),
-            loaded,
-            &report,
-            Some(stop),
-        )
-        .context("cannot write the MCAP log")?;
-        Value::String(log.path.display().to_string())
+        let name = format!("{stem}.mcap");
+        flexarm_scenario::log::write(&staged.path(&name), loaded, &report, Some(stop))
+            .context("cannot write the MCAP log")?;
+        staged.add(&name)?;
+        Value::String(staged.final_path(&name).display().to_string())
     } else {
         Value::Null
     };
     let html = index_html(&loaded.plan, &args.scene, &report, &figs);
-    let index = write(&args.out_dir, "index.html", &html)?;
+    let index = staged.write("index.html", html.as_bytes())?;
     let doc = json!({
         "scene": args.scene.display().to_string(),
         "backend": report.backend.as_str(),
@@ -159,11 +144,14 @@ fn report(
         "figures": figs.iter().map(|f| json!({"file": f.file, "section": f.section, "caption": f.caption})).collect::<Vec<_>>(),
         "mcap": mcap,
     });
-    write(
-        &args.out_dir,
+    staged.write(
         "report.json",
-        &serde_json::to_string_pretty(&doc)?,
+        serde_json::to_string_pretty(&doc)?.as_bytes(),
     )?;
+    if stop.load(Ordering::SeqCst) {
+        anyhow::bail!("interrupted: no report was written");
+    }
+    staged.commit()?;
     crate::outln!("report: {} ({} figures)", index.display(), figs.len());
     Ok(if report.all_ok() {
         EXIT_OK

@@ -364,6 +364,9 @@ pub fn run(args: &SweepArgs) -> Result<u8> {
     let study = study_id(&base, &axes, design, args.backend, args.freeze_controllers)?;
     let belongs = |i: usize| shard.is_none_or(|s| s.contains(i));
     // The output file is checked (and a resumed one read) before any work.
+    if let Some(f) = &args.output {
+        output::check_output_path(f)?;
+    }
     let out = args
         .output
         .as_deref()

@@ -244,12 +244,8 @@ pub fn run(args: &TuneArgs) -> Result<u8> {
         let text = std::fs::read_to_string(&args.scene)
             .with_context(|| format!("cannot read {}", args.scene.display()))?;
         let tuned = tuned_scene(&text, c.index, &outcome.best)?;
-        std::fs::write(out, tuned).map_err(|e| {
-            anyhow!(
-                "--write-scene {}: cannot write the file: {e}",
-                out.display()
-            )
-        })?;
+        crate::files::write_atomic(out, tuned.as_bytes())
+            .map_err(|e| anyhow!("--write-scene: {e:#}"))?;
     }
     if args.json {
         let mut v = tuned_json(&spec, &outcome, curve.as_deref());

@@ -3,7 +3,8 @@
 //!
 //! ```text
 //! running:      each finished line appended (and flushed) to FILE.partial, in finishing order
-//! finished:     kept ∪ new lines, by index ─ FILE.tmp.<pid> ─ fsync ─ rename to FILE ─ remove
+//! finished:     kept ∪ new lines, by index ─ a temporary beside FILE (unpredictable name,
+//!               O_EXCL) ─ fsync ─ rename to FILE ─ remove
 //!               FILE.partial        (FILE is never seen half written)
 //! interrupted:  FILE.partial stays; `--resume` continues from it
 //! --resume:     the complete lines of FILE and FILE.partial of the same study (`"study"`)
@@ -37,25 +38,30 @@ pub fn partial_path(file: &Path) -> PathBuf {
     PathBuf::from(s)
 }
 
-/// Writes `text` to `path` atomically: a temporary file in the same folder, synced, renamed.
+/// Writes `text` to `path` whole or not at all ([`crate::files::write_atomic`]: an
+/// unpredictable temporary in the same folder, synced, renamed; never through a planted link).
 ///
 /// # Errors
-/// The folder is not writable or the rename fails, named.
+/// The folder is not writable, the rename fails, or `path` is a special file, named.
 pub fn write_atomic(path: &Path, text: &str) -> Result<()> {
-    let mut tmp = path.as_os_str().to_os_string();
-    tmp.push(format!(".tmp.{}", std::process::id()));
-    let tmp = PathBuf::from(tmp);
-    let result = (|| -> std::io::Result<()> {
-        let mut f = File::create(&tmp)?;
-        f.write_all(text.as_bytes())?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(anyhow!("cannot write {}: {e}", path.display()));
+    crate::files::write_atomic(path, text.as_bytes())
+}
+
+/// `--output FILE` must be a regular file or absent (FILE.partial is written beside it, and
+/// FILE replaced by rename): a device, FIFO or directory is refused before any work.
+///
+/// # Errors
+/// FILE exists and is not a regular file (a symlink is replaced, not followed).
+pub fn check_output_path(file: &Path) -> Result<()> {
+    match std::fs::symlink_metadata(file) {
+        Ok(m) if !(m.is_file() || m.file_type().is_symlink()) => bail!(
+            "--output {}: not a regular file; the lines are written whole to a regular file \
+             (FILE.partial beside it meanwhile): give a file path, or omit --output to print \
+             them to standard output",
+            file.display()
+        ),
+        _ => Ok(()),
     }
-    Ok(())
 }
 
 /// The complete lines of a file of sweep lines, by index: lines that end with a newline and
@@ -144,11 +150,8 @@ impl Output {
             text.push_str(line);
             text.push('\n');
         }
-        write_atomic(&partial, &text)?;
-        let f = std::fs::OpenOptions::new()
-            .append(true)
-            .open(&partial)
-            .with_context(|| format!("cannot open {}", partial.display()))?;
+        // The partial file written is the one appended to (no second open by name).
+        let f = crate::files::persist(&partial, text.as_bytes())?;
         Ok(Self {
             file: file.to_path_buf(),
             partial,
