@@ -2,6 +2,10 @@
 //! the rapier arm with 1, 4 and 8 segments and the linear twin with 1 and 8 segments.
 //! Real-time factor = 1 ms / (time per step).
 //!
+//! `rapier_cost_n{8,32}_s{4,40}` steps the rapier plant with 8 and 32 segments at 4 and 40
+//! substeps: time per step ÷ (segments × substeps) is the per-segment-substep cost the
+//! scenario layer's CPU budget multiplies (`flexarm_scenario::plan::budget`).
+//!
 //! `rapier_arm_only_n1` steps the bare [`RapierArm`] (one `PhysicsWorld::step` plus setting the
 //! hub torque, no motor, delay line or sensor): the difference to `rapier_step_n1` is the cost
 //! of flexarm's own code around rapier.
@@ -51,6 +55,14 @@ fn benches(c: &mut Criterion) {
     for n in [1usize, 4, 8] {
         match RapierPlant::new(&params(n)) {
             Ok(mut p) => bench_step(c, &format!("rapier_step_n{n}"), &mut p),
+            Err(e) => panic!("rapier n={n}: {e}"),
+        }
+    }
+    for (n, substeps) in [(8usize, 4usize), (8, 40), (32, 4), (32, 40)] {
+        let mut p = params(n);
+        p.sim.substeps = substeps;
+        match RapierPlant::new(&p) {
+            Ok(mut plant) => bench_step(c, &format!("rapier_cost_n{n}_s{substeps}"), &mut plant),
             Err(e) => panic!("rapier n={n}: {e}"),
         }
     }

@@ -226,11 +226,28 @@ const HAND_WRITTEN: &str = r#"{"index":0,"params":{"arm.gain":1.0},"stable":true
 {"index":3,"params":{"arm.gain":4.0},"stable":true,"runs":[{"controller":"p","case":"step","stable":true,"settling_time_s":3.0,"overshoot_pct":0.0,"disturbance_peak":null,"disturbance_residual":null},{"controller":"p","case":"dist","stable":false,"settling_time_s":null,"overshoot_pct":null,"disturbance_peak":0.6,"disturbance_residual":null}]}
 "#;
 
+/// [`HAND_WRITTEN`] with each line's digest, as `flexarm sweep` writes it (blank lines kept).
+fn hand_written() -> String {
+    HAND_WRITTEN
+        .lines()
+        .map(|l| {
+            if l.trim().is_empty() {
+                String::new()
+            } else {
+                flexarm::commands::sweep::output::seal(serde_json::from_str(l).expect("json"))
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+        + "\n"
+}
+
 #[test]
 fn summary_numbers_on_a_hand_written_file() {
     let dir = tempfile::tempdir().expect("tmp");
     // Two "shards": lines 1-2 (indices 0, 2) and the rest (a blank line, indices 1, 3).
-    let all: Vec<&str> = HAND_WRITTEN.lines().collect();
+    let text = hand_written();
+    let all: Vec<&str> = text.lines().collect();
     let (a, b) = all.split_at(2);
     let f1 = dir.path().join("shard1.jsonl");
     let f2 = dir.path().join("shard2.jsonl");
@@ -285,9 +302,7 @@ fn summary_numbers_on_a_hand_written_file() {
     {
         use std::io::Write;
         let mut stdin = child.stdin.take().expect("stdin");
-        stdin
-            .write_all(HAND_WRITTEN.as_bytes())
-            .expect("write stdin");
+        stdin.write_all(text.as_bytes()).expect("write stdin");
     }
     let o = child.wait_with_output().expect("wait");
     let table = stdout(&o);

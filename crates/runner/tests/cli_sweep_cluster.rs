@@ -357,9 +357,38 @@ fn a_resumed_sweep_equals_an_uninterrupted_one_and_skips_finished_points() {
         "the partial file is removed once FILE is complete"
     );
 
-    // The kept points are not run again: a marked line survives the resume.
-    let marked = lines[0].replacen("\"index\":0", "\"index\":0,\"marker\":1", 1);
+    // The kept points are not run again: a marked line (sealed again, so that its digest
+    // holds) survives the resume.
+    let mut v: serde_json::Value = serde_json::from_str(lines[0]).expect("json");
+    v["marker"] = serde_json::json!(1);
+    let marked = flexarm::commands::sweep::output::seal(v);
     assert_ne!(marked, lines[0]);
+    std::fs::write(&partial, format!("{marked}\n")).expect("partial");
+    // Against FILE's own line for that point, it is a conflict: neither is preferred.
+    let o = flexarm_env(
+        &study(&p, &["--output", res.to_str().expect("r"), "--resume"])
+            .iter()
+            .map(String::as_str)
+            .collect::<Vec<_>>(),
+        &[],
+    );
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("different lines for point 0"), "{err}");
+    // An edited line (its digest no longer holds) is refused by file and line number.
+    let edited = lines[0].replacen("\"index\":0", "\"index\":0,\"marker\":1", 1);
+    std::fs::write(&partial, format!("{}\n{edited}\n", lines[1])).expect("partial");
+    let o = flexarm_env(
+        &study(&p, &["--output", res.to_str().expect("r"), "--resume"])
+            .iter()
+            .map(String::as_str)
+            .collect::<Vec<_>>(),
+        &[],
+    );
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("resumed.jsonl.partial:2: the digest"), "{err}");
+    std::fs::remove_file(&res).expect("remove FILE");
     std::fs::write(&partial, format!("{marked}\n")).expect("partial");
     run_study(&p, &["--output", res.to_str().expect("r"), "--resume"], &[]);
     let again = std::fs::read_to_string(&res).expect("resumed");

@@ -45,5 +45,5 @@ pub mod tune;
 pub mod verdict;
 
 pub use error::{Error, Result};
-pub use load::LoadedScene;
+pub use load::{LoadOptions, LoadedScene};
 pub use plan::ScenePlan;

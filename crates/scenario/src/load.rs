@@ -24,6 +24,7 @@ use std::path::{Path, PathBuf};
 use flexarm_control::PlantModel;
 
 use crate::design::{ControllerDesign, design_controller};
+use crate::plan::budget::Limits;
 use crate::plan::{ControllerPlan, ModelPlan, ScenePlan, Tuning};
 use crate::scene::{Backend, FieldPath, Issue, Scene, SceneError, read_scene_text};
 
@@ -99,17 +100,39 @@ impl LoadedScene {
         }
     }
 
-    fn from_text_inner(
+    /// [`LoadedScene::load`] with the command line's options: the backend that will run
+    /// and the limits that protect the machine ([`LoadOptions`]). Every command that plans
+    /// a scene loads it through this (or [`LoadedScene::from_text_with`]).
+    ///
+    /// # Errors
+    /// As [`LoadedScene::load`]; a scene beyond `options.limits` names the field, the
+    /// estimate and the flag that raises the limit.
+    pub fn load_with(path: &Path, options: &LoadOptions) -> Result<Self, SceneError> {
+        let text = read_scene_text(path)?;
+        Self::from_text_with(text, path, options)
+    }
+
+    /// [`LoadedScene::from_text`] with the command line's options, as
+    /// [`LoadedScene::load_with`].
+    ///
+    /// # Errors
+    /// As [`LoadedScene::load_with`].
+    pub fn from_text_with(
         text: String,
         path: &Path,
-        backend: Option<Backend>,
+        options: &LoadOptions,
     ) -> Result<Self, SceneError> {
         let scene = Scene::parse(&text, path)?;
         let mut designs = Vec::new();
-        let plan = ScenePlan::build(&scene, backend, |c, nominal, dt_s| {
-            designs = preflight(c, nominal, dt_s)?;
-            Ok(())
-        })
+        let plan = ScenePlan::build(
+            &scene,
+            options.backend,
+            &options.limits,
+            |c, nominal, dt_s| {
+                designs = preflight(c, nominal, dt_s)?;
+                Ok(())
+            },
+        )
         .map_err(|issue| issue.locate(&text, path))?;
         Ok(Self {
             path: path.to_path_buf(),
@@ -119,6 +142,31 @@ impl LoadedScene {
             designs,
         })
     }
+
+    fn from_text_inner(
+        text: String,
+        path: &Path,
+        backend: Option<Backend>,
+    ) -> Result<Self, SceneError> {
+        Self::from_text_with(
+            text,
+            path,
+            &LoadOptions {
+                backend,
+                limits: Limits::default(),
+            },
+        )
+    }
+}
+
+/// What the command line decides about loading a scene: the backend that will run and the
+/// limits that protect the machine (a scene cannot raise them).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct LoadOptions {
+    /// `--backend` (`None`: the scene's `sim.backend`).
+    pub backend: Option<Backend>,
+    /// `--max-samples`, `--max-rapier-cpu-s` (default: [`Limits::default`]).
+    pub limits: Limits,
 }
 
 impl ScenePlan {
@@ -140,7 +188,7 @@ impl ScenePlan {
     /// # Errors
     /// As [`ScenePlan::new`].
     pub fn on_backend(scene: &Scene, backend: Option<Backend>) -> Result<Self, Issue> {
-        Self::build(scene, backend, |c, nominal, dt_s| {
+        Self::build(scene, backend, &Limits::default(), |c, nominal, dt_s| {
             preflight(c, nominal, dt_s).map(drop)
         })
     }

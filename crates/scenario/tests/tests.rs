@@ -5,6 +5,7 @@
 mod common;
 
 mod arm_damping_and_ties;
+mod budget_limits;
 mod custom_controllers;
 mod fuzz_findings;
 mod identification_table;

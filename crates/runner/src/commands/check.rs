@@ -24,6 +24,10 @@ pub struct CheckArgs {
     /// Scene files to validate.
     #[arg(required = true, value_name = "SCENE")]
     pub scenes: Vec<PathBuf>,
+    /// The limits `run` will apply (`--max-samples`, `--max-rapier-cpu-s`): check refuses
+    /// what run would.
+    #[command(flatten)]
+    pub limits: super::LimitArgs,
 }
 
 /// Runs `flexarm check`.
@@ -32,8 +36,9 @@ pub struct CheckArgs {
 /// None of its own: invalid scenes are reported and give exit code 2.
 pub fn run(args: &CheckArgs) -> Result<u8> {
     let mut code = EXIT_OK;
+    let options = args.limits.options(None)?;
     for path in &args.scenes {
-        match LoadedScene::load(path) {
+        match LoadedScene::load_with(path, &options) {
             Ok(loaded) => {
                 crate::outln!(
                     "ok  {}  ({} controller(s), {} case(s), {} expectation rule(s))",

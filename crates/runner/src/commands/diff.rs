@@ -45,7 +45,14 @@ pub struct DiffArgs {
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// Largest input read (bytes, each of A and B): a `run --json` output is far smaller;
+    /// a larger file, or one that is not a regular file, is refused.
+    #[arg(long = "max-input-bytes", value_name = "BYTES", default_value_t = DEFAULT_MAX_INPUT_BYTES)]
+    pub max_input_bytes: u64,
 }
+
+/// Default of `--max-input-bytes` of `diff` and `sweep-summary`: 256 MiB.
+pub const DEFAULT_MAX_INPUT_BYTES: u64 = 256 << 20;
 
 /// Which way a metric gets worse.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -177,13 +184,14 @@ impl Diff {
     }
 }
 
-/// Reads `run --json` output: JSON Lines, or one JSON object or array.
+/// Reads `run --json` output: JSON Lines, or one JSON object or array, of at most
+/// `max_bytes` ([`crate::files::read_capped`]).
 ///
 /// # Errors
-/// The file cannot be read, or holds something other than scene objects.
-pub fn read_runs(path: &Path) -> Result<Vec<Value>> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+/// The file cannot be read, is larger than `max_bytes` or not a regular file, or holds
+/// something other than scene objects.
+pub fn read_runs(path: &Path, max_bytes: u64) -> Result<Vec<Value>> {
+    let text = crate::files::read_capped(path, max_bytes, "diff", Some("--max-input-bytes"))?;
     let values: Vec<Value> = match serde_json::from_str::<Value>(&text) {
         Ok(Value::Array(items)) => items,
         Ok(v) => vec![v],
@@ -511,8 +519,8 @@ pub fn run(args: &DiffArgs) -> Result<u8> {
             args.tolerance
         );
     }
-    let a = read_runs(&args.a)?;
-    let b = read_runs(&args.b)?;
+    let a = read_runs(&args.a, args.max_input_bytes)?;
+    let b = read_runs(&args.b, args.max_input_bytes)?;
     let d = diff(&a, &b, args.tolerance);
     if args.json {
         crate::outln!("{}", serde_json::to_string(&to_json(&d, args.tolerance))?);

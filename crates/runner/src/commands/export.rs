@@ -55,6 +55,9 @@ pub struct ExportArgs {
     /// (default: the scene's `[sim] backend`, as `flexarm run`).
     #[arg(long, value_name = "rapier|linear")]
     pub backend: Option<Backend>,
+    /// The limits that protect the machine (`--max-samples`, `--max-rapier-cpu-s`).
+    #[command(flatten)]
+    pub limits: super::LimitArgs,
 }
 
 /// Runs `flexarm export`.
@@ -64,7 +67,7 @@ pub struct ExportArgs {
 /// not a C identifier (for `c`), a failed identification or design, or a file that cannot
 /// be written.
 pub fn run(args: &ExportArgs) -> Result<u8> {
-    let loaded = LoadedScene::load_on(&args.scene, args.backend)?;
+    let loaded = LoadedScene::load_with(&args.scene, &args.limits.options(args.backend)?)?;
     let plan = &loaded.plan;
     let scene = args.scene.display();
     let index = plan

@@ -25,6 +25,9 @@ pub struct IdentifyArgs {
     /// Simulation backend (default: the scene's `sim.backend`).
     #[arg(long, value_name = "rapier|linear")]
     pub backend: Option<Backend>,
+    /// The limits that protect the machine (`--max-samples`, `--max-rapier-cpu-s`).
+    #[command(flatten)]
+    pub limits: super::LimitArgs,
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -35,7 +38,7 @@ pub struct IdentifyArgs {
 /// # Errors
 /// An invalid scene (file:line:col), a scene without experiment, or a failed experiment/fit.
 pub fn run(args: &IdentifyArgs) -> Result<u8> {
-    let loaded = LoadedScene::load_on(&args.scene, args.backend)?;
+    let loaded = LoadedScene::load_with(&args.scene, &args.limits.options(args.backend)?)?;
     if loaded.plan.ident.is_none() {
         bail!(
             "{}: `identification.mode` is \"nominal\": nothing to identify; set \

@@ -20,6 +20,8 @@ use std::sync::OnceLock;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::{Context, Result};
+use flexarm_scenario::LoadOptions;
+use flexarm_scenario::plan::budget;
 
 /// Worker threads of the closed-loop runs (the machine has two cores).
 pub const THREADS: usize = 2;
@@ -34,6 +36,50 @@ pub fn stop_flag() -> &'static AtomicBool {
         let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
         flag
     })
+}
+
+/// The limits that protect the machine, raised on the command line only: a scene's
+/// `sim.max_samples` may lower the sample cap, never raise it
+/// (`flexarm_scenario::plan::budget`).
+#[derive(Debug, Clone, Copy, clap::Args)]
+pub struct LimitArgs {
+    /// Most closed-loop samples over every (controller, case) run of a scene (≥ 1; every
+    /// sample is kept and logged, ~104 bytes each).
+    #[arg(
+        long = "max-samples",
+        value_name = "N",
+        default_value_t = budget::DEFAULT_MAX_SAMPLES,
+        value_parser = clap::value_parser!(u64).range(1..)
+    )]
+    pub max_samples: u64,
+    /// Most estimated CPU time of a scene on the rapier backend (s, > 0): segments ×
+    /// sub-steps × samples × the measured cost of one segment sub-step.
+    #[arg(
+        long = "max-rapier-cpu-s",
+        value_name = "S",
+        default_value_t = budget::DEFAULT_MAX_RAPIER_CPU_S
+    )]
+    pub max_rapier_cpu_s: f64,
+}
+
+impl LimitArgs {
+    /// The load options of a command: these limits and its `--backend`.
+    ///
+    /// # Errors
+    /// `--max-rapier-cpu-s` not a finite number > 0.
+    pub fn options(&self, backend: Option<flexarm_plant::Backend>) -> Result<LoadOptions> {
+        let s = self.max_rapier_cpu_s;
+        if !(s.is_finite() && s > 0.0) {
+            anyhow::bail!("--max-rapier-cpu-s {s}: must be a finite time > 0 s");
+        }
+        Ok(LoadOptions {
+            backend,
+            limits: budget::Limits {
+                max_samples: self.max_samples,
+                max_rapier_cpu_s: s,
+            },
+        })
+    }
 }
 
 /// An output folder, checked for writing before any work.

@@ -51,6 +51,9 @@ pub struct ReportArgs {
     /// Simulation backend (default: the scene's `sim.backend`).
     #[arg(long, value_name = "rapier|linear")]
     pub backend: Option<Backend>,
+    /// The limits that protect the machine (`--max-samples`, `--max-rapier-cpu-s`).
+    #[command(flatten)]
+    pub limits: super::LimitArgs,
     /// Allow the scene's `kind = "external"` controllers to start their programs.
     #[arg(long)]
     pub allow_external: bool,
@@ -65,7 +68,7 @@ pub struct ReportArgs {
 /// An invalid scene (before anything is written), a failed run, study or figure, or a file
 /// that cannot be written.
 pub fn run(args: &ReportArgs) -> Result<u8> {
-    let loaded = LoadedScene::load_on(&args.scene, args.backend)?;
+    let loaded = LoadedScene::load_with(&args.scene, &args.limits.options(args.backend)?)?;
     let stop = stop_flag();
     let out_dir = OutDir::prepare(&args.out_dir)?;
     let bar = SceneProgress::new(

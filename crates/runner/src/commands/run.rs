@@ -49,6 +49,9 @@ pub struct RunArgs {
     /// Simulation backend for every scene (default: each scene's `sim.backend`).
     #[arg(long, value_name = "rapier|linear")]
     pub backend: Option<Backend>,
+    /// The limits that protect the machine (`--max-samples`, `--max-rapier-cpu-s`).
+    #[command(flatten)]
+    pub limits: super::LimitArgs,
     /// Loop-signal log rate (Hz), overriding each scene's `[log] signal_rate_hz`.
     #[arg(long, value_name = "HZ")]
     pub log_rate_hz: Option<f64>,
@@ -110,10 +113,11 @@ fn mcap_path(out_dir: &Path, scene_path: &Path) -> PathBuf {
 pub fn run(args: &RunArgs) -> Result<u8> {
     // Installed first: a signal during planning already takes the graceful path.
     let stop = stop_flag();
+    let options = args.limits.options(args.backend)?;
     let mut scenes = args
         .scenes
         .iter()
-        .map(|p| LoadedScene::load_on(p, args.backend))
+        .map(|p| LoadedScene::load_with(p, &options))
         .collect::<Result<Vec<_>, _>>()?;
     for loaded in &mut scenes {
         apply_log_flags(args, loaded)?;

@@ -34,8 +34,9 @@
 //! "case", "stable", "settling_time_s", "overshoot_pct", "disturbance_peak",
 //! "disturbance_residual"}], "controllers": "frozen" | "redesigned", "frozen": {name: {"model",
 //! "design"}} (frozen only), "points" (of the whole study), "study" (fingerprint of the scene
-//! and the flags that define the points)}` (a metric that does not apply or was not reached
-//! is `null`). A point whose scene is invalid or whose pipeline fails has `"error"` and no runs.
+//! and the flags that define the points), "digest" (of the whole line: [`output::line_digest`],
+//! checked by `--resume` and `sweep-summary`)}` (a metric that does not apply or was not
+//! reached is `null`). A point whose scene is invalid or whose pipeline fails has `"error"` and no runs.
 
 pub mod freeze;
 pub mod glob;
@@ -57,8 +58,9 @@ use serde_json::{Map, Value, json};
 
 use flexarm_plant::Backend;
 use flexarm_scenario::pipeline::{self, RunOptions};
+use flexarm_scenario::plan::budget;
 use flexarm_scenario::scene::{CaseKind, SceneError};
-use flexarm_scenario::{LoadedScene, ScenePlan};
+use flexarm_scenario::{LoadOptions, LoadedScene, ScenePlan};
 
 use crate::exit::EXIT_OK;
 
@@ -69,6 +71,8 @@ pub use summary::{SweepSummaryArgs, run as summary};
 
 /// Most points of one sweep process (a larger study is split with `--shard`).
 pub const MAX_POINTS: usize = 1_000_000;
+/// Default memory budget of the points in flight (GB): `--max-memory-gb`.
+pub const DEFAULT_MAX_MEMORY_GB: f64 = 4.0;
 /// Most worker threads per core.
 pub const MAX_THREADS_PER_CORE: usize = 8;
 
@@ -113,16 +117,24 @@ pub struct SweepArgs {
     /// Worker threads (default: every core).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Memory budget of the points in flight (GB, > 0): worker threads × a point's kept
+    /// samples must fit (the default thread count is lowered to fit).
+    #[arg(long = "max-memory-gb", value_name = "GB", default_value_t = DEFAULT_MAX_MEMORY_GB)]
+    pub max_memory_gb: f64,
     /// Simulation backend for every point (default: the scene's `sim.backend`).
     #[arg(long, value_name = "rapier|linear")]
     pub backend: Option<Backend>,
+    /// The limits that protect the machine (`--max-samples`, `--max-rapier-cpu-s`).
+    #[command(flatten)]
+    pub limits: super::LimitArgs,
     /// Duration of every case (s): sets `sim.duration_s` and every case's `duration_s`.
     #[arg(long, value_name = "S")]
     pub duration: Option<f64>,
 }
 
 /// The plan of one point: the tree with every axis set, through the scene parser and the
-/// plan's checks (those of `backend`, the `--backend` flag, when given).
+/// plan's checks (those of `options`: the `--backend` flag, when given, and the command
+/// line's limits).
 ///
 /// # Errors
 /// As [`set_param`], or the scene's own message when the point is not a valid scene.
@@ -131,7 +143,7 @@ pub fn point_scene(
     axes: &[SweepAxis],
     values: &[f64],
     scene_path: &std::path::Path,
-    backend: Option<Backend>,
+    options: &LoadOptions,
 ) -> Result<(ScenePlan, Vec<f64>)> {
     let mut tree = base.clone();
     let mut used = Vec::with_capacity(axes.len());
@@ -139,7 +151,7 @@ pub fn point_scene(
         used.push(set_param(&mut tree, &a.path, v)?);
     }
     let text = toml::to_string(&tree).context("cannot write the edited scene")?;
-    let loaded = LoadedScene::from_text_on(text, scene_path, backend).map_err(|e| match e {
+    let loaded = LoadedScene::from_text_with(text, scene_path, options).map_err(|e| match e {
         // The line and column refer to the edited text, not the file: name the field only.
         SceneError::Invalid { field, message, .. } => {
             anyhow!("{}: `{field}`: {message}", scene_path.display())
@@ -168,7 +180,7 @@ pub fn run_point(
     design: Sampling,
     index: usize,
     scene_path: &std::path::Path,
-    backend: Option<Backend>,
+    options: &LoadOptions,
     common: &Map<String, Value>,
 ) -> Result<Value> {
     let values = point_values(axes, design, index);
@@ -188,7 +200,7 @@ pub fn run_point(
             "runs": [],
         }))
     };
-    let (scene, used) = match point_scene(base, axes, &values, scene_path, backend) {
+    let (scene, used) = match point_scene(base, axes, &values, scene_path, options) {
         Ok(x) => x,
         Err(e) => {
             for (a, v) in axes.iter().zip(&values) {
@@ -200,8 +212,8 @@ pub fn run_point(
     for (a, v) in axes.iter().zip(&used) {
         params.insert(a.path.clone(), Value::from(*v));
     }
-    let options = RunOptions {
-        backend,
+    let run_options = RunOptions {
+        backend: options.backend,
         threads: 1,
         // A signal stops the points in flight too (their loops poll it).
         stop: Some(super::stop_flag()),
@@ -209,7 +221,7 @@ pub fn run_point(
         external_dir: None,
         ..RunOptions::default()
     };
-    let report = match pipeline::run_scene(&scene, &options) {
+    let report = match pipeline::run_scene(&scene, &run_options) {
         Ok(r) => r,
         Err(e) => return Ok(failed(params, e.into())),
     };
@@ -296,6 +308,46 @@ pub fn study_id(
     Ok(format!("{:016x}", output::fnv1a64(&s)))
 }
 
+/// Bytes a point keeps while it runs: its closed-loop samples (every run's signals) and its
+/// identification record, at [`budget::BYTES_PER_SAMPLE`] each (an estimate).
+fn plan_bytes(plan: &ScenePlan) -> f64 {
+    let record = plan.ident.as_ref().map_or(0.0, |i| {
+        i.excitation.periods as f64 * i.excitation.period_s / plan.sim.dt_s
+    });
+    (plan.total_samples() as f64 + record) * budget::BYTES_PER_SAMPLE
+}
+
+/// The worker threads: `--threads` (or every core) within the memory budget of the points
+/// in flight, `--max-memory-gb` (default [`DEFAULT_MAX_MEMORY_GB`]): threads × a point's
+/// bytes. The default is lowered to fit (with a note); an explicit `--threads` beyond it is
+/// refused. One thread is always allowed (a point alone is bounded by `--max-samples`).
+fn threads_within_budget(args: &SweepArgs, cores: usize, point_bytes: f64) -> Result<usize> {
+    let gb = args.max_memory_gb;
+    if !(gb.is_finite() && gb > 0.0) {
+        bail!("--max-memory-gb {gb}: must be a finite size > 0 GB");
+    }
+    let fit = ((gb * 1e9 / point_bytes.max(1.0)).floor() as usize).max(1);
+    match args.threads {
+        Some(t) if t > fit => bail!(
+            "--threads {t}: {t} points in flight would keep ~{:.2} GB ({:.3} GB per point); the \
+             budget is --max-memory-gb {gb}: use --threads {fit} or fewer, or raise \
+             --max-memory-gb",
+            t as f64 * point_bytes / 1e9,
+            point_bytes / 1e9
+        ),
+        Some(t) => Ok(t),
+        None if cores > fit => {
+            crate::errln!(
+                "sweep: {fit} worker thread(s), not {cores}: a point keeps ~{:.3} GB and the \
+                 budget is --max-memory-gb {gb}",
+                point_bytes / 1e9
+            );
+            Ok(fit)
+        }
+        None => Ok(cores),
+    }
+}
+
 /// Runs `flexarm sweep`.
 ///
 /// # Errors
@@ -344,7 +396,9 @@ pub fn run(args: &SweepArgs) -> Result<u8> {
     let stop = super::stop_flag();
     // The file itself must be a valid scene on the backend that runs (its own
     // file:line:col messages).
-    let text = LoadedScene::load_on(&args.scene, args.backend)?.text;
+    let load = args.limits.options(args.backend)?;
+    let loaded = LoadedScene::load_with(&args.scene, &load)?;
+    let (text, base_plan) = (loaded.text, loaded.plan);
     let mut base: toml::Table = text
         .parse()
         .with_context(|| format!("{}: cannot read the value tree", args.scene.display()))?;
@@ -373,7 +427,7 @@ pub fn run(args: &SweepArgs) -> Result<u8> {
         .map(|f| output::Output::open(f, args.resume, &study, belongs))
         .transpose()?;
     let frozen = if args.freeze_controllers {
-        let Some(f) = freeze::freeze(&base, &args.scene, args.backend, stop)
+        let Some(f) = freeze::freeze(&base, &args.scene, &load, stop)
             .context("--freeze-controllers: the base scene's design")?
         else {
             bail!("interrupted: no line was written");
@@ -383,19 +437,17 @@ pub fn run(args: &SweepArgs) -> Result<u8> {
         None
     };
     let tree = frozen.as_ref().map_or(&base, |f| &f.tree);
-    // Every axis path must exist, and both ends of its range must give valid scenes.
+    // Every axis path must exist, and both ends of its range must give valid scenes; the
+    // largest of them sizes a point's memory.
+    let mut point_bytes = plan_bytes(&base_plan);
     for a in &axes {
         for v in [a.lo, a.hi] {
-            point_scene(
-                tree,
-                std::slice::from_ref(a),
-                &[v],
-                &args.scene,
-                args.backend,
-            )
-            .with_context(|| format!("--vary {} = {v}", a.path))?;
+            let (plan, _) = point_scene(tree, std::slice::from_ref(a), &[v], &args.scene, &load)
+                .with_context(|| format!("--vary {} = {v}", a.path))?;
+            point_bytes = point_bytes.max(plan_bytes(&plan));
         }
     }
+    let threads = threads_within_budget(args, cores, point_bytes)?;
     let mut common = Map::new();
     common.insert(
         "controllers".into(),
@@ -422,7 +474,6 @@ pub fn run(args: &SweepArgs) -> Result<u8> {
             indices.len()
         );
     }
-    let backend = args.backend;
     let bar = if std::io::stderr().is_terminal() {
         ProgressBar::with_draw_target(Some(indices.len() as u64), ProgressDrawTarget::stderr())
     } else {
@@ -433,10 +484,7 @@ pub fn run(args: &SweepArgs) -> Result<u8> {
     {
         bar.set_style(style.progress_chars("=> "));
     }
-    let mut builder = rayon::ThreadPoolBuilder::new();
-    if let Some(t) = args.threads {
-        builder = builder.num_threads(t);
-    }
+    let builder = rayon::ThreadPoolBuilder::new().num_threads(threads);
     let pool = builder.build().context("cannot start the worker threads")?;
     let lines: Vec<Result<(usize, String)>> = pool.install(|| {
         indices
@@ -445,8 +493,8 @@ pub fn run(args: &SweepArgs) -> Result<u8> {
                 if stop.load(Ordering::Relaxed) {
                     return Err(anyhow!("interrupted"));
                 }
-                let line = run_point(tree, &axes, design, i, &args.scene, backend, &common)
-                    .and_then(|v| serde_json::to_string(&v).map_err(Into::into))?;
+                let line = run_point(tree, &axes, design, i, &args.scene, &load, &common)
+                    .map(output::seal)?;
                 // A point counts as done once it is in the partial file.
                 if !stop.load(Ordering::Relaxed)
                     && let Some(o) = &out

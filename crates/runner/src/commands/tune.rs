@@ -96,6 +96,9 @@ pub struct TuneArgs {
     /// Simulation backend of the identification experiment (default: the scene's).
     #[arg(long, value_name = "rapier|linear")]
     pub backend: Option<Backend>,
+    /// The limits that protect the machine (`--max-samples`, `--max-rapier-cpu-s`).
+    #[command(flatten)]
+    pub limits: super::LimitArgs,
     /// Write a copy of the scene with the tuned controller to this file (comments are not
     /// kept).
     #[arg(long = "write-scene", value_name = "OUT.toml")]
@@ -217,7 +220,7 @@ fn pick<'a>(plans: &'a [ControllerPlan], name: Option<&str>) -> Result<&'a Contr
 /// constraint and the best value reached): exit 2.
 pub fn run(args: &TuneArgs) -> Result<u8> {
     let spec = spec(args)?;
-    let loaded = LoadedScene::load_on(&args.scene, args.backend)?;
+    let loaded = LoadedScene::load_with(&args.scene, &args.limits.options(args.backend)?)?;
     let plan = &loaded.plan;
     let c = pick(&plan.controllers, args.controller.as_deref())?;
     let start = Instant::now();

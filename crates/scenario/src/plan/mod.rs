@@ -67,8 +67,11 @@ pub struct SimPlan {
     pub seed: u64,
     /// The scene's backend (`--backend` may override it at run time).
     pub backend: Backend,
-    /// Work budget: closed-loop samples over every run.
+    /// Work budget: closed-loop samples over every run (the command line's cap,
+    /// [`budget::Limits::max_samples`], or the scene's `sim.max_samples` when lower).
     pub max_samples: u64,
+    /// Whether the scene's `sim.max_samples` lowered the command line's cap.
+    pub max_samples_lowered: bool,
 }
 
 /// A scene, fully checked: what every stage of the pipeline consumes.
@@ -134,7 +137,7 @@ impl ScenePlan {
     }
 
     /// Checks a parsed scene and builds its plan on `backend` (a `--backend` flag; `None`:
-    /// the scene's `sim.backend`): every range, cross-reference and model-level check (the
+    /// the scene's `sim.backend`) within `limits` (the command line's): every range, cross-reference and model-level check (the
     /// plant crate's parameter validation, the nominal model); the limits that depend on the
     /// backend are checked against it, and `sim.backend` of the plan is it.
     ///
@@ -148,9 +151,10 @@ impl ScenePlan {
     pub(crate) fn build(
         scene: &Scene,
         backend: Option<Backend>,
+        limits: &budget::Limits,
         check_designs: impl FnOnce(&[ControllerPlan], &PlantModel, f64) -> Result<(), Issue>,
     ) -> Result<Self, Issue> {
-        let mut sim = sim_plan(scene)?;
+        let mut sim = sim_plan(scene, limits)?;
         let given_by = match backend {
             Some(b) => {
                 sim.backend = b;
@@ -198,6 +202,20 @@ impl ScenePlan {
             controllers.len(),
             FieldPath::key("sim").then("duration_s"),
         )?;
+        if sim.backend == Backend::Rapier && transfer_function.is_none() {
+            let record = ident.as_ref().map_or(0.0, |i| {
+                i.excitation.periods as f64 * i.excitation.period_s / sim.dt_s
+            });
+            budget::rapier_time(
+                plant.arm.segments.len(),
+                sim.substeps,
+                record
+                    + cases.iter().map(|c| c.samples as f64).sum::<f64>()
+                        * controllers.len() as f64,
+                limits,
+                FieldPath::key("sim").then("substeps"),
+            )?;
+        }
         let expectations = entries::expectations(scene)?;
         check_designs(&controllers, &nominal, sim.dt_s)?;
         let log = log::log_settings(&scene.log, sim.dt_s)?;
@@ -318,7 +336,7 @@ fn count_limits(scene: &Scene) -> Result<(), Issue> {
     )
 }
 
-fn sim_plan(scene: &Scene) -> Result<SimPlan, Issue> {
+fn sim_plan(scene: &Scene, limits: &budget::Limits) -> Result<SimPlan, Issue> {
     let s = &scene.sim;
     let sim = |f: &str| FieldPath::key("sim").then(f);
     positive(s.dt_s, sim("dt_s"))?;
@@ -331,10 +349,14 @@ fn sim_plan(scene: &Scene) -> Result<SimPlan, Issue> {
         sim("substeps"),
         "the number of physics sub-steps per sample",
     )?;
-    let max_samples = s.max_samples.unwrap_or(budget::DEFAULT_MAX_SAMPLES);
-    if max_samples < 1 {
+    if s.max_samples == Some(0) {
         return Err(Issue::new(sim("max_samples"), "is 0; must be ≥ 1"));
     }
+    // The scene may lower the command line's cap, never raise it.
+    let max_samples_lowered = s.max_samples.is_some_and(|m| m < limits.max_samples);
+    let max_samples = s
+        .max_samples
+        .map_or(limits.max_samples, |m| m.min(limits.max_samples));
     if !(s.duration_s.is_finite() && s.duration_s > s.dt_s) {
         return Err(Issue::new(
             sim("duration_s"),
@@ -347,6 +369,7 @@ fn sim_plan(scene: &Scene) -> Result<SimPlan, Issue> {
         seed: s.seed,
         backend: s.backend,
         max_samples,
+        max_samples_lowered,
     })
 }
 

@@ -83,7 +83,11 @@ pub enum SceneError {
 /// Simulation back end: the plant crate's one enum (`"rapier"`, `"linear"`).
 pub use flexarm_plant::Backend;
 
-/// `[sim]`: time step, sub-steps, duration, seed and back end.
+/// `[sim]`: time step, sub-steps, duration, seed and back end. The limits that protect the
+/// machine are set on the command line of every command that plans a scene, never here:
+/// `--max-samples` (closed-loop samples over every run, default 1e7; `max_samples` below
+/// may only lower it) and `--max-rapier-cpu-s` (the estimated rapier CPU time, segments ×
+/// sub-steps × samples of the experiment and the runs × 3 µs, default 3600 s).
 #[derive(Debug, Clone, PartialEq, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Sim {
@@ -101,8 +105,9 @@ pub struct Sim {
     #[serde(default)]
     #[schemars(schema_with = "crate::schema::backend_schema")]
     pub backend: Backend,
-    /// Work budget: closed-loop samples over every (controller, case) run, ≥ 1 (default
-    /// 1e7, about 1 GB of kept signals); raise it for a longer study.
+    /// A lower work budget: closed-loop samples over every (controller, case) run, ≥ 1. A
+    /// scene may only lower the command line's cap (`--max-samples`, default 1e7, about
+    /// 1 GB of kept signals), never raise it; a value above the cap has no effect.
     pub max_samples: Option<u64>,
 }
 

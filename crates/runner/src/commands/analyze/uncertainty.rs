@@ -65,6 +65,9 @@ pub struct UncertaintyArgs {
     /// `sim.backend`, as `flexarm run` and `flexarm report`).
     #[arg(long, value_name = "rapier|linear", requires = "scene")]
     pub backend: Option<Backend>,
+    /// The limits that protect the machine (`--max-samples`, `--max-rapier-cpu-s`).
+    #[command(flatten)]
+    pub limits: crate::commands::LimitArgs,
     /// Write the Fig. 10 figure (every |Δm| and 1/|T0|) to this SVG file.
     #[arg(long, value_name = "FILE")]
     pub svg: Option<PathBuf>,
@@ -129,7 +132,7 @@ pub fn run(args: &UncertaintyArgs) -> Result<u8> {
 /// # Errors
 /// An invalid scene, no such (proposed) controller, a failed experiment or design.
 fn scene_study(args: &UncertaintyArgs, path: &Path) -> Result<(UncertaintyStudy, Value)> {
-    let loaded = LoadedScene::load_on(path, args.backend)?;
+    let loaded = LoadedScene::load_with(path, &args.limits.options(args.backend)?)?;
     let plan = &loaded.plan;
     let scene_text = path.display();
     let backend = args.backend.unwrap_or(plan.sim.backend);

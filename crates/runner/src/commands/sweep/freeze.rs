@@ -90,11 +90,11 @@ pub fn check_axes(axes: &[SweepAxis]) -> Result<()> {
 pub fn freeze(
     base: &toml::Table,
     scene_path: &Path,
-    backend: Option<flexarm_plant::Backend>,
+    options: &flexarm_scenario::LoadOptions,
     stop: &AtomicBool,
 ) -> Result<Option<Frozen>> {
-    let (plan, _) = super::point_scene(base, &[], &[], scene_path, backend)?;
-    let backend = backend.unwrap_or(plan.sim.backend);
+    let (plan, _) = super::point_scene(base, &[], &[], scene_path, options)?;
+    let backend = options.backend.unwrap_or(plan.sim.backend);
     let Some(ident) = pipeline::identify(&plan, backend, Some(stop))? else {
         return Ok(None);
     };
@@ -122,7 +122,11 @@ pub fn freeze(
         id.insert("mode".into(), toml::Value::String("nominal".into()));
     }
     // The frozen tree must itself be a valid scene (it is what every point starts from).
-    super::point_scene(&tree, &[], &[], scene_path, Some(backend))?;
+    let on_backend = flexarm_scenario::LoadOptions {
+        backend: Some(backend),
+        ..*options
+    };
+    super::point_scene(&tree, &[], &[], scene_path, &on_backend)?;
     Ok(Some(Frozen {
         tree,
         json: Value::Object(json),

@@ -30,6 +30,56 @@ pub fn fnv1a64(text: &str) -> u64 {
     })
 }
 
+/// The digest of a sweep line: FNV-1a 64 of the line's JSON text without its `digest` key
+/// (keys in serde_json's sorted order, numbers in their shortest round-trip form), as 16 hex
+/// digits. It covers the study, the index, the parameters and every result, so a swapped
+/// index, an edited parameter, metric or stable flag, or a line of one shard pasted into
+/// another is found by the readers (`--resume`, `sweep-summary`). It guards against
+/// accidents and careless edits, not against a forger (who can recompute it).
+#[must_use]
+pub fn line_digest(line: &Value) -> String {
+    let mut v = line.clone();
+    if let Value::Object(m) = &mut v {
+        m.remove("digest");
+    }
+    format!("{:016x}", fnv1a64(&v.to_string()))
+}
+
+/// The text of a sweep line with its `digest` ([`line_digest`]).
+#[must_use]
+pub fn seal(mut line: Value) -> String {
+    let digest = line_digest(&line);
+    if let Value::Object(m) = &mut line {
+        m.insert("digest".into(), Value::String(digest));
+    }
+    line.to_string()
+}
+
+/// Checks the `digest` of a parsed sweep line; `at` names it (`file:line`).
+///
+/// # Errors
+/// No digest, or one that does not match the line's content.
+pub fn check_digest(line: &Value, at: &str) -> Result<()> {
+    let Some(given) = line.get("digest").and_then(Value::as_str) else {
+        bail!(
+            "{at}: no `digest`: not a line written by `flexarm sweep` (or one edited by hand); \
+             rerun its point"
+        );
+    };
+    let want = line_digest(line);
+    if given != want {
+        bail!(
+            "{at}: the digest {given} does not match the line's content ({want}): its index, \
+             parameters or results were changed after it was written; rerun its point"
+        );
+    }
+    Ok(())
+}
+
+/// Most bytes of one file of sweep lines read by `--resume` (a million points of a few
+/// hundred bytes each fit).
+pub const MAX_LINES_FILE_BYTES: u64 = 1 << 30;
+
 /// `FILE.partial`.
 #[must_use]
 pub fn partial_path(file: &Path) -> PathBuf {
@@ -64,19 +114,20 @@ pub fn check_output_path(file: &Path) -> Result<()> {
     }
 }
 
-/// The complete lines of a file of sweep lines, by index: lines that end with a newline and
-/// parse as a JSON object with an `index` (a torn last line, from a killed process, is
-/// dropped). A missing file is empty.
+/// The complete lines of a file of sweep lines, by index: lines that end with a newline,
+/// parse as a JSON object with an `index` and carry their digest ([`check_digest`]) (a torn
+/// last line, from a killed process, is dropped). A missing file is empty; at most
+/// [`MAX_LINES_FILE_BYTES`] are read.
 ///
 /// # Errors
-/// The file cannot be read, or a complete line is not a sweep line (named by line number).
+/// The file cannot be read, is too large or not a regular file, a complete line is not a
+/// sweep line, its digest does not match, or an index appears twice (named by line number).
 pub fn read_lines(path: &Path) -> Result<BTreeMap<usize, (Value, String)>> {
     let mut out = BTreeMap::new();
-    let text = match std::fs::read_to_string(path) {
-        Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(out),
-        Err(e) => return Err(anyhow!("cannot read {}: {e}", path.display())),
-    };
+    if std::fs::symlink_metadata(path).is_err_and(|e| e.kind() == std::io::ErrorKind::NotFound) {
+        return Ok(out);
+    }
+    let text = crate::files::read_capped(path, MAX_LINES_FILE_BYTES, "--resume", None)?;
     let complete = match text.rfind('\n') {
         Some(end) => &text[..end],
         None => "",
@@ -92,7 +143,10 @@ pub fn read_lines(path: &Path) -> Result<BTreeMap<usize, (Value, String)>> {
             .get("index")
             .and_then(Value::as_u64)
             .ok_or_else(|| anyhow!("{}: no `index` (not a `flexarm sweep` line)", at()))?;
-        out.insert(index as usize, (v, line.to_string()));
+        check_digest(&v, &at())?;
+        if out.insert(index as usize, (v, line.to_string())).is_some() {
+            bail!("{}: point {index} appears twice", at());
+        }
     }
     Ok(out)
 }
@@ -121,7 +175,9 @@ impl Output {
         belongs: impl Fn(usize) -> bool,
     ) -> Result<Self> {
         let partial = partial_path(file);
-        let mut kept = BTreeMap::new();
+        let mut kept: BTreeMap<usize, String> = BTreeMap::new();
+        // Where each kept line came from, to name both sides of a conflict.
+        let mut from: BTreeMap<usize, PathBuf> = BTreeMap::new();
         if resume {
             for source in [file, partial.as_path()] {
                 for (index, (v, line)) in read_lines(source)? {
@@ -139,6 +195,18 @@ impl Output {
                             source.display()
                         );
                     }
+                    if let Some(earlier) = kept.get(&index)
+                        && *earlier != line
+                    {
+                        bail!(
+                            "--resume: {} and {} hold different lines for point {index}; \
+                             remove the one that is wrong (or both, to run it again)",
+                            from.get(&index)
+                                .map_or_else(String::new, |p| p.display().to_string()),
+                            source.display()
+                        );
+                    }
+                    from.insert(index, source.to_path_buf());
                     kept.insert(index, line);
                 }
             }
@@ -223,34 +291,63 @@ mod tests {
         assert_eq!(fnv1a64("a"), 0xaf63_dc4c_8601_ec8c);
     }
 
+    /// A sealed line of `study` at `index`.
+    fn line(index: usize, study: &str) -> String {
+        seal(serde_json::json!({"index": index, "study": study}))
+    }
+
     #[test]
     fn a_torn_last_line_is_dropped_and_resume_keeps_the_study() {
         let dir = tempfile::tempdir().expect("tmp");
         let file = dir.path().join("s.jsonl");
+        let four = line(4, "x");
         std::fs::write(
             partial_path(&file),
-            "{\"index\":2,\"study\":\"x\"}\n{\"index\":0,\"study\":\"x\"}\n{\"index\":4,\"st",
+            format!("{}\n{}\n{}", line(2, "x"), line(0, "x"), &four[..10]),
         )
         .expect("write");
         let out = Output::open(&file, true, "x", |i| i % 2 == 0).expect("open");
         assert!(out.has(0) && out.has(2) && !out.has(4));
-        out.append("{\"index\":4,\"study\":\"x\"}").expect("append");
+        out.append(&four).expect("append");
         let again = read_lines(&partial_path(&file)).expect("read");
         assert_eq!(again.keys().copied().collect::<Vec<_>>(), vec![0, 2, 4]);
-        assert_eq!(
-            out.finish(vec![(6, "{\"index\":6,\"study\":\"x\"}".into())])
-                .expect("finish"),
-            3
-        );
+        assert_eq!(out.finish(vec![(6, line(6, "x"))]).expect("finish"), 3);
         let text = std::fs::read_to_string(&file).expect("file");
         assert_eq!(
             text,
-            "{\"index\":0,\"study\":\"x\"}\n{\"index\":2,\"study\":\"x\"}\n{\"index\":6,\"study\":\"x\"}\n"
+            format!("{}\n{}\n{}\n", line(0, "x"), line(2, "x"), line(6, "x"))
         );
         assert!(!partial_path(&file).exists());
 
-        std::fs::write(partial_path(&file), "{\"index\":1,\"study\":\"y\"}\n").expect("write");
+        std::fs::write(partial_path(&file), format!("{}\n", line(1, "y"))).expect("write");
         let e = Output::open(&file, true, "x", |_| true).expect_err("other study");
         assert!(e.to_string().contains("study y"), "{e}");
+    }
+
+    #[test]
+    fn an_edited_line_or_a_conflict_is_refused_by_line_number() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let file = dir.path().join("s.jsonl");
+        let zero = seal(serde_json::json!({"index": 0, "study": "x", "stable": true}));
+        for edit in [
+            zero.replace("\"index\":0", "\"index\":1"),
+            zero.replace("\"stable\":true", "\"stable\":false"),
+            r#"{"index":0,"study":"x"}"#.to_string(),
+        ] {
+            std::fs::write(&file, format!("{}\n{edit}\n", line(2, "x"))).expect("write");
+            let e = read_lines(&file).expect_err("edited");
+            assert!(e.to_string().contains("s.jsonl:2: "), "{e}");
+            assert!(e.to_string().contains("digest"), "{e}");
+        }
+        // The same point in FILE and FILE.partial with different lines: neither is preferred.
+        std::fs::write(&file, format!("{zero}\n")).expect("file");
+        let other = seal(serde_json::json!({"index": 0, "study": "x", "stable": false}));
+        std::fs::write(partial_path(&file), format!("{other}\n")).expect("partial");
+        let e = Output::open(&file, true, "x", |_| true).expect_err("conflict");
+        assert!(e.to_string().contains("different lines for point 0"), "{e}");
+        // The same line in both is one point.
+        std::fs::write(partial_path(&file), format!("{zero}\n")).expect("partial");
+        let out = Output::open(&file, true, "x", |_| true).expect("same line");
+        assert_eq!(out.kept(), 1);
     }
 }

@@ -14,7 +14,6 @@
 //! ```
 
 use std::collections::BTreeMap;
-use std::io::Read;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, anyhow, bail};
@@ -47,6 +46,14 @@ pub struct SweepSummaryArgs {
     /// Summarise even when points are missing (they are still listed on stderr).
     #[arg(long)]
     pub partial: bool,
+    /// Largest input read (bytes, each file or stdin); a larger file, or one that is not a
+    /// regular file, is refused.
+    #[arg(
+        long = "max-input-bytes",
+        value_name = "BYTES",
+        default_value_t = crate::commands::diff::DEFAULT_MAX_INPUT_BYTES
+    )]
+    pub max_input_bytes: u64,
 }
 
 /// Most missing indices an error message lists.
@@ -175,6 +182,7 @@ pub fn summarize<'a>(
             .get("index")
             .and_then(Value::as_u64)
             .ok_or_else(|| anyhow!("{}: no `index` (not a `flexarm sweep` line)", at()))?;
+        super::output::check_digest(&v, &at())?;
         let identity = ["study", "points", "controllers"].map(|k| v.get(k).cloned());
         match &first {
             None => first = Some((at(), identity)),
@@ -338,23 +346,19 @@ pub fn to_json(s: &Summary) -> Value {
     })
 }
 
-fn read_all(files: &[PathBuf]) -> Result<Vec<(String, String)>> {
-    let mut out = Vec::new();
-    for f in files {
-        let name = f.display().to_string();
-        let mut text = String::new();
-        if name == "-" {
-            std::io::stdin()
-                .lock()
-                .read_to_string(&mut text)
-                .context("cannot read stdin")?;
-        } else {
-            text = std::fs::read_to_string(f)
-                .with_context(|| format!("{name}: cannot read the file"))?;
-        }
-        out.push((name, text));
-    }
-    Ok(out)
+fn read_all(files: &[PathBuf], max_bytes: u64) -> Result<Vec<(String, String)>> {
+    files
+        .iter()
+        .map(|f| {
+            let text = crate::files::read_capped(
+                f,
+                max_bytes,
+                "sweep-summary",
+                Some("--max-input-bytes"),
+            )?;
+            Ok((f.display().to_string(), text))
+        })
+        .collect()
 }
 
 /// Runs `flexarm sweep-summary`.
@@ -364,7 +368,7 @@ fn read_all(files: &[PathBuf]) -> Result<Vec<(String, String)>> {
 /// line, lines of several studies, a duplicate or (without `--partial`) a missing point.
 pub fn run(args: &SweepSummaryArgs) -> Result<u8> {
     let files = super::glob::expand_all(&args.files)?;
-    let texts = read_all(&files)?;
+    let texts = read_all(&files, args.max_input_bytes)?;
     let summary = summarize(texts.iter().flat_map(|(name, text)| {
         text.lines()
             .enumerate()
@@ -437,6 +441,7 @@ pub fn run(args: &SweepSummaryArgs) -> Result<u8> {
 
 #[cfg(test)]
 mod tests {
+    use super::super::output::seal;
     use super::*;
 
     #[test]
@@ -453,15 +458,32 @@ mod tests {
 
     #[test]
     fn duplicate_index_is_an_error() {
-        let line = r#"{"index":0,"params":{},"stable":true,"runs":[]}"#;
-        let e = summarize([("a", 1, line), ("b", 1, line)]).expect_err("twice");
+        let line = seal(json!({"index": 0, "params": {}, "stable": true, "runs": []}));
+        let e = summarize([("a", 1, line.as_str()), ("b", 1, line.as_str())]).expect_err("twice");
         assert!(e.to_string().contains("index 0 appears twice"), "{e}");
     }
 
     fn line(index: u64, study: &str) -> String {
-        format!(
-            r#"{{"index":{index},"points":4,"study":"{study}","controllers":"frozen","params":{{}},"stable":true,"runs":[]}}"#
+        seal(
+            json!({"index": index, "points": 4, "study": study, "controllers": "frozen",
+            "params": {}, "stable": true, "runs": []}),
         )
+    }
+
+    #[test]
+    fn an_edited_or_unsealed_line_is_refused_by_line_number() {
+        let (a, b) = (line(0, "s"), line(1, "s"));
+        for edit in [
+            b.replace("\"index\":1", "\"index\":2"),
+            b.replace("\"stable\":true", "\"stable\":false"),
+            b.replace("\"params\":{}", "\"params\":{\"arm.gain\":3.0}"),
+            r#"{"index":1,"points":4,"study":"s","controllers":"frozen","params":{},"stable":true,"runs":[]}"#.to_string(),
+        ] {
+            let e = summarize([("a", 1, a.as_str()), ("b", 3, edit.as_str())])
+                .expect_err("edited");
+            assert!(e.to_string().starts_with("b:3: "), "{e}");
+            assert!(e.to_string().contains("digest"), "{e}");
+        }
     }
 
     #[test]

@@ -29,8 +29,8 @@ pub(super) const SCENE: &[FieldRef] = &[
         "sim.max_samples",
         AtLeast(1.0),
         Number(DEFAULT_MAX_SAMPLES as f64),
-        "closed-loop samples over all runs",
-        "20000000",
+        "closed-loop samples over all runs; only lowers `--max-samples`",
+        "2000000",
     ),
     // [arm], physical form
     f(
