@@ -13,6 +13,7 @@ mod cli_check;
 mod cli_design;
 mod cli_diff;
 mod cli_export;
+mod cli_files;
 mod cli_fine_chains;
 mod cli_identify;
 mod cli_interrupt;
