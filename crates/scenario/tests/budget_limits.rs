@@ -116,6 +116,7 @@ fn the_rapier_cpu_estimate_is_bounded_on_the_command_line() {
         e.contains("sim.substeps") && e.contains("days") && e.contains("--max-rapier-cpu-s"),
         "{e}"
     );
+    assert!(!e.contains("  "), "one line of prose: {e}");
     // A short rapier scene fits; the same on the linear backend is never estimated.
     let short = scene(10.0, "rapier", 4, 10, "");
     let est = budget::rapier_cpu_s(4, 10, 10_001.0);

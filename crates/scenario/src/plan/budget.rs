@@ -114,7 +114,10 @@ pub(crate) fn rapier_time(
     Err(Issue::new(
         field,
         format!(
-            "the rapier backend would take about {} of CPU ({segments} segment(s) × {substeps}              sub-step(s) × {samples:.3e} samples × {:.1e} s); the limit is {}              (--max-rapier-cpu-s, default {DEFAULT_MAX_RAPIER_CPU_S} s): raise it on the              command line, or use fewer segments, sub-steps or samples, or the linear backend",
+            "the rapier backend would take about {} of CPU ({segments} segment(s) × {substeps} \
+             sub-step(s) × {samples:.3e} samples × {:.1e} s); the limit is {} \
+             (--max-rapier-cpu-s, default {DEFAULT_MAX_RAPIER_CPU_S} s): raise it on the \
+             command line, or use fewer segments, sub-steps or samples, or the linear backend",
             human_s(t),
             RAPIER_SEGMENT_SUBSTEP_S,
             human_s(limits.max_rapier_cpu_s),
