@@ -15,11 +15,13 @@
 //!   ├─ [identification] FRF estimate at the excited lines vs identified and nominal models
 //!   │                   ─▶ ident-magnitude.svg, ident-phase.svg
 //!   └─ index.html (figures + captions + metric tables), report.json, [<stem>.mcap]
+//! every file staged in a temporary folder inside DIR, renamed into DIR once all are written
+//! (crate::files::Staged): a failed or interrupted report leaves DIR as it was
 //! ```
 //!
 //! Exit codes as `flexarm run`: 0 every expectation holds, 1 one failed, 2 error.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::Args;
@@ -35,6 +37,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use super::progress::SceneProgress;
 use super::{OutDir, cores, stop_flag};
 use crate::exit::{EXIT_EXPECTATION_FAILED, EXIT_OK};
+use crate::files::Staged;
 
 /// Flags of `flexarm report`.
 #[derive(Debug, Args)]
@@ -48,6 +51,9 @@ pub struct ReportArgs {
     /// Simulation backend (default: the scene's `sim.backend`).
     #[arg(long, value_name = "rapier|linear")]
     pub backend: Option<Backend>,
+    /// The limits that protect the machine (`--max-samples`, `--max-rapier-cpu-s`).
+    #[command(flatten)]
+    pub limits: super::LimitArgs,
     /// Allow the scene's `kind = "external"` controllers to start their programs.
     #[arg(long)]
     pub allow_external: bool,
@@ -56,31 +62,13 @@ pub struct ReportArgs {
     pub mcap: bool,
 }
 
-/// Writes `dir/name` atomically: a temporary file in the same folder, synced, then renamed;
-/// on failure the temporary file is removed and no partial file is left.
-fn write(dir: &Path, name: &str, text: &str) -> Result<PathBuf> {
-    use std::io::Write as _;
-    let path = dir.join(name);
-    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
-    let written = std::fs::File::create(&tmp).and_then(|mut f| {
-        f.write_all(text.as_bytes())?;
-        f.sync_all()
-    });
-    let renamed = written.and_then(|()| std::fs::rename(&tmp, &path));
-    if let Err(e) = renamed {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(anyhow::anyhow!("cannot write {}: {e}", path.display()));
-    }
-    Ok(path)
-}
-
 /// Runs `flexarm report`.
 ///
 /// # Errors
 /// An invalid scene (before anything is written), a failed run, study or figure, or a file
 /// that cannot be written.
 pub fn run(args: &ReportArgs) -> Result<u8> {
-    let loaded = LoadedScene::load_on(&args.scene, args.backend)?;
+    let loaded = LoadedScene::load_with(&args.scene, &args.limits.options(args.backend)?)?;
     let stop = stop_flag();
     let out_dir = OutDir::prepare(&args.out_dir)?;
     let bar = SceneProgress::new(
@@ -126,8 +114,11 @@ fn report(
     if stop.load(Ordering::SeqCst) {
         anyhow::bail!("interrupted: no report was written");
     }
+    // Every file is written into a staging folder inside DIR and renamed into DIR only
+    // once all are written: a failure (a full disk, a signal) leaves DIR as it was.
+    let mut staged = Staged::new(&args.out_dir)?;
     for f in &figs {
-        write(&args.out_dir, &f.file, &f.svg)?;
+        staged.write(&f.file, f.svg.as_bytes())?;
     }
     bar.message("writing");
     let mcap = if args.mcap {
@@ -135,19 +126,16 @@ fn report(
             .scene
             .file_stem()
             .map_or_else(|| "scene".into(), |s| s.to_string_lossy().into_owned());
-        let log = flexarm_scenario::logging::write(
-            &args.out_dir.join(format!("{stem}.mcap")),
-            loaded,
-            &report,
-            Some(stop),
-        )
-        .context("cannot write the MCAP log")?;
-        Value::String(log.path.display().to_string())
+        let name = format!("{stem}.mcap");
+        flexarm_scenario::logging::write(&staged.path(&name), loaded, &report, Some(stop))
+            .context("cannot write the MCAP log")?;
+        staged.add(&name)?;
+        Value::String(staged.final_path(&name).display().to_string())
     } else {
         Value::Null
     };
     let html = index_html(&loaded.plan, &args.scene, &report, &figs);
-    let index = write(&args.out_dir, "index.html", &html)?;
+    let index = staged.write("index.html", html.as_bytes())?;
     let doc = json!({
         "scene": args.scene.display().to_string(),
         "backend": report.backend.as_str(),
@@ -159,11 +147,14 @@ fn report(
         "figures": figs.iter().map(|f| json!({"file": f.file, "section": f.section, "caption": f.caption})).collect::<Vec<_>>(),
         "mcap": mcap,
     });
-    write(
-        &args.out_dir,
+    staged.write(
         "report.json",
-        &serde_json::to_string_pretty(&doc)?,
+        serde_json::to_string_pretty(&doc)?.as_bytes(),
     )?;
+    if stop.load(Ordering::SeqCst) {
+        anyhow::bail!("interrupted: no report was written");
+    }
+    staged.commit()?;
     crate::outln!("report: {} ({} figures)", index.display(), figs.len());
     Ok(if report.all_ok() {
         EXIT_OK

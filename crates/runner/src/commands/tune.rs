@@ -97,6 +97,9 @@ pub struct TuneArgs {
     /// Simulation backend of the identification experiment (default: the scene's).
     #[arg(long, value_name = "rapier|linear")]
     pub backend: Option<Backend>,
+    /// The limits that protect the machine (`--max-samples`, `--max-rapier-cpu-s`).
+    #[command(flatten)]
+    pub limits: super::LimitArgs,
     /// Write a copy of the scene with the tuned controller to this file (comments are not
     /// kept).
     #[arg(long = "write-scene", value_name = "OUT.toml")]
@@ -221,7 +224,7 @@ fn pick<'a>(plans: &'a [ControllerPlan], name: Option<&str>) -> Result<&'a Contr
 /// constraint and the best value reached): exit 2.
 pub fn run(args: &TuneArgs) -> Result<u8> {
     let spec = spec(args)?;
-    let loaded = LoadedScene::load_on(&args.scene, args.backend)?;
+    let loaded = LoadedScene::load_with(&args.scene, &args.limits.options(args.backend)?)?;
     let plan = &loaded.plan;
     let c = pick(&plan.controllers, args.controller.as_deref())?;
     let start = Instant::now();
@@ -261,12 +264,8 @@ pub fn run(args: &TuneArgs) -> Result<u8> {
         let text = std::fs::read_to_string(&args.scene)
             .with_context(|| format!("cannot read {}", args.scene.display()))?;
         let tuned = tuned_scene(&text, c.index, &outcome.best)?;
-        std::fs::write(out, tuned).map_err(|e| {
-            anyhow!(
-                "--write-scene {}: cannot write the file: {e}",
-                out.display()
-            )
-        })?;
+        crate::files::write_atomic(out, tuned.as_bytes())
+            .map_err(|e| anyhow!("--write-scene: {e:#}"))?;
     }
     if args.json {
         let mut v = tuned_json(&spec, &outcome, curve.as_deref());

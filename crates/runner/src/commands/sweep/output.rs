@@ -3,7 +3,8 @@
 //!
 //! ```text
 //! running:      each finished line appended (and flushed) to FILE.partial, in finishing order
-//! finished:     kept ∪ new lines, by index ─ FILE.tmp.<pid> ─ fsync ─ rename to FILE ─ remove
+//! finished:     kept ∪ new lines, by index ─ a temporary beside FILE (unpredictable name,
+//!               O_EXCL) ─ fsync ─ rename to FILE ─ remove
 //!               FILE.partial        (FILE is never seen half written)
 //! interrupted:  FILE.partial stays; `--resume` continues from it
 //! --resume:     the complete lines of FILE and FILE.partial of the same study (`"study"`)
@@ -29,6 +30,56 @@ pub fn fnv1a64(text: &str) -> u64 {
     })
 }
 
+/// The digest of a sweep line: FNV-1a 64 of the line's JSON text without its `digest` key
+/// (keys in serde_json's sorted order, numbers in their shortest round-trip form), as 16 hex
+/// digits. It covers the study, the index, the parameters and every result, so a swapped
+/// index, an edited parameter, metric or stable flag, or a line of one shard pasted into
+/// another is found by the readers (`--resume`, `sweep-summary`). It guards against
+/// accidents and careless edits, not against a forger (who can recompute it).
+#[must_use]
+pub fn line_digest(line: &Value) -> String {
+    let mut v = line.clone();
+    if let Value::Object(m) = &mut v {
+        m.remove("digest");
+    }
+    format!("{:016x}", fnv1a64(&v.to_string()))
+}
+
+/// The text of a sweep line with its `digest` ([`line_digest`]).
+#[must_use]
+pub fn seal(mut line: Value) -> String {
+    let digest = line_digest(&line);
+    if let Value::Object(m) = &mut line {
+        m.insert("digest".into(), Value::String(digest));
+    }
+    line.to_string()
+}
+
+/// Checks the `digest` of a parsed sweep line; `at` names it (`file:line`).
+///
+/// # Errors
+/// No digest, or one that does not match the line's content.
+pub fn check_digest(line: &Value, at: &str) -> Result<()> {
+    let Some(given) = line.get("digest").and_then(Value::as_str) else {
+        bail!(
+            "{at}: no `digest`: not a line written by `flexarm sweep` (or one edited by hand); \
+             rerun its point"
+        );
+    };
+    let want = line_digest(line);
+    if given != want {
+        bail!(
+            "{at}: the digest {given} does not match the line's content ({want}): its index, \
+             parameters or results were changed after it was written; rerun its point"
+        );
+    }
+    Ok(())
+}
+
+/// Most bytes of one file of sweep lines read by `--resume` (a million points of a few
+/// hundred bytes each fit).
+pub const MAX_LINES_FILE_BYTES: u64 = 1 << 30;
+
 /// `FILE.partial`.
 #[must_use]
 pub fn partial_path(file: &Path) -> PathBuf {
@@ -37,40 +88,46 @@ pub fn partial_path(file: &Path) -> PathBuf {
     PathBuf::from(s)
 }
 
-/// Writes `text` to `path` atomically: a temporary file in the same folder, synced, renamed.
+/// Writes `text` to `path` whole or not at all ([`crate::files::write_atomic`]: an
+/// unpredictable temporary in the same folder, synced, renamed; never through a planted link).
 ///
 /// # Errors
-/// The folder is not writable or the rename fails, named.
+/// The folder is not writable, the rename fails, or `path` is a special file, named.
 pub fn write_atomic(path: &Path, text: &str) -> Result<()> {
-    let mut tmp = path.as_os_str().to_os_string();
-    tmp.push(format!(".tmp.{}", std::process::id()));
-    let tmp = PathBuf::from(tmp);
-    let result = (|| -> std::io::Result<()> {
-        let mut f = File::create(&tmp)?;
-        f.write_all(text.as_bytes())?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(anyhow!("cannot write {}: {e}", path.display()));
-    }
-    Ok(())
+    crate::files::write_atomic(path, text.as_bytes())
 }
 
-/// The complete lines of a file of sweep lines, by index: lines that end with a newline and
-/// parse as a JSON object with an `index` (a torn last line, from a killed process, is
-/// dropped). A missing file is empty.
+/// `--output FILE` must be a regular file or absent (FILE.partial is written beside it, and
+/// FILE replaced by rename): a device, FIFO or directory is refused before any work.
 ///
 /// # Errors
-/// The file cannot be read, or a complete line is not a sweep line (named by line number).
+/// FILE exists and is not a regular file (a symlink is replaced, not followed).
+pub fn check_output_path(file: &Path) -> Result<()> {
+    match std::fs::symlink_metadata(file) {
+        Ok(m) if !(m.is_file() || m.file_type().is_symlink()) => bail!(
+            "--output {}: not a regular file; the lines are written whole to a regular file \
+             (FILE.partial beside it meanwhile): give a file path, or omit --output to print \
+             them to standard output",
+            file.display()
+        ),
+        _ => Ok(()),
+    }
+}
+
+/// The complete lines of a file of sweep lines, by index: lines that end with a newline,
+/// parse as a JSON object with an `index` and carry their digest ([`check_digest`]) (a torn
+/// last line, from a killed process, is dropped). A missing file is empty; at most
+/// [`MAX_LINES_FILE_BYTES`] are read.
+///
+/// # Errors
+/// The file cannot be read, is too large or not a regular file, a complete line is not a
+/// sweep line, its digest does not match, or an index appears twice (named by line number).
 pub fn read_lines(path: &Path) -> Result<BTreeMap<usize, (Value, String)>> {
     let mut out = BTreeMap::new();
-    let text = match std::fs::read_to_string(path) {
-        Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(out),
-        Err(e) => return Err(anyhow!("cannot read {}: {e}", path.display())),
-    };
+    if std::fs::symlink_metadata(path).is_err_and(|e| e.kind() == std::io::ErrorKind::NotFound) {
+        return Ok(out);
+    }
+    let text = crate::files::read_capped(path, MAX_LINES_FILE_BYTES, "--resume", None)?;
     let complete = match text.rfind('\n') {
         Some(end) => &text[..end],
         None => "",
@@ -86,7 +143,10 @@ pub fn read_lines(path: &Path) -> Result<BTreeMap<usize, (Value, String)>> {
             .get("index")
             .and_then(Value::as_u64)
             .ok_or_else(|| anyhow!("{}: no `index` (not a `flexarm sweep` line)", at()))?;
-        out.insert(index as usize, (v, line.to_string()));
+        check_digest(&v, &at())?;
+        if out.insert(index as usize, (v, line.to_string())).is_some() {
+            bail!("{}: point {index} appears twice", at());
+        }
     }
     Ok(out)
 }
@@ -115,7 +175,9 @@ impl Output {
         belongs: impl Fn(usize) -> bool,
     ) -> Result<Self> {
         let partial = partial_path(file);
-        let mut kept = BTreeMap::new();
+        let mut kept: BTreeMap<usize, String> = BTreeMap::new();
+        // Where each kept line came from, to name both sides of a conflict.
+        let mut from: BTreeMap<usize, PathBuf> = BTreeMap::new();
         if resume {
             for source in [file, partial.as_path()] {
                 for (index, (v, line)) in read_lines(source)? {
@@ -133,6 +195,18 @@ impl Output {
                             source.display()
                         );
                     }
+                    if let Some(earlier) = kept.get(&index)
+                        && *earlier != line
+                    {
+                        bail!(
+                            "--resume: {} and {} hold different lines for point {index}; \
+                             remove the one that is wrong (or both, to run it again)",
+                            from.get(&index)
+                                .map_or_else(String::new, |p| p.display().to_string()),
+                            source.display()
+                        );
+                    }
+                    from.insert(index, source.to_path_buf());
                     kept.insert(index, line);
                 }
             }
@@ -144,11 +218,8 @@ impl Output {
             text.push_str(line);
             text.push('\n');
         }
-        write_atomic(&partial, &text)?;
-        let f = std::fs::OpenOptions::new()
-            .append(true)
-            .open(&partial)
-            .with_context(|| format!("cannot open {}", partial.display()))?;
+        // The partial file written is the one appended to (no second open by name).
+        let f = crate::files::persist(&partial, text.as_bytes())?;
         Ok(Self {
             file: file.to_path_buf(),
             partial,
@@ -220,34 +291,63 @@ mod tests {
         assert_eq!(fnv1a64("a"), 0xaf63_dc4c_8601_ec8c);
     }
 
+    /// A sealed line of `study` at `index`.
+    fn line(index: usize, study: &str) -> String {
+        seal(serde_json::json!({"index": index, "study": study}))
+    }
+
     #[test]
     fn a_torn_last_line_is_dropped_and_resume_keeps_the_study() {
         let dir = tempfile::tempdir().expect("tmp");
         let file = dir.path().join("s.jsonl");
+        let four = line(4, "x");
         std::fs::write(
             partial_path(&file),
-            "{\"index\":2,\"study\":\"x\"}\n{\"index\":0,\"study\":\"x\"}\n{\"index\":4,\"st",
+            format!("{}\n{}\n{}", line(2, "x"), line(0, "x"), &four[..10]),
         )
         .expect("write");
         let out = Output::open(&file, true, "x", |i| i % 2 == 0).expect("open");
         assert!(out.has(0) && out.has(2) && !out.has(4));
-        out.append("{\"index\":4,\"study\":\"x\"}").expect("append");
+        out.append(&four).expect("append");
         let again = read_lines(&partial_path(&file)).expect("read");
         assert_eq!(again.keys().copied().collect::<Vec<_>>(), vec![0, 2, 4]);
-        assert_eq!(
-            out.finish(vec![(6, "{\"index\":6,\"study\":\"x\"}".into())])
-                .expect("finish"),
-            3
-        );
+        assert_eq!(out.finish(vec![(6, line(6, "x"))]).expect("finish"), 3);
         let text = std::fs::read_to_string(&file).expect("file");
         assert_eq!(
             text,
-            "{\"index\":0,\"study\":\"x\"}\n{\"index\":2,\"study\":\"x\"}\n{\"index\":6,\"study\":\"x\"}\n"
+            format!("{}\n{}\n{}\n", line(0, "x"), line(2, "x"), line(6, "x"))
         );
         assert!(!partial_path(&file).exists());
 
-        std::fs::write(partial_path(&file), "{\"index\":1,\"study\":\"y\"}\n").expect("write");
+        std::fs::write(partial_path(&file), format!("{}\n", line(1, "y"))).expect("write");
         let e = Output::open(&file, true, "x", |_| true).expect_err("other study");
         assert!(e.to_string().contains("study y"), "{e}");
+    }
+
+    #[test]
+    fn an_edited_line_or_a_conflict_is_refused_by_line_number() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let file = dir.path().join("s.jsonl");
+        let zero = seal(serde_json::json!({"index": 0, "study": "x", "stable": true}));
+        for edit in [
+            zero.replace("\"index\":0", "\"index\":1"),
+            zero.replace("\"stable\":true", "\"stable\":false"),
+            r#"{"index":0,"study":"x"}"#.to_string(),
+        ] {
+            std::fs::write(&file, format!("{}\n{edit}\n", line(2, "x"))).expect("write");
+            let e = read_lines(&file).expect_err("edited");
+            assert!(e.to_string().contains("s.jsonl:2: "), "{e}");
+            assert!(e.to_string().contains("digest"), "{e}");
+        }
+        // The same point in FILE and FILE.partial with different lines: neither is preferred.
+        std::fs::write(&file, format!("{zero}\n")).expect("file");
+        let other = seal(serde_json::json!({"index": 0, "study": "x", "stable": false}));
+        std::fs::write(partial_path(&file), format!("{other}\n")).expect("partial");
+        let e = Output::open(&file, true, "x", |_| true).expect_err("conflict");
+        assert!(e.to_string().contains("different lines for point 0"), "{e}");
+        // The same line in both is one point.
+        std::fs::write(partial_path(&file), format!("{zero}\n")).expect("partial");
+        let out = Output::open(&file, true, "x", |_| true).expect("same line");
+        assert_eq!(out.kept(), 1);
     }
 }
