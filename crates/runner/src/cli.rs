@@ -28,6 +28,9 @@ pub enum Command {
     Run(commands::run::RunArgs),
     /// Run a scene's identification experiment and compare the fit with the nominal model.
     Identify(commands::identify::IdentifyArgs),
+    /// Write a scene's identification excitation (the multisine) as CSV or JSON, to play
+    /// on a real drive.
+    Excitation(commands::excitation::ExcitationArgs),
     /// Validate scene files without running them.
     Check(commands::check::CheckArgs),
     /// Robustness studies: VM map over (K, Td), parameter uncertainty vs 1/|T0|.
@@ -110,6 +113,7 @@ pub fn run(cli: Cli) -> anyhow::Result<u8> {
         Command::Design(args) => commands::design::run(&args),
         Command::Run(args) => commands::run::run(&args),
         Command::Identify(args) => commands::identify::run(&args),
+        Command::Excitation(args) => commands::excitation::run(&args),
         Command::Check(args) => commands::check::run(&args),
         Command::Analyze(args) => commands::analyze::run(&args),
         Command::Report(args) => commands::report::run(&args),

@@ -6,6 +6,7 @@ pub mod check;
 pub mod completions;
 pub mod design;
 pub mod diff;
+pub mod excitation;
 pub mod export;
 pub mod identify;
 pub mod progress;
