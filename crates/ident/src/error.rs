@@ -104,6 +104,15 @@ pub enum Error {
         /// Per mode, why (`mode k: …`).
         reasons: Vec<String>,
     },
+    /// A measured record (a file read by [`crate::data`]) that cannot be used as it is:
+    /// a row (its 1-based line in the file), or the whole record (`line` is `None`).
+    #[error("{}{reason}", line.map_or_else(String::new, |l| format!("line {l}: ")))]
+    BadRecord {
+        /// The 1-based line of the file, when one row is at fault.
+        line: Option<u64>,
+        /// What is wrong, and what to do about it.
+        reason: String,
+    },
     /// An error from the control crate (model validation, polynomial roots, …).
     #[error(transparent)]
     Control(#[from] flexarm_control::Error),
@@ -125,6 +134,16 @@ fn modes_text(modes: &[usize]) -> String {
         [] => "every mode".to_owned(),
         [one] => one.clone(),
         [init @ .., last] => format!("{} and {last}", init.join(", ")),
+    }
+}
+
+impl Error {
+    /// A [`Error::BadRecord`] at `line` (or of the whole record).
+    pub(crate) fn record(line: Option<u64>, reason: impl Into<String>) -> Self {
+        Self::BadRecord {
+            line,
+            reason: reason.into(),
+        }
     }
 }
 

@@ -30,6 +30,7 @@
 //! ```
 
 pub mod compare;
+pub mod data;
 pub mod error;
 pub mod excitation;
 pub mod experiment;
@@ -40,6 +41,10 @@ pub mod model;
 pub mod order;
 
 pub use compare::{Comparison, Estimate, ParamRow, RelativeErrors, estimates};
+pub use data::{
+    CsvColumns, DataFrf, EstimateOptions, Estimator, MeasuredRecord, RecordIdentification,
+    estimate_record, identify_record, read_csv,
+};
 pub use error::{Error, Result};
 pub use excitation::{DenseBand, Multisine, MultisineSpec, log_chirp};
 pub use experiment::{

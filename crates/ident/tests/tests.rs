@@ -9,6 +9,7 @@ mod fits_continuous_responses_of_any_order;
 mod identifies_any_arm;
 mod identifies_arms_and_beams;
 mod identifies_linear_twin;
+mod identifies_measured_records;
 mod identifies_noise_free_plant_exactly;
 mod identifies_rapier_arm;
 mod noisy_fit_reports_honest_uncertainty;
