@@ -166,3 +166,145 @@ fn a_prbs_record_with_a_gap_and_an_offset_at_30_db_is_identified_with_the_h1_est
     let y = respond(&u, Some(30.0), 4);
     check("prbs 30 dB", &csv(&u, &y, 100_000..100_500), "h1");
 }
+
+/// `(value − truth)/σ` of every parameter of one fit.
+fn normalised_errors(id: &flexarm_ident::Identified) -> Vec<(String, f64)> {
+    let truth = flexarm_ident::compare::parameters(&nominal());
+    flexarm_ident::estimates(id)
+        .into_iter()
+        .zip(truth)
+        .map(|(e, (_, t))| (e.name, (e.value - t) / e.std_err))
+        .collect()
+}
+
+/// At 20 dB, at least 90 % of the estimates of seeded records lie within 3σ.
+fn sigma_is_honest(seeds: std::ops::Range<u64>, excitation: &str) {
+    let (mut inside, mut total) = (0usize, 0usize);
+    for seed in seeds {
+        let u = match excitation {
+            "chirp" => chirp(0.5, 400.0, 240.0),
+            "prbs" => prbs(240.0, 3, seed),
+            _ => common::paper_excitation().signal(),
+        };
+        let y = respond(&u, Some(20.0), 100 + seed);
+        let id = identify(&csv(&u, &y, 0..0)).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+        for (name, z) in normalised_errors(&id.selection.identified) {
+            println!("{excitation} seed {seed}: {name} err/σ {z:+.2}");
+            total += 1;
+            inside += usize::from(z.abs() <= 3.0);
+        }
+    }
+    println!("{excitation}: {inside}/{total} within 3σ");
+    assert!(
+        inside as f64 >= 0.9 * total as f64,
+        "{excitation}: {inside}/{total} within 3σ"
+    );
+}
+
+#[test]
+fn sigma_is_honest_at_20_db_on_a_fixed_sample_of_chirps() {
+    sigma_is_honest(0..3, "chirp");
+}
+
+/// The long tier: 20 seeds of each excitation.
+#[test]
+#[ignore = "long tier: 60 records of up to 240 s"]
+fn sigma_is_honest_at_20_db_over_a_seeded_batch() {
+    for e in ["multisine", "chirp", "prbs"] {
+        sigma_is_honest(0..20, e);
+    }
+}
+
+/// A record's text of `u` (and a rate) through the reader, estimated.
+fn estimated(u: &[f64], y: &[f64]) -> flexarm_ident::Result<flexarm_ident::DataFrf> {
+    let rec = read_csv(
+        csv(u, y, 0..0).as_bytes(),
+        &CsvColumns::default(),
+        None,
+        &mut |_| {},
+    )?;
+    flexarm_ident::estimate_record(rec, &EstimateOptions::default())
+}
+
+#[test]
+fn a_clipped_torque_is_refused_with_its_lines() {
+    let u: Vec<f64> = (0..4000)
+        .map(|k| (0.05 * k as f64).sin().clamp(-0.9, 0.9))
+        .collect();
+    let y = respond(&u, None, 0);
+    let e = estimated(&u, &y).expect_err("clipped");
+    assert_eq!(
+        e.to_string(),
+        "line 26: the torque is clipped at 0.9 N·m for 18 samples (lines 26–43): the drive \
+         saturated, and a clipped record is not the linear plant; lower the excitation's \
+         amplitude, or cut the record before this line"
+    );
+}
+
+#[test]
+fn a_clipped_rate_is_refused_with_its_lines() {
+    let u = chirp(0.5, 400.0, 20.0);
+    let y: Vec<f64> = respond(&u, None, 0);
+    let top = y.iter().fold(f64::NEG_INFINITY, |m, v| m.max(*v));
+    let limit = 0.5 * top;
+    let y: Vec<f64> = y.iter().map(|v| v.min(limit)).collect();
+    let first = y.iter().position(|v| *v == limit).expect("clipped");
+    let run = y[first..].iter().take_while(|v| **v == limit).count();
+    let e = estimated(&u, &y).expect_err("clipped");
+    assert_eq!(
+        e.to_string(),
+        format!(
+            "line {}: the rate is clipped at {limit} rad/s for {run} samples (lines {}–{}): \
+             the sensor saturated, and a clipped record is not the linear plant; lower the \
+             excitation's amplitude, or cut the record before this line",
+            first + 3,
+            first + 3,
+            first + run + 2
+        )
+    );
+}
+
+#[test]
+fn a_prbs_is_two_levels_by_design_not_clipped() {
+    let u = prbs(20.0, 3, 1);
+    let y = respond(&u, Some(30.0), 1);
+    let frf = estimated(&u, &y).expect("a PRBS is not clipped");
+    assert_eq!(frf.estimator.name(), "h1");
+}
+
+#[test]
+fn records_too_short_are_refused_with_what_they_need() {
+    // One period after the transient one.
+    let ms = common::paper_excitation();
+    let u: Vec<f64> = ms.signal()[..2 * ms.period_samples()].to_vec();
+    let y = respond(&u, None, 0);
+    assert_eq!(
+        estimated(&u, &y).expect_err("one period").to_string(),
+        "the torque repeats every 10000 samples (10.000 s), but the record holds 1 whole \
+         period(s) after the first (transient) one, 1 of them free of missing samples; at \
+         least 2 are needed for the noise estimate: record at least 30.0 s"
+    );
+    // One second of PRBS: five clean windows of 256 samples (the first has no Δy at 0).
+    let u = prbs(1.0, 3, 1);
+    let y = respond(&u, None, 0);
+    assert_eq!(
+        estimated(&u, &y).expect_err("1 s").to_string(),
+        "the record is too short for the H1 estimate: 5 clean window(s) of 256 samples \
+         (0.256 s, 50 % overlap); at least 8 are needed: record at least 1.2 s without \
+         missing samples"
+    );
+    // 12 s of chirp: windows of 1024 samples, lines 12.3 rad/s apart, too coarse for the
+    // mode's half-power bands (about 13 and 15 rad/s wide).
+    let u = chirp(0.5, 400.0, 12.0);
+    let y = respond(&u, None, 0);
+    let frf = estimated(&u, &y).expect("estimate");
+    assert_eq!(
+        frf.check_resolution(&nominal())
+            .expect_err("too coarse")
+            .to_string(),
+        "the record is too short for mode 1 (zeros) at 115.000 rad/s, ζ 0.0552: its \
+         half-power band 108.652–121.348 rad/s holds 1 line(s) of the estimate, 12.272 \
+         rad/s apart; at least 2 are needed: windows of at least 2.0 s, so a record of at \
+         least 9 s"
+    );
+}

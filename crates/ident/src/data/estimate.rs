@@ -20,7 +20,7 @@ pub struct EstimateOptions {
     /// record whose torque is not periodic; `None` (default) decides from the torque.
     pub periodic: Option<bool>,
     /// H1 window length (samples, a power of two ≥ 256); `None` (default): the longest
-    /// power of two that gives at least [`MIN_WINDOWS`] windows, at most 2¹⁶.
+    /// power of two that gives at least `2·MIN_WINDOWS − 1` overlapping windows ([`MIN_WINDOWS`]
     pub window_samples: Option<usize>,
     /// Half width (lines) of the moving average of the noise estimate. Default `4`.
     pub noise_smoothing_lines: usize,
@@ -414,7 +414,7 @@ impl Signals<'_> {
                 0.0
             }
         };
-        let lag = (8..w / 2).find(|&l| {
+        let lag = (8..=2 * w / 3).find(|&l| {
             let v = r(l);
             v >= PERIODIC_CORRELATION && v >= r(l - 1) && v >= r(l + 1)
         })?;
@@ -557,8 +557,10 @@ impl Signals<'_> {
                 w
             }
             None => {
+                // Windows of `c` samples at 50 % overlap in the record.
+                let windows = |c: usize| if len >= c { (len - c) / (c / 2) + 1 } else { 0 };
                 let mut w = 256usize;
-                while 2 * w <= MAX_AUTO_WINDOW && (2 * len) / (2 * w) > MIN_WINDOWS {
+                while 2 * w <= MAX_AUTO_WINDOW && windows(2 * w) >= 2 * MIN_WINDOWS - 1 {
                     w *= 2;
                 }
                 w
