@@ -10,6 +10,7 @@ mod check_corpus;
 mod cli_analyze_uncertainty;
 mod cli_analyze_vm_map;
 mod cli_check;
+mod cli_data;
 mod cli_design;
 mod cli_diff;
 mod cli_export;

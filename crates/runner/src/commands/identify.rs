@@ -1,5 +1,6 @@
 //! `flexarm identify SCENE`: runs the scene's identification experiment and prints the
-//! identified model against the plant's nominal one.
+//! identified model against the plant's nominal one (`flexarm identify --data FILE`, a
+//! measured record: [`super::identify_data`]).
 //!
 //! ```text
 //! SCENE ─ LoadedScene::load (plan) ─ pipeline::identify (fresh plant, multisine, FRF, fit) ─▶ Comparison
@@ -19,15 +20,23 @@ use crate::exit::EXIT_OK;
 /// Flags of `flexarm identify`.
 #[derive(Debug, Args)]
 pub struct IdentifyArgs {
-    /// The scene file (its `[identification]` must have `mode = "experiment"`).
-    #[arg(value_name = "SCENE")]
-    pub scene: PathBuf,
+    /// The scene file (its `[identification]` must have `mode = "experiment"`); not with
+    /// `--data`.
+    #[arg(
+        value_name = "SCENE",
+        required_unless_present = "data",
+        conflicts_with = "data"
+    )]
+    pub scene: Option<PathBuf>,
     /// Simulation backend (default: the scene's `sim.backend`).
     #[arg(long, value_name = "rapier|linear")]
     pub backend: Option<Backend>,
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// A measured record instead of a scene (`--data FILE` and its flags).
+    #[command(flatten)]
+    pub data: super::identify_data::DataArgs,
 }
 
 /// Runs `flexarm identify`.
@@ -35,12 +44,17 @@ pub struct IdentifyArgs {
 /// # Errors
 /// An invalid scene (file:line:col), a scene without experiment, or a failed experiment/fit.
 pub fn run(args: &IdentifyArgs) -> Result<u8> {
-    let loaded = LoadedScene::load_on(&args.scene, args.backend)?;
+    let scene = match (&args.scene, &args.data.data) {
+        (_, Some(data)) => return super::identify_data::run(data, &args.data, args.json),
+        (Some(scene), None) => scene,
+        (None, None) => bail!("give a SCENE or --data FILE"),
+    };
+    let loaded = LoadedScene::load_on(scene, args.backend)?;
     if loaded.plan.ident.is_none() {
         bail!(
             "{}: `identification.mode` is \"nominal\": nothing to identify; set \
              [identification] mode = \"experiment\" with band_rad_s, lines, periods, amplitude_nm, modes",
-            args.scene.display()
+            scene.display()
         );
     }
     let backend = args.backend.unwrap_or(loaded.plan.sim.backend);
@@ -64,7 +78,7 @@ pub fn run(args: &IdentifyArgs) -> Result<u8> {
     }
     crate::outln!(
         "Identification of {} ({} backend)",
-        args.scene.display(),
+        scene.display(),
         backend.as_str()
     );
     print_identification(&ident);

@@ -9,6 +9,7 @@ pub mod diff;
 pub mod excitation;
 pub mod export;
 pub mod identify;
+pub mod identify_data;
 pub mod progress;
 pub mod report;
 pub mod run;
