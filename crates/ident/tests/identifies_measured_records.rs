@@ -284,12 +284,12 @@ fn records_too_short_are_refused_with_what_they_need() {
          period(s) after the first (transient) one, 1 of them free of missing samples; at \
          least 2 are needed for the noise estimate: record at least 30.0 s"
     );
-    // One second of PRBS: five clean windows of 256 samples (the first has no Δy at 0).
+    // One second of PRBS: six windows of 256 samples (from sample 1: sample 0 has no Δy).
     let u = prbs(1.0, 3, 1);
     let y = respond(&u, None, 0);
     assert_eq!(
         estimated(&u, &y).expect_err("1 s").to_string(),
-        "the record is too short for the H1 estimate: 5 clean window(s) of 256 samples \
+        "the record is too short for the H1 estimate: 6 clean window(s) of 256 samples \
          (0.256 s, 50 % overlap); at least 8 are needed: record at least 1.2 s without \
          missing samples"
     );
@@ -307,4 +307,18 @@ fn records_too_short_are_refused_with_what_they_need() {
          rad/s apart; at least 2 are needed: windows of at least 2.0 s, so a record of at \
          least 9 s"
     );
+}
+
+/// The rapier arm playing the paper multisine, at 30 dB, through the CSV reader.
+#[test]
+fn a_rapier_record_at_30_db_is_identified_within_the_targets() {
+    use flexarm_control::Plant;
+    let u = common::paper_excitation().signal();
+    let mut params = PlantParams::default();
+    params.sensor.noise_std_rad_s = noise_for(30.0);
+    params.sensor.seed = 5;
+    let mut arm = flexarm_plant::RapierPlant::new(&params).expect("rapier arm");
+    arm.reset();
+    let y: Vec<f64> = u.iter().map(|&v| arm.step(v)).collect();
+    check("rapier multisine 30 dB", &csv(&u, &y, 0..0), "periodic");
 }

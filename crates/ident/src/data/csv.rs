@@ -261,7 +261,10 @@ impl Grid {
             None => {
                 let mut steps: Vec<f64> = probe.windows(2).map(|w| w[1].t - w[0].t).collect();
                 steps.sort_by(f64::total_cmp);
+                // Snapped to nine significant digits: the steps of printed time stamps
+                // carry the rounding of their decimal text.
                 let dt = steps[steps.len() / 2];
+                let dt = format!("{dt:.8e}").parse::<f64>().unwrap_or(dt);
                 if !(dt.is_finite() && dt > 0.0) {
                     return Err(Error::record(
                         Some(probe[1].line),

@@ -567,8 +567,9 @@ impl Signals<'_> {
             }
         };
         let hop = n / 2;
+        // From sample 1: sample 0 has no Δy.
         let starts: Vec<usize> = (0..)
-            .map(|j| j * hop)
+            .map(|j| 1 + j * hop)
             .take_while(|s| s + n <= len)
             .collect();
         let used: Vec<usize> = starts
@@ -771,10 +772,10 @@ fn rms_about(x: &[f64]) -> f64 {
     (x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / n).sqrt()
 }
 
-/// Notes for a torque offset (mean) or drift (change over the record) above 1 % of the
-/// torque's rms.
+/// Notes for a torque offset (mean) above 5 % or a drift (change over the record) above
+/// 1 % of the torque's rms (a chirp's own mean over a record is a few per cent).
 fn offset_notes(mean: f64, change: f64, rms: f64, notes: &mut Vec<String>) {
-    if mean.abs() > 0.01 * rms {
+    if mean.abs() > 0.05 * rms {
         notes.push(format!(
             "the torque has an offset of {mean:.4e} N·m ({:.1} % of its rms): removed (the \
              integrator turns it into a ramp in rate, which Δy takes out)",
