@@ -85,7 +85,13 @@ pub fn prbs(duration_s: f64, hold: usize, seed: u64) -> Vec<f64> {
 
 /// Reads `text` and identifies one mode.
 pub fn identify(text: &str) -> flexarm_ident::Result<flexarm_ident::data::RecordIdentification> {
-    let rec = read_csv(text.as_bytes(), &CsvColumns::default(), None, &mut |_| {})?;
+    let rec = read_csv(
+        text.as_bytes(),
+        &CsvColumns::default(),
+        None,
+        None,
+        &mut |_| {},
+    )?;
     identify_record(
         rec,
         &EstimateOptions::default(),
@@ -220,6 +226,7 @@ fn estimated(u: &[f64], y: &[f64]) -> flexarm_ident::Result<flexarm_ident::DataF
     let rec = read_csv(
         csv(u, y, 0..0).as_bytes(),
         &CsvColumns::default(),
+        None,
         None,
         &mut |_| {},
     )?;

@@ -57,8 +57,10 @@ struct Row {
 
 /// Reads a CSV record with a header.
 ///
-/// `dt_s` fixes the sample time (required without a time column); `progress` is called
-/// with the bytes read so far every 65 536 rows and at the end.
+/// `dt_s` fixes the sample time (required without a time column); `total_bytes` (the
+/// file's size, if known) sizes the columns once from the first rows' length, so that they
+/// never grow by doubling (a 10-million-row file then holds 160 MB, not up to 268);
+/// `progress` is called with the bytes read so far every 65 536 rows and at the end.
 ///
 /// # Errors
 /// [`Error::BadRecord`] naming the line: no header, a column missing from it, a cell that
@@ -69,6 +71,7 @@ pub fn read_csv<R: BufRead>(
     mut reader: R,
     columns: &CsvColumns,
     dt_s: Option<f64>,
+    total_bytes: Option<u64>,
     progress: &mut dyn FnMut(u64),
 ) -> Result<MeasuredRecord> {
     if let Some(dt) = dt_s {
@@ -163,7 +166,14 @@ pub fn read_csv<R: BufRead>(
             None => {
                 probe.push(row);
                 if probe.len() > DT_PROBE_STEPS {
-                    grid = Some(Grid::start(std::mem::take(&mut probe), dt_s, &names)?);
+                    let mut g = Grid::start(std::mem::take(&mut probe), dt_s, &names)?;
+                    if let Some(total) = total_bytes {
+                        // Rows so far over bytes so far, 2 % and a thousand rows of margin.
+                        let rows =
+                            (total as f64 / bytes as f64 * row_index as f64 * 1.02) as usize + 1000;
+                        g.reserve(rows.min(MAX_SAMPLES));
+                    }
+                    grid = Some(g);
                 }
             }
         }
@@ -304,6 +314,12 @@ impl Grid {
         Ok(g)
     }
 
+    fn reserve(&mut self, samples: usize) {
+        let more = samples.saturating_sub(self.rec.torque_nm.len());
+        self.rec.torque_nm.reserve_exact(more);
+        self.rec.rate_rad_s.reserve_exact(more);
+    }
+
     fn push(&mut self, row: Row) -> Result<()> {
         let pos = (row.t - self.t0_s) / self.dt_s;
         let k = pos.round();
@@ -422,7 +438,13 @@ mod tests {
     use super::*;
 
     fn read(text: &str) -> Result<MeasuredRecord> {
-        read_csv(text.as_bytes(), &CsvColumns::default(), None, &mut |_| {})
+        read_csv(
+            text.as_bytes(),
+            &CsvColumns::default(),
+            None,
+            None,
+            &mut |_| {},
+        )
     }
 
     #[test]
@@ -499,6 +521,7 @@ mod tests {
             "torque_nm;hub_rate_rad_s\n1;2\n3;4\n".as_bytes(),
             &CsvColumns::default(),
             Some(0.01),
+            None,
             &mut |_| {},
         )
         .expect("record");

@@ -87,6 +87,9 @@ pub struct DataFrf {
     pub notes: Vec<String>,
 }
 
+/// H1 bins within this relative width of the first are pooled into one line.
+pub const GROUP_REL_WIDTH: f64 = 0.005;
+
 /// Fewest windows the H1 estimate averages.
 pub const MIN_WINDOWS: usize = 8;
 
@@ -382,7 +385,8 @@ impl Signals<'_> {
     /// The torque's period (samples), if it repeats.
     fn period(&self) -> Option<usize> {
         let clean = self.longest_clean();
-        let w = clean.len().min(1 << 21);
+        // At most 2²⁰ samples: the zero-padded FFT is 32 MB.
+        let w = clean.len().min(1 << 20);
         if w < 32 {
             return None;
         }
@@ -645,16 +649,31 @@ impl Signals<'_> {
         let n_eff = used.len() as f64 / (1.0 + 2.0 / 9.0);
         let w0 = 2.0 * PI / (n as f64 * self.dt_s);
         let (mut freq, mut response, mut var, mut coherence) = (vec![], vec![], vec![], vec![]);
-        for (i, &k) in bins.iter().enumerate() {
-            if suu[i] < 1e-4 * peak {
-                continue;
+        // Neighbouring bins closer than GROUP_REL_WIDTH of their frequency are one line:
+        // their sums are pooled (a long record's thousands of high bins become a few hundred
+        // lines, each with the variance of its bins' average).
+        let kept: Vec<usize> = (0..bins.len()).filter(|&i| suu[i] >= 1e-4 * peak).collect();
+        let mut g = 0;
+        while g < kept.len() {
+            let first = bins[kept[g]] as f64 * w0;
+            let mut end = g + 1;
+            while end < kept.len()
+                && kept[end] == kept[end - 1] + 1
+                && bins[kept[end]] as f64 * w0 - first <= GROUP_REL_WIDTH * first
+            {
+                end += 1;
             }
-            let h = syu[i] / suu[i];
-            let g2 = (syu[i].norm_sqr() / (suu[i] * syy[i]).max(f64::MIN_POSITIVE)).min(1.0);
-            freq.push(k as f64 * w0);
-            response.push(h);
-            var.push(syy[i] * (1.0 - g2) / (suu[i] * n_eff));
+            let group = &kept[g..end];
+            let su: f64 = group.iter().map(|&i| suu[i]).sum();
+            let sy: f64 = group.iter().map(|&i| syy[i]).sum();
+            let syx: Complex64 = group.iter().map(|&i| syu[i]).sum();
+            let g2 = (syx.norm_sqr() / (su * sy).max(f64::MIN_POSITIVE)).min(1.0);
+            let w = group.iter().map(|&i| bins[i] as f64 * w0).sum::<f64>() / group.len() as f64;
+            freq.push(w);
+            response.push(syx / su);
+            var.push(sy * (1.0 - g2) / (su * n_eff * group.len() as f64));
             coherence.push(g2);
+            g = end;
         }
         if freq.len() < 4 {
             return Err(Error::record(

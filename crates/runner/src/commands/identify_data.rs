@@ -121,7 +121,7 @@ pub fn run(path: &Path, args: &DataArgs, json_out: bool) -> Result<u8> {
     };
     let stop = super::stop_flag();
     let reader = std::io::BufReader::with_capacity(1 << 20, file);
-    let record = read_csv(reader, &columns, args.dt, &mut |bytes| {
+    let record = read_csv(reader, &columns, args.dt, Some(size), &mut |bytes| {
         bar.set_position(bytes);
         if stop.load(std::sync::atomic::Ordering::Relaxed) {
             bar.abandon();
