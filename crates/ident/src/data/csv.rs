@@ -177,7 +177,7 @@ pub fn read_csv<R: BufRead>(
                 }
             }
         }
-        if row_index % PROGRESS_ROWS == 0 {
+        if row_index.is_multiple_of(PROGRESS_ROWS) {
             progress(bytes);
         }
     }

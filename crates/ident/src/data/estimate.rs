@@ -233,7 +233,8 @@ pub fn estimate_record(mut record: MeasuredRecord, options: &EstimateOptions) ->
         y[k] -= y[k - 1];
     }
     y[0] = 0.0;
-    let mut bad: Vec<Range<usize>> = vec![0..1];
+    let mut bad: Vec<Range<usize>> = Vec::with_capacity(record.missing.len() + 1);
+    bad.push(0..1);
     for m in &record.missing {
         let r = m.start..(m.end + 1).min(n);
         match bad.last_mut() {
@@ -286,7 +287,7 @@ fn check_clipping(record: &MeasuredRecord, torque: bool) -> Result<()> {
             hi = hi.max(v);
         }
     }
-    if !(hi > lo) {
+    if hi.partial_cmp(&lo) != Some(std::cmp::Ordering::Greater) {
         return Err(Error::record(
             None,
             format!("the {name} is constant ({lo}): there is nothing to identify from"),
@@ -639,7 +640,7 @@ impl Signals<'_> {
             }
         }
         let peak = suu.iter().fold(0.0f64, |m, v| m.max(*v));
-        if !(peak > 0.0) {
+        if peak.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
             return Err(Error::record(
                 None,
                 "the torque has no energy below the Nyquist frequency",
