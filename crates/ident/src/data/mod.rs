@@ -31,6 +31,7 @@
 //! - **a record too short** for the periods, the windows or a mode's half-power band is
 //!   refused with the length it would need.
 
+mod clip;
 pub mod csv;
 pub mod estimate;
 
