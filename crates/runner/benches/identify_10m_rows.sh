@@ -8,6 +8,12 @@
 #   sh crates/runner/benches/identify_10m_rows.sh
 #
 # FLEXARM and MAKE_RECORD override the binaries (e.g. target/debug/...); DIR the scratch folder.
+#
+# Measured (2 shared cores, load average ~20; the binary `cargo test` builds with
+# [profile.test], opt-level 3):
+#   10 000 000 rows (335 MB): peak RSS 168.7 MB, 4.3 s CPU (3.97 user), 304 windows of 65 536
+#    1 000 000 rows  (33 MB): peak RSS  28.1 MB, 1.4 s CPU (1.41 user),  29 windows of 65 536
+#   both 1008 lines, K 19.994 / 19.996, Td 0.200 s, modes within 0.01 %.
 set -eu
 BIN=${FLEXARM:-target/release/flexarm}
 MAKE=${MAKE_RECORD:-target/release/examples/make_record}

@@ -729,3 +729,59 @@ fn offset_notes(mean: f64, change: f64, rms: f64, notes: &mut Vec<String>) {
         ));
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The Hann window's overlap with itself shifted by the delay: 1 at no delay,
+    /// 1 − (2π²/3)(m/N)² for a short one, 1/6 at half the window.
+    #[test]
+    fn the_delay_factor_is_the_window_overlap() {
+        assert!((h1_delay_factor(1024, 0.0) - 1.0).abs() < 1e-12);
+        assert!((h1_delay_factor(1024, 512.0) - 1.0 / 6.0).abs() < 1e-9);
+        let small = 1.0 - 2.0 * PI * PI / 3.0 * (200.0f64 / 16384.0).powi(2);
+        assert!((h1_delay_factor(16384, 200.0) - small).abs() < 1e-6);
+        let half = 0.5 * (h1_delay_factor(4096, 100.0) + h1_delay_factor(4096, 101.0));
+        assert!((h1_delay_factor(4096, 100.5) - half).abs() < 1e-12);
+    }
+
+    /// A second correction replaces the first; a periodic estimate is never changed.
+    #[test]
+    fn the_delay_correction_replaces_an_earlier_one() {
+        let frf = Frf {
+            dt_s: Some(1e-3),
+            freq_rad_s: vec![1.0, 2.0],
+            response: vec![Complex64::new(1.0, 0.0); 2],
+            std_err: vec![0.1; 2],
+            periods: 8,
+        };
+        let mut h1 = DataFrf {
+            frf: frf.clone(),
+            estimator: Estimator::H1 {
+                window_samples: 4096,
+                windows_used: 8,
+                windows_skipped: 0,
+                delay_factor: 1.0,
+            },
+            coherence: vec![1.0; 2],
+            notes: Vec::new(),
+        };
+        h1.correct_for_delay(0.3);
+        h1.correct_for_delay(0.2);
+        let f = h1_delay_factor(4096, 200.0);
+        assert!((h1.frf.response[0].re - 1.0 / f).abs() < 1e-9);
+        assert!((h1.frf.std_err[1] - 0.1 / f).abs() < 1e-9);
+        let mut periodic = DataFrf {
+            estimator: Estimator::Periodic {
+                period_samples: 1000,
+                periods_used: 2,
+                periods_skipped: 0,
+            },
+            ..h1.clone()
+        };
+        periodic.frf = frf.clone();
+        periodic.correct_for_delay(0.2);
+        assert_eq!(periodic.frf, frf);
+    }
+}
