@@ -8,7 +8,7 @@ classes. Units are SI and radians, and names carry them (``delay_s``, ``freq_rad
 
 >>> import flexarm
 >>> print(flexarm.design(20, 0.2, 1, 2, 2, 1.5).margins())  # doctest: +SKIP
-Margins(GM 2.996 at 3.566 rad/s, PM 46.92° at 0.9597 rad/s, DM 0.2651 s, VM 0.6263 ...)
+Margins(GM 2.99 at 9.51 rad/s, PM 46.9° at 3.09 rad/s, DM 0.265 s, VM 0.626 at 6.33 rad/s; ...)
 """
 
 from __future__ import annotations
@@ -154,8 +154,8 @@ class PhaseCrossing:
     gain_margin: float
 
 
-def _fmt(x: Optional[float], unit: str = "") -> str:
-    return "—" if x is None or not np.isfinite(x) else f"{x:.4g}{unit}"
+def _fmt(x: Optional[float], unit: str = "", spec: str = ".3g") -> str:
+    return "—" if x is None or not np.isfinite(x) else f"{x:{spec}}{unit}"
 
 
 @dataclass(frozen=True)
@@ -186,15 +186,15 @@ class Margins:
         return cls(gain_crossings=g, phase_crossings=p, **d)
 
     def __str__(self) -> str:
+        """The summary at the paper's precision (3 significant digits, PM to 0.1°); the
+        attributes hold the full values."""
         return (
             f"Margins(GM {_fmt(self.gm)} at {_fmt(self.gm_freq_rad_s, ' rad/s')}, "
-            f"PM {_fmt(self.pm_deg, '°')} at {_fmt(self.pm_freq_rad_s, ' rad/s')}, "
+            f"PM {_fmt(self.pm_deg, '°', '.1f')} at {_fmt(self.pm_freq_rad_s, ' rad/s')}, "
             f"DM {_fmt(self.dm_s, ' s')}, VM {_fmt(self.vm)} at "
             f"{_fmt(self.vm_freq_rad_s, ' rad/s')}; {len(self.gain_crossings)} gain and "
             f"{len(self.phase_crossings)} phase crossings)"
         )
-
-    __repr__ = __str__
 
 
 @dataclass(frozen=True)
