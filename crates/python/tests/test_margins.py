@@ -176,7 +176,7 @@ def test_verdicts_agree_with_pade_closed_loop_poles():
         ([0.0], [1.0, 1.0], 0.1, r"^num: is zero"),
         ([1.0, 0.0, 0.0], [1.0, 1.0], 0.1, r"^num: degree 2 > den's degree 1"),
         ([1.0], [1.0, 1.0], -0.5, r"^delay_s = -0.5: must be finite and >= 0"),
-        ([np.nan], [1.0, 1.0], 0.1, r"^num\[0\] = nan: must be finite"),
+        ([np.nan], [1.0, 1.0], 0.1, r"^num\[0\] = NaN: must be finite"),
         ([1.0], [1.0, np.inf], 0.1, r"^den\[1\] = inf: must be finite"),
     ],
 )
