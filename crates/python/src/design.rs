@@ -16,7 +16,6 @@ use flexarm_control::analysis::{FreqGrid, Margins, OpenLoop, Stability};
 use flexarm_control::design::{DesignParams, Prefilter, R0Hat, SmithDesign};
 use flexarm_control::poly::Poly;
 use flexarm_control::quasi::{DelayTf, QuasiPoly};
-use flexarm_control::tf::Tf;
 use flexarm_control::{FlexMode, PlantModel};
 
 use crate::{check_finite, guarded};
@@ -336,13 +335,7 @@ fn quasi_terms<'py>(py: Python<'py>, q: &QuasiPoly) -> PyResult<Bound<'py, PyLis
 }
 
 /// `(num_terms, den_terms)` of a transfer function with delays.
-pub(crate) fn delay_tf_terms<'py>(py: Python<'py>, g: &DelayTf) -> PyResult<Bound<'py, PyAny>> {
+fn delay_tf_terms<'py>(py: Python<'py>, g: &DelayTf) -> PyResult<Bound<'py, PyAny>> {
     let pair = (quasi_terms(py, &g.num)?, quasi_terms(py, &g.den)?);
     Ok(pair.into_pyobject(py)?.into_any())
-}
-
-/// `(num_terms, den_terms)` of a rational transfer function.
-#[allow(dead_code)]
-pub(crate) fn tf_terms<'py>(py: Python<'py>, g: &Tf) -> PyResult<Bound<'py, PyAny>> {
-    delay_tf_terms(py, &DelayTf::from_tf(g))
 }
