@@ -335,7 +335,7 @@ fn quasi_terms<'py>(py: Python<'py>, q: &QuasiPoly) -> PyResult<Bound<'py, PyLis
 }
 
 /// `(num_terms, den_terms)` of a transfer function with delays.
-fn delay_tf_terms<'py>(py: Python<'py>, g: &DelayTf) -> PyResult<Bound<'py, PyAny>> {
+pub(crate) fn delay_tf_terms<'py>(py: Python<'py>, g: &DelayTf) -> PyResult<Bound<'py, PyAny>> {
     let pair = (quasi_terms(py, &g.num)?, quasi_terms(py, &g.den)?);
     Ok(pair.into_pyobject(py)?.into_any())
 }

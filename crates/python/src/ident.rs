@@ -198,6 +198,9 @@ fn identify<'py>(
         },
     )?;
     out.set_item("warnings", order.warnings.clone())?;
+    let plant = flexarm_control::analysis::plant_tf(m)
+        .map_err(|e| crate::FlexarmError::new_err(format!("identified model: {e}")))?;
+    out.set_item("transfer", crate::design::delay_tf_terms(py, &plant)?)?;
     out.set_item("dt_s", dt_s)?;
     out.set_item("period_samples", period_samples)?;
     Ok(out)

@@ -111,6 +111,12 @@ def test_identify_reproduces_the_scenes_identification(paper_run):
                             drive_hint_rad_s=drive)
     assert len(auto.modes) == 1 and auto.order_rule != "fixed"
     assert auto.gain == pytest.approx(20.0, rel=1e-9)
+    # Its transfer function is K/s · R0 · e^{-Td s}: K/(jω) at low frequency, the delay.
+    tf = given.transfer_function
+    assert tf.delay_s == given.delay_s
+    assert abs(tf.freq_response(1e-3) * 1e-3j) == pytest.approx(given.gain, rel=1e-6)
+    assert np.angle(tf.freq_response(10.0) * 10j / tf.freq_response(1e-3) / 1e-3j) == \
+        pytest.approx(np.angle(np.exp(-10j * given.delay_s)), abs=0.05)
     # The identified model's design has the paper's margins.
     assert auto.design().margins().gm == pytest.approx(2.99, abs=0.005)
 

@@ -215,8 +215,8 @@ class Stability:
     def __str__(self) -> str:
         word = "stable" if self.stable else "unstable"
         return (
-            f"Stability({word}: {self.unstable_poles} of {self.degree} principal-degree "
-            "closed-loop poles in the right half-plane)"
+            f"Stability({word}: {self.unstable_poles} closed-loop poles in the right "
+            f"half-plane; characteristic degree {self.degree})"
         )
 
     __repr__ = __str__
@@ -398,6 +398,8 @@ class Identified:
     warnings: Tuple[str, ...]
     dt_s: float
     period_samples: int
+    #: The identified plant ``K/s · R0(s) · e^{-Td s}`` (``to_control()`` for python-control).
+    transfer_function: TransferFunction
 
     def design(self, a: float = 1.0, e: float = 2.0, f: float = 2.0,
                disturbance_freq_rad_s: float = 1.5, **kwargs: Any) -> Design:
@@ -456,6 +458,7 @@ def identify(
         modes=tuple(tuple(m) for m in r["modes"]), values=values, sigma=sigma,
         quality=r["quality"], order_rule=r["order_rule"], warnings=tuple(r["warnings"]),
         dt_s=r["dt_s"], period_samples=r["period_samples"],
+        transfer_function=TransferFunction(*r["transfer"]),
     )
 
 
