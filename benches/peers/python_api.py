@@ -12,6 +12,13 @@
    the same loop (plant · C1: every e^{-τs} of its numerator and denominator terms replaced by
    `control.pade(τ, 3)`; the model is built once, outside the timing). Median of N timings of
    `timeit` batches. Also prints both GM/PM: the Padé model's error is the price of its speed.
+
+Measured 2026-12-22 (release wheel from .ci/python's venv, --repeat 9, on the shared 2-core
+machine at load average 19–25, so every figure is inflated and noisy; rerun idle):
+import: baseline 188 ms, numpy 1656 ms, flexarm 1872 ms (numpy + 216 ms), control 22.8 s;
+design()+margins() 6.7 ms/call (min 5.3), margins() alone 8.8 ms (min 7.2; same work, noise),
+control.margin(Padé(3)) 34.5 ms/call (min 23.0). GM 2.99348 / PM 46.8887° exact against
+GM 2.99414 (+0.02 %) / PM 46.8887° with Padé(3).
 """
 
 import argparse
