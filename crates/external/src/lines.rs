@@ -88,11 +88,7 @@ mod poll_reader {
 
         /// The next line, waiting at most `timeout` for it and giving up when `stop` is
         /// raised.
-        pub(crate) fn next(
-            &mut self,
-            timeout: Duration,
-            stop: Option<&AtomicBool>,
-        ) -> Line {
+        pub(crate) fn next(&mut self, timeout: Duration, stop: Option<&AtomicBool>) -> Line {
             let deadline = Instant::now() + timeout;
             let mut chunk = [0u8; 1024];
             loop {
@@ -201,11 +197,7 @@ mod thread_reader {
             Self { lines, held: None }
         }
 
-        pub(crate) fn next(
-            &mut self,
-            timeout: Duration,
-            stop: Option<&AtomicBool>,
-        ) -> Line {
+        pub(crate) fn next(&mut self, timeout: Duration, stop: Option<&AtomicBool>) -> Line {
             if let Some(line) = self.held.take() {
                 return line;
             }

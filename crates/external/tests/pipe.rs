@@ -21,7 +21,7 @@ done"#;
 
 #[test]
 fn a_program_that_speaks_the_protocol_steps_resets_and_is_reaped() {
-    let mut c = ExternalController::start("pi", &spec(CONSTANT), 1e-3).expect("starts");
+    let mut c = ExternalController::start("pi", &spec(CONSTANT), 1e-3, None).expect("starts");
     assert!(c.pid().is_some());
     for _ in 0..3 {
         assert_eq!(c.step(1.0, 0.25).to_bits(), 0.5f64.to_bits());
@@ -35,7 +35,7 @@ fn a_program_that_speaks_the_protocol_steps_resets_and_is_reaped() {
 
 #[test]
 fn a_wrong_hello_is_a_start_error_naming_the_controller_and_the_answer() {
-    let e = ExternalController::start("mine", &spec("read hello; echo hi"), 1e-3)
+    let e = ExternalController::start("mine", &spec("read hello; echo hi"), 1e-3, None)
         .expect_err("wrong hello");
     assert!(matches!(e, Error::Start { .. }), "{e:?}");
     let message = e.to_string();
@@ -47,17 +47,17 @@ fn a_wrong_hello_is_a_start_error_naming_the_controller_and_the_answer() {
 fn a_missing_program_and_an_empty_command_are_start_errors() {
     let mut s = spec("");
     s.command = vec!["./no-such-program-flexarm".into()];
-    let e = ExternalController::start("gone", &s, 1e-3).expect_err("missing");
+    let e = ExternalController::start("gone", &s, 1e-3, None).expect_err("missing");
     assert!(e.to_string().contains("cannot start"), "{e}");
     s.command.clear();
-    let e = ExternalController::start("none", &s, 1e-3).expect_err("empty");
+    let e = ExternalController::start("none", &s, 1e-3, None).expect_err("empty");
     assert!(e.to_string().contains("empty command"), "{e}");
 }
 
 #[test]
 fn a_non_number_answer_fails_the_sample_with_nan() {
     let script = r#"read hello; echo "flexarm-controller 1"; while read l; do echo torque; done"#;
-    let mut c = ExternalController::start("bad", &spec(script), 1e-3).expect("starts");
+    let mut c = ExternalController::start("bad", &spec(script), 1e-3, None).expect("starts");
     assert!(c.step(1.0, 0.0).is_nan());
     let failure = c.failure().expect("a failure");
     assert!(failure.contains("at sample 0"), "{failure}");

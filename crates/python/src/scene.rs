@@ -142,9 +142,10 @@ fn run_scene<'py>(
             .map_err(|e| format!("{}: run failed: {}", path.display(), chain(&e)))?;
         let mcap = match &log_path {
             Some(p) => {
-                let log = flexarm_scenario::log::write(p, &loaded, &report, None).map_err(|e| {
-                    format!("{}: cannot write the log: {}", path.display(), chain(&e))
-                })?;
+                let log =
+                    flexarm_scenario::logging::write(p, &loaded, &report, None).map_err(|e| {
+                        format!("{}: cannot write the log: {}", path.display(), chain(&e))
+                    })?;
                 serde_json::Value::String(log.path.display().to_string())
             }
             None => serde_json::Value::Null,
