@@ -9,7 +9,7 @@
 //! `benches/README.md` (`benches/peers/log_overhead.py`).
 //!
 //! ```text
-//! cargo bench -p flexarm-log --bench writers
+//! cargo bench -p flexarm-log --bench writers --features sdk-bench
 //! ```
 
 use std::fs::File;
