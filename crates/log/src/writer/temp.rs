@@ -56,7 +56,15 @@ fn temp_prefix(final_path: &Path) -> String {
 pub(super) fn create_temp(final_path: &Path) -> Result<(File, TempPath), McapLogError> {
     let dir = folder(final_path);
     let prefix = format!("{}{}.", temp_prefix(final_path), std::process::id());
-    let (file, path) = tempfile::Builder::new()
+    let mut builder = tempfile::Builder::new();
+    // As `File::create` (0666 less the umask), not tempfile's private 0600: a finished log is
+    // as readable as any other output.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        builder.permissions(std::fs::Permissions::from_mode(0o666));
+    }
+    let (file, path) = builder
         .prefix(&prefix)
         .suffix(TMP_SUFFIX)
         .rand_bytes(12)
