@@ -9,6 +9,14 @@
 //! Tiers: the whole campaign ([`PER_SCENE`] mutations of every shipped scene) is the long
 //! tier (`#[ignore]`d; `.ci/run` runs it with `-- --ignored`); the normal tier checks a fixed
 //! sample of the same seeded cases, every [`SAMPLE_STRIDE`]-th mutation of each scene.
+//!
+//! A fresh campaign of your own: `FLEXARM_MUTATION_SEED=N` replaces the seed
+//! ([`DEFAULT_SEED`]) of either tier; the counts are printed (`-- --nocapture`):
+//!
+//! ```text
+//! FLEXARM_MUTATION_SEED=7 cargo test -p flexarm-scenario --test tests mutated_scenes:: \
+//!     -- --ignored --nocapture
+//! ```
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
@@ -212,11 +220,26 @@ fn check_one(name: &Path, mutated: &str) -> Outcome {
     }
 }
 
+/// The campaign's seed unless `FLEXARM_MUTATION_SEED` gives another.
+const DEFAULT_SEED: u64 = 20261215;
+
+/// The seed of this run: `FLEXARM_MUTATION_SEED` (a decimal `u64`) or [`DEFAULT_SEED`].
+fn seed() -> u64 {
+    match std::env::var("FLEXARM_MUTATION_SEED") {
+        Ok(text) => text
+            .trim()
+            .parse()
+            .unwrap_or_else(|_| panic!("FLEXARM_MUTATION_SEED={text:?}: not a decimal u64")),
+        Err(_) => DEFAULT_SEED,
+    }
+}
+
 /// Draws mutation `n` of each shipped scene in order from one seeded stream (every `n`, so
 /// a sample is a subset of the whole campaign's cases), and for every `n % stride == 0`
 /// plans it and runs the accepted ones ([`check_one`]), on one worker per core.
 fn campaign(stride: usize) {
-    let mut rng = SplitMix64::new(20261215);
+    let seed = seed();
+    let mut rng = SplitMix64::new(seed);
     let mut cases = Vec::new();
     for (path, text) in shipped() {
         for n in 0..PER_SCENE {
@@ -258,7 +281,7 @@ fn campaign(stride: usize) {
     let run_errors = count(|o| matches!(o, Outcome::RunError));
     let accepted = ran + run_errors;
     println!(
-        "{} mutations: {refused} refused with a location, {accepted} accepted; \
+        "seed {seed}: {} mutations: {refused} refused with a location, {accepted} accepted; \
          {ran} of their runs finished, {run_errors} ended in a clean error",
         refused + accepted
     );
