@@ -14,10 +14,9 @@
 //! comments), not needed to identify.
 
 use std::fmt::Write as _;
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 
 use flexarm_ident::Multisine;
@@ -128,35 +127,6 @@ impl Header<'_> {
     }
 }
 
-/// Writes `path` through a temporary file in the same folder and a rename.
-fn write_atomically(
-    path: &Path,
-    write: impl FnOnce(&mut dyn std::io::Write) -> std::io::Result<()>,
-) -> Result<()> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let name = path
-        .file_name()
-        .ok_or_else(|| anyhow!("{}: not a file name", path.display()))?
-        .to_string_lossy()
-        .into_owned();
-    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
-    let result = (|| -> std::io::Result<()> {
-        let file = std::fs::File::create(&tmp)?;
-        let mut out = std::io::BufWriter::new(file);
-        write(&mut out)?;
-        out.flush()?;
-        out.into_inner().map_err(|e| e.into_error())?.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    result.map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        anyhow!("cannot write {}: {e}", path.display())
-    })
-}
-
 /// Runs `flexarm excitation`.
 ///
 /// # Errors
@@ -185,17 +155,17 @@ pub fn run(args: &ExcitationArgs) -> Result<u8> {
         offset_nm: args.offset_nm,
     };
     match args.format {
-        ExcitationFormat::Csv => write_atomically(&args.out, |out| {
-            out.write_all(header.csv().as_bytes())?;
+        ExcitationFormat::Csv => {
+            let mut text = header.csv();
             let dt = ms.dt_s();
             for (k, u) in ms.signal().iter().enumerate() {
-                writeln!(out, "{},{}", k as f64 * dt, u + args.offset_nm)?;
+                let _ = writeln!(text, "{},{}", k as f64 * dt, u + args.offset_nm);
             }
-            Ok(())
-        })?,
+            crate::files::write_atomic(&args.out, text.as_bytes())?;
+        }
         ExcitationFormat::Json => {
             let text = serde_json::to_string(&header.json())? + "\n";
-            write_atomically(&args.out, |out| out.write_all(text.as_bytes()))?;
+            crate::files::write_atomic(&args.out, text.as_bytes())?;
         }
     }
     crate::outln!(

@@ -171,7 +171,7 @@ pub fn run(path: &Path, args: &DataArgs, json_out: bool) -> Result<u8> {
     }
     if let Some(out) = &args.write_scene {
         let text = scene_text(&header, &id)?;
-        write_atomically(out, &text)?;
+        crate::files::write_atomic(out, text.as_bytes())?;
         if !json_out {
             crate::outln!("wrote {}", out.display());
         } else {
@@ -534,25 +534,6 @@ freq_rad_s = 1.5
 [[expect]]
 stable = true
 "#;
-
-fn write_atomically(path: &Path, text: &str) -> Result<()> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let name = path
-        .file_name()
-        .ok_or_else(|| anyhow!("{}: not a file name", path.display()))?
-        .to_string_lossy()
-        .into_owned();
-    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
-    std::fs::write(&tmp, text)
-        .and_then(|()| std::fs::rename(&tmp, path))
-        .map_err(|e| {
-            let _ = std::fs::remove_file(&tmp);
-            anyhow!("cannot write {}: {e}", path.display())
-        })
-}
 
 #[cfg(test)]
 mod tests {
